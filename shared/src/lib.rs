@@ -1,0 +1,21 @@
+//! What every swarmhunt process shares: the messages and their validation, the scenario
+//! schema, geometry helpers, seeded RNG streams, the run-folder writers and the transport
+//! traits with their in-process implementation.
+
+pub mod codec;
+pub mod geometry;
+pub mod messages;
+pub mod runfolder;
+pub mod scenario;
+pub mod seeding;
+pub mod transport;
+
+pub use scenario::{MAX_HUNTERS, MAX_SENSED_OBSTACLES, Scenario, ScenarioError};
+
+/// Gravity (m/s²).
+pub const GRAVITY: f64 = 9.81;
+
+/// The agent name of hunter `i` (`hunter-<i>`).
+pub fn hunter_name(i: usize) -> String {
+    format!("hunter-{i}")
+}

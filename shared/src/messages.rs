@@ -1,0 +1,403 @@
+//! The messages of SPEC §3: fixed-size, `#[repr(C)]`, no heap, so the same structs travel
+//! through shared memory and through the in-process bus. Every receiver validates before use.
+
+use crate::{MAX_HUNTERS, MAX_SENSED_OBSTACLES};
+
+pub type V3 = [f64; 3];
+
+/// Run state carried by the tick.
+pub const RUN_RUNNING: u32 = 0;
+pub const RUN_STOPPING: u32 = 1;
+
+/// world/tick: the world has published tick `tick`; everyone computes it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TickMsg {
+    pub tick: u64,
+    pub sim_time_s: f64,
+    pub t_send_ns: u64,
+    pub run_state: u32,
+    pub _pad: u32,
+}
+
+/// What a sensed UAV is.
+pub const UAV_HUNTER: u32 = 0;
+pub const UAV_TARGET: u32 = 1;
+/// A hunter's drone flown by the world's failsafe, or crashed: an obstacle that moves.
+pub const UAV_UNCONTROLLED: u32 = 2;
+
+/// The id the target carries in sensed lists.
+pub const TARGET_ID: u32 = u32::MAX;
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensedUav {
+    pub id: u32,
+    pub kind: u32,
+    pub position: V3,
+    pub velocity: V3,
+}
+
+pub const OBSTACLE_CYLINDER: u32 = 0;
+pub const OBSTACLE_SPHERE: u32 = 1;
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensedObstacle {
+    pub kind: u32,
+    pub _pad: u32,
+    /// Cylinders: xy centre with z = 0 (they stand on the ground); spheres: the centre.
+    pub center: V3,
+    pub radius_m: f64,
+    /// Cylinders only.
+    pub height_m: f64,
+    pub velocity: V3,
+}
+
+/// world/obs/<i>: hunter i's onboard view of tick `tick`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    pub tick: u64,
+    pub t_send_ns: u64,
+    pub hunter_id: u32,
+    /// 1 if the target is within sensing range.
+    pub target_visible: u32,
+    pub position: V3,
+    pub velocity: V3,
+    /// roll, pitch, yaw (rad)
+    pub attitude: V3,
+    pub thrust_n: f64,
+    pub target_position: V3,
+    pub target_velocity: V3,
+    pub n_uavs: u32,
+    pub n_obstacles: u32,
+    pub uavs: [SensedUav; MAX_HUNTERS + 1],
+    pub obstacles: [SensedObstacle; MAX_SENSED_OBSTACLES],
+}
+
+impl Default for Observation {
+    fn default() -> Self {
+        Self {
+            tick: 0,
+            t_send_ns: 0,
+            hunter_id: 0,
+            target_visible: 0,
+            position: [0.0; 3],
+            velocity: [0.0; 3],
+            attitude: [0.0; 3],
+            thrust_n: 0.0,
+            target_position: [0.0; 3],
+            target_velocity: [0.0; 3],
+            n_uavs: 0,
+            n_obstacles: 0,
+            uavs: [SensedUav::default(); MAX_HUNTERS + 1],
+            obstacles: [SensedObstacle::default(); MAX_SENSED_OBSTACLES],
+        }
+    }
+}
+
+impl Observation {
+    pub fn uavs(&self) -> &[SensedUav] {
+        &self.uavs[..(self.n_uavs as usize).min(self.uavs.len())]
+    }
+    pub fn obstacles(&self) -> &[SensedObstacle] {
+        &self.obstacles[..(self.n_obstacles as usize).min(self.obstacles.len())]
+    }
+}
+
+/// world/target: the ground station's view of the target.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TargetMsg {
+    pub tick: u64,
+    pub t_send_ns: u64,
+    pub position: V3,
+    pub velocity: V3,
+}
+
+/// hunter/<i>/state: the V2V broadcast of hunter i after computing tick `tick`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HunterState {
+    pub id: u32,
+    pub _pad: u32,
+    pub tick: u64,
+    pub t_send_ns: u64,
+    /// Increments with every message; a stuck heartbeat means a stuck hunter.
+    pub heartbeat: u64,
+    pub position: V3,
+    pub velocity: V3,
+    pub next_waypoint: V3,
+}
+
+/// Index of each stage in `Command::stage_ns`.
+pub const STAGE_SENSING: usize = 0;
+pub const STAGE_PLANNING: usize = 1;
+pub const STAGE_AVOIDANCE: usize = 2;
+pub const STAGE_CONTROL: usize = 3;
+
+/// hunter/<i>/cmd: the attitude command of hunter i for tick `tick`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Command {
+    pub id: u32,
+    pub _pad: u32,
+    pub tick: u64,
+    pub t_send_ns: u64,
+    pub roll: f64,
+    pub pitch: f64,
+    pub yaw: f64,
+    pub thrust_n: f64,
+    /// Compute time of each stage (ns), measured by the hunter's adapter.
+    pub stage_ns: [u64; 4],
+}
+
+/// coord/assign: the coordinator's decision after tick `tick`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Assignment {
+    pub tick: u64,
+    pub t_send_ns: u64,
+    /// Increments whenever the live set (and so the formation) changes.
+    pub epoch: u64,
+    /// 1 once every live hunter is within the gate range (Algorithm 1: all go).
+    pub go: u32,
+    pub n_hunters: u32,
+    pub target_valid: u32,
+    pub _pad: u32,
+    pub target_position: V3,
+    pub target_velocity: V3,
+    /// 1 per live hunter.
+    pub live: [u8; MAX_HUNTERS],
+    /// 1 per hunter that must hold its position (Algorithm 1).
+    pub hold: [u8; MAX_HUNTERS],
+    /// Vertex offset from the target per hunter (m).
+    pub offsets: [V3; MAX_HUNTERS],
+}
+
+impl Default for Assignment {
+    fn default() -> Self {
+        Self {
+            tick: 0,
+            t_send_ns: 0,
+            epoch: 0,
+            go: 0,
+            n_hunters: 0,
+            target_valid: 0,
+            _pad: 0,
+            target_position: [0.0; 3],
+            target_velocity: [0.0; 3],
+            live: [0; MAX_HUNTERS],
+            hold: [0; MAX_HUNTERS],
+            offsets: [[0.0; 3]; MAX_HUNTERS],
+        }
+    }
+}
+
+/// Why a received message was dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Reject {
+    #[error("non-finite number")]
+    NonFinite,
+    #[error("id out of range")]
+    BadId,
+    #[error("tick from the past or the future")]
+    BadTick,
+    #[error("count beyond capacity")]
+    BadCount,
+    #[error("value out of range")]
+    OutOfRange,
+}
+
+fn finite(vs: &[f64]) -> Result<(), Reject> {
+    if vs.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Reject::NonFinite)
+    }
+}
+
+fn finite3(vs: &[V3]) -> Result<(), Reject> {
+    if vs.iter().flatten().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Reject::NonFinite)
+    }
+}
+
+/// What a receiver knows to judge a message: the hunter count and the tick window it accepts.
+#[derive(Debug, Clone, Copy)]
+pub struct Expect {
+    pub hunters: u32,
+    /// Lowest acceptable tick (older messages are stale).
+    pub min_tick: u64,
+    /// Highest acceptable tick (later ones cannot exist yet).
+    pub max_tick: u64,
+}
+
+impl Expect {
+    fn tick(&self, t: u64) -> Result<(), Reject> {
+        if t >= self.min_tick && t <= self.max_tick {
+            Ok(())
+        } else {
+            Err(Reject::BadTick)
+        }
+    }
+    fn hunter(&self, id: u32) -> Result<(), Reject> {
+        if id < self.hunters {
+            Ok(())
+        } else {
+            Err(Reject::BadId)
+        }
+    }
+}
+
+/// Checks a message received from another process before anything uses it.
+pub trait Validate {
+    fn validate(&self, expect: &Expect) -> Result<(), Reject>;
+}
+
+impl Validate for TickMsg {
+    fn validate(&self, e: &Expect) -> Result<(), Reject> {
+        finite(&[self.sim_time_s])?;
+        if self.run_state > RUN_STOPPING {
+            return Err(Reject::OutOfRange);
+        }
+        e.tick(self.tick)
+    }
+}
+
+impl Validate for Observation {
+    fn validate(&self, e: &Expect) -> Result<(), Reject> {
+        e.hunter(self.hunter_id)?;
+        e.tick(self.tick)?;
+        finite(&[self.thrust_n])?;
+        finite3(&[
+            self.position,
+            self.velocity,
+            self.attitude,
+            self.target_position,
+            self.target_velocity,
+        ])?;
+        if self.n_uavs as usize > self.uavs.len()
+            || self.n_obstacles as usize > self.obstacles.len()
+        {
+            return Err(Reject::BadCount);
+        }
+        for u in self.uavs() {
+            finite3(&[u.position, u.velocity])?;
+            if u.kind > UAV_UNCONTROLLED || (u.id != TARGET_ID && u.id >= e.hunters) {
+                return Err(Reject::BadId);
+            }
+        }
+        for o in self.obstacles() {
+            finite3(&[o.center, o.velocity])?;
+            finite(&[o.radius_m, o.height_m])?;
+            if o.kind > OBSTACLE_SPHERE || o.radius_m <= 0.0 {
+                return Err(Reject::OutOfRange);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Validate for TargetMsg {
+    fn validate(&self, e: &Expect) -> Result<(), Reject> {
+        finite3(&[self.position, self.velocity])?;
+        e.tick(self.tick)
+    }
+}
+
+impl Validate for HunterState {
+    fn validate(&self, e: &Expect) -> Result<(), Reject> {
+        e.hunter(self.id)?;
+        finite3(&[self.position, self.velocity, self.next_waypoint])?;
+        e.tick(self.tick)
+    }
+}
+
+impl Validate for Command {
+    fn validate(&self, e: &Expect) -> Result<(), Reject> {
+        e.hunter(self.id)?;
+        finite(&[self.roll, self.pitch, self.yaw, self.thrust_n])?;
+        if self.thrust_n < 0.0 {
+            return Err(Reject::OutOfRange);
+        }
+        e.tick(self.tick)
+    }
+}
+
+impl Validate for Assignment {
+    fn validate(&self, e: &Expect) -> Result<(), Reject> {
+        e.tick(self.tick)?;
+        if self.n_hunters != e.hunters {
+            return Err(Reject::BadCount);
+        }
+        finite3(&[self.target_position, self.target_velocity])?;
+        finite3(&self.offsets[..e.hunters as usize])?;
+        if self.live.iter().chain(&self.hold).any(|f| *f > 1) || self.go > 1 {
+            return Err(Reject::OutOfRange);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn expect() -> Expect {
+        Expect {
+            hunters: 4,
+            min_tick: 10,
+            max_tick: 11,
+        }
+    }
+
+    #[test]
+    fn commands_are_checked() {
+        let good = Command {
+            id: 1,
+            tick: 10,
+            thrust_n: 14.7,
+            ..Default::default()
+        };
+        assert_eq!(good.validate(&expect()), Ok(()));
+        assert_eq!(
+            Command {
+                roll: f64::NAN,
+                ..good
+            }
+            .validate(&expect()),
+            Err(Reject::NonFinite)
+        );
+        assert_eq!(
+            Command { id: 4, ..good }.validate(&expect()),
+            Err(Reject::BadId)
+        );
+        assert_eq!(
+            Command { tick: 9, ..good }.validate(&expect()),
+            Err(Reject::BadTick)
+        );
+        assert_eq!(
+            Command {
+                thrust_n: -1.0,
+                ..good
+            }
+            .validate(&expect()),
+            Err(Reject::OutOfRange)
+        );
+    }
+
+    #[test]
+    fn observation_counts_are_bounded() {
+        let o = Observation {
+            tick: 10,
+            n_uavs: 1000,
+            ..Default::default()
+        };
+        assert_eq!(o.validate(&expect()), Err(Reject::BadCount));
+        assert!(o.uavs().len() <= MAX_HUNTERS + 1);
+    }
+}

@@ -1,0 +1,215 @@
+//! Writers for the run folder (SPEC §9). Lines are written whole and flushed at least once per
+//! simulated second, so a killed writer leaves only complete lines.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+pub const SCENARIO_FILE: &str = "scenario.toml";
+pub const TRAJECTORY_FILE: &str = "trajectory.csv";
+pub const EVENTS_FILE: &str = "events.jsonl";
+pub const SUMMARY_FILE: &str = "summary.json";
+pub const PIDS_FILE: &str = "pids.json";
+
+pub const TRAJECTORY_HEADER: &str =
+    "t,tick,agent,role,x,y,z,vx,vy,vz,roll,pitch,yaw,thrust,downwash_az,status";
+
+/// Status of a UAV in a trajectory row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UavStatus {
+    Alive,
+    Failsafe,
+    Landed,
+    Crashed,
+}
+
+impl UavStatus {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            UavStatus::Alive => "alive",
+            UavStatus::Failsafe => "failsafe",
+            UavStatus::Landed => "landed",
+            UavStatus::Crashed => "crashed",
+        }
+    }
+}
+
+/// One row of trajectory.csv.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryRow {
+    pub t: f64,
+    pub tick: u64,
+    pub agent: String,
+    pub role: &'static str,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    pub attitude: [f64; 3],
+    pub thrust_n: f64,
+    pub downwash_az: f64,
+    pub status: UavStatus,
+}
+
+/// trajectory.csv. Numbers are printed with fixed precision so equal runs give equal bytes.
+#[derive(Debug)]
+pub struct TrajectoryWriter {
+    out: BufWriter<File>,
+    last_flush_t: f64,
+}
+
+impl TrajectoryWriter {
+    pub fn create(dir: &Path) -> io::Result<Self> {
+        let mut out = BufWriter::with_capacity(1 << 16, File::create(dir.join(TRAJECTORY_FILE))?);
+        writeln!(out, "{TRAJECTORY_HEADER}")?;
+        out.flush()?;
+        Ok(Self {
+            out,
+            last_flush_t: 0.0,
+        })
+    }
+
+    /// Writes the rows of one tick; flushes once a simulated second has passed.
+    pub fn write_tick(&mut self, rows: &[TrajectoryRow]) -> io::Result<()> {
+        let mut line = String::with_capacity(160);
+        for r in rows {
+            line.clear();
+            format_row(r, &mut line);
+            self.out.write_all(line.as_bytes())?;
+        }
+        if let Some(r) = rows.first()
+            && r.t - self.last_flush_t >= 1.0 - 1e-9
+        {
+            self.last_flush_t = r.t;
+            self.out.flush()?;
+        }
+        Ok(())
+    }
+
+    pub fn finish(mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// Formats one CSV line (with its newline).
+pub fn format_row(r: &TrajectoryRow, line: &mut String) {
+    use std::fmt::Write as _;
+    let [x, y, z] = r.position;
+    let [vx, vy, vz] = r.velocity;
+    let [roll, pitch, yaw] = r.attitude;
+    let _ = writeln!(
+        line,
+        "{:.3},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{}",
+        r.t,
+        r.tick,
+        r.agent,
+        r.role,
+        x,
+        y,
+        z,
+        vx,
+        vy,
+        vz,
+        roll,
+        pitch,
+        yaw,
+        r.thrust_n,
+        r.downwash_az,
+        r.status.as_str()
+    );
+}
+
+/// events.jsonl, opened for appending so that several processes can share it: each event is
+/// one `write` of one whole line.
+#[derive(Debug)]
+pub struct EventWriter {
+    file: File,
+}
+
+impl EventWriter {
+    pub fn open(dir: &Path) -> io::Result<Self> {
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(dir.join(EVENTS_FILE))?;
+        Ok(Self { file })
+    }
+
+    /// Appends `{"t":..,"wall_s":..,"event":kind, ...fields}`.
+    pub fn write(&mut self, event: &Event) -> io::Result<()> {
+        let mut line = serde_json::to_string(event).map_err(io::Error::other)?;
+        line.push('\n');
+        self.file.write_all(line.as_bytes())
+    }
+}
+
+/// One line of events.jsonl.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    /// Simulated time (s).
+    pub t: f64,
+    /// Wall time since the run started (s), filled in by the process that writes it.
+    pub wall_s: f64,
+    pub event: String,
+    #[serde(flatten)]
+    pub fields: serde_json::Map<String, serde_json::Value>,
+}
+
+impl Event {
+    pub fn new(t: f64, event: &str) -> Self {
+        Self {
+            t,
+            wall_s: 0.0,
+            event: event.to_string(),
+            fields: serde_json::Map::new(),
+        }
+    }
+
+    pub fn with(mut self, key: &str, value: impl Into<serde_json::Value>) -> Self {
+        self.fields.insert(key.to_string(), value.into());
+        self
+    }
+}
+
+/// Writes `value` as pretty JSON to `dir/name`, through a temporary file so readers never see
+/// half a document.
+pub fn write_json<T: Serialize>(dir: &Path, name: &str, value: &T) -> io::Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(io::Error::other)?;
+    write_atomic(&dir.join(name), text.as_bytes())
+}
+
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let tmp: PathBuf = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_fixed_precision_lines() {
+        let r = TrajectoryRow {
+            t: 0.1,
+            tick: 1,
+            agent: "hunter-0".into(),
+            role: "hunter",
+            position: [1.0, 2.0, 3.0],
+            velocity: [0.0; 3],
+            attitude: [0.0; 3],
+            thrust_n: 14.715,
+            downwash_az: -0.5,
+            status: UavStatus::Alive,
+        };
+        let mut s = String::new();
+        format_row(&r, &mut s);
+        assert_eq!(
+            s,
+            "0.100,1,hunter-0,hunter,1.000000,2.000000,3.000000,0.000000,0.000000,0.000000,\
+             0.000000,0.000000,0.000000,14.715000,-0.500000,alive\n"
+        );
+        assert_eq!(s.split(',').count(), TRAJECTORY_HEADER.split(',').count());
+    }
+}

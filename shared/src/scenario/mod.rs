@@ -1,0 +1,212 @@
+//! Scenario files: schema, loading with one-line errors, validation, built-ins, resolution.
+
+mod builtin;
+mod schema;
+mod validate;
+
+pub use builtin::{BUILTIN, builtin};
+pub use schema::*;
+pub use validate::{is_agent_name, validate};
+
+use std::path::Path;
+
+use rand::RngExt;
+
+use crate::seeding;
+
+/// A bad scenario: which file, which key, why. Displayed as one line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {key}: {reason}")]
+pub struct ScenarioError {
+    pub file: String,
+    pub key: String,
+    pub reason: String,
+}
+
+impl ScenarioError {
+    pub fn new(file: &str, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            file: file.to_string(),
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Loads a built-in name (`scenario1`, ...) or a path to a TOML file, validated and resolved.
+pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
+    if let Some(text) = builtin(name_or_path) {
+        return parse(text, &format!("<builtin {name_or_path}>"));
+    }
+    let path = Path::new(name_or_path);
+    if !path.exists() {
+        let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+        return Err(ScenarioError::new(
+            name_or_path,
+            "scenario",
+            format!(
+                "no such file and not a built-in scenario ({})",
+                names.join(", ")
+            ),
+        ));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ScenarioError::new(name_or_path, "file", format!("cannot read: {e}")))?;
+    parse(&text, name_or_path)
+}
+
+/// Parses, validates and resolves scenario text; `file` only names the source in errors.
+pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let line = e
+            .span()
+            .map(|s| {
+                format!(
+                    "line {}",
+                    text[..s.start.min(text.len())].lines().count().max(1)
+                )
+            })
+            .unwrap_or_else(|| "syntax".to_string());
+        ScenarioError::new(file, line, e.message().replace('\n', " "))
+    })?;
+    if let Some(key) = first_non_finite(&toml::Value::Table(table.clone()), String::new()) {
+        return Err(ScenarioError::new(file, key, "must be a finite number"));
+    }
+    let scenario: Scenario =
+        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let key = e.path().to_string();
+            let key = if key == "." {
+                "(top level)".to_string()
+            } else {
+                key
+            };
+            ScenarioError::new(file, key, e.inner().to_string().replace('\n', " "))
+        })?;
+    let scenario = resolve(scenario, file)?;
+    validate(&scenario, file)?;
+    Ok(scenario)
+}
+
+/// Finds the dotted key of the first NaN or infinity in a TOML tree.
+fn first_non_finite(value: &toml::Value, path: String) -> Option<String> {
+    match value {
+        toml::Value::Float(f) if !f.is_finite() => Some(path),
+        toml::Value::Table(t) => t.iter().find_map(|(k, v)| {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            first_non_finite(v, p)
+        }),
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| first_non_finite(v, format!("{path}[{i}]"))),
+        _ => None,
+    }
+}
+
+/// Turns `random_obstacles` into concrete `obstacles`, so the resolved file replays exactly.
+fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
+    let Some(spec) = s.random_obstacles.take() else {
+        return Ok(s);
+    };
+    let key = |k: &str| format!("random_obstacles.{k}");
+    if spec.radius_m <= 0.0 {
+        return Err(ScenarioError::new(file, key("radius_m"), "must be > 0"));
+    }
+    if spec.height_m <= 0.0 {
+        return Err(ScenarioError::new(file, key("height_m"), "must be > 0"));
+    }
+    if spec.speed_mps < 0.0 || spec.clearance_m < 0.0 {
+        return Err(ScenarioError::new(file, key("speed_mps"), "must be >= 0"));
+    }
+    let mut rng = seeding::stream(s.seed, seeding::Stream::Obstacles);
+    let mut keep_clear: Vec<[f64; 2]> =
+        s.hunters.iter().map(|h| [h.start[0], h.start[1]]).collect();
+    keep_clear.push([s.target.start[0], s.target.start[1]]);
+    if let Behaviour::Waypoints { points, .. } = &s.target.behaviour {
+        keep_clear.extend(points.iter().map(|p| [p[0], p[1]]));
+    }
+    let (lo, hi) = (s.bounds.min, s.bounds.max);
+    let pad = spec.radius_m + 0.5;
+    let mut placed = 0;
+    for _attempt in 0..10_000 {
+        if placed == spec.count {
+            break;
+        }
+        let x = rng.random_range((lo[0] + pad)..(hi[0] - pad).max(lo[0] + pad + 1e-9));
+        let y = rng.random_range((lo[1] + pad)..(hi[1] - pad).max(lo[1] + pad + 1e-9));
+        let z_top = match spec.kind {
+            ObstacleKind::Cylinder => spec.height_m,
+            ObstacleKind::Sphere => hi[2],
+        };
+        let z = rng.random_range((lo[2] + pad)..(z_top - pad).max(lo[2] + pad + 1e-9));
+        let heading = rng.random_range(0.0..std::f64::consts::TAU);
+        let clear = spec.radius_m + spec.clearance_m;
+        let too_close = keep_clear
+            .iter()
+            .any(|c| (c[0] - x).hypot(c[1] - y) < clear)
+            || s.obstacles.iter().any(|o| {
+                let (c, r) = match o {
+                    ObstacleSpec::Cylinder {
+                        center, radius_m, ..
+                    } => (*center, *radius_m),
+                    ObstacleSpec::Sphere {
+                        center, radius_m, ..
+                    } => ([center[0], center[1]], *radius_m),
+                };
+                (c[0] - x).hypot(c[1] - y) < r + spec.radius_m + 1.0
+            });
+        if too_close {
+            continue;
+        }
+        let velocity = [
+            spec.speed_mps * heading.cos(),
+            spec.speed_mps * heading.sin(),
+            0.0,
+        ];
+        let round = |v: f64| (v * 1e6).round() / 1e6;
+        s.obstacles.push(match spec.kind {
+            ObstacleKind::Cylinder => ObstacleSpec::Cylinder {
+                center: [round(x), round(y)],
+                radius_m: spec.radius_m,
+                height_m: spec.height_m,
+                velocity: velocity.map(round),
+            },
+            ObstacleKind::Sphere => ObstacleSpec::Sphere {
+                center: [round(x), round(y), round(z)],
+                radius_m: spec.radius_m,
+                velocity: velocity.map(round),
+            },
+        });
+        placed += 1;
+    }
+    if placed < spec.count {
+        return Err(ScenarioError::new(
+            file,
+            key("count"),
+            format!(
+                "only {placed} of {} obstacles fit inside the bounds",
+                spec.count
+            ),
+        ));
+    }
+    Ok(s)
+}
+
+impl Scenario {
+    /// The resolved scenario as TOML: all defaults filled in, random obstacles made concrete.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise scenario: {e}\n"))
+    }
+
+    pub fn ticks(&self) -> u64 {
+        (self.duration_s / self.control_dt_s).round() as u64
+    }
+
+    pub fn physics_substeps(&self) -> u32 {
+        (self.control_dt_s / self.physics_dt_s).round() as u32
+    }
+}

@@ -1,0 +1,479 @@
+//! The scenario file (SPEC §8): every key, its default and its unit.
+//!
+//! Only `name`, `hunters` and `target` are required; everything else has a default chosen to
+//! work with the default vehicle. Where the paper leaves a number open the default says why.
+
+use serde::{Deserialize, Serialize};
+
+/// Capacity of every fixed-size message: the most hunters a run can have.
+pub const MAX_HUNTERS: usize = 32;
+/// Capacity of the sensed-obstacle list in an observation.
+pub const MAX_SENSED_OBSTACLES: usize = 64;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default = "defaults::seed")]
+    pub seed: u64,
+    #[serde(default = "defaults::duration_s")]
+    pub duration_s: f64,
+    #[serde(default = "defaults::control_dt_s")]
+    pub control_dt_s: f64,
+    #[serde(default = "defaults::physics_dt_s")]
+    pub physics_dt_s: f64,
+    #[serde(default)]
+    pub mode: Mode,
+    #[serde(default)]
+    pub bounds: Bounds,
+    pub hunters: Vec<HunterSpec>,
+    pub target: TargetSpec,
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// Obstacles placed at seeded random spots; resolving a scenario turns them into `obstacles`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub random_obstacles: Option<RandomObstacles>,
+    #[serde(default)]
+    pub formation: FormationCfg,
+    #[serde(default)]
+    pub planner: PlannerCfg,
+    #[serde(default)]
+    pub avoidance: AvoidanceCfg,
+    #[serde(default)]
+    pub control: ControlCfg,
+    #[serde(default)]
+    pub downwash: DownwashCfg,
+    #[serde(default)]
+    pub sensing: SensingCfg,
+    #[serde(default)]
+    pub vehicle: VehicleCfg,
+    #[serde(default)]
+    pub failsafe: FailsafeCfg,
+    #[serde(default)]
+    pub faults: Vec<FaultSpec>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// The world waits for every live agent each tick: deterministic.
+    #[default]
+    Lockstep,
+    /// The world is paced by the wall clock; late commands act late.
+    Realtime,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bounds {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Self {
+            min: [-10.0, -10.0, 0.0],
+            max: [10.0, 10.0, 12.0],
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HunterSpec {
+    /// Start position (m); the table's index is the hunter's id.
+    pub start: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    pub start: [f64; 3],
+    #[serde(default)]
+    pub behaviour: Behaviour,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Behaviour {
+    #[default]
+    Hover,
+    Circle {
+        center: [f64; 3],
+        radius_m: f64,
+        speed_mps: f64,
+    },
+    Waypoints {
+        points: Vec<[f64; 3]>,
+        speed_mps: f64,
+        #[serde(default = "defaults::yes", rename = "loop")]
+        looped: bool,
+    },
+    /// Flee the nearest hunters at up to `speed_mps`, inside the bounds, around obstacles.
+    Evade {
+        speed_mps: f64,
+        /// Hunters farther than this are ignored (m).
+        #[serde(default = "defaults::evade_range_m")]
+        range_m: f64,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObstacleSpec {
+    /// A vertical cylinder standing on the ground.
+    Cylinder {
+        center: [f64; 2],
+        radius_m: f64,
+        height_m: f64,
+        #[serde(default)]
+        velocity: [f64; 3],
+    },
+    Sphere {
+        center: [f64; 3],
+        radius_m: f64,
+        #[serde(default)]
+        velocity: [f64; 3],
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleKind {
+    Cylinder,
+    Sphere,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomObstacles {
+    pub count: usize,
+    pub kind: ObstacleKind,
+    pub radius_m: f64,
+    /// Cylinders only.
+    #[serde(default = "defaults::random_height_m")]
+    pub height_m: f64,
+    /// Every obstacle moves at this speed in a seeded random horizontal direction.
+    #[serde(default)]
+    pub speed_mps: f64,
+    /// Keep this far (horizontally, m) from every start and every target waypoint.
+    #[serde(default = "defaults::random_clearance_m")]
+    pub clearance_m: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AssignmentKind {
+    /// Eq 22: maximise the summed cosines between hunter and vertex directions.
+    #[default]
+    Hungarian,
+    /// Hunter i takes vertex i: a baseline that shows what the assignment buys.
+    Index,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FormationCfg {
+    /// Sphere radius of the encirclement (m).
+    pub radius_m: f64,
+    /// Algorithm 1's range `a` (m): inside it a hunter holds until all are inside.
+    pub gate_range_m: f64,
+    /// A hunter is on its vertex when closer than this (m).
+    pub capture_tolerance_m: f64,
+    /// Capture is declared once the encirclement has held this long (s).
+    pub hold_s: f64,
+    pub assignment: AssignmentKind,
+}
+
+impl Default for FormationCfg {
+    fn default() -> Self {
+        Self {
+            radius_m: 2.0,
+            gate_range_m: 4.5,
+            capture_tolerance_m: 0.5,
+            hold_s: 2.0,
+            assignment: AssignmentKind::Hungarian,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlannerKind {
+    /// The paper's revised PSO (eqs 1–7, tangent-line rule).
+    #[default]
+    PsoStar,
+    /// Standard PSO (eqs 8–12), for comparison.
+    Pso,
+}
+
+/// PSO*/PSO parameters. The paper leaves them open; these values plan a 20 m path around a
+/// blocking cylinder reliably in well under a millisecond (see the `pso` criterion bench).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerCfg {
+    pub kind: PlannerKind,
+    /// Particle sets (candidate paths).
+    pub particles: usize,
+    pub iterations: usize,
+    /// n_inter of eq 1.
+    pub n_inter: usize,
+    /// ω of eq 4 (PSO*); standard PSO ramps from `inertia_start` to `inertia_end` (eq 10).
+    pub inertia: f64,
+    pub inertia_start: f64,
+    pub inertia_end: f64,
+    pub c1: f64,
+    pub c2: f64,
+    /// β of eq 6: weight of the violation cost against the length.
+    pub beta: f64,
+    /// n_l of eq 7: line segments the spline is cut into.
+    pub segments: usize,
+    /// Obstacles are inflated by the body radius plus this margin (m).
+    pub margin_m: f64,
+    /// Cruise speed along the plan (m/s): the next waypoint is this far ahead per second of lookahead.
+    pub cruise_speed_mps: f64,
+    /// The waypoint handed to the controller lies `cruise_speed_mps * lookahead_s` along the plan.
+    pub lookahead_s: f64,
+    /// Apply the tangent-line rule of Fig. 5–6.
+    pub tangent_rule: bool,
+}
+
+impl Default for PlannerCfg {
+    fn default() -> Self {
+        Self {
+            kind: PlannerKind::PsoStar,
+            particles: 24,
+            iterations: 25,
+            n_inter: 3,
+            inertia: 0.6,
+            inertia_start: 0.9,
+            inertia_end: 0.4,
+            c1: 1.5,
+            c2: 1.5,
+            beta: 60.0,
+            segments: 24,
+            margin_m: 0.35,
+            cruise_speed_mps: 1.5,
+            lookahead_s: 1.0,
+            tangent_rule: true,
+        }
+    }
+}
+
+/// Flocking avoidance (eqs 13–21) inside the cylinder around each hunter. `r_sens_m` and
+/// `h_sens_m` follow from the jet downwash model: outside them a hovering neighbour's wake stays
+/// below `downwash.tolerance_mps2` (a test in `world::downwash` holds the two together).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AvoidanceCfg {
+    pub enabled: bool,
+    /// Radial half-width of the cylinder (m).
+    pub r_sens_m: f64,
+    /// Axial half-height of the cylinder (m).
+    pub h_sens_m: f64,
+    /// a1 of eq 14: repulsion gain (m/s²).
+    pub a1: f64,
+    /// a2 of eq 19: velocity-consensus gain (1/s).
+    pub a2: f64,
+    /// r_bet, h_bet of eqs 17–18: where the bump starts falling.
+    pub r_bet: f64,
+    pub h_bet: f64,
+    /// ε of the σ-norm (eq 21).
+    pub epsilon: f64,
+    /// Repulsion gain from obstacles (m/s²) and the clearance (m) inside which it acts.
+    pub obstacle_gain: f64,
+    pub obstacle_range_m: f64,
+    /// Cap on the avoidance acceleration (m/s²).
+    pub max_accel_mps2: f64,
+}
+
+impl Default for AvoidanceCfg {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            r_sens_m: 0.9,
+            h_sens_m: 3.5,
+            a1: 3.0,
+            a2: 0.4,
+            r_bet: 0.3,
+            h_bet: 0.3,
+            epsilon: 0.1,
+            obstacle_gain: 3.0,
+            obstacle_range_m: 0.8,
+            max_accel_mps2: 4.0,
+        }
+    }
+}
+
+/// Cascade PI gains (eqs 23–28). The paper's matrices are the defaults; the outputs of eq 24
+/// are read as accelerations in units of g (pitch and roll in radians, thrust per weight).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlCfg {
+    pub kpx: [f64; 3],
+    pub kpv: [f64; 3],
+    pub kiv: [f64; 3],
+    /// Anti-windup clamp on ∫e dt (m).
+    pub integral_limit: f64,
+}
+
+impl Default for ControlCfg {
+    fn default() -> Self {
+        Self {
+            kpx: [0.95, 0.95, 1.0],
+            kpv: [0.08, 0.08, 0.3],
+            kiv: [0.02, 0.02, 0.02],
+            integral_limit: 5.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DownwashModel {
+    /// Turbulent round jet with lift loss (SPEC §4).
+    #[default]
+    Jet,
+    /// Gaussian with inverse-square amplitude, 1.53 kg calibration.
+    Empirical,
+    Off,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DownwashCfg {
+    pub model: DownwashModel,
+    /// A hunter is "exposed" while the downwash on it exceeds this (m/s²).
+    pub tolerance_mps2: f64,
+}
+
+impl Default for DownwashCfg {
+    fn default() -> Self {
+        Self {
+            model: DownwashModel::Jet,
+            tolerance_mps2: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensingCfg {
+    /// Obstacles, UAVs and the target closer than this are sensed (m).
+    pub range_m: f64,
+    /// Standard deviation of the position noise on every sensed position (m).
+    pub noise_m: f64,
+    /// Standard deviation of the velocity noise (m/s).
+    pub velocity_noise_mps: f64,
+    /// Weight of a new measurement in the hunter's filter (1 = no filtering).
+    pub filter_gain: f64,
+}
+
+impl Default for SensingCfg {
+    fn default() -> Self {
+        Self {
+            range_m: 8.0,
+            noise_m: 0.0,
+            velocity_noise_mps: 0.0,
+            filter_gain: 0.6,
+        }
+    }
+}
+
+/// The default vehicle is a 450 mm class quadrotor (SPEC §4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleCfg {
+    pub mass_kg: f64,
+    pub rotors: u32,
+    pub rotor_radius_m: f64,
+    /// Motor-to-motor distance, the length scale l of the jet model (m).
+    pub motor_distance_m: f64,
+    pub body_radius_m: f64,
+    /// Maximum thrust as a multiple of the weight.
+    pub max_thrust_ratio: f64,
+    pub max_tilt_deg: f64,
+    /// Time constant of the attitude inner loop (s).
+    pub attitude_tau_s: f64,
+    pub max_speed_mps: f64,
+    pub max_accel_mps2: f64,
+    /// Linear drag coefficient (N·s/m).
+    pub drag_coeff: f64,
+}
+
+impl Default for VehicleCfg {
+    fn default() -> Self {
+        Self {
+            mass_kg: 1.5,
+            rotors: 4,
+            rotor_radius_m: 0.127,
+            motor_distance_m: 0.32,
+            body_radius_m: 0.25,
+            max_thrust_ratio: 2.0,
+            max_tilt_deg: 35.0,
+            attitude_tau_s: 0.1,
+            max_speed_mps: 5.0,
+            max_accel_mps2: 5.0,
+            drag_coeff: 0.1,
+        }
+    }
+}
+
+/// What the world does with a drone whose controller has gone silent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FailsafeCfg {
+    /// Control periods without a command before the drone is taken over.
+    pub silent_ticks: u32,
+    /// Hover this long (s), then descend.
+    pub hover_s: f64,
+    pub descend_mps: f64,
+}
+
+impl Default for FailsafeCfg {
+    fn default() -> Self {
+        Self {
+            silent_ticks: 3,
+            hover_s: 2.0,
+            descend_mps: 0.5,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    /// `hunter-<i>`, `coordinator` or `world`.
+    pub agent: String,
+    pub at_s: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub respawn_after_s: Option<f64>,
+}
+
+mod defaults {
+    pub fn seed() -> u64 {
+        1
+    }
+    pub fn duration_s() -> f64 {
+        60.0
+    }
+    pub fn control_dt_s() -> f64 {
+        0.1
+    }
+    pub fn physics_dt_s() -> f64 {
+        0.002
+    }
+    pub fn yes() -> bool {
+        true
+    }
+    pub fn evade_range_m() -> f64 {
+        6.0
+    }
+    pub fn random_height_m() -> f64 {
+        6.0
+    }
+    pub fn random_clearance_m() -> f64 {
+        1.5
+    }
+}

@@ -1,0 +1,179 @@
+//! How messages move. Each role sees only its own ports, through one trait per role; the
+//! in-process bus implements all three, the iceoryx2 endpoints one each.
+//!
+//! Ports only carry messages; the nodes that use them validate what they receive, so the
+//! same checks run over every transport.
+
+use crate::messages::{Assignment, Command, HunterState, Observation, TargetMsg, TickMsg};
+
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    #[error("transport: {0}")]
+    Other(String),
+}
+
+pub type Result<T> = std::result::Result<T, TransportError>;
+
+/// The world's ports.
+pub trait WorldPort {
+    fn publish_tick(&mut self, m: &TickMsg) -> Result<()>;
+    fn publish_observation(&mut self, m: &Observation) -> Result<()>;
+    fn publish_target(&mut self, m: &TargetMsg) -> Result<()>;
+    /// Appends every command received since the last call.
+    fn receive_commands(&mut self, out: &mut Vec<Command>) -> Result<()>;
+    /// Appends every assignment received since the last call.
+    fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> Result<()>;
+}
+
+/// Hunter i's ports.
+pub trait HunterPort {
+    /// The observation published for this hunter, if one is waiting.
+    fn receive_observation(&mut self) -> Result<Option<Observation>>;
+    /// Appends every neighbour state received since the last call (own ones excluded).
+    fn receive_states(&mut self, out: &mut Vec<HunterState>) -> Result<()>;
+    fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> Result<()>;
+    fn publish_state(&mut self, m: &HunterState) -> Result<()>;
+    fn publish_command(&mut self, m: &Command) -> Result<()>;
+}
+
+/// The coordinator's ports.
+pub trait CoordinatorPort {
+    fn receive_target(&mut self) -> Result<Option<TargetMsg>>;
+    fn receive_states(&mut self, out: &mut Vec<HunterState>) -> Result<()>;
+    fn publish_assignment(&mut self, m: &Assignment) -> Result<()>;
+}
+
+/// All services of a run inside one process: the fast path and the determinism reference.
+///
+/// Broadcast topics keep one queue per subscriber, so each reader sees every message once,
+/// exactly as an iceoryx2 subscriber would.
+#[derive(Debug)]
+pub struct InProcBus {
+    hunters: usize,
+    observations: Vec<Option<Observation>>,
+    target: Option<TargetMsg>,
+    /// states_for[r]: states waiting for reader r (hunters 0..n, the coordinator at n).
+    states_for: Vec<Vec<HunterState>>,
+    /// assignments_for[r]: hunters 0..n, the world at n.
+    assignments_for: Vec<Vec<Assignment>>,
+    commands: Vec<Command>,
+    last_tick: Option<TickMsg>,
+}
+
+impl InProcBus {
+    pub fn new(hunters: usize) -> Self {
+        Self {
+            hunters,
+            observations: vec![None; hunters],
+            target: None,
+            states_for: vec![Vec::new(); hunters + 1],
+            assignments_for: vec![Vec::new(); hunters + 1],
+            commands: Vec::new(),
+            last_tick: None,
+        }
+    }
+
+    pub fn last_tick(&self) -> Option<TickMsg> {
+        self.last_tick
+    }
+
+    pub fn world(&mut self) -> InProcWorld<'_> {
+        InProcWorld(self)
+    }
+
+    pub fn hunter(&mut self, id: usize) -> InProcHunter<'_> {
+        InProcHunter { bus: self, id }
+    }
+
+    pub fn coordinator(&mut self) -> InProcCoordinator<'_> {
+        InProcCoordinator(self)
+    }
+}
+
+#[derive(Debug)]
+pub struct InProcWorld<'a>(&'a mut InProcBus);
+
+impl WorldPort for InProcWorld<'_> {
+    fn publish_tick(&mut self, m: &TickMsg) -> Result<()> {
+        self.0.last_tick = Some(*m);
+        Ok(())
+    }
+    fn publish_observation(&mut self, m: &Observation) -> Result<()> {
+        let slot = self
+            .0
+            .observations
+            .get_mut(m.hunter_id as usize)
+            .ok_or_else(|| TransportError::Other(format!("no hunter {}", m.hunter_id)))?;
+        *slot = Some(*m);
+        Ok(())
+    }
+    fn publish_target(&mut self, m: &TargetMsg) -> Result<()> {
+        self.0.target = Some(*m);
+        Ok(())
+    }
+    fn receive_commands(&mut self, out: &mut Vec<Command>) -> Result<()> {
+        out.append(&mut self.0.commands);
+        Ok(())
+    }
+    fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> Result<()> {
+        let n = self.0.hunters;
+        out.append(&mut self.0.assignments_for[n]);
+        Ok(())
+    }
+}
+
+#[derive(Debug)]
+pub struct InProcHunter<'a> {
+    bus: &'a mut InProcBus,
+    id: usize,
+}
+
+impl HunterPort for InProcHunter<'_> {
+    fn receive_observation(&mut self) -> Result<Option<Observation>> {
+        Ok(self
+            .bus
+            .observations
+            .get_mut(self.id)
+            .and_then(Option::take))
+    }
+    fn receive_states(&mut self, out: &mut Vec<HunterState>) -> Result<()> {
+        out.append(&mut self.bus.states_for[self.id]);
+        Ok(())
+    }
+    fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> Result<()> {
+        out.append(&mut self.bus.assignments_for[self.id]);
+        Ok(())
+    }
+    fn publish_state(&mut self, m: &HunterState) -> Result<()> {
+        for (reader, queue) in self.bus.states_for.iter_mut().enumerate() {
+            if reader != self.id {
+                queue.push(*m);
+            }
+        }
+        Ok(())
+    }
+    fn publish_command(&mut self, m: &Command) -> Result<()> {
+        self.bus.commands.push(*m);
+        Ok(())
+    }
+}
+
+#[derive(Debug)]
+pub struct InProcCoordinator<'a>(&'a mut InProcBus);
+
+impl CoordinatorPort for InProcCoordinator<'_> {
+    fn receive_target(&mut self) -> Result<Option<TargetMsg>> {
+        Ok(self.0.target.take())
+    }
+    fn receive_states(&mut self, out: &mut Vec<HunterState>) -> Result<()> {
+        let n = self.0.hunters;
+        out.append(&mut self.0.states_for[n]);
+        Ok(())
+    }
+    fn publish_assignment(&mut self, m: &Assignment) -> Result<()> {
+        for queue in &mut self.0.assignments_for {
+            queue.push(*m);
+        }
+        Ok(())
+    }
+}
