@@ -54,6 +54,17 @@ pub struct SensedObstacle {
     pub velocity: V3,
 }
 
+impl SensedObstacle {
+    pub fn solid(&self) -> crate::geometry::Solid {
+        let center = crate::geometry::v3(self.center);
+        if self.kind == OBSTACLE_SPHERE {
+            crate::geometry::Solid::Sphere { center, radius_m: self.radius_m }
+        } else {
+            crate::geometry::Solid::Cylinder { center, radius_m: self.radius_m, height_m: self.height_m }
+        }
+    }
+}
+
 /// world/obs/<i>: hunter i's onboard view of tick `tick`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]

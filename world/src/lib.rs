@@ -1,1 +1,17 @@
-//! world
+//! The world of swarmhunt: it owns the physics. Quadrotor dynamics with the attitude inner
+//! loop, downwash between drones, obstacles, the target's own flight, collisions, failsafe for
+//! drones whose controller is gone, and the run's metrics.
+//!
+//! [`World`] is pure (state and inputs in, state and outputs out, no clock, no IO);
+//! [`node::WorldNode`] adapts it to a transport.
+
+pub mod downwash;
+pub mod autopilot;
+pub mod metrics;
+pub mod obstacles;
+pub mod target;
+pub mod vehicle;
+mod world;
+
+pub use world::{Pilot, Uav, World};
+pub mod node;

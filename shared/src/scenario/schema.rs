@@ -306,8 +306,13 @@ impl Default for AvoidanceCfg {
     }
 }
 
-/// Cascade PI gains (eqs 23–28). The paper's matrices are the defaults; the outputs of eq 24
-/// are read as accelerations in units of g (pitch and roll in radians, thrust per weight).
+/// Cascade PI gains (eqs 23–28). The outputs of eq 24 are read as accelerations in units of g
+/// (pitch and roll in radians, thrust per weight), the reading under which the paper's numbers
+/// fly. Kpx and the z gains are the paper's (eqs 26–28). The horizontal Kpv and Kiv are the
+/// paper's ×3 (0.08 → 0.24, 0.02 → 0.06): with the paper's own values the inner velocity loop is
+/// slower than the outer position loop and a 1 m step overshoots by 35 %, settling in 15 s;
+/// ×3 gives 2–6 % and about 2–4 s. Set `kpv = [0.08, 0.08, 0.3]`, `kiv = [0.02, 0.02, 0.02]`
+/// to fly the paper's exact gains.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlCfg {
@@ -322,8 +327,8 @@ impl Default for ControlCfg {
     fn default() -> Self {
         Self {
             kpx: [0.95, 0.95, 1.0],
-            kpv: [0.08, 0.08, 0.3],
-            kiv: [0.02, 0.02, 0.02],
+            kpv: [0.24, 0.24, 0.3],
+            kiv: [0.06, 0.06, 0.02],
             integral_limit: 5.0,
         }
     }

@@ -1,0 +1,190 @@
+//! Flocking avoidance in the downwash cylinder (eqs 13–21): u = f_g + f_d.
+//!
+//! Where the paper is open, swarmhunt reads it as follows (SPEC §5):
+//! - Distances are measured in cylinder-normalised coordinates, Δxy/r_sens and Δz/h_sens, so
+//!   "inside the cylinder" is a norm below 1 and the bump ρ = ρ_h(|Δxy|/r_sens)·ρ_v(|Δz|/h_sens)
+//!   (eqs 17–18) is zero outside it.
+//! - φ_α (eq 15) acts on the σ-norm (eq 21) of that normalised offset, with d_β the σ-norm of
+//!   the cylinder's edge; inside, σ(·) − 1 < 0, so the term always repels.
+//! - n_ij (eq 14) is the gradient of the normalised distance. Because h_sens ≫ r_sens it points
+//!   mostly sideways, which is the way out of a wake; when one drone is straight above the other
+//!   the tie is broken sideways by id, so neither is pushed down into the ground.
+//! - Obstacles repel along their surface normal inside `obstacle_range_m`, with the same bump.
+
+use swarmhunt_shared::geometry::{Solid, Vec3, clamp_norm};
+use swarmhunt_shared::scenario::AvoidanceCfg;
+
+/// A UAV near the hunter: a hunter from V2V, or the target and uncontrolled drones sensed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Neighbour {
+    /// Agent id, used only to break symmetric ties deterministically.
+    pub id: u32,
+    pub position: Vec3,
+    pub velocity: Vec3,
+    /// Hunters take part in velocity consensus (eq 19); other UAVs are only avoided.
+    pub consensus: bool,
+}
+
+/// Bump function of eqs 17–18: 1 below `bet`, a cosine fall to 0 at 1, 0 beyond.
+pub fn bump(z: f64, bet: f64) -> f64 {
+    if z < 0.0 {
+        0.0
+    } else if z < bet {
+        1.0
+    } else if z <= 1.0 {
+        0.5 * (1.0 + (std::f64::consts::PI * (z - bet) / (1.0 - bet)).cos())
+    } else {
+        0.0
+    }
+}
+
+/// σ-norm of eq 21.
+pub fn sigma_norm(z: f64, epsilon: f64) -> f64 {
+    ((1.0 + epsilon * z * z).sqrt() - 1.0) / epsilon
+}
+
+/// σ of eq 16.
+fn sigma1(z: f64) -> f64 {
+    z / (1.0 + z * z).sqrt()
+}
+
+/// The avoidance law of one hunter.
+#[derive(Debug, Clone)]
+pub struct Flocking {
+    cfg: AvoidanceCfg,
+}
+
+/// The two terms of eq 13, for logging and tests.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AvoidanceTerms {
+    pub gradient: Vec3,
+    pub consensus: Vec3,
+    pub obstacles: Vec3,
+}
+
+impl AvoidanceTerms {
+    pub fn total(&self) -> Vec3 {
+        self.gradient + self.consensus + self.obstacles
+    }
+}
+
+impl Flocking {
+    pub fn new(cfg: &AvoidanceCfg) -> Self {
+        Self { cfg: cfg.clone() }
+    }
+
+    /// Is `other` inside my cylinder?
+    pub fn inside(&self, me: &Vec3, other: &Vec3) -> bool {
+        let d = other - me;
+        d.xy().norm() < self.cfg.r_sens_m && d.z.abs() < self.cfg.h_sens_m
+    }
+
+    /// The avoidance acceleration (m/s²) of a hunter `id` at `position` with `velocity`.
+    pub fn accel(&self, id: u32, position: Vec3, velocity: Vec3, neighbours: &[Neighbour], obstacles: &[Solid]) -> Vec3 {
+        clamp_norm(self.terms(id, position, velocity, neighbours, obstacles).total(), self.cfg.max_accel_mps2)
+    }
+
+    pub fn terms(&self, id: u32, position: Vec3, velocity: Vec3, neighbours: &[Neighbour], obstacles: &[Solid]) -> AvoidanceTerms {
+        let c = &self.cfg;
+        let mut t = AvoidanceTerms::default();
+        if !c.enabled {
+            return t;
+        }
+        let d_beta = sigma_norm(1.0, c.epsilon);
+        for n in neighbours {
+            let d = n.position - position;
+            let h = d.xy().norm() / c.r_sens_m;
+            let w = d.z.abs() / c.h_sens_m;
+            let rho = bump(h, c.r_bet) * bump(w, c.h_bet);
+            if rho <= 0.0 {
+                continue;
+            }
+            let z = (h * h + w * w).sqrt();
+            let z_sigma = sigma_norm(z, c.epsilon);
+            let phi = rho * (sigma1(z_sigma - d_beta) - 1.0);
+            // Gradient of the normalised distance, pointing from me to the neighbour.
+            let mut grad = Vec3::new(d.x / c.r_sens_m.powi(2), d.y / c.r_sens_m.powi(2), d.z / c.h_sens_m.powi(2));
+            if d.xy().norm() < 0.05 * c.r_sens_m {
+                // Stacked: step aside, each to its own side, instead of up and down.
+                let side = if id < n.id { 1.0 } else { -1.0 };
+                grad = Vec3::new(side * 1.0 / c.r_sens_m, 0.0, d.z / c.h_sens_m.powi(2));
+            }
+            let norm = grad.norm();
+            if norm > 1e-12 {
+                t.gradient += grad / norm * (c.a1 * phi);
+            }
+            if n.consensus {
+                t.consensus += (n.velocity - velocity) * (c.a2 * rho);
+            }
+        }
+        for o in obstacles {
+            let (gap, normal) = o.clearance(&position);
+            let rho = bump(gap.max(0.0) / c.obstacle_range_m, c.r_bet);
+            if rho > 0.0 {
+                t.obstacles += normal * (c.obstacle_gain * rho);
+            }
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hunter(id: u32, p: Vec3) -> Neighbour {
+        Neighbour { id, position: p, velocity: Vec3::zeros(), consensus: true }
+    }
+
+    #[test]
+    fn bump_and_sigma_norm_shapes() {
+        assert_eq!(bump(0.1, 0.3), 1.0);
+        assert!((bump(0.65, 0.3) - 0.5).abs() < 1e-12);
+        assert_eq!(bump(1.2, 0.3), 0.0);
+        assert!(sigma_norm(2.0, 0.1) < 2.0 && sigma_norm(2.0, 0.1) > 0.0);
+    }
+
+    #[test]
+    fn nothing_outside_the_cylinder() {
+        let f = Flocking::new(&AvoidanceCfg::default());
+        let me = Vec3::new(0.0, 0.0, 5.0);
+        for p in [Vec3::new(1.0, 0.0, 5.0), Vec3::new(0.0, 0.0, 9.0), Vec3::new(0.7, 0.7, 5.0)] {
+            assert_eq!(f.accel(0, me, Vec3::zeros(), &[hunter(1, p)], &[]), Vec3::zeros(), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn a_drone_above_pushes_me_mostly_sideways() {
+        let f = Flocking::new(&AvoidanceCfg::default());
+        let me = Vec3::new(0.0, 0.0, 5.0);
+        let above = hunter(1, Vec3::new(0.2, 0.0, 6.5));
+        let a = f.accel(0, me, Vec3::zeros(), &[above], &[]);
+        assert!(a.x < 0.0, "away from it: {a:?}");
+        assert!(a.x.abs() > a.z.abs(), "sideways more than down: {a:?}");
+        // Straight above: the tie is broken sideways, in opposite directions for the two.
+        let mine = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.0, 0.0, 6.5))], &[]);
+        let theirs = f.accel(1, Vec3::new(0.0, 0.0, 6.5), Vec3::zeros(), &[hunter(0, me)], &[]);
+        assert!(mine.x.abs() > 0.5 && (mine.x * theirs.x) < 0.0, "{mine:?} {theirs:?}");
+    }
+
+    #[test]
+    fn closer_is_stronger_and_disabled_is_zero() {
+        let cfg = AvoidanceCfg::default();
+        let f = Flocking::new(&cfg);
+        let me = Vec3::zeros();
+        let near = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.3, 0.0, 0.0))], &[]).norm();
+        let far = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.8, 0.0, 0.0))], &[]).norm();
+        assert!(near > far && far > 0.0);
+        let off = Flocking::new(&AvoidanceCfg { enabled: false, ..cfg });
+        assert_eq!(off.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.3, 0.0, 0.0))], &[]), Vec3::zeros());
+    }
+
+    #[test]
+    fn obstacles_push_outwards() {
+        let f = Flocking::new(&AvoidanceCfg::default());
+        let wall = Solid::Cylinder { center: Vec3::zeros(), radius_m: 0.5, height_m: 10.0 };
+        let a = f.accel(0, Vec3::new(0.9, 0.0, 5.0), Vec3::zeros(), &[], &[wall]);
+        assert!(a.x > 0.0 && a.y.abs() < 1e-12);
+        assert_eq!(f.accel(0, Vec3::new(3.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]), Vec3::zeros());
+    }
+}

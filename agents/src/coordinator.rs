@@ -1,0 +1,227 @@
+//! The coordinator: liveness, formation for the live count, Hungarian assignment (eq 22) and the
+//! simultaneous-encirclement gate (Algorithm 1), once per tick.
+//!
+//! The assignment is computed when the live set changes (a new epoch), not every tick: a
+//! re-assignment mid-flight would send hunters across each other's paths, which is what eq 22
+//! is there to prevent. [`Coordinator`] is pure; [`CoordinatorNode`] adapts it to a transport.
+
+use swarmhunt_shared::geometry::{Vec3, arr, v3};
+use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TargetMsg, Validate};
+use swarmhunt_shared::runfolder::Event;
+use swarmhunt_shared::scenario::{AssignmentKind, Scenario};
+use swarmhunt_shared::transport::{self, CoordinatorPort};
+use swarmhunt_shared::{MAX_HUNTERS, hunter_name};
+
+use crate::assignment::assign;
+use crate::formation::{self, Cylinder};
+use crate::gate::Gate;
+
+/// The pure coordinator.
+#[derive(Debug, Clone)]
+pub struct Coordinator {
+    n: usize,
+    dt: f64,
+    radius_m: f64,
+    gate_range_m: f64,
+    cylinder: Cylinder,
+    kind: AssignmentKind,
+    stale_ticks: u64,
+    starts: Vec<Vec3>,
+    gate: Gate,
+    epoch: u64,
+    live: Vec<bool>,
+    offsets: Vec<Vec3>,
+    /// Liveness vetoes from outside the messages (a dead iceoryx2 node, a reaped process).
+    known_dead: Vec<bool>,
+}
+
+impl Coordinator {
+    pub fn new(cfg: &Scenario) -> Self {
+        let n = cfg.hunters.len();
+        Self {
+            n,
+            dt: cfg.control_dt_s,
+            radius_m: cfg.formation.radius_m,
+            gate_range_m: cfg.formation.gate_range_m,
+            cylinder: Cylinder { radius_m: cfg.avoidance.r_sens_m, half_height_m: cfg.avoidance.h_sens_m },
+            kind: cfg.formation.assignment,
+            stale_ticks: u64::from(cfg.failsafe.silent_ticks),
+            starts: cfg.hunters.iter().map(|h| v3(h.start)).collect(),
+            gate: Gate::default(),
+            epoch: 0,
+            live: vec![false; n],
+            offsets: vec![Vec3::zeros(); n],
+            known_dead: vec![false; n],
+        }
+    }
+
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+
+    pub fn live(&self) -> &[bool] {
+        &self.live
+    }
+
+    /// Marks hunter `i` dead (or alive again) from evidence outside the messages.
+    pub fn set_known_dead(&mut self, i: usize, dead: bool) {
+        if let Some(d) = self.known_dead.get_mut(i) {
+            *d = dead;
+        }
+    }
+
+    /// Decides tick `k` from the target at k and each hunter's newest state (of k−1 or older).
+    pub fn step(&mut self, k: u64, target: Option<&TargetMsg>, states: &[Option<HunterState>]) -> (Assignment, Vec<Event>) {
+        let t = k as f64 * self.dt;
+        let mut events = Vec::new();
+        // A hunter that has not reported yet is live during the start-up grace; after that it
+        // must have a fresh heartbeat.
+        let live: Vec<bool> = (0..self.n)
+            .map(|i| {
+                !self.known_dead[i]
+                    && match states.get(i).copied().flatten() {
+                        Some(s) => s.tick + self.stale_ticks >= k,
+                        None => k < self.stale_ticks,
+                    }
+            })
+            .collect();
+        let positions: Vec<Vec3> =
+            (0..self.n).map(|i| states.get(i).copied().flatten().map_or(self.starts[i], |s| v3(s.position))).collect();
+        let target_position = target.map(|m| v3(m.position));
+
+        if live != self.live {
+            if let Some(tp) = target_position {
+                self.reform(&live, &positions, tp);
+                let ids: Vec<String> = (0..self.n).filter(|&i| live[i]).map(hunter_name).collect();
+                let vertices: Vec<Vec<f64>> =
+                    (0..self.n).filter(|&i| live[i]).map(|i| arr(&self.offsets[i]).to_vec()).collect();
+                events.push(
+                    Event::new(t, "assignment")
+                        .with("epoch", self.epoch)
+                        .with("live", ids)
+                        .with("shape", formation::shape_name(live.iter().filter(|l| **l).count()))
+                        .with("offsets", vertices),
+                );
+            }
+        }
+
+        let mut a = Assignment { tick: k, epoch: self.epoch, n_hunters: self.n as u32, ..Assignment::default() };
+        if let Some(m) = target {
+            a.target_valid = 1;
+            a.target_position = m.position;
+            a.target_velocity = m.velocity;
+        }
+        for i in 0..self.n.min(MAX_HUNTERS) {
+            a.live[i] = u8::from(self.live[i]);
+            a.offsets[i] = arr(&self.offsets[i]);
+        }
+        if let Some(tp) = target_position {
+            let live_ids: Vec<usize> = (0..self.n).filter(|&i| self.live[i]).collect();
+            let distances: Vec<f64> = live_ids.iter().map(|&i| (positions[i] - tp).norm()).collect();
+            let was_go = self.gate.go;
+            let d = self.gate.update(&distances, self.gate_range_m);
+            for (slot, &i) in live_ids.iter().enumerate() {
+                a.hold[i] = u8::from(d.hold[slot]);
+            }
+            a.go = u32::from(d.go);
+            if d.go != was_go {
+                events.push(Event::new(t, "gate").with("go", d.go).with("epoch", self.epoch));
+            }
+        } else {
+            // No target yet: everyone holds.
+            for i in 0..self.n {
+                a.hold[i] = u8::from(self.live[i]);
+            }
+        }
+        (a, events)
+    }
+
+    fn reform(&mut self, live: &[bool], positions: &[Vec3], target: Vec3) {
+        self.live = live.to_vec();
+        self.epoch += 1;
+        let ids: Vec<usize> = (0..self.n).filter(|&i| live[i]).collect();
+        let vertices = formation::formation(ids.len(), self.radius_m, self.cylinder);
+        let mapping: Vec<usize> = match self.kind {
+            AssignmentKind::Hungarian => {
+                let hunters: Vec<Vec3> = ids.iter().map(|&i| positions[i]).collect();
+                assign(&hunters, target, &vertices)
+            }
+            AssignmentKind::Index => (0..ids.len()).collect(),
+        };
+        self.offsets = vec![Vec3::zeros(); self.n];
+        for (slot, &i) in ids.iter().enumerate() {
+            if let Some(v) = mapping.get(slot).and_then(|&j| vertices.get(j)) {
+                self.offsets[i] = *v;
+            }
+        }
+        // A new formation starts with the gate closed: Algorithm 1 again for the new set.
+        self.gate = Gate::default();
+    }
+}
+
+/// The coordinator as a node on a transport.
+#[derive(Debug)]
+pub struct CoordinatorNode {
+    coordinator: Coordinator,
+    hunters: u32,
+    states: Vec<[Option<HunterState>; 2]>,
+    target: Option<TargetMsg>,
+    pub rejected: u64,
+    scratch: Vec<HunterState>,
+}
+
+impl CoordinatorNode {
+    pub fn new(cfg: &Scenario) -> Self {
+        let n = cfg.hunters.len();
+        Self {
+            coordinator: Coordinator::new(cfg),
+            hunters: n as u32,
+            states: vec![[None, None]; n],
+            target: None,
+            rejected: 0,
+            scratch: Vec::new(),
+        }
+    }
+
+    pub fn coordinator_mut(&mut self) -> &mut Coordinator {
+        &mut self.coordinator
+    }
+
+    /// Decides tick `k`: publishes the assignment and returns the events to log.
+    pub fn on_tick(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<Vec<Event>> {
+        let window = Expect { hunters: self.hunters, min_tick: k.saturating_sub(8), max_tick: k + 1 };
+        self.scratch.clear();
+        port.receive_states(&mut self.scratch)?;
+        for s in self.scratch.drain(..) {
+            if s.validate(&window).is_err() {
+                self.rejected += 1;
+                continue;
+            }
+            let slot = &mut self.states[s.id as usize];
+            if slot.iter().flatten().any(|x| x.tick == s.tick) {
+                continue;
+            }
+            let oldest = if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) { 0 } else { 1 };
+            if slot[oldest].is_none_or(|o| o.tick < s.tick) {
+                slot[oldest] = Some(s);
+            }
+        }
+        if let Some(m) = port.receive_target()? {
+            let exact = Expect { hunters: self.hunters, min_tick: k, max_tick: k };
+            if m.validate(&exact).is_ok() {
+                self.target = Some(m);
+            } else {
+                self.rejected += 1;
+            }
+        }
+        let target = self.target.filter(|m| m.tick == k);
+        let newest: Vec<Option<HunterState>> = self
+            .states
+            .iter()
+            .map(|pair| pair.iter().flatten().filter(|s| s.tick < k).max_by_key(|s| s.tick).copied())
+            .collect();
+        let (assignment, events) = self.coordinator.step(k, target.as_ref(), &newest);
+        port.publish_assignment(&assignment)?;
+        Ok(events)
+    }
+}

@@ -1,0 +1,317 @@
+//! One hunter: sensing → goal → PSO* → flocking avoidance → cascade PI, once per tick.
+//!
+//! [`Hunter`] is the pure algorithm; [`HunterNode`] adapts it to a transport: it validates what
+//! arrives, keeps the neighbour states and assignments by tick, and picks exactly the inputs of
+//! SPEC §3 (own sensing at k, neighbours at k−1, assignment of k−1), so the result does not
+//! depend on the order in which messages arrive.
+
+use rand_chacha::ChaCha8Rng;
+use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
+use swarmhunt_shared::messages::{
+    Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL, STAGE_PLANNING,
+    STAGE_SENSING, TickMsg, UAV_HUNTER, UAV_UNCONTROLLED, Validate,
+};
+use swarmhunt_shared::scenario::Scenario;
+use swarmhunt_shared::seeding;
+use swarmhunt_shared::transport::{self, HunterPort};
+
+use crate::avoidance::{Flocking, Neighbour};
+use crate::control::CascadePi;
+use crate::planner::{self, PlanObstacle, PlanRequest, Planner};
+use crate::sensing::AlphaFilter;
+use crate::timing::StageTimer;
+
+/// What a hunter decides in one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    pub command: Command,
+    pub state: HunterState,
+    /// Whether it holds (gate) or tracks its vertex.
+    pub holding: bool,
+    pub tangent_rule: bool,
+}
+
+/// The pure hunter algorithm.
+pub struct Hunter {
+    id: u32,
+    dt: f64,
+    stale_ticks: u64,
+    bounds_min: Vec3,
+    bounds_max: Vec3,
+    planner: Box<dyn Planner + Send>,
+    flocking: Flocking,
+    pi: CascadePi,
+    rng: ChaCha8Rng,
+    own: AlphaFilter,
+    target: AlphaFilter,
+    /// Where a holding hunter stays (Algorithm 1), set when the hold begins.
+    hold_anchor: Option<Vec3>,
+    heartbeat: u64,
+    lookahead_m: f64,
+}
+
+impl std::fmt::Debug for Hunter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Hunter").field("id", &self.id).field("heartbeat", &self.heartbeat).finish_non_exhaustive()
+    }
+}
+
+impl Hunter {
+    pub fn new(cfg: &Scenario, id: u32) -> Self {
+        let v = &cfg.vehicle;
+        let pad = v.body_radius_m;
+        Self {
+            id,
+            dt: cfg.control_dt_s,
+            stale_ticks: u64::from(cfg.failsafe.silent_ticks),
+            bounds_min: v3(cfg.bounds.min) + Vec3::new(pad, pad, 0.0),
+            bounds_max: v3(cfg.bounds.max) - Vec3::repeat(pad),
+            planner: planner::build(&cfg.planner, v.body_radius_m + cfg.planner.margin_m, v.max_speed_mps),
+            flocking: Flocking::new(&cfg.avoidance),
+            pi: CascadePi::new(&cfg.control, v),
+            rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
+            own: AlphaFilter::new(cfg.sensing.filter_gain),
+            target: AlphaFilter::new(cfg.sensing.filter_gain),
+            hold_anchor: None,
+            heartbeat: 0,
+            lookahead_m: cfg.planner.cruise_speed_mps.min(v.max_speed_mps) * cfg.planner.lookahead_s,
+        }
+    }
+
+    pub fn id(&self) -> u32 {
+        self.id
+    }
+
+    /// Computes tick `obs.tick` from the hunter's own sensing, the neighbours' states of the
+    /// previous tick and the latest assignment (of the previous tick or older).
+    pub fn step(
+        &mut self,
+        obs: &Observation,
+        neighbours: &[HunterState],
+        assignment: Option<&Assignment>,
+        timer: &mut dyn StageTimer,
+    ) -> Decision {
+        let k = obs.tick;
+        // 1. Sensing.
+        let me = self.own.update(v3(obs.position), v3(obs.velocity), self.dt);
+        let target = if obs.target_visible == 1 {
+            Some(self.target.update(v3(obs.target_position), v3(obs.target_velocity), self.dt))
+        } else {
+            assignment.filter(|a| a.target_valid == 1).map(|a| {
+                self.target.update(v3(a.target_position), v3(a.target_velocity), self.dt)
+            })
+        };
+        let obstacles: Vec<Solid> = obs.obstacles().iter().map(|o| o.solid()).collect();
+        let mut flock: Vec<Neighbour> = Vec::with_capacity(neighbours.len() + 2);
+        let fresh = |s: &&HunterState| s.id != self.id && s.tick + self.stale_ticks >= k;
+        for s in neighbours.iter().filter(fresh) {
+            flock.push(Neighbour { id: s.id, position: v3(s.position), velocity: v3(s.velocity), consensus: true });
+        }
+        for u in obs.uavs() {
+            let covered_by_v2v = u.kind == UAV_HUNTER && neighbours.iter().filter(fresh).any(|s| s.id == u.id);
+            if covered_by_v2v {
+                continue;
+            }
+            if u.kind == UAV_UNCONTROLLED {
+                // Its last V2V state is stale by now; the sensed one is the truth.
+                flock.retain(|n| n.id != u.id);
+            }
+            flock.push(Neighbour { id: u.id, position: v3(u.position), velocity: v3(u.velocity), consensus: false });
+        }
+        timer.lap(STAGE_SENSING);
+
+        // 2. Goal (Algorithm 1: hold, or the assigned vertex).
+        let my = self.id as usize;
+        let vertex = match (assignment, target) {
+            (Some(a), Some(t)) if a.live.get(my) == Some(&1) => Some((a, t, t.position + v3(a.offsets[my]))),
+            _ => None,
+        };
+        let holding = vertex.is_none_or(|(a, _, _)| a.hold[my] == 1);
+        let (goal, goal_velocity) = match vertex {
+            Some((_, t, goal)) if !holding => {
+                self.hold_anchor = None;
+                (goal, t.velocity)
+            }
+            _ => (*self.hold_anchor.get_or_insert(me.position), Vec3::zeros()),
+        };
+
+        // 3. PSO* towards the goal; close to it the goal itself is the waypoint.
+        let mut tangent_rule = false;
+        let waypoint = if (goal - me.position).norm() <= self.lookahead_m {
+            goal
+        } else {
+            let plan_obstacles: Vec<PlanObstacle> = obs
+                .obstacles()
+                .iter()
+                .map(|o| match o.solid() {
+                    Solid::Cylinder { center, radius_m, height_m } => {
+                        PlanObstacle::Cylinder { center: Vec3::new(center.x, center.y, 0.0), radius: radius_m, height: height_m }
+                    }
+                    Solid::Sphere { center, radius_m } => PlanObstacle::Sphere { center, radius: radius_m },
+                })
+                .collect();
+            let plan = self.planner.plan(
+                &PlanRequest {
+                    start: me.position,
+                    goal,
+                    obstacles: &plan_obstacles,
+                    bounds_min: self.bounds_min,
+                    bounds_max: self.bounds_max,
+                },
+                &mut self.rng,
+            );
+            tangent_rule = plan.tangent_rule;
+            plan.waypoint
+        };
+        timer.lap(STAGE_PLANNING);
+
+        // 4. Flocking avoidance inside the downwash cylinder.
+        let avoid = self.flocking.accel(self.id, me.position, me.velocity, &flock, &obstacles);
+        timer.lap(STAGE_AVOIDANCE);
+
+        // 5. Cascade PI to the waypoint, plus the avoidance acceleration.
+        let sp = self.pi.next_setpoint(me.position, me.velocity, waypoint, goal_velocity, avoid, self.dt);
+        timer.lap(STAGE_CONTROL);
+
+        self.heartbeat += 1;
+        Decision {
+            command: Command {
+                id: self.id,
+                tick: k,
+                roll: sp.roll,
+                pitch: sp.pitch,
+                yaw: sp.yaw,
+                thrust_n: sp.thrust_n,
+                ..Command::default()
+            },
+            state: HunterState {
+                id: self.id,
+                tick: k,
+                heartbeat: self.heartbeat,
+                position: arr(&me.position),
+                velocity: arr(&me.velocity),
+                next_waypoint: arr(&waypoint),
+                ..HunterState::default()
+            },
+            holding,
+            tangent_rule,
+        }
+    }
+}
+
+/// Counts of dropped messages, by port.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Rejected {
+    pub observations: u64,
+    pub states: u64,
+    pub assignments: u64,
+}
+
+impl Rejected {
+    pub fn total(&self) -> u64 {
+        self.observations + self.states + self.assignments
+    }
+}
+
+/// Hunter i as a node on a transport.
+#[derive(Debug)]
+pub struct HunterNode {
+    hunter: Hunter,
+    hunters: u32,
+    /// Per neighbour, the two newest states (by tick).
+    states: Vec<[Option<HunterState>; 2]>,
+    /// The newest assignments, a few ticks deep.
+    assignments: Vec<Assignment>,
+    pub rejected: Rejected,
+    scratch_states: Vec<HunterState>,
+    scratch_assign: Vec<Assignment>,
+}
+
+impl HunterNode {
+    pub fn new(cfg: &Scenario, id: u32) -> Self {
+        let n = cfg.hunters.len();
+        Self {
+            hunter: Hunter::new(cfg, id),
+            hunters: n as u32,
+            states: vec![[None, None]; n],
+            assignments: Vec::new(),
+            rejected: Rejected::default(),
+            scratch_states: Vec::new(),
+            scratch_assign: Vec::new(),
+        }
+    }
+
+    pub fn id(&self) -> u32 {
+        self.hunter.id()
+    }
+
+    /// Takes in everything waiting on the ports (validated) without computing.
+    pub fn absorb(&mut self, port: &mut dyn HunterPort, current_tick: u64) -> transport::Result<()> {
+        let window = Expect { hunters: self.hunters, min_tick: current_tick.saturating_sub(8), max_tick: current_tick + 1 };
+        self.scratch_states.clear();
+        port.receive_states(&mut self.scratch_states)?;
+        for s in self.scratch_states.drain(..) {
+            if s.validate(&window).is_err() || s.id == self.hunter.id() {
+                self.rejected.states += 1;
+                continue;
+            }
+            let slot = &mut self.states[s.id as usize];
+            match slot {
+                [Some(a), _] if a.tick == s.tick => {}
+                [_, Some(b)] if b.tick == s.tick => {}
+                _ => {
+                    // Keep the two newest.
+                    let oldest = if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) { 0 } else { 1 };
+                    if slot[oldest].is_none_or(|o| o.tick < s.tick) {
+                        slot[oldest] = Some(s);
+                    }
+                }
+            }
+        }
+        self.scratch_assign.clear();
+        port.receive_assignments(&mut self.scratch_assign)?;
+        for a in self.scratch_assign.drain(..) {
+            if a.validate(&window).is_err() {
+                self.rejected.assignments += 1;
+                continue;
+            }
+            self.assignments.retain(|x| x.tick != a.tick);
+            self.assignments.push(a);
+            self.assignments.sort_by_key(|x| x.tick);
+            if self.assignments.len() > 4 {
+                self.assignments.remove(0);
+            }
+        }
+        Ok(())
+    }
+
+    /// Computes `tick` if its observation is there; publishes state and command.
+    /// Returns `Ok(None)` when the observation has not arrived (yet).
+    pub fn on_tick(
+        &mut self,
+        tick: &TickMsg,
+        port: &mut dyn HunterPort,
+        timer: &mut dyn StageTimer,
+    ) -> transport::Result<Option<Decision>> {
+        let k = tick.tick;
+        self.absorb(port, k)?;
+        let Some(obs) = port.receive_observation()? else { return Ok(None) };
+        let window = Expect { hunters: self.hunters, min_tick: k, max_tick: k };
+        if obs.validate(&window).is_err() || obs.hunter_id != self.hunter.id() {
+            self.rejected.observations += 1;
+            return Ok(None);
+        }
+        // Neighbour states strictly before k; the newest of them.
+        let neighbours: Vec<HunterState> = self
+            .states
+            .iter()
+            .filter_map(|pair| pair.iter().flatten().filter(|s| s.tick < k).max_by_key(|s| s.tick).copied())
+            .collect();
+        let assignment = self.assignments.iter().rev().find(|a| a.tick < k).copied();
+        let mut decision = self.hunter.step(&obs, &neighbours, assignment.as_ref(), timer);
+        decision.command.stage_ns = timer.stages_ns();
+        port.publish_state(&decision.state)?;
+        port.publish_command(&decision.command)?;
+        Ok(Some(decision))
+    }
+}

@@ -1,0 +1,394 @@
+//! Path planners of the hunter (SPEC §5 step 3): PSO* (paper eqs 1–7 with the tangent-line rule
+//! of Fig. 5–6) and standard PSO (eqs 8–12) for comparison.
+//!
+//! Pure: a request and an RNG in, a [`Plan`] out; no clock, no IO, no globals. All randomness
+//! comes from the `ChaCha8Rng` passed in and is drawn in a fixed order, so the same request and
+//! RNG state give the same plan bit for bit. Scratch buffers live in the planner and are reused,
+//! so after the first call a plan allocates only the path it returns.
+
+pub mod pso;
+pub mod pso_star;
+mod spline;
+
+use rand_chacha::ChaCha8Rng;
+use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::scenario::{PlannerCfg, PlannerKind};
+
+pub use pso::Pso;
+pub use pso_star::PsoStar;
+
+/// An obstacle as sensed, at its true size: the planner inflates it by the `inflate_m` it was
+/// built with (body radius + margin), so callers pass what the world reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlanObstacle {
+    /// Vertical cylinder: `center` is the centre of its base (z = ground, normally 0), `radius`
+    /// and `height` in m.
+    Cylinder {
+        center: Vec3,
+        radius: f64,
+        height: f64,
+    },
+    /// Sphere of `radius` m around `center`.
+    Sphere { center: Vec3, radius: f64 },
+}
+
+/// One planning problem: from `start` to `goal` among `obstacles`, inside the box
+/// `bounds_min..bounds_max` (m). Start and goal are clamped into the box first; shrink the world
+/// bounds by the body radius before passing them if the body must stay inside too.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanRequest<'a> {
+    pub start: Vec3,
+    pub goal: Vec3,
+    /// The sensed obstacles; every one is considered (the caller filters by sensing range).
+    pub obstacles: &'a [PlanObstacle],
+    pub bounds_min: Vec3,
+    pub bounds_max: Vec3,
+}
+
+/// A planner's answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Where to fly next: the point `lookahead` metres along `path` (the goal if it is nearer).
+    pub waypoint: Vec3,
+    /// The best trajectory, sampled, from start to goal (m).
+    pub path: Vec<Vec3>,
+    /// Length of `path` (m).
+    pub length: f64,
+    /// Collision cost of `path`: PSO* gives eq 7's C_vio (dimensionless; 0 ⇔ every segment clear
+    /// of every inflated obstacle), standard PSO gives eq 12's Penalty (m of arc).
+    pub violation: f64,
+    /// The optimised cost: eq 6 (PSO*) or eq 11 (standard PSO).
+    pub cost: f64,
+    /// True if the tangent-line rule (Fig. 5–6) set the waypoint instead of the swarm.
+    pub tangent_rule: bool,
+    /// Cost-function calls spent, for benchmarks.
+    pub evaluations: u64,
+}
+
+/// A path planner: stateful only for its scratch buffers, so each hunter owns one.
+pub trait Planner {
+    fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan;
+}
+
+/// The planner `cfg.kind` names. `inflate_m` (m) is added to every obstacle radius (body radius +
+/// `cfg.margin_m`, normally); `max_speed_mps` caps the cruise speed that sets the lookahead.
+pub fn build(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Box<dyn Planner + Send> {
+    match cfg.kind {
+        PlannerKind::PsoStar => Box::new(PsoStar::new(cfg, inflate_m, max_speed_mps)),
+        PlannerKind::Pso => Box::new(Pso::new(cfg, inflate_m, max_speed_mps)),
+    }
+}
+
+/// Distance along the path to the output waypoint (m): cruise speed (capped by the vehicle's max
+/// speed) times the lookahead time. Never negative, never NaN.
+pub(crate) fn lookahead_m(cfg: &PlannerCfg, max_speed_mps: f64) -> f64 {
+    let speed = if max_speed_mps.is_finite() && max_speed_mps > 0.0 {
+        cfg.cruise_speed_mps.min(max_speed_mps)
+    } else {
+        cfg.cruise_speed_mps
+    };
+    let d = speed * cfg.lookahead_s;
+    if d.is_finite() { d.max(0.0) } else { 0.0 }
+}
+
+/// An obstacle inflated and laid out for distance queries: every point within `radius` of the
+/// axis segment `a`–`b` is inside. For a sphere `a == b`. For a cylinder the axis runs from its
+/// base to its top, so the inflated shape is a capsule: it contains the cylinder grown by the
+/// inflation everywhere (on the sides exactly; above the top it reaches up to the true radius
+/// further), which keeps the distance one closed-form segment–segment query.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Inflated {
+    pub(crate) a: Vec3,
+    pub(crate) b: Vec3,
+    /// Inflated radius r_k of eq 7 (m), > 0.
+    pub(crate) radius: f64,
+    inv_radius: f64,
+    /// Top of the true cylinder + inflation (m); +∞ for a sphere. Used by eq 12's penalty.
+    pub(crate) top_z: f64,
+    pub(crate) sphere: bool,
+    /// Bounding box of the inflated shape, for a cheap reject before the distance.
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Inflated {
+    fn new(o: &PlanObstacle, inflate_m: f64) -> Option<Self> {
+        let (a, b, r, sphere, top_z) = match *o {
+            PlanObstacle::Cylinder {
+                center,
+                radius,
+                height,
+            } => {
+                let top = center + Vec3::new(0.0, 0.0, height.max(0.0));
+                (center, top, radius, false, top.z + inflate_m.max(0.0))
+            }
+            PlanObstacle::Sphere { center, radius } => {
+                (center, center, radius, true, f64::INFINITY)
+            }
+        };
+        let radius = r + inflate_m.max(0.0);
+        let finite = a.iter().chain(b.iter()).all(|c| c.is_finite()) && radius.is_finite();
+        if !finite || radius <= 0.0 {
+            return None;
+        }
+        let pad = Vec3::repeat(radius);
+        Some(Self {
+            a,
+            b,
+            radius,
+            inv_radius: 1.0 / radius,
+            top_z,
+            sphere,
+            lo: a.inf(&b) - pad,
+            hi: a.sup(&b) + pad,
+        })
+    }
+
+    /// Radius (m) of the horizontal cross-section at altitude `z`, if the altitude cuts it.
+    pub(crate) fn cross_section(&self, z: f64) -> Option<f64> {
+        let dz = if z < self.a.z {
+            self.a.z - z
+        } else if z > self.b.z {
+            z - self.b.z
+        } else {
+            0.0
+        };
+        (dz < self.radius).then(|| (self.radius * self.radius - dz * dz).sqrt())
+    }
+
+    /// Shortest distance (m) from the segment p–q to the axis.
+    pub(crate) fn distance(&self, p: &Vec3, q: &Vec3) -> f64 {
+        segment_segment_dist2(p, q, &self.a, &self.b).sqrt()
+    }
+
+    /// Eq 7's term for one segment: max(1 − d/r_k, 0), with a box reject first.
+    #[inline]
+    fn violation(&self, p: &Vec3, q: &Vec3) -> f64 {
+        let lo = p.inf(q);
+        let hi = p.sup(q);
+        if hi.x < self.lo.x
+            || hi.y < self.lo.y
+            || hi.z < self.lo.z
+            || lo.x > self.hi.x
+            || lo.y > self.hi.y
+            || lo.z > self.hi.z
+        {
+            return 0.0;
+        }
+        let d2 = segment_segment_dist2(p, q, &self.a, &self.b);
+        if d2 >= self.radius * self.radius {
+            0.0
+        } else {
+            1.0 - d2.sqrt() * self.inv_radius
+        }
+    }
+}
+
+/// Inflates `obstacles` into `out` (cleared first), dropping malformed ones (non-finite, or no
+/// size even after inflation). Keeps the input order.
+pub(crate) fn inflate_into(obstacles: &[PlanObstacle], inflate_m: f64, out: &mut Vec<Inflated>) {
+    out.clear();
+    out.extend(obstacles.iter().filter_map(|o| Inflated::new(o, inflate_m)));
+}
+
+/// Length (m) of the polyline `points` and Σ_k Σ_l max(1 − d_l/r_k, 0) over its segments; divide
+/// the second by the segment count for eq 7's C_vio.
+pub(crate) fn measure(points: &[Vec3], obs: &[Inflated]) -> (f64, f64) {
+    let mut length = 0.0;
+    let mut violation = 0.0;
+    for w in points.windows(2) {
+        length += (w[1] - w[0]).norm();
+        for o in obs {
+            violation += o.violation(&w[0], &w[1]);
+        }
+    }
+    (length, violation)
+}
+
+/// The point `dist` metres along the polyline; its last point if it is shorter.
+pub(crate) fn point_at_arc_length(path: &[Vec3], dist: f64) -> Vec3 {
+    let mut left = dist.max(0.0);
+    for w in path.windows(2) {
+        let seg = (w[1] - w[0]).norm();
+        if seg > 0.0 && seg >= left {
+            return w[0] + (w[1] - w[0]) * (left / seg);
+        }
+        left -= seg;
+    }
+    path.last().copied().unwrap_or_else(Vec3::zeros)
+}
+
+/// `x` limited to `lo..=hi` without `f64::clamp`'s panic on an inverted range (gives `hi` then).
+#[inline]
+pub(crate) fn clampf(x: f64, lo: f64, hi: f64) -> f64 {
+    x.max(lo).min(hi)
+}
+
+/// `p` limited to the box `lo..=hi` per axis.
+#[inline]
+pub(crate) fn clamp_box(p: &Vec3, lo: &Vec3, hi: &Vec3) -> Vec3 {
+    Vec3::new(
+        clampf(p.x, lo.x, hi.x),
+        clampf(p.y, lo.y, hi.y),
+        clampf(p.z, lo.z, hi.z),
+    )
+}
+
+/// The plan that holds position: for degenerate or non-finite requests.
+pub(crate) fn hold_plan(at: Vec3) -> Plan {
+    Plan {
+        waypoint: at,
+        path: vec![at],
+        length: 0.0,
+        violation: 0.0,
+        cost: 0.0,
+        tangent_rule: false,
+        evaluations: 0,
+    }
+}
+
+/// Squared distance between segments p1–q1 and p2–q2 (closest points by clamped parameters; the
+/// standard construction, robust to degenerate and parallel segments).
+pub(crate) fn segment_segment_dist2(p1: &Vec3, q1: &Vec3, p2: &Vec3, q2: &Vec3) -> f64 {
+    const EPS: f64 = 1e-12;
+    let d1 = q1 - p1;
+    let d2 = q2 - p2;
+    let r = p1 - p2;
+    let a = d1.norm_squared();
+    let e = d2.norm_squared();
+    let f = d2.dot(&r);
+    let (s, t);
+    if a <= EPS && e <= EPS {
+        return r.norm_squared();
+    }
+    if a <= EPS {
+        s = 0.0;
+        t = clampf(f / e, 0.0, 1.0);
+    } else {
+        let c = d1.dot(&r);
+        if e <= EPS {
+            t = 0.0;
+            s = clampf(-c / a, 0.0, 1.0);
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let s0 = if denom > EPS * a * e {
+                clampf((b * f - c * e) / denom, 0.0, 1.0)
+            } else {
+                0.0
+            };
+            let t0 = (b * s0 + f) / e;
+            if t0 < 0.0 {
+                t = 0.0;
+                s = clampf(-c / a, 0.0, 1.0);
+            } else if t0 > 1.0 {
+                t = 1.0;
+                s = clampf((b - c) / a, 0.0, 1.0);
+            } else {
+                t = t0;
+                s = s0;
+            }
+        }
+    }
+    (p1 + d1 * s - (p2 + d2 * t)).norm_squared()
+}
+
+/// Smallest clearance (m) of the polyline's segments from the inflated obstacles: negative inside.
+#[cfg(test)]
+pub(crate) fn min_clearance(path: &[Vec3], obstacles: &[PlanObstacle], inflate_m: f64) -> f64 {
+    let mut obs = Vec::new();
+    inflate_into(obstacles, inflate_m, &mut obs);
+    let mut best = f64::INFINITY;
+    for w in path.windows(2) {
+        for o in &obs {
+            best = best.min(o.distance(&w[0], &w[1]) - o.radius);
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cyl(x: f64, y: f64, r: f64, h: f64) -> PlanObstacle {
+        PlanObstacle::Cylinder {
+            center: Vec3::new(x, y, 0.0),
+            radius: r,
+            height: h,
+        }
+    }
+
+    #[test]
+    fn cylinder_distance_beside_and_above() {
+        let mut obs = Vec::new();
+        inflate_into(&[cyl(0.0, 0.0, 0.5, 4.0)], 0.5, &mut obs);
+        let o = obs[0];
+        assert_eq!(o.radius, 1.0);
+        // Beside: horizontal distance to the axis.
+        let d = o.distance(&Vec3::new(3.0, -1.0, 2.0), &Vec3::new(3.0, 1.0, 2.5));
+        assert!((d - 3.0).abs() < 1e-12);
+        // Above: 3D distance to the top centre.
+        let d = o.distance(&Vec3::new(-1.0, 0.0, 7.0), &Vec3::new(1.0, 0.0, 7.0));
+        assert!((d - 3.0).abs() < 1e-12);
+        // Crossing the axis below the top: zero distance, full violation.
+        let (len, vio) = measure(&[Vec3::new(-2.0, 0.0, 1.0), Vec3::new(2.0, 0.0, 1.0)], &obs);
+        assert!((len - 4.0).abs() < 1e-12 && (vio - 1.0).abs() < 1e-12);
+        // Far away: rejected by the box, no violation.
+        let (_, vio) = measure(&[Vec3::new(5.0, 5.0, 1.0), Vec3::new(6.0, 5.0, 1.0)], &obs);
+        assert_eq!(vio, 0.0);
+    }
+
+    #[test]
+    fn sphere_distance_and_cross_section() {
+        let mut obs = Vec::new();
+        let s = PlanObstacle::Sphere {
+            center: Vec3::new(0.0, 0.0, 5.0),
+            radius: 1.0,
+        };
+        inflate_into(&[s], 0.0, &mut obs);
+        let o = obs[0];
+        let d = o.distance(&Vec3::new(-1.0, 0.5, 5.0), &Vec3::new(1.0, 0.5, 5.0));
+        assert!((d - 0.5).abs() < 1e-12);
+        let rho = o.cross_section(5.6).expect("cuts");
+        assert!((rho - 0.8).abs() < 1e-12);
+        assert!(o.cross_section(6.1).is_none());
+    }
+
+    #[test]
+    fn malformed_obstacles_are_dropped() {
+        let mut obs = Vec::new();
+        inflate_into(
+            &[cyl(f64::NAN, 0.0, 1.0, 1.0), cyl(0.0, 0.0, 0.0, 1.0)],
+            0.0,
+            &mut obs,
+        );
+        assert!(obs.is_empty());
+    }
+
+    #[test]
+    fn arc_length_point() {
+        let path = [
+            Vec3::zeros(),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 2.0, 0.0),
+        ];
+        assert_eq!(point_at_arc_length(&path, 0.5), Vec3::new(0.5, 0.0, 0.0));
+        assert_eq!(point_at_arc_length(&path, 2.0), Vec3::new(1.0, 1.0, 0.0));
+        assert_eq!(point_at_arc_length(&path, 9.0), path[2]);
+    }
+
+    #[test]
+    fn parallel_and_degenerate_segments() {
+        let d = segment_segment_dist2(
+            &Vec3::new(0.0, 0.0, 0.0),
+            &Vec3::new(1.0, 0.0, 0.0),
+            &Vec3::new(0.5, 1.0, 0.0),
+            &Vec3::new(3.0, 1.0, 0.0),
+        );
+        assert!((d - 1.0).abs() < 1e-12);
+        let p = Vec3::new(0.0, 2.0, 0.0);
+        let d = segment_segment_dist2(&p, &p, &Vec3::zeros(), &Vec3::new(1.0, 0.0, 0.0));
+        assert!((d - 4.0).abs() < 1e-12);
+    }
+}

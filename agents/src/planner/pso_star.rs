@@ -1,0 +1,648 @@
+//! PSO*, the paper's revised PSO (§2.1, eqs 1–7), with the tangent-line rule of Fig. 5–6.
+//!
+//! A candidate path is a "particle set": one particle per intermediate waypoint of the straight
+//! line start→goal (eq 1), seeded in a ball of radius r (eq 2) around it (eq 3). The trajectory
+//! of a set is the centripetal Catmull–Rom spline through start, its particles and goal, cut
+//! into `segments` line segments; its cost is J = L + β·C_vio (eqs 6–7). Sets move by eqs 4–5,
+//! clamped to the position limits (the request's box) and to a per-axis speed limit.
+//!
+//! Choices where the paper is open:
+//! - Speed limit: |v| ≤ r per axis per iteration. r is the radius of the search balls, so a
+//!   particle can cross its own ball in one step but cannot jump across the map and overshoot.
+//! - r1, r2 are drawn once per particle per iteration (scalars, as eq 4 is written), in [0, 1).
+//! - pbest and gbest compare by feasibility first (a collision-free path beats a colliding one),
+//!   then by J (see `Score::better_than`).
+//! - gbest is updated as soon as a set improves on it (asynchronous PSO): fewer iterations to
+//!   converge, and just as deterministic.
+//! - The straight line is scored first; if it violates nothing it is the global optimum of J
+//!   (shortest possible L, C_vio = 0) and the swarm is not run. Otherwise it stays a candidate for
+//!   the output but never attracts the swarm.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::Vector2;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::scenario::PlannerCfg;
+
+use super::spline::sample_centripetal;
+use super::{
+    Inflated, Plan, PlanRequest, Planner, clamp_box, clampf, hold_plan, inflate_into, lookahead_m,
+    measure, point_at_arc_length,
+};
+
+type V2 = Vector2<f64>;
+
+/// Angle step (rad) of the polygon that replaces the arc of a tangent-rule detour: its vertices
+/// stand off the circle by < 2 % of the radius.
+const ARC_STEP_RAD: f64 = PI / 8.0;
+
+/// One scored trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Score {
+    length: f64,
+    violation: f64,
+    cost: f64,
+}
+
+impl Score {
+    const WORST: Score = Score {
+        length: f64::INFINITY,
+        violation: f64::INFINITY,
+        cost: f64::INFINITY,
+    };
+
+    /// Is `self` better than `other`? A collision-free path beats any colliding one, else the
+    /// lower J wins. J alone would let a path that grazes an obstacle by a fraction of a
+    /// millimetre win by a shorter length (β·C_vio is tiny at the surface), so the swarm settles
+    /// on the wrong side of the surface as often as not; the rule keeps J's ranking among
+    /// collision-free paths and among colliding ones.
+    fn better_than(&self, other: &Score) -> bool {
+        let (a, b) = (self.violation == 0.0, other.violation == 0.0);
+        if a != b { a } else { self.cost < other.cost }
+    }
+}
+
+/// What the limits test looks at: the worst excess over the speed and position limits seen in
+/// any particle update (0 when the limits hold).
+#[cfg(test)]
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct LimitTrace {
+    pub(crate) max_speed_excess: f64,
+    pub(crate) max_bounds_excess: f64,
+    pub(crate) updates: u64,
+}
+
+/// The PSO* planner; one per hunter, its buffers reused between calls.
+#[derive(Debug, Clone)]
+pub struct PsoStar {
+    cfg: PlannerCfg,
+    inflate_m: f64,
+    lookahead_m: f64,
+    obs: Vec<Inflated>,
+    /// Particle positions (m), set-major: set i's particle k is at `i * n_inter + k`.
+    pub(crate) pos: Vec<Vec3>,
+    /// Particle velocities (m per iteration), same layout.
+    pub(crate) vel: Vec<Vec3>,
+    pbest: Vec<Vec3>,
+    pbest_score: Vec<Score>,
+    gbest: Vec<Vec3>,
+    ctrl: Vec<Vec3>,
+    samples: Vec<Vec3>,
+    best_samples: Vec<Vec3>,
+    /// Per-axis particle speed limit of the last plan (m per iteration).
+    pub(crate) speed_limit: f64,
+    #[cfg(test)]
+    pub(crate) trace: LimitTrace,
+}
+
+impl PsoStar {
+    /// `inflate_m` (m) is added to every obstacle's radius; `max_speed_mps` caps the cruise
+    /// speed that sets the lookahead distance.
+    pub fn new(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Self {
+        let n = cfg.n_inter;
+        let sets = cfg.particles;
+        let samples = cfg.segments.max(1) + 1;
+        Self {
+            cfg: cfg.clone(),
+            inflate_m: if inflate_m.is_finite() {
+                inflate_m.max(0.0)
+            } else {
+                0.0
+            },
+            lookahead_m: lookahead_m(cfg, max_speed_mps),
+            obs: Vec::new(),
+            pos: Vec::with_capacity(sets * n),
+            vel: Vec::with_capacity(sets * n),
+            pbest: Vec::with_capacity(sets * n),
+            pbest_score: Vec::with_capacity(sets),
+            gbest: Vec::with_capacity(n),
+            ctrl: Vec::with_capacity(n + 2),
+            samples: Vec::with_capacity(samples),
+            best_samples: Vec::with_capacity(samples),
+            speed_limit: 0.0,
+            #[cfg(test)]
+            trace: LimitTrace::default(),
+        }
+    }
+
+    /// Scores the trajectory through `self.ctrl`, leaving its samples in `self.samples`.
+    fn score_ctrl(&mut self, lo: &Vec3, hi: &Vec3) -> Score {
+        sample_centripetal(&self.ctrl, self.cfg.segments, &mut self.samples);
+        for p in self.samples.iter_mut() {
+            *p = clamp_box(p, lo, hi);
+        }
+        let (length, sum) = measure(&self.samples, &self.obs);
+        let violation = sum / self.samples.len().saturating_sub(1).max(1) as f64;
+        Score {
+            length,
+            violation,
+            cost: length + self.cfg.beta * violation,
+        }
+    }
+
+    /// Scores particle set `i`.
+    fn score_set(&mut self, i: usize, lo: &Vec3, hi: &Vec3) -> Score {
+        let n = self.cfg.n_inter;
+        self.ctrl[1..=n].copy_from_slice(&self.pos[i * n..(i + 1) * n]);
+        self.score_ctrl(lo, hi)
+    }
+
+    fn output(&self, best: Score, tangent_rule: bool, evaluations: u64) -> Plan {
+        Plan {
+            waypoint: point_at_arc_length(&self.best_samples, self.lookahead_m),
+            path: self.best_samples.clone(),
+            length: best.length,
+            violation: best.violation,
+            cost: best.cost,
+            tangent_rule,
+            evaluations,
+        }
+    }
+
+    /// The tangent-line rule's test (Fig. 5): in the horizontal plane, the two tangents from the
+    /// start to the circle of radius `r` around the first intermediate waypoint, each as long as
+    /// the distance to that waypoint. Returns the nearest obstacle whose inflated cross-section
+    /// at the start's altitude both of them cross: its centre and radius (m). Obstacles holding
+    /// the start or the goal are skipped: no tangent leaves from inside, and a goal inside can
+    /// not be reached around; avoidance handles the first, the swarm the second.
+    fn tangent_blocker(&self, s: &Vec3, g: &Vec3, r: f64) -> Option<(V2, f64)> {
+        let sh = V2::new(s.x, s.y);
+        let gh = V2::new(g.x, g.y);
+        let dh = (gh - sh).norm();
+        let d1 = dh / (self.cfg.n_inter + 1) as f64;
+        // A steep climb puts the start inside the circle: no tangents.
+        if d1.is_nan() || d1 <= r {
+            return None;
+        }
+        let u = (gh - sh) / dh;
+        let alpha = (r / d1).asin();
+        let ends = [sh + rotate(&u, alpha) * d1, sh + rotate(&u, -alpha) * d1];
+        let mut best: Option<(f64, V2, f64)> = None;
+        for o in &self.obs {
+            let Some(rho) = o.cross_section(s.z) else {
+                continue;
+            };
+            let c = V2::new(o.a.x, o.a.y);
+            let dc = (c - sh).norm();
+            if dc <= rho || (c - gh).norm() <= rho {
+                continue;
+            }
+            if ends.iter().all(|e| point_segment_dist(&c, &sh, e) < rho) {
+                let gap = dc - rho;
+                if best.is_none_or(|b| gap < b.0) {
+                    best = Some((gap, c, rho));
+                }
+            }
+        }
+        best.map(|(_, c, rho)| (c, rho))
+    }
+
+    /// The tangent-line move (Fig. 6): leave along the tangent of the blocker's inflated circle
+    /// on the side nearer the goal direction (left on a tie), follow the circle, leave along the
+    /// tangent to the goal. The arc is a circumscribed polygon, so every segment stays on or
+    /// outside the circle. Altitude goes linearly from start to goal along the horizontal length.
+    fn detour(&mut self, s: &Vec3, g: &Vec3, c: V2, rho: f64, lo: &Vec3, hi: &Vec3) -> Plan {
+        let sh = V2::new(s.x, s.y);
+        let gh = V2::new(g.x, g.y);
+        let ds = (sh - c).norm();
+        let dg = (gh - c).norm();
+        let phi_s = (sh.y - c.y).atan2(sh.x - c.x);
+        let phi_g = (gh.y - c.y).atan2(gh.x - c.x);
+        let gam_s = clampf(rho / ds, -1.0, 1.0).acos();
+        let gam_g = clampf(rho / dg, -1.0, 1.0).acos();
+        let u = (c - sh) / ds;
+        let half = clampf(rho / ds, -1.0, 1.0).asin();
+        let goal_dir = (gh - sh).normalize();
+        let left = rotate(&u, half).dot(&goal_dir) >= rotate(&u, -half).dot(&goal_dir) - 1e-12;
+        // Left of the centre line ⇒ the obstacle on the right ⇒ clockwise around it.
+        let (theta1, mut sweep, sign) = if left {
+            let t1 = phi_s - gam_s;
+            (t1, (t1 - (phi_g + gam_g)).rem_euclid(TAU), -1.0)
+        } else {
+            let t1 = phi_s + gam_s;
+            (t1, ((phi_g - gam_g) - t1).rem_euclid(TAU), 1.0)
+        };
+        if sweep > TAU - 1e-9 {
+            sweep = 0.0; // rounding of an empty arc
+        }
+        let m = ((sweep / ARC_STEP_RAD).ceil() as usize).max(1);
+        let delta = sweep / m as f64;
+        let ring = rho / (0.5 * delta).cos();
+
+        let path = &mut self.best_samples;
+        path.clear();
+        path.push(Vec3::new(sh.x, sh.y, s.z));
+        for j in 1..=m {
+            let ang = theta1 + sign * (j as f64 - 0.5) * delta;
+            path.push(Vec3::new(
+                c.x + ring * ang.cos(),
+                c.y + ring * ang.sin(),
+                0.0,
+            ));
+        }
+        path.push(*g);
+        let total: f64 = path
+            .windows(2)
+            .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
+            .sum();
+        let mut run = 0.0;
+        let last = path.len() - 1;
+        for i in 1..last {
+            run += (path[i].x - path[i - 1].x).hypot(path[i].y - path[i - 1].y);
+            let f = if total > 0.0 { run / total } else { 0.0 };
+            path[i].z = s.z + (g.z - s.z) * f;
+        }
+        for p in path.iter_mut() {
+            *p = clamp_box(p, lo, hi);
+        }
+        let (length, sum) = measure(path, &self.obs);
+        let violation = sum / last.max(1) as f64;
+        let score = Score {
+            length,
+            violation,
+            cost: length + self.cfg.beta * violation,
+        };
+        self.output(score, true, 1)
+    }
+}
+
+impl Planner for PsoStar {
+    fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
+        let (lo, hi) = (req.bounds_min, req.bounds_max);
+        if !req.start.iter().all(|c| c.is_finite()) {
+            return hold_plan(req.start);
+        }
+        let s = clamp_box(&req.start, &lo, &hi);
+        let g = if req.goal.iter().all(|c| c.is_finite()) {
+            clamp_box(&req.goal, &lo, &hi)
+        } else {
+            s
+        };
+        let dist = (g - s).norm();
+        if dist < 1e-9 {
+            return hold_plan(g);
+        }
+        inflate_into(req.obstacles, self.inflate_m, &mut self.obs);
+        let n = self.cfg.n_inter;
+        let sets = self.cfg.particles;
+        let r = dist / (2.0 * (n + 1) as f64); // eq 2
+
+        if self.cfg.tangent_rule
+            && n > 0
+            && let Some((c, rho)) = self.tangent_blocker(&s, &g, r)
+        {
+            return self.detour(&s, &g, c, rho, &lo, &hi);
+        }
+
+        // Eq 1: the intermediate waypoints; as control points they make the straight line.
+        self.ctrl.clear();
+        self.ctrl.push(s);
+        self.ctrl
+            .extend((1..=n).map(|k| s + (g - s) * (k as f64 / (n + 1) as f64)));
+        self.ctrl.push(g);
+        let mut best = self.score_ctrl(&lo, &hi);
+        self.best_samples.clone_from(&self.samples);
+        let mut evaluations = 1u64;
+        if best.violation == 0.0 || n == 0 || sets == 0 {
+            return self.output(best, false, evaluations);
+        }
+
+        // Eq 3: each set's particles in balls of radius r around the waypoints, at rest.
+        let total = sets * n;
+        self.pos.clear();
+        self.vel.clear();
+        self.pbest.clear();
+        self.pbest_score.clear();
+        self.gbest.clear();
+        self.gbest.extend_from_slice(&self.ctrl[1..=n]);
+        for _ in 0..sets {
+            for k in 1..=n {
+                let rad = r * rng.random::<f64>();
+                let theta = PI * rng.random::<f64>();
+                let phi = TAU * rng.random::<f64>();
+                let dir = Vec3::new(
+                    phi.cos() * theta.sin(),
+                    phi.sin() * theta.sin(),
+                    theta.cos(),
+                );
+                self.pos
+                    .push(clamp_box(&(self.ctrl[k] + dir * rad), &lo, &hi));
+            }
+        }
+        self.vel.resize(total, Vec3::zeros());
+        self.pbest.extend_from_slice(&self.pos);
+        let mut gbest = Score::WORST;
+        for i in 0..sets {
+            let sc = self.score_set(i, &lo, &hi);
+            evaluations += 1;
+            self.pbest_score.push(sc);
+            if sc.better_than(&gbest) {
+                gbest = sc;
+                self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
+                if sc.better_than(&best) {
+                    best = sc;
+                    self.best_samples.clone_from(&self.samples);
+                }
+            }
+        }
+
+        // Eqs 4–5 with the speed and position limits.
+        let vmax = r;
+        self.speed_limit = vmax;
+        let (w, c1, c2) = (self.cfg.inertia, self.cfg.c1, self.cfg.c2);
+        for _ in 0..self.cfg.iterations {
+            for i in 0..sets {
+                for k in 0..n {
+                    let idx = i * n + k;
+                    let r1 = rng.random::<f64>();
+                    let r2 = rng.random::<f64>();
+                    let p = self.pos[idx];
+                    let v = self.vel[idx] * w
+                        + (self.pbest[idx] - p) * (c1 * r1)
+                        + (self.gbest[k] - p) * (c2 * r2);
+                    let v = Vec3::new(
+                        clampf(v.x, -vmax, vmax),
+                        clampf(v.y, -vmax, vmax),
+                        clampf(v.z, -vmax, vmax),
+                    );
+                    let p = clamp_box(&(p + v), &lo, &hi);
+                    self.vel[idx] = v;
+                    self.pos[idx] = p;
+                    #[cfg(test)]
+                    self.trace_update(&v, &p, vmax, &lo, &hi);
+                }
+                let sc = self.score_set(i, &lo, &hi);
+                evaluations += 1;
+                if sc.better_than(&self.pbest_score[i]) {
+                    self.pbest_score[i] = sc;
+                    let (from, to) = (i * n, (i + 1) * n);
+                    self.pbest[from..to].copy_from_slice(&self.pos[from..to]);
+                }
+                if sc.better_than(&gbest) {
+                    gbest = sc;
+                    self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
+                    if sc.better_than(&best) {
+                        best = sc;
+                        self.best_samples.clone_from(&self.samples);
+                    }
+                }
+            }
+        }
+        self.output(best, false, evaluations)
+    }
+}
+
+#[cfg(test)]
+impl PsoStar {
+    fn trace_update(&mut self, v: &Vec3, p: &Vec3, vmax: f64, lo: &Vec3, hi: &Vec3) {
+        let t = &mut self.trace;
+        t.updates += 1;
+        t.max_speed_excess = t.max_speed_excess.max(v.amax() - vmax);
+        let out = (lo - p).sup(&(p - hi)).max();
+        t.max_bounds_excess = t.max_bounds_excess.max(out);
+    }
+}
+
+/// `v` turned by `angle` rad counter-clockwise.
+fn rotate(v: &V2, angle: f64) -> V2 {
+    let (s, c) = angle.sin_cos();
+    V2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
+/// Distance from `p` to the segment a–b in the plane.
+fn point_segment_dist(p: &V2, a: &V2, b: &V2) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        clampf((p - a).dot(&ab) / len2, 0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * t - p).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{PlanObstacle, min_clearance};
+    use super::*;
+    use rand::SeedableRng;
+
+    const INFLATE: f64 = 0.6;
+
+    fn cylinder(x: f64, y: f64, r: f64) -> PlanObstacle {
+        PlanObstacle::Cylinder {
+            center: Vec3::new(x, y, 0.0),
+            radius: r,
+            height: 10.0,
+        }
+    }
+
+    fn request(obstacles: &[PlanObstacle]) -> PlanRequest<'_> {
+        PlanRequest {
+            start: Vec3::new(-5.0, 0.0, 5.0),
+            goal: Vec3::new(5.0, 0.0, 5.0),
+            obstacles,
+            bounds_min: Vec3::new(-10.0, -10.0, 0.0),
+            bounds_max: Vec3::new(10.0, 10.0, 12.0),
+        }
+    }
+
+    /// Shortest horizontal path from (−h, 0) to (h, 0) around a circle of radius `rr` at the
+    /// origin: two tangents and the arc between them.
+    fn shortest_detour(h: f64, rr: f64) -> f64 {
+        2.0 * (h * h - rr * rr).sqrt() + 2.0 * rr * (rr / h).asin()
+    }
+
+    #[test]
+    fn detours_around_a_blocking_cylinder() {
+        let obs = [cylinder(0.0, 0.0, 0.5)];
+        let best = shortest_detour(5.0, 0.5 + INFLATE);
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        for seed in 0..20 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let plan = planner.plan(&request(&obs), &mut rng);
+            assert!(!plan.tangent_rule, "seed {seed}");
+            let clearance = min_clearance(&plan.path, &obs, INFLATE);
+            assert!(clearance >= 0.0, "seed {seed}: clearance {clearance}");
+            assert_eq!(plan.violation, 0.0, "seed {seed}");
+            assert!(
+                plan.length <= 1.15 * best,
+                "seed {seed}: {} vs {best}",
+                plan.length
+            );
+            assert_eq!(plan.path.first(), Some(&request(&obs).start));
+            assert_eq!(plan.path.last(), Some(&request(&obs).goal));
+            // The waypoint is the lookahead (1.5 m) along the path, off the straight line.
+            let along = (plan.waypoint - plan.path[0]).norm();
+            assert!(along > 1.3 && along <= 1.5 + 1e-9, "seed {seed}: {along}");
+            assert!(plan.evaluations > 1);
+        }
+    }
+
+    #[test]
+    fn straight_line_when_the_way_is_clear() {
+        let obs = [cylinder(0.0, 4.0, 0.5)];
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(1));
+        assert_eq!(plan.evaluations, 1);
+        assert!((plan.length - 10.0).abs() < 1e-9);
+        assert!((plan.waypoint - Vec3::new(-3.5, 0.0, 5.0)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn tangent_rule_triggers_when_both_tangents_are_blocked() {
+        // A wide cylinder close ahead: the inflated circle (r 1.8 m at (−2, 0)) covers both
+        // tangents towards the first waypoint's circle.
+        let obs = [cylinder(-2.0, 0.0, 1.2)];
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(3));
+        assert!(plan.tangent_rule);
+        assert_eq!(plan.violation, 0.0);
+        assert!(min_clearance(&plan.path, &obs, INFLATE) >= -1e-9);
+        // Symmetric case: the tie goes left (+y); the waypoint leaves the centre line.
+        assert!(plan.waypoint.y > 0.5, "{:?}", plan.waypoint);
+        assert!((plan.waypoint.z - 5.0).abs() < 1e-9);
+        assert_eq!(plan.path.last(), Some(&request(&obs).goal));
+
+        // Goal a little to the right: the detour goes right.
+        let mut req = request(&obs);
+        req.goal = Vec3::new(5.0, -1.0, 7.0);
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(3));
+        assert!(plan.tangent_rule && plan.waypoint.y < -0.5, "{plan:?}");
+        assert!(min_clearance(&plan.path, &obs, INFLATE) >= -1e-9);
+        // Altitude rises towards the goal's.
+        assert!(plan.waypoint.z > 5.0 && plan.waypoint.z < 7.0);
+    }
+
+    #[test]
+    fn tangent_rule_idle_when_clear_or_off_to_the_side() {
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let plan = planner.plan(&request(&[]), &mut ChaCha8Rng::seed_from_u64(3));
+        assert!(!plan.tangent_rule);
+        for obs in [
+            [cylinder(-2.0, 3.0, 1.0)], // off to the side
+            [cylinder(0.0, 0.0, 0.5)],  // narrow: only the straight line is blocked
+            [PlanObstacle::Cylinder {
+                center: Vec3::new(-2.0, 0.0, 0.0),
+                radius: 1.0,
+                height: 3.0, // low: flown over at 5 m
+            }],
+        ] {
+            let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(3));
+            assert!(!plan.tangent_rule, "{obs:?}");
+        }
+        // Switched off by the config.
+        let cfg = PlannerCfg {
+            tangent_rule: false,
+            ..PlannerCfg::default()
+        };
+        let mut planner = PsoStar::new(&cfg, INFLATE, 5.0);
+        let plan = planner.plan(
+            &request(&[cylinder(-2.0, 0.0, 1.0)]),
+            &mut ChaCha8Rng::seed_from_u64(3),
+        );
+        assert!(!plan.tangent_rule);
+    }
+
+    #[test]
+    #[ignore]
+    fn scratch_stats() {
+        let obs = [cylinder(0.0, 0.0, 0.5)];
+        let best = shortest_detour(5.0, 0.5 + INFLATE);
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let (mut worst_c, mut worst_l, mut sum_l, mut fails) = (f64::INFINITY, 0.0f64, 0.0, 0);
+        for seed in 0..1000 {
+            let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(seed));
+            let c = min_clearance(&plan.path, &obs, INFLATE);
+            if c < 0.0 {
+                fails += 1;
+            }
+            worst_c = worst_c.min(c);
+            worst_l = worst_l.max(plan.length / best);
+            sum_l += plan.length / best;
+        }
+        println!(
+            "fails {fails} worst clearance {worst_c} worst ratio {worst_l} mean ratio {}",
+            sum_l / 1000.0
+        );
+    }
+
+    #[test]
+    fn sphere_blocks_through_its_cross_section() {
+        let obs = [PlanObstacle::Sphere {
+            center: Vec3::new(-2.0, 0.0, 5.5),
+            radius: 1.1,
+        }];
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(3));
+        assert!(plan.tangent_rule);
+    }
+
+    #[test]
+    fn particles_respect_position_and_speed_limits() {
+        // A tight box: the detour has to press against the walls.
+        let obs = [cylinder(0.0, 0.0, 0.5)];
+        let mut req = request(&obs);
+        req.bounds_min = Vec3::new(-6.0, -1.5, 4.8);
+        req.bounds_max = Vec3::new(6.0, 1.5, 5.2);
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        for seed in 0..5 {
+            planner.trace = LimitTrace::default();
+            let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+            let t = planner.trace;
+            assert!(t.updates > 0);
+            assert!(t.max_speed_excess <= 0.0, "{t:?}");
+            assert!(t.max_bounds_excess <= 0.0, "{t:?}");
+            let vmax = planner.speed_limit;
+            assert!((vmax - 10.0 / 8.0).abs() < 1e-12);
+            assert!(planner.vel.iter().all(|v| v.amax() <= vmax));
+            let inside =
+                |p: &Vec3| (0..3).all(|a| p[a] >= req.bounds_min[a] && p[a] <= req.bounds_max[a]);
+            assert!(planner.pos.iter().all(inside));
+            assert!(plan.path.iter().all(inside));
+            assert!(inside(&plan.waypoint));
+        }
+    }
+
+    #[test]
+    fn same_seed_same_plan() {
+        let obs = [cylinder(0.0, 0.0, 0.5), cylinder(2.0, 1.5, 0.4)];
+        let mut a = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let mut b = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let pa = a.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(42));
+        // A used planner gives the same answer as a fresh one.
+        let _ = b.plan(&request(&[]), &mut ChaCha8Rng::seed_from_u64(7));
+        let pb = b.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(42));
+        assert_eq!(pa, pb);
+        let pc = b.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(43));
+        assert_ne!(pa.path, pc.path);
+    }
+
+    #[test]
+    fn start_inside_an_inflated_obstacle_still_plans() {
+        let obs = [cylinder(-4.5, 0.2, 0.5)];
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(5));
+        assert!(plan.waypoint.iter().all(|c| c.is_finite()));
+        assert!(plan.path.len() > 2);
+        assert!(plan.violation > 0.0);
+    }
+
+    #[test]
+    fn degenerate_requests_hold() {
+        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        let mut req = request(&[]);
+        req.goal = req.start;
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(5));
+        assert_eq!(plan.waypoint, req.start);
+        req.goal = Vec3::new(f64::NAN, 0.0, 0.0);
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(5));
+        assert_eq!(plan.waypoint, req.start);
+        // A goal outside the box is clamped into it.
+        req.goal = Vec3::new(50.0, 0.0, 5.0);
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(5));
+        assert_eq!(plan.path.last(), Some(&Vec3::new(10.0, 0.0, 5.0)));
+    }
+}

@@ -1,0 +1,91 @@
+//! The command line (SPEC §7). One `Args` struct per subcommand, each in its own file.
+
+mod run;
+mod scenarios;
+mod validate;
+
+use clap::{Parser, Subcommand};
+
+pub use run::RunArgs;
+
+/// Multi-UAV cooperative hunting with downwash-aware formations.
+///
+/// With no command, runs the built-in `scenario2` and writes a run folder.
+#[derive(Debug, Parser)]
+#[command(name = "swarmhunt", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario and write a run folder.
+    Run(RunArgs),
+    /// Check a scenario file (or built-in name) and print what it resolves to.
+    Validate(validate::ValidateArgs),
+    /// List the built-in scenarios.
+    Scenarios,
+}
+
+/// A failure with the exit code it should end the process with.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad input: one line naming the file, key and reason (exit 2).
+    #[error("{0}")]
+    BadInput(String),
+    /// The run failed (exit 1).
+    #[error(transparent)]
+    Failed(#[from] anyhow::Error),
+}
+
+impl CliError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::BadInput(_) => crate::EXIT_BAD_INPUT,
+            CliError::Failed(_) => crate::EXIT_FAILED,
+        }
+    }
+}
+
+impl From<swarmhunt_shared::ScenarioError> for CliError {
+    fn from(e: swarmhunt_shared::ScenarioError) -> Self {
+        CliError::BadInput(e.to_string())
+    }
+}
+
+/// Parses the arguments, runs the command and returns the process exit code.
+pub fn main() -> i32 {
+    init_tracing();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // clap prints help and version to stdout with code 0, usage errors with code 2.
+            let _ = e.print();
+            return e.exit_code();
+        }
+    };
+    let result = match cli.command {
+        None => run::run(RunArgs::default_job()),
+        Some(Command::Run(args)) => run::run(args),
+        Some(Command::Validate(args)) => validate::validate(&args),
+        Some(Command::Scenarios) => scenarios::list(),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            match &e {
+                CliError::BadInput(msg) => eprintln!("error: {msg}"),
+                CliError::Failed(err) => eprintln!("error: {err:#}"),
+            }
+            e.exit_code()
+        }
+    }
+}
+
+/// One tracing subscriber for the process; `RUST_LOG` wins over the default (`warn`).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+}

@@ -1,0 +1,158 @@
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use swarmhunt_shared::scenario::{self, Mode};
+
+use super::CliError;
+use crate::engine;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Transport {
+    /// Every agent its own process over iceoryx2 shared memory.
+    Ipc,
+    /// Everything in this process, in a fixed order: the reference for determinism.
+    Inproc,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModeArg {
+    Lockstep,
+    Realtime,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// A built-in scenario name (see `swarmhunt scenarios`) or a path to a TOML file.
+    #[arg(default_value = "scenario2")]
+    pub scenario: String,
+    /// How the agents talk.
+    #[arg(long, value_enum, default_value_t = Transport::Inproc)]
+    pub transport: Transport,
+    /// Override the scenario's mode.
+    #[arg(long, value_enum)]
+    pub mode: Option<ModeArg>,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the scenario's duration (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Run folder (default: runs/<scenario>-<UTC time>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Do not print progress.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl RunArgs {
+    /// What `swarmhunt` with no arguments runs.
+    pub fn default_job() -> Self {
+        Self {
+            scenario: "scenario2".into(),
+            transport: Transport::Inproc,
+            mode: None,
+            seed: None,
+            duration: None,
+            out: None,
+            quiet: false,
+        }
+    }
+}
+
+pub fn run(args: RunArgs) -> Result<(), CliError> {
+    let mut cfg = scenario::load(&args.scenario)?;
+    if let Some(seed) = args.seed {
+        cfg.seed = seed;
+        // Seeded parts of the scenario (random obstacles) follow the new seed.
+        let text = swarmhunt_shared::scenario::builtin(&args.scenario)
+            .map(str::to_string)
+            .or_else(|| std::fs::read_to_string(&args.scenario).ok());
+        if let Some(text) = text {
+            let mut raw: toml::Table = text.parse().map_err(|e| CliError::BadInput(format!("{}: {e}", args.scenario)))?;
+            raw.insert("seed".into(), toml::Value::Integer(seed as i64));
+            cfg = scenario::parse(&toml::to_string(&raw).unwrap_or_default(), &args.scenario)?;
+        }
+    }
+    if let Some(mode) = args.mode {
+        cfg.mode = match mode {
+            ModeArg::Lockstep => Mode::Lockstep,
+            ModeArg::Realtime => Mode::Realtime,
+        };
+    }
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(CliError::BadInput(format!("--duration: must be a positive number of seconds, got {d}")));
+        }
+        cfg.duration_s = d;
+    }
+    scenario::validate(&cfg, &args.scenario)?;
+    if args.transport == Transport::Ipc {
+        return Err(CliError::BadInput(
+            "--transport ipc: the multi-process swarm is not built yet; use --transport inproc".into(),
+        ));
+    }
+    if cfg.mode == Mode::Realtime {
+        return Err(CliError::BadInput(
+            "mode: realtime needs the multi-process swarm, which is not built yet; use lockstep".into(),
+        ));
+    }
+    let dir = args.out.clone().unwrap_or_else(|| default_run_dir(&cfg.name));
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(cfg.ticks()) };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} ticks ({eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(cfg.name.clone());
+    let mut progress = |k: u64, _n: u64| {
+        if k % 10 == 0 {
+            bar.set_position(k);
+        }
+    };
+    let outcome = engine::run_inproc(&cfg, &dir, &mut progress)?;
+    bar.finish_and_clear();
+    println!("{}", outcome.summary.table());
+    println!("run folder        {}", outcome.dir.display());
+    Ok(())
+}
+
+/// `runs/<scenario>-<UTC time>/` under the current directory.
+pub fn default_run_dir(name: &str) -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let (y, m, d) = civil_from_days(days as i64);
+    PathBuf::from("runs").join(format!(
+        "{name}-{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        (rem % 3600) / 60,
+        rem % 60
+    ))
+}
+
+/// Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm): a date for a
+/// folder name does not justify a time-zone crate.
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn dates() {
+        assert_eq!(super::civil_from_days(0), (1970, 1, 1));
+        assert_eq!(super::civil_from_days(20_437), (2025, 12, 15));
+    }
+}

@@ -1,0 +1,23 @@
+use clap::Args;
+
+use super::CliError;
+
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// A built-in scenario name or a path to a TOML file.
+    pub scenario: String,
+}
+
+pub fn validate(args: &ValidateArgs) -> Result<(), CliError> {
+    let s = swarmhunt_shared::scenario::load(&args.scenario)?;
+    println!(
+        "ok: {} — {} hunters, {} obstacles, {:.0} s at {} s per tick, seed {}",
+        s.name,
+        s.hunters.len(),
+        s.obstacles.len(),
+        s.duration_s,
+        s.control_dt_s,
+        s.seed
+    );
+    Ok(())
+}

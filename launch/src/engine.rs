@@ -1,0 +1,112 @@
+//! The in-process engine: the same world, hunter and coordinator nodes as the multi-process
+//! swarm, called in a fixed order each tick over the in-process bus.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use swarmhunt_agents::coordinator::CoordinatorNode;
+use swarmhunt_agents::hunter::HunterNode;
+use swarmhunt_agents::timing::ClockTimer;
+use swarmhunt_shared::Scenario;
+use swarmhunt_shared::runfolder::{self, Event, EventWriter, TrajectoryWriter};
+use swarmhunt_shared::transport::InProcBus;
+use swarmhunt_world::node::{RUNNING, WorldNode};
+
+use crate::summary::Summary;
+
+/// What a finished run hands back.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    pub dir: PathBuf,
+    pub summary: Summary,
+}
+
+/// Called after each tick with (tick, ticks in all): for progress bars.
+pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
+
+/// Writes the run folder's static files: the resolved scenario.
+pub fn prepare_run_folder(cfg: &Scenario, dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create run folder {}", dir.display()))?;
+    runfolder::write_atomic(&dir.join(runfolder::SCENARIO_FILE), cfg.to_toml().as_bytes())
+        .with_context(|| format!("cannot write {}", dir.join(runfolder::SCENARIO_FILE).display()))?;
+    Ok(())
+}
+
+fn monotonic_ns(origin: Instant) -> u64 {
+    origin.elapsed().as_nanos() as u64
+}
+
+/// Runs `cfg` in this process and writes the run folder `dir`.
+pub fn run_inproc(cfg: &Scenario, dir: &Path, progress: Progress<'_>) -> anyhow::Result<RunOutcome> {
+    prepare_run_folder(cfg, dir)?;
+    let mut trajectory = TrajectoryWriter::create(dir).context("cannot create trajectory.csv")?;
+    let mut events = EventWriter::open(dir).context("cannot create events.jsonl")?;
+    let n = cfg.hunters.len();
+    let mut bus = InProcBus::new(n);
+    let mut world = WorldNode::new(cfg);
+    let mut hunters: Vec<HunterNode> = (0..n as u32).map(|i| HunterNode::new(cfg, i)).collect();
+    let mut coordinator = CoordinatorNode::new(cfg);
+    let ticks = cfg.ticks();
+    let origin = Instant::now();
+    let log = |mut e: Event, events: &mut EventWriter| -> anyhow::Result<()> {
+        e.wall_s = origin.elapsed().as_secs_f64();
+        events.write(&e).context("cannot write events.jsonl")
+    };
+    log(Event::new(0.0, "start").with("transport", "inproc").with("hunters", n), &mut events)?;
+
+    for _ in 0..ticks {
+        trajectory.write_tick(&world.world().rows()).context("cannot write trajectory.csv")?;
+        let tick = world.begin_tick(&mut bus.world(), RUNNING)?;
+        for h in &mut hunters {
+            let mut timer = ClockTimer::start(|| monotonic_ns(origin));
+            h.on_tick(&tick, &mut bus.hunter(h.id() as usize), &mut timer)?;
+        }
+        for e in coordinator.on_tick(tick.tick, &mut bus.coordinator())? {
+            log(e, &mut events)?;
+        }
+        world.collect(&mut bus.world())?;
+        for e in world.end_tick() {
+            log(e, &mut events)?;
+        }
+        progress(tick.tick + 1, ticks);
+    }
+    trajectory.write_tick(&world.world().rows())?;
+    trajectory.finish()?;
+    let wall = origin.elapsed().as_secs_f64();
+    let rejected = world.rejected
+        + coordinator.rejected
+        + hunters.iter().map(|h| h.rejected.total()).sum::<u64>();
+    let summary = summarise(cfg, &world, "inproc", wall, rejected, false);
+    log(Event::new(world.world().time_s(), "end").with("captured", summary.metrics.captured), &mut events)?;
+    runfolder::write_json(dir, runfolder::SUMMARY_FILE, &summary).context("cannot write summary.json")?;
+    Ok(RunOutcome { dir: dir.to_path_buf(), summary })
+}
+
+/// summary.json from the world's metrics and the run's facts.
+pub fn summarise(cfg: &Scenario, world: &WorldNode, transport: &str, wall_s: f64, rejected: u64, interrupted: bool) -> Summary {
+    let metrics = world.world().metrics();
+    let sim = metrics.sim_time_s;
+    Summary {
+        scenario: cfg.name.clone(),
+        seed: cfg.seed,
+        transport: transport.to_string(),
+        mode: serde_name(&cfg.mode),
+        hunters: cfg.hunters.len(),
+        planner: serde_name(&cfg.planner.kind),
+        avoidance: cfg.avoidance.enabled,
+        downwash_model: serde_name(&cfg.downwash.model),
+        metrics,
+        wall_time_s: wall_s,
+        real_time_factor: if wall_s > 0.0 { sim / wall_s } else { 0.0 },
+        faults: Vec::new(),
+        rejected_messages: rejected,
+        latency_us: serde_json::Map::new(),
+        interrupted,
+    }
+}
+
+/// The name serde gives a unit enum variant (`pso_star`, `lockstep`, ...).
+pub fn serde_name<T: serde::Serialize>(v: &T) -> String {
+    serde_json::to_value(v).ok().and_then(|j| j.as_str().map(str::to_string)).unwrap_or_default()
+}

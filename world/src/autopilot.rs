@@ -1,0 +1,20 @@
+//! The world's own position controller: flies the target along its behaviour and a hunter's
+//! drone in failsafe. A PD on position with gravity compensation, run once per control period.
+
+use swarmhunt_shared::geometry::{Vec3, attitude_for_accel, clamp_norm};
+use swarmhunt_shared::scenario::VehicleCfg;
+
+use crate::vehicle::{AttitudeCmd, VehicleState, max_thrust_n};
+
+/// Stiffness (1/s²) and damping (1/s) of the autopilot: about 0.9 rad/s, well damped.
+const KP: f64 = 1.2;
+const KD: f64 = 2.2;
+
+/// Command that steers `s` towards `p_ref` moving at `v_ref`.
+pub fn track(s: &VehicleState, p_ref: Vec3, v_ref: Vec3, v: &VehicleCfg) -> AttitudeCmd {
+    let accel = (p_ref - s.position) * KP + (v_ref - s.velocity) * KD;
+    let accel = clamp_norm(accel, v.max_accel_mps2);
+    let (roll, pitch, thrust_n) =
+        attitude_for_accel(accel, 0.0, v.mass_kg, v.max_tilt_deg.to_radians(), max_thrust_n(v));
+    AttitudeCmd { roll, pitch, yaw: 0.0, thrust_n }
+}

@@ -1,0 +1,215 @@
+//! Downwash models (SPEC §4): the acceleration a lower drone feels from the wake of an upper one.
+//!
+//! Pure functions of the two drones' states; the world sums them per drone each physics step.
+
+use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::scenario::{DownwashModel, VehicleCfg};
+
+/// Air density (kg/m³).
+pub const RHO: f64 = 1.225;
+
+/// Jet model constants (turbulent round jet, Bauersfeld et al. 2024).
+const JET_B: f64 = 10.11;
+const JET_S0: f64 = 5.817;
+const JET_SPREAD_TAN: f64 = 0.105_104_235_265_676_5; // tan(6°)
+const JET_PROFILE: f64 = 0.4142;
+const JET_K_T: f64 = 0.27;
+const JET_MIN_S: f64 = 0.05;
+
+/// Empirical Gaussian model constants (1.53 kg calibration).
+const EMP_K1: f64 = 4000.0;
+const EMP_K2: f64 = 0.65;
+const EMP_K3: f64 = -0.10;
+const EMP_RP: f64 = 0.0775;
+const EMP_MAX_R: f64 = 1.5;
+const EMP_MAX_DZ: f64 = 4.0;
+
+/// What the model needs of a drone that makes or feels downwash.
+#[derive(Debug, Clone, Copy)]
+pub struct Rotorcraft {
+    pub position: Vec3,
+    /// Unit thrust axis (body z in the world frame).
+    pub thrust_axis: Vec3,
+    pub thrust_n: f64,
+}
+
+/// Hover induced velocity U_H = sqrt(T / (2ρ n π R²)) of a drone giving thrust `thrust_n`.
+pub fn induced_velocity(thrust_n: f64, v: &VehicleCfg) -> f64 {
+    let disc = 2.0 * RHO * f64::from(v.rotors) * std::f64::consts::PI * v.rotor_radius_m.powi(2);
+    (thrust_n.max(0.0) / disc).sqrt()
+}
+
+/// The jet's centreline-relative wake speed `w` (m/s) at `lower` from `upper`, or 0 outside it.
+fn jet_wake_speed(upper: &Rotorcraft, lower_pos: &Vec3, v: &VehicleCfg) -> f64 {
+    let rel = lower_pos - upper.position;
+    let s = -rel.dot(&upper.thrust_axis); // positive below the upper drone, along its thrust axis
+    if s <= JET_MIN_S {
+        return 0.0;
+    }
+    let r = (rel + upper.thrust_axis * s).norm();
+    let l = v.motor_distance_m;
+    let r_half = JET_SPREAD_TAN * (s + JET_S0 * l);
+    if r >= 3.0 * r_half {
+        return 0.0;
+    }
+    let u_h = induced_velocity(upper.thrust_n, v);
+    let u_c = (2.0 * u_h).min(u_h * JET_B / (s / l + JET_S0));
+    let xi2 = (r / r_half).powi(2);
+    u_c / (1.0 + JET_PROFILE * xi2).powi(2)
+}
+
+/// The downwash on `lower` from every drone in `uppers` (m/s², along `lower`'s thrust axis,
+/// negative = pushed down). `lower` itself may be in `uppers`: a drone never pushes itself.
+pub fn downwash_accel(model: DownwashModel, lower: &Rotorcraft, uppers: &[Rotorcraft], v: &VehicleCfg) -> f64 {
+    match model {
+        DownwashModel::Off => 0.0,
+        DownwashModel::Jet => {
+            let u_h_lower = induced_velocity(lower.thrust_n, v);
+            if u_h_lower <= 0.0 {
+                // A drone without thrust loses no lift; the wake still hits it, which the jet
+                // model does not describe. Treat it as unaffected.
+                return 0.0;
+            }
+            // Superposition of w² (the loss is quadratic in w), then capped: several wakes do
+            // not add linearly (arXiv 2312.03488), and the loss can never exceed the thrust.
+            let w2: f64 = uppers
+                .iter()
+                .filter(|u| !std::ptr::eq(*u, lower) && (u.position - lower.position).norm_squared() > 1e-12)
+                .map(|u| jet_wake_speed(u, &lower.position, v).powi(2))
+                .sum();
+            let loss = (JET_K_T * lower.thrust_n * w2 / u_h_lower.powi(2)).min(lower.thrust_n);
+            -loss / v.mass_kg
+        }
+        DownwashModel::Empirical => {
+            let total: f64 = uppers
+                .iter()
+                .filter(|u| (u.position - lower.position).norm_squared() > 1e-12)
+                .map(|u| {
+                    let dz = u.position.z - lower.position.z;
+                    let r = (u.position.xy() - lower.position.xy()).norm();
+                    if dz <= 0.0 || dz >= EMP_MAX_DZ || r >= EMP_MAX_R {
+                        return 0.0;
+                    }
+                    // σ goes to zero (and negative) close below the upper drone: clamp it.
+                    let sigma = (EMP_K2 * dz + EMP_K3).max(0.05);
+                    EMP_K1 * (EMP_RP / (4.0 * dz)).powi(2) * (-0.5 * (r / sigma).powi(2)).exp()
+                })
+                .sum();
+            // The model gives a force (N); capped like the jet model at the drone's own thrust.
+            -total.min(lower.thrust_n) / v.mass_kg
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmhunt_shared::GRAVITY;
+    use swarmhunt_shared::scenario::AvoidanceCfg;
+
+    fn hover(at: Vec3) -> Rotorcraft {
+        let v = VehicleCfg::default();
+        Rotorcraft { position: at, thrust_axis: Vec3::z(), thrust_n: v.mass_kg * GRAVITY }
+    }
+
+    fn below(model: DownwashModel, dz: f64, dr: f64) -> f64 {
+        let v = VehicleCfg::default();
+        let upper = hover(Vec3::new(0.0, 0.0, 10.0));
+        let lower = hover(Vec3::new(dr, 0.0, 10.0 - dz));
+        -downwash_accel(model, &lower, &[upper], &v)
+    }
+
+    fn within(value: f64, expected: f64, rel: f64) -> bool {
+        (value - expected).abs() <= rel * expected
+    }
+
+    #[test]
+    fn jet_on_axis_matches_spec_reference_values() {
+        for (dz, expected) in [(0.5, 5.0), (1.0, 3.4), (2.0, 1.9), (4.0, 0.8)] {
+            let a = below(DownwashModel::Jet, dz, 0.0);
+            assert!(within(a, expected, 0.10), "jet at {dz} m: {a} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn empirical_on_axis_matches_spec_reference_values() {
+        for (dz, expected) in [(0.5, 3.9), (1.0, 0.98), (2.0, 0.24)] {
+            let a = below(DownwashModel::Empirical, dz, 0.0);
+            assert!(within(a, expected, 0.10), "empirical at {dz} m: {a} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn nothing_above_and_nothing_when_off() {
+        for model in [DownwashModel::Jet, DownwashModel::Empirical, DownwashModel::Off] {
+            for dz in [-0.3, -1.0, -3.0] {
+                assert_eq!(below(model, dz, 0.0), 0.0, "{model:?} above at {dz}");
+            }
+        }
+        assert_eq!(below(DownwashModel::Off, 1.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn falls_monotonically_with_lateral_offset() {
+        for model in [DownwashModel::Jet, DownwashModel::Empirical] {
+            for dz in [0.5, 1.0, 2.0, 3.0] {
+                let mut last = f64::INFINITY;
+                for k in 0..60 {
+                    let a = below(model, dz, k as f64 * 0.025);
+                    assert!(a <= last + 1e-12, "{model:?} dz={dz} rises at r={}", k as f64 * 0.025);
+                    last = a;
+                }
+                assert!(last < below(model, dz, 0.0));
+            }
+        }
+    }
+
+    #[test]
+    fn tilted_upper_drone_tilts_its_wake() {
+        let v = VehicleCfg::default();
+        let tilt = 0.3_f64;
+        let upper = Rotorcraft {
+            position: Vec3::new(0.0, 0.0, 10.0),
+            thrust_axis: Vec3::new(tilt.sin(), 0.0, tilt.cos()),
+            thrust_n: v.mass_kg * GRAVITY,
+        };
+        let straight = hover(Vec3::new(0.0, 0.0, 8.0));
+        let along_wake = hover(Vec3::new(-2.0 * tilt.tan(), 0.0, 8.0));
+        let a_straight = -downwash_accel(DownwashModel::Jet, &straight, &[upper], &v);
+        let a_wake = -downwash_accel(DownwashModel::Jet, &along_wake, &[upper], &v);
+        assert!(a_wake > a_straight);
+    }
+
+    #[test]
+    fn several_wakes_are_capped() {
+        let v = VehicleCfg::default();
+        let uppers: Vec<Rotorcraft> = (0..10).map(|k| hover(Vec3::new(0.0, 0.0, 10.06 + 0.01 * k as f64))).collect();
+        let lower = hover(Vec3::new(0.0, 0.0, 10.0));
+        let a = -downwash_accel(DownwashModel::Jet, &lower, &uppers, &v);
+        assert!(a <= GRAVITY + 1e-9, "{a}");
+    }
+
+    /// The avoidance cylinder and the downwash share one geometry: a hovering neighbour anywhere
+    /// outside the default cylinder leaves the default tolerance unbroken (SPEC §4).
+    #[test]
+    fn default_avoidance_cylinder_holds_the_tolerance() {
+        let cyl = AvoidanceCfg::default();
+        let tolerance = swarmhunt_shared::scenario::DownwashCfg::default().tolerance_mps2;
+        let mut worst: f64 = 0.0;
+        for model in [DownwashModel::Jet, DownwashModel::Empirical] {
+            for iz in 0..=120 {
+                let dz = iz as f64 * 0.05; // 0 .. 6 m below
+                for ir in 0..=80 {
+                    let dr = ir as f64 * 0.025; // 0 .. 2 m aside
+                    let outside = dr >= cyl.r_sens_m || dz >= cyl.h_sens_m;
+                    if outside {
+                        worst = worst.max(below(model, dz, dr));
+                    }
+                }
+            }
+        }
+        assert!(worst < tolerance, "worst downwash outside the cylinder: {worst} m/s²");
+        // And the cylinder is not needlessly large: just inside its axial edge the wake bites.
+        assert!(below(DownwashModel::Jet, cyl.h_sens_m - 0.2, 0.0) > 0.9 * tolerance);
+    }
+}

@@ -1,0 +1,222 @@
+//! The run's metrics (SPEC §10), accumulated by the world from ground truth.
+
+use serde::Serialize;
+use swarmhunt_shared::geometry::{Vec3, inside_convex_hull};
+
+/// Per-UAV downwash figures.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct UavDownwash {
+    pub agent: String,
+    pub max_mps2: f64,
+    pub exposure_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct DownwashSummary {
+    /// Time during which at least one hunter felt more than the tolerance (s).
+    pub exposure_s: f64,
+    pub tolerance_mps2: f64,
+    pub max_mps2: f64,
+    pub per_uav: Vec<UavDownwash>,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct EncirclementError {
+    pub mean: f64,
+    pub max: f64,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PathLength {
+    pub total: f64,
+    pub per_hunter: Vec<f64>,
+}
+
+/// The physical outcome of a run, as summary.json reports it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct MetricsSummary {
+    pub captured: bool,
+    pub capture_time_s: Option<f64>,
+    pub encirclement_error_m: Option<EncirclementError>,
+    pub path_length_m: PathLength,
+    pub min_separation_m: f64,
+    pub min_obstacle_clearance_m: Option<f64>,
+    pub collisions: u64,
+    pub downwash: DownwashSummary,
+    pub sim_time_s: f64,
+}
+
+/// Accumulates the metrics tick by tick.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    names: Vec<String>,
+    hunters: usize,
+    tolerance: f64,
+    capture_tolerance: f64,
+    hold_s: f64,
+    pub collisions: u64,
+    min_separation: f64,
+    min_clearance: Option<f64>,
+    path: Vec<f64>,
+    last_position: Vec<Option<Vec3>>,
+    max_downwash: Vec<f64>,
+    exposure: Vec<f64>,
+    exposure_any: f64,
+    /// Start of the current unbroken encirclement, if any.
+    encircled_since: Option<f64>,
+    capture_time: Option<f64>,
+    error_sum: f64,
+    error_max: f64,
+    error_count: u64,
+    sim_time: f64,
+}
+
+/// One tick's view of the encirclement: each live hunter's position and vertex.
+#[derive(Debug, Clone, Copy)]
+pub struct Slot {
+    pub position: Vec3,
+    pub vertex: Vec3,
+}
+
+impl Metrics {
+    pub fn new(names: Vec<String>, hunters: usize, tolerance: f64, capture_tolerance: f64, hold_s: f64) -> Self {
+        let n = names.len();
+        Self {
+            names,
+            hunters,
+            tolerance,
+            capture_tolerance,
+            hold_s,
+            collisions: 0,
+            min_separation: f64::INFINITY,
+            min_clearance: None,
+            path: vec![0.0; hunters],
+            last_position: vec![None; hunters],
+            max_downwash: vec![0.0; n],
+            exposure: vec![0.0; n],
+            exposure_any: 0.0,
+            encircled_since: None,
+            capture_time: None,
+            error_sum: 0.0,
+            error_max: 0.0,
+            error_count: 0,
+            sim_time: 0.0,
+        }
+    }
+
+    /// One physics step of downwash: `downwash[i]` is UAV i's acceleration (m/s², ≤ 0).
+    pub fn record_downwash(&mut self, downwash: &[f64], dt: f64) {
+        let mut any = false;
+        for (i, a) in downwash.iter().enumerate() {
+            let a = a.abs();
+            self.max_downwash[i] = self.max_downwash[i].max(a);
+            if a > self.tolerance {
+                self.exposure[i] += dt;
+                any |= i < self.hunters;
+            }
+        }
+        if any {
+            self.exposure_any += dt;
+        }
+    }
+
+    pub fn record_separation(&mut self, d: f64) {
+        self.min_separation = self.min_separation.min(d);
+    }
+
+    pub fn record_clearance(&mut self, d: f64) {
+        self.min_clearance = Some(self.min_clearance.map_or(d, |m| m.min(d)));
+    }
+
+    pub fn record_positions(&mut self, hunters: &[Vec3]) {
+        for (i, p) in hunters.iter().enumerate() {
+            if let Some(last) = self.last_position[i] {
+                self.path[i] += (p - last).norm();
+            }
+            self.last_position[i] = Some(*p);
+        }
+    }
+
+    /// Capture check at time `t`: every live hunter within tolerance of its vertex and, for four
+    /// or more, the target inside their convex hull; held for `hold_s`.
+    pub fn record_encirclement(&mut self, t: f64, target: &Vec3, slots: &[Slot]) {
+        self.sim_time = t;
+        if slots.is_empty() {
+            self.encircled_since = None;
+            return;
+        }
+        let on_vertices = slots.iter().all(|s| (s.position - s.vertex).norm() <= self.capture_tolerance);
+        let surrounded = slots.len() < 4 || {
+            let points: Vec<Vec3> = slots.iter().map(|s| s.position).collect();
+            inside_convex_hull(target, &points)
+        };
+        if on_vertices && surrounded {
+            let since = *self.encircled_since.get_or_insert(t);
+            if self.capture_time.is_none() && t - since >= self.hold_s - 1e-9 {
+                self.capture_time = Some(since);
+            }
+        } else {
+            self.encircled_since = None;
+        }
+        if self.capture_time.is_some() {
+            for s in slots {
+                let e = (s.position - s.vertex).norm();
+                self.error_sum += e;
+                self.error_max = self.error_max.max(e);
+                self.error_count += 1;
+            }
+        }
+    }
+
+    pub fn captured(&self) -> bool {
+        self.capture_time.is_some()
+    }
+
+    pub fn summary(&self) -> MetricsSummary {
+        MetricsSummary {
+            captured: self.capture_time.is_some(),
+            capture_time_s: self.capture_time,
+            encirclement_error_m: (self.error_count > 0).then(|| EncirclementError {
+                mean: self.error_sum / self.error_count as f64,
+                max: self.error_max,
+            }),
+            path_length_m: PathLength { total: self.path.iter().sum(), per_hunter: self.path.clone() },
+            min_separation_m: if self.min_separation.is_finite() { self.min_separation } else { 0.0 },
+            min_obstacle_clearance_m: self.min_clearance,
+            collisions: self.collisions,
+            downwash: DownwashSummary {
+                exposure_s: self.exposure_any,
+                tolerance_mps2: self.tolerance,
+                max_mps2: self.max_downwash.iter().copied().fold(0.0, f64::max),
+                per_uav: self
+                    .names
+                    .iter()
+                    .enumerate()
+                    .map(|(i, n)| UavDownwash {
+                        agent: n.clone(),
+                        max_mps2: self.max_downwash[i],
+                        exposure_s: self.exposure[i],
+                    })
+                    .collect(),
+            },
+            sim_time_s: self.sim_time,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn capture_needs_the_hold_time() {
+        let mut m = Metrics::new(vec!["a".into()], 1, 1.0, 0.5, 1.0);
+        let slot = [Slot { position: Vec3::zeros(), vertex: Vec3::new(0.1, 0.0, 0.0) }];
+        for k in 0..10 {
+            m.record_encirclement(k as f64 * 0.1, &Vec3::zeros(), &slot);
+        }
+        assert!(!m.captured());
+        m.record_encirclement(1.0, &Vec3::zeros(), &slot);
+        assert_eq!(m.summary().capture_time_s, Some(0.0));
+    }
+}

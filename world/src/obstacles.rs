@@ -1,0 +1,119 @@
+//! Vertical cylinders and spheres, static or moving at constant velocity, bouncing off the bounds.
+
+use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
+use swarmhunt_shared::messages::{OBSTACLE_CYLINDER, OBSTACLE_SPHERE, SensedObstacle};
+use swarmhunt_shared::scenario::{Bounds, ObstacleSpec};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// Standing on the ground; `center.z` is 0.
+    Cylinder { height_m: f64 },
+    Sphere,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    pub shape: Shape,
+    pub center: Vec3,
+    pub radius_m: f64,
+    pub velocity: Vec3,
+}
+
+impl Obstacle {
+    pub fn from_spec(spec: &ObstacleSpec) -> Self {
+        match spec {
+            ObstacleSpec::Cylinder { center, radius_m, height_m, velocity } => Self {
+                shape: Shape::Cylinder { height_m: *height_m },
+                center: Vec3::new(center[0], center[1], 0.0),
+                radius_m: *radius_m,
+                // A cylinder stands on the ground: it can only slide horizontally.
+                velocity: Vec3::new(velocity[0], velocity[1], 0.0),
+            },
+            ObstacleSpec::Sphere { center, radius_m, velocity } => {
+                Self { shape: Shape::Sphere, center: v3(*center), radius_m: *radius_m, velocity: v3(*velocity) }
+            }
+        }
+    }
+
+    /// Moves for `dt` and bounces (reverses the velocity component) off the bounds.
+    pub fn advance(&mut self, dt: f64, bounds: &Bounds) {
+        if self.velocity == Vec3::zeros() {
+            return;
+        }
+        self.center += self.velocity * dt;
+        let axes = match self.shape {
+            Shape::Cylinder { .. } => 2,
+            Shape::Sphere => 3,
+        };
+        for a in 0..axes {
+            let lo = bounds.min[a] + self.radius_m;
+            let hi = bounds.max[a] - self.radius_m;
+            if self.center[a] < lo && self.velocity[a] < 0.0 || self.center[a] > hi && self.velocity[a] > 0.0 {
+                self.velocity[a] = -self.velocity[a];
+                self.center[a] = self.center[a].clamp(lo.min(hi), hi.max(lo));
+            }
+        }
+    }
+
+    pub fn solid(&self) -> Solid {
+        match self.shape {
+            Shape::Cylinder { height_m } => Solid::Cylinder { center: self.center, radius_m: self.radius_m, height_m },
+            Shape::Sphere => Solid::Sphere { center: self.center, radius_m: self.radius_m },
+        }
+    }
+
+    /// Distance from `p` to the surface (negative inside) and the outward unit normal there.
+    pub fn clearance(&self, p: &Vec3) -> (f64, Vec3) {
+        self.solid().clearance(p)
+    }
+
+    pub fn to_sensed(&self) -> SensedObstacle {
+        let (kind, height_m) = match self.shape {
+            Shape::Cylinder { height_m } => (OBSTACLE_CYLINDER, height_m),
+            Shape::Sphere => (OBSTACLE_SPHERE, 0.0),
+        };
+        SensedObstacle {
+            kind,
+            _pad: 0,
+            center: arr(&self.center),
+            radius_m: self.radius_m,
+            height_m,
+            velocity: arr(&self.velocity),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cylinder() -> Obstacle {
+        Obstacle::from_spec(&ObstacleSpec::Cylinder {
+            center: [0.0, 0.0],
+            radius_m: 0.5,
+            height_m: 4.0,
+            velocity: [1.0, 0.0, 0.0],
+        })
+    }
+
+    #[test]
+    fn cylinder_clearance() {
+        let c = cylinder();
+        assert!((c.clearance(&Vec3::new(2.0, 0.0, 1.0)).0 - 1.5).abs() < 1e-12);
+        assert!((c.clearance(&Vec3::new(0.0, 0.0, 5.0)).0 - 1.0).abs() < 1e-12);
+        assert!(c.clearance(&Vec3::new(0.1, 0.0, 1.0)).0 < 0.0);
+        let (d, n) = c.clearance(&Vec3::new(1.5, 0.0, 5.0));
+        assert!((d - 2f64.sqrt()).abs() < 1e-12 && n.x > 0.0 && n.z > 0.0);
+    }
+
+    #[test]
+    fn moving_obstacles_bounce_inside_the_bounds() {
+        let mut c = cylinder();
+        let b = Bounds::default();
+        for _ in 0..100_000 {
+            c.advance(0.002, &b);
+            assert!(c.center.x >= b.min[0] && c.center.x <= b.max[0]);
+        }
+        assert_eq!(c.center.z, 0.0);
+    }
+}
