@@ -33,6 +33,8 @@ pub struct Coordinator {
     offsets: Vec<Vec3>,
     /// Liveness vetoes from outside the messages (a dead iceoryx2 node, a reaped process).
     known_dead: Vec<bool>,
+    /// The sphere radius of the current formation (m), at least `radius_m`.
+    radius_used: f64,
 }
 
 impl Coordinator {
@@ -52,6 +54,7 @@ impl Coordinator {
             live: vec![false; n],
             offsets: vec![Vec3::zeros(); n],
             known_dead: vec![false; n],
+            radius_used: cfg.formation.radius_m,
         }
     }
 
@@ -89,8 +92,10 @@ impl Coordinator {
             (0..self.n).map(|i| states.get(i).copied().flatten().map_or(self.starts[i], |s| v3(s.position))).collect();
         let target_position = target.map(|m| v3(m.position));
 
-        if live != self.live {
-            if let Some(tp) = target_position {
+        if live != self.live
+            && let Some(tp) = target_position
+        {
+            {
                 self.reform(&live, &positions, tp);
                 let ids: Vec<String> = (0..self.n).filter(|&i| live[i]).map(hunter_name).collect();
                 let vertices: Vec<Vec<f64>> =
@@ -100,6 +105,7 @@ impl Coordinator {
                         .with("epoch", self.epoch)
                         .with("live", ids)
                         .with("shape", formation::shape_name(live.iter().filter(|l| **l).count()))
+                        .with("radius_m", self.radius_used)
                         .with("offsets", vertices),
                 );
             }
@@ -140,7 +146,11 @@ impl Coordinator {
         self.live = live.to_vec();
         self.epoch += 1;
         let ids: Vec<usize> = (0..self.n).filter(|&i| live[i]).collect();
-        let vertices = formation::formation(ids.len(), self.radius_m, self.cylinder);
+        // Some solids (icosahedron, dodecahedron) do not fit the downwash cylinders at small
+        // radii: grow the sphere just enough rather than park hunters in each other's wakes.
+        let radius = self.radius_m.max(formation::min_feasible_radius(ids.len(), self.cylinder) * 1.05);
+        self.radius_used = radius;
+        let vertices = formation::formation(ids.len(), radius, self.cylinder);
         let mapping: Vec<usize> = match self.kind {
             AssignmentKind::Hungarian => {
                 let hunters: Vec<Vec3> = ids.iter().map(|&i| positions[i]).collect();

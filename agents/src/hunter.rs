@@ -48,6 +48,7 @@ pub struct Hunter {
     hold_anchor: Option<Vec3>,
     heartbeat: u64,
     lookahead_m: f64,
+    body_radius_m: f64,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -75,6 +76,7 @@ impl Hunter {
             hold_anchor: None,
             heartbeat: 0,
             lookahead_m: cfg.planner.cruise_speed_mps.min(v.max_speed_mps) * cfg.planner.lookahead_s,
+            body_radius_m: v.body_radius_m,
         }
     }
 
@@ -140,7 +142,7 @@ impl Hunter {
         let waypoint = if (goal - me.position).norm() <= self.lookahead_m {
             goal
         } else {
-            let plan_obstacles: Vec<PlanObstacle> = obs
+            let mut plan_obstacles: Vec<PlanObstacle> = obs
                 .obstacles()
                 .iter()
                 .map(|o| match o.solid() {
@@ -150,6 +152,15 @@ impl Hunter {
                     Solid::Sphere { center, radius_m } => PlanObstacle::Sphere { center, radius: radius_m },
                 })
                 .collect();
+            // The target and uncontrolled drones are in the way too: a hunter bound for the far
+            // side of the target must fly around it, not through it. They are planned around as
+            // spheres of one body radius (the planner adds its own inflation).
+            if let Some(t) = target {
+                plan_obstacles.push(PlanObstacle::Sphere { center: t.position, radius: self.body_radius_m });
+            }
+            for u in obs.uavs().iter().filter(|u| u.kind == UAV_UNCONTROLLED) {
+                plan_obstacles.push(PlanObstacle::Sphere { center: v3(u.position), radius: self.body_radius_m });
+            }
             let plan = self.planner.plan(
                 &PlanRequest {
                     start: me.position,

@@ -1,1 +1,6 @@
+//! End-to-end tests: they start the real `swarmhunt` binary and read the run folders it writes.
+//! One test binary for all of them, to save link time.
 
+mod bad_input;
+mod hunt;
+mod support;

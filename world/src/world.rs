@@ -439,12 +439,15 @@ impl World {
 
         let target = self.target().state.position;
         let was_captured = self.metrics.captured();
+        // Every hunter the coordinator counts as live must be flying its vertex, and the target
+        // must still be flying: a crashed target or hunter is no encirclement.
+        let target_flying = self.target().status == UavStatus::Alive;
         let slots: Vec<Slot> = match &self.assignment {
-            Some(a) => (0..n)
-                .filter(|&i| a.live[i] == 1 && self.is_controlled(i))
+            Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => (0..n)
+                .filter(|&i| a.live[i] == 1)
                 .map(|i| Slot { position: positions[i], vertex: target + v3(a.offsets[i]) })
                 .collect(),
-            None => Vec::new(),
+            _ => Vec::new(),
         };
         self.metrics.record_encirclement(t, &target, &slots);
         if !was_captured && let Some(at) = self.metrics.summary().capture_time_s {
