@@ -1,8 +1,9 @@
 //! PSO* against standard PSO (SPEC §12): planning time per call, and the paper's Table 1.
 //!
 //! Run: `cargo bench -p swarmhunt-agents --bench pso -- --warm-up-time 1 --measurement-time 3`.
-//! Before the criterion runs, a Table 1 summary is printed: the mean path length over 20 seeds
-//! and a rough mean time per call of each planner, as ratios to PSO* (the paper's layout).
+//! Before the criterion runs, summaries are printed: per case the mean path length over 200
+//! seeds, a rough mean time per call, the share of collision-free plans, and for Table 1 the
+//! ratios standard PSO / PSO* (the paper normalises to PSO*).
 //!
 //! Table 1 geometry: the paper lists x_s = y_s = 0 and a garbled goal (x_t = y_t = 0), with the
 //! obstacles on the diagonal at (1,1), (2,2), (3,3), (6,6), r = 1. We take start (0, 0, 5) and
@@ -140,6 +141,26 @@ fn print_table1() {
     }
 }
 
+fn print_random() {
+    let cfg = PlannerCfg::default();
+    let (start, goal) = (Vec3::new(-8.0, -8.0, 2.0), Vec3::new(8.0, 8.0, 8.0));
+    println!("Random cylinders (start (-8,-8,2), goal (8,8,8), inflation 0.6 m, 200 seeds)");
+    println!(
+        "{:<6} {:>8} {:>8} | {:>8} {:>8} | {:>6} {:>6}",
+        "count", "L PSO*", "L PSO", "µs PSO*", "µs PSO", "free*", "freeP"
+    );
+    for count in [5usize, 20] {
+        let obs = random_cylinders(count, &start, &goal, 7 + count as u64);
+        let req = request(start, goal, &obs);
+        let star = summarise(&mut PsoStar::new(&cfg, INFLATE_M, MAX_SPEED_MPS), &req, 200);
+        let pso = summarise(&mut Pso::new(&cfg, INFLATE_M, MAX_SPEED_MPS), &req, 200);
+        println!(
+            "{:<6} {:>8.3} {:>8.3} | {:>8.1} {:>8.1} | {:>6.2} {:>6.2}",
+            count, star.0, pso.0, star.1, pso.1, star.2, pso.2
+        );
+    }
+}
+
 fn bench_random(c: &mut Criterion) {
     let cfg = PlannerCfg::default();
     let (start, goal) = (Vec3::new(-8.0, -8.0, 2.0), Vec3::new(8.0, 8.0, 8.0));
@@ -191,6 +212,7 @@ criterion_group!(benches, bench_random, bench_table1);
 
 fn main() {
     print_table1();
+    print_random();
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

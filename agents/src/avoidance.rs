@@ -9,7 +9,9 @@
 //! - n_ij (eq 14) is the gradient of the normalised distance. Because h_sens ≫ r_sens it points
 //!   mostly sideways, which is the way out of a wake; when one drone is straight above the other
 //!   the tie is broken sideways by id, so neither is pushed down into the ground.
-//! - Obstacles repel along their surface normal inside `obstacle_range_m`, with the same bump.
+//! - Obstacles repel along their surface normal once the gap between body and surface is below
+//!   `obstacle_range_m`, with the same bump, growing as 1/gap close in so contact always loses;
+//!   the gap is shortened by the braking distance of the speed towards the obstacle.
 
 use swarmhunt_shared::geometry::{Solid, Vec3, clamp_norm};
 use swarmhunt_shared::scenario::AvoidanceCfg;
@@ -52,6 +54,7 @@ fn sigma1(z: f64) -> f64 {
 #[derive(Debug, Clone)]
 pub struct Flocking {
     cfg: AvoidanceCfg,
+    body_radius_m: f64,
 }
 
 /// The two terms of eq 13, for logging and tests.
@@ -69,8 +72,8 @@ impl AvoidanceTerms {
 }
 
 impl Flocking {
-    pub fn new(cfg: &AvoidanceCfg) -> Self {
-        Self { cfg: cfg.clone() }
+    pub fn new(cfg: &AvoidanceCfg, body_radius_m: f64) -> Self {
+        Self { cfg: cfg.clone(), body_radius_m }
     }
 
     /// Is `other` inside my cylinder?
@@ -118,10 +121,15 @@ impl Flocking {
             }
         }
         for o in obstacles {
-            let (gap, normal) = o.clearance(&position);
-            let rho = bump(gap.max(0.0) / c.obstacle_range_m, c.r_bet);
+            let (centre_gap, normal) = o.clearance(&position);
+            // Approaching fast, the gap that matters is what is left after braking.
+            let closing = (-velocity.dot(&normal)).max(0.0);
+            let braking = closing * closing / (2.0 * c.max_accel_mps2);
+            let gap = (centre_gap - self.body_radius_m - braking).max(0.0);
+            let rho = bump(gap / c.obstacle_range_m, c.r_bet);
             if rho > 0.0 {
-                t.obstacles += normal * (c.obstacle_gain * rho);
+                let closeness = (c.obstacle_range_m / gap.max(0.1 * c.obstacle_range_m)).min(4.0);
+                t.obstacles += normal * (c.obstacle_gain * rho * closeness);
             }
         }
         t
@@ -146,7 +154,7 @@ mod tests {
 
     #[test]
     fn nothing_outside_the_cylinder() {
-        let f = Flocking::new(&AvoidanceCfg::default());
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
         let me = Vec3::new(0.0, 0.0, 5.0);
         for p in [Vec3::new(1.0, 0.0, 5.0), Vec3::new(0.0, 0.0, 9.0), Vec3::new(0.7, 0.7, 5.0)] {
             assert_eq!(f.accel(0, me, Vec3::zeros(), &[hunter(1, p)], &[]), Vec3::zeros(), "{p:?}");
@@ -155,7 +163,7 @@ mod tests {
 
     #[test]
     fn a_drone_above_pushes_me_mostly_sideways() {
-        let f = Flocking::new(&AvoidanceCfg::default());
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
         let me = Vec3::new(0.0, 0.0, 5.0);
         let above = hunter(1, Vec3::new(0.2, 0.0, 6.5));
         let a = f.accel(0, me, Vec3::zeros(), &[above], &[]);
@@ -170,20 +178,20 @@ mod tests {
     #[test]
     fn closer_is_stronger_and_disabled_is_zero() {
         let cfg = AvoidanceCfg::default();
-        let f = Flocking::new(&cfg);
+        let f = Flocking::new(&cfg, 0.25);
         let me = Vec3::zeros();
         let near = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.3, 0.0, 0.0))], &[]).norm();
         let far = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.8, 0.0, 0.0))], &[]).norm();
         assert!(near > far && far > 0.0);
-        let off = Flocking::new(&AvoidanceCfg { enabled: false, ..cfg });
+        let off = Flocking::new(&AvoidanceCfg { enabled: false, ..cfg }, 0.25);
         assert_eq!(off.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.3, 0.0, 0.0))], &[]), Vec3::zeros());
     }
 
     #[test]
     fn obstacles_push_outwards() {
-        let f = Flocking::new(&AvoidanceCfg::default());
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
         let wall = Solid::Cylinder { center: Vec3::zeros(), radius_m: 0.5, height_m: 10.0 };
-        let a = f.accel(0, Vec3::new(0.9, 0.0, 5.0), Vec3::zeros(), &[], &[wall]);
+        let a = f.accel(0, Vec3::new(1.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]);
         assert!(a.x > 0.0 && a.y.abs() < 1e-12);
         assert_eq!(f.accel(0, Vec3::new(3.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]), Vec3::zeros());
     }

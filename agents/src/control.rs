@@ -1,6 +1,7 @@
 //! Cascade PI position controller (eqs 23–28): e = Kpx·x + v, u = −Kpv·e − Kiv·∫e dt, with
-//! u read as an acceleration in units of g, the avoidance acceleration added, and the sum
-//! saturated to the vehicle's acceleration, tilt and thrust limits.
+//! u read as an acceleration in units of g, the avoidance acceleration added (with priority: the
+//! tracking term gets what is left of the acceleration limit), saturated to the vehicle's
+//! acceleration, tilt and thrust limits.
 
 use swarmhunt_shared::GRAVITY;
 use swarmhunt_shared::geometry::{Vec3, attitude_for_accel, clamp_norm, v3};
@@ -65,7 +66,10 @@ impl CascadePi {
         let limit = Vec3::repeat(self.integral_limit);
         self.integral = (self.integral + e * dt).inf(&limit).sup(&-limit);
         let u = -self.kpv.component_mul(&e) - self.kiv.component_mul(&self.integral);
-        let accel = clamp_norm(u * GRAVITY + extra_accel, self.max_accel);
+        // Avoidance first: it gets the acceleration it asks for, tracking the rest of the
+        // budget, so near an obstacle the tracking term can never out-push the repulsion.
+        let avoid = clamp_norm(extra_accel, self.max_accel);
+        let accel = clamp_norm(u * GRAVITY, self.max_accel - avoid.norm()) + avoid;
         let (roll, pitch, thrust_n) = attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);
         AttitudeSetpoint { roll, pitch, yaw: 0.0, thrust_n }
     }

@@ -49,6 +49,8 @@ pub struct Hunter {
     heartbeat: u64,
     lookahead_m: f64,
     body_radius_m: f64,
+    /// Body radius + planner margin: how far from an obstacle's surface a goal must lie.
+    planning_clearance_m: f64,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -68,7 +70,8 @@ impl Hunter {
             bounds_min: v3(cfg.bounds.min) + Vec3::new(pad, pad, 0.0),
             bounds_max: v3(cfg.bounds.max) - Vec3::repeat(pad),
             planner: planner::build(&cfg.planner, v.body_radius_m + cfg.planner.margin_m, v.max_speed_mps),
-            flocking: Flocking::new(&cfg.avoidance),
+            flocking: Flocking::new(&cfg.avoidance, v.body_radius_m),
+            planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             pi: CascadePi::new(&cfg.control, v),
             rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
             own: AlphaFilter::new(cfg.sensing.filter_gain),
@@ -137,9 +140,14 @@ impl Hunter {
             _ => (*self.hold_anchor.get_or_insert(me.position), Vec3::zeros()),
         };
 
+        // A vertex inside an obstacle cannot be reached: aim for the nearest point outside it.
+        let goal = reachable(goal, &obstacles, self.planning_clearance_m);
+
         // 3. PSO* towards the goal; close to it the goal itself is the waypoint.
         let mut tangent_rule = false;
-        let waypoint = if (goal - me.position).norm() <= self.lookahead_m {
+        let waypoint = if (goal - me.position).norm() <= self.lookahead_m
+            && segment_clear(&me.position, &goal, &obstacles, self.planning_clearance_m)
+        {
             goal
         } else {
             let mut plan_obstacles: Vec<PlanObstacle> = obs
@@ -208,6 +216,33 @@ impl Hunter {
             tangent_rule,
         }
     }
+}
+
+/// `goal`, moved out of every obstacle to `clearance` m from its surface (a few passes settle
+/// overlapping obstacles).
+fn reachable(mut goal: Vec3, obstacles: &[Solid], clearance: f64) -> Vec3 {
+    for _ in 0..4 {
+        let mut moved = false;
+        for o in obstacles {
+            let (gap, normal) = o.clearance(&goal);
+            if gap < clearance {
+                goal += normal * (clearance - gap);
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    goal
+}
+
+/// Does the straight segment `a`–`b` keep `clearance` m from every obstacle's surface?
+fn segment_clear(a: &Vec3, b: &Vec3, obstacles: &[Solid], clearance: f64) -> bool {
+    const SAMPLES: usize = 12;
+    obstacles.iter().all(|o| {
+        (0..=SAMPLES).all(|k| o.clearance(&(a + (b - a) * (k as f64 / SAMPLES as f64))).0 >= clearance)
+    })
 }
 
 /// Counts of dropped messages, by port.

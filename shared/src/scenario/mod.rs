@@ -61,9 +61,11 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
         let line = e
             .span()
             .map(|s| {
+                // Count newlines before the span: `lines()` would miss a span at a line's start.
+                let before = &text.as_bytes()[..s.start.min(text.len())];
                 format!(
                     "line {}",
-                    text[..s.start.min(text.len())].lines().count().max(1)
+                    before.iter().filter(|&&b| b == b'\n').count() + 1
                 )
             })
             .unwrap_or_else(|| "syntax".to_string());
@@ -74,13 +76,19 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
     }
     let scenario: Scenario =
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            let key = e.path().to_string();
-            let key = if key == "." {
-                "(top level)".to_string()
-            } else {
-                key
+            // `message()`, not `to_string()`: the latter appends "in `key`" without indices.
+            let reason = e.inner().message().replace('\n', " ");
+            // For a missing key the path names its table: name the key itself.
+            let missing = reason
+                .strip_prefix("missing field `")
+                .and_then(|r| r.strip_suffix('`'));
+            let key = match (e.path().to_string().as_str(), missing) {
+                (".", Some(field)) => field.to_string(),
+                (".", None) => "(top level)".to_string(),
+                (path, Some(field)) => format!("{path}.{field}"),
+                (path, None) => path.to_string(),
             };
-            ScenarioError::new(file, key, e.inner().to_string().replace('\n', " "))
+            ScenarioError::new(file, key, reason)
         })?;
     let scenario = resolve(scenario, file)?;
     validate(&scenario, file)?;
@@ -119,8 +127,11 @@ fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
     if spec.height_m <= 0.0 {
         return Err(ScenarioError::new(file, key("height_m"), "must be > 0"));
     }
-    if spec.speed_mps < 0.0 || spec.clearance_m < 0.0 {
+    if spec.speed_mps < 0.0 {
         return Err(ScenarioError::new(file, key("speed_mps"), "must be >= 0"));
+    }
+    if spec.clearance_m < 0.0 {
+        return Err(ScenarioError::new(file, key("clearance_m"), "must be >= 0"));
     }
     let mut rng = seeding::stream(s.seed, seeding::Stream::Obstacles);
     let mut keep_clear: Vec<[f64; 2]> =
@@ -131,18 +142,34 @@ fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
     }
     let (lo, hi) = (s.bounds.min, s.bounds.max);
     let pad = spec.radius_m + 0.5;
+    // `random_range` panics on an empty or non-finite range (huge bounds or radius): say so instead.
+    let draw = |rng: &mut _, a: f64, b: f64| -> Result<f64, ScenarioError> {
+        let b = b.max(a + 1e-9);
+        if a < b && (b - a).is_finite() {
+            Ok(rand::RngExt::random_range(rng, a..b))
+        } else {
+            Err(ScenarioError::new(
+                file,
+                key("radius_m"),
+                format!(
+                    "obstacles of radius {} m cannot be placed inside the bounds {lo:?}..{hi:?}",
+                    spec.radius_m
+                ),
+            ))
+        }
+    };
     let mut placed = 0;
     for _attempt in 0..10_000 {
         if placed == spec.count {
             break;
         }
-        let x = rng.random_range((lo[0] + pad)..(hi[0] - pad).max(lo[0] + pad + 1e-9));
-        let y = rng.random_range((lo[1] + pad)..(hi[1] - pad).max(lo[1] + pad + 1e-9));
+        let x = draw(&mut rng, lo[0] + pad, hi[0] - pad)?;
+        let y = draw(&mut rng, lo[1] + pad, hi[1] - pad)?;
         let z_top = match spec.kind {
             ObstacleKind::Cylinder => spec.height_m,
             ObstacleKind::Sphere => hi[2],
         };
-        let z = rng.random_range((lo[2] + pad)..(z_top - pad).max(lo[2] + pad + 1e-9));
+        let z = draw(&mut rng, lo[2] + pad, z_top - pad)?;
         let heading = rng.random_range(0.0..std::f64::consts::TAU);
         let clear = spec.radius_m + spec.clearance_m;
         let too_close = keep_clear

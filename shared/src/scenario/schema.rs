@@ -281,7 +281,8 @@ pub struct AvoidanceCfg {
     pub h_bet: f64,
     /// ε of the σ-norm (eq 21).
     pub epsilon: f64,
-    /// Repulsion gain from obstacles (m/s²) and the clearance (m) inside which it acts.
+    /// Repulsion gain from obstacles (m/s²) and the gap between body and obstacle surface (m)
+    /// inside which it acts.
     pub obstacle_gain: f64,
     pub obstacle_range_m: f64,
     /// Cap on the avoidance acceleration (m/s²).
@@ -300,7 +301,7 @@ impl Default for AvoidanceCfg {
             h_bet: 0.3,
             epsilon: 0.1,
             obstacle_gain: 3.0,
-            obstacle_range_m: 0.8,
+            obstacle_range_m: 0.5,
             max_accel_mps2: 4.0,
         }
     }

@@ -46,6 +46,13 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     positive("control_dt_s", s.control_dt_s)?;
     positive("physics_dt_s", s.physics_dt_s)?;
     let ratio = s.control_dt_s / s.physics_dt_s;
+    // The substep count is a u32 (`Scenario::physics_substeps`): bound it well below saturation.
+    if ratio > 1_000_000.0 {
+        return err(
+            "physics_dt_s".into(),
+            format!("more than a million physics steps per control period ({ratio:.0})"),
+        );
+    }
     if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 {
         return err(
             "physics_dt_s".into(),
@@ -301,7 +308,8 @@ pub fn is_agent_name(name: &str, hunters: usize) -> bool {
         _ => name
             .strip_prefix("hunter-")
             .and_then(|i| i.parse::<usize>().ok())
-            .is_some_and(|i| i < hunters && !name.ends_with('+')),
+            // Only the canonical spelling: `usize::from_str` also takes "01" and "+1".
+            .is_some_and(|i| i < hunters && name == format!("hunter-{i}")),
     }
 }
 
