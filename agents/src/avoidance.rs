@@ -73,7 +73,10 @@ impl AvoidanceTerms {
 
 impl Flocking {
     pub fn new(cfg: &AvoidanceCfg, body_radius_m: f64) -> Self {
-        Self { cfg: cfg.clone(), body_radius_m }
+        Self {
+            cfg: cfg.clone(),
+            body_radius_m,
+        }
     }
 
     /// Is `other` inside my cylinder?
@@ -83,11 +86,29 @@ impl Flocking {
     }
 
     /// The avoidance acceleration (m/s²) of a hunter `id` at `position` with `velocity`.
-    pub fn accel(&self, id: u32, position: Vec3, velocity: Vec3, neighbours: &[Neighbour], obstacles: &[Solid]) -> Vec3 {
-        clamp_norm(self.terms(id, position, velocity, neighbours, obstacles).total(), self.cfg.max_accel_mps2)
+    pub fn accel(
+        &self,
+        id: u32,
+        position: Vec3,
+        velocity: Vec3,
+        neighbours: &[Neighbour],
+        obstacles: &[Solid],
+    ) -> Vec3 {
+        clamp_norm(
+            self.terms(id, position, velocity, neighbours, obstacles)
+                .total(),
+            self.cfg.max_accel_mps2,
+        )
     }
 
-    pub fn terms(&self, id: u32, position: Vec3, velocity: Vec3, neighbours: &[Neighbour], obstacles: &[Solid]) -> AvoidanceTerms {
+    pub fn terms(
+        &self,
+        id: u32,
+        position: Vec3,
+        velocity: Vec3,
+        neighbours: &[Neighbour],
+        obstacles: &[Solid],
+    ) -> AvoidanceTerms {
         let c = &self.cfg;
         let mut t = AvoidanceTerms::default();
         if !c.enabled {
@@ -106,7 +127,11 @@ impl Flocking {
             let z_sigma = sigma_norm(z, c.epsilon);
             let phi = rho * (sigma1(z_sigma - d_beta) - 1.0);
             // Gradient of the normalised distance, pointing from me to the neighbour.
-            let mut grad = Vec3::new(d.x / c.r_sens_m.powi(2), d.y / c.r_sens_m.powi(2), d.z / c.h_sens_m.powi(2));
+            let mut grad = Vec3::new(
+                d.x / c.r_sens_m.powi(2),
+                d.y / c.r_sens_m.powi(2),
+                d.z / c.h_sens_m.powi(2),
+            );
             if d.xy().norm() < 0.05 * c.r_sens_m {
                 // Stacked: step aside, each to its own side, instead of up and down.
                 let side = if id < n.id { 1.0 } else { -1.0 };
@@ -141,7 +166,12 @@ mod tests {
     use super::*;
 
     fn hunter(id: u32, p: Vec3) -> Neighbour {
-        Neighbour { id, position: p, velocity: Vec3::zeros(), consensus: true }
+        Neighbour {
+            id,
+            position: p,
+            velocity: Vec3::zeros(),
+            consensus: true,
+        }
     }
 
     #[test]
@@ -156,8 +186,16 @@ mod tests {
     fn nothing_outside_the_cylinder() {
         let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
         let me = Vec3::new(0.0, 0.0, 5.0);
-        for p in [Vec3::new(1.0, 0.0, 5.0), Vec3::new(0.0, 0.0, 9.0), Vec3::new(0.7, 0.7, 5.0)] {
-            assert_eq!(f.accel(0, me, Vec3::zeros(), &[hunter(1, p)], &[]), Vec3::zeros(), "{p:?}");
+        for p in [
+            Vec3::new(1.0, 0.0, 5.0),
+            Vec3::new(0.0, 0.0, 9.0),
+            Vec3::new(0.7, 0.7, 5.0),
+        ] {
+            assert_eq!(
+                f.accel(0, me, Vec3::zeros(), &[hunter(1, p)], &[]),
+                Vec3::zeros(),
+                "{p:?}"
+            );
         }
     }
 
@@ -170,9 +208,24 @@ mod tests {
         assert!(a.x < 0.0, "away from it: {a:?}");
         assert!(a.x.abs() > a.z.abs(), "sideways more than down: {a:?}");
         // Straight above: the tie is broken sideways, in opposite directions for the two.
-        let mine = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.0, 0.0, 6.5))], &[]);
-        let theirs = f.accel(1, Vec3::new(0.0, 0.0, 6.5), Vec3::zeros(), &[hunter(0, me)], &[]);
-        assert!(mine.x.abs() > 0.5 && (mine.x * theirs.x) < 0.0, "{mine:?} {theirs:?}");
+        let mine = f.accel(
+            0,
+            me,
+            Vec3::zeros(),
+            &[hunter(1, Vec3::new(0.0, 0.0, 6.5))],
+            &[],
+        );
+        let theirs = f.accel(
+            1,
+            Vec3::new(0.0, 0.0, 6.5),
+            Vec3::zeros(),
+            &[hunter(0, me)],
+            &[],
+        );
+        assert!(
+            mine.x.abs() > 0.5 && (mine.x * theirs.x) < 0.0,
+            "{mine:?} {theirs:?}"
+        );
     }
 
     #[test]
@@ -180,19 +233,57 @@ mod tests {
         let cfg = AvoidanceCfg::default();
         let f = Flocking::new(&cfg, 0.25);
         let me = Vec3::zeros();
-        let near = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.3, 0.0, 0.0))], &[]).norm();
-        let far = f.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.8, 0.0, 0.0))], &[]).norm();
+        let near = f
+            .accel(
+                0,
+                me,
+                Vec3::zeros(),
+                &[hunter(1, Vec3::new(0.3, 0.0, 0.0))],
+                &[],
+            )
+            .norm();
+        let far = f
+            .accel(
+                0,
+                me,
+                Vec3::zeros(),
+                &[hunter(1, Vec3::new(0.8, 0.0, 0.0))],
+                &[],
+            )
+            .norm();
         assert!(near > far && far > 0.0);
-        let off = Flocking::new(&AvoidanceCfg { enabled: false, ..cfg }, 0.25);
-        assert_eq!(off.accel(0, me, Vec3::zeros(), &[hunter(1, Vec3::new(0.3, 0.0, 0.0))], &[]), Vec3::zeros());
+        let off = Flocking::new(
+            &AvoidanceCfg {
+                enabled: false,
+                ..cfg
+            },
+            0.25,
+        );
+        assert_eq!(
+            off.accel(
+                0,
+                me,
+                Vec3::zeros(),
+                &[hunter(1, Vec3::new(0.3, 0.0, 0.0))],
+                &[]
+            ),
+            Vec3::zeros()
+        );
     }
 
     #[test]
     fn obstacles_push_outwards() {
         let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
-        let wall = Solid::Cylinder { center: Vec3::zeros(), radius_m: 0.5, height_m: 10.0 };
+        let wall = Solid::Cylinder {
+            center: Vec3::zeros(),
+            radius_m: 0.5,
+            height_m: 10.0,
+        };
         let a = f.accel(0, Vec3::new(1.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]);
         assert!(a.x > 0.0 && a.y.abs() < 1e-12);
-        assert_eq!(f.accel(0, Vec3::new(3.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]), Vec3::zeros());
+        assert_eq!(
+            f.accel(0, Vec3::new(3.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]),
+            Vec3::zeros()
+        );
     }
 }

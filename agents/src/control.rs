@@ -70,8 +70,14 @@ impl CascadePi {
         // budget, so near an obstacle the tracking term can never out-push the repulsion.
         let avoid = clamp_norm(extra_accel, self.max_accel);
         let accel = clamp_norm(u * GRAVITY, self.max_accel - avoid.norm()) + avoid;
-        let (roll, pitch, thrust_n) = attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);
-        AttitudeSetpoint { roll, pitch, yaw: 0.0, thrust_n }
+        let (roll, pitch, thrust_n) =
+            attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);
+        AttitudeSetpoint {
+            roll,
+            pitch,
+            yaw: 0.0,
+            thrust_n,
+        }
     }
 }
 
@@ -83,7 +89,10 @@ mod tests {
     /// Flies the controller against the same first-order attitude lag and point-mass dynamics
     /// as the world (without drag), `seconds` long; returns the position trace per tick.
     fn fly(step: Vec3, seconds: f64) -> Vec<Vec3> {
-        let v = VehicleCfg { drag_coeff: 0.0, ..Default::default() };
+        let v = VehicleCfg {
+            drag_coeff: 0.0,
+            ..Default::default()
+        };
         let mut pi = CascadePi::new(&ControlCfg::default(), &v);
         let (dt, h) = (0.1, 0.002);
         let (mut p, mut vel, mut att) = (Vec3::new(0.0, 0.0, 5.0), Vec3::zeros(), Vec3::zeros());
@@ -93,7 +102,8 @@ mod tests {
             let sp = pi.next_setpoint(p, vel, goal, Vec3::zeros(), Vec3::zeros(), dt);
             for _ in 0..(dt / h) as usize {
                 att += (Vec3::new(sp.roll, sp.pitch, sp.yaw) - att) * (h / v.attitude_tau_s);
-                let a = thrust_axis(att.x, att.y, att.z) * (sp.thrust_n / v.mass_kg) - Vec3::new(0.0, 0.0, GRAVITY);
+                let a = thrust_axis(att.x, att.y, att.z) * (sp.thrust_n / v.mass_kg)
+                    - Vec3::new(0.0, 0.0, GRAVITY);
                 vel += a * h;
                 p += vel * h;
             }
@@ -104,12 +114,20 @@ mod tests {
 
     #[test]
     fn position_steps_settle_without_overshoot_or_offset() {
-        for step in [Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, -3.0, 0.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(2.0, 2.0, -1.0)] {
+        for step in [
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, -3.0, 0.0),
+            Vec3::new(0.0, 0.0, 2.0),
+            Vec3::new(2.0, 2.0, -1.0),
+        ] {
             let trace = fly(step, 30.0);
             let axis = step.normalize();
             // Error along the step direction starts at −|step|; overshoot is its positive excursion.
             let overshoot = trace.iter().map(|e| e.dot(&axis)).fold(f64::MIN, f64::max);
-            assert!(overshoot <= 0.2 * step.norm(), "{step:?}: overshoot {overshoot}");
+            assert!(
+                overshoot <= 0.2 * step.norm(),
+                "{step:?}: overshoot {overshoot}"
+            );
             let last = trace.last().expect("trace").norm();
             assert!(last < 0.01, "{step:?}: steady-state error {last}");
         }

@@ -45,7 +45,10 @@ impl Coordinator {
             dt: cfg.control_dt_s,
             radius_m: cfg.formation.radius_m,
             gate_range_m: cfg.formation.gate_range_m,
-            cylinder: Cylinder { radius_m: cfg.avoidance.r_sens_m, half_height_m: cfg.avoidance.h_sens_m },
+            cylinder: Cylinder {
+                radius_m: cfg.avoidance.r_sens_m,
+                half_height_m: cfg.avoidance.h_sens_m,
+            },
             kind: cfg.formation.assignment,
             stale_ticks: u64::from(cfg.failsafe.silent_ticks),
             starts: cfg.hunters.iter().map(|h| v3(h.start)).collect(),
@@ -74,7 +77,12 @@ impl Coordinator {
     }
 
     /// Decides tick `k` from the target at k and each hunter's newest state (of k−1 or older).
-    pub fn step(&mut self, k: u64, target: Option<&TargetMsg>, states: &[Option<HunterState>]) -> (Assignment, Vec<Event>) {
+    pub fn step(
+        &mut self,
+        k: u64,
+        target: Option<&TargetMsg>,
+        states: &[Option<HunterState>],
+    ) -> (Assignment, Vec<Event>) {
         let t = k as f64 * self.dt;
         let mut events = Vec::new();
         // A hunter that has not reported yet is live during the start-up grace; after that it
@@ -88,8 +96,15 @@ impl Coordinator {
                     }
             })
             .collect();
-        let positions: Vec<Vec3> =
-            (0..self.n).map(|i| states.get(i).copied().flatten().map_or(self.starts[i], |s| v3(s.position))).collect();
+        let positions: Vec<Vec3> = (0..self.n)
+            .map(|i| {
+                states
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .map_or(self.starts[i], |s| v3(s.position))
+            })
+            .collect();
         let target_position = target.map(|m| v3(m.position));
 
         if live != self.live
@@ -98,20 +113,30 @@ impl Coordinator {
             {
                 self.reform(&live, &positions, tp);
                 let ids: Vec<String> = (0..self.n).filter(|&i| live[i]).map(hunter_name).collect();
-                let vertices: Vec<Vec<f64>> =
-                    (0..self.n).filter(|&i| live[i]).map(|i| arr(&self.offsets[i]).to_vec()).collect();
+                let vertices: Vec<Vec<f64>> = (0..self.n)
+                    .filter(|&i| live[i])
+                    .map(|i| arr(&self.offsets[i]).to_vec())
+                    .collect();
                 events.push(
                     Event::new(t, "assignment")
                         .with("epoch", self.epoch)
                         .with("live", ids)
-                        .with("shape", formation::shape_name(live.iter().filter(|l| **l).count()))
+                        .with(
+                            "shape",
+                            formation::shape_name(live.iter().filter(|l| **l).count()),
+                        )
                         .with("radius_m", self.radius_used)
                         .with("offsets", vertices),
                 );
             }
         }
 
-        let mut a = Assignment { tick: k, epoch: self.epoch, n_hunters: self.n as u32, ..Assignment::default() };
+        let mut a = Assignment {
+            tick: k,
+            epoch: self.epoch,
+            n_hunters: self.n as u32,
+            ..Assignment::default()
+        };
         if let Some(m) = target {
             a.target_valid = 1;
             a.target_position = m.position;
@@ -123,7 +148,10 @@ impl Coordinator {
         }
         if let Some(tp) = target_position {
             let live_ids: Vec<usize> = (0..self.n).filter(|&i| self.live[i]).collect();
-            let distances: Vec<f64> = live_ids.iter().map(|&i| (positions[i] - tp).norm()).collect();
+            let distances: Vec<f64> = live_ids
+                .iter()
+                .map(|&i| (positions[i] - tp).norm())
+                .collect();
             let was_go = self.gate.go;
             let d = self.gate.update(&distances, self.gate_range_m);
             for (slot, &i) in live_ids.iter().enumerate() {
@@ -131,7 +159,11 @@ impl Coordinator {
             }
             a.go = u32::from(d.go);
             if d.go != was_go {
-                events.push(Event::new(t, "gate").with("go", d.go).with("epoch", self.epoch));
+                events.push(
+                    Event::new(t, "gate")
+                        .with("go", d.go)
+                        .with("epoch", self.epoch),
+                );
             }
         } else {
             // No target yet: everyone holds.
@@ -148,7 +180,9 @@ impl Coordinator {
         let ids: Vec<usize> = (0..self.n).filter(|&i| live[i]).collect();
         // Some solids (icosahedron, dodecahedron) do not fit the downwash cylinders at small
         // radii: grow the sphere just enough rather than park hunters in each other's wakes.
-        let radius = self.radius_m.max(formation::min_feasible_radius(ids.len(), self.cylinder) * 1.05);
+        let radius = self
+            .radius_m
+            .max(formation::min_feasible_radius(ids.len(), self.cylinder) * 1.05);
         self.radius_used = radius;
         let vertices = formation::formation(ids.len(), radius, self.cylinder);
         let mapping: Vec<usize> = match self.kind {
@@ -198,8 +232,16 @@ impl CoordinatorNode {
     }
 
     /// Decides tick `k`: publishes the assignment and returns the events to log.
-    pub fn on_tick(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<Vec<Event>> {
-        let window = Expect { hunters: self.hunters, min_tick: k.saturating_sub(8), max_tick: k + 1 };
+    pub fn on_tick(
+        &mut self,
+        k: u64,
+        port: &mut dyn CoordinatorPort,
+    ) -> transport::Result<Vec<Event>> {
+        let window = Expect {
+            hunters: self.hunters,
+            min_tick: k.saturating_sub(8),
+            max_tick: k + 1,
+        };
         self.scratch.clear();
         port.receive_states(&mut self.scratch)?;
         for s in self.scratch.drain(..) {
@@ -211,13 +253,21 @@ impl CoordinatorNode {
             if slot.iter().flatten().any(|x| x.tick == s.tick) {
                 continue;
             }
-            let oldest = if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) { 0 } else { 1 };
+            let oldest = if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) {
+                0
+            } else {
+                1
+            };
             if slot[oldest].is_none_or(|o| o.tick < s.tick) {
                 slot[oldest] = Some(s);
             }
         }
         if let Some(m) = port.receive_target()? {
-            let exact = Expect { hunters: self.hunters, min_tick: k, max_tick: k };
+            let exact = Expect {
+                hunters: self.hunters,
+                min_tick: k,
+                max_tick: k,
+            };
             if m.validate(&exact).is_ok() {
                 self.target = Some(m);
             } else {
@@ -228,7 +278,13 @@ impl CoordinatorNode {
         let newest: Vec<Option<HunterState>> = self
             .states
             .iter()
-            .map(|pair| pair.iter().flatten().filter(|s| s.tick < k).max_by_key(|s| s.tick).copied())
+            .map(|pair| {
+                pair.iter()
+                    .flatten()
+                    .filter(|s| s.tick < k)
+                    .max_by_key(|s| s.tick)
+                    .copied()
+            })
             .collect();
         let (assignment, events) = self.coordinator.step(k, target.as_ref(), &newest);
         port.publish_assignment(&assignment)?;

@@ -8,8 +8,8 @@
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
 use swarmhunt_shared::messages::{
-    Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL, STAGE_PLANNING,
-    STAGE_SENSING, TickMsg, UAV_HUNTER, UAV_UNCONTROLLED, Validate,
+    Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL,
+    STAGE_PLANNING, STAGE_SENSING, TickMsg, UAV_HUNTER, UAV_UNCONTROLLED, Validate,
 };
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::seeding;
@@ -55,7 +55,10 @@ pub struct Hunter {
 
 impl std::fmt::Debug for Hunter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Hunter").field("id", &self.id).field("heartbeat", &self.heartbeat).finish_non_exhaustive()
+        f.debug_struct("Hunter")
+            .field("id", &self.id)
+            .field("heartbeat", &self.heartbeat)
+            .finish_non_exhaustive()
     }
 }
 
@@ -69,7 +72,11 @@ impl Hunter {
             stale_ticks: u64::from(cfg.failsafe.silent_ticks),
             bounds_min: v3(cfg.bounds.min) + Vec3::new(pad, pad, 0.0),
             bounds_max: v3(cfg.bounds.max) - Vec3::repeat(pad),
-            planner: planner::build(&cfg.planner, v.body_radius_m + cfg.planner.margin_m, v.max_speed_mps),
+            planner: planner::build(
+                &cfg.planner,
+                v.body_radius_m + cfg.planner.margin_m,
+                v.max_speed_mps,
+            ),
             flocking: Flocking::new(&cfg.avoidance, v.body_radius_m),
             planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             pi: CascadePi::new(&cfg.control, v),
@@ -78,7 +85,8 @@ impl Hunter {
             target: AlphaFilter::new(cfg.sensing.filter_gain),
             hold_anchor: None,
             heartbeat: 0,
-            lookahead_m: cfg.planner.cruise_speed_mps.min(v.max_speed_mps) * cfg.planner.lookahead_s,
+            lookahead_m: cfg.planner.cruise_speed_mps.min(v.max_speed_mps)
+                * cfg.planner.lookahead_s,
             body_radius_m: v.body_radius_m,
         }
     }
@@ -100,20 +108,30 @@ impl Hunter {
         // 1. Sensing.
         let me = self.own.update(v3(obs.position), v3(obs.velocity), self.dt);
         let target = if obs.target_visible == 1 {
-            Some(self.target.update(v3(obs.target_position), v3(obs.target_velocity), self.dt))
+            Some(
+                self.target
+                    .update(v3(obs.target_position), v3(obs.target_velocity), self.dt),
+            )
         } else {
             assignment.filter(|a| a.target_valid == 1).map(|a| {
-                self.target.update(v3(a.target_position), v3(a.target_velocity), self.dt)
+                self.target
+                    .update(v3(a.target_position), v3(a.target_velocity), self.dt)
             })
         };
         let obstacles: Vec<Solid> = obs.obstacles().iter().map(|o| o.solid()).collect();
         let mut flock: Vec<Neighbour> = Vec::with_capacity(neighbours.len() + 2);
         let fresh = |s: &&HunterState| s.id != self.id && s.tick + self.stale_ticks >= k;
         for s in neighbours.iter().filter(fresh) {
-            flock.push(Neighbour { id: s.id, position: v3(s.position), velocity: v3(s.velocity), consensus: true });
+            flock.push(Neighbour {
+                id: s.id,
+                position: v3(s.position),
+                velocity: v3(s.velocity),
+                consensus: true,
+            });
         }
         for u in obs.uavs() {
-            let covered_by_v2v = u.kind == UAV_HUNTER && neighbours.iter().filter(fresh).any(|s| s.id == u.id);
+            let covered_by_v2v =
+                u.kind == UAV_HUNTER && neighbours.iter().filter(fresh).any(|s| s.id == u.id);
             if covered_by_v2v {
                 continue;
             }
@@ -121,14 +139,21 @@ impl Hunter {
                 // Its last V2V state is stale by now; the sensed one is the truth.
                 flock.retain(|n| n.id != u.id);
             }
-            flock.push(Neighbour { id: u.id, position: v3(u.position), velocity: v3(u.velocity), consensus: false });
+            flock.push(Neighbour {
+                id: u.id,
+                position: v3(u.position),
+                velocity: v3(u.velocity),
+                consensus: false,
+            });
         }
         timer.lap(STAGE_SENSING);
 
         // 2. Goal (Algorithm 1: hold, or the assigned vertex).
         let my = self.id as usize;
         let vertex = match (assignment, target) {
-            (Some(a), Some(t)) if a.live.get(my) == Some(&1) => Some((a, t, t.position + v3(a.offsets[my]))),
+            (Some(a), Some(t)) if a.live.get(my) == Some(&1) => {
+                Some((a, t, t.position + v3(a.offsets[my])))
+            }
             _ => None,
         };
         let holding = vertex.is_none_or(|(a, _, _)| a.hold[my] == 1);
@@ -154,20 +179,35 @@ impl Hunter {
                 .obstacles()
                 .iter()
                 .map(|o| match o.solid() {
-                    Solid::Cylinder { center, radius_m, height_m } => {
-                        PlanObstacle::Cylinder { center: Vec3::new(center.x, center.y, 0.0), radius: radius_m, height: height_m }
-                    }
-                    Solid::Sphere { center, radius_m } => PlanObstacle::Sphere { center, radius: radius_m },
+                    Solid::Cylinder {
+                        center,
+                        radius_m,
+                        height_m,
+                    } => PlanObstacle::Cylinder {
+                        center: Vec3::new(center.x, center.y, 0.0),
+                        radius: radius_m,
+                        height: height_m,
+                    },
+                    Solid::Sphere { center, radius_m } => PlanObstacle::Sphere {
+                        center,
+                        radius: radius_m,
+                    },
                 })
                 .collect();
             // The target and uncontrolled drones are in the way too: a hunter bound for the far
             // side of the target must fly around it, not through it. They are planned around as
             // spheres of one body radius (the planner adds its own inflation).
             if let Some(t) = target {
-                plan_obstacles.push(PlanObstacle::Sphere { center: t.position, radius: self.body_radius_m });
+                plan_obstacles.push(PlanObstacle::Sphere {
+                    center: t.position,
+                    radius: self.body_radius_m,
+                });
             }
             for u in obs.uavs().iter().filter(|u| u.kind == UAV_UNCONTROLLED) {
-                plan_obstacles.push(PlanObstacle::Sphere { center: v3(u.position), radius: self.body_radius_m });
+                plan_obstacles.push(PlanObstacle::Sphere {
+                    center: v3(u.position),
+                    radius: self.body_radius_m,
+                });
             }
             let plan = self.planner.plan(
                 &PlanRequest {
@@ -185,11 +225,20 @@ impl Hunter {
         timer.lap(STAGE_PLANNING);
 
         // 4. Flocking avoidance inside the downwash cylinder.
-        let avoid = self.flocking.accel(self.id, me.position, me.velocity, &flock, &obstacles);
+        let avoid = self
+            .flocking
+            .accel(self.id, me.position, me.velocity, &flock, &obstacles);
         timer.lap(STAGE_AVOIDANCE);
 
         // 5. Cascade PI to the waypoint, plus the avoidance acceleration.
-        let sp = self.pi.next_setpoint(me.position, me.velocity, waypoint, goal_velocity, avoid, self.dt);
+        let sp = self.pi.next_setpoint(
+            me.position,
+            me.velocity,
+            waypoint,
+            goal_velocity,
+            avoid,
+            self.dt,
+        );
         timer.lap(STAGE_CONTROL);
 
         self.heartbeat += 1;
@@ -241,7 +290,8 @@ fn reachable(mut goal: Vec3, obstacles: &[Solid], clearance: f64) -> Vec3 {
 fn segment_clear(a: &Vec3, b: &Vec3, obstacles: &[Solid], clearance: f64) -> bool {
     const SAMPLES: usize = 12;
     obstacles.iter().all(|o| {
-        (0..=SAMPLES).all(|k| o.clearance(&(a + (b - a) * (k as f64 / SAMPLES as f64))).0 >= clearance)
+        (0..=SAMPLES)
+            .all(|k| o.clearance(&(a + (b - a) * (k as f64 / SAMPLES as f64))).0 >= clearance)
     })
 }
 
@@ -292,8 +342,16 @@ impl HunterNode {
     }
 
     /// Takes in everything waiting on the ports (validated) without computing.
-    pub fn absorb(&mut self, port: &mut dyn HunterPort, current_tick: u64) -> transport::Result<()> {
-        let window = Expect { hunters: self.hunters, min_tick: current_tick.saturating_sub(8), max_tick: current_tick + 1 };
+    pub fn absorb(
+        &mut self,
+        port: &mut dyn HunterPort,
+        current_tick: u64,
+    ) -> transport::Result<()> {
+        let window = Expect {
+            hunters: self.hunters,
+            min_tick: current_tick.saturating_sub(8),
+            max_tick: current_tick + 1,
+        };
         self.scratch_states.clear();
         port.receive_states(&mut self.scratch_states)?;
         for s in self.scratch_states.drain(..) {
@@ -307,7 +365,12 @@ impl HunterNode {
                 [_, Some(b)] if b.tick == s.tick => {}
                 _ => {
                     // Keep the two newest.
-                    let oldest = if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) { 0 } else { 1 };
+                    let oldest =
+                        if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) {
+                            0
+                        } else {
+                            1
+                        };
                     if slot[oldest].is_none_or(|o| o.tick < s.tick) {
                         slot[oldest] = Some(s);
                     }
@@ -341,8 +404,14 @@ impl HunterNode {
     ) -> transport::Result<Option<Decision>> {
         let k = tick.tick;
         self.absorb(port, k)?;
-        let Some(obs) = port.receive_observation()? else { return Ok(None) };
-        let window = Expect { hunters: self.hunters, min_tick: k, max_tick: k };
+        let Some(obs) = port.receive_observation()? else {
+            return Ok(None);
+        };
+        let window = Expect {
+            hunters: self.hunters,
+            min_tick: k,
+            max_tick: k,
+        };
         if obs.validate(&window).is_err() || obs.hunter_id != self.hunter.id() {
             self.rejected.observations += 1;
             return Ok(None);
@@ -351,10 +420,18 @@ impl HunterNode {
         let neighbours: Vec<HunterState> = self
             .states
             .iter()
-            .filter_map(|pair| pair.iter().flatten().filter(|s| s.tick < k).max_by_key(|s| s.tick).copied())
+            .filter_map(|pair| {
+                pair.iter()
+                    .flatten()
+                    .filter(|s| s.tick < k)
+                    .max_by_key(|s| s.tick)
+                    .copied()
+            })
             .collect();
         let assignment = self.assignments.iter().rev().find(|a| a.tick < k).copied();
-        let mut decision = self.hunter.step(&obs, &neighbours, assignment.as_ref(), timer);
+        let mut decision = self
+            .hunter
+            .step(&obs, &neighbours, assignment.as_ref(), timer);
         decision.command.stage_ns = timer.stages_ns();
         port.publish_state(&decision.state)?;
         port.publish_command(&decision.command)?;

@@ -1,11 +1,11 @@
 //! agents
 pub mod assignment;
+pub mod avoidance;
+pub mod control;
+pub mod coordinator;
 pub mod formation;
 pub mod gate;
-pub mod control;
+pub mod hunter;
 pub mod planner;
-pub mod avoidance;
 pub mod sensing;
 pub mod timing;
-pub mod hunter;
-pub mod coordinator;

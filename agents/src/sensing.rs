@@ -19,7 +19,10 @@ pub struct AlphaFilter {
 
 impl AlphaFilter {
     pub fn new(gain: f64) -> Self {
-        Self { gain: gain.clamp(1e-3, 1.0), estimate: None }
+        Self {
+            gain: gain.clamp(1e-3, 1.0),
+            estimate: None,
+        }
     }
 
     pub fn reset(&mut self) {

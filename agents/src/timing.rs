@@ -29,7 +29,11 @@ pub struct ClockTimer<F: FnMut() -> u64> {
 impl<F: FnMut() -> u64> ClockTimer<F> {
     pub fn start(mut now_ns: F) -> Self {
         let last = now_ns();
-        Self { now_ns, last, stage_ns: [0; 4] }
+        Self {
+            now_ns,
+            last,
+            stage_ns: [0; 4],
+        }
     }
 }
 

@@ -27,9 +27,18 @@ pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
 
 /// Writes the run folder's static files: the resolved scenario.
 pub fn prepare_run_folder(cfg: &Scenario, dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create run folder {}", dir.display()))?;
-    runfolder::write_atomic(&dir.join(runfolder::SCENARIO_FILE), cfg.to_toml().as_bytes())
-        .with_context(|| format!("cannot write {}", dir.join(runfolder::SCENARIO_FILE).display()))?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create run folder {}", dir.display()))?;
+    runfolder::write_atomic(
+        &dir.join(runfolder::SCENARIO_FILE),
+        cfg.to_toml().as_bytes(),
+    )
+    .with_context(|| {
+        format!(
+            "cannot write {}",
+            dir.join(runfolder::SCENARIO_FILE).display()
+        )
+    })?;
     Ok(())
 }
 
@@ -38,7 +47,11 @@ fn monotonic_ns(origin: Instant) -> u64 {
 }
 
 /// Runs `cfg` in this process and writes the run folder `dir`.
-pub fn run_inproc(cfg: &Scenario, dir: &Path, progress: Progress<'_>) -> anyhow::Result<RunOutcome> {
+pub fn run_inproc(
+    cfg: &Scenario,
+    dir: &Path,
+    progress: Progress<'_>,
+) -> anyhow::Result<RunOutcome> {
     prepare_run_folder(cfg, dir)?;
     let mut trajectory = TrajectoryWriter::create(dir).context("cannot create trajectory.csv")?;
     let mut events = EventWriter::open(dir).context("cannot create events.jsonl")?;
@@ -53,10 +66,17 @@ pub fn run_inproc(cfg: &Scenario, dir: &Path, progress: Progress<'_>) -> anyhow:
         e.wall_s = origin.elapsed().as_secs_f64();
         events.write(&e).context("cannot write events.jsonl")
     };
-    log(Event::new(0.0, "start").with("transport", "inproc").with("hunters", n), &mut events)?;
+    log(
+        Event::new(0.0, "start")
+            .with("transport", "inproc")
+            .with("hunters", n),
+        &mut events,
+    )?;
 
     for _ in 0..ticks {
-        trajectory.write_tick(&world.world().rows()).context("cannot write trajectory.csv")?;
+        trajectory
+            .write_tick(&world.world().rows())
+            .context("cannot write trajectory.csv")?;
         let tick = world.begin_tick(&mut bus.world(), RUNNING)?;
         for h in &mut hunters {
             let mut timer = ClockTimer::start(|| monotonic_ns(origin));
@@ -78,13 +98,27 @@ pub fn run_inproc(cfg: &Scenario, dir: &Path, progress: Progress<'_>) -> anyhow:
         + coordinator.rejected
         + hunters.iter().map(|h| h.rejected.total()).sum::<u64>();
     let summary = summarise(cfg, &world, "inproc", wall, rejected, false);
-    log(Event::new(world.world().time_s(), "end").with("captured", summary.metrics.captured), &mut events)?;
-    runfolder::write_json(dir, runfolder::SUMMARY_FILE, &summary).context("cannot write summary.json")?;
-    Ok(RunOutcome { dir: dir.to_path_buf(), summary })
+    log(
+        Event::new(world.world().time_s(), "end").with("captured", summary.metrics.captured),
+        &mut events,
+    )?;
+    runfolder::write_json(dir, runfolder::SUMMARY_FILE, &summary)
+        .context("cannot write summary.json")?;
+    Ok(RunOutcome {
+        dir: dir.to_path_buf(),
+        summary,
+    })
 }
 
 /// summary.json from the world's metrics and the run's facts.
-pub fn summarise(cfg: &Scenario, world: &WorldNode, transport: &str, wall_s: f64, rejected: u64, interrupted: bool) -> Summary {
+pub fn summarise(
+    cfg: &Scenario,
+    world: &WorldNode,
+    transport: &str,
+    wall_s: f64,
+    rejected: u64,
+    interrupted: bool,
+) -> Summary {
     let metrics = world.world().metrics();
     let sim = metrics.sim_time_s;
     Summary {
@@ -108,5 +142,8 @@ pub fn summarise(cfg: &Scenario, world: &WorldNode, transport: &str, wall_s: f64
 
 /// The name serde gives a unit enum variant (`pso_star`, `lockstep`, ...).
 pub fn serde_name<T: serde::Serialize>(v: &T) -> String {
-    serde_json::to_value(v).ok().and_then(|j| j.as_str().map(str::to_string)).unwrap_or_default()
+    serde_json::to_value(v)
+        .ok()
+        .and_then(|j| j.as_str().map(str::to_string))
+        .unwrap_or_default()
 }

@@ -34,10 +34,17 @@ impl Summary {
         let error = m
             .encirclement_error_m
             .as_ref()
-            .map_or("-".to_string(), |e| format!("{:.3} m mean, {:.3} m max", e.mean, e.max));
-        let clearance = m.min_obstacle_clearance_m.map_or("-".to_string(), |c| format!("{c:.2} m"));
+            .map_or("-".to_string(), |e| {
+                format!("{:.3} m mean, {:.3} m max", e.mean, e.max)
+            });
+        let clearance = m
+            .min_obstacle_clearance_m
+            .map_or("-".to_string(), |c| format!("{c:.2} m"));
         [
-            format!("scenario          {} (seed {}, {} hunters, {}, {})", self.scenario, self.seed, self.hunters, self.transport, self.mode),
+            format!(
+                "scenario          {} (seed {}, {} hunters, {}, {})",
+                self.scenario, self.seed, self.hunters, self.transport, self.mode
+            ),
             format!("captured          {capture}"),
             format!("encirclement err  {error}"),
             format!("collisions        {}", m.collisions),
@@ -45,7 +52,10 @@ impl Summary {
             format!("min clearance     {clearance}"),
             format!(
                 "downwash          max {:.2} m/s², exposure {:.2} s above {:.1} m/s² ({})",
-                m.downwash.max_mps2, m.downwash.exposure_s, m.downwash.tolerance_mps2, self.downwash_model
+                m.downwash.max_mps2,
+                m.downwash.exposure_s,
+                m.downwash.tolerance_mps2,
+                self.downwash_model
             ),
             format!("path length       {:.1} m total", m.path_length_m.total),
             format!(

@@ -46,8 +46,15 @@ pub fn thrust_axis(roll: f64, pitch: f64, yaw: f64) -> Vec3 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Solid {
     /// `center.z` is ignored: the cylinder spans 0..height_m.
-    Cylinder { center: Vec3, radius_m: f64, height_m: f64 },
-    Sphere { center: Vec3, radius_m: f64 },
+    Cylinder {
+        center: Vec3,
+        radius_m: f64,
+        height_m: f64,
+    },
+    Sphere {
+        center: Vec3,
+        radius_m: f64,
+    },
 }
 
 impl Solid {
@@ -60,7 +67,11 @@ impl Solid {
                 let normal = if n > 1e-12 { d / n } else { Vec3::z() };
                 (n - radius_m, normal)
             }
-            Solid::Cylinder { center, radius_m, height_m } => {
+            Solid::Cylinder {
+                center,
+                radius_m,
+                height_m,
+            } => {
                 let dxy = Vec3::new(p.x - center.x, p.y - center.y, 0.0);
                 let rho = dxy.norm();
                 let radial = rho - radius_m;
@@ -68,7 +79,11 @@ impl Solid {
                 let radial_normal = if rho > 1e-12 { dxy / rho } else { Vec3::x() };
                 if above <= 0.0 {
                     // Beside the wall, or inside: the nearer of wall and top.
-                    if radial >= 0.0 || radial > above { (radial, radial_normal) } else { (above, Vec3::z()) }
+                    if radial >= 0.0 || radial > above {
+                        (radial, radial_normal)
+                    } else {
+                        (above, Vec3::z())
+                    }
                 } else if radial <= 0.0 {
                     (above, Vec3::z())
                 } else {
@@ -85,7 +100,13 @@ impl Solid {
 /// Roll, pitch and thrust that make a drone at yaw `yaw` produce `accel` (m/s², gravity not
 /// included), with the tilt limited to `max_tilt` (the vertical part has priority) and the thrust
 /// to `[0, max_thrust_n]`. Shared by the hunters' controller and the world's own autopilots.
-pub fn attitude_for_accel(accel: Vec3, yaw: f64, mass_kg: f64, max_tilt: f64, max_thrust_n: f64) -> (f64, f64, f64) {
+pub fn attitude_for_accel(
+    accel: Vec3,
+    yaw: f64,
+    mass_kg: f64,
+    max_tilt: f64,
+    max_thrust_n: f64,
+) -> (f64, f64, f64) {
     let mut a = accel + Vec3::new(0.0, 0.0, crate::GRAVITY);
     a.z = a.z.max(0.1 * crate::GRAVITY);
     let max_horizontal = a.z * max_tilt.tan();
@@ -170,7 +191,8 @@ mod tests {
         let want = Vec3::new(1.0, -0.5, 0.3);
         for yaw in [0.0, 0.7, -2.0] {
             let (roll, pitch, thrust) = attitude_for_accel(want, yaw, 1.5, 0.6, 100.0);
-            let got = thrust_axis(roll, pitch, yaw) * thrust / 1.5 - Vec3::new(0.0, 0.0, crate::GRAVITY);
+            let got =
+                thrust_axis(roll, pitch, yaw) * thrust / 1.5 - Vec3::new(0.0, 0.0, crate::GRAVITY);
             assert!((got - want).norm() < 1e-9, "{got:?}");
         }
         let (roll, pitch, _) = attitude_for_accel(Vec3::new(50.0, 0.0, 0.0), 0.0, 1.5, 0.6, 100.0);

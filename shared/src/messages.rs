@@ -58,9 +58,16 @@ impl SensedObstacle {
     pub fn solid(&self) -> crate::geometry::Solid {
         let center = crate::geometry::v3(self.center);
         if self.kind == OBSTACLE_SPHERE {
-            crate::geometry::Solid::Sphere { center, radius_m: self.radius_m }
+            crate::geometry::Solid::Sphere {
+                center,
+                radius_m: self.radius_m,
+            }
         } else {
-            crate::geometry::Solid::Cylinder { center, radius_m: self.radius_m, height_m: self.height_m }
+            crate::geometry::Solid::Cylinder {
+                center,
+                radius_m: self.radius_m,
+                height_m: self.height_m,
+            }
         }
     }
 }

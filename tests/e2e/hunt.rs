@@ -9,14 +9,24 @@ use crate::support::{TempDir, run_swarmhunt, summary};
 const LIMIT: Duration = Duration::from_secs(120);
 
 fn scenario_file(name: &str) -> String {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch/scenarios").join(format!("{name}.toml"));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("launch/scenarios")
+        .join(format!("{name}.toml"));
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// Runs a scenario (name or path) in process into `dir`; returns summary.json.
 fn fly(scenario: &str, dir: &Path) -> serde_json::Value {
     let out = run_swarmhunt(
-        &["run", scenario, "--transport", "inproc", "--quiet", "--out", dir.to_str().expect("utf-8 path")],
+        &[
+            "run",
+            scenario,
+            "--transport",
+            "inproc",
+            "--quiet",
+            "--out",
+            dir.to_str().expect("utf-8 path"),
+        ],
         LIMIT,
     );
     assert!(
@@ -33,7 +43,8 @@ fn f(v: &serde_json::Value, path: &[&str]) -> f64 {
     for p in path {
         x = &x[*p];
     }
-    x.as_f64().unwrap_or_else(|| panic!("{} is not a number in {v}", path.join(".")))
+    x.as_f64()
+        .unwrap_or_else(|| panic!("{} is not a number in {v}", path.join(".")))
 }
 
 fn assert_clean_capture(name: &str) {
@@ -42,14 +53,35 @@ fn assert_clean_capture(name: &str) {
     let s = fly(name, &dir);
     assert_eq!(s["captured"], true, "{name}: not captured: {s:#}");
     assert_eq!(s["collisions"], 0, "{name}: collisions: {s:#}");
-    assert!(f(&s, &["min_separation_m"]) >= 0.5, "{name}: min separation {}", s["min_separation_m"]);
-    assert!(f(&s, &["downwash", "exposure_s"]) <= 0.5, "{name}: exposure {}", s["downwash"]["exposure_s"]);
-    for file in ["scenario.toml", "trajectory.csv", "events.jsonl", "summary.json"] {
+    assert!(
+        f(&s, &["min_separation_m"]) >= 0.5,
+        "{name}: min separation {}",
+        s["min_separation_m"]
+    );
+    assert!(
+        f(&s, &["downwash", "exposure_s"]) <= 0.5,
+        "{name}: exposure {}",
+        s["downwash"]["exposure_s"]
+    );
+    for file in [
+        "scenario.toml",
+        "trajectory.csv",
+        "events.jsonl",
+        "summary.json",
+    ] {
         assert!(dir.join(file).exists(), "{name}: {file} missing");
     }
     let events = std::fs::read_to_string(dir.join("events.jsonl")).expect("events");
-    assert!(events.lines().any(|l| l.contains("\"event\":\"capture\"")), "{name}: no capture event");
-    assert!(events.lines().any(|l| l.contains("\"event\":\"assignment\"")), "{name}: no assignment event");
+    assert!(
+        events.lines().any(|l| l.contains("\"event\":\"capture\"")),
+        "{name}: no capture event"
+    );
+    assert!(
+        events
+            .lines()
+            .any(|l| l.contains("\"event\":\"assignment\"")),
+        "{name}: no assignment event"
+    );
 }
 
 #[test]
@@ -92,21 +124,41 @@ fn crossing_shows_downwash_bite_only_without_avoidance() {
     };
 
     let on = fly("crossing", &tmp.join("on"));
-    assert!(f(&on, &["downwash", "exposure_s"]) <= 0.5, "avoidance on: exposure {}", on["downwash"]["exposure_s"]);
+    assert!(
+        f(&on, &["downwash", "exposure_s"]) <= 0.5,
+        "avoidance on: exposure {}",
+        on["downwash"]["exposure_s"]
+    );
 
     let off_dir = tmp.join("off");
     let off = fly(&variant("off", "[avoidance]\nenabled = false"), &off_dir);
     let exposure_off = f(&off, &["downwash", "exposure_s"]);
-    assert!(exposure_off >= 1.5, "avoidance off: exposure only {exposure_off} s");
+    assert!(
+        exposure_off >= 1.5,
+        "avoidance off: exposure only {exposure_off} s"
+    );
 
     // The same flight with downwash switched off shows where hunter-1 would have been.
     let calm_dir = tmp.join("calm");
-    fly(&variant("calm", "[avoidance]\nenabled = false\n[downwash]\nmodel = \"off\""), &calm_dir);
+    fly(
+        &variant(
+            "calm",
+            "[avoidance]\nenabled = false\n[downwash]\nmodel = \"off\"",
+        ),
+        &calm_dir,
+    );
     let pushed = altitudes(&off_dir, "hunter-1");
     let calm = altitudes(&calm_dir, "hunter-1");
     assert_eq!(pushed.len(), calm.len());
-    let deepest = calm.iter().zip(&pushed).map(|(c, p)| c - p).fold(f64::MIN, f64::max);
-    assert!(deepest >= 0.3, "hunter-1 pushed down by only {deepest:.3} m");
+    let deepest = calm
+        .iter()
+        .zip(&pushed)
+        .map(|(c, p)| c - p)
+        .fold(f64::MIN, f64::max);
+    assert!(
+        deepest >= 0.3,
+        "hunter-1 pushed down by only {deepest:.3} m"
+    );
 }
 
 #[test]
@@ -127,7 +179,17 @@ fn same_scenario_and_seed_give_identical_trajectories() {
 
     // And the seed matters: another one moves the obstacles and the particles.
     let out = run_swarmhunt(
-        &["run", "scenario2", "--transport", "inproc", "-q", "--seed", "12", "--out", tmp.join("c").to_str().expect("utf-8")],
+        &[
+            "run",
+            "scenario2",
+            "--transport",
+            "inproc",
+            "-q",
+            "--seed",
+            "12",
+            "--out",
+            tmp.join("c").to_str().expect("utf-8"),
+        ],
         LIMIT,
     );
     assert!(out.status.success());

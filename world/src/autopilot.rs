@@ -14,7 +14,17 @@ const KD: f64 = 2.2;
 pub fn track(s: &VehicleState, p_ref: Vec3, v_ref: Vec3, v: &VehicleCfg) -> AttitudeCmd {
     let accel = (p_ref - s.position) * KP + (v_ref - s.velocity) * KD;
     let accel = clamp_norm(accel, v.max_accel_mps2);
-    let (roll, pitch, thrust_n) =
-        attitude_for_accel(accel, 0.0, v.mass_kg, v.max_tilt_deg.to_radians(), max_thrust_n(v));
-    AttitudeCmd { roll, pitch, yaw: 0.0, thrust_n }
+    let (roll, pitch, thrust_n) = attitude_for_accel(
+        accel,
+        0.0,
+        v.mass_kg,
+        v.max_tilt_deg.to_radians(),
+        max_thrust_n(v),
+    );
+    AttitudeCmd {
+        roll,
+        pitch,
+        yaw: 0.0,
+        thrust_n,
+    }
 }

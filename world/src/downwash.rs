@@ -60,7 +60,12 @@ fn jet_wake_speed(upper: &Rotorcraft, lower_pos: &Vec3, v: &VehicleCfg) -> f64 {
 
 /// The downwash on `lower` from every drone in `uppers` (m/s², along `lower`'s thrust axis,
 /// negative = pushed down). `lower` itself may be in `uppers`: a drone never pushes itself.
-pub fn downwash_accel(model: DownwashModel, lower: &Rotorcraft, uppers: &[Rotorcraft], v: &VehicleCfg) -> f64 {
+pub fn downwash_accel(
+    model: DownwashModel,
+    lower: &Rotorcraft,
+    uppers: &[Rotorcraft],
+    v: &VehicleCfg,
+) -> f64 {
     match model {
         DownwashModel::Off => 0.0,
         DownwashModel::Jet => {
@@ -74,7 +79,9 @@ pub fn downwash_accel(model: DownwashModel, lower: &Rotorcraft, uppers: &[Rotorc
             // not add linearly (arXiv 2312.03488), and the loss can never exceed the thrust.
             let w2: f64 = uppers
                 .iter()
-                .filter(|u| !std::ptr::eq(*u, lower) && (u.position - lower.position).norm_squared() > 1e-12)
+                .filter(|u| {
+                    !std::ptr::eq(*u, lower) && (u.position - lower.position).norm_squared() > 1e-12
+                })
                 .map(|u| jet_wake_speed(u, &lower.position, v).powi(2))
                 .sum();
             let loss = (JET_K_T * lower.thrust_n * w2 / u_h_lower.powi(2)).min(lower.thrust_n);
@@ -109,7 +116,11 @@ mod tests {
 
     fn hover(at: Vec3) -> Rotorcraft {
         let v = VehicleCfg::default();
-        Rotorcraft { position: at, thrust_axis: Vec3::z(), thrust_n: v.mass_kg * GRAVITY }
+        Rotorcraft {
+            position: at,
+            thrust_axis: Vec3::z(),
+            thrust_n: v.mass_kg * GRAVITY,
+        }
     }
 
     fn below(model: DownwashModel, dz: f64, dr: f64) -> f64 {
@@ -127,7 +138,10 @@ mod tests {
     fn jet_on_axis_matches_spec_reference_values() {
         for (dz, expected) in [(0.5, 5.0), (1.0, 3.4), (2.0, 1.9), (4.0, 0.8)] {
             let a = below(DownwashModel::Jet, dz, 0.0);
-            assert!(within(a, expected, 0.10), "jet at {dz} m: {a} vs {expected}");
+            assert!(
+                within(a, expected, 0.10),
+                "jet at {dz} m: {a} vs {expected}"
+            );
         }
     }
 
@@ -135,13 +149,20 @@ mod tests {
     fn empirical_on_axis_matches_spec_reference_values() {
         for (dz, expected) in [(0.5, 3.9), (1.0, 0.98), (2.0, 0.24)] {
             let a = below(DownwashModel::Empirical, dz, 0.0);
-            assert!(within(a, expected, 0.10), "empirical at {dz} m: {a} vs {expected}");
+            assert!(
+                within(a, expected, 0.10),
+                "empirical at {dz} m: {a} vs {expected}"
+            );
         }
     }
 
     #[test]
     fn nothing_above_and_nothing_when_off() {
-        for model in [DownwashModel::Jet, DownwashModel::Empirical, DownwashModel::Off] {
+        for model in [
+            DownwashModel::Jet,
+            DownwashModel::Empirical,
+            DownwashModel::Off,
+        ] {
             for dz in [-0.3, -1.0, -3.0] {
                 assert_eq!(below(model, dz, 0.0), 0.0, "{model:?} above at {dz}");
             }
@@ -156,7 +177,11 @@ mod tests {
                 let mut last = f64::INFINITY;
                 for k in 0..60 {
                     let a = below(model, dz, k as f64 * 0.025);
-                    assert!(a <= last + 1e-12, "{model:?} dz={dz} rises at r={}", k as f64 * 0.025);
+                    assert!(
+                        a <= last + 1e-12,
+                        "{model:?} dz={dz} rises at r={}",
+                        k as f64 * 0.025
+                    );
                     last = a;
                 }
                 assert!(last < below(model, dz, 0.0));
@@ -183,7 +208,9 @@ mod tests {
     #[test]
     fn several_wakes_are_capped() {
         let v = VehicleCfg::default();
-        let uppers: Vec<Rotorcraft> = (0..10).map(|k| hover(Vec3::new(0.0, 0.0, 10.06 + 0.01 * k as f64))).collect();
+        let uppers: Vec<Rotorcraft> = (0..10)
+            .map(|k| hover(Vec3::new(0.0, 0.0, 10.06 + 0.01 * k as f64)))
+            .collect();
         let lower = hover(Vec3::new(0.0, 0.0, 10.0));
         let a = -downwash_accel(DownwashModel::Jet, &lower, &uppers, &v);
         assert!(a <= GRAVITY + 1e-9, "{a}");
@@ -208,7 +235,10 @@ mod tests {
                 }
             }
         }
-        assert!(worst < tolerance, "worst downwash outside the cylinder: {worst} m/s²");
+        assert!(
+            worst < tolerance,
+            "worst downwash outside the cylinder: {worst} m/s²"
+        );
         // And the cylinder is not needlessly large: just inside its axial edge the wake bites.
         assert!(below(DownwashModel::Jet, cyl.h_sens_m - 0.2, 0.0) > 0.9 * tolerance);
     }

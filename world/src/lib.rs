@@ -5,8 +5,8 @@
 //! [`World`] is pure (state and inputs in, state and outputs out, no clock, no IO);
 //! [`node::WorldNode`] adapts it to a transport.
 
-pub mod downwash;
 pub mod autopilot;
+pub mod downwash;
 pub mod metrics;
 pub mod obstacles;
 pub mod target;

@@ -79,7 +79,13 @@ pub struct Slot {
 }
 
 impl Metrics {
-    pub fn new(names: Vec<String>, hunters: usize, tolerance: f64, capture_tolerance: f64, hold_s: f64) -> Self {
+    pub fn new(
+        names: Vec<String>,
+        hunters: usize,
+        tolerance: f64,
+        capture_tolerance: f64,
+        hold_s: f64,
+    ) -> Self {
         let n = names.len();
         Self {
             names,
@@ -145,7 +151,9 @@ impl Metrics {
             self.encircled_since = None;
             return;
         }
-        let on_vertices = slots.iter().all(|s| (s.position - s.vertex).norm() <= self.capture_tolerance);
+        let on_vertices = slots
+            .iter()
+            .all(|s| (s.position - s.vertex).norm() <= self.capture_tolerance);
         let surrounded = slots.len() < 4 || {
             let points: Vec<Vec3> = slots.iter().map(|s| s.position).collect();
             inside_convex_hull(target, &points)
@@ -180,8 +188,15 @@ impl Metrics {
                 mean: self.error_sum / self.error_count as f64,
                 max: self.error_max,
             }),
-            path_length_m: PathLength { total: self.path.iter().sum(), per_hunter: self.path.clone() },
-            min_separation_m: if self.min_separation.is_finite() { self.min_separation } else { 0.0 },
+            path_length_m: PathLength {
+                total: self.path.iter().sum(),
+                per_hunter: self.path.clone(),
+            },
+            min_separation_m: if self.min_separation.is_finite() {
+                self.min_separation
+            } else {
+                0.0
+            },
             min_obstacle_clearance_m: self.min_clearance,
             collisions: self.collisions,
             downwash: DownwashSummary {
@@ -211,7 +226,10 @@ mod tests {
     #[test]
     fn capture_needs_the_hold_time() {
         let mut m = Metrics::new(vec!["a".into()], 1, 1.0, 0.5, 1.0);
-        let slot = [Slot { position: Vec3::zeros(), vertex: Vec3::new(0.1, 0.0, 0.0) }];
+        let slot = [Slot {
+            position: Vec3::zeros(),
+            vertex: Vec3::new(0.1, 0.0, 0.0),
+        }];
         for k in 0..10 {
             m.record_encirclement(k as f64 * 0.1, &Vec3::zeros(), &slot);
         }

@@ -44,8 +44,17 @@ impl WorldNode {
 
     /// Publishes tick k: the tick itself, every hunter's observation (in id order, so the
     /// sensing-noise stream is fixed) and the target for the coordinator.
-    pub fn begin_tick(&mut self, port: &mut dyn WorldPort, run_state: u32) -> transport::Result<TickMsg> {
-        let tick = TickMsg { tick: self.world.tick(), sim_time_s: self.world.time_s(), run_state, ..TickMsg::default() };
+    pub fn begin_tick(
+        &mut self,
+        port: &mut dyn WorldPort,
+        run_state: u32,
+    ) -> transport::Result<TickMsg> {
+        let tick = TickMsg {
+            tick: self.world.tick(),
+            sim_time_s: self.world.time_s(),
+            run_state,
+            ..TickMsg::default()
+        };
         for i in 0..self.hunters as usize {
             let obs = self.world.observation(i);
             port.publish_observation(&obs)?;
@@ -58,7 +67,11 @@ impl WorldNode {
     /// Takes in the commands and assignments that have arrived for the current tick.
     pub fn collect(&mut self, port: &mut dyn WorldPort) -> transport::Result<()> {
         let k = self.world.tick();
-        let exact = Expect { hunters: self.hunters, min_tick: k, max_tick: k };
+        let exact = Expect {
+            hunters: self.hunters,
+            min_tick: k,
+            max_tick: k,
+        };
         self.scratch_cmds.clear();
         port.receive_commands(&mut self.scratch_cmds)?;
         for c in self.scratch_cmds.drain(..) {
@@ -89,7 +102,10 @@ impl WorldNode {
     /// assignment (when `need_assignment`)?
     pub fn complete(&self, expected: &[bool], need_assignment: bool) -> bool {
         let k = self.world.tick();
-        let cmds = expected.iter().zip(&self.pending).all(|(want, got)| !want || got.is_some());
+        let cmds = expected
+            .iter()
+            .zip(&self.pending)
+            .all(|(want, got)| !want || got.is_some());
         cmds && (!need_assignment || self.assignment.is_some_and(|a| a.tick == k))
     }
 

@@ -7,7 +7,9 @@ use swarmhunt_shared::scenario::{Bounds, ObstacleSpec};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
     /// Standing on the ground; `center.z` is 0.
-    Cylinder { height_m: f64 },
+    Cylinder {
+        height_m: f64,
+    },
     Sphere,
 }
 
@@ -22,16 +24,30 @@ pub struct Obstacle {
 impl Obstacle {
     pub fn from_spec(spec: &ObstacleSpec) -> Self {
         match spec {
-            ObstacleSpec::Cylinder { center, radius_m, height_m, velocity } => Self {
-                shape: Shape::Cylinder { height_m: *height_m },
+            ObstacleSpec::Cylinder {
+                center,
+                radius_m,
+                height_m,
+                velocity,
+            } => Self {
+                shape: Shape::Cylinder {
+                    height_m: *height_m,
+                },
                 center: Vec3::new(center[0], center[1], 0.0),
                 radius_m: *radius_m,
                 // A cylinder stands on the ground: it can only slide horizontally.
                 velocity: Vec3::new(velocity[0], velocity[1], 0.0),
             },
-            ObstacleSpec::Sphere { center, radius_m, velocity } => {
-                Self { shape: Shape::Sphere, center: v3(*center), radius_m: *radius_m, velocity: v3(*velocity) }
-            }
+            ObstacleSpec::Sphere {
+                center,
+                radius_m,
+                velocity,
+            } => Self {
+                shape: Shape::Sphere,
+                center: v3(*center),
+                radius_m: *radius_m,
+                velocity: v3(*velocity),
+            },
         }
     }
 
@@ -48,7 +64,9 @@ impl Obstacle {
         for a in 0..axes {
             let lo = bounds.min[a] + self.radius_m;
             let hi = bounds.max[a] - self.radius_m;
-            if self.center[a] < lo && self.velocity[a] < 0.0 || self.center[a] > hi && self.velocity[a] > 0.0 {
+            if self.center[a] < lo && self.velocity[a] < 0.0
+                || self.center[a] > hi && self.velocity[a] > 0.0
+            {
                 self.velocity[a] = -self.velocity[a];
                 self.center[a] = self.center[a].clamp(lo.min(hi), hi.max(lo));
             }
@@ -57,8 +75,15 @@ impl Obstacle {
 
     pub fn solid(&self) -> Solid {
         match self.shape {
-            Shape::Cylinder { height_m } => Solid::Cylinder { center: self.center, radius_m: self.radius_m, height_m },
-            Shape::Sphere => Solid::Sphere { center: self.center, radius_m: self.radius_m },
+            Shape::Cylinder { height_m } => Solid::Cylinder {
+                center: self.center,
+                radius_m: self.radius_m,
+                height_m,
+            },
+            Shape::Sphere => Solid::Sphere {
+                center: self.center,
+                radius_m: self.radius_m,
+            },
         }
     }
 

@@ -33,7 +33,14 @@ impl TargetBrain {
             Behaviour::Circle { center, .. } => (start.y - center[1]).atan2(start.x - center[0]),
             _ => 0.0,
         };
-        Self { behaviour: behaviour.clone(), start, phase0, leg: 0, point: start, flee: Vec3::zeros() }
+        Self {
+            behaviour: behaviour.clone(),
+            start,
+            phase0,
+            leg: 0,
+            point: start,
+            flee: Vec3::zeros(),
+        }
     }
 
     /// The reference for time `t` (s); `dt` is the control period, `me` the target's position,
@@ -50,8 +57,15 @@ impl TargetBrain {
         rng: &mut ChaCha8Rng,
     ) -> Reference {
         match &self.behaviour {
-            Behaviour::Hover => Reference { position: self.start, velocity: Vec3::zeros() },
-            Behaviour::Circle { center, radius_m, speed_mps } => {
+            Behaviour::Hover => Reference {
+                position: self.start,
+                velocity: Vec3::zeros(),
+            },
+            Behaviour::Circle {
+                center,
+                radius_m,
+                speed_mps,
+            } => {
                 let omega = speed_mps / radius_m;
                 let phase = self.phase0 + omega * t;
                 let c = v3(*center);
@@ -61,13 +75,19 @@ impl TargetBrain {
                     velocity: Vec3::new(-speed_mps * s, speed_mps * co, 0.0),
                 }
             }
-            Behaviour::Waypoints { points, speed_mps, looped } => {
+            Behaviour::Waypoints {
+                points,
+                speed_mps,
+                looped,
+            } => {
                 // The reference slides along the legs at the given speed; with `loop` the
                 // last point leads back to the first.
                 let mut budget = speed_mps * dt;
                 let mut velocity = Vec3::zeros();
                 while budget > 1e-12 {
-                    let Some(goal) = leg_goal(points, self.leg, *looped) else { break };
+                    let Some(goal) = leg_goal(points, self.leg, *looped) else {
+                        break;
+                    };
                     let to_goal = goal - self.point;
                     let d = to_goal.norm();
                     if d <= budget {
@@ -80,7 +100,10 @@ impl TargetBrain {
                         budget = 0.0;
                     }
                 }
-                Reference { position: self.point, velocity }
+                Reference {
+                    position: self.point,
+                    velocity,
+                }
             }
             Behaviour::Evade { speed_mps, range_m } => {
                 let mut away = Vec3::zeros();
@@ -115,9 +138,17 @@ impl TargetBrain {
                     rng.random_range(-1.0..1.0),
                     rng.random_range(-0.3..0.3),
                 ) * 0.2;
-                let wish = if away.norm() > 1e-9 { away.normalize() * *speed_mps } else { Vec3::zeros() };
-                self.flee = self.flee * 0.7 + clamp_norm(wish + jitter * *speed_mps, *speed_mps) * 0.3;
-                Reference { position: me + self.flee * dt, velocity: self.flee }
+                let wish = if away.norm() > 1e-9 {
+                    away.normalize() * *speed_mps
+                } else {
+                    Vec3::zeros()
+                };
+                self.flee =
+                    self.flee * 0.7 + clamp_norm(wish + jitter * *speed_mps, *speed_mps) * 0.3;
+                Reference {
+                    position: me + self.flee * dt,
+                    velocity: self.flee,
+                }
             }
         }
     }
@@ -143,12 +174,24 @@ mod tests {
 
     #[test]
     fn waypoints_are_visited_in_order_at_the_speed() {
-        let b = Behaviour::Waypoints { points: vec![[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]], speed_mps: 0.5, looped: false };
+        let b = Behaviour::Waypoints {
+            points: vec![[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]],
+            speed_mps: 0.5,
+            looped: false,
+        };
         let mut brain = TargetBrain::new(&b, Vec3::zeros());
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut last = Vec3::zeros();
         for k in 0..100 {
-            let r = brain.reference(k as f64 * 0.1, 0.1, last, &[], &[], &Bounds::default(), &mut rng);
+            let r = brain.reference(
+                k as f64 * 0.1,
+                0.1,
+                last,
+                &[],
+                &[],
+                &Bounds::default(),
+                &mut rng,
+            );
             assert!((r.position - last).norm() <= 0.05 + 1e-9);
             last = r.position;
         }
@@ -157,19 +200,42 @@ mod tests {
 
     #[test]
     fn circle_keeps_its_radius() {
-        let b = Behaviour::Circle { center: [0.0, 0.0, 5.0], radius_m: 2.0, speed_mps: 0.1 };
+        let b = Behaviour::Circle {
+            center: [0.0, 0.0, 5.0],
+            radius_m: 2.0,
+            speed_mps: 0.1,
+        };
         let mut brain = TargetBrain::new(&b, Vec3::new(2.0, 0.0, 5.0));
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let r = brain.reference(0.0, 0.1, Vec3::zeros(), &[], &[], &Bounds::default(), &mut rng);
+        let r = brain.reference(
+            0.0,
+            0.1,
+            Vec3::zeros(),
+            &[],
+            &[],
+            &Bounds::default(),
+            &mut rng,
+        );
         assert!((r.position - Vec3::new(2.0, 0.0, 5.0)).norm() < 1e-12);
-        let r = brain.reference(30.0, 0.1, Vec3::zeros(), &[], &[], &Bounds::default(), &mut rng);
+        let r = brain.reference(
+            30.0,
+            0.1,
+            Vec3::zeros(),
+            &[],
+            &[],
+            &Bounds::default(),
+            &mut rng,
+        );
         assert!(((r.position - Vec3::new(0.0, 0.0, 5.0)).norm() - 2.0).abs() < 1e-12);
         assert!((r.velocity.norm() - 0.1).abs() < 1e-12);
     }
 
     #[test]
     fn evade_runs_from_a_hunter() {
-        let b = Behaviour::Evade { speed_mps: 1.0, range_m: 6.0 };
+        let b = Behaviour::Evade {
+            speed_mps: 1.0,
+            range_m: 6.0,
+        };
         let mut brain = TargetBrain::new(&b, Vec3::new(0.0, 0.0, 5.0));
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut r = None;

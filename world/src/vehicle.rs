@@ -27,8 +27,17 @@ pub struct VehicleState {
 impl VehicleState {
     /// At rest at `position`: hovering in the air, idle on the ground.
     pub fn at_rest(position: Vec3, v: &VehicleCfg) -> Self {
-        let thrust_n = if position.z > 1e-6 { v.mass_kg * GRAVITY } else { 0.0 };
-        Self { position, velocity: Vec3::zeros(), attitude: Vec3::zeros(), thrust_n }
+        let thrust_n = if position.z > 1e-6 {
+            v.mass_kg * GRAVITY
+        } else {
+            0.0
+        };
+        Self {
+            position,
+            velocity: Vec3::zeros(),
+            attitude: Vec3::zeros(),
+            thrust_n,
+        }
     }
 
     pub fn thrust_axis(&self) -> Vec3 {
@@ -55,15 +64,26 @@ pub fn max_thrust_n(v: &VehicleCfg) -> f64 {
 /// Advances `s` by `dt` under `cmd` and the downwash acceleration `downwash_az` (m/s² along
 /// the thrust axis, negative = down). Semi-implicit Euler; the attitude follows its command
 /// through a first-order lag of time constant `attitude_tau_s`, limited to the max tilt.
-pub fn step(s: &mut VehicleState, cmd: &AttitudeCmd, downwash_az: f64, dt: f64, v: &VehicleCfg) -> StepReport {
+pub fn step(
+    s: &mut VehicleState,
+    cmd: &AttitudeCmd,
+    downwash_az: f64,
+    dt: f64,
+    v: &VehicleCfg,
+) -> StepReport {
     let max_tilt = v.max_tilt_deg.to_radians();
     let alpha = (dt / v.attitude_tau_s).min(1.0);
-    let target = Vec3::new(cmd.roll.clamp(-max_tilt, max_tilt), cmd.pitch.clamp(-max_tilt, max_tilt), cmd.yaw);
+    let target = Vec3::new(
+        cmd.roll.clamp(-max_tilt, max_tilt),
+        cmd.pitch.clamp(-max_tilt, max_tilt),
+        cmd.yaw,
+    );
     s.attitude += (target - s.attitude) * alpha;
     s.thrust_n = cmd.thrust_n.clamp(0.0, max_thrust_n(v));
 
     let axis = s.thrust_axis();
-    let accel = axis * (s.thrust_n / v.mass_kg + downwash_az) - Vec3::new(0.0, 0.0, GRAVITY)
+    let accel = axis * (s.thrust_n / v.mass_kg + downwash_az)
+        - Vec3::new(0.0, 0.0, GRAVITY)
         - s.velocity * (v.drag_coeff / v.mass_kg);
     s.velocity += accel * dt;
     s.position += s.velocity * dt;
@@ -87,9 +107,15 @@ mod tests {
 
     #[test]
     fn hover_thrust_holds_altitude() {
-        let v = VehicleCfg { drag_coeff: 0.0, ..Default::default() };
+        let v = VehicleCfg {
+            drag_coeff: 0.0,
+            ..Default::default()
+        };
         let mut s = VehicleState::at_rest(Vec3::new(0.0, 0.0, 5.0), &v);
-        let cmd = AttitudeCmd { thrust_n: v.mass_kg * GRAVITY, ..Default::default() };
+        let cmd = AttitudeCmd {
+            thrust_n: v.mass_kg * GRAVITY,
+            ..Default::default()
+        };
         for _ in 0..1000 {
             step(&mut s, &cmd, 0.0, 0.002, &v);
         }
@@ -100,13 +126,21 @@ mod tests {
     fn tilt_is_limited_and_lags() {
         let v = VehicleCfg::default();
         let mut s = VehicleState::at_rest(Vec3::new(0.0, 0.0, 5.0), &v);
-        let cmd = AttitudeCmd { pitch: 1.2, thrust_n: v.mass_kg * GRAVITY, ..Default::default() };
+        let cmd = AttitudeCmd {
+            pitch: 1.2,
+            thrust_n: v.mass_kg * GRAVITY,
+            ..Default::default()
+        };
         step(&mut s, &cmd, 0.0, 0.002, &v);
         assert!(s.attitude.y < 0.05, "lagged: {}", s.attitude.y);
         for _ in 0..500 {
             step(&mut s, &cmd, 0.0, 0.002, &v);
         }
-        assert!((s.attitude.y - v.max_tilt_deg.to_radians()).abs() < 1e-4, "{}", s.attitude.y);
+        assert!(
+            (s.attitude.y - v.max_tilt_deg.to_radians()).abs() < 1e-4,
+            "{}",
+            s.attitude.y
+        );
         assert!(s.velocity.x > 0.0);
     }
 

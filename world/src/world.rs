@@ -25,7 +25,11 @@ pub enum Pilot {
     Hunter,
     /// The world's failsafe since `since_s`, anchored where it began; `z_ref` is the altitude
     /// it is descending through.
-    Failsafe { since_s: f64, anchor: Vec3, z_ref: f64 },
+    Failsafe {
+        since_s: f64,
+        anchor: Vec3,
+        z_ref: f64,
+    },
     /// The world's target behaviour.
     Target,
 }
@@ -158,7 +162,12 @@ impl World {
     /// The ground station's view of the target.
     pub fn target_msg(&self) -> TargetMsg {
         let t = &self.target().state;
-        TargetMsg { tick: self.tick, t_send_ns: 0, position: arr(&t.position), velocity: arr(&t.velocity) }
+        TargetMsg {
+            tick: self.tick,
+            t_send_ns: 0,
+            position: arr(&t.position),
+            velocity: arr(&t.velocity),
+        }
     }
 
     /// Hunter `i`'s onboard view. Draws sensing noise: call for every hunter, in id order,
@@ -198,8 +207,12 @@ impl World {
                 (j as u32, UAV_UNCONTROLLED)
             };
             let k = obs.n_uavs as usize;
-            obs.uavs[k] =
-                SensedUav { id, kind, position: arr(&(other.position + np)), velocity: arr(&(other.velocity + nv)) };
+            obs.uavs[k] = SensedUav {
+                id,
+                kind,
+                position: arr(&(other.position + np)),
+                velocity: arr(&(other.velocity + nv)),
+            };
             obs.n_uavs += 1;
         }
         // The nearest obstacles first, as many as fit.
@@ -268,9 +281,18 @@ impl World {
                 })
                 .collect();
             for (i, u) in self.uavs.iter_mut().enumerate() {
-                let others: Vec<Rotorcraft> =
-                    aero.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, a)| *a).collect();
-                downwash[i] = downwash_accel(self.cfg.downwash.model, &aero[i], &others, &self.cfg.vehicle);
+                let others: Vec<Rotorcraft> = aero
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, a)| *a)
+                    .collect();
+                downwash[i] = downwash_accel(
+                    self.cfg.downwash.model,
+                    &aero[i],
+                    &others,
+                    &self.cfg.vehicle,
+                );
                 u.downwash_az = downwash[i];
                 let report = vehicle::step(&mut u.state, &u.cmd, downwash[i], h, &self.cfg.vehicle);
                 if let Some(speed) = report.touchdown_speed
@@ -309,18 +331,28 @@ impl World {
             match commands.get(i).copied().flatten() {
                 Some(c) => {
                     if u.pilot != Pilot::Hunter {
-                        self.events.push(Event::new(t, "rejoin").with("agent", u.name.clone()));
+                        self.events
+                            .push(Event::new(t, "rejoin").with("agent", u.name.clone()));
                         u.pilot = Pilot::Hunter;
                         u.status = UavStatus::Alive;
                     }
                     u.last_cmd_tick = Some(self.tick);
-                    u.cmd = AttitudeCmd { roll: c.roll, pitch: c.pitch, yaw: c.yaw, thrust_n: c.thrust_n };
+                    u.cmd = AttitudeCmd {
+                        roll: c.roll,
+                        pitch: c.pitch,
+                        yaw: c.yaw,
+                        thrust_n: c.thrust_n,
+                    };
                 }
                 None => {
                     // Zero-order hold until the silence is too long, then the failsafe.
                     let silent = self.tick - u.last_cmd_tick.map_or(0, |k| k + 1) + 1;
                     if u.pilot == Pilot::Hunter && silent >= silent_limit {
-                        u.pilot = Pilot::Failsafe { since_s: t, anchor: u.state.position, z_ref: u.state.position.z };
+                        u.pilot = Pilot::Failsafe {
+                            since_s: t,
+                            anchor: u.state.position,
+                            z_ref: u.state.position.z,
+                        };
                         u.status = UavStatus::Failsafe;
                         self.events.push(
                             Event::new(t, "failsafe")
@@ -338,31 +370,60 @@ impl World {
         let n = self.hunters();
         let hunters: Vec<Vec3> = self.uavs[..n].iter().map(|u| u.state.position).collect();
         let me = self.uavs[n].state;
-        let r = self.brain.reference(t, dt, me.position, &hunters, &self.obstacles, &self.cfg.bounds, &mut self.rng);
+        let r = self.brain.reference(
+            t,
+            dt,
+            me.position,
+            &hunters,
+            &self.obstacles,
+            &self.cfg.bounds,
+            &mut self.rng,
+        );
         if self.uavs[n].status != UavStatus::Crashed {
             self.uavs[n].cmd = autopilot::track(&me, r.position, r.velocity, &self.cfg.vehicle);
         }
         let fs = &self.cfg.failsafe;
         for u in &mut self.uavs[..n] {
-            let Pilot::Failsafe { since_s, anchor, z_ref } = u.pilot else { continue };
+            let Pilot::Failsafe {
+                since_s,
+                anchor,
+                z_ref,
+            } = u.pilot
+            else {
+                continue;
+            };
             if u.status == UavStatus::Crashed || u.status == UavStatus::Landed {
                 u.cmd = AttitudeCmd::default();
                 continue;
             }
             let descending = t - since_s >= fs.hover_s;
             // Below 1 m the descent slows to a flare so the touchdown stays gentle.
-            let rate = if z_ref < 1.0 { fs.descend_mps.min(0.25) } else { fs.descend_mps };
+            let rate = if z_ref < 1.0 {
+                fs.descend_mps.min(0.25)
+            } else {
+                fs.descend_mps
+            };
             let (z_ref, v_ref) = if descending {
                 ((z_ref - rate * dt).max(-0.1), Vec3::new(0.0, 0.0, -rate))
             } else {
                 (z_ref, Vec3::zeros())
             };
-            u.pilot = Pilot::Failsafe { since_s, anchor, z_ref };
-            u.cmd = autopilot::track(&u.state, Vec3::new(anchor.x, anchor.y, z_ref), v_ref, &self.cfg.vehicle);
+            u.pilot = Pilot::Failsafe {
+                since_s,
+                anchor,
+                z_ref,
+            };
+            u.cmd = autopilot::track(
+                &u.state,
+                Vec3::new(anchor.x, anchor.y, z_ref),
+                v_ref,
+                &self.cfg.vehicle,
+            );
             if u.state.on_ground() && descending {
                 u.status = UavStatus::Landed;
                 u.cmd = AttitudeCmd::default();
-                self.events.push(Event::new(t, "landed").with("agent", u.name.clone()));
+                self.events
+                    .push(Event::new(t, "landed").with("agent", u.name.clone()));
             }
         }
     }
@@ -374,7 +435,9 @@ impl World {
             for j in i + 1..m {
                 let (a, b) = (&self.uavs[i], &self.uavs[j]);
                 let d = (a.state.position - b.state.position).norm();
-                let touching = d < 2.0 * body && a.status != UavStatus::Crashed && b.status != UavStatus::Crashed;
+                let touching = d < 2.0 * body
+                    && a.status != UavStatus::Crashed
+                    && b.status != UavStatus::Crashed;
                 // Two drones idle on the ground next to each other are not a collision.
                 let parked = a.state.on_ground() && b.state.on_ground();
                 let known = self.contacts.iter().position(|c| *c == (i, j));
@@ -410,7 +473,10 @@ impl World {
                     u.cmd = AttitudeCmd::default();
                     self.metrics.collisions += 1;
                     self.events.push(
-                        Event::new(t, "collision").with("kind", "obstacle").with("agent", u.name.clone()).with("obstacle", k),
+                        Event::new(t, "collision")
+                            .with("kind", "obstacle")
+                            .with("agent", u.name.clone())
+                            .with("obstacle", k),
                     );
                     break;
                 }
@@ -431,7 +497,8 @@ impl World {
         let body = self.cfg.vehicle.body_radius_m;
         for u in &self.uavs[..n] {
             for o in &self.obstacles {
-                self.metrics.record_clearance(o.clearance(&u.state.position).0 - body);
+                self.metrics
+                    .record_clearance(o.clearance(&u.state.position).0 - body);
             }
         }
         let positions: Vec<Vec3> = self.uavs[..n].iter().map(|u| u.state.position).collect();
@@ -443,15 +510,24 @@ impl World {
         // must still be flying: a crashed target or hunter is no encirclement.
         let target_flying = self.target().status == UavStatus::Alive;
         let slots: Vec<Slot> = match &self.assignment {
-            Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => (0..n)
-                .filter(|&i| a.live[i] == 1)
-                .map(|i| Slot { position: positions[i], vertex: target + v3(a.offsets[i]) })
-                .collect(),
+            Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => {
+                (0..n)
+                    .filter(|&i| a.live[i] == 1)
+                    .map(|i| Slot {
+                        position: positions[i],
+                        vertex: target + v3(a.offsets[i]),
+                    })
+                    .collect()
+            }
             _ => Vec::new(),
         };
         self.metrics.record_encirclement(t, &target, &slots);
         if !was_captured && let Some(at) = self.metrics.summary().capture_time_s {
-            self.events.push(Event::new(t, "capture").with("capture_time_s", at).with("hunters", slots.len()));
+            self.events.push(
+                Event::new(t, "capture")
+                    .with("capture_time_s", at)
+                    .with("hunters", slots.len()),
+            );
         }
     }
 }
@@ -461,7 +537,8 @@ fn noise(rng: &mut ChaCha8Rng, std: f64) -> Vec3 {
         return Vec3::zeros();
     }
     // Sum of uniforms: cheap, bounded, close enough to Gaussian (Irwin–Hall with 4 terms).
-    let mut one = || (0..4).map(|_| rng.random_range(-1.0..1.0)).sum::<f64>() * (3.0f64 / 4.0).sqrt();
+    let mut one =
+        || (0..4).map(|_| rng.random_range(-1.0..1.0)).sum::<f64>() * (3.0f64 / 4.0).sqrt();
     Vec3::new(one(), one(), one()) * std
 }
 
@@ -490,7 +567,11 @@ mod tests {
             events.extend(w.take_events());
         }
         assert_eq!(w.uavs()[0].status, UavStatus::Failsafe);
-        assert!((w.uavs()[0].state.position.z - 5.0).abs() < 0.1, "hovers: {}", w.uavs()[0].state.position.z);
+        assert!(
+            (w.uavs()[0].state.position.z - 5.0).abs() < 0.1,
+            "hovers: {}",
+            w.uavs()[0].state.position.z
+        );
         for _ in 0..250 {
             w.advance(&[None]);
             events.extend(w.take_events());
@@ -508,7 +589,10 @@ mod tests {
         );
         let mut w = World::new(&cfg);
         for _ in 0..300 {
-            w.advance(&[Some(Command { thrust_n: 1.5 * 9.81, ..Default::default() })]);
+            w.advance(&[Some(Command {
+                thrust_n: 1.5 * 9.81,
+                ..Default::default()
+            })]);
         }
         let p = w.target().state.position;
         let r = (p - Vec3::new(3.0, 5.0, 5.0)).norm();
@@ -524,11 +608,18 @@ mod tests {
         )
         .expect("valid");
         let mut w = World::new(&cfg);
-        let hover = Some(Command { thrust_n: 1.5 * 9.81, ..Default::default() });
+        let hover = Some(Command {
+            thrust_n: 1.5 * 9.81,
+            ..Default::default()
+        });
         for _ in 0..5 {
             w.advance(&[hover, hover]);
         }
-        assert!(w.uavs()[1].downwash_az < -2.0, "{}", w.uavs()[1].downwash_az);
+        assert!(
+            w.uavs()[1].downwash_az < -2.0,
+            "{}",
+            w.uavs()[1].downwash_az
+        );
         assert!(w.uavs()[1].state.position.z < 4.9);
         assert!((w.uavs()[0].state.position.z - 6.0).abs() < 1e-6);
     }

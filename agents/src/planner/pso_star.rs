@@ -583,7 +583,9 @@ mod tests {
             assert!(t.max_speed_excess <= 0.0, "{t:?}");
             assert!(t.max_bounds_excess <= 0.0, "{t:?}");
             let vmax = planner.speed_limit;
-            assert!((vmax - 10.0 / 8.0).abs() < 1e-12);
+            // Eq 2's radius for the 10 m request: the speed limit is one radius per iteration.
+            let n_inter = PlannerCfg::default().n_inter as f64;
+            assert!((vmax - 10.0 / (2.0 * (1.0 + n_inter))).abs() < 1e-12);
             assert!(planner.vel.iter().all(|v| v.amax() <= vmax));
             let inside =
                 |p: &Vec3| (0..3).all(|a| p[a] >= req.bounds_min[a] && p[a] <= req.bounds_max[a]);

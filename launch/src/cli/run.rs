@@ -70,7 +70,9 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             .map(str::to_string)
             .or_else(|| std::fs::read_to_string(&args.scenario).ok());
         if let Some(text) = text {
-            let mut raw: toml::Table = text.parse().map_err(|e| CliError::BadInput(format!("{}: {e}", args.scenario)))?;
+            let mut raw: toml::Table = text
+                .parse()
+                .map_err(|e| CliError::BadInput(format!("{}: {e}", args.scenario)))?;
             raw.insert("seed".into(), toml::Value::Integer(seed as i64));
             cfg = scenario::parse(&toml::to_string(&raw).unwrap_or_default(), &args.scenario)?;
         }
@@ -83,23 +85,34 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     }
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
-            return Err(CliError::BadInput(format!("--duration: must be a positive number of seconds, got {d}")));
+            return Err(CliError::BadInput(format!(
+                "--duration: must be a positive number of seconds, got {d}"
+            )));
         }
         cfg.duration_s = d;
     }
     scenario::validate(&cfg, &args.scenario)?;
     if args.transport == Transport::Ipc {
         return Err(CliError::BadInput(
-            "--transport ipc: the multi-process swarm is not built yet; use --transport inproc".into(),
+            "--transport ipc: the multi-process swarm is not built yet; use --transport inproc"
+                .into(),
         ));
     }
     if cfg.mode == Mode::Realtime {
         return Err(CliError::BadInput(
-            "mode: realtime needs the multi-process swarm, which is not built yet; use lockstep".into(),
+            "mode: realtime needs the multi-process swarm, which is not built yet; use lockstep"
+                .into(),
         ));
     }
-    let dir = args.out.clone().unwrap_or_else(|| default_run_dir(&cfg.name));
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(cfg.ticks()) };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir(&cfg.name));
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(cfg.ticks())
+    };
     bar.set_style(
         ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} ticks ({eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -107,7 +120,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     );
     bar.set_message(cfg.name.clone());
     let mut progress = |k: u64, _n: u64| {
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             bar.set_position(k);
         }
     };

@@ -5,7 +5,10 @@ use super::CliError;
 /// Prints each built-in scenario with the first line of its leading comment.
 pub fn list() -> Result<(), CliError> {
     for (name, text) in BUILTIN {
-        let about = text.lines().find_map(|l| l.strip_prefix("# ")).unwrap_or("");
+        let about = text
+            .lines()
+            .find_map(|l| l.strip_prefix("# "))
+            .unwrap_or("");
         println!("{name:<10} {about}");
     }
     Ok(())

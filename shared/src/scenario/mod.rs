@@ -78,15 +78,19 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             // `message()`, not `to_string()`: the latter appends "in `key`" without indices.
             let reason = e.inner().message().replace('\n', " ");
-            // For a missing key the path names its table: name the key itself.
-            let missing = reason
-                .strip_prefix("missing field `")
-                .and_then(|r| r.strip_suffix('`'));
-            let key = match (e.path().to_string().as_str(), missing) {
+            // For a missing key (and an unknown one inside a `kind` table) the path names the
+            // table: name the key itself.
+            let field = ["missing field `", "unknown field `"]
+                .iter()
+                .find_map(|p| reason.strip_prefix(p))
+                .and_then(|r| r.split('`').next());
+            let key = match (e.path().to_string().as_str(), field) {
                 (".", Some(field)) => field.to_string(),
                 (".", None) => "(top level)".to_string(),
-                (path, Some(field)) => format!("{path}.{field}"),
-                (path, None) => path.to_string(),
+                (path, Some(field)) if !path.ends_with(&format!(".{field}")) && path != field => {
+                    format!("{path}.{field}")
+                }
+                (path, _) => path.to_string(),
             };
             ScenarioError::new(file, key, reason)
         })?;
@@ -145,14 +149,20 @@ fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
     // `random_range` panics on an empty or non-finite range (huge bounds or radius): say so instead.
     let draw = |rng: &mut _, a: f64, b: f64| -> Result<f64, ScenarioError> {
         let b = b.max(a + 1e-9);
-        if a < b && (b - a).is_finite() {
+        if !(b - a).is_finite() {
+            Err(ScenarioError::new(
+                file,
+                "bounds",
+                format!("too large to place random_obstacles in: {lo:?}..{hi:?}"),
+            ))
+        } else if a < b {
             Ok(rand::RngExt::random_range(rng, a..b))
         } else {
             Err(ScenarioError::new(
                 file,
                 key("radius_m"),
                 format!(
-                    "obstacles of radius {} m cannot be placed inside the bounds {lo:?}..{hi:?}",
+                    "obstacles of radius {:?} m do not fit inside the bounds {lo:?}..{hi:?}",
                     spec.radius_m
                 ),
             ))
