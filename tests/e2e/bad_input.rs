@@ -138,11 +138,11 @@ const CASES: &[Case] = &[
     case("integer_overflows_u32", Append("[vehicle]\nrotors = 5000000000"), "vehicle.rotors", "invalid value"),
     case("table_for_array", Replace("start = [6.0, 6.0, 5.0]", "start = { x = 6.0 }"), "hunters[0].start", "invalid type"),
     case("short_start_array", Replace("start = [6.0, 6.0, 5.0]", "start = [6.0, 6.0]"), "hunters[0].start", "length"),
-    // KNOWN GAP: a wrong type or shape inside a `kind` table (an obstacle, the target's behaviour)
-    // names only the table, here `obstacles[0]`, not `obstacles[0].center`; see `known_gap_*`.
-    case("xyz_for_cylinder_center", Replace("center = [2.5, 2.5]", "center = [2.5, 2.5, 0.0]"), "obstacles[0]", "length"),
-    case("string_for_obstacle_radius", Replace("radius_m = 0.5", "radius_m = \"big\""), "obstacles[0]", "invalid type"),
-    case("xy_for_circle_center", Replace("center = [0.0, 0.0, 5.0]", "center = [0.0, 0.0]"), "target.behaviour", "length"),
+    // Inside a `kind` table (an obstacle, the target's behaviour) the field is named too.
+    case("xyz_for_cylinder_center", Replace("center = [2.5, 2.5]", "center = [2.5, 2.5, 0.0]"), "obstacles[0].center", "length"),
+    case("string_for_obstacle_radius", Replace("radius_m = 0.5", "radius_m = \"big\""), "obstacles[0].radius_m", "invalid type"),
+    case("xy_for_circle_center", Replace("center = [0.0, 0.0, 5.0]", "center = [0.0, 0.0]"), "target.behaviour.center", "length"),
+    case("kind_not_a_string", Replace("kind = \"cylinder\"", "kind = 3"), "obstacles[0].kind", "string"),
     // Missing required keys.
     case("missing_target_start", Replace("start = [2.0, 0.0, 5.0]\n", ""), "target.start", "missing field"),
     case("missing_target", Replace("[target]\nstart = [2.0, 0.0, 5.0]\nbehaviour = { kind = \"circle\", center = [0.0, 0.0, 5.0], radius_m = 2.0, speed_mps = 0.1 }\n", ""), "target", "missing field `target`"),
@@ -297,36 +297,6 @@ fn every_malformed_scenario_is_rejected_with_one_line() {
             "two cases named {}",
             case.name
         );
-        let file = tmp.join(&format!("{}.toml", case.name));
-        std::fs::write(&file, text(case)).expect("write case");
-        let out_dir = tmp.join(&format!("{}-run", case.name));
-        problems.extend(
-            both_reject(&file, case.key, case.reason, &out_dir)
-                .into_iter()
-                .map(|p| format!("{}: {p}", case.name)),
-        );
-    }
-    assert_no_problems(&problems);
-}
-
-/// KNOWN GAP (reported, not fixed): obstacles and the target's behaviour are internally tagged
-/// enums (`kind = ...`), which serde buffers before it reads their fields, so
-/// `serde_path_to_error` loses the path below the table: a wrong type or array length in one of
-/// their fields names `obstacles[0]` / `target.behaviour` instead of the field. Unknown and missing
-/// fields, non-finite numbers and the range rules do name the field. Run with `--ignored` to see
-/// whether it has been fixed.
-#[test]
-#[ignore = "known gap: a type error inside a `kind` table names only the table"]
-fn known_gap_type_error_inside_kind_table_names_the_field() {
-    #[rustfmt::skip]
-    const GAPS: &[Case] = &[
-        case("gap_xyz_for_cylinder_center", Replace("center = [2.5, 2.5]", "center = [2.5, 2.5, 0.0]"), "obstacles[0].center", "length"),
-        case("gap_string_for_obstacle_radius", Replace("radius_m = 0.5", "radius_m = \"big\""), "obstacles[0].radius_m", "invalid type"),
-        case("gap_xy_for_circle_center", Replace("center = [0.0, 0.0, 5.0]", "center = [0.0, 0.0]"), "target.behaviour.center", "length"),
-    ];
-    let tmp = TempDir::new("bad-input-gap");
-    let mut problems = Vec::new();
-    for case in GAPS {
         let file = tmp.join(&format!("{}.toml", case.name));
         std::fs::write(&file, text(case)).expect("write case");
         let out_dir = tmp.join(&format!("{}-run", case.name));

@@ -2,7 +2,7 @@
 
 use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
 use swarmhunt_shared::messages::{OBSTACLE_CYLINDER, OBSTACLE_SPHERE, SensedObstacle};
-use swarmhunt_shared::scenario::{Bounds, ObstacleSpec};
+use swarmhunt_shared::scenario::{Bounds, CylinderSpec, ObstacleSpec, SphereSpec};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
@@ -24,12 +24,12 @@ pub struct Obstacle {
 impl Obstacle {
     pub fn from_spec(spec: &ObstacleSpec) -> Self {
         match spec {
-            ObstacleSpec::Cylinder {
+            ObstacleSpec::Cylinder(CylinderSpec {
                 center,
                 radius_m,
                 height_m,
                 velocity,
-            } => Self {
+            }) => Self {
                 shape: Shape::Cylinder {
                     height_m: *height_m,
                 },
@@ -38,11 +38,11 @@ impl Obstacle {
                 // A cylinder stands on the ground: it can only slide horizontally.
                 velocity: Vec3::new(velocity[0], velocity[1], 0.0),
             },
-            ObstacleSpec::Sphere {
+            ObstacleSpec::Sphere(SphereSpec {
                 center,
                 radius_m,
                 velocity,
-            } => Self {
+            }) => Self {
                 shape: Shape::Sphere,
                 center: v3(*center),
                 radius_m: *radius_m,
@@ -113,12 +113,12 @@ mod tests {
     use super::*;
 
     fn cylinder() -> Obstacle {
-        Obstacle::from_spec(&ObstacleSpec::Cylinder {
+        Obstacle::from_spec(&ObstacleSpec::Cylinder(CylinderSpec {
             center: [0.0, 0.0],
             radius_m: 0.5,
             height_m: 4.0,
             velocity: [1.0, 0.0, 0.0],
-        })
+        }))
     }
 
     #[test]

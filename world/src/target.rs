@@ -3,7 +3,7 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::{Vec3, clamp_norm, v3};
-use swarmhunt_shared::scenario::{Behaviour, Bounds};
+use swarmhunt_shared::scenario::{Behaviour, Bounds, CircleSpec, EvadeSpec, WaypointsSpec};
 
 use crate::obstacles::Obstacle;
 
@@ -30,7 +30,9 @@ pub struct TargetBrain {
 impl TargetBrain {
     pub fn new(behaviour: &Behaviour, start: Vec3) -> Self {
         let phase0 = match behaviour {
-            Behaviour::Circle { center, .. } => (start.y - center[1]).atan2(start.x - center[0]),
+            Behaviour::Circle(CircleSpec { center, .. }) => {
+                (start.y - center[1]).atan2(start.x - center[0])
+            }
             _ => 0.0,
         };
         Self {
@@ -61,11 +63,11 @@ impl TargetBrain {
                 position: self.start,
                 velocity: Vec3::zeros(),
             },
-            Behaviour::Circle {
+            Behaviour::Circle(CircleSpec {
                 center,
                 radius_m,
                 speed_mps,
-            } => {
+            }) => {
                 let omega = speed_mps / radius_m;
                 let phase = self.phase0 + omega * t;
                 let c = v3(*center);
@@ -75,11 +77,11 @@ impl TargetBrain {
                     velocity: Vec3::new(-speed_mps * s, speed_mps * co, 0.0),
                 }
             }
-            Behaviour::Waypoints {
+            Behaviour::Waypoints(WaypointsSpec {
                 points,
                 speed_mps,
                 looped,
-            } => {
+            }) => {
                 // The reference slides along the legs at the given speed; with `loop` the
                 // last point leads back to the first.
                 let mut budget = speed_mps * dt;
@@ -105,7 +107,7 @@ impl TargetBrain {
                     velocity,
                 }
             }
-            Behaviour::Evade { speed_mps, range_m } => {
+            Behaviour::Evade(EvadeSpec { speed_mps, range_m }) => {
                 let mut away = Vec3::zeros();
                 for h in hunters {
                     let d = me - h;
@@ -174,11 +176,11 @@ mod tests {
 
     #[test]
     fn waypoints_are_visited_in_order_at_the_speed() {
-        let b = Behaviour::Waypoints {
+        let b = Behaviour::Waypoints(WaypointsSpec {
             points: vec![[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]],
             speed_mps: 0.5,
             looped: false,
-        };
+        });
         let mut brain = TargetBrain::new(&b, Vec3::zeros());
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut last = Vec3::zeros();
@@ -200,11 +202,11 @@ mod tests {
 
     #[test]
     fn circle_keeps_its_radius() {
-        let b = Behaviour::Circle {
+        let b = Behaviour::Circle(CircleSpec {
             center: [0.0, 0.0, 5.0],
             radius_m: 2.0,
             speed_mps: 0.1,
-        };
+        });
         let mut brain = TargetBrain::new(&b, Vec3::new(2.0, 0.0, 5.0));
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let r = brain.reference(
@@ -232,10 +234,10 @@ mod tests {
 
     #[test]
     fn evade_runs_from_a_hunter() {
-        let b = Behaviour::Evade {
+        let b = Behaviour::Evade(EvadeSpec {
             speed_mps: 1.0,
             range_m: 6.0,
-        };
+        });
         let mut brain = TargetBrain::new(&b, Vec3::new(0.0, 0.0, 5.0));
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut r = None;

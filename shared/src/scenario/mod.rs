@@ -84,6 +84,16 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
                 .iter()
                 .find_map(|p| reason.strip_prefix(p))
                 .and_then(|r| r.split('`').next());
+            // A `kind` table reports its inner path as "at `<path>`: " (see schema::tagged).
+            let (reason, inner) = match reason
+                .strip_prefix("at `")
+                .and_then(|r| r.split_once("`: "))
+            {
+                Some((inner, rest)) => (rest.to_string(), Some(inner.to_string())),
+                None => (reason.clone(), None),
+            };
+            let field = inner.or(field.map(str::to_string));
+            let field = field.as_deref();
             let key = match (e.path().to_string().as_str(), field) {
                 (".", Some(field)) => field.to_string(),
                 (".", None) => "(top level)".to_string(),
@@ -141,7 +151,7 @@ fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
     let mut keep_clear: Vec<[f64; 2]> =
         s.hunters.iter().map(|h| [h.start[0], h.start[1]]).collect();
     keep_clear.push([s.target.start[0], s.target.start[1]]);
-    if let Behaviour::Waypoints { points, .. } = &s.target.behaviour {
+    if let Behaviour::Waypoints(WaypointsSpec { points, .. }) = &s.target.behaviour {
         keep_clear.extend(points.iter().map(|p| [p[0], p[1]]));
     }
     let (lo, hi) = (s.bounds.min, s.bounds.max);
@@ -187,12 +197,12 @@ fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
             .any(|c| (c[0] - x).hypot(c[1] - y) < clear)
             || s.obstacles.iter().any(|o| {
                 let (c, r) = match o {
-                    ObstacleSpec::Cylinder {
+                    ObstacleSpec::Cylinder(CylinderSpec {
                         center, radius_m, ..
-                    } => (*center, *radius_m),
-                    ObstacleSpec::Sphere {
+                    }) => (*center, *radius_m),
+                    ObstacleSpec::Sphere(SphereSpec {
                         center, radius_m, ..
-                    } => ([center[0], center[1]], *radius_m),
+                    }) => ([center[0], center[1]], *radius_m),
                 };
                 (c[0] - x).hypot(c[1] - y) < r + spec.radius_m + 1.0
             });
@@ -206,17 +216,17 @@ fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
         ];
         let round = |v: f64| (v * 1e6).round() / 1e6;
         s.obstacles.push(match spec.kind {
-            ObstacleKind::Cylinder => ObstacleSpec::Cylinder {
+            ObstacleKind::Cylinder => ObstacleSpec::Cylinder(CylinderSpec {
                 center: [round(x), round(y)],
                 radius_m: spec.radius_m,
                 height_m: spec.height_m,
                 velocity: velocity.map(round),
-            },
-            ObstacleKind::Sphere => ObstacleSpec::Sphere {
+            }),
+            ObstacleKind::Sphere => ObstacleSpec::Sphere(SphereSpec {
                 center: [round(x), round(y), round(z)],
                 radius_m: spec.radius_m,
                 velocity: velocity.map(round),
-            },
+            }),
         });
         placed += 1;
     }

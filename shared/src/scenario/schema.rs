@@ -94,48 +94,171 @@ pub struct TargetSpec {
     pub behaviour: Behaviour,
 }
 
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+/// How the target flies. In TOML a table with `kind` and that kind's keys.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Behaviour {
     #[default]
     Hover,
-    Circle {
-        center: [f64; 3],
-        radius_m: f64,
-        speed_mps: f64,
-    },
-    Waypoints {
-        points: Vec<[f64; 3]>,
-        speed_mps: f64,
-        #[serde(default = "defaults::yes", rename = "loop")]
-        looped: bool,
-    },
+    Circle(CircleSpec),
+    Waypoints(WaypointsSpec),
     /// Flee the nearest hunters at up to `speed_mps`, inside the bounds, around obstacles.
-    Evade {
-        speed_mps: f64,
-        /// Hunters farther than this are ignored (m).
-        #[serde(default = "defaults::evade_range_m")]
-        range_m: f64,
-    },
+    Evade(EvadeSpec),
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
+pub struct CircleSpec {
+    pub center: [f64; 3],
+    pub radius_m: f64,
+    pub speed_mps: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointsSpec {
+    pub points: Vec<[f64; 3]>,
+    pub speed_mps: f64,
+    #[serde(default = "defaults::yes", rename = "loop")]
+    pub looped: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvadeSpec {
+    pub speed_mps: f64,
+    /// Hunters farther than this are ignored (m).
+    #[serde(default = "defaults::evade_range_m")]
+    pub range_m: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmptySpec {}
+
+/// An obstacle. In TOML a table with `kind` and that kind's keys.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ObstacleSpec {
     /// A vertical cylinder standing on the ground.
-    Cylinder {
-        center: [f64; 2],
-        radius_m: f64,
-        height_m: f64,
-        #[serde(default)]
-        velocity: [f64; 3],
-    },
-    Sphere {
-        center: [f64; 3],
-        radius_m: f64,
-        #[serde(default)]
-        velocity: [f64; 3],
-    },
+    Cylinder(CylinderSpec),
+    Sphere(SphereSpec),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderSpec {
+    /// xy of the axis (m).
+    pub center: [f64; 2],
+    pub radius_m: f64,
+    pub height_m: f64,
+    /// Non-zero = moving (horizontally; it stays on the ground), bouncing off the bounds.
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereSpec {
+    pub center: [f64; 3],
+    pub radius_m: f64,
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
+/// Deserialises a `kind`-tagged table so that errors inside it keep their key path.
+///
+/// serde's derived internally tagged enums buffer the table first and so lose the path below
+/// it ("obstacles[0]: invalid type" instead of "obstacles[0].radius_m: ..."). Here the table is
+/// read, `kind` taken out, and the rest deserialised with `serde_path_to_error`; the inner path
+/// travels out in the message as "at `<path>`: ", which `scenario::parse` folds into the key.
+fn tagged<'de, D, T>(
+    d: D,
+    kinds: &[&str],
+    build: impl FnOnce(&str, toml::Value) -> Result<T, String>,
+) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::de::Error;
+    let mut table = toml::Table::deserialize(d)?;
+    let kind = match table.remove("kind") {
+        Some(toml::Value::String(k)) => k,
+        Some(other) => {
+            return Err(D::Error::custom(format!(
+                "at `kind`: expected a string, got {}",
+                other.type_str()
+            )));
+        }
+        None => return Err(D::Error::missing_field("kind")),
+    };
+    if !kinds.contains(&kind.as_str()) {
+        return Err(D::Error::unknown_variant(&kind, &[]).pipe_kinds(kinds));
+    }
+    build(&kind, toml::Value::Table(table)).map_err(D::Error::custom)
+}
+
+/// Attaches the list of known kinds to an unknown-variant error (serde wants `&'static`).
+trait PipeKinds {
+    fn pipe_kinds(self, kinds: &[&str]) -> Self;
+}
+
+impl<E: serde::de::Error> PipeKinds for E {
+    fn pipe_kinds(self, kinds: &[&str]) -> Self {
+        E::custom(format!(
+            "at `kind`: {self}, expected one of {}",
+            kinds.join(", ")
+        ))
+    }
+}
+
+/// `T` from `value`, with a failing field's path in the message.
+fn fields<T: serde::de::DeserializeOwned>(value: toml::Value) -> Result<T, String> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let msg = e.inner().message().to_string();
+        let field = ["missing field `", "unknown field `"]
+            .iter()
+            .find_map(|p| msg.strip_prefix(p))
+            .and_then(|r| r.split('`').next())
+            .map(str::to_string);
+        match (path.as_str(), field) {
+            (".", Some(f)) => format!("at `{f}`: {msg}"),
+            (".", None) => msg,
+            (p, _) => format!("at `{p}`: {msg}"),
+        }
+    })
+}
+
+impl<'de> Deserialize<'de> for Behaviour {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        tagged(
+            d,
+            &["hover", "circle", "waypoints", "evade"],
+            |kind, rest| {
+                Ok(match kind {
+                    "hover" => {
+                        let EmptySpec {} = fields(rest)?;
+                        Behaviour::Hover
+                    }
+                    "circle" => Behaviour::Circle(fields(rest)?),
+                    "waypoints" => Behaviour::Waypoints(fields(rest)?),
+                    _ => Behaviour::Evade(fields(rest)?),
+                })
+            },
+        )
+    }
+}
+
+impl<'de> Deserialize<'de> for ObstacleSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        tagged(d, &["cylinder", "sphere"], |kind, rest| {
+            Ok(match kind {
+                "cylinder" => ObstacleSpec::Cylinder(fields(rest)?),
+                _ => ObstacleSpec::Sphere(fields(rest)?),
+            })
+        })
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -1,6 +1,9 @@
 //! The rules of SPEC §8 that serde cannot express. Each failure names the key.
 
-use super::{Behaviour, MAX_HUNTERS, ObstacleSpec, Scenario, ScenarioError};
+use super::{
+    Behaviour, CircleSpec, CylinderSpec, EvadeSpec, MAX_HUNTERS, ObstacleSpec, Scenario,
+    ScenarioError, SphereSpec, WaypointsSpec,
+};
 
 /// Checks a parsed scenario; the first broken rule is returned.
 pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
@@ -147,11 +150,11 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
 
     match &s.target.behaviour {
         Behaviour::Hover => {}
-        Behaviour::Circle {
+        Behaviour::Circle(CircleSpec {
             center,
             radius_m,
             speed_mps,
-        } => {
+        }) => {
             positive("target.behaviour.radius_m", *radius_m)?;
             positive("target.behaviour.speed_mps", *speed_mps)?;
             if !inside(center) {
@@ -161,9 +164,9 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                 );
             }
         }
-        Behaviour::Waypoints {
+        Behaviour::Waypoints(WaypointsSpec {
             points, speed_mps, ..
-        } => {
+        }) => {
             positive("target.behaviour.speed_mps", *speed_mps)?;
             if points.is_empty() {
                 return err(
@@ -178,7 +181,7 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                 );
             }
         }
-        Behaviour::Evade { speed_mps, range_m } => {
+        Behaviour::Evade(EvadeSpec { speed_mps, range_m }) => {
             positive("target.behaviour.speed_mps", *speed_mps)?;
             positive("target.behaviour.range_m", *range_m)?;
         }
@@ -186,13 +189,13 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
 
     for (k, o) in s.obstacles.iter().enumerate() {
         match o {
-            ObstacleSpec::Cylinder {
+            ObstacleSpec::Cylinder(CylinderSpec {
                 radius_m, height_m, ..
-            } => {
+            }) => {
                 positive(&format!("obstacles[{k}].radius_m"), *radius_m)?;
                 positive(&format!("obstacles[{k}].height_m"), *height_m)?;
             }
-            ObstacleSpec::Sphere { radius_m, .. } => {
+            ObstacleSpec::Sphere(SphereSpec { radius_m, .. }) => {
                 positive(&format!("obstacles[{k}].radius_m"), *radius_m)?;
             }
         }
@@ -315,18 +318,18 @@ pub fn is_agent_name(name: &str, hunters: usize) -> bool {
 
 fn obstacle_contains(o: &ObstacleSpec, p: &[f64; 3], body_radius: f64) -> bool {
     match o {
-        ObstacleSpec::Cylinder {
+        ObstacleSpec::Cylinder(CylinderSpec {
             center,
             radius_m,
             height_m,
             ..
-        } => {
+        }) => {
             (p[0] - center[0]).hypot(p[1] - center[1]) < radius_m + body_radius
                 && p[2] < height_m + body_radius
         }
-        ObstacleSpec::Sphere {
+        ObstacleSpec::Sphere(SphereSpec {
             center, radius_m, ..
-        } => {
+        }) => {
             let d = ((p[0] - center[0]).powi(2)
                 + (p[1] - center[1]).powi(2)
                 + (p[2] - center[2]).powi(2))
