@@ -193,23 +193,12 @@ where
         None => return Err(D::Error::missing_field("kind")),
     };
     if !kinds.contains(&kind.as_str()) {
-        return Err(D::Error::unknown_variant(&kind, &[]).pipe_kinds(kinds));
+        return Err(D::Error::custom(format!(
+            "at `kind`: unknown variant `{kind}`, expected one of {}",
+            kinds.join(", ")
+        )));
     }
     build(&kind, toml::Value::Table(table)).map_err(D::Error::custom)
-}
-
-/// Attaches the list of known kinds to an unknown-variant error (serde wants `&'static`).
-trait PipeKinds {
-    fn pipe_kinds(self, kinds: &[&str]) -> Self;
-}
-
-impl<E: serde::de::Error> PipeKinds for E {
-    fn pipe_kinds(self, kinds: &[&str]) -> Self {
-        E::custom(format!(
-            "at `kind`: {self}, expected one of {}",
-            kinds.join(", ")
-        ))
-    }
 }
 
 /// `T` from `value`, with a failing field's path in the message.
