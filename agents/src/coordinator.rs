@@ -15,6 +15,7 @@ use swarmhunt_shared::{MAX_HUNTERS, hunter_name};
 use crate::assignment::assign;
 use crate::formation::{self, Cylinder};
 use crate::gate::Gate;
+use crate::inbox::StateInbox;
 
 /// The pure coordinator.
 #[derive(Debug, Clone)]
@@ -208,7 +209,7 @@ impl Coordinator {
 pub struct CoordinatorNode {
     coordinator: Coordinator,
     hunters: u32,
-    states: Vec<[Option<HunterState>; 2]>,
+    states: StateInbox,
     target: Option<TargetMsg>,
     pub rejected: u64,
     scratch: Vec<HunterState>,
@@ -220,7 +221,7 @@ impl CoordinatorNode {
         Self {
             coordinator: Coordinator::new(cfg),
             hunters: n as u32,
-            states: vec![[None, None]; n],
+            states: StateInbox::new(n),
             target: None,
             rejected: 0,
             scratch: Vec::new(),
@@ -245,21 +246,8 @@ impl CoordinatorNode {
         self.scratch.clear();
         port.receive_states(&mut self.scratch)?;
         for s in self.scratch.drain(..) {
-            if s.validate(&window).is_err() {
+            if !self.states.offer(s, &window) {
                 self.rejected += 1;
-                continue;
-            }
-            let slot = &mut self.states[s.id as usize];
-            if slot.iter().flatten().any(|x| x.tick == s.tick) {
-                continue;
-            }
-            let oldest = if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) {
-                0
-            } else {
-                1
-            };
-            if slot[oldest].is_none_or(|o| o.tick < s.tick) {
-                slot[oldest] = Some(s);
             }
         }
         if let Some(m) = port.receive_target()? {
@@ -275,17 +263,7 @@ impl CoordinatorNode {
             }
         }
         let target = self.target.filter(|m| m.tick == k);
-        let newest: Vec<Option<HunterState>> = self
-            .states
-            .iter()
-            .map(|pair| {
-                pair.iter()
-                    .flatten()
-                    .filter(|s| s.tick < k)
-                    .max_by_key(|s| s.tick)
-                    .copied()
-            })
-            .collect();
+        let newest = self.states.newest_before(k);
         let (assignment, events) = self.coordinator.step(k, target.as_ref(), &newest);
         port.publish_assignment(&assignment)?;
         Ok(events)

@@ -17,6 +17,7 @@ use swarmhunt_shared::transport::{self, HunterPort};
 
 use crate::avoidance::{Flocking, Neighbour};
 use crate::control::CascadePi;
+use crate::inbox::StateInbox;
 use crate::planner::{self, PlanObstacle, PlanRequest, Planner};
 use crate::sensing::AlphaFilter;
 use crate::timing::StageTimer;
@@ -314,8 +315,7 @@ impl Rejected {
 pub struct HunterNode {
     hunter: Hunter,
     hunters: u32,
-    /// Per neighbour, the two newest states (by tick).
-    states: Vec<[Option<HunterState>; 2]>,
+    states: StateInbox,
     /// The newest assignments, a few ticks deep.
     assignments: Vec<Assignment>,
     pub rejected: Rejected,
@@ -329,7 +329,7 @@ impl HunterNode {
         Self {
             hunter: Hunter::new(cfg, id),
             hunters: n as u32,
-            states: vec![[None, None]; n],
+            states: StateInbox::new(n),
             assignments: Vec::new(),
             rejected: Rejected::default(),
             scratch_states: Vec::new(),
@@ -355,26 +355,8 @@ impl HunterNode {
         self.scratch_states.clear();
         port.receive_states(&mut self.scratch_states)?;
         for s in self.scratch_states.drain(..) {
-            if s.validate(&window).is_err() || s.id == self.hunter.id() {
+            if s.id == self.hunter.id() || !self.states.offer(s, &window) {
                 self.rejected.states += 1;
-                continue;
-            }
-            let slot = &mut self.states[s.id as usize];
-            match slot {
-                [Some(a), _] if a.tick == s.tick => {}
-                [_, Some(b)] if b.tick == s.tick => {}
-                _ => {
-                    // Keep the two newest.
-                    let oldest =
-                        if slot[0].map_or(0, |x| x.tick + 1) <= slot[1].map_or(0, |x| x.tick + 1) {
-                            0
-                        } else {
-                            1
-                        };
-                    if slot[oldest].is_none_or(|o| o.tick < s.tick) {
-                        slot[oldest] = Some(s);
-                    }
-                }
             }
         }
         self.scratch_assign.clear();
@@ -417,17 +399,8 @@ impl HunterNode {
             return Ok(None);
         }
         // Neighbour states strictly before k; the newest of them.
-        let neighbours: Vec<HunterState> = self
-            .states
-            .iter()
-            .filter_map(|pair| {
-                pair.iter()
-                    .flatten()
-                    .filter(|s| s.tick < k)
-                    .max_by_key(|s| s.tick)
-                    .copied()
-            })
-            .collect();
+        let neighbours: Vec<HunterState> =
+            self.states.newest_before(k).into_iter().flatten().collect();
         let assignment = self.assignments.iter().rev().find(|a| a.tick < k).copied();
         let mut decision = self
             .hunter

@@ -6,6 +6,7 @@ pub mod coordinator;
 pub mod formation;
 pub mod gate;
 pub mod hunter;
+pub mod inbox;
 pub mod planner;
 pub mod sensing;
 pub mod timing;

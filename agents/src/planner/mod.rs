@@ -307,6 +307,32 @@ pub(crate) fn min_clearance(path: &[Vec3], obstacles: &[PlanObstacle], inflate_m
     best
 }
 
+/// The part of a request both planners read the same way: start and goal clamped into the box,
+/// their distance, and the obstacles inflated into `obs`. `Err` holds the plan to return at
+/// once (non-finite start, or nothing to plan).
+pub(crate) fn prepare(
+    req: &PlanRequest<'_>,
+    inflate_m: f64,
+    obs: &mut Vec<Inflated>,
+) -> Result<(Vec3, Vec3, f64), Plan> {
+    let (lo, hi) = (req.bounds_min, req.bounds_max);
+    if !req.start.iter().all(|c| c.is_finite()) {
+        return Err(hold_plan(req.start));
+    }
+    let s = clamp_box(&req.start, &lo, &hi);
+    let g = if req.goal.iter().all(|c| c.is_finite()) {
+        clamp_box(&req.goal, &lo, &hi)
+    } else {
+        s
+    };
+    let dist = (g - s).norm();
+    if dist < 1e-9 {
+        return Err(hold_plan(g));
+    }
+    inflate_into(req.obstacles, inflate_m, obs);
+    Ok((s, g, dist))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

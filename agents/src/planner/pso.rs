@@ -25,8 +25,8 @@ use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::scenario::PlannerCfg;
 
 use super::{
-    Inflated, Plan, PlanRequest, Planner, clamp_box, clampf, hold_plan, inflate_into, lookahead_m,
-    point_at_arc_length,
+    Inflated, Plan, PlanRequest, Planner, clamp_box, clampf, lookahead_m, point_at_arc_length,
+    prepare,
 };
 
 /// The standard PSO planner; one per hunter, its buffers reused between calls.
@@ -119,20 +119,10 @@ impl Pso {
 impl Planner for Pso {
     fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
         let (lo, hi) = (req.bounds_min, req.bounds_max);
-        if !req.start.iter().all(|c| c.is_finite()) {
-            return hold_plan(req.start);
-        }
-        let s = clamp_box(&req.start, &lo, &hi);
-        let g = if req.goal.iter().all(|c| c.is_finite()) {
-            clamp_box(&req.goal, &lo, &hi)
-        } else {
-            s
+        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
+            Ok(v) => v,
+            Err(plan) => return plan,
         };
-        let dist = (g - s).norm();
-        if dist < 1e-9 {
-            return hold_plan(g);
-        }
-        inflate_into(req.obstacles, self.inflate_m, &mut self.obs);
 
         // The straight line, with its middle point at the lookahead distance.
         let on_line = s + (g - s) * (self.lookahead_m.min(dist) / dist);
@@ -262,7 +252,7 @@ mod tests {
     fn penalty_is_the_shorter_arc() {
         let obs = blocking();
         let mut planner = Pso::new(&PlannerCfg::default(), 0.5, 5.0);
-        inflate_into(&obs, 0.5, &mut planner.obs);
+        crate::planner::inflate_into(&obs, 0.5, &mut planner.obs);
         // Through the centre: half the circle, π·R.
         let p = planner.penalty(&Vec3::new(-3.0, 0.0, 5.0), &Vec3::new(3.0, 0.0, 5.0));
         assert!((p - PI).abs() < 1e-12);

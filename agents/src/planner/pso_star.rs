@@ -30,8 +30,8 @@ use swarmhunt_shared::scenario::PlannerCfg;
 
 use super::spline::sample_centripetal;
 use super::{
-    Inflated, Plan, PlanRequest, Planner, clamp_box, clampf, hold_plan, inflate_into, lookahead_m,
-    measure, point_at_arc_length,
+    Inflated, Plan, PlanRequest, Planner, clamp_box, clampf, lookahead_m, measure,
+    point_at_arc_length, prepare,
 };
 
 type V2 = Vector2<f64>;
@@ -273,20 +273,10 @@ impl PsoStar {
 impl Planner for PsoStar {
     fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
         let (lo, hi) = (req.bounds_min, req.bounds_max);
-        if !req.start.iter().all(|c| c.is_finite()) {
-            return hold_plan(req.start);
-        }
-        let s = clamp_box(&req.start, &lo, &hi);
-        let g = if req.goal.iter().all(|c| c.is_finite()) {
-            clamp_box(&req.goal, &lo, &hi)
-        } else {
-            s
+        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
+            Ok(v) => v,
+            Err(plan) => return plan,
         };
-        let dist = (g - s).norm();
-        if dist < 1e-9 {
-            return hold_plan(g);
-        }
-        inflate_into(req.obstacles, self.inflate_m, &mut self.obs);
         let n = self.cfg.n_inter;
         let sets = self.cfg.particles;
         let r = dist / (2.0 * (n + 1) as f64); // eq 2
