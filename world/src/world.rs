@@ -260,64 +260,91 @@ impl World {
     /// Applies the commands of the current tick (`commands[i]` for hunter i, `None` if it sent
     /// none) and integrates physics to the next tick.
     pub fn advance(&mut self, commands: &[Option<Command>]) {
-        let t = self.time_s();
-        let dt = self.cfg.control_dt_s;
-        let n = self.hunters();
-        self.take_commands(commands, t);
-        self.fly_autopilots(t, dt);
-
-        let substeps = self.cfg.physics_substeps();
-        let h = self.cfg.physics_dt_s;
-        let mut downwash = vec![0.0; self.uavs.len()];
-        for s in 0..substeps {
-            let ts = t + f64::from(s) * h;
-            let aero: Vec<Rotorcraft> = self
-                .uavs
-                .iter()
-                .map(|u| Rotorcraft {
-                    position: u.state.position,
-                    thrust_axis: u.state.thrust_axis(),
-                    thrust_n: u.state.thrust_n,
-                })
-                .collect();
-            for (i, u) in self.uavs.iter_mut().enumerate() {
-                let others: Vec<Rotorcraft> = aero
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, _)| *j != i)
-                    .map(|(_, a)| *a)
-                    .collect();
-                downwash[i] = downwash_accel(
-                    self.cfg.downwash.model,
-                    &aero[i],
-                    &others,
-                    &self.cfg.vehicle,
-                );
-                u.downwash_az = downwash[i];
-                let report = vehicle::step(&mut u.state, &u.cmd, downwash[i], h, &self.cfg.vehicle);
-                if let Some(speed) = report.touchdown_speed
-                    && speed > 0.5
-                    && u.status != UavStatus::Crashed
-                {
-                    u.status = UavStatus::Crashed;
-                    u.cmd = AttitudeCmd::default();
-                    self.metrics.collisions += 1;
-                    self.events.push(
-                        Event::new(ts + h, "collision")
-                            .with("kind", "ground")
-                            .with("agent", u.name.clone())
-                            .with("speed_mps", speed),
-                    );
-                }
-            }
-            for o in &mut self.obstacles {
-                o.advance(h, &self.cfg.bounds);
-            }
-            self.metrics.record_downwash(&downwash[..], h);
-            self.check_collisions(ts + h);
+        self.begin_period(commands);
+        for s in 0..self.cfg.physics_substeps() {
+            self.substep(s);
         }
+        self.end_period();
+    }
+
+    /// Starts the control period of the current tick with the commands that are in.
+    pub fn begin_period(&mut self, commands: &[Option<Command>]) {
+        let t = self.time_s();
+        self.take_commands(commands, t);
+        self.fly_autopilots(t, self.cfg.control_dt_s);
+    }
+
+    /// A command that arrived during the period (real-time mode): it acts from the next
+    /// physics step on, as on a real drone.
+    pub fn apply_late_command(&mut self, c: &Command) {
+        let t = self.time_s();
+        let Some(u) = self.uavs.get_mut(c.id as usize) else {
+            return;
+        };
+        if u.status == UavStatus::Crashed || c.id as usize >= self.cfg.hunters.len() {
+            return;
+        }
+        if u.pilot != Pilot::Hunter {
+            self.events
+                .push(Event::new(t, "rejoin").with("agent", u.name.clone()));
+            u.pilot = Pilot::Hunter;
+            u.status = UavStatus::Alive;
+        }
+        u.last_cmd_tick = Some(self.tick);
+        u.cmd = AttitudeCmd {
+            roll: c.roll,
+            pitch: c.pitch,
+            yaw: c.yaw,
+            thrust_n: c.thrust_n,
+        };
+    }
+
+    /// Physics step `s` of the current control period.
+    pub fn substep(&mut self, s: u32) {
+        let h = self.cfg.physics_dt_s;
+        let ts = self.time_s() + f64::from(s) * h;
+        let aero: Vec<Rotorcraft> = self
+            .uavs
+            .iter()
+            .map(|u| Rotorcraft {
+                position: u.state.position,
+                thrust_axis: u.state.thrust_axis(),
+                thrust_n: u.state.thrust_n,
+            })
+            .collect();
+        let mut downwash = vec![0.0; self.uavs.len()];
+        for (i, u) in self.uavs.iter_mut().enumerate() {
+            // `aero` holds every drone; the model skips the lower drone itself.
+            downwash[i] =
+                downwash_accel(self.cfg.downwash.model, &aero[i], &aero, &self.cfg.vehicle);
+            u.downwash_az = downwash[i];
+            let report = vehicle::step(&mut u.state, &u.cmd, downwash[i], h, &self.cfg.vehicle);
+            if let Some(speed) = report.touchdown_speed
+                && speed > 0.5
+                && u.status != UavStatus::Crashed
+            {
+                u.status = UavStatus::Crashed;
+                u.cmd = AttitudeCmd::default();
+                self.metrics.collisions += 1;
+                self.events.push(
+                    Event::new(ts + h, "collision")
+                        .with("kind", "ground")
+                        .with("agent", u.name.clone())
+                        .with("speed_mps", speed),
+                );
+            }
+        }
+        for o in &mut self.obstacles {
+            o.advance(h, &self.cfg.bounds);
+        }
+        self.metrics.record_downwash(&downwash, h);
+        self.check_collisions(ts + h);
+    }
+
+    /// Ends the control period: the world is at the next tick.
+    pub fn end_period(&mut self) {
         self.tick += 1;
-        self.after_period(n);
+        self.after_period(self.hunters());
     }
 
     fn take_commands(&mut self, commands: &[Option<Command>], t: f64) {

@@ -1,5 +1,14 @@
 //! The command line (SPEC §7). One `Args` struct per subcommand, each in its own file.
 
+/// `println!` that ignores a closed stdout (`swarmhunt ... | head` must not panic).
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+pub(crate) use say;
+
 mod run;
 mod scenarios;
 mod validate;

@@ -126,8 +126,8 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     };
     let outcome = engine::run_inproc(&cfg, &dir, &mut progress)?;
     bar.finish_and_clear();
-    println!("{}", outcome.summary.table());
-    println!("run folder        {}", outcome.dir.display());
+    crate::cli::say!("{}", outcome.summary.table());
+    crate::cli::say!("run folder        {}", outcome.dir.display());
     Ok(())
 }
 

@@ -10,7 +10,7 @@ pub struct ValidateArgs {
 
 pub fn validate(args: &ValidateArgs) -> Result<(), CliError> {
     let s = swarmhunt_shared::scenario::load(&args.scenario)?;
-    println!(
+    crate::cli::say!(
         "ok: {} — {} hunters, {} obstacles, {:.0} s at {} s per tick, seed {}",
         s.name,
         s.hunters.len(),
