@@ -2,8 +2,10 @@
 //! schema, geometry helpers, seeded RNG streams, the run-folder writers and the transport
 //! traits with their in-process implementation.
 
+pub mod clock;
 pub mod codec;
 pub mod geometry;
+pub mod ipc;
 pub mod messages;
 pub mod runfolder;
 pub mod scenario;

@@ -1,6 +1,8 @@
 //! The messages of SPEC §3: fixed-size, `#[repr(C)]`, no heap, so the same structs travel
 //! through shared memory and through the in-process bus. Every receiver validates before use.
 
+use iceoryx2::prelude::ZeroCopySend;
+
 use crate::{MAX_HUNTERS, MAX_SENSED_OBSTACLES};
 
 pub type V3 = [f64; 3];
@@ -11,7 +13,8 @@ pub const RUN_STOPPING: u32 = 1;
 
 /// world/tick: the world has published tick `tick`; everyone computes it.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[type_name("swarmhunt::TickMsg")]
 pub struct TickMsg {
     pub tick: u64,
     pub sim_time_s: f64,
@@ -30,7 +33,8 @@ pub const UAV_UNCONTROLLED: u32 = 2;
 pub const TARGET_ID: u32 = u32::MAX;
 
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[type_name("swarmhunt::SensedUav")]
 pub struct SensedUav {
     pub id: u32,
     pub kind: u32,
@@ -42,7 +46,8 @@ pub const OBSTACLE_CYLINDER: u32 = 0;
 pub const OBSTACLE_SPHERE: u32 = 1;
 
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[type_name("swarmhunt::SensedObstacle")]
 pub struct SensedObstacle {
     pub kind: u32,
     pub _pad: u32,
@@ -74,7 +79,8 @@ impl SensedObstacle {
 
 /// world/obs/<i>: hunter i's onboard view of tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("swarmhunt::Observation")]
 pub struct Observation {
     pub tick: u64,
     pub t_send_ns: u64,
@@ -126,7 +132,8 @@ impl Observation {
 
 /// world/target: the ground station's view of the target.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[type_name("swarmhunt::TargetMsg")]
 pub struct TargetMsg {
     pub tick: u64,
     pub t_send_ns: u64,
@@ -136,7 +143,8 @@ pub struct TargetMsg {
 
 /// hunter/<i>/state: the V2V broadcast of hunter i after computing tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[type_name("swarmhunt::HunterState")]
 pub struct HunterState {
     pub id: u32,
     pub _pad: u32,
@@ -157,7 +165,8 @@ pub const STAGE_CONTROL: usize = 3;
 
 /// hunter/<i>/cmd: the attitude command of hunter i for tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[type_name("swarmhunt::Command")]
 pub struct Command {
     pub id: u32,
     pub _pad: u32,
@@ -173,7 +182,8 @@ pub struct Command {
 
 /// coord/assign: the coordinator's decision after tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("swarmhunt::Assignment")]
 pub struct Assignment {
     pub tick: u64,
     pub t_send_ns: u64,
