@@ -8,5 +8,6 @@ pub mod gate;
 pub mod hunter;
 pub mod inbox;
 pub mod planner;
+pub mod process;
 pub mod sensing;
 pub mod timing;

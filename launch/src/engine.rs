@@ -9,7 +9,8 @@ use swarmhunt_agents::coordinator::CoordinatorNode;
 use swarmhunt_agents::hunter::HunterNode;
 use swarmhunt_agents::timing::ClockTimer;
 use swarmhunt_shared::Scenario;
-use swarmhunt_shared::runfolder::{self, Event, EventWriter, TrajectoryWriter};
+use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::runfolder::{self, Event, Recorder};
 use swarmhunt_shared::transport::InProcBus;
 use swarmhunt_world::node::{RUNNING, WorldNode};
 
@@ -42,10 +43,6 @@ pub fn prepare_run_folder(cfg: &Scenario, dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn monotonic_ns(origin: Instant) -> u64 {
-    origin.elapsed().as_nanos() as u64
-}
-
 /// Runs `cfg` in this process and writes the run folder `dir`.
 pub fn run_inproc(
     cfg: &Scenario,
@@ -53,8 +50,6 @@ pub fn run_inproc(
     progress: Progress<'_>,
 ) -> anyhow::Result<RunOutcome> {
     prepare_run_folder(cfg, dir)?;
-    let mut trajectory = TrajectoryWriter::create(dir).context("cannot create trajectory.csv")?;
-    let mut events = EventWriter::open(dir).context("cannot create events.jsonl")?;
     let n = cfg.hunters.len();
     let mut bus = InProcBus::new(n);
     let mut world = WorldNode::new(cfg);
@@ -62,46 +57,37 @@ pub fn run_inproc(
     let mut coordinator = CoordinatorNode::new(cfg);
     let ticks = cfg.ticks();
     let origin = Instant::now();
-    let log = |mut e: Event, events: &mut EventWriter| -> anyhow::Result<()> {
-        e.wall_s = origin.elapsed().as_secs_f64();
-        events.write(&e).context("cannot write events.jsonl")
-    };
-    log(
+    let mut rec =
+        Recorder::create(dir, origin).context("cannot create trajectory.csv / events.jsonl")?;
+    rec.event(
         Event::new(0.0, "start")
             .with("transport", "inproc")
             .with("hunters", n),
-        &mut events,
     )?;
 
     for _ in 0..ticks {
-        trajectory
-            .write_tick(&world.world().rows())
+        rec.rows(&world.world().rows())
             .context("cannot write trajectory.csv")?;
         let tick = world.begin_tick(&mut bus.world(), RUNNING)?;
         for h in &mut hunters {
-            let mut timer = ClockTimer::start(|| monotonic_ns(origin));
+            let mut timer = ClockTimer::start(monotonic_ns);
             h.on_tick(&tick, &mut bus.hunter(h.id() as usize), &mut timer)?;
         }
-        for e in coordinator.on_tick(tick.tick, &mut bus.coordinator())? {
-            log(e, &mut events)?;
-        }
+        rec.events(coordinator.on_tick(tick.tick, &mut bus.coordinator())?)?;
         world.collect(&mut bus.world())?;
-        for e in world.end_tick() {
-            log(e, &mut events)?;
-        }
+        rec.events(world.end_tick())?;
         progress(tick.tick + 1, ticks);
     }
-    trajectory.write_tick(&world.world().rows())?;
-    trajectory.finish()?;
+    rec.rows(&world.world().rows())?;
     let wall = origin.elapsed().as_secs_f64();
     let rejected = world.rejected
         + coordinator.rejected
         + hunters.iter().map(|h| h.rejected.total()).sum::<u64>();
     let summary = summarise(cfg, &world, "inproc", wall, rejected, false);
-    log(
+    rec.event(
         Event::new(world.world().time_s(), "end").with("captured", summary.metrics.captured),
-        &mut events,
     )?;
+    rec.finish()?;
     runfolder::write_json(dir, runfolder::SUMMARY_FILE, &summary)
         .context("cannot write summary.json")?;
     Ok(RunOutcome {

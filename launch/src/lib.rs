@@ -4,6 +4,7 @@
 pub mod cli;
 pub mod engine;
 pub mod summary;
+pub mod swarm;
 
 /// Exit code for bad input (scenario or arguments).
 pub const EXIT_BAD_INPUT: i32 = 2;

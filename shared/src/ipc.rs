@@ -53,7 +53,10 @@ fn err(context: &str, e: impl std::fmt::Debug) -> TransportError {
 
 impl RunIpc {
     pub fn new(run_id: &str, hunters: usize) -> Self {
-        Self { run_id: run_id.to_string(), hunters }
+        Self {
+            run_id: run_id.to_string(),
+            hunters,
+        }
     }
 
     /// Shared-memory file prefix. Short: root + prefix must stay under ~60 characters because
@@ -68,10 +71,12 @@ impl RunIpc {
 
     pub fn config(&self) -> Result<Config, TransportError> {
         let mut cfg = Config::default();
-        cfg.global.prefix = FileName::new(self.prefix().as_bytes()).map_err(|e| err("prefix", e))?;
+        cfg.global.prefix =
+            FileName::new(self.prefix().as_bytes()).map_err(|e| err("prefix", e))?;
         let root = self.root();
         let root = root.to_string_lossy();
-        cfg.global.set_root_path(&Path::new(root.as_bytes()).map_err(|e| err("root path", e))?);
+        cfg.global
+            .set_root_path(&Path::new(root.as_bytes()).map_err(|e| err("root path", e))?);
         Ok(cfg)
     }
 
@@ -88,7 +93,9 @@ impl RunIpc {
         let mut removed = 0;
         if let Ok(entries) = std::fs::read_dir("/dev/shm") {
             for e in entries.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&prefix) && std::fs::remove_file(e.path()).is_ok() {
+                if e.file_name().to_string_lossy().starts_with(&prefix)
+                    && std::fs::remove_file(e.path()).is_ok()
+                {
                     removed += 1;
                 }
             }
@@ -119,7 +126,11 @@ impl RunIpc {
         set_log_level_from_env_or(LogLevel::Error);
         let cfg = self.config()?;
         let name = NodeName::new(name).map_err(|e| err("node name", e))?;
-        NodeBuilder::new().name(&name).config(&cfg).create::<ipc::Service>().map_err(|e| err("node", e))
+        NodeBuilder::new()
+            .name(&name)
+            .config(&cfg)
+            .create::<ipc::Service>()
+            .map_err(|e| err("node", e))
     }
 
     /// Names and states of the run's nodes: `(name, alive)`. Dead entries without details
@@ -155,7 +166,8 @@ impl RunIpc {
         let _ = Node::<ipc::Service>::list(&cfg, |state| {
             if let NodeState::Dead(d) = state
                 && d.details().is_some()
-                && d.blocking_remove_stale_resources(Duration::from_millis(200)).is_ok()
+                && d.blocking_remove_stale_resources(Duration::from_millis(200))
+                    .is_ok()
             {
                 cleaned += 1;
             }
@@ -183,7 +195,8 @@ pub mod names {
     }
 }
 
-type PubSub<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+type PubSub<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
 type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
 
 /// Limits of one pub-sub service.
@@ -223,10 +236,19 @@ fn pubsub<T: ZeroCopySend + std::fmt::Debug + 'static>(
             }
         }
     }
-    Err(TransportError::Other(format!("service {name}: {}", last.unwrap_or_default())))
+    Err(TransportError::Other(format!(
+        "service {name}: {}",
+        last.unwrap_or_default()
+    )))
 }
 
-fn event(run: &RunIpc, node: &Node<ipc::Service>, name: &str, notifiers: usize, listeners: usize) -> Result<EventService, TransportError> {
+fn event(
+    run: &RunIpc,
+    node: &Node<ipc::Service>,
+    name: &str,
+    notifiers: usize,
+    listeners: usize,
+) -> Result<EventService, TransportError> {
     let service_name = ServiceName::new(name).map_err(|e| err(name, e))?;
     let mut last = None;
     for attempt in 0..20 {
@@ -246,28 +268,48 @@ fn event(run: &RunIpc, node: &Node<ipc::Service>, name: &str, notifiers: usize, 
             }
         }
     }
-    Err(TransportError::Other(format!("event {name}: {}", last.unwrap_or_default())))
+    Err(TransportError::Other(format!(
+        "event {name}: {}",
+        last.unwrap_or_default()
+    )))
 }
 
-/// A single-writer topic: its owner and one spare writer (a respawned agent, a diagnostic).
+/// A single-writer topic: its owner and one spare writer (a respawned agent, a diagnostic);
+/// its readers plus the launcher's monitor and one spare reader.
 fn one_writer(readers: usize) -> Limits {
-    Limits { publishers: 2, subscribers: readers + 1, buffer: 4 }
+    Limits {
+        publishers: 2,
+        subscribers: readers + 2,
+        buffer: 4,
+    }
 }
 
-fn publisher<T: ZeroCopySend + std::fmt::Debug + 'static>(s: &PubSub<T>, name: &str) -> Result<Publisher<ipc::Service, T, ()>, TransportError> {
+fn publisher<T: ZeroCopySend + std::fmt::Debug + 'static>(
+    s: &PubSub<T>,
+    name: &str,
+) -> Result<Publisher<ipc::Service, T, ()>, TransportError> {
     s.publisher_builder().create().map_err(|e| err(name, e))
 }
 
-fn subscriber<T: ZeroCopySend + std::fmt::Debug + 'static>(s: &PubSub<T>, name: &str) -> Result<Subscriber<ipc::Service, T, ()>, TransportError> {
+fn subscriber<T: ZeroCopySend + std::fmt::Debug + 'static>(
+    s: &PubSub<T>,
+    name: &str,
+) -> Result<Subscriber<ipc::Service, T, ()>, TransportError> {
     s.subscriber_builder().create().map_err(|e| err(name, e))
 }
 
-fn send<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(p: &Publisher<ipc::Service, T, ()>, value: T) -> transport::Result<()> {
+fn send<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
+    p: &Publisher<ipc::Service, T, ()>,
+    value: T,
+) -> transport::Result<()> {
     p.send_copy(value).map(|_| ()).map_err(|e| err("send", e))
 }
 
 /// Appends every waiting sample.
-fn drain<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(s: &Subscriber<ipc::Service, T, ()>, out: &mut Vec<T>) -> transport::Result<()> {
+fn drain<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
+    s: &Subscriber<ipc::Service, T, ()>,
+    out: &mut Vec<T>,
+) -> transport::Result<()> {
     while let Some(sample) = s.receive().map_err(|e| err("receive", e))? {
         out.push(*sample.payload());
     }
@@ -275,7 +317,9 @@ fn drain<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(s: &Subscriber<ipc:
 }
 
 /// The newest waiting sample, dropping older ones.
-fn newest<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(s: &Subscriber<ipc::Service, T, ()>) -> transport::Result<Option<T>> {
+fn newest<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
+    s: &Subscriber<ipc::Service, T, ()>,
+) -> transport::Result<Option<T>> {
     let mut last = None;
     while let Some(sample) = s.receive().map_err(|e| err("receive", e))? {
         last = Some(*sample.payload());
@@ -315,7 +359,16 @@ impl WorldEndpoint {
         let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
         let target_s = pubsub::<TargetMsg>(run, &node, names::TARGET, one_writer(1))?;
         let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, Limits { publishers: n + 3, subscribers: 2, buffer: 2 * n + 8 })?;
+        let hello_s = pubsub::<Hello>(
+            run,
+            &node,
+            names::HELLO,
+            Limits {
+                publishers: n + 3,
+                subscribers: 2,
+                buffer: 2 * n + 8,
+            },
+        )?;
         let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
         let mut obs = Vec::with_capacity(n);
         let mut cmds = Vec::with_capacity(n);
@@ -327,11 +380,17 @@ impl WorldEndpoint {
         }
         Ok(Self {
             tick: publisher(&tick_s, names::TICK)?,
-            tick_event: tick_e.notifier_builder().create().map_err(|e| err("tick notifier", e))?,
+            tick_event: tick_e
+                .notifier_builder()
+                .create()
+                .map_err(|e| err("tick notifier", e))?,
             target: publisher(&target_s, names::TARGET)?,
             assign: subscriber(&assign_s, names::ASSIGN)?,
             hello: subscriber(&hello_s, names::HELLO)?,
-            inbox: inbox_e.listener_builder().create().map_err(|e| err("inbox listener", e))?,
+            inbox: inbox_e
+                .listener_builder()
+                .create()
+                .map_err(|e| err("inbox listener", e))?,
             obs,
             cmds,
             node,
@@ -345,21 +404,48 @@ impl WorldEndpoint {
 
     /// Sleeps until an agent notifies the inbox or `timeout` passes; drains the wake-ups.
     pub fn wait(&self, timeout: Duration) -> transport::Result<()> {
-        self.inbox.timed_wait(|_| {}, timeout).map(|_| ()).map_err(|e| err("inbox wait", e))
+        self.inbox
+            .timed_wait(|_| {}, timeout)
+            .map(|_| ())
+            .map_err(|e| err("inbox wait", e))
     }
 }
 
 impl WorldPort for WorldEndpoint {
     fn publish_tick(&mut self, m: &TickMsg) -> transport::Result<()> {
-        send(&self.tick, TickMsg { t_send_ns: monotonic_ns(), ..*m })?;
-        self.tick_event.notify().map(|_| ()).map_err(|e| err("tick notify", e))
+        send(
+            &self.tick,
+            TickMsg {
+                t_send_ns: monotonic_ns(),
+                ..*m
+            },
+        )?;
+        self.tick_event
+            .notify()
+            .map(|_| ())
+            .map_err(|e| err("tick notify", e))
     }
     fn publish_observation(&mut self, m: &Observation) -> transport::Result<()> {
-        let p = self.obs.get(m.hunter_id as usize).ok_or_else(|| err("observation", m.hunter_id))?;
-        send(p, Observation { t_send_ns: monotonic_ns(), ..*m })
+        let p = self
+            .obs
+            .get(m.hunter_id as usize)
+            .ok_or_else(|| err("observation", m.hunter_id))?;
+        send(
+            p,
+            Observation {
+                t_send_ns: monotonic_ns(),
+                ..*m
+            },
+        )
     }
     fn publish_target(&mut self, m: &TargetMsg) -> transport::Result<()> {
-        send(&self.target, TargetMsg { t_send_ns: monotonic_ns(), ..*m })
+        send(
+            &self.target,
+            TargetMsg {
+                t_send_ns: monotonic_ns(),
+                ..*m
+            },
+        )
     }
     fn receive_commands(&mut self, out: &mut Vec<Command>) -> transport::Result<()> {
         for c in &self.cmds {
@@ -402,7 +488,16 @@ impl HunterEndpoint {
         let obs_s = pubsub::<Observation>(run, &node, &names::obs(id), one_writer(1))?;
         let cmd_s = pubsub::<Command>(run, &node, &names::cmd(id), one_writer(1))?;
         let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, Limits { publishers: n + 3, subscribers: 2, buffer: 2 * n + 8 })?;
+        let hello_s = pubsub::<Hello>(
+            run,
+            &node,
+            names::HELLO,
+            Limits {
+                publishers: n + 3,
+                subscribers: 2,
+                buffer: 2 * n + 8,
+            },
+        )?;
         let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
         let mut states_in = Vec::with_capacity(n);
         let mut state_out = None;
@@ -417,21 +512,39 @@ impl HunterEndpoint {
         Ok(Self {
             id,
             tick: subscriber(&tick_s, names::TICK)?,
-            tick_listener: tick_e.listener_builder().create().map_err(|e| err("tick listener", e))?,
+            tick_listener: tick_e
+                .listener_builder()
+                .create()
+                .map_err(|e| err("tick listener", e))?,
             obs: subscriber(&obs_s, &names::obs(id))?,
             state_out: state_out.ok_or_else(|| err("state", id))?,
             states_in,
             cmd: publisher(&cmd_s, &names::cmd(id))?,
             assign: subscriber(&assign_s, names::ASSIGN)?,
             hello: publisher(&hello_s, names::HELLO)?,
-            inbox: inbox_e.notifier_builder().default_event_id(EventId::new(EVENT_COMMAND)).create().map_err(|e| err("inbox notifier", e))?,
+            inbox: inbox_e
+                .notifier_builder()
+                .default_event_id(EventId::new(EVENT_COMMAND))
+                .create()
+                .map_err(|e| err("inbox notifier", e))?,
             node,
         })
     }
 
     pub fn say_hello(&self) -> transport::Result<()> {
-        send(&self.hello, Hello { role: ROLE_HUNTER, id: self.id as u32, pid: std::process::id(), _pad: 0 })?;
-        self.inbox.notify_with_custom_event_id(EventId::new(EVENT_HELLO)).map(|_| ()).map_err(|e| err("hello notify", e))
+        send(
+            &self.hello,
+            Hello {
+                role: ROLE_HUNTER,
+                id: self.id as u32,
+                pid: std::process::id(),
+                _pad: 0,
+            },
+        )?;
+        self.inbox
+            .notify_with_custom_event_id(EventId::new(EVENT_HELLO))
+            .map(|_| ())
+            .map_err(|e| err("hello notify", e))
     }
 
     /// Sleeps until the world notifies a tick or `timeout` passes; returns the newest tick.
@@ -439,7 +552,9 @@ impl HunterEndpoint {
         if let Some(t) = newest(&self.tick)? {
             return Ok(Some(t));
         }
-        self.tick_listener.timed_wait(|_| {}, timeout).map_err(|e| err("tick wait", e))?;
+        self.tick_listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| err("tick wait", e))?;
         newest(&self.tick)
     }
 }
@@ -458,11 +573,26 @@ impl HunterPort for HunterEndpoint {
         drain(&self.assign, out)
     }
     fn publish_state(&mut self, m: &HunterState) -> transport::Result<()> {
-        send(&self.state_out, HunterState { t_send_ns: monotonic_ns(), ..*m })
+        send(
+            &self.state_out,
+            HunterState {
+                t_send_ns: monotonic_ns(),
+                ..*m
+            },
+        )
     }
     fn publish_command(&mut self, m: &Command) -> transport::Result<()> {
-        send(&self.cmd, Command { t_send_ns: monotonic_ns(), ..*m })?;
-        self.inbox.notify().map(|_| ()).map_err(|e| err("inbox notify", e))
+        send(
+            &self.cmd,
+            Command {
+                t_send_ns: monotonic_ns(),
+                ..*m
+            },
+        )?;
+        self.inbox
+            .notify()
+            .map(|_| ())
+            .map_err(|e| err("inbox notify", e))
     }
 }
 
@@ -492,7 +622,16 @@ impl CoordinatorEndpoint {
         let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
         let target_s = pubsub::<TargetMsg>(run, &node, names::TARGET, one_writer(1))?;
         let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, Limits { publishers: n + 3, subscribers: 2, buffer: 2 * n + 8 })?;
+        let hello_s = pubsub::<Hello>(
+            run,
+            &node,
+            names::HELLO,
+            Limits {
+                publishers: n + 3,
+                subscribers: 2,
+                buffer: 2 * n + 8,
+            },
+        )?;
         let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
         let mut states = Vec::with_capacity(n);
         for j in 0..n {
@@ -501,26 +640,46 @@ impl CoordinatorEndpoint {
         }
         Ok(Self {
             tick: subscriber(&tick_s, names::TICK)?,
-            tick_listener: tick_e.listener_builder().create().map_err(|e| err("tick listener", e))?,
+            tick_listener: tick_e
+                .listener_builder()
+                .create()
+                .map_err(|e| err("tick listener", e))?,
             target: subscriber(&target_s, names::TARGET)?,
             assign: publisher(&assign_s, names::ASSIGN)?,
             hello: publisher(&hello_s, names::HELLO)?,
-            inbox: inbox_e.notifier_builder().default_event_id(EventId::new(EVENT_ASSIGNMENT)).create().map_err(|e| err("inbox notifier", e))?,
+            inbox: inbox_e
+                .notifier_builder()
+                .default_event_id(EventId::new(EVENT_ASSIGNMENT))
+                .create()
+                .map_err(|e| err("inbox notifier", e))?,
             states,
             node,
         })
     }
 
     pub fn say_hello(&self) -> transport::Result<()> {
-        send(&self.hello, Hello { role: ROLE_COORDINATOR, id: 0, pid: std::process::id(), _pad: 0 })?;
-        self.inbox.notify_with_custom_event_id(EventId::new(EVENT_HELLO)).map(|_| ()).map_err(|e| err("hello notify", e))
+        send(
+            &self.hello,
+            Hello {
+                role: ROLE_COORDINATOR,
+                id: 0,
+                pid: std::process::id(),
+                _pad: 0,
+            },
+        )?;
+        self.inbox
+            .notify_with_custom_event_id(EventId::new(EVENT_HELLO))
+            .map(|_| ())
+            .map_err(|e| err("hello notify", e))
     }
 
     pub fn wait_tick(&self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
         if let Some(t) = newest(&self.tick)? {
             return Ok(Some(t));
         }
-        self.tick_listener.timed_wait(|_| {}, timeout).map_err(|e| err("tick wait", e))?;
+        self.tick_listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| err("tick wait", e))?;
         newest(&self.tick)
     }
 }
@@ -536,7 +695,57 @@ impl CoordinatorPort for CoordinatorEndpoint {
         Ok(())
     }
     fn publish_assignment(&mut self, m: &Assignment) -> transport::Result<()> {
-        send(&self.assign, Assignment { t_send_ns: monotonic_ns(), ..*m })?;
-        self.inbox.notify().map(|_| ()).map_err(|e| err("inbox notify", e))
+        send(
+            &self.assign,
+            Assignment {
+                t_send_ns: monotonic_ns(),
+                ..*m
+            },
+        )?;
+        self.inbox
+            .notify()
+            .map(|_| ())
+            .map_err(|e| err("inbox notify", e))
+    }
+}
+
+/// The launcher's view of a run: it watches the ticks go by (progress, timed faults).
+pub struct TickMonitor {
+    pub node: Node<ipc::Service>,
+    tick: Subscriber<ipc::Service, TickMsg, ()>,
+    listener: Listener<ipc::Service>,
+}
+
+impl std::fmt::Debug for TickMonitor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("TickMonitor")
+    }
+}
+
+impl TickMonitor {
+    pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
+        let n = run.hunters;
+        let node = run.node("launcher")?;
+        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer(n + 1))?;
+        let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
+        Ok(Self {
+            tick: subscriber(&tick_s, names::TICK)?,
+            listener: tick_e
+                .listener_builder()
+                .create()
+                .map_err(|e| err("tick listener", e))?,
+            node,
+        })
+    }
+
+    /// Sleeps up to `timeout` for a tick; the newest one seen, if any.
+    pub fn wait(&self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
+        if let Some(t) = newest(&self.tick)? {
+            return Ok(Some(t));
+        }
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| err("tick wait", e))?;
+        newest(&self.tick)
     }
 }

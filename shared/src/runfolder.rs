@@ -172,6 +172,42 @@ impl Event {
     }
 }
 
+/// What the process that owns the physics writes while a run goes: trajectory rows and events
+/// with their wall time since `origin`.
+#[derive(Debug)]
+pub struct Recorder {
+    trajectory: TrajectoryWriter,
+    events: EventWriter,
+    origin: std::time::Instant,
+}
+
+impl Recorder {
+    pub fn create(dir: &Path, origin: std::time::Instant) -> io::Result<Self> {
+        Ok(Self {
+            trajectory: TrajectoryWriter::create(dir)?,
+            events: EventWriter::open(dir)?,
+            origin,
+        })
+    }
+
+    pub fn rows(&mut self, rows: &[TrajectoryRow]) -> io::Result<()> {
+        self.trajectory.write_tick(rows)
+    }
+
+    pub fn event(&mut self, mut e: Event) -> io::Result<()> {
+        e.wall_s = self.origin.elapsed().as_secs_f64();
+        self.events.write(&e)
+    }
+
+    pub fn events(&mut self, events: Vec<Event>) -> io::Result<()> {
+        events.into_iter().try_for_each(|e| self.event(e))
+    }
+
+    pub fn finish(self) -> io::Result<()> {
+        self.trajectory.finish()
+    }
+}
+
 /// Writes `value` as pretty JSON to `dir/name`, through a temporary file so readers never see
 /// half a document.
 pub fn write_json<T: Serialize>(dir: &Path, name: &str, value: &T) -> io::Result<()> {

@@ -15,3 +15,4 @@ mod world;
 
 pub use world::{Pilot, Uav, World};
 pub mod node;
+pub mod process;

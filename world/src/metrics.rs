@@ -1,17 +1,17 @@
 //! The run's metrics (SPEC §10), accumulated by the world from ground truth.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use swarmhunt_shared::geometry::{Vec3, inside_convex_hull};
 
 /// Per-UAV downwash figures.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct UavDownwash {
     pub agent: String,
     pub max_mps2: f64,
     pub exposure_s: f64,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct DownwashSummary {
     /// Time during which at least one hunter felt more than the tolerance (s).
     pub exposure_s: f64,
@@ -20,20 +20,20 @@ pub struct DownwashSummary {
     pub per_uav: Vec<UavDownwash>,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct EncirclementError {
     pub mean: f64,
     pub max: f64,
 }
 
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct PathLength {
     pub total: f64,
     pub per_hunter: Vec<f64>,
 }
 
 /// The physical outcome of a run, as summary.json reports it.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct MetricsSummary {
     pub captured: bool,
     pub capture_time_s: Option<f64>,

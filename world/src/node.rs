@@ -114,6 +114,58 @@ impl WorldNode {
         &self.pending
     }
 
+    /// Real time: starts the period with the commands that are in (zero-order hold for the rest).
+    pub fn begin_period_realtime(&mut self) {
+        if let Some(a) = self.assignment {
+            self.world.set_assignment(&a);
+        }
+        let cmds = std::mem::replace(&mut self.pending, vec![None; self.hunters as usize]);
+        self.world.begin_period(&cmds);
+    }
+
+    /// Real time: takes in what has arrived and applies each new command from the next physics
+    /// step on. Commands of the previous tick are still accepted (they are late, not wrong).
+    pub fn collect_realtime(&mut self, port: &mut dyn WorldPort) -> transport::Result<usize> {
+        let k = self.world.tick();
+        let window = Expect {
+            hunters: self.hunters,
+            min_tick: k.saturating_sub(1),
+            max_tick: k,
+        };
+        self.scratch_cmds.clear();
+        port.receive_commands(&mut self.scratch_cmds)?;
+        let mut applied = 0;
+        for c in std::mem::take(&mut self.scratch_cmds) {
+            if c.validate(&window).is_err() {
+                self.rejected += 1;
+                continue;
+            }
+            self.world.apply_late_command(&c);
+            applied += 1;
+        }
+        self.scratch_assign.clear();
+        port.receive_assignments(&mut self.scratch_assign)?;
+        for a in self.scratch_assign.drain(..) {
+            if a.validate(&window).is_err() {
+                self.rejected += 1;
+            } else {
+                self.world.set_assignment(&a);
+            }
+        }
+        Ok(applied)
+    }
+
+    /// Real time: physics step `s` of the period.
+    pub fn substep(&mut self, s: u32) {
+        self.world.substep(s);
+    }
+
+    /// Real time: ends the period; returns the world's events.
+    pub fn end_period_realtime(&mut self) -> Vec<Event> {
+        self.world.end_period();
+        self.world.take_events()
+    }
+
     /// Integrates to the next tick with what has arrived; returns the world's events.
     pub fn end_tick(&mut self) -> Vec<Event> {
         if let Some(a) = self.assignment {

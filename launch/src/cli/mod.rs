@@ -35,6 +35,17 @@ pub enum Command {
     Validate(validate::ValidateArgs),
     /// List the built-in scenarios.
     Scenarios,
+    /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
+    /// beside it).
+    #[command(hide = true, subcommand)]
+    Agent(AgentCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum AgentCommand {
+    World(swarmhunt_world::process::WorldArgs),
+    Hunter(swarmhunt_agents::process::HunterArgs),
+    Coordinator(swarmhunt_agents::process::CoordinatorArgs),
 }
 
 /// A failure with the exit code it should end the process with.
@@ -65,7 +76,6 @@ impl From<swarmhunt_shared::ScenarioError> for CliError {
 
 /// Parses the arguments, runs the command and returns the process exit code.
 pub fn main() -> i32 {
-    init_tracing();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -74,11 +84,21 @@ pub fn main() -> i32 {
             return e.exit_code();
         }
     };
+    if !matches!(cli.command, Some(Command::Agent(_))) {
+        init_tracing();
+    }
     let result = match cli.command {
         None => run::run(RunArgs::default_job()),
         Some(Command::Run(args)) => run::run(args),
         Some(Command::Validate(args)) => validate::validate(&args),
         Some(Command::Scenarios) => scenarios::list(),
+        Some(Command::Agent(agent)) => {
+            return match agent {
+                AgentCommand::World(a) => swarmhunt_world::process::run_main(a),
+                AgentCommand::Hunter(a) => swarmhunt_agents::process::hunter_main(a),
+                AgentCommand::Coordinator(a) => swarmhunt_agents::process::coordinator_main(a),
+            };
+        }
     };
     match result {
         Ok(()) => 0,

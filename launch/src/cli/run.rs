@@ -5,7 +5,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use swarmhunt_shared::scenario::{self, Mode};
 
 use super::CliError;
-use crate::engine;
+use crate::{engine, swarm};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Transport {
@@ -27,7 +27,7 @@ pub struct RunArgs {
     #[arg(default_value = "scenario2")]
     pub scenario: String,
     /// How the agents talk.
-    #[arg(long, value_enum, default_value_t = Transport::Inproc)]
+    #[arg(long, value_enum, default_value_t = Transport::Ipc)]
     pub transport: Transport,
     /// Override the scenario's mode.
     #[arg(long, value_enum)]
@@ -41,6 +41,9 @@ pub struct RunArgs {
     /// Run folder (default: runs/<scenario>-<UTC time>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Lockstep: how long the world waits for one tick's commands before going on without them (ms).
+    #[arg(long, default_value_t = 5000)]
+    pub deadline_ms: u64,
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
@@ -51,11 +54,12 @@ impl RunArgs {
     pub fn default_job() -> Self {
         Self {
             scenario: "scenario2".into(),
-            transport: Transport::Inproc,
+            transport: Transport::Ipc,
             mode: None,
             seed: None,
             duration: None,
             out: None,
+            deadline_ms: 5000,
             quiet: false,
         }
     }
@@ -92,16 +96,9 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         cfg.duration_s = d;
     }
     scenario::validate(&cfg, &args.scenario)?;
-    if args.transport == Transport::Ipc {
+    if args.transport == Transport::Inproc && cfg.mode == Mode::Realtime {
         return Err(CliError::BadInput(
-            "--transport ipc: the multi-process swarm is not built yet; use --transport inproc"
-                .into(),
-        ));
-    }
-    if cfg.mode == Mode::Realtime {
-        return Err(CliError::BadInput(
-            "mode: realtime needs the multi-process swarm, which is not built yet; use lockstep"
-                .into(),
+            "--mode realtime: real time needs the multi-process swarm (--transport ipc)".into(),
         ));
     }
     let dir = args
@@ -124,7 +121,15 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             bar.set_position(k);
         }
     };
-    let outcome = engine::run_inproc(&cfg, &dir, &mut progress)?;
+    let outcome = match args.transport {
+        Transport::Inproc => engine::run_inproc(&cfg, &dir, &mut progress)?,
+        Transport::Ipc => {
+            let opts = swarm::SwarmOptions {
+                deadline_ms: args.deadline_ms,
+            };
+            swarm::run_ipc(&cfg, &dir, &opts, &mut progress)?
+        }
+    };
     bar.finish_and_clear();
     crate::cli::say!("{}", outcome.summary.table());
     crate::cli::say!("run folder        {}", outcome.dir.display());

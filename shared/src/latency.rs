@@ -1,0 +1,84 @@
+//! Latency histograms (HDR): record nanoseconds, report microsecond percentiles.
+
+use serde::{Deserialize, Serialize};
+
+/// Percentiles of one histogram, in microseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub count: u64,
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+/// An HDR histogram of durations from 1 ns to 10 minutes at three significant digits.
+#[derive(Debug, Clone)]
+pub struct LatencyHist(hdrhistogram::Histogram<u64>);
+
+impl Default for LatencyHist {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LatencyHist {
+    pub fn new() -> Self {
+        // The bounds are constants that hdrhistogram accepts; fall back to auto-resizing anyway.
+        let h =
+            hdrhistogram::Histogram::new_with_bounds(1, 600_000_000_000, 3).unwrap_or_else(|_| {
+                hdrhistogram::Histogram::new(3).unwrap_or_else(|_| unreachable_histogram())
+            });
+        Self(h)
+    }
+
+    pub fn record_ns(&mut self, ns: u64) {
+        self.0.saturating_record(ns.max(1));
+    }
+
+    pub fn add(&mut self, other: &LatencyHist) {
+        let _ = self.0.add(&other.0);
+    }
+
+    pub fn count(&self) -> u64 {
+        self.0.len()
+    }
+
+    pub fn percentiles_us(&self) -> Percentiles {
+        if self.0.is_empty() {
+            return Percentiles::default();
+        }
+        let us = |q: f64| self.0.value_at_quantile(q) as f64 / 1000.0;
+        Percentiles {
+            count: self.0.len(),
+            p50: us(0.5),
+            p90: us(0.9),
+            p99: us(0.99),
+            p999: us(0.999),
+            max: self.0.max() as f64 / 1000.0,
+        }
+    }
+}
+
+fn unreachable_histogram() -> hdrhistogram::Histogram<u64> {
+    // Histogram::new(3) only fails for sigfig > 5; this is never reached.
+    hdrhistogram::Histogram::new_with_max(1 << 40, 2).unwrap_or_else(|_| std::process::abort())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_in_microseconds() {
+        let mut h = LatencyHist::new();
+        for k in 1..=1000u64 {
+            h.record_ns(k * 1000);
+        }
+        let p = h.percentiles_us();
+        assert_eq!(p.count, 1000);
+        assert!((p.p50 - 500.0).abs() < 2.0, "{p:?}");
+        assert!((p.max - 1000.0).abs() < 2.0, "{p:?}");
+    }
+}

@@ -1,0 +1,68 @@
+//! What every agent process does the same way: take the scenario from the launcher, die with
+//! the launcher, stop on SIGINT/SIGTERM, and leave its statistics in the run folder.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::Scenario;
+use crate::codec;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    #[error("reading the scenario from stdin: {0}")]
+    Stdin(#[from] std::io::Error),
+    #[error("decoding the scenario from the launcher: {0}")]
+    Decode(#[from] codec::ScenarioWireError),
+}
+
+/// The resolved scenario, sent by the launcher on stdin as one encoded message.
+pub fn scenario_from_stdin() -> Result<Scenario, ProcessError> {
+    let mut bytes = Vec::new();
+    std::io::stdin().lock().read_to_end(&mut bytes)?;
+    Ok(codec::decode_scenario(&bytes)?)
+}
+
+/// Asks the kernel to send SIGTERM to this process when its parent (the launcher) dies, so a
+/// killed launcher leaves no agent behind.
+pub fn die_with_parent() {
+    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+}
+
+/// A flag set by SIGINT or SIGTERM.
+#[derive(Debug, Clone)]
+pub struct StopFlag(Arc<AtomicBool>);
+
+impl StopFlag {
+    pub fn install() -> Self {
+        let flag = Arc::new(AtomicBool::new(false));
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
+        }
+        Self(flag)
+    }
+
+    pub fn stopped(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// `<run>/agents/<name>.json`: where an agent leaves its statistics when it ends.
+pub fn stats_path(run_dir: &Path, agent: &str) -> PathBuf {
+    run_dir.join("agents").join(format!("{agent}.json"))
+}
+
+/// Writes an agent's statistics (whole file or nothing).
+pub fn write_stats<T: serde::Serialize>(
+    run_dir: &Path,
+    agent: &str,
+    stats: &T,
+) -> std::io::Result<()> {
+    let path = stats_path(run_dir, agent);
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let text = serde_json::to_string_pretty(stats).map_err(std::io::Error::other)?;
+    crate::runfolder::write_atomic(&path, text.as_bytes())
+}

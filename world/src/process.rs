@@ -1,0 +1,245 @@
+//! The `swarmhunt-world` process: the world node over iceoryx2. It waits for every agent's
+//! hello, then runs the ticks — in lockstep (wait for every command, or a wall-clock deadline)
+//! or in real time (paced by the wall clock, commands applied from the physics step after they
+//! arrive) — and writes trajectory.csv, its events and `agents/world.json`.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use clap::Parser;
+use serde::Serialize;
+use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::ipc::{Hello, ROLE_COORDINATOR, ROLE_HUNTER, RunIpc, WorldEndpoint};
+use swarmhunt_shared::latency::{LatencyHist, Percentiles};
+use swarmhunt_shared::messages::{RUN_RUNNING, RUN_STOPPING};
+use swarmhunt_shared::process::{StopFlag, die_with_parent, scenario_from_stdin, write_stats};
+use swarmhunt_shared::runfolder::{Event, Recorder};
+use swarmhunt_shared::scenario::Mode;
+use swarmhunt_shared::transport::WorldPort;
+
+use crate::metrics::MetricsSummary;
+use crate::node::WorldNode;
+
+/// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
+#[derive(Debug, Clone, Parser)]
+#[command(name = "swarmhunt-world", version)]
+pub struct WorldArgs {
+    /// The run's id: names its iceoryx2 prefix and root.
+    #[arg(long)]
+    pub run_id: String,
+    /// The run folder to write into.
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// Lockstep: how long to wait for the commands of one tick before going on without them.
+    #[arg(long, default_value_t = 5000)]
+    pub deadline_ms: u64,
+    /// How long to wait for every agent's hello at the start.
+    #[arg(long, default_value_t = 30_000)]
+    pub start_timeout_ms: u64,
+}
+
+/// What the world leaves in `agents/world.json` for the launcher's summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct WorldStats {
+    pub metrics: MetricsSummary,
+    pub ticks: u64,
+    pub rejected_messages: u64,
+    pub deadline_misses: u64,
+    pub interrupted: bool,
+    /// Publish of tick k to the last command of k (lockstep), µs.
+    pub tick_round_trip_us: Percentiles,
+    /// Actual minus scheduled tick start (real time), µs.
+    pub tick_jitter_us: Percentiles,
+    pub wall_time_s: f64,
+}
+
+/// Runs the world with parsed arguments; returns the exit code.
+pub fn run_main(args: WorldArgs) -> i32 {
+    crate::process::init_tracing();
+    die_with_parent();
+    match run(&args) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("world: {e:#}");
+            1
+        }
+    }
+}
+
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+fn run(args: &WorldArgs) -> anyhow::Result<()> {
+    let stop = StopFlag::install();
+    let cfg = scenario_from_stdin()?;
+    let n = cfg.hunters.len();
+    let run = RunIpc::new(&args.run_id, n);
+    let mut ep = WorldEndpoint::open(&run).context("opening the world's services")?;
+    let origin = Instant::now();
+    let mut rec = Recorder::create(&args.run_dir, origin).context("creating trajectory.csv")?;
+    let mut node = WorldNode::new(&cfg);
+
+    wait_for_hellos(
+        &mut ep,
+        n,
+        Duration::from_millis(args.start_timeout_ms),
+        &stop,
+    )?;
+    rec.event(
+        Event::new(0.0, "world_start").with("mode", format!("{:?}", cfg.mode).to_lowercase()),
+    )?;
+
+    let ticks = cfg.ticks();
+    let all = vec![true; n];
+    let deadline = Duration::from_millis(args.deadline_ms);
+    let mut round_trip = LatencyHist::new();
+    let mut jitter = LatencyHist::new();
+    let mut deadline_misses = 0;
+    let mut interrupted = false;
+    let dt = Duration::from_secs_f64(cfg.control_dt_s);
+    let h = Duration::from_secs_f64(cfg.physics_dt_s);
+    let substeps = cfg.physics_substeps();
+    let start = Instant::now();
+
+    for k in 0..ticks {
+        if stop.stopped() {
+            interrupted = true;
+            break;
+        }
+        rec.rows(&node.world().rows())?;
+        match cfg.mode {
+            Mode::Lockstep => {
+                node.begin_tick(&mut ep, RUN_RUNNING)?;
+                let published = Instant::now();
+                loop {
+                    node.collect(&mut ep)?;
+                    if node.complete(&all, true) {
+                        round_trip.record_ns(published.elapsed().as_nanos() as u64);
+                        break;
+                    }
+                    let waited = published.elapsed();
+                    if waited >= deadline || stop.stopped() {
+                        deadline_misses += 1;
+                        let missing: Vec<String> = (0..n)
+                            .filter(|&i| node.pending()[i].is_none())
+                            .map(swarmhunt_shared::hunter_name)
+                            .collect();
+                        rec.event(
+                            Event::new(node.world().time_s(), "deadline_miss")
+                                .with("missing", missing),
+                        )?;
+                        break;
+                    }
+                    ep.wait((deadline - waited).min(Duration::from_millis(50)))?;
+                }
+                rec.events(node.end_tick())?;
+            }
+            Mode::Realtime => {
+                let scheduled = start + dt * k as u32;
+                sleep_until(&ep, scheduled)?;
+                jitter.record_ns(
+                    Instant::now()
+                        .saturating_duration_since(scheduled)
+                        .as_nanos() as u64,
+                );
+                node.begin_tick(&mut ep, RUN_RUNNING)?;
+                node.begin_period_realtime();
+                for s in 0..substeps {
+                    let at = scheduled + h * s;
+                    // Sleep until this physics step, taking in whatever arrives meanwhile.
+                    loop {
+                        node.collect_realtime(&mut ep)?;
+                        let now = Instant::now();
+                        if now >= at {
+                            break;
+                        }
+                        ep.wait(at - now)?;
+                    }
+                    node.substep(s);
+                }
+                node.collect_realtime(&mut ep)?;
+                rec.events(node.end_period_realtime())?;
+            }
+        }
+        let _ = k;
+    }
+    rec.rows(&node.world().rows())?;
+    // Tell everyone the run is over.
+    let last = node.world().tick();
+    ep.publish_tick(&swarmhunt_shared::messages::TickMsg {
+        tick: last,
+        sim_time_s: node.world().time_s(),
+        t_send_ns: monotonic_ns(),
+        run_state: RUN_STOPPING,
+        _pad: 0,
+    })?;
+    rec.event(Event::new(node.world().time_s(), "world_end").with("interrupted", interrupted))?;
+    rec.finish()?;
+    let stats = WorldStats {
+        metrics: node.world().metrics(),
+        ticks: node.world().tick(),
+        rejected_messages: node.rejected,
+        deadline_misses,
+        interrupted,
+        tick_round_trip_us: round_trip.percentiles_us(),
+        tick_jitter_us: jitter.percentiles_us(),
+        wall_time_s: start.elapsed().as_secs_f64(),
+    };
+    write_stats(&args.run_dir, "world", &stats)?;
+    Ok(())
+}
+
+fn sleep_until(ep: &WorldEndpoint, at: Instant) -> anyhow::Result<()> {
+    loop {
+        let now = Instant::now();
+        if now >= at {
+            return Ok(());
+        }
+        ep.wait(at - now)?;
+    }
+}
+
+/// The start barrier: every hunter and the coordinator have their ports open.
+fn wait_for_hellos(
+    ep: &mut WorldEndpoint,
+    hunters: usize,
+    timeout: Duration,
+    stop: &StopFlag,
+) -> anyhow::Result<()> {
+    let mut seen_hunters = vec![false; hunters];
+    let mut seen_coordinator = false;
+    let mut hellos: Vec<Hello> = Vec::new();
+    let start = Instant::now();
+    loop {
+        hellos.clear();
+        ep.receive_hellos(&mut hellos)?;
+        for h in &hellos {
+            match h.role {
+                ROLE_HUNTER if (h.id as usize) < hunters => seen_hunters[h.id as usize] = true,
+                ROLE_COORDINATOR => seen_coordinator = true,
+                _ => {}
+            }
+        }
+        if seen_coordinator && seen_hunters.iter().all(|s| *s) {
+            return Ok(());
+        }
+        if start.elapsed() > timeout || stop.stopped() {
+            let mut missing: Vec<String> = (0..hunters)
+                .filter(|&i| !seen_hunters[i])
+                .map(swarmhunt_shared::hunter_name)
+                .collect();
+            if !seen_coordinator {
+                missing.push("coordinator".into());
+            }
+            bail!("agents never came up: {}", missing.join(", "));
+        }
+        ep.wait(Duration::from_millis(20))?;
+    }
+}
