@@ -362,13 +362,13 @@ impl HunterNode {
         self.scratch_assign.clear();
         port.receive_assignments(&mut self.scratch_assign)?;
         for a in self.scratch_assign.drain(..) {
-            if a.validate(&window).is_err() {
+            // Ticks only move forward: a repeated or older tick is stale (or forged).
+            let old = self.assignments.last().is_some_and(|x| a.tick <= x.tick);
+            if old || a.validate(&window).is_err() {
                 self.rejected.assignments += 1;
                 continue;
             }
-            self.assignments.retain(|x| x.tick != a.tick);
             self.assignments.push(a);
-            self.assignments.sort_by_key(|x| x.tick);
             if self.assignments.len() > 4 {
                 self.assignments.remove(0);
             }

@@ -1,6 +1,7 @@
 //! What a node keeps of the V2V states it receives: the two newest per hunter, so that "the
 //! newest state before tick k" is available whether or not some states of k have arrived yet.
-//! That is what makes a node's inputs independent of message timing (SPEC §3).
+//! That is what makes a node's inputs independent of message timing (SPEC §3). One hunter's
+//! states arrive in tick order (one publisher, one queue), so anything not newer is rejected.
 
 use swarmhunt_shared::messages::{Expect, HunterState, Validate};
 
@@ -16,8 +17,8 @@ impl StateInbox {
         }
     }
 
-    /// Validates `s` against `window` and keeps it if it is among its hunter's two newest.
-    /// Returns false if it was rejected (invalid).
+    /// Validates `s` against `window` and keeps it as its hunter's newest. Returns false if it
+    /// was rejected (invalid, or not newer than what is kept).
     pub fn offer(&mut self, s: HunterState, window: &Expect) -> bool {
         if s.validate(window).is_err() {
             return false;
@@ -25,8 +26,9 @@ impl StateInbox {
         let Some(slot) = self.slots.get_mut(s.id as usize) else {
             return false;
         };
-        if slot.iter().flatten().any(|x| x.tick == s.tick) {
-            return true;
+        // Each hunter's ticks only move forward: a repeated or older one is stale (or forged).
+        if slot.iter().flatten().any(|x| x.tick >= s.tick) {
+            return false;
         }
         let age = |x: &Option<HunterState>| x.map_or(0, |x| x.tick + 1);
         let oldest = if age(&slot[0]) <= age(&slot[1]) { 0 } else { 1 };
@@ -75,9 +77,12 @@ mod tests {
         for t in [3, 4, 5] {
             a.offer(state(1, t), &window);
         }
-        for t in [5, 3, 4] {
+        // States of one hunter arrive in order; a later arrival of an older tick is stale.
+        for t in [3, 4] {
             b.offer(state(1, t), &window);
         }
+        assert!(!b.offer(state(1, 3), &window), "old tick");
+        b.offer(state(1, 5), &window);
         assert_eq!(a.newest_before(5)[1].map(|s| s.tick), Some(4));
         assert_eq!(b.newest_before(5)[1].map(|s| s.tick), Some(4));
         assert_eq!(a.newest_before(6)[1].map(|s| s.tick), Some(5));

@@ -184,10 +184,10 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     } = node.rejected;
     let stats = HunterStats {
         ticks: computed,
-        rejected: node.rejected.total() + gate.rejected,
+        rejected: node.rejected.total() + gate.rejected + ep.misaddressed,
         rejected_by_port: RejectedJson {
             observations,
-            states,
+            states: states + ep.misaddressed,
             assignments,
             ticks: gate.rejected,
         },
@@ -246,7 +246,7 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         "coordinator",
         &CoordinatorStats {
             ticks: computed,
-            rejected: node.rejected + gate.rejected,
+            rejected: node.rejected + gate.rejected + ep.misaddressed,
         },
     )?;
     Ok(())

@@ -327,6 +327,15 @@ fn newest<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     Ok(last)
 }
 
+/// Drops the messages from `out[from..]` that fail `belongs` (an id that is not its topic's);
+/// returns how many.
+fn drop_misaddressed<T>(out: &mut Vec<T>, from: usize, belongs: impl Fn(&T) -> bool) -> u64 {
+    let tail: Vec<T> = out.drain(from..).collect();
+    let before = tail.len();
+    out.extend(tail.into_iter().filter(|m| belongs(m)));
+    (before - (out.len() - from)) as u64
+}
+
 /// Readers of every hunter's state: the other hunters, the coordinator.
 fn state_limits(run: &RunIpc) -> Limits {
     one_writer(run.hunters)
@@ -343,6 +352,8 @@ pub struct WorldEndpoint {
     assign: Subscriber<ipc::Service, Assignment, ()>,
     hello: Subscriber<ipc::Service, Hello, ()>,
     pub inbox: Listener<ipc::Service>,
+    /// Commands whose id did not match their topic (dropped).
+    pub misaddressed: u64,
 }
 
 impl std::fmt::Debug for WorldEndpoint {
@@ -394,6 +405,7 @@ impl WorldEndpoint {
             obs,
             cmds,
             node,
+            misaddressed: 0,
         })
     }
 
@@ -448,8 +460,10 @@ impl WorldPort for WorldEndpoint {
         )
     }
     fn receive_commands(&mut self, out: &mut Vec<Command>) -> transport::Result<()> {
-        for c in &self.cmds {
+        for (i, c) in self.cmds.iter().enumerate() {
+            let before = out.len();
             drain(c, out)?;
+            self.misaddressed += drop_misaddressed(out, before, |m| m.id as usize == i);
         }
         Ok(())
     }
@@ -471,6 +485,8 @@ pub struct HunterEndpoint {
     assign: Subscriber<ipc::Service, Assignment, ()>,
     hello: Publisher<ipc::Service, Hello, ()>,
     inbox: Notifier<ipc::Service>,
+    /// States whose id did not match their topic (dropped).
+    pub misaddressed: u64,
 }
 
 impl std::fmt::Debug for HunterEndpoint {
@@ -528,6 +544,7 @@ impl HunterEndpoint {
                 .create()
                 .map_err(|e| err("inbox notifier", e))?,
             node,
+            misaddressed: 0,
         })
     }
 
@@ -564,8 +581,10 @@ impl HunterPort for HunterEndpoint {
         newest(&self.obs)
     }
     fn receive_states(&mut self, out: &mut Vec<HunterState>) -> transport::Result<()> {
-        for (_, s) in &self.states_in {
+        for (j, s) in &self.states_in {
+            let before = out.len();
             drain(s, out)?;
+            self.misaddressed += drop_misaddressed(out, before, |m| m.id as usize == *j);
         }
         Ok(())
     }
@@ -606,6 +625,8 @@ pub struct CoordinatorEndpoint {
     assign: Publisher<ipc::Service, Assignment, ()>,
     hello: Publisher<ipc::Service, Hello, ()>,
     inbox: Notifier<ipc::Service>,
+    /// States whose id did not match their topic (dropped).
+    pub misaddressed: u64,
 }
 
 impl std::fmt::Debug for CoordinatorEndpoint {
@@ -654,6 +675,7 @@ impl CoordinatorEndpoint {
                 .map_err(|e| err("inbox notifier", e))?,
             states,
             node,
+            misaddressed: 0,
         })
     }
 
@@ -689,8 +711,10 @@ impl CoordinatorPort for CoordinatorEndpoint {
         newest(&self.target)
     }
     fn receive_states(&mut self, out: &mut Vec<HunterState>) -> transport::Result<()> {
-        for s in &self.states {
+        for (j, s) in self.states.iter().enumerate() {
+            let before = out.len();
             drain(s, out)?;
+            self.misaddressed += drop_misaddressed(out, before, |m| m.id as usize == j);
         }
         Ok(())
     }
@@ -747,5 +771,92 @@ impl TickMonitor {
             .timed_wait(|_| {}, timeout)
             .map_err(|e| err("tick wait", e))?;
         newest(&self.tick)
+    }
+}
+
+/// A diagnostic endpoint that can write on any topic of a run (it takes the spare writer slot):
+/// for tests that play a rogue process, and for tools.
+pub struct Probe {
+    pub node: Node<ipc::Service>,
+    run: RunIpc,
+    tick: Subscriber<ipc::Service, TickMsg, ()>,
+    listener: Listener<ipc::Service>,
+    cmds: Vec<Publisher<ipc::Service, Command, ()>>,
+    states: Vec<Publisher<ipc::Service, HunterState, ()>>,
+    assign: Publisher<ipc::Service, Assignment, ()>,
+    inbox: Notifier<ipc::Service>,
+}
+
+impl std::fmt::Debug for Probe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Probe({})", self.run.run_id)
+    }
+}
+
+impl Probe {
+    pub fn open(run: &RunIpc, name: &str) -> Result<Self, TransportError> {
+        let n = run.hunters;
+        let node = run.node(name)?;
+        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer(n + 1))?;
+        let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
+        let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
+        let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
+        let mut cmds = Vec::with_capacity(n);
+        let mut states = Vec::with_capacity(n);
+        for i in 0..n {
+            let c = pubsub::<Command>(run, &node, &names::cmd(i), one_writer(1))?;
+            cmds.push(publisher(&c, &names::cmd(i))?);
+            let s = pubsub::<HunterState>(run, &node, &names::state(i), state_limits(run))?;
+            states.push(publisher(&s, &names::state(i))?);
+        }
+        Ok(Self {
+            tick: subscriber(&tick_s, names::TICK)?,
+            listener: tick_e
+                .listener_builder()
+                .create()
+                .map_err(|e| err("tick listener", e))?,
+            assign: publisher(&assign_s, names::ASSIGN)?,
+            inbox: inbox_e
+                .notifier_builder()
+                .create()
+                .map_err(|e| err("inbox notifier", e))?,
+            cmds,
+            states,
+            node,
+            run: run.clone(),
+        })
+    }
+
+    pub fn wait_tick(&self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
+        if let Some(t) = newest(&self.tick)? {
+            return Ok(Some(t));
+        }
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| err("tick wait", e))?;
+        newest(&self.tick)
+    }
+
+    /// Publishes `m` on hunter `topic`'s command topic, whatever its id; returns the readers reached.
+    pub fn command(&self, topic: usize, m: Command) -> transport::Result<usize> {
+        let p = self
+            .cmds
+            .get(topic)
+            .ok_or_else(|| err("probe topic", topic))?;
+        let reached = p.send_copy(m).map_err(|e| err("send", e))?;
+        let _ = self.inbox.notify();
+        Ok(reached)
+    }
+
+    pub fn state(&self, topic: usize, m: HunterState) -> transport::Result<usize> {
+        let p = self
+            .states
+            .get(topic)
+            .ok_or_else(|| err("probe topic", topic))?;
+        p.send_copy(m).map_err(|e| err("send", e))
+    }
+
+    pub fn assignment(&self, m: Assignment) -> transport::Result<usize> {
+        self.assign.send_copy(m).map_err(|e| err("send", e))
     }
 }

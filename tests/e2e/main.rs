@@ -3,4 +3,5 @@
 
 mod bad_input;
 mod hunt;
+mod ipc;
 mod support;

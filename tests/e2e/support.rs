@@ -84,3 +84,67 @@ pub fn summary(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("summary.json is JSON")
 }
+
+/// The run id a multi-process run recorded in its first event.
+pub fn run_id(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join("events.jsonl")).ok()?;
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find(|v| v["event"] == "start")
+        .and_then(|v| v["run_id"].as_str().map(str::to_string))
+}
+
+/// The agents' pids from pids.json.
+pub fn pids(dir: &Path) -> Vec<(String, u32)> {
+    let text = std::fs::read_to_string(dir.join("pids.json")).expect("pids.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("pids.json is JSON");
+    v.as_object()
+        .expect("an object")
+        .iter()
+        .map(|(k, p)| (k.clone(), p.as_u64().expect("a pid") as u32))
+        .collect()
+}
+
+/// Is `pid` a live (not zombie) process?
+pub fn alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+/// After a run: none of its processes lives and none of its iceoryx2 files is left.
+pub fn assert_nothing_left(dir: &Path) {
+    for (name, pid) in pids(dir) {
+        if name != "launcher" {
+            assert!(!alive(pid), "{name} (pid {pid}) is still running");
+        }
+    }
+    let id = run_id(dir).expect("run id in events.jsonl");
+    let run = swarmhunt_shared::ipc::RunIpc::new(&id, 1);
+    let (files, root) = run.leftovers();
+    assert!(files.is_empty(), "shared-memory files left: {files:?}");
+    assert!(!root, "root folder {} left", run.root().display());
+}
+
+/// Every line of trajectory.csv is complete (16 fields, newline-terminated).
+pub fn assert_complete_lines(dir: &Path) {
+    let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory.csv");
+    assert!(
+        text.is_empty() || text.ends_with('\n'),
+        "trajectory.csv ends mid-line"
+    );
+    for (i, line) in text.lines().enumerate() {
+        assert_eq!(
+            line.split(',').count(),
+            16,
+            "line {} is incomplete: {line:?}",
+            i + 1
+        );
+    }
+}

@@ -185,7 +185,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let stats = WorldStats {
         metrics: node.world().metrics(),
         ticks: node.world().tick(),
-        rejected_messages: node.rejected,
+        rejected_messages: node.rejected + ep.misaddressed,
         deadline_misses,
         interrupted,
         tick_round_trip_us: round_trip.percentiles_us(),

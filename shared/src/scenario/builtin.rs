@@ -15,6 +15,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../../../launch/scenarios/fig21.toml"),
     ),
     (
+        "ring6",
+        include_str!("../../../launch/scenarios/ring6.toml"),
+    ),
+    (
         "crossing",
         include_str!("../../../launch/scenarios/crossing.toml"),
     ),
