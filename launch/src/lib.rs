@@ -1,6 +1,7 @@
 //! The `swarmhunt` launcher as a library: the command line, the in-process engine, the run
 //! folder and the summary. `main.rs` only parses and calls [`cli::main`].
 
+pub mod bench;
 pub mod cli;
 pub mod engine;
 pub mod summary;

@@ -9,6 +9,7 @@ macro_rules! say {
 }
 pub(crate) use say;
 
+mod bench;
 mod run;
 mod scenarios;
 mod validate;
@@ -35,6 +36,8 @@ pub enum Command {
     Validate(validate::ValidateArgs),
     /// List the built-in scenarios.
     Scenarios,
+    /// Measure: `bench scale` (multi-process against in-process for 4–20 hunters).
+    Bench(bench::BenchArgs),
     /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
     /// beside it).
     #[command(hide = true, subcommand)]
@@ -92,6 +95,7 @@ pub fn main() -> i32 {
         Some(Command::Run(args)) => run::run(args),
         Some(Command::Validate(args)) => validate::validate(&args),
         Some(Command::Scenarios) => scenarios::list(),
+        Some(Command::Bench(args)) => bench::bench(args),
         Some(Command::Agent(agent)) => {
             return match agent {
                 AgentCommand::World(a) => swarmhunt_world::process::run_main(a),

@@ -1,0 +1,128 @@
+//! `swarmhunt bench ...`: measurements that report, never assert. One JSON document with
+//! `--json`, a table otherwise.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context;
+use serde::Serialize;
+use swarmhunt_shared::Scenario;
+use swarmhunt_shared::scenario;
+
+use crate::engine;
+use crate::swarm::{self, SwarmOptions};
+
+/// A scenario with `n` hunters on a ring 8 m out, at three altitudes, around a target circling
+/// slowly at 6 m: the load grows with n and nothing else changes.
+pub fn ring_scenario(
+    n: usize,
+    duration_s: f64,
+) -> Result<Scenario, swarmhunt_shared::ScenarioError> {
+    let mut text = format!(
+        "name = \"ring{n}\"\nseed = {n}\nduration_s = {duration_s}\n\
+         [target]\nstart = [1.5, 0.0, 6.0]\n\
+         behaviour = {{ kind = \"circle\", center = [0.0, 0.0, 6.0], radius_m = 1.5, speed_mps = 0.15 }}\n"
+    );
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64 + 0.3;
+        let z = [3.0, 6.0, 9.0][k % 3];
+        text.push_str(&format!(
+            "[[hunters]]\nstart = [{:.3}, {:.3}, {z}]\n",
+            8.0 * a.cos(),
+            8.0 * a.sin()
+        ));
+    }
+    scenario::parse(&text, &format!("<ring{n}>"))
+}
+
+/// One row of `bench scale`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScaleRow {
+    pub scenario: String,
+    pub hunters: usize,
+    pub ticks: u64,
+    pub ipc_wall_s: f64,
+    /// The world's tick loop alone (without process start-up and the start barrier).
+    pub ipc_tick_loop_s: f64,
+    pub inproc_wall_s: f64,
+    /// ipc wall time / in-process wall time, measured side by side.
+    pub ipc_over_inproc: f64,
+    pub ticks_per_s: f64,
+    pub real_time_factor: f64,
+    pub tick_round_trip_p50_us: f64,
+    pub tick_round_trip_p99_us: f64,
+    pub captured: bool,
+    pub identical_trajectory: bool,
+}
+
+/// Runs each scenario in process and as a multi-process swarm, one after the other.
+pub fn scale(scenarios: &[Scenario], out: &Path) -> anyhow::Result<Vec<ScaleRow>> {
+    let mut rows = Vec::new();
+    for cfg in scenarios {
+        let inproc_dir = out.join(format!("{}-inproc", cfg.name));
+        let ipc_dir = out.join(format!("{}-ipc", cfg.name));
+        let t = Instant::now();
+        engine::run_inproc(cfg, &inproc_dir, &mut |_, _| {})?;
+        let inproc_wall = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let ipc = swarm::run_ipc(cfg, &ipc_dir, &SwarmOptions::default(), &mut |_, _| {})?;
+        let ipc_wall = t.elapsed().as_secs_f64();
+        let rtt = ipc
+            .summary
+            .latency_us
+            .get("tick_round_trip")
+            .cloned()
+            .unwrap_or_default();
+        let identical = std::fs::read(inproc_dir.join("trajectory.csv"))
+            .context("inproc trajectory")?
+            == std::fs::read(ipc_dir.join("trajectory.csv")).context("ipc trajectory")?;
+        let ticks = cfg.ticks();
+        let world_json =
+            std::fs::read_to_string(swarmhunt_shared::process::stats_path(&ipc_dir, "world"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        let loop_s = world_json
+            .and_then(|w| w["wall_time_s"].as_f64())
+            .unwrap_or(f64::NAN);
+        rows.push(ScaleRow {
+            scenario: cfg.name.clone(),
+            hunters: cfg.hunters.len(),
+            ticks,
+            ipc_wall_s: ipc_wall,
+            ipc_tick_loop_s: loop_s,
+            inproc_wall_s: inproc_wall,
+            ipc_over_inproc: ipc_wall / inproc_wall.max(1e-9),
+            ticks_per_s: ticks as f64 / ipc_wall.max(1e-9),
+            real_time_factor: ipc.summary.real_time_factor,
+            tick_round_trip_p50_us: rtt["p50"].as_f64().unwrap_or(f64::NAN),
+            tick_round_trip_p99_us: rtt["p99"].as_f64().unwrap_or(f64::NAN),
+            captured: ipc.summary.metrics.captured,
+            identical_trajectory: identical,
+        });
+    }
+    Ok(rows)
+}
+
+pub fn scale_table(rows: &[ScaleRow]) -> String {
+    let mut s = String::from(
+        "scenario   hunters  ticks  ipc wall s  ipc loop s  inproc wall s  ipc/inproc  ticks/s  RTF     RTT p50 µs  RTT p99 µs  identical\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "{:<10} {:>7} {:>6} {:>11.3} {:>11.3} {:>14.3} {:>11.2} {:>8.0} {:>7.0} {:>11.0} {:>11.0}  {}\n",
+            r.scenario,
+            r.hunters,
+            r.ticks,
+            r.ipc_wall_s,
+            r.ipc_tick_loop_s,
+            r.inproc_wall_s,
+            r.ipc_over_inproc,
+            r.ticks_per_s,
+            r.real_time_factor,
+            r.tick_round_trip_p50_us,
+            r.tick_round_trip_p99_us,
+            r.identical_trajectory
+        ));
+    }
+    s
+}
