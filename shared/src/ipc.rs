@@ -316,6 +316,27 @@ fn drain<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     Ok(())
 }
 
+/// Sleeps on `listener` for up to `timeout`, draining its wake-ups. A timeout below a few
+/// microseconds does not sleep at all: the socket timeout underneath has microsecond
+/// resolution and takes zero to mean "wait forever".
+fn sleep_on(
+    listener: &Listener<ipc::Service>,
+    timeout: Duration,
+    what: &str,
+) -> transport::Result<()> {
+    if timeout < Duration::from_micros(5) {
+        listener
+            .try_wait(|_| {})
+            .map(|_| ())
+            .map_err(|e| err(what, e))
+    } else {
+        listener
+            .timed_wait(|_| {}, timeout)
+            .map(|_| ())
+            .map_err(|e| err(what, e))
+    }
+}
+
 /// The newest waiting sample, dropping older ones.
 fn newest<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     s: &Subscriber<ipc::Service, T, ()>,
@@ -416,10 +437,7 @@ impl WorldEndpoint {
 
     /// Sleeps until an agent notifies the inbox or `timeout` passes; drains the wake-ups.
     pub fn wait(&self, timeout: Duration) -> transport::Result<()> {
-        self.inbox
-            .timed_wait(|_| {}, timeout)
-            .map(|_| ())
-            .map_err(|e| err("inbox wait", e))
+        sleep_on(&self.inbox, timeout, "inbox wait")
     }
 }
 
@@ -569,9 +587,7 @@ impl HunterEndpoint {
         if let Some(t) = newest(&self.tick)? {
             return Ok(Some(t));
         }
-        self.tick_listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| err("tick wait", e))?;
+        sleep_on(&self.tick_listener, timeout, "tick wait")?;
         newest(&self.tick)
     }
 }
@@ -699,9 +715,7 @@ impl CoordinatorEndpoint {
         if let Some(t) = newest(&self.tick)? {
             return Ok(Some(t));
         }
-        self.tick_listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| err("tick wait", e))?;
+        sleep_on(&self.tick_listener, timeout, "tick wait")?;
         newest(&self.tick)
     }
 }
@@ -767,9 +781,7 @@ impl TickMonitor {
         if let Some(t) = newest(&self.tick)? {
             return Ok(Some(t));
         }
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| err("tick wait", e))?;
+        sleep_on(&self.listener, timeout, "tick wait")?;
         newest(&self.tick)
     }
 }
@@ -831,9 +843,7 @@ impl Probe {
         if let Some(t) = newest(&self.tick)? {
             return Ok(Some(t));
         }
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| err("tick wait", e))?;
+        sleep_on(&self.listener, timeout, "tick wait")?;
         newest(&self.tick)
     }
 

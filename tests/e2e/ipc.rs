@@ -9,13 +9,14 @@ use swarmhunt_shared::ipc::{Probe, RunIpc};
 use swarmhunt_shared::messages::{Assignment, Command as Cmd, HunterState};
 
 use crate::support::{
-    TempDir, alive, assert_complete_lines, assert_nothing_left, pids, run_id, run_swarmhunt,
-    summary, swarmhunt,
+    RunGuard, TempDir, alive, assert_complete_lines, assert_nothing_left, pids, run_id,
+    run_swarmhunt, summary, swarmhunt,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
 
 fn fly(scenario: &str, transport: &str, dir: &Path, extra: &[&str]) -> serde_json::Value {
+    let _guard = RunGuard::new(dir);
     let mut args = vec![
         "run",
         scenario,
@@ -104,6 +105,7 @@ fn finish(child: &mut std::process::Child, limit: Duration) -> std::process::Exi
 fn every_agent_is_its_own_process() {
     let tmp = TempDir::new("pids");
     let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
     let mut child = start(&[
         "run",
         "scenario1",
@@ -151,6 +153,7 @@ fn every_agent_is_its_own_process() {
 fn realtime_scenario1_captures_and_reports_jitter() {
     let tmp = TempDir::new("realtime");
     let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
     let s = fly(
         "scenario1",
         "ipc",
@@ -177,6 +180,7 @@ fn two_runs_at_once_do_not_interfere() {
     let tmp = TempDir::new("parallel");
     let a = tmp.join("a");
     let b = tmp.join("b");
+    let (_ga, _gb) = (RunGuard::new(&a), RunGuard::new(&b));
     let mut ca = start(&[
         "run",
         "scenario2",
@@ -206,6 +210,7 @@ fn two_runs_at_once_do_not_interfere() {
 fn sigint_stops_the_run_cleanly() {
     let tmp = TempDir::new("sigint");
     let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
     let mut child = start(&[
         "run",
         "scenario1",
@@ -241,6 +246,7 @@ fn sigint_stops_the_run_cleanly() {
 fn a_rogue_publisher_changes_nothing() {
     let tmp = TempDir::new("rogue");
     let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
     let twin = tmp.join("twin");
     fly("scenario2", "inproc", &twin, &[]);
     let mut child = start(&[

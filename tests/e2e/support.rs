@@ -148,3 +148,34 @@ pub fn assert_complete_lines(dir: &Path) {
         );
     }
 }
+
+/// Cleans up after a multi-process run whatever the test's outcome: on drop it kills every
+/// agent of the run that still lives and removes the run's iceoryx2 files. On a passing test
+/// there is nothing left to do; on a failing one (a watchdog fired) nothing leaks.
+#[derive(Debug)]
+pub struct RunGuard(PathBuf);
+
+impl RunGuard {
+    pub fn new(dir: &Path) -> Self {
+        Self(dir.to_path_buf())
+    }
+}
+
+impl Drop for RunGuard {
+    fn drop(&mut self) {
+        if self.0.join("pids.json").exists() {
+            for (name, pid) in pids(&self.0) {
+                if name != "launcher" && alive(pid) {
+                    let _ = nix::sys::signal::kill(
+                        nix::unistd::Pid::from_raw(pid as i32),
+                        nix::sys::signal::Signal::SIGKILL,
+                    );
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        if let Some(id) = run_id(&self.0) {
+            let _ = swarmhunt_shared::ipc::RunIpc::new(&id, 1).remove_all();
+        }
+    }
+}
