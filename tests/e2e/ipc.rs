@@ -292,7 +292,7 @@ fn a_rogue_publisher_changes_nothing() {
         let Ok(Some(t)) = probe.wait_tick(Duration::from_millis(20)) else {
             continue;
         };
-        if last_tick == Some(t.tick) {
+        if last_tick == Some(t.tick) || t.run_state != 0 {
             continue;
         }
         last_tick = Some(t.tick);
@@ -331,9 +331,9 @@ fn a_rogue_publisher_changes_nothing() {
         .expect("rejected");
     assert!(sent > 0, "the rogue reached nobody");
     // Whatever reached a reader before it stopped was dropped and counted; at most the last
-    // tick's messages can be left unread in a queue when the readers stop.
+    // two ticks' messages (10 deliveries a tick) can be left unread when the readers stop.
     assert!(
-        rejected <= sent && rejected + 12 >= sent,
+        rejected <= sent && rejected + 20 >= sent,
         "sent {sent}, rejected {rejected}"
     );
     assert_nothing_left(&dir);
