@@ -6,7 +6,7 @@
 //! is there to prevent. [`Coordinator`] is pure; [`CoordinatorNode`] adapts it to a transport.
 
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
-use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TargetMsg, Validate};
+use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TargetMsg, TickMsg, Validate};
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario::{AssignmentKind, Scenario};
 use swarmhunt_shared::transport::{self, CoordinatorPort};
@@ -36,6 +36,9 @@ pub struct Coordinator {
     known_dead: Vec<bool>,
     /// The sphere radius of the current formation (m), at least `radius_m`.
     radius_used: f64,
+    /// The first tick this coordinator decided: the start-up grace counts from it.
+    first_tick: Option<u64>,
+    resuming: bool,
 }
 
 impl Coordinator {
@@ -59,6 +62,18 @@ impl Coordinator {
             offsets: vec![Vec3::zeros(); n],
             known_dead: vec![false; n],
             radius_used: cfg.formation.radius_m,
+            first_tick: None,
+            resuming: false,
+        }
+    }
+
+    /// A coordinator restarted mid-run: it gathers the hunters' states first (publishing
+    /// assignments marked not valid, so the hunters keep their last one), then re-forms from
+    /// the current positions in the epoch after the hunters' newest.
+    pub fn resuming(cfg: &Scenario) -> Self {
+        Self {
+            resuming: true,
+            ..Self::new(cfg)
         }
     }
 
@@ -86,17 +101,58 @@ impl Coordinator {
     ) -> (Assignment, Vec<Event>) {
         let t = k as f64 * self.dt;
         let mut events = Vec::new();
+        let first = *self.first_tick.get_or_insert(k);
         // A hunter that has not reported yet is live during the start-up grace; after that it
-        // must have a fresh heartbeat.
+        // must have a fresh heartbeat, and its process must not be known dead.
+        let fresh = |i: usize| match states.get(i).copied().flatten() {
+            Some(s) => s.tick + self.stale_ticks >= k,
+            None => k < first + self.stale_ticks,
+        };
         let live: Vec<bool> = (0..self.n)
-            .map(|i| {
-                !self.known_dead[i]
-                    && match states.get(i).copied().flatten() {
-                        Some(s) => s.tick + self.stale_ticks >= k,
-                        None => k < self.stale_ticks,
-                    }
-            })
+            .map(|i| !self.known_dead[i] && fresh(i))
             .collect();
+        if self.resuming {
+            let heard_all = (0..self.n)
+                .all(|i| self.known_dead[i] || states.get(i).copied().flatten().is_some());
+            if !heard_all && k < first + self.stale_ticks {
+                let mut a = Assignment {
+                    tick: k,
+                    n_hunters: self.n as u32,
+                    valid: 0,
+                    ..Assignment::default()
+                };
+                if let Some(m) = target {
+                    a.target_valid = 1;
+                    a.target_position = m.position;
+                    a.target_velocity = m.velocity;
+                }
+                return (a, events);
+            }
+            self.resuming = false;
+            self.epoch = states
+                .iter()
+                .flatten()
+                .map(|s| u64::from(s.epoch))
+                .max()
+                .unwrap_or(0);
+            // Adopt the live set as it is, so only later changes count as detections.
+            events.push(Event::new(t, "resume").with("epoch", self.epoch));
+        } else {
+            for i in 0..self.n {
+                if self.live.get(i) == Some(&true) && !live[i] {
+                    let via = if self.known_dead[i] {
+                        "node state"
+                    } else {
+                        "heartbeat"
+                    };
+                    events.push(
+                        Event::new(t, "detection")
+                            .with("agent", hunter_name(i))
+                            .with("via", via),
+                    );
+                }
+            }
+        }
         let positions: Vec<Vec3> = (0..self.n)
             .map(|i| {
                 states
@@ -213,6 +269,8 @@ pub struct CoordinatorNode {
     target: Option<TargetMsg>,
     pub rejected: u64,
     scratch: Vec<HunterState>,
+    /// Hunters a node-state sweep found dead (until they are heard from again).
+    node_dead: Vec<bool>,
 }
 
 impl CoordinatorNode {
@@ -225,6 +283,7 @@ impl CoordinatorNode {
             target: None,
             rejected: 0,
             scratch: Vec::new(),
+            node_dead: vec![false; n],
         }
     }
 
@@ -232,12 +291,17 @@ impl CoordinatorNode {
         &mut self.coordinator
     }
 
+    /// A coordinator node restarted mid-run (see [`Coordinator::resuming`]).
+    pub fn resuming(cfg: &Scenario) -> Self {
+        Self {
+            coordinator: Coordinator::resuming(cfg),
+            ..Self::new(cfg)
+        }
+    }
+
     /// Decides tick `k`: publishes the assignment and returns the events to log.
-    pub fn on_tick(
-        &mut self,
-        k: u64,
-        port: &mut dyn CoordinatorPort,
-    ) -> transport::Result<Vec<Event>> {
+    /// Takes in the states waiting on the port (validated) without deciding anything.
+    fn absorb(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<()> {
         let window = Expect {
             hunters: self.hunters,
             min_tick: k.saturating_sub(8),
@@ -250,6 +314,53 @@ impl CoordinatorNode {
                 self.rejected += 1;
             }
         }
+        Ok(())
+    }
+
+    /// Hunters without a state of tick k−1 (and not already known dead): worth a look at their
+    /// node state before deciding tick `k`.
+    pub fn stale_hunters(
+        &mut self,
+        k: u64,
+        port: &mut dyn CoordinatorPort,
+    ) -> transport::Result<Vec<usize>> {
+        self.absorb(k, port)?;
+        let newest = self.states.newest_before(k);
+        Ok((0..self.hunters as usize)
+            .filter(|&i| !self.node_dead[i] && newest[i].is_none_or(|s| s.tick + 1 < k))
+            .collect())
+    }
+
+    /// The verdict of a node-state sweep: hunter `i`'s process is gone.
+    pub fn set_node_dead(&mut self, i: usize) {
+        if let Some(d) = self.node_dead.get_mut(i) {
+            *d = true;
+        }
+    }
+
+    /// Decides `tick`: publishes the assignment and returns the events to log. The world's
+    /// view of lost processes comes with the tick.
+    pub fn on_tick(
+        &mut self,
+        tick: &TickMsg,
+        port: &mut dyn CoordinatorPort,
+    ) -> transport::Result<Vec<Event>> {
+        let k = tick.tick;
+        self.absorb(k, port)?;
+        let newest = self.states.newest_before(k);
+        for i in 0..self.hunters as usize {
+            // A state of k−1 means the process is back (a respawn); otherwise trust the evidence.
+            if newest[i].is_some_and(|s| s.tick + 1 == k) {
+                self.node_dead[i] = false;
+            }
+            let world_lost = i < 32 && tick.lost & (1 << i) != 0;
+            self.coordinator
+                .set_known_dead(i, world_lost || self.node_dead[i]);
+        }
+        self.decide(k, port)
+    }
+
+    fn decide(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<Vec<Event>> {
         if let Some(m) = port.receive_target()? {
             let exact = Expect {
                 hunters: self.hunters,

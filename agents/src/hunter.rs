@@ -257,6 +257,7 @@ impl Hunter {
                 id: self.id,
                 tick: k,
                 heartbeat: self.heartbeat,
+                epoch: assignment.map_or(0, |a| a.epoch as u32),
                 position: arr(&me.position),
                 velocity: arr(&me.velocity),
                 next_waypoint: arr(&waypoint),
@@ -364,6 +365,10 @@ impl HunterNode {
         for a in self.scratch_assign.drain(..) {
             // Ticks only move forward: a repeated or older tick is stale (or forged).
             let old = self.assignments.last().is_some_and(|x| a.tick <= x.tick);
+            if a.valid == 0 && a.validate(&window).is_ok() {
+                // A restarted coordinator still gathering states: keep flying the last one.
+                continue;
+            }
             if old || a.validate(&window).is_err() {
                 self.rejected.assignments += 1;
                 continue;

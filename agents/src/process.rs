@@ -44,6 +44,17 @@ pub struct CoordinatorArgs {
     pub run_id: String,
     #[arg(long)]
     pub run_dir: PathBuf,
+    /// Restarted mid-run: gather the hunters' states before re-forming.
+    #[arg(long)]
+    pub resume: bool,
+    /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
+    #[arg(long)]
+    pub origin_ns: Option<u64>,
+}
+
+/// Seconds since `origin_ns` on CLOCK_MONOTONIC.
+fn wall_s(origin_ns: u64) -> f64 {
+    monotonic_ns().saturating_sub(origin_ns) as f64 / 1e9
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -202,9 +213,13 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     check_scenario(&cfg, None)?;
     let run = RunIpc::new(&args.run_id, cfg.hunters.len());
     let mut ep = CoordinatorEndpoint::open(&run).context("opening the coordinator's services")?;
-    let mut node = CoordinatorNode::new(&cfg);
+    let mut node = if args.resume {
+        CoordinatorNode::resuming(&cfg)
+    } else {
+        CoordinatorNode::new(&cfg)
+    };
     let mut events = EventWriter::open(&args.run_dir).context("opening events.jsonl")?;
-    let origin = Instant::now();
+    let origin = args.origin_ns.unwrap_or_else(monotonic_ns);
     let mut gate = TickGate::default();
     let ticks = cfg.ticks();
     let mut computed = 0;
@@ -223,8 +238,20 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
                 if t.run_state == RUN_STOPPING {
                     break;
                 }
-                for mut e in node.on_tick(t.tick, &mut ep)? {
-                    e.wall_s = origin.elapsed().as_secs_f64();
+                // Someone's state of the last tick is missing: is its process still there?
+                let stale = node.stale_hunters(t.tick, &mut ep)?;
+                if !stale.is_empty()
+                    && let Ok(nodes) = run.nodes()
+                {
+                    for i in stale {
+                        let name = hunter_name(i);
+                        if !nodes.iter().any(|(n, alive)| *n == name && *alive) {
+                            node.set_node_dead(i);
+                        }
+                    }
+                }
+                for mut e in node.on_tick(&t, &mut ep)? {
+                    e.wall_s = wall_s(origin);
                     events.write(&e)?;
                 }
                 computed += 1;

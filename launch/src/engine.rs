@@ -73,7 +73,7 @@ pub fn run_inproc(
             let mut timer = ClockTimer::start(monotonic_ns);
             h.on_tick(&tick, &mut bus.hunter(h.id() as usize), &mut timer)?;
         }
-        rec.events(coordinator.on_tick(tick.tick, &mut bus.coordinator())?)?;
+        rec.events(coordinator.on_tick(&tick, &mut bus.coordinator())?)?;
         world.collect(&mut bus.world())?;
         rec.events(world.end_tick())?;
         progress(tick.tick + 1, ticks);

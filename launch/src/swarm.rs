@@ -28,11 +28,20 @@ const STOP_GRACE: Duration = Duration::from_millis(1500);
 pub struct SwarmOptions {
     /// Lockstep: per-tick wall-clock deadline for the commands.
     pub deadline_ms: u64,
+    /// Restart a hunter this long (simulated s) after it died, killed by plan or by hand,
+    /// unless its fault says otherwise.
+    pub respawn_after_s: Option<f64>,
+    /// The run's start on CLOCK_MONOTONIC (ns), set by `run_ipc`.
+    pub origin_ns: u64,
 }
 
 impl Default for SwarmOptions {
     fn default() -> Self {
-        Self { deadline_ms: 5000 }
+        Self {
+            deadline_ms: 5000,
+            respawn_after_s: None,
+            origin_ns: 0,
+        }
     }
 }
 
@@ -89,6 +98,7 @@ fn agent_command(
     run_id: &str,
     run_dir: &Path,
     opts: &SwarmOptions,
+    resume: bool,
 ) -> anyhow::Result<Command> {
     let me = std::env::current_exe().context("cannot find the launcher's own executable")?;
     let beside = me.parent().map(|d| d.join(agent.binary()));
@@ -107,11 +117,17 @@ fn agent_command(
     match agent {
         Agent::World => {
             cmd.arg("--deadline-ms").arg(opts.deadline_ms.to_string());
+            cmd.arg("--origin-ns").arg(opts.origin_ns.to_string());
+        }
+        Agent::Coordinator => {
+            cmd.arg("--origin-ns").arg(opts.origin_ns.to_string());
+            if resume {
+                cmd.arg("--resume");
+            }
         }
         Agent::Hunter(i) => {
             cmd.arg("--id").arg(i.to_string());
         }
-        Agent::Coordinator => {}
     }
     cmd.stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -125,6 +141,8 @@ struct Running {
     agent: Agent,
     child: Child,
     status: Option<ExitStatus>,
+    /// Its death has been dealt with.
+    handled: bool,
 }
 
 /// Relays a child's output, line by line, with its name in front.
@@ -137,13 +155,14 @@ fn relay(name: String, stream: impl std::io::Read + Send + 'static) {
 }
 
 fn spawn(
+    resume: bool,
     agent: Agent,
     run_id: &str,
     run_dir: &Path,
     scenario: &[u8],
     opts: &SwarmOptions,
 ) -> anyhow::Result<Running> {
-    let mut cmd = agent_command(agent, run_id, run_dir, opts)?;
+    let mut cmd = agent_command(agent, run_id, run_dir, opts, resume)?;
     let mut child = cmd
         .spawn()
         .with_context(|| format!("cannot start {}", agent.name()))?;
@@ -163,6 +182,7 @@ fn spawn(
         agent,
         child,
         status: None,
+        handled: false,
     })
 }
 
@@ -224,6 +244,7 @@ pub fn run_ipc(
     let bytes = codec::encode_scenario(cfg)?;
     let mut events = EventWriter::open(&dir).context("cannot create events.jsonl")?;
     let origin = Instant::now();
+    let origin_ns = swarmhunt_shared::clock::monotonic_ns();
     let log = |events: &mut EventWriter, mut e: Event| {
         e.wall_s = origin.elapsed().as_secs_f64();
         let _ = events.write(&e);
@@ -236,7 +257,22 @@ pub fn run_ipc(
             .with("run_id", run_id.clone()),
     );
 
-    let result = supervise(cfg, &dir, &run, &bytes, opts, &interrupt, progress);
+    let mut opts = opts.clone();
+    opts.origin_ns = origin_ns;
+    let mut sup_log = Log {
+        events: &mut events,
+        origin_ns,
+    };
+    let result = supervise(
+        cfg,
+        &dir,
+        &run,
+        &bytes,
+        &opts,
+        &interrupt,
+        progress,
+        &mut sup_log,
+    );
     // Whatever happened: no process, no file of the run is left.
     let (children, outcome) = match result {
         Ok(v) => v,
@@ -248,7 +284,7 @@ pub fn run_ipc(
     };
     let removed = run.remove_all();
     let wall = origin.elapsed().as_secs_f64();
-    let summary = compose_summary(cfg, &dir, wall, outcome.interrupted);
+    let summary = compose_summary(cfg, &dir, wall, outcome.interrupted, outcome.last_sim_s);
     log(
         &mut events,
         Event::new(summary.metrics.sim_time_s, "end").with("interrupted", outcome.interrupted),
@@ -275,10 +311,47 @@ pub fn run_ipc(
 struct Ending {
     interrupted: bool,
     failure: Option<String>,
+    /// The last simulated time the launcher saw.
+    last_sim_s: f64,
 }
 
 type Supervised = (Vec<Running>, Ending);
 
+/// A kill the launcher has to do at a simulated time, and what to do after it.
+#[derive(Debug, Clone)]
+struct PlannedKill {
+    agent: String,
+    at_s: f64,
+    respawn_after_s: Option<f64>,
+}
+
+/// Everything the supervisor logs goes through here, with wall time from the run's origin.
+struct Log<'a> {
+    events: &'a mut EventWriter,
+    origin_ns: u64,
+}
+
+impl Log<'_> {
+    fn event(&mut self, mut e: Event) {
+        e.wall_s =
+            swarmhunt_shared::clock::monotonic_ns().saturating_sub(self.origin_ns) as f64 / 1e9;
+        let _ = self.events.write(&e);
+    }
+}
+
+fn agent_of(name: &str, hunters: usize) -> Option<Agent> {
+    match name {
+        "world" => Some(Agent::World),
+        "coordinator" => Some(Agent::Coordinator),
+        _ => name
+            .strip_prefix("hunter-")
+            .and_then(|i| i.parse().ok())
+            .filter(|i| *i < hunters)
+            .map(Agent::Hunter),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn supervise(
     cfg: &Scenario,
     dir: &Path,
@@ -287,6 +360,7 @@ fn supervise(
     opts: &SwarmOptions,
     interrupt: &AtomicBool,
     progress: crate::engine::Progress<'_>,
+    log: &mut Log<'_>,
 ) -> Result<Supervised, (Vec<Running>, anyhow::Error)> {
     let n = cfg.hunters.len();
     let mut children: Vec<Running> = Vec::with_capacity(n + 2);
@@ -294,7 +368,7 @@ fn supervise(
         .into_iter()
         .chain((0..n).map(Agent::Hunter));
     for agent in agents {
-        match spawn(agent, &run.run_id, dir, scenario, opts) {
+        match spawn(false, agent, &run.run_id, dir, scenario, opts) {
             Ok(r) => children.push(r),
             Err(e) => return Err((children, e)),
         }
@@ -306,14 +380,61 @@ fn supervise(
         Ok(m) => m,
         Err(e) => return Err((children, e.into())),
     };
+    let mut kills: Vec<PlannedKill> = cfg
+        .faults
+        .iter()
+        .map(|f| PlannedKill {
+            agent: f.agent.clone(),
+            at_s: f.at_s,
+            respawn_after_s: f.respawn_after_s.or(opts.respawn_after_s),
+        })
+        .collect();
+    kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    // (agent, simulated time to restart it at)
+    let mut respawns: Vec<(Agent, f64)> = Vec::new();
+    // Deaths the launcher caused, so they are not also reported as unexpected.
+    let mut killed_by_plan: Vec<u32> = Vec::new();
     let ticks = cfg.ticks();
+    let mut sim_t = 0.0;
     let mut ending = Ending {
         interrupted: false,
         failure: None,
+        last_sim_s: 0.0,
     };
+    let index = |children: &[Running], agent: Agent| children.iter().position(|r| r.agent == agent);
     loop {
         if let Ok(Some(t)) = monitor.wait(Duration::from_millis(20)) {
+            sim_t = t.sim_time_s;
             progress(t.tick, ticks);
+        }
+        // Planned kills due at this simulated time (the world holds the tick until it is done).
+        while kills.first().is_some_and(|k| k.at_s <= sim_t + 1e-9) {
+            let k = kills.remove(0);
+            let Some(agent) = agent_of(&k.agent, n) else {
+                continue;
+            };
+            let Some(i) = index(&children, agent) else {
+                continue;
+            };
+            let r = &mut children[i];
+            if r.status.is_none() {
+                let pid = r.child.id();
+                let _ = r.child.kill();
+                r.status = r.child.wait().ok();
+                killed_by_plan.push(pid);
+                log.event(
+                    Event::new(sim_t, "kill")
+                        .with("agent", k.agent.clone())
+                        .with("pid", pid)
+                        .with("signal", "SIGKILL"),
+                );
+                if agent == Agent::World {
+                    ending.failure = Some("the world process was killed".into());
+                }
+                if let (Agent::Hunter(_), Some(after)) = (agent, k.respawn_after_s) {
+                    respawns.push((agent, sim_t + after));
+                }
+            }
         }
         reap(&mut children);
         if interrupt.load(Ordering::Relaxed) {
@@ -321,12 +442,11 @@ fn supervise(
             stop_all(&mut children);
             break;
         }
-        let world_done = children[0].status;
-        if let Some(status) = world_done {
-            if !status.success() {
+        if let Some(status) = children[0].status {
+            if !status.success() && ending.failure.is_none() {
                 ending.failure = Some(format!("the world process ended with {status}"));
             }
-            // The others stop on the world's last tick; give them the grace period.
+            // The others stop on the world's last tick, or within a second of its death.
             let start = Instant::now();
             while start.elapsed() < STOP_GRACE && children.iter().any(|r| r.status.is_none()) {
                 reap(&mut children);
@@ -335,20 +455,63 @@ fn supervise(
             stop_all(&mut children);
             break;
         }
-        if let Some(dead) = children
+        // Agents that died: the swarm carries on; the coordinator always comes back.
+        for i in 1..children.len() {
+            let Some(status) = children[i].status else {
+                continue;
+            };
+            if children[i].handled {
+                continue;
+            }
+            children[i].handled = true;
+            let agent = children[i].agent;
+            let pid = children[i].child.id();
+            if !killed_by_plan.contains(&pid) {
+                log.event(
+                    Event::new(sim_t, "exit")
+                        .with("agent", agent.name())
+                        .with("pid", pid)
+                        .with("status", status.to_string()),
+                );
+                if let (Agent::Hunter(_), Some(after)) = (agent, opts.respawn_after_s) {
+                    respawns.push((agent, sim_t + after));
+                }
+            }
+            // Free the dead node's resources so its successor finds its ports' slots.
+            let _ = run.clean_dead_nodes();
+            if agent == Agent::Coordinator {
+                respawns.push((agent, sim_t));
+            }
+        }
+        // Restarts that are due.
+        let due: Vec<(Agent, f64)> = respawns
             .iter()
-            .find(|r| r.status.is_some_and(|s| !s.success()))
-        {
-            ending.failure = Some(format!(
-                "{} ended with {}",
-                dead.agent.name(),
-                dead.status.map_or("?".to_string(), |s| s.to_string())
-            ));
-            stop_all(&mut children);
-            break;
+            .copied()
+            .filter(|(_, at)| *at <= sim_t + 1e-9)
+            .collect();
+        respawns.retain(|(_, at)| *at > sim_t + 1e-9);
+        for (agent, _) in due {
+            let resume = agent == Agent::Coordinator;
+            match spawn(resume, agent, &run.run_id, dir, scenario, opts) {
+                Ok(r) => {
+                    log.event(
+                        Event::new(sim_t, "respawn")
+                            .with("agent", agent.name())
+                            .with("pid", r.child.id()),
+                    );
+                    if let Some(i) = index(&children, agent) {
+                        children[i] = r;
+                    }
+                    if let Err(e) = write_pids(dir, &children) {
+                        return Err((children, e));
+                    }
+                }
+                Err(e) => return Err((children, e)),
+            }
         }
     }
     drop(monitor);
+    ending.last_sim_s = sim_t;
     Ok((children, ending))
 }
 
@@ -367,8 +530,84 @@ fn read_json(path: PathBuf) -> Option<serde_json::Value> {
         .and_then(|t| serde_json::from_str(&t).ok())
 }
 
+/// One record per fault of the run (planned kill, or a death the launcher saw), with what
+/// followed it in events.jsonl: detection (and its latency), failsafe, re-formation, respawn,
+/// rejoin and the next capture.
+pub fn faults_from_events(dir: &Path) -> Vec<serde_json::Value> {
+    use serde_json::{Value, json};
+    let text = std::fs::read_to_string(dir.join(runfolder::EVENTS_FILE)).unwrap_or_default();
+    let mut events: Vec<Value> = text
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    events.sort_by(|a, b| {
+        let key = |v: &Value| {
+            (
+                v["t"].as_f64().unwrap_or(0.0),
+                v["wall_s"].as_f64().unwrap_or(0.0),
+            )
+        };
+        key(a)
+            .partial_cmp(&key(b))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let is = |e: &Value, kind: &str| e["event"] == kind;
+    let mut faults = Vec::new();
+    for (k, e) in events.iter().enumerate() {
+        if !(is(e, "kill") || is(e, "exit")) {
+            continue;
+        }
+        let agent = e["agent"].as_str().unwrap_or("").to_string();
+        let (t0, w0) = (
+            e["t"].as_f64().unwrap_or(0.0),
+            e["wall_s"].as_f64().unwrap_or(0.0),
+        );
+        let after = &events[k + 1..];
+        let find = |pred: &dyn Fn(&Value) -> bool| after.iter().find(|x| pred(x));
+        let of_agent = |x: &Value| x["agent"] == agent.as_str();
+        // A hunter's loss is detected by the coordinator; the coordinator's by the world.
+        let detection = if agent.starts_with("hunter-") {
+            find(&|x| is(x, "detection") && of_agent(x))
+        } else {
+            find(&|x| is(x, "lost") && of_agent(x))
+        };
+        let when = |x: Option<&Value>| x.map(|v| json!({ "t": v["t"], "wall_s": v["wall_s"] }));
+        let latency = detection.map(|d| {
+            json!({
+                "sim_s": d["t"].as_f64().unwrap_or(0.0) - t0,
+                "wall_ms": (d["wall_s"].as_f64().unwrap_or(0.0) - w0) * 1000.0,
+            })
+        });
+        let reform = find(&|x| is(x, "assignment") || is(x, "resume"));
+        let respawn = find(&|x| is(x, "respawn") && of_agent(x));
+        let rejoin = find(&|x| is(x, "rejoin") && of_agent(x));
+        let recapture = find(&|x| is(x, "capture") || is(x, "recapture"));
+        faults.push(json!({
+            "agent": agent,
+            "kind": if is(e, "kill") { "planned kill" } else { "died" },
+            "t": t0,
+            "wall_s": w0,
+            "detection": when(detection),
+            "detection_latency": latency,
+            "failsafe": when(find(&|x| is(x, "failsafe") && of_agent(x))),
+            "reformation": reform.map(|r| json!({ "t": r["t"], "epoch": r["epoch"] })),
+            "respawn": when(respawn),
+            "rejoin": when(rejoin),
+            "recapture": when(recapture),
+            "kill_to_recapture_s": recapture.map(|r| r["t"].as_f64().unwrap_or(0.0) - t0),
+        }));
+    }
+    faults
+}
+
 /// summary.json from the world's and the agents' statistics.
-fn compose_summary(cfg: &Scenario, dir: &Path, wall_s: f64, interrupted: bool) -> Summary {
+fn compose_summary(
+    cfg: &Scenario,
+    dir: &Path,
+    wall_s: f64,
+    interrupted: bool,
+    last_sim_s: f64,
+) -> Summary {
     use swarmhunt_shared::process::stats_path;
     let world = read_json(stats_path(dir, "world"));
     let metrics = world
@@ -377,7 +616,12 @@ fn compose_summary(cfg: &Scenario, dir: &Path, wall_s: f64, interrupted: bool) -
             serde_json::from_value::<swarmhunt_world::metrics::MetricsSummary>(w["metrics"].clone())
                 .ok()
         })
-        .unwrap_or_else(|| swarmhunt_world::World::new(cfg).metrics());
+        .unwrap_or_else(|| {
+            // The world died before it could report: what is known is how far it got.
+            let mut m = swarmhunt_world::World::new(cfg).metrics();
+            m.sim_time_s = last_sim_s;
+            m
+        });
     let mut rejected = world
         .as_ref()
         .and_then(|w| w["rejected_messages"].as_u64())
@@ -413,7 +657,7 @@ fn compose_summary(cfg: &Scenario, dir: &Path, wall_s: f64, interrupted: bool) -
         metrics,
         wall_time_s: wall_s,
         real_time_factor: if wall_s > 0.0 { sim / wall_s } else { 0.0 },
-        faults: Vec::new(),
+        faults: faults_from_events(dir),
         rejected_messages: rejected,
         latency_us: latency,
         interrupted: interrupted

@@ -205,6 +205,9 @@ struct Limits {
     publishers: usize,
     subscribers: usize,
     buffer: usize,
+    /// Samples a late subscriber receives on connecting (ticks and observations keep the newest,
+    /// so a restarted agent can pick up the tick in progress).
+    history: usize,
 }
 
 /// Opens (or creates) a pub-sub service with explicit limits, retrying briefly when another
@@ -224,7 +227,7 @@ fn pubsub<T: ZeroCopySend + std::fmt::Debug + 'static>(
             .max_publishers(l.publishers)
             .max_subscribers(l.subscribers)
             .max_nodes(run.max_nodes())
-            .history_size(0)
+            .history_size(l.history)
             .subscriber_max_buffer_size(l.buffer)
             .enable_safe_overflow(true)
             .open_or_create()
@@ -281,6 +284,25 @@ fn one_writer(readers: usize) -> Limits {
         publishers: 2,
         subscribers: readers + 2,
         buffer: 4,
+        history: 0,
+    }
+}
+
+/// A single-writer topic whose newest sample a late subscriber receives.
+fn one_writer_with_history(readers: usize) -> Limits {
+    Limits {
+        history: 1,
+        ..one_writer(readers)
+    }
+}
+
+/// `run/hello`: every agent writes, the world reads.
+fn hello_limits(hunters: usize) -> Limits {
+    Limits {
+        publishers: hunters + 3,
+        subscribers: 2,
+        buffer: 2 * hunters + 8,
+        history: 0,
     }
 }
 
@@ -387,25 +409,16 @@ impl WorldEndpoint {
     pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
         let node = run.node("world")?;
         let n = run.hunters;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer(n + 1))?;
+        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
         let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
         let target_s = pubsub::<TargetMsg>(run, &node, names::TARGET, one_writer(1))?;
         let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(
-            run,
-            &node,
-            names::HELLO,
-            Limits {
-                publishers: n + 3,
-                subscribers: 2,
-                buffer: 2 * n + 8,
-            },
-        )?;
+        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, hello_limits(n))?;
         let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
         let mut obs = Vec::with_capacity(n);
         let mut cmds = Vec::with_capacity(n);
         for i in 0..n {
-            let o = pubsub::<Observation>(run, &node, &names::obs(i), one_writer(1))?;
+            let o = pubsub::<Observation>(run, &node, &names::obs(i), one_writer_with_history(1))?;
             obs.push(publisher(&o, &names::obs(i))?);
             let c = pubsub::<Command>(run, &node, &names::cmd(i), one_writer(1))?;
             cmds.push(subscriber(&c, &names::cmd(i))?);
@@ -428,6 +441,23 @@ impl WorldEndpoint {
             node,
             misaddressed: 0,
         })
+    }
+
+    /// Delivers the tick in progress (and hunter `hunter`'s observation) to agents that
+    /// subscribed after it was published — a restarted agent — and wakes them.
+    pub fn reconnect(&self, hunter: Option<usize>) -> transport::Result<()> {
+        use iceoryx2::port::update_connections::UpdateConnections;
+        self.tick
+            .update_connections()
+            .map_err(|e| err("tick reconnect", e))?;
+        if let Some(p) = hunter.and_then(|i| self.obs.get(i)) {
+            p.update_connections()
+                .map_err(|e| err("obs reconnect", e))?;
+        }
+        self.tick_event
+            .notify()
+            .map(|_| ())
+            .map_err(|e| err("tick notify", e))
     }
 
     /// Hellos received since the last call.
@@ -517,21 +547,12 @@ impl HunterEndpoint {
     pub fn open(run: &RunIpc, id: usize) -> Result<Self, TransportError> {
         let n = run.hunters;
         let node = run.node(&crate::hunter_name(id))?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer(n + 1))?;
+        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
         let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
-        let obs_s = pubsub::<Observation>(run, &node, &names::obs(id), one_writer(1))?;
+        let obs_s = pubsub::<Observation>(run, &node, &names::obs(id), one_writer_with_history(1))?;
         let cmd_s = pubsub::<Command>(run, &node, &names::cmd(id), one_writer(1))?;
         let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(
-            run,
-            &node,
-            names::HELLO,
-            Limits {
-                publishers: n + 3,
-                subscribers: 2,
-                buffer: 2 * n + 8,
-            },
-        )?;
+        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, hello_limits(n))?;
         let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
         let mut states_in = Vec::with_capacity(n);
         let mut state_out = None;
@@ -655,20 +676,11 @@ impl CoordinatorEndpoint {
     pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
         let n = run.hunters;
         let node = run.node("coordinator")?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer(n + 1))?;
+        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
         let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
         let target_s = pubsub::<TargetMsg>(run, &node, names::TARGET, one_writer(1))?;
         let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(
-            run,
-            &node,
-            names::HELLO,
-            Limits {
-                publishers: n + 3,
-                subscribers: 2,
-                buffer: 2 * n + 8,
-            },
-        )?;
+        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, hello_limits(n))?;
         let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
         let mut states = Vec::with_capacity(n);
         for j in 0..n {
@@ -764,7 +776,7 @@ impl TickMonitor {
     pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
         let n = run.hunters;
         let node = run.node("launcher")?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer(n + 1))?;
+        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
         let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
         Ok(Self {
             tick: subscriber(&tick_s, names::TICK)?,
@@ -809,7 +821,7 @@ impl Probe {
     pub fn open(run: &RunIpc, name: &str) -> Result<Self, TransportError> {
         let n = run.hunters;
         let node = run.node(name)?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer(n + 1))?;
+        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
         let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
         let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
         let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;

@@ -20,7 +20,8 @@ pub struct TickMsg {
     pub sim_time_s: f64,
     pub t_send_ns: u64,
     pub run_state: u32,
-    pub _pad: u32,
+    /// Bit i: the world has seen hunter i's process die and has not heard from it since.
+    pub lost: u32,
 }
 
 /// What a sensed UAV is.
@@ -147,7 +148,8 @@ pub struct TargetMsg {
 #[type_name("swarmhunt::HunterState")]
 pub struct HunterState {
     pub id: u32,
-    pub _pad: u32,
+    /// The assignment epoch the hunter is flying (a restarted coordinator resumes after it).
+    pub epoch: u32,
     pub tick: u64,
     pub t_send_ns: u64,
     /// Increments with every message; a stuck heartbeat means a stuck hunter.
@@ -193,7 +195,9 @@ pub struct Assignment {
     pub go: u32,
     pub n_hunters: u32,
     pub target_valid: u32,
-    pub _pad: u32,
+    /// 0 while a restarted coordinator is still gathering states: hunters keep their last
+    /// assignment, the world counts it as the coordinator's answer.
+    pub valid: u32,
     pub target_position: V3,
     pub target_velocity: V3,
     /// 1 per live hunter.
@@ -213,7 +217,7 @@ impl Default for Assignment {
             go: 0,
             n_hunters: 0,
             target_valid: 0,
-            _pad: 0,
+            valid: 1,
             target_position: [0.0; 3],
             target_velocity: [0.0; 3],
             live: [0; MAX_HUNTERS],
@@ -364,7 +368,7 @@ impl Validate for Assignment {
         }
         finite3(&[self.target_position, self.target_velocity])?;
         finite3(&self.offsets[..e.hunters as usize])?;
-        if self.live.iter().chain(&self.hold).any(|f| *f > 1) || self.go > 1 {
+        if self.live.iter().chain(&self.hold).any(|f| *f > 1) || self.go > 1 || self.valid > 1 {
             return Err(Reject::OutOfRange);
         }
         Ok(())

@@ -17,6 +17,8 @@ pub enum Stream {
     Hunter(u32),
     /// The coordinator.
     Coordinator,
+    /// Random fault plans (`--kill random:K`).
+    Faults,
 }
 
 impl Stream {
@@ -25,6 +27,7 @@ impl Stream {
             Stream::Obstacles => 1,
             Stream::World => 2,
             Stream::Coordinator => 3,
+            Stream::Faults => 4,
             Stream::Hunter(i) => 1000 + u64::from(i),
         }
     }

@@ -64,11 +64,27 @@ pub struct Metrics {
     exposure_any: f64,
     /// Start of the current unbroken encirclement, if any.
     encircled_since: Option<f64>,
+    /// The encirclement has held for `hold_s` and not broken since.
+    encircled: bool,
     capture_time: Option<f64>,
     error_sum: f64,
     error_max: f64,
     error_count: u64,
     sim_time: f64,
+}
+
+/// A change of the encirclement, for the event log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Encirclement {
+    /// The first capture; the encirclement began at `since`.
+    Captured {
+        since: f64,
+    },
+    /// Encircled again after losing it (after a fault, say).
+    Recaptured {
+        since: f64,
+    },
+    Lost,
 }
 
 /// One tick's view of the encirclement: each live hunter's position and vertex.
@@ -102,6 +118,7 @@ impl Metrics {
             exposure: vec![0.0; n],
             exposure_any: 0.0,
             encircled_since: None,
+            encircled: false,
             capture_time: None,
             error_sum: 0.0,
             error_max: 0.0,
@@ -145,11 +162,18 @@ impl Metrics {
 
     /// Capture check at time `t`: every live hunter within tolerance of its vertex and, for four
     /// or more, the target inside their convex hull; held for `hold_s`.
-    pub fn record_encirclement(&mut self, t: f64, target: &Vec3, slots: &[Slot]) {
+    pub fn record_encirclement(
+        &mut self,
+        t: f64,
+        target: &Vec3,
+        slots: &[Slot],
+    ) -> Option<Encirclement> {
         self.sim_time = t;
+        let was = self.encircled;
         if slots.is_empty() {
             self.encircled_since = None;
-            return;
+            self.encircled = false;
+            return was.then_some(Encirclement::Lost);
         }
         let on_vertices = slots
             .iter()
@@ -158,13 +182,24 @@ impl Metrics {
             let points: Vec<Vec3> = slots.iter().map(|s| s.position).collect();
             inside_convex_hull(target, &points)
         };
+        let mut change = None;
         if on_vertices && surrounded {
             let since = *self.encircled_since.get_or_insert(t);
-            if self.capture_time.is_none() && t - since >= self.hold_s - 1e-9 {
-                self.capture_time = Some(since);
+            if !self.encircled && t - since >= self.hold_s - 1e-9 {
+                self.encircled = true;
+                change = Some(if self.capture_time.is_none() {
+                    self.capture_time = Some(since);
+                    Encirclement::Captured { since }
+                } else {
+                    Encirclement::Recaptured { since }
+                });
             }
         } else {
             self.encircled_since = None;
+            if self.encircled {
+                self.encircled = false;
+                change = Some(Encirclement::Lost);
+            }
         }
         if self.capture_time.is_some() {
             for s in slots {
@@ -174,6 +209,7 @@ impl Metrics {
                 self.error_count += 1;
             }
         }
+        change
     }
 
     pub fn captured(&self) -> bool {

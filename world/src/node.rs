@@ -16,6 +16,12 @@ pub struct WorldNode {
     assignment: Option<Assignment>,
     /// Messages dropped by validation (wrong tick, id, non-finite numbers...).
     pub rejected: u64,
+    /// Hunters whose process is known to be gone (until they send again).
+    lost: Vec<bool>,
+    /// The tick at which each lost hunter was found gone: its own late messages up to that tick
+    /// are not signs of life.
+    lost_at: Vec<u64>,
+    coordinator_lost: bool,
     scratch_cmds: Vec<Command>,
     scratch_assign: Vec<Assignment>,
 }
@@ -29,6 +35,9 @@ impl WorldNode {
             pending: vec![None; n],
             assignment: None,
             rejected: 0,
+            lost: vec![false; n],
+            lost_at: vec![0; n],
+            coordinator_lost: false,
             scratch_cmds: Vec::new(),
             scratch_assign: Vec::new(),
         }
@@ -49,10 +58,17 @@ impl WorldNode {
         port: &mut dyn WorldPort,
         run_state: u32,
     ) -> transport::Result<TickMsg> {
+        let lost = self
+            .lost
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| **l)
+            .fold(0u32, |m, (i, _)| m | (1 << i));
         let tick = TickMsg {
             tick: self.world.tick(),
             sim_time_s: self.world.time_s(),
             run_state,
+            lost,
             ..TickMsg::default()
         };
         for i in 0..self.hunters as usize {
@@ -79,7 +95,13 @@ impl WorldNode {
                 self.rejected += 1;
                 continue;
             }
-            let slot = &mut self.pending[c.id as usize];
+            let i = c.id as usize;
+            if self.lost[i] && c.tick <= self.lost_at[i] {
+                continue; // sent by the process that died, before it died
+            }
+            // Heard from again: expected again (a respawned hunter).
+            self.lost[i] = false;
+            let slot = &mut self.pending[i];
             if slot.is_none() {
                 *slot = Some(c);
             }
@@ -94,19 +116,76 @@ impl WorldNode {
             if self.assignment.is_none_or(|x| x.tick != k) {
                 self.assignment = Some(a);
             }
+            self.coordinator_lost = false;
         }
         Ok(())
     }
 
-    /// Has every hunter in `expected` sent its command for this tick, and the coordinator its
-    /// assignment (when `need_assignment`)?
-    pub fn complete(&self, expected: &[bool], need_assignment: bool) -> bool {
+    /// Has every hunter not known to be lost sent its command for this tick, and the
+    /// coordinator (unless lost) its assignment?
+    pub fn complete(&self) -> bool {
         let k = self.world.tick();
-        let cmds = expected
+        let cmds = self
+            .lost
             .iter()
             .zip(&self.pending)
-            .all(|(want, got)| !want || got.is_some());
-        cmds && (!need_assignment || self.assignment.is_some_and(|a| a.tick == k))
+            .all(|(lost, got)| *lost || got.is_some());
+        cmds && (self.coordinator_lost || self.assignment.is_some_and(|a| a.tick == k))
+    }
+
+    /// Hunters whose command for this tick is still missing (and are not known lost), and
+    /// whether the coordinator's assignment is.
+    pub fn missing(&self) -> (Vec<usize>, bool) {
+        let k = self.world.tick();
+        let hunters = (0..self.hunters as usize)
+            .filter(|&i| !self.lost[i] && self.pending[i].is_none())
+            .collect();
+        let assignment = !self.coordinator_lost && self.assignment.is_none_or(|a| a.tick != k);
+        (hunters, assignment)
+    }
+
+    /// Real time: hunters flown by their process that sent nothing during the last period.
+    pub fn silent_hunters(&self) -> Vec<usize> {
+        let k = self.world.tick();
+        (0..self.hunters as usize)
+            .filter(|&i| {
+                !self.lost[i]
+                    && self.world.is_controlled(i)
+                    && self.world.uavs()[i].last_cmd_tick.is_none_or(|t| t + 1 < k)
+            })
+            .collect()
+    }
+
+    /// Hunter `i`'s process is gone: stop waiting for it and hand its drone to the failsafe.
+    pub fn mark_lost(&mut self, i: usize) {
+        if let Some(l) = self.lost.get_mut(i) {
+            *l = true;
+            self.lost_at[i] = self.world.tick();
+            // Whatever it sent for this tick before it died is not applied.
+            self.pending[i] = None;
+            self.world.engage_failsafe(i, "process gone");
+        }
+    }
+
+    /// A restarted hunter's process is up: expect its commands again (from the next tick it
+    /// computes; what its predecessor sent up to its death stays ignored).
+    pub fn mark_found(&mut self, i: usize) {
+        if let Some(l) = self.lost.get_mut(i) {
+            *l = false;
+        }
+    }
+
+    pub fn is_lost(&self, i: usize) -> bool {
+        self.lost.get(i).copied().unwrap_or(false)
+    }
+
+    /// The coordinator's process is gone: stop waiting for assignments until it is back.
+    pub fn mark_coordinator_lost(&mut self) {
+        self.coordinator_lost = true;
+    }
+
+    pub fn coordinator_lost(&self) -> bool {
+        self.coordinator_lost
     }
 
     /// The commands received so far this tick, by hunter.
@@ -140,7 +219,12 @@ impl WorldNode {
                 self.rejected += 1;
                 continue;
             }
+            let i = c.id as usize;
+            if self.lost[i] && c.tick <= self.lost_at[i] {
+                continue;
+            }
             self.world.apply_late_command(&c);
+            self.lost[i] = false;
             applied += 1;
         }
         self.scratch_assign.clear();
@@ -150,6 +234,7 @@ impl WorldNode {
                 self.rejected += 1;
             } else {
                 self.world.set_assignment(&a);
+                self.coordinator_lost = false;
             }
         }
         Ok(applied)

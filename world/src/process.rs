@@ -37,6 +37,9 @@ pub struct WorldArgs {
     /// How long to wait for every agent's hello at the start.
     #[arg(long, default_value_t = 30_000)]
     pub start_timeout_ms: u64,
+    /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
+    #[arg(long)]
+    pub origin_ns: Option<u64>,
 }
 
 /// What the world leaves in `agents/world.json` for the launcher's summary.
@@ -82,7 +85,13 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let n = cfg.hunters.len();
     let run = RunIpc::new(&args.run_id, n);
     let mut ep = WorldEndpoint::open(&run).context("opening the world's services")?;
-    let origin = Instant::now();
+    // Event wall times count from the launcher's start, as in every process of the run.
+    let since_origin = args
+        .origin_ns
+        .map_or(0, |o| monotonic_ns().saturating_sub(o));
+    let origin = Instant::now()
+        .checked_sub(Duration::from_nanos(since_origin))
+        .unwrap_or_else(Instant::now);
     let mut rec = Recorder::create(&args.run_dir, origin).context("creating trajectory.csv")?;
     let mut node = WorldNode::new(&cfg);
 
@@ -97,7 +106,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     )?;
 
     let ticks = cfg.ticks();
-    let all = vec![true; n];
+    let mut faults = PlannedKills::new(&cfg);
     let deadline = Duration::from_millis(args.deadline_ms);
     let mut round_trip = LatencyHist::new();
     let mut jitter = LatencyHist::new();
@@ -118,17 +127,42 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
             Mode::Lockstep => {
                 node.begin_tick(&mut ep, RUN_RUNNING)?;
                 let published = Instant::now();
+                // A planned kill at this tick: hold the tick until the launcher has done it, so
+                // the fault lands at its simulated time however fast lockstep runs.
+                let now_t = node.world().time_s();
+                for victim in faults.due(now_t) {
+                    await_death(&run, &victim, &ep, Duration::from_secs(3))?;
+                    lose(&mut node, &victim, "planned kill", &mut rec)?;
+                    if victim == "coordinator" {
+                        // The launcher restarts it at once: hold the tick until it is up.
+                        await_hello(&mut ep, &mut node, &victim, Duration::from_secs(10))?;
+                    }
+                }
+                for back in faults.respawns_due(now_t) {
+                    await_hello(&mut ep, &mut node, &back, Duration::from_secs(10))?;
+                }
+                let mut last_sweep = published;
                 loop {
                     node.collect(&mut ep)?;
-                    if node.complete(&all, true) {
+                    welcome_back(&mut ep, &mut node)?;
+                    if node.complete() {
                         round_trip.record_ns(published.elapsed().as_nanos() as u64);
                         break;
                     }
                     let waited = published.elapsed();
+                    // Something is late: is its process still there?
+                    if waited >= SWEEP_AFTER && last_sweep.elapsed() >= SWEEP_AFTER {
+                        let (hunters, assignment) = node.missing();
+                        sweep(&run, &mut node, &mut rec, hunters, assignment)?;
+                        last_sweep = Instant::now();
+                        continue;
+                    }
                     if waited >= deadline || stop.stopped() {
                         deadline_misses += 1;
-                        let missing: Vec<String> = (0..n)
-                            .filter(|&i| node.pending()[i].is_none())
+                        let missing: Vec<String> = node
+                            .missing()
+                            .0
+                            .into_iter()
                             .map(swarmhunt_shared::hunter_name)
                             .collect();
                         rec.event(
@@ -137,7 +171,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                         )?;
                         break;
                     }
-                    ep.wait((deadline - waited).min(Duration::from_millis(50)))?;
+                    ep.wait((deadline - waited).min(SWEEP_AFTER))?;
                 }
                 rec.events(node.end_tick())?;
             }
@@ -149,6 +183,12 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                         .saturating_duration_since(scheduled)
                         .as_nanos() as u64,
                 );
+                // Whoever stayed silent through the last period: is its process still there?
+                welcome_back(&mut ep, &mut node)?;
+                let silent = node.silent_hunters();
+                if k > 0 && !silent.is_empty() {
+                    sweep(&run, &mut node, &mut rec, silent, false)?;
+                }
                 node.begin_tick(&mut ep, RUN_RUNNING)?;
                 node.begin_period_realtime();
                 for s in 0..substeps {
@@ -178,7 +218,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
         sim_time_s: node.world().time_s(),
         t_send_ns: monotonic_ns(),
         run_state: RUN_STOPPING,
-        _pad: 0,
+        lost: 0,
     })?;
     rec.event(Event::new(node.world().time_s(), "world_end").with("interrupted", interrupted))?;
     rec.finish()?;
@@ -193,6 +233,164 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
         wall_time_s: start.elapsed().as_secs_f64(),
     };
     write_stats(&args.run_dir, "world", &stats)?;
+    Ok(())
+}
+
+/// How long a late command may be before the world checks on its sender's process.
+const SWEEP_AFTER: Duration = Duration::from_millis(2);
+
+/// The scenario's planned kills and respawns, in time order, each handled once.
+#[derive(Debug)]
+struct PlannedKills {
+    kills: Vec<(f64, String)>,
+    respawns: Vec<(f64, String)>,
+}
+
+impl PlannedKills {
+    fn new(cfg: &swarmhunt_shared::Scenario) -> Self {
+        let mut kills: Vec<(f64, String)> = cfg
+            .faults
+            .iter()
+            .map(|f| (f.at_s, f.agent.clone()))
+            .collect();
+        let mut respawns: Vec<(f64, String)> = cfg
+            .faults
+            .iter()
+            .filter(|f| f.agent.starts_with("hunter-"))
+            .filter_map(|f| f.respawn_after_s.map(|r| (f.at_s + r, f.agent.clone())))
+            .collect();
+        kills.sort_by(|a, b| a.0.total_cmp(&b.0));
+        respawns.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Self { kills, respawns }
+    }
+
+    fn take_due(list: &mut Vec<(f64, String)>, t: f64) -> Vec<String> {
+        let n = list.iter().take_while(|(at, _)| *at <= t + 1e-9).count();
+        list.drain(..n).map(|(_, a)| a).collect()
+    }
+
+    /// The agents to be killed at simulated time `t`.
+    fn due(&mut self, t: f64) -> Vec<String> {
+        Self::take_due(&mut self.kills, t)
+    }
+
+    /// The hunters to be restarted at simulated time `t`.
+    fn respawns_due(&mut self, t: f64) -> Vec<String> {
+        Self::take_due(&mut self.respawns, t)
+    }
+}
+
+/// Hellos from restarted agents: hand them the tick in progress and expect them again.
+fn welcome_back(ep: &mut WorldEndpoint, node: &mut WorldNode) -> anyhow::Result<()> {
+    let mut hellos = Vec::new();
+    ep.receive_hellos(&mut hellos)?;
+    for h in hellos {
+        greet(ep, node, &h)?;
+    }
+    Ok(())
+}
+
+fn greet(ep: &mut WorldEndpoint, node: &mut WorldNode, h: &Hello) -> anyhow::Result<()> {
+    match h.role {
+        ROLE_HUNTER if node.is_lost(h.id as usize) => {
+            ep.reconnect(Some(h.id as usize))?;
+            node.mark_found(h.id as usize);
+        }
+        ROLE_COORDINATOR if node.coordinator_lost() => ep.reconnect(None)?,
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Holds the current tick until `agent` (restarted) says hello, at most `limit`.
+fn await_hello(
+    ep: &mut WorldEndpoint,
+    node: &mut WorldNode,
+    agent: &str,
+    limit: Duration,
+) -> anyhow::Result<()> {
+    let want = |h: &Hello| match agent {
+        "coordinator" => h.role == ROLE_COORDINATOR,
+        _ => h.role == ROLE_HUNTER && swarmhunt_shared::hunter_name(h.id as usize) == agent,
+    };
+    let start = Instant::now();
+    let mut hellos = Vec::new();
+    while start.elapsed() < limit {
+        hellos.clear();
+        ep.receive_hellos(&mut hellos)?;
+        let mut found = false;
+        for h in &hellos {
+            greet(ep, node, h)?;
+            found |= want(h);
+        }
+        if found {
+            return Ok(());
+        }
+        ep.wait(Duration::from_millis(5))?;
+    }
+    Ok(())
+}
+
+/// Waits until `agent`'s node is no longer alive (at most `limit`).
+fn await_death(
+    run: &RunIpc,
+    agent: &str,
+    ep: &WorldEndpoint,
+    limit: Duration,
+) -> anyhow::Result<()> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        let alive = run
+            .nodes()?
+            .iter()
+            .any(|(name, alive)| name == agent && *alive);
+        if !alive {
+            return Ok(());
+        }
+        ep.wait(Duration::from_millis(2))?;
+    }
+    Ok(())
+}
+
+/// Marks `agent` as gone in the world and logs it.
+fn lose(node: &mut WorldNode, agent: &str, how: &str, rec: &mut Recorder) -> anyhow::Result<()> {
+    let t = node.world().time_s();
+    if agent == "coordinator" {
+        if !node.coordinator_lost() {
+            node.mark_coordinator_lost();
+            rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
+        }
+    } else if let Some(i) = agent
+        .strip_prefix("hunter-")
+        .and_then(|i| i.parse::<usize>().ok())
+        && !node.is_lost(i)
+    {
+        node.mark_lost(i);
+        rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
+    }
+    Ok(())
+}
+
+/// Looks at the node states of `hunters` (and the coordinator's if `coordinator`); the dead
+/// are marked lost.
+fn sweep(
+    run: &RunIpc,
+    node: &mut WorldNode,
+    rec: &mut Recorder,
+    hunters: Vec<usize>,
+    coordinator: bool,
+) -> anyhow::Result<()> {
+    let nodes = run.nodes()?;
+    let alive = |name: &str| nodes.iter().any(|(n, a)| n == name && *a);
+    for i in hunters {
+        let name = swarmhunt_shared::hunter_name(i);
+        if !alive(&name) {
+            lose(node, &name, "node state", rec)?;
+        }
+    }
+    if coordinator && !alive("coordinator") {
+        lose(node, "coordinator", "node state", rec)?;
+    }
     Ok(())
 }
 

@@ -13,7 +13,7 @@ use swarmhunt_shared::{MAX_SENSED_OBSTACLES, hunter_name, seeding};
 
 use crate::autopilot;
 use crate::downwash::{Rotorcraft, downwash_accel};
-use crate::metrics::{Metrics, MetricsSummary, Slot};
+use crate::metrics::{Encirclement, Metrics, MetricsSummary, Slot};
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
@@ -299,6 +299,29 @@ impl World {
         };
     }
 
+    /// Hands hunter `i`'s drone to the failsafe now (its process is known to be gone).
+    pub fn engage_failsafe(&mut self, i: usize, reason: &str) {
+        let t = self.time_s();
+        let Some(u) = self.uavs.get_mut(i) else {
+            return;
+        };
+        if i >= self.cfg.hunters.len() || u.pilot != Pilot::Hunter || u.status == UavStatus::Crashed
+        {
+            return;
+        }
+        u.pilot = Pilot::Failsafe {
+            since_s: t,
+            anchor: u.state.position,
+            z_ref: u.state.position.z,
+        };
+        u.status = UavStatus::Failsafe;
+        self.events.push(
+            Event::new(t, "failsafe")
+                .with("agent", u.name.clone())
+                .with("reason", reason),
+        );
+    }
+
     /// Physics step `s` of the current control period.
     pub fn substep(&mut self, s: u32) {
         let h = self.cfg.physics_dt_s;
@@ -532,7 +555,6 @@ impl World {
         self.metrics.record_positions(&positions);
 
         let target = self.target().state.position;
-        let was_captured = self.metrics.captured();
         // Every hunter the coordinator counts as live must be flying its vertex, and the target
         // must still be flying: a crashed target or hunter is no encirclement.
         let target_flying = self.target().status == UavStatus::Alive;
@@ -548,13 +570,20 @@ impl World {
             }
             _ => Vec::new(),
         };
-        self.metrics.record_encirclement(t, &target, &slots);
-        if !was_captured && let Some(at) = self.metrics.summary().capture_time_s {
-            self.events.push(
+        let live = slots.len();
+        match self.metrics.record_encirclement(t, &target, &slots) {
+            Some(Encirclement::Captured { since }) => self.events.push(
                 Event::new(t, "capture")
-                    .with("capture_time_s", at)
-                    .with("hunters", slots.len()),
-            );
+                    .with("capture_time_s", since)
+                    .with("hunters", live),
+            ),
+            Some(Encirclement::Recaptured { since }) => self.events.push(
+                Event::new(t, "recapture")
+                    .with("since_s", since)
+                    .with("hunters", live),
+            ),
+            Some(Encirclement::Lost) => self.events.push(Event::new(t, "encirclement_lost")),
+            None => {}
         }
     }
 }
