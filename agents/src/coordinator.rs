@@ -138,8 +138,8 @@ impl Coordinator {
             // Adopt the live set as it is, so only later changes count as detections.
             events.push(Event::new(t, "resume").with("epoch", self.epoch));
         } else {
-            for i in 0..self.n {
-                if self.live.get(i) == Some(&true) && !live[i] {
+            for (i, now_live) in live.iter().enumerate() {
+                if self.live.get(i) == Some(&true) && !now_live {
                     let via = if self.known_dead[i] {
                         "node state"
                     } else {
@@ -348,9 +348,9 @@ impl CoordinatorNode {
         let k = tick.tick;
         self.absorb(k, port)?;
         let newest = self.states.newest_before(k);
-        for i in 0..self.hunters as usize {
+        for (i, state) in newest.iter().enumerate() {
             // A state of k−1 means the process is back (a respawn); otherwise trust the evidence.
-            if newest[i].is_some_and(|s| s.tick + 1 == k) {
+            if state.is_some_and(|s| s.tick + 1 == k) {
                 self.node_dead[i] = false;
             }
             let world_lost = i < 32 && tick.lost & (1 << i) != 0;
