@@ -456,16 +456,16 @@ fn supervise(
             break;
         }
         // Agents that died: the swarm carries on; the coordinator always comes back.
-        for i in 1..children.len() {
-            let Some(status) = children[i].status else {
+        for r in children.iter_mut().skip(1) {
+            let Some(status) = r.status else {
                 continue;
             };
-            if children[i].handled {
+            if r.handled {
                 continue;
             }
-            children[i].handled = true;
-            let agent = children[i].agent;
-            let pid = children[i].child.id();
+            r.handled = true;
+            let agent = r.agent;
+            let pid = r.child.id();
             if !killed_by_plan.contains(&pid) {
                 log.event(
                     Event::new(sim_t, "exit")
