@@ -1,0 +1,303 @@
+//! Fault injection with real processes and real SIGKILL: detection, failsafe, re-formation,
+//! respawn, a coordinator restart, the world's death — and nothing left behind after each.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+use crate::support::{
+    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, pids, run_swarmhunt, summary,
+    swarmhunt,
+};
+
+const LIMIT: Duration = Duration::from_secs(180);
+
+fn fly(args: &[&str], dir: &Path) -> (std::process::Output, Value) {
+    let mut all = args.to_vec();
+    all.extend_from_slice(&["--quiet", "--out", dir.to_str().expect("utf-8")]);
+    let out = run_swarmhunt(&all, LIMIT);
+    let s = if dir.join("summary.json").exists() {
+        summary(dir)
+    } else {
+        Value::Null
+    };
+    (out, s)
+}
+
+fn events(dir: &Path) -> Vec<Value> {
+    std::fs::read_to_string(dir.join("events.jsonl"))
+        .expect("events.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("event is JSON"))
+        .collect()
+}
+
+fn t(e: &Value) -> f64 {
+    e["t"].as_f64().expect("t")
+}
+
+/// The last assignment event: (live hunter names, their offsets).
+fn last_assignment(events: &[Value]) -> (Vec<String>, Vec<[f64; 3]>) {
+    let a = events
+        .iter()
+        .rev()
+        .find(|e| e["event"] == "assignment")
+        .expect("an assignment");
+    let live = a["live"]
+        .as_array()
+        .expect("live")
+        .iter()
+        .map(|v| v.as_str().expect("name").to_string())
+        .collect();
+    let offsets = a["offsets"]
+        .as_array()
+        .expect("offsets")
+        .iter()
+        .map(|o| {
+            let o = o.as_array().expect("offset");
+            [0, 1, 2].map(|k| o[k].as_f64().expect("number"))
+        })
+        .collect();
+    (live, offsets)
+}
+
+/// The last row of each agent: (x, y, z, status).
+fn final_rows(dir: &Path) -> std::collections::BTreeMap<String, ([f64; 3], String)> {
+    let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory");
+    let mut last = std::collections::BTreeMap::new();
+    for line in text.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        let p = [4, 5, 6].map(|k| c[k].parse::<f64>().expect("coordinate"));
+        last.insert(c[2].to_string(), (p, c[15].to_string()));
+    }
+    last
+}
+
+fn ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "swarmhunt failed ({:?}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_killed_hunter_is_detected_and_the_others_reform() {
+    let tmp = TempDir::new("kill-hunter");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let (out, s) = fly(&["run", "scenario2", "--kill", "hunter-1@5"], &dir);
+    ok(&out);
+    let fault = &s["faults"][0];
+    assert_eq!(fault["agent"], "hunter-1");
+    let latency = fault["detection_latency"]["sim_s"]
+        .as_f64()
+        .expect("detected");
+    assert!(
+        latency <= 2.0 * 0.1 + 1e-9,
+        "detected {latency} s after the kill"
+    );
+    assert!(fault["failsafe"].is_object(), "{fault:#}");
+    let ev = events(&dir);
+    let (live, offsets) = last_assignment(&ev);
+    assert_eq!(live, ["hunter-0", "hunter-2", "hunter-3"]);
+    // By the end the three are on their new vertices.
+    let rows = final_rows(&dir);
+    let (target, _) = &rows["target"];
+    for (name, off) in live.iter().zip(&offsets) {
+        let (p, status) = &rows[name];
+        let err = ((0..3)
+            .map(|k| (p[k] - target[k] - off[k]).powi(2))
+            .sum::<f64>())
+        .sqrt();
+        assert!(err <= 0.5, "{name} is {err:.2} m from its vertex");
+        assert_eq!(status, "alive");
+    }
+    assert_eq!(rows["hunter-1"].1, "landed", "the lost drone lands");
+    assert_eq!(s["collisions"], 0);
+    assert_nothing_left(&dir);
+}
+
+#[test]
+fn six_hunters_one_killed_five_reform_and_capture() {
+    let tmp = TempDir::new("kill-ring6");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let (out, s) = fly(&["run", "ring6", "--kill", "hunter-2@10"], &dir);
+    ok(&out);
+    let ev = events(&dir);
+    let (live, _) = last_assignment(&ev);
+    assert_eq!(live.len(), 5);
+    assert!(!live.contains(&"hunter-2".to_string()));
+    // Captured again by the five (the capture rule includes the convex hull for 4 or more).
+    let again = ev
+        .iter()
+        .find(|e| (e["event"] == "recapture" || e["event"] == "capture") && t(e) > 10.0);
+    let again = again.expect("recaptured after the kill");
+    assert_eq!(again["hunters"], 5);
+    assert_eq!(s["collisions"], 0);
+    assert_nothing_left(&dir);
+}
+
+#[test]
+fn a_respawned_hunter_rejoins_and_the_formation_grows_back() {
+    let tmp = TempDir::new("respawn");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let (out, s) = fly(
+        &[
+            "run",
+            "scenario2",
+            "--kill",
+            "hunter-1@5",
+            "--respawn-after",
+            "5",
+        ],
+        &dir,
+    );
+    ok(&out);
+    let ev = events(&dir);
+    let rejoin = ev
+        .iter()
+        .find(|e| e["event"] == "rejoin" && e["agent"] == "hunter-1")
+        .expect("rejoined");
+    assert!(t(rejoin) >= 10.0 - 1e-9);
+    let (live, _) = last_assignment(&ev);
+    assert_eq!(live.len(), 4, "formation back to four: {live:?}");
+    let capture = ev
+        .iter()
+        .find(|e| (e["event"] == "capture" || e["event"] == "recapture") && t(e) > t(rejoin));
+    assert_eq!(capture.expect("captured after the rejoin")["hunters"], 4);
+    assert!(s["faults"][0]["respawn"].is_object());
+    assert_nothing_left(&dir);
+}
+
+#[test]
+fn a_hunter_killed_by_pid_is_detected_the_same_way() {
+    let tmp = TempDir::new("kill-pid");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    // A long lockstep run, so there is time to kill by hand.
+    let mut child = Command::new(swarmhunt())
+        .args([
+            "run",
+            "scenario2",
+            "--duration",
+            "600",
+            "-q",
+            "--out",
+            dir.to_str().expect("utf-8"),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let start = Instant::now();
+    while !dir.join("pids.json").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "watchdog: no pids.json"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let victim = pids(&dir)
+        .into_iter()
+        .find(|(n, _)| n == "hunter-1")
+        .expect("hunter-1")
+        .1;
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(victim as i32),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .expect("kill -9");
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if start.elapsed() > LIMIT {
+            let _ = child.kill();
+            panic!("watchdog: run did not end");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+    let ev = events(&dir);
+    let died = ev
+        .iter()
+        .find(|e| e["event"] == "exit" && e["agent"] == "hunter-1")
+        .expect("the launcher saw it die");
+    let detection = ev
+        .iter()
+        .find(|e| e["event"] == "detection" && e["agent"] == "hunter-1")
+        .expect("detected");
+    assert!(t(detection) >= t(died) - 0.5, "{detection} vs {died}");
+    let (live, _) = last_assignment(&ev);
+    assert_eq!(live, ["hunter-0", "hunter-2", "hunter-3"]);
+    assert!(
+        summary(&dir)["faults"]
+            .as_array()
+            .expect("faults")
+            .iter()
+            .any(|f| f["agent"] == "hunter-1")
+    );
+    assert_nothing_left(&dir);
+}
+
+#[test]
+fn a_killed_coordinator_is_restarted_and_the_hunt_completes() {
+    let tmp = TempDir::new("kill-coordinator");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let (out, s) = fly(&["run", "scenario2", "--kill", "coordinator@5"], &dir);
+    ok(&out);
+    let ev = events(&dir);
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "respawn" && e["agent"] == "coordinator")
+    );
+    assert!(
+        ev.iter().any(|e| e["event"] == "resume"),
+        "the new coordinator resumed"
+    );
+    assert_eq!(s["captured"], true);
+    assert!(s["capture_time_s"].as_f64().expect("time") > 5.0);
+    assert_nothing_left(&dir);
+}
+
+#[test]
+fn killing_the_world_fails_the_run_fast_and_cleanly() {
+    let tmp = TempDir::new("kill-world");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let start = Instant::now();
+    let (out, _) = fly(&["run", "scenario2", "--kill", "world@5"], &dir);
+    let ended = start.elapsed().as_secs_f64();
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("error: the world process was killed"),
+        "{stderr}"
+    );
+    let ev = events(&dir);
+    let kill = ev
+        .iter()
+        .find(|e| e["event"] == "kill" && e["agent"] == "world")
+        .expect("kill event");
+    let after_kill = ended - kill["wall_s"].as_f64().expect("wall");
+    assert!(
+        after_kill < 2.0,
+        "the launcher took {after_kill:.2} s after the kill"
+    );
+    assert_complete_lines(&dir);
+    assert_nothing_left(&dir);
+}
