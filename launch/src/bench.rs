@@ -126,3 +126,109 @@ pub fn scale_table(rows: &[ScaleRow]) -> String {
     }
     s
 }
+
+/// Percentiles of a small sample (nearest rank): enough for tens of faults.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Spread {
+    pub count: usize,
+    pub p50: f64,
+    pub max: f64,
+}
+
+pub fn spread(mut v: Vec<f64>) -> Spread {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    let p50 = if v.is_empty() {
+        f64::NAN
+    } else {
+        v[(v.len() - 1) / 2]
+    };
+    Spread {
+        count: v.len(),
+        p50,
+        max: v.last().copied().unwrap_or(f64::NAN),
+    }
+}
+
+/// What `bench faults` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaultBench {
+    pub scenario: String,
+    pub runs: usize,
+    pub kills: usize,
+    pub detected: usize,
+    pub recaptured: usize,
+    /// Simulated seconds from the kill to the coordinator's detection (control period units:
+    /// `control_dt_s`).
+    pub detection_sim_s: Spread,
+    pub detection_wall_ms: Spread,
+    pub kill_to_recapture_s: Spread,
+    pub control_dt_s: f64,
+    pub collisions: u64,
+}
+
+/// `runs` runs of `base` with `kills_per_run` random hunter kills each (seeds 1..=runs).
+pub fn faults(
+    base: &str,
+    runs: usize,
+    kills_per_run: usize,
+    respawn_after_s: Option<f64>,
+    out: &Path,
+) -> anyhow::Result<FaultBench> {
+    let mut detection_sim = Vec::new();
+    let mut detection_wall = Vec::new();
+    let mut recapture = Vec::new();
+    let (mut kills, mut detected, mut recaptured, mut collisions) = (0, 0, 0, 0);
+    let mut dt = 0.1;
+    for seed in 1..=runs as u64 {
+        let mut cfg = scenario::load(base)?;
+        cfg.seed = seed;
+        dt = cfg.control_dt_s;
+        crate::faults::add_kills(
+            &mut cfg,
+            &format!("random:{kills_per_run}"),
+            respawn_after_s,
+        )
+        .map_err(anyhow::Error::msg)?;
+        scenario::validate(&cfg, base)?;
+        let dir = out.join(format!("{}-seed{seed}", cfg.name));
+        let outcome = swarm::run_ipc(
+            &cfg,
+            &dir,
+            &SwarmOptions {
+                respawn_after_s,
+                ..SwarmOptions::default()
+            },
+            &mut |_, _| {},
+        )?;
+        collisions += outcome.summary.metrics.collisions;
+        for f in &outcome.summary.faults {
+            kills += 1;
+            if let Some(s) = f["detection_latency"]["sim_s"].as_f64() {
+                detected += 1;
+                detection_sim.push(s);
+                detection_wall.push(
+                    f["detection_latency"]["wall_ms"]
+                        .as_f64()
+                        .unwrap_or(f64::NAN),
+                );
+            }
+            if let Some(r) = f["kill_to_recapture_s"].as_f64() {
+                recaptured += 1;
+                recapture.push(r);
+            }
+        }
+    }
+    Ok(FaultBench {
+        scenario: base.to_string(),
+        runs,
+        kills,
+        detected,
+        recaptured,
+        detection_sim_s: spread(detection_sim),
+        detection_wall_ms: spread(detection_wall),
+        kill_to_recapture_s: spread(recapture),
+        control_dt_s: dt,
+        collisions,
+    })
+}

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod cli;
 pub mod engine;
+pub mod faults;
 pub mod summary;
 pub mod swarm;
 

@@ -36,7 +36,7 @@ pub enum Command {
     Validate(validate::ValidateArgs),
     /// List the built-in scenarios.
     Scenarios,
-    /// Measure: `bench scale` (multi-process against in-process for 4–20 hunters).
+    /// Measure: `bench scale` (multi-process against in-process, 4–20 hunters), `bench faults`.
     Bench(bench::BenchArgs),
     /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
     /// beside it).

@@ -1,0 +1,62 @@
+//! Fault plans: what `--kill` adds to a scenario's `[[faults]]`, so every process of the run
+//! knows the plan (the world holds the tick of a planned kill until it is done).
+
+/// Adds the faults of one `--kill` to the scenario, so every process knows the plan.
+pub fn add_kills(
+    cfg: &mut swarmhunt_shared::Scenario,
+    spec: &str,
+    respawn_after_s: Option<f64>,
+) -> Result<(), String> {
+    use rand::RngExt;
+    use swarmhunt_shared::scenario::FaultSpec;
+    let bad = |why: String| format!("--kill {spec}: {why}");
+    let n = cfg.hunters.len();
+    if let Some(k) = spec.strip_prefix("random:") {
+        let k: usize = k
+            .parse()
+            .map_err(|_| bad("K must be a whole number".into()))?;
+        // Seeded by the scenario: the same run kills the same hunters at the same times.
+        let mut rng =
+            swarmhunt_shared::seeding::stream(cfg.seed, swarmhunt_shared::seeding::Stream::Faults);
+        for _ in 0..k {
+            let hunter = rng.random_range(0..n);
+            let at = rng.random_range(0.15..0.6) * cfg.duration_s;
+            let at = (at / cfg.control_dt_s).round() * cfg.control_dt_s;
+            cfg.faults.push(FaultSpec {
+                agent: swarmhunt_shared::hunter_name(hunter),
+                at_s: at,
+                respawn_after_s,
+            });
+        }
+        return Ok(());
+    }
+    let (agent, at) = spec
+        .split_once('@')
+        .ok_or_else(|| bad("expected AGENT@SECONDS or random:K".into()))?;
+    if !swarmhunt_shared::scenario::is_agent_name(agent, n) {
+        return Err(bad(format!(
+            "no agent '{agent}' (world, coordinator, hunter-0..hunter-{})",
+            n.saturating_sub(1)
+        )));
+    }
+    let at: f64 = at
+        .parse()
+        .map_err(|_| bad(format!("'{at}' is not a number of seconds")))?;
+    if !(at.is_finite() && at >= 0.0 && at <= cfg.duration_s) {
+        return Err(bad(format!(
+            "the time must be within 0..{} s",
+            cfg.duration_s
+        )));
+    }
+    let respawn = if agent.starts_with("hunter-") {
+        respawn_after_s
+    } else {
+        None
+    };
+    cfg.faults.push(FaultSpec {
+        agent: agent.to_string(),
+        at_s: at,
+        respawn_after_s: respawn,
+    });
+    Ok(())
+}
