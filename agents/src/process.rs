@@ -11,7 +11,7 @@ use clap::Parser;
 use serde::Serialize;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::ipc::{CoordinatorEndpoint, HunterEndpoint, RunIpc};
-use swarmhunt_shared::messages::{RUN_STOPPING, TickMsg};
+use swarmhunt_shared::messages::{RUN_STOPPING, STAGE_PLANNING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, die_with_parent, scenario_from_stdin, write_stats};
 use swarmhunt_shared::runfolder::EventWriter;
 use swarmhunt_shared::{Scenario, hunter_name};
@@ -153,6 +153,7 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     let run = RunIpc::new(&args.run_id, cfg.hunters.len());
     let mut ep = HunterEndpoint::open(&run, args.id).context("opening the hunter's services")?;
     let mut node = HunterNode::new(&cfg, args.id as u32);
+    let delay = Duration::from_secs_f64(cfg.hunters[args.id].compute_delay_ms / 1000.0);
     let mut gate = TickGate::default();
     let ticks = cfg.ticks();
     let mut computed = 0;
@@ -171,7 +172,7 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
                 if t.run_state == RUN_STOPPING {
                     break;
                 }
-                let mut timer = ClockTimer::start(monotonic_ns);
+                let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
                 if node.on_tick(&t, &mut ep, &mut timer)?.is_some() {
                     computed += 1;
                 }

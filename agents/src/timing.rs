@@ -24,6 +24,8 @@ pub struct ClockTimer<F: FnMut() -> u64> {
     now_ns: F,
     last: u64,
     pub stage_ns: [u64; 4],
+    /// An artificial delay added to one stage (scenario `compute_delay_ms`): (stage, duration).
+    delay: Option<(usize, std::time::Duration)>,
 }
 
 impl<F: FnMut() -> u64> ClockTimer<F> {
@@ -33,12 +35,25 @@ impl<F: FnMut() -> u64> ClockTimer<F> {
             now_ns,
             last,
             stage_ns: [0; 4],
+            delay: None,
         }
+    }
+
+    /// Makes `stage` take `delay` longer (the adapter sleeps before the stage's mark), so a
+    /// known extra compute time shows where the measurements say it should.
+    pub fn with_delay(mut self, stage: usize, delay: std::time::Duration) -> Self {
+        self.delay = (!delay.is_zero()).then_some((stage, delay));
+        self
     }
 }
 
 impl<F: FnMut() -> u64> StageTimer for ClockTimer<F> {
     fn lap(&mut self, stage: usize) {
+        if let Some((s, d)) = self.delay
+            && s == stage
+        {
+            std::thread::sleep(d);
+        }
         let now = (self.now_ns)();
         if let Some(slot) = self.stage_ns.get_mut(stage) {
             *slot += now.saturating_sub(self.last);

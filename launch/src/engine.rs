@@ -10,9 +10,11 @@ use swarmhunt_agents::hunter::HunterNode;
 use swarmhunt_agents::timing::ClockTimer;
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::latency::{LatencyBook, hop};
+use swarmhunt_shared::messages::STAGE_PLANNING;
 use swarmhunt_shared::runfolder::{self, Event, Recorder};
 use swarmhunt_shared::transport::InProcBus;
-use swarmhunt_world::node::{RUNNING, WorldNode};
+use swarmhunt_world::node::{RUNNING, WorldNode, record_tick_latency};
 
 use crate::summary::Summary;
 
@@ -57,6 +59,7 @@ pub fn run_inproc(
     let mut coordinator = CoordinatorNode::new(cfg);
     let ticks = cfg.ticks();
     let origin = Instant::now();
+    let mut book = LatencyBook::default();
     let mut rec =
         Recorder::create(dir, origin).context("cannot create trajectory.csv / events.jsonl")?;
     rec.event(
@@ -69,12 +72,24 @@ pub fn run_inproc(
         rec.rows(&world.world().rows())
             .context("cannot write trajectory.csv")?;
         let tick = world.begin_tick(&mut bus.world(), RUNNING)?;
+        let tick_start = monotonic_ns();
         for h in &mut hunters {
-            let mut timer = ClockTimer::start(monotonic_ns);
+            let delay = std::time::Duration::from_secs_f64(
+                cfg.hunters[h.id() as usize].compute_delay_ms / 1000.0,
+            );
+            let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
             h.on_tick(&tick, &mut bus.hunter(h.id() as usize), &mut timer)?;
         }
         rec.events(coordinator.on_tick(&tick, &mut bus.coordinator())?)?;
         world.collect(&mut bus.world())?;
+        // In one process there is no delivery to measure: compute stages and the whole tick.
+        book.record(
+            hop::TICK_ROUND_TRIP,
+            "world",
+            monotonic_ns().saturating_sub(tick_start),
+        );
+        let cmds: Vec<_> = world.pending().iter().flatten().copied().collect();
+        record_tick_latency(&mut book, &cmds, world.assignment());
         rec.events(world.end_tick())?;
         progress(tick.tick + 1, ticks);
     }
@@ -83,11 +98,18 @@ pub fn run_inproc(
     let rejected = world.rejected
         + coordinator.rejected
         + hunters.iter().map(|h| h.rejected.total()).sum::<u64>();
-    let summary = summarise(cfg, &world, "inproc", wall, rejected, false);
+    let mut summary = summarise(cfg, &world, "inproc", wall, rejected, false);
+    let mut latency = book.to_json();
+    summary.latency_us = crate::summary::latency_digest(&latency);
     rec.event(
         Event::new(world.world().time_s(), "end").with("captured", summary.metrics.captured),
     )?;
     rec.finish()?;
+    latency["transport"] = "inproc".into();
+    latency["mode"] = "lockstep".into();
+    latency["ticks"] = world.world().tick().into();
+    runfolder::write_json(dir, runfolder::LATENCY_FILE, &latency)
+        .context("cannot write latency.json")?;
     runfolder::write_json(dir, runfolder::SUMMARY_FILE, &summary)
         .context("cannot write summary.json")?;
     Ok(RunOutcome {

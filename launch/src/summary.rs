@@ -66,3 +66,55 @@ impl Summary {
         .join("\n")
     }
 }
+
+/// The per-hop aggregates of latency.json, as summary.json's `latency_us` carries them.
+pub fn latency_digest(latency: &serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
+    let mut out = serde_json::Map::new();
+    if let Some(hops) = latency["hops"].as_object() {
+        for (hop, v) in hops {
+            let a = &v["aggregate"];
+            out.insert(
+                hop.clone(),
+                serde_json::json!({ "count": a["count"], "p50": a["p50"], "p99": a["p99"], "max": a["max"] }),
+            );
+        }
+    }
+    out
+}
+
+/// Hops in the order of a tick, for the table.
+const HOP_ORDER: [&str; 12] = [
+    "tick_delivery",
+    "obs_delivery",
+    "sensing",
+    "planning",
+    "avoidance",
+    "control",
+    "hunter_compute",
+    "command_delivery",
+    "coordinator_compute",
+    "assignment_delivery",
+    "tick_round_trip",
+    "tick_jitter",
+];
+
+impl Summary {
+    /// The latency table printed at the end of a run (µs, all agents together).
+    pub fn latency_table(&self) -> String {
+        let mut s = String::from("latency (µs)          p50        p99        max      count\n");
+        for hop in HOP_ORDER {
+            let Some(v) = self.latency_us.get(hop) else {
+                continue;
+            };
+            let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+            s.push_str(&format!(
+                "  {hop:<20}{:>9.1}  {:>9.1}  {:>9.1}  {:>9}\n",
+                f("p50"),
+                f("p99"),
+                f("max"),
+                v["count"].as_u64().unwrap_or(0)
+            ));
+        }
+        s
+    }
+}

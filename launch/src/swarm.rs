@@ -633,11 +633,14 @@ fn compose_summary(
             .and_then(|v| v["rejected"].as_u64())
             .unwrap_or(0);
     }
-    let mut latency = serde_json::Map::new();
+    let mut latency = read_json(dir.join(runfolder::LATENCY_FILE))
+        .map(|l| crate::summary::latency_digest(&l))
+        .unwrap_or_default();
     if let Some(w) = &world {
         for key in ["tick_round_trip_us", "tick_jitter_us"] {
-            if w[key]["count"].as_u64().unwrap_or(0) > 0 {
-                latency.insert(key.trim_end_matches("_us").to_string(), w[key].clone());
+            let hop = key.trim_end_matches("_us");
+            if w[key]["count"].as_u64().unwrap_or(0) > 0 && !latency.contains_key(hop) {
+                latency.insert(hop.to_string(), w[key].clone());
             }
         }
         if let Some(m) = w["deadline_misses"].as_u64() {

@@ -511,12 +511,18 @@ impl WorldPort for WorldEndpoint {
         for (i, c) in self.cmds.iter().enumerate() {
             let before = out.len();
             drain(c, out)?;
+            let now = monotonic_ns();
+            out[before..].iter_mut().for_each(|m| m.recv_ns = now);
             self.misaddressed += drop_misaddressed(out, before, |m| m.id as usize == i);
         }
         Ok(())
     }
     fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> transport::Result<()> {
-        drain(&self.assign, out)
+        let before = out.len();
+        drain(&self.assign, out)?;
+        let now = monotonic_ns();
+        out[before..].iter_mut().for_each(|m| m.recv_ns = now);
+        Ok(())
     }
 }
 
@@ -535,6 +541,11 @@ pub struct HunterEndpoint {
     inbox: Notifier<ipc::Service>,
     /// States whose id did not match their topic (dropped).
     pub misaddressed: u64,
+    /// One-way latencies of the newest tick, observation and assignment (ns), reported in the
+    /// next command.
+    tick_delivery_ns: u64,
+    obs_delivery_ns: u64,
+    assign_delivery_ns: u64,
 }
 
 impl std::fmt::Debug for HunterEndpoint {
@@ -584,6 +595,9 @@ impl HunterEndpoint {
                 .map_err(|e| err("inbox notifier", e))?,
             node,
             misaddressed: 0,
+            tick_delivery_ns: 0,
+            obs_delivery_ns: 0,
+            assign_delivery_ns: 0,
         })
     }
 
@@ -604,18 +618,36 @@ impl HunterEndpoint {
     }
 
     /// Sleeps until the world notifies a tick or `timeout` passes; returns the newest tick.
-    pub fn wait_tick(&self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
-        if let Some(t) = newest(&self.tick)? {
-            return Ok(Some(t));
+    pub fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
+        let mut t = newest(&self.tick)?;
+        if t.is_none() {
+            sleep_on(&self.tick_listener, timeout, "tick wait")?;
+            t = newest(&self.tick)?;
         }
-        sleep_on(&self.tick_listener, timeout, "tick wait")?;
-        newest(&self.tick)
+        if let Some(t) = &t {
+            self.tick_delivery_ns = one_way(t.t_send_ns);
+        }
+        Ok(t)
+    }
+}
+
+/// `now − sent` on the shared clock, 0 when the stamp is missing or implausible.
+fn one_way(sent_ns: u64) -> u64 {
+    let now = monotonic_ns();
+    if sent_ns > 0 && now >= sent_ns && now - sent_ns < 60_000_000_000 {
+        now - sent_ns
+    } else {
+        0
     }
 }
 
 impl HunterPort for HunterEndpoint {
     fn receive_observation(&mut self) -> transport::Result<Option<Observation>> {
-        newest(&self.obs)
+        let obs = newest(&self.obs)?;
+        if let Some(o) = &obs {
+            self.obs_delivery_ns = one_way(o.t_send_ns);
+        }
+        Ok(obs)
     }
     fn receive_states(&mut self, out: &mut Vec<HunterState>) -> transport::Result<()> {
         for (j, s) in &self.states_in {
@@ -626,7 +658,12 @@ impl HunterPort for HunterEndpoint {
         Ok(())
     }
     fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> transport::Result<()> {
-        drain(&self.assign, out)
+        let before = out.len();
+        drain(&self.assign, out)?;
+        if let Some(a) = out[before..].iter().max_by_key(|a| a.tick) {
+            self.assign_delivery_ns = one_way(a.t_send_ns);
+        }
+        Ok(())
     }
     fn publish_state(&mut self, m: &HunterState) -> transport::Result<()> {
         send(
@@ -642,6 +679,9 @@ impl HunterPort for HunterEndpoint {
             &self.cmd,
             Command {
                 t_send_ns: monotonic_ns(),
+                tick_delivery_ns: self.tick_delivery_ns,
+                obs_delivery_ns: self.obs_delivery_ns,
+                assign_delivery_ns: std::mem::take(&mut self.assign_delivery_ns),
                 ..*m
             },
         )?;
@@ -664,6 +704,8 @@ pub struct CoordinatorEndpoint {
     inbox: Notifier<ipc::Service>,
     /// States whose id did not match their topic (dropped).
     pub misaddressed: u64,
+    /// When the tick in progress arrived (CLOCK_MONOTONIC ns).
+    tick_recv_ns: u64,
 }
 
 impl std::fmt::Debug for CoordinatorEndpoint {
@@ -704,6 +746,7 @@ impl CoordinatorEndpoint {
             states,
             node,
             misaddressed: 0,
+            tick_recv_ns: 0,
         })
     }
 
@@ -723,12 +766,16 @@ impl CoordinatorEndpoint {
             .map_err(|e| err("hello notify", e))
     }
 
-    pub fn wait_tick(&self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
-        if let Some(t) = newest(&self.tick)? {
-            return Ok(Some(t));
+    pub fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
+        let mut t = newest(&self.tick)?;
+        if t.is_none() {
+            sleep_on(&self.tick_listener, timeout, "tick wait")?;
+            t = newest(&self.tick)?;
         }
-        sleep_on(&self.tick_listener, timeout, "tick wait")?;
-        newest(&self.tick)
+        if t.is_some() {
+            self.tick_recv_ns = monotonic_ns();
+        }
+        Ok(t)
     }
 }
 
@@ -749,6 +796,7 @@ impl CoordinatorPort for CoordinatorEndpoint {
             &self.assign,
             Assignment {
                 t_send_ns: monotonic_ns(),
+                compute_ns: monotonic_ns().saturating_sub(self.tick_recv_ns),
                 ..*m
             },
         )?;

@@ -82,3 +82,69 @@ mod tests {
         assert!((p.max - 1000.0).abs() < 2.0, "{p:?}");
     }
 }
+
+/// Hop names in latency.json, in the order of a tick.
+pub mod hop {
+    pub const TICK_DELIVERY: &str = "tick_delivery";
+    pub const OBS_DELIVERY: &str = "obs_delivery";
+    pub const SENSING: &str = "sensing";
+    pub const PLANNING: &str = "planning";
+    pub const AVOIDANCE: &str = "avoidance";
+    pub const CONTROL: &str = "control";
+    pub const HUNTER_COMPUTE: &str = "hunter_compute";
+    pub const COMMAND_DELIVERY: &str = "command_delivery";
+    pub const COORDINATOR_COMPUTE: &str = "coordinator_compute";
+    pub const ASSIGNMENT_DELIVERY: &str = "assignment_delivery";
+    pub const TICK_ROUND_TRIP: &str = "tick_round_trip";
+    pub const TICK_JITTER: &str = "tick_jitter";
+    pub const STAGES: [&str; 4] = [SENSING, PLANNING, AVOIDANCE, CONTROL];
+}
+
+/// One histogram per hop and agent; the aggregate of a hop is the sum of its agents'.
+#[derive(Debug, Clone, Default)]
+pub struct LatencyBook {
+    hops: std::collections::BTreeMap<&'static str, std::collections::BTreeMap<String, LatencyHist>>,
+}
+
+impl LatencyBook {
+    pub fn record(&mut self, hop: &'static str, agent: &str, ns: u64) {
+        self.hops
+            .entry(hop)
+            .or_default()
+            .entry(agent.to_string())
+            .or_default()
+            .record_ns(ns);
+    }
+
+    /// Records a one-way latency `recv − sent`, if both stamps are there and plausible.
+    pub fn record_between(&mut self, hop: &'static str, agent: &str, sent_ns: u64, recv_ns: u64) {
+        if sent_ns > 0 && recv_ns >= sent_ns && recv_ns - sent_ns < 60_000_000_000 {
+            self.record(hop, agent, recv_ns - sent_ns);
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.hops.is_empty()
+    }
+
+    /// latency.json: `{clock, unit, hops: {hop: {aggregate, per_agent: {agent: percentiles}}}}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut hops = serde_json::Map::new();
+        for (hop, agents) in &self.hops {
+            let mut all = LatencyHist::new();
+            let mut per_agent = serde_json::Map::new();
+            for (agent, h) in agents {
+                all.add(h);
+                per_agent.insert(
+                    agent.clone(),
+                    serde_json::to_value(h.percentiles_us()).unwrap_or_default(),
+                );
+            }
+            hops.insert(
+                (*hop).to_string(),
+                serde_json::json!({ "aggregate": all.percentiles_us(), "per_agent": per_agent }),
+            );
+        }
+        serde_json::json!({ "clock": "CLOCK_MONOTONIC", "unit": "us", "hops": hops })
+    }
+}

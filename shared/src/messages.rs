@@ -180,6 +180,13 @@ pub struct Command {
     pub thrust_n: f64,
     /// Compute time of each stage (ns), measured by the hunter's adapter.
     pub stage_ns: [u64; 4],
+    /// One-way latencies the hunter saw for this tick (ns, 0 = none): the tick itself, its
+    /// observation, and the newest assignment it took in. Stamped by its transport.
+    pub tick_delivery_ns: u64,
+    pub obs_delivery_ns: u64,
+    pub assign_delivery_ns: u64,
+    /// When the world's transport received it (CLOCK_MONOTONIC ns; set by the receiver).
+    pub recv_ns: u64,
 }
 
 /// coord/assign: the coordinator's decision after tick `tick`.
@@ -206,6 +213,10 @@ pub struct Assignment {
     pub hold: [u8; MAX_HUNTERS],
     /// Vertex offset from the target per hunter (m).
     pub offsets: [V3; MAX_HUNTERS],
+    /// From the coordinator's receipt of the tick to this message (ns), stamped by its transport.
+    pub compute_ns: u64,
+    /// When the world's transport received it (set by the receiver).
+    pub recv_ns: u64,
 }
 
 impl Default for Assignment {
@@ -223,6 +234,8 @@ impl Default for Assignment {
             live: [0; MAX_HUNTERS],
             hold: [0; MAX_HUNTERS],
             offsets: [[0.0; 3]; MAX_HUNTERS],
+            compute_ns: 0,
+            recv_ns: 0,
         }
     }
 }

@@ -12,6 +12,7 @@ pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 pub const EVENTS_FILE: &str = "events.jsonl";
 pub const SUMMARY_FILE: &str = "summary.json";
 pub const PIDS_FILE: &str = "pids.json";
+pub const LATENCY_FILE: &str = "latency.json";
 
 pub const TRAJECTORY_HEADER: &str =
     "t,tick,agent,role,x,y,z,vx,vy,vz,roll,pitch,yaw,thrust,downwash_az,status";

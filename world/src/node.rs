@@ -188,6 +188,13 @@ impl WorldNode {
         self.coordinator_lost
     }
 
+    /// The coordinator's assignment for this tick, if it is in.
+    pub fn assignment(&self) -> Option<&Assignment> {
+        self.assignment
+            .as_ref()
+            .filter(|a| a.tick == self.world.tick())
+    }
+
     /// The commands received so far this tick, by hunter.
     pub fn pending(&self) -> &[Option<Command>] {
         &self.pending
@@ -204,7 +211,10 @@ impl WorldNode {
 
     /// Real time: takes in what has arrived and applies each new command from the next physics
     /// step on. Commands of the previous tick are still accepted (they are late, not wrong).
-    pub fn collect_realtime(&mut self, port: &mut dyn WorldPort) -> transport::Result<usize> {
+    pub fn collect_realtime(
+        &mut self,
+        port: &mut dyn WorldPort,
+    ) -> transport::Result<Vec<Command>> {
         let k = self.world.tick();
         let window = Expect {
             hunters: self.hunters,
@@ -213,7 +223,7 @@ impl WorldNode {
         };
         self.scratch_cmds.clear();
         port.receive_commands(&mut self.scratch_cmds)?;
-        let mut applied = 0;
+        let mut applied = Vec::new();
         for c in std::mem::take(&mut self.scratch_cmds) {
             if c.validate(&window).is_err() {
                 self.rejected += 1;
@@ -225,7 +235,7 @@ impl WorldNode {
             }
             self.world.apply_late_command(&c);
             self.lost[i] = false;
-            applied += 1;
+            applied.push(c);
         }
         self.scratch_assign.clear();
         port.receive_assignments(&mut self.scratch_assign)?;
@@ -234,6 +244,7 @@ impl WorldNode {
                 self.rejected += 1;
             } else {
                 self.world.set_assignment(&a);
+                self.assignment = Some(a);
                 self.coordinator_lost = false;
             }
         }
@@ -264,3 +275,36 @@ impl WorldNode {
 
 /// The tick's run state while running.
 pub const RUNNING: u32 = RUN_RUNNING;
+
+/// Records what one tick's messages say about latency: per hunter the deliveries it saw and its
+/// stage times, the command's own delivery, and the coordinator's compute and delivery.
+pub fn record_tick_latency(
+    book: &mut swarmhunt_shared::latency::LatencyBook,
+    commands: &[Command],
+    assignment: Option<&Assignment>,
+) {
+    use swarmhunt_shared::latency::hop;
+    for c in commands {
+        let name = swarmhunt_shared::hunter_name(c.id as usize);
+        book.record_between(hop::COMMAND_DELIVERY, &name, c.t_send_ns, c.recv_ns);
+        for (stage, ns) in hop::STAGES.iter().zip(c.stage_ns) {
+            book.record(stage, &name, ns);
+        }
+        book.record(hop::HUNTER_COMPUTE, &name, c.stage_ns.iter().sum());
+        for (h, ns) in [
+            (hop::TICK_DELIVERY, c.tick_delivery_ns),
+            (hop::OBS_DELIVERY, c.obs_delivery_ns),
+            (hop::ASSIGNMENT_DELIVERY, c.assign_delivery_ns),
+        ] {
+            if ns > 0 {
+                book.record(h, &name, ns);
+            }
+        }
+    }
+    if let Some(a) = assignment {
+        book.record_between(hop::ASSIGNMENT_DELIVERY, "world", a.t_send_ns, a.recv_ns);
+        if a.compute_ns > 0 {
+            book.record(hop::COORDINATOR_COMPUTE, "coordinator", a.compute_ns);
+        }
+    }
+}

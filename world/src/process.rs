@@ -11,7 +11,7 @@ use clap::Parser;
 use serde::Serialize;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::ipc::{Hello, ROLE_COORDINATOR, ROLE_HUNTER, RunIpc, WorldEndpoint};
-use swarmhunt_shared::latency::{LatencyHist, Percentiles};
+use swarmhunt_shared::latency::{LatencyBook, LatencyHist, Percentiles, hop};
 use swarmhunt_shared::messages::{RUN_RUNNING, RUN_STOPPING};
 use swarmhunt_shared::process::{StopFlag, die_with_parent, scenario_from_stdin, write_stats};
 use swarmhunt_shared::runfolder::{Event, Recorder};
@@ -19,7 +19,7 @@ use swarmhunt_shared::scenario::Mode;
 use swarmhunt_shared::transport::WorldPort;
 
 use crate::metrics::MetricsSummary;
-use crate::node::WorldNode;
+use crate::node::{WorldNode, record_tick_latency};
 
 /// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
 #[derive(Debug, Clone, Parser)]
@@ -109,6 +109,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let mut faults = PlannedKills::new(&cfg);
     let deadline = Duration::from_millis(args.deadline_ms);
     let mut round_trip = LatencyHist::new();
+    let mut book = LatencyBook::default();
     let mut jitter = LatencyHist::new();
     let mut deadline_misses = 0;
     let mut interrupted = false;
@@ -146,7 +147,9 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                     node.collect(&mut ep)?;
                     welcome_back(&mut ep, &mut node)?;
                     if node.complete() {
-                        round_trip.record_ns(published.elapsed().as_nanos() as u64);
+                        let rtt = published.elapsed().as_nanos() as u64;
+                        round_trip.record_ns(rtt);
+                        book.record(hop::TICK_ROUND_TRIP, "world", rtt);
                         break;
                     }
                     let waited = published.elapsed();
@@ -173,11 +176,20 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                     }
                     ep.wait((deadline - waited).min(SWEEP_AFTER))?;
                 }
+                let cmds: Vec<_> = node.pending().iter().flatten().copied().collect();
+                record_tick_latency(&mut book, &cmds, node.assignment());
                 rec.events(node.end_tick())?;
             }
             Mode::Realtime => {
                 let scheduled = start + dt * k as u32;
                 sleep_until(&ep, scheduled)?;
+                book.record(
+                    hop::TICK_JITTER,
+                    "world",
+                    Instant::now()
+                        .saturating_duration_since(scheduled)
+                        .as_nanos() as u64,
+                );
                 jitter.record_ns(
                     Instant::now()
                         .saturating_duration_since(scheduled)
@@ -195,7 +207,8 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                     let at = scheduled + h * s;
                     // Sleep until this physics step, taking in whatever arrives meanwhile.
                     loop {
-                        node.collect_realtime(&mut ep)?;
+                        let applied = node.collect_realtime(&mut ep)?;
+                        record_tick_latency(&mut book, &applied, None);
                         let now = Instant::now();
                         if now >= at {
                             break;
@@ -204,7 +217,8 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                     }
                     node.substep(s);
                 }
-                node.collect_realtime(&mut ep)?;
+                let applied = node.collect_realtime(&mut ep)?;
+                record_tick_latency(&mut book, &applied, node.assignment());
                 rec.events(node.end_period_realtime())?;
             }
         }
@@ -233,6 +247,15 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
         wall_time_s: start.elapsed().as_secs_f64(),
     };
     write_stats(&args.run_dir, "world", &stats)?;
+    let mut latency = book.to_json();
+    latency["transport"] = "ipc".into();
+    latency["mode"] = format!("{:?}", cfg.mode).to_lowercase().into();
+    latency["ticks"] = node.world().tick().into();
+    swarmhunt_shared::runfolder::write_json(
+        &args.run_dir,
+        swarmhunt_shared::runfolder::LATENCY_FILE,
+        &latency,
+    )?;
     Ok(())
 }
 

@@ -158,6 +158,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     };
     bar.finish_and_clear();
     crate::cli::say!("{}", outcome.summary.table());
+    crate::cli::say!("{}", outcome.summary.latency_table().trim_end());
     crate::cli::say!("run folder        {}", outcome.dir.display());
     Ok(())
 }

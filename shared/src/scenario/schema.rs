@@ -84,6 +84,10 @@ impl Default for Bounds {
 pub struct HunterSpec {
     /// Start position (m); the table's index is the hunter's id.
     pub start: [f64; 3],
+    /// For tests and demos of the latency figures: the hunter's process spends this much extra
+    /// wall time in its planning stage each tick (ms). It changes no result, only timing.
+    #[serde(default, skip_serializing_if = "defaults::is_zero")]
+    pub compute_delay_ms: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -594,5 +598,8 @@ mod defaults {
     }
     pub fn random_clearance_m() -> f64 {
         1.5
+    }
+    pub fn is_zero(v: &f64) -> bool {
+        *v == 0.0
     }
 }

@@ -90,6 +90,14 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
         );
     }
 
+    for (i, h) in s.hunters.iter().enumerate() {
+        if !(0.0..=10_000.0).contains(&h.compute_delay_ms) {
+            return err(
+                format!("hunters[{i}].compute_delay_ms"),
+                "must be within 0..10000 ms".into(),
+            );
+        }
+    }
     let v = &s.vehicle;
     positive("vehicle.mass_kg", v.mass_kg)?;
     if v.rotors == 0 {
