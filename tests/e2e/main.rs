@@ -5,4 +5,5 @@ mod bad_input;
 mod faults;
 mod hunt;
 mod ipc;
+mod latency;
 mod support;
