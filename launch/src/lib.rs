@@ -2,6 +2,7 @@
 //! folder and the summary. `main.rs` only parses and calls [`cli::main`].
 
 pub mod bench;
+pub mod bench_ipc;
 pub mod cli;
 pub mod engine;
 pub mod faults;

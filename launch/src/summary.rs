@@ -83,7 +83,7 @@ pub fn latency_digest(latency: &serde_json::Value) -> serde_json::Map<String, se
 }
 
 /// Hops in the order of a tick, for the table.
-const HOP_ORDER: [&str; 12] = [
+const HOP_ORDER: [&str; 13] = [
     "tick_delivery",
     "obs_delivery",
     "sensing",
@@ -95,6 +95,7 @@ const HOP_ORDER: [&str; 12] = [
     "coordinator_compute",
     "assignment_delivery",
     "tick_round_trip",
+    "tick_overhead",
     "tick_jitter",
 ];
 

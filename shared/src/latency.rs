@@ -96,6 +96,9 @@ pub mod hop {
     pub const COORDINATOR_COMPUTE: &str = "coordinator_compute";
     pub const ASSIGNMENT_DELIVERY: &str = "assignment_delivery";
     pub const TICK_ROUND_TRIP: &str = "tick_round_trip";
+    /// The round trip minus the slowest hunter's compute: what the transport and the
+    /// scheduling cost per tick.
+    pub const TICK_OVERHEAD: &str = "tick_overhead";
     pub const TICK_JITTER: &str = "tick_jitter";
     pub const STAGES: [&str; 4] = [SENSING, PLANNING, AVOIDANCE, CONTROL];
 }

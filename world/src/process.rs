@@ -150,6 +150,17 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                         let rtt = published.elapsed().as_nanos() as u64;
                         round_trip.record_ns(rtt);
                         book.record(hop::TICK_ROUND_TRIP, "world", rtt);
+                        let slowest = node
+                            .pending()
+                            .iter()
+                            .flatten()
+                            .map(|c| c.stage_ns.iter().sum::<u64>())
+                            .max();
+                        book.record(
+                            hop::TICK_OVERHEAD,
+                            "world",
+                            rtt.saturating_sub(slowest.unwrap_or(0)),
+                        );
                         break;
                     }
                     let waited = published.elapsed();

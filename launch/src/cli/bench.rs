@@ -13,10 +13,27 @@ pub struct BenchArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum BenchKind {
+    /// The raw transport between two processes (busy-poll, event-woken, Unix socket), then the
+    /// swarm's own tick overhead beside it.
+    Ipc(IpcArgs),
     /// Multi-process against in-process for growing hunter counts, side by side.
     Scale(ScaleArgs),
     /// Random hunter kills across runs: detection latency and time to re-capture.
     Faults(FaultsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct IpcArgs {
+    /// Payload sizes (bytes).
+    #[arg(long, value_delimiter = ',', default_values_t = [64, 1024, 16384, 65536])]
+    pub sizes: Vec<usize>,
+    /// Exchanges per wire and size (after a warm-up of 500).
+    #[arg(long, default_value_t = 10_000)]
+    pub samples: usize,
+    #[arg(long)]
+    pub json: bool,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -62,7 +79,62 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
     match args.which {
         BenchKind::Scale(a) => scale(a),
         BenchKind::Faults(a) => faults(a),
+        BenchKind::Ipc(a) => ipc(a),
     }
+}
+
+fn ipc(a: IpcArgs) -> Result<(), CliError> {
+    if a.samples == 0 || a.sizes.iter().any(|s| *s == 0 || *s > 1 << 20) {
+        return Err(CliError::BadInput(
+            "--samples must be > 0 and --sizes within 1..=1048576".into(),
+        ));
+    }
+    let rows = crate::bench_ipc::raw(&a.sizes, a.samples)?;
+    // The swarm's own tick, measured right after on the same machine.
+    let out = a.out.unwrap_or_else(crate::bench_ipc::default_out);
+    let mut cfg = swarmhunt_shared::scenario::load("scenario2")?;
+    cfg.duration_s = 30.0;
+    let run = crate::swarm::run_ipc(
+        &cfg,
+        &out.join("scenario2"),
+        &crate::swarm::SwarmOptions::default(),
+        &mut |_, _| {},
+    )?;
+    let hop = |name: &str, k: &str| {
+        run.summary
+            .latency_us
+            .get(name)
+            .and_then(|v| v[k].as_f64())
+            .unwrap_or(f64::NAN)
+    };
+    let event_rtt = rows
+        .iter()
+        .find(|r| r.wire == crate::bench_ipc::Wire::Event)
+        .map_or(f64::NAN, |r| r.round_trip_us.p50);
+    let overhead = hop("tick_overhead", "p50");
+    let swarm = serde_json::json!({
+        "scenario": "scenario2", "hunters": 4, "duration_s": 30.0,
+        "tick_round_trip_p50_us": hop("tick_round_trip", "p50"),
+        "tick_round_trip_p99_us": hop("tick_round_trip", "p99"),
+        "tick_overhead_p50_us": overhead,
+        "tick_overhead_p99_us": hop("tick_overhead", "p99"),
+        "event_round_trip_p50_us": event_rtt,
+        "overhead_over_event_round_trip": overhead / event_rtt,
+    });
+    if a.json {
+        let doc = serde_json::json!({ "bench": "ipc", "raw": rows, "swarm": swarm, "out": out });
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else {
+        say!("{}", crate::bench_ipc::table(&rows));
+        say!(
+            "swarm (scenario2, 4 hunters, lockstep): tick round trip p50 {:.1} µs, overhead (minus the slowest hunter's compute) p50 {:.1} µs = {:.2} × the event-woken raw round trip ({:.1} µs)",
+            hop("tick_round_trip", "p50"),
+            overhead,
+            overhead / event_rtt,
+            event_rtt
+        );
+    }
+    Ok(())
 }
 
 fn faults(a: FaultsArgs) -> Result<(), CliError> {

@@ -16,7 +16,7 @@ mod validate;
 
 use clap::{Parser, Subcommand};
 
-pub use run::RunArgs;
+pub use run::{RunArgs, default_run_dir};
 
 /// Multi-UAV cooperative hunting with downwash-aware formations.
 ///
@@ -36,7 +36,7 @@ pub enum Command {
     Validate(validate::ValidateArgs),
     /// List the built-in scenarios.
     Scenarios,
-    /// Measure: `bench scale` (multi-process against in-process, 4–20 hunters), `bench faults`.
+    /// Measure: `bench ipc` (raw transport), `bench scale` (4–20 hunters), `bench faults`.
     Bench(bench::BenchArgs),
     /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
     /// beside it).
@@ -49,6 +49,8 @@ pub enum AgentCommand {
     World(swarmhunt_world::process::WorldArgs),
     Hunter(swarmhunt_agents::process::HunterArgs),
     Coordinator(swarmhunt_agents::process::CoordinatorArgs),
+    /// The peer of `bench ipc`.
+    Pong(crate::bench_ipc::PongArgs),
 }
 
 /// A failure with the exit code it should end the process with.
@@ -101,6 +103,7 @@ pub fn main() -> i32 {
                 AgentCommand::World(a) => swarmhunt_world::process::run_main(a),
                 AgentCommand::Hunter(a) => swarmhunt_agents::process::hunter_main(a),
                 AgentCommand::Coordinator(a) => swarmhunt_agents::process::coordinator_main(a),
+                AgentCommand::Pong(a) => crate::bench_ipc::pong_main(a),
             };
         }
     };
