@@ -53,6 +53,32 @@ pub struct ScaleRow {
     pub tick_round_trip_p99_us: f64,
     pub captured: bool,
     pub identical_trajectory: bool,
+    /// Per-hop aggregates of the multi-process run (µs): count, p50, p99, max.
+    pub hops_us: serde_json::Map<String, serde_json::Value>,
+    /// The world's tick loop per tick (µs).
+    pub tick_cost_us: f64,
+}
+
+/// Least-squares slope of log(cost) against log(n): per-tick cost grows as n^exponent.
+pub fn scaling_exponent(rows: &[ScaleRow]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| {
+            r.scenario.starts_with("ring") && r.tick_cost_us.is_finite() && r.tick_cost_us > 0.0
+        })
+        .map(|r| ((r.hunters as f64).ln(), r.tick_cost_us.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
 }
 
 /// Runs each scenario in process and as a multi-process swarm, one after the other.
@@ -98,9 +124,41 @@ pub fn scale(scenarios: &[Scenario], out: &Path) -> anyhow::Result<Vec<ScaleRow>
             tick_round_trip_p99_us: rtt["p99"].as_f64().unwrap_or(f64::NAN),
             captured: ipc.summary.metrics.captured,
             identical_trajectory: identical,
+            hops_us: ipc.summary.latency_us.clone(),
+            tick_cost_us: loop_s * 1e6 / ticks.max(1) as f64,
         });
     }
     Ok(rows)
+}
+
+/// Per-hop p50/p99 (µs) of each row, for the hops that matter most.
+pub fn scale_hops_table(rows: &[ScaleRow]) -> String {
+    let hops = [
+        "tick_delivery",
+        "hunter_compute",
+        "command_delivery",
+        "coordinator_compute",
+        "tick_round_trip",
+        "tick_overhead",
+    ];
+    let mut s = format!("{:<10} {:>7}", "scenario", "hunters");
+    for h in hops {
+        s.push_str(&format!(" {:>24}", format!("{h} p50/p99")));
+    }
+    s.push('\n');
+    for r in rows {
+        s.push_str(&format!("{:<10} {:>7}", r.scenario, r.hunters));
+        for h in hops {
+            let v = r.hops_us.get(h);
+            let f = |k: &str| v.and_then(|v| v[k].as_f64()).unwrap_or(f64::NAN);
+            s.push_str(&format!(
+                " {:>24}",
+                format!("{:.0}/{:.0}", f("p50"), f("p99"))
+            ));
+        }
+        s.push('\n');
+    }
+    s
 }
 
 pub fn scale_table(rows: &[ScaleRow]) -> String {

@@ -218,6 +218,11 @@ fn scale(a: ScaleArgs) -> Result<(), CliError> {
         say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     } else {
         say!("{}", bench::scale_table(&rows));
+        say!("{}", bench::scale_hops_table(&rows));
+        match bench::scaling_exponent(&rows) {
+            Some(e) => say!("per-tick cost of the ring scenarios grows as N^{e:.2}"),
+            None => say!("(too few ring scenarios to fit a scaling exponent)"),
+        }
         say!("runs in {}", out.display());
     }
     Ok(())
