@@ -78,14 +78,7 @@ struct CoordinatorStats {
     rejected: u64,
 }
 
-pub fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
-}
+pub use swarmhunt_shared::process::init_tracing;
 
 fn exit_code(name: &str, r: anyhow::Result<()>) -> i32 {
     match r {

@@ -359,6 +359,20 @@ fn sleep_on(
     }
 }
 
+/// The newest tick waiting, or — after sleeping on the tick event up to `timeout` — the newest
+/// that has come since.
+fn next_tick(
+    tick: &Subscriber<ipc::Service, TickMsg, ()>,
+    listener: &Listener<ipc::Service>,
+    timeout: Duration,
+) -> transport::Result<Option<TickMsg>> {
+    if let Some(t) = newest(tick)? {
+        return Ok(Some(t));
+    }
+    sleep_on(listener, timeout, "tick wait")?;
+    newest(tick)
+}
+
 /// The newest waiting sample, dropping older ones.
 fn newest<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     s: &Subscriber<ipc::Service, T, ()>,
@@ -619,11 +633,7 @@ impl HunterEndpoint {
 
     /// Sleeps until the world notifies a tick or `timeout` passes; returns the newest tick.
     pub fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
-        let mut t = newest(&self.tick)?;
-        if t.is_none() {
-            sleep_on(&self.tick_listener, timeout, "tick wait")?;
-            t = newest(&self.tick)?;
-        }
+        let t = next_tick(&self.tick, &self.tick_listener, timeout)?;
         if let Some(t) = &t {
             self.tick_delivery_ns = one_way(t.t_send_ns);
         }
@@ -767,11 +777,7 @@ impl CoordinatorEndpoint {
     }
 
     pub fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
-        let mut t = newest(&self.tick)?;
-        if t.is_none() {
-            sleep_on(&self.tick_listener, timeout, "tick wait")?;
-            t = newest(&self.tick)?;
-        }
+        let t = next_tick(&self.tick, &self.tick_listener, timeout)?;
         if t.is_some() {
             self.tick_recv_ns = monotonic_ns();
         }
@@ -838,11 +844,7 @@ impl TickMonitor {
 
     /// Sleeps up to `timeout` for a tick; the newest one seen, if any.
     pub fn wait(&self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
-        if let Some(t) = newest(&self.tick)? {
-            return Ok(Some(t));
-        }
-        sleep_on(&self.listener, timeout, "tick wait")?;
-        newest(&self.tick)
+        next_tick(&self.tick, &self.listener, timeout)
     }
 }
 
@@ -900,11 +902,7 @@ impl Probe {
     }
 
     pub fn wait_tick(&self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
-        if let Some(t) = newest(&self.tick)? {
-            return Ok(Some(t));
-        }
-        sleep_on(&self.listener, timeout, "tick wait")?;
-        newest(&self.tick)
+        next_tick(&self.tick, &self.listener, timeout)
     }
 
     /// Publishes `m` on hunter `topic`'s command topic, whatever its id; returns the readers reached.

@@ -66,3 +66,14 @@ pub fn write_stats<T: serde::Serialize>(
     let text = serde_json::to_string_pretty(stats).map_err(std::io::Error::other)?;
     crate::runfolder::write_atomic(&path, text.as_bytes())
 }
+
+/// One tracing subscriber per process, on stderr; `RUST_LOG` wins over the default (`warn`).
+/// Every binary of the project calls this once.
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}

@@ -70,14 +70,7 @@ pub fn run_main(args: WorldArgs) -> i32 {
     }
 }
 
-pub fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
-}
+pub use swarmhunt_shared::process::init_tracing;
 
 fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let stop = StopFlag::install();

@@ -277,13 +277,15 @@ impl World {
     /// A command that arrived during the period (real-time mode): it acts from the next
     /// physics step on, as on a real drone.
     pub fn apply_late_command(&mut self, c: &Command) {
-        let t = self.time_s();
-        let Some(u) = self.uavs.get_mut(c.id as usize) else {
-            return;
-        };
-        if u.status == UavStatus::Crashed || c.id as usize >= self.cfg.hunters.len() {
-            return;
+        let i = c.id as usize;
+        if i < self.cfg.hunters.len() && self.uavs[i].status != UavStatus::Crashed {
+            self.accept_command(i, c, self.time_s());
         }
+    }
+
+    /// Hunter `i` flies `c` from now on; a drone in failsafe goes back to its hunter.
+    fn accept_command(&mut self, i: usize, c: &Command, t: f64) {
+        let u = &mut self.uavs[i];
         if u.pilot != Pilot::Hunter {
             self.events
                 .push(Event::new(t, "rejoin").with("agent", u.name.clone()));
@@ -374,27 +376,13 @@ impl World {
         let n = self.hunters();
         let silent_limit = u64::from(self.cfg.failsafe.silent_ticks);
         for i in 0..n {
-            let u = &mut self.uavs[i];
-            if u.status == UavStatus::Crashed {
+            if self.uavs[i].status == UavStatus::Crashed {
                 continue;
             }
             match commands.get(i).copied().flatten() {
-                Some(c) => {
-                    if u.pilot != Pilot::Hunter {
-                        self.events
-                            .push(Event::new(t, "rejoin").with("agent", u.name.clone()));
-                        u.pilot = Pilot::Hunter;
-                        u.status = UavStatus::Alive;
-                    }
-                    u.last_cmd_tick = Some(self.tick);
-                    u.cmd = AttitudeCmd {
-                        roll: c.roll,
-                        pitch: c.pitch,
-                        yaw: c.yaw,
-                        thrust_n: c.thrust_n,
-                    };
-                }
+                Some(c) => self.accept_command(i, &c, t),
                 None => {
+                    let u = &mut self.uavs[i];
                     // Zero-order hold until the silence is too long, then the failsafe.
                     let silent = self.tick - u.last_cmd_tick.map_or(0, |k| k + 1) + 1;
                     if u.pilot == Pilot::Hunter && silent >= silent_limit {

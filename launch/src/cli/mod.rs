@@ -119,12 +119,4 @@ pub fn main() -> i32 {
     }
 }
 
-/// One tracing subscriber for the process; `RUST_LOG` wins over the default (`warn`).
-pub fn init_tracing() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
-}
+pub use swarmhunt_shared::process::init_tracing;
