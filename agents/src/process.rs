@@ -10,7 +10,7 @@ use anyhow::Context;
 use clap::Parser;
 use serde::Serialize;
 use swarmhunt_shared::clock::monotonic_ns;
-use swarmhunt_shared::ipc::{CoordinatorEndpoint, HunterEndpoint, RunIpc};
+use swarmhunt_shared::ipc::{CoordinatorEndpoint, HunterEndpoint, RunIpc, TickSource};
 use swarmhunt_shared::messages::{RUN_STOPPING, STAGE_PLANNING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, die_with_parent, scenario_from_stdin, write_stats};
 use swarmhunt_shared::runfolder::EventWriter;
@@ -130,6 +130,49 @@ impl TickGate {
     }
 }
 
+/// The loop of every agent process: hello until the first tick, then `on_tick` once per new
+/// tick. It ends on the world's stopping tick, on SIGINT/SIGTERM, or when the world's node is
+/// gone after a quiet spell. Returns how many ticks were rejected (stale or malformed).
+fn drive<E: TickSource>(
+    ep: &mut E,
+    run: &RunIpc,
+    stop: &StopFlag,
+    ticks: u64,
+    mut on_tick: impl FnMut(&mut E, &TickMsg) -> anyhow::Result<()>,
+) -> anyhow::Result<u64> {
+    let mut gate = TickGate::default();
+    let mut quiet_since = Instant::now();
+    let mut started = false;
+    while !stop.stopped() {
+        let wait = if started {
+            Duration::from_millis(100)
+        } else {
+            Duration::from_millis(20)
+        };
+        match ep.wait_tick(wait)? {
+            Some(t) if gate.accept(&t, ticks) => {
+                started = true;
+                quiet_since = Instant::now();
+                if t.run_state == RUN_STOPPING {
+                    break;
+                }
+                on_tick(ep, &t)?;
+            }
+            Some(_) => {}
+            None if !started => ep.say_hello()?,
+            None => {
+                if quiet_since.elapsed() >= WORLD_CHECK_AFTER {
+                    if !world_alive(run) {
+                        anyhow::bail!("the world is gone; stopping");
+                    }
+                    quiet_since = Instant::now();
+                }
+            }
+        }
+    }
+    Ok(gate.rejected)
+}
+
 fn check_scenario(cfg: &Scenario, id: Option<usize>) -> anyhow::Result<()> {
     if let Some(id) = id
         && id >= cfg.hunters.len()
@@ -147,41 +190,14 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     let mut ep = HunterEndpoint::open(&run, args.id).context("opening the hunter's services")?;
     let mut node = HunterNode::new(&cfg, args.id as u32);
     let delay = Duration::from_secs_f64(cfg.hunters[args.id].compute_delay_ms / 1000.0);
-    let mut gate = TickGate::default();
-    let ticks = cfg.ticks();
     let mut computed = 0;
-    let mut quiet_since = Instant::now();
-    let mut started = false;
-    while !stop.stopped() {
-        let wait = if started {
-            Duration::from_millis(100)
-        } else {
-            Duration::from_millis(20)
-        };
-        match ep.wait_tick(wait)? {
-            Some(t) if gate.accept(&t, ticks) => {
-                started = true;
-                quiet_since = Instant::now();
-                if t.run_state == RUN_STOPPING {
-                    break;
-                }
-                let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
-                if node.on_tick(&t, &mut ep, &mut timer)?.is_some() {
-                    computed += 1;
-                }
-            }
-            Some(_) => {}
-            None if !started => ep.say_hello()?,
-            None => {
-                if quiet_since.elapsed() >= WORLD_CHECK_AFTER {
-                    if !world_alive(&run) {
-                        anyhow::bail!("the world is gone; stopping");
-                    }
-                    quiet_since = Instant::now();
-                }
-            }
+    let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
+        let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
+        if node.on_tick(t, ep, &mut timer)?.is_some() {
+            computed += 1;
         }
-    }
+        Ok(())
+    })?;
     let Rejected {
         observations,
         states,
@@ -189,12 +205,12 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     } = node.rejected;
     let stats = HunterStats {
         ticks: computed,
-        rejected: node.rejected.total() + gate.rejected + ep.misaddressed,
+        rejected: node.rejected.total() + rejected_ticks + ep.misaddressed,
         rejected_by_port: RejectedJson {
             observations,
             states: states + ep.misaddressed,
             assignments,
-            ticks: gate.rejected,
+            ticks: rejected_ticks,
         },
     };
     write_stats(&args.run_dir, &hunter_name(args.id), &stats)?;
@@ -214,60 +230,33 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     };
     let mut events = EventWriter::open(&args.run_dir).context("opening events.jsonl")?;
     let origin = args.origin_ns.unwrap_or_else(monotonic_ns);
-    let mut gate = TickGate::default();
-    let ticks = cfg.ticks();
     let mut computed = 0;
-    let mut quiet_since = Instant::now();
-    let mut started = false;
-    while !stop.stopped() {
-        let wait = if started {
-            Duration::from_millis(100)
-        } else {
-            Duration::from_millis(20)
-        };
-        match ep.wait_tick(wait)? {
-            Some(t) if gate.accept(&t, ticks) => {
-                started = true;
-                quiet_since = Instant::now();
-                if t.run_state == RUN_STOPPING {
-                    break;
-                }
-                // Someone's state of the last tick is missing: is its process still there?
-                let stale = node.stale_hunters(t.tick, &mut ep)?;
-                if !stale.is_empty()
-                    && let Ok(nodes) = run.nodes()
-                {
-                    for i in stale {
-                        let name = hunter_name(i);
-                        if !nodes.iter().any(|(n, alive)| *n == name && *alive) {
-                            node.set_node_dead(i);
-                        }
-                    }
-                }
-                for mut e in node.on_tick(&t, &mut ep)? {
-                    e.wall_s = wall_s(origin);
-                    events.write(&e)?;
-                }
-                computed += 1;
-            }
-            Some(_) => {}
-            None if !started => ep.say_hello()?,
-            None => {
-                if quiet_since.elapsed() >= WORLD_CHECK_AFTER {
-                    if !world_alive(&run) {
-                        anyhow::bail!("the world is gone; stopping");
-                    }
-                    quiet_since = Instant::now();
+    let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
+        // Someone's state of the last tick is missing: is its process still there?
+        let stale = node.stale_hunters(t.tick, ep)?;
+        if !stale.is_empty()
+            && let Ok(nodes) = run.nodes()
+        {
+            for i in stale {
+                let name = hunter_name(i);
+                if !nodes.iter().any(|(n, alive)| *n == name && *alive) {
+                    node.set_node_dead(i);
                 }
             }
         }
-    }
+        for mut e in node.on_tick(t, ep)? {
+            e.wall_s = wall_s(origin);
+            events.write(&e)?;
+        }
+        computed += 1;
+        Ok(())
+    })?;
     write_stats(
         &args.run_dir,
         "coordinator",
         &CoordinatorStats {
             ticks: computed,
-            rejected: node.rejected + gate.rejected + ep.misaddressed,
+            rejected: node.rejected + rejected_ticks + ep.misaddressed,
         },
     )?;
     Ok(())

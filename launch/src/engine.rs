@@ -127,25 +127,10 @@ pub fn summarise(
     rejected: u64,
     interrupted: bool,
 ) -> Summary {
-    let metrics = world.world().metrics();
-    let sim = metrics.sim_time_s;
-    Summary {
-        scenario: cfg.name.clone(),
-        seed: cfg.seed,
-        transport: transport.to_string(),
-        mode: serde_name(&cfg.mode),
-        hunters: cfg.hunters.len(),
-        planner: serde_name(&cfg.planner.kind),
-        avoidance: cfg.avoidance.enabled,
-        downwash_model: serde_name(&cfg.downwash.model),
-        metrics,
-        wall_time_s: wall_s,
-        real_time_factor: if wall_s > 0.0 { sim / wall_s } else { 0.0 },
-        faults: Vec::new(),
-        rejected_messages: rejected,
-        latency_us: serde_json::Map::new(),
-        interrupted,
-    }
+    let mut s = Summary::new(cfg, transport, world.world().metrics(), wall_s);
+    s.rejected_messages = rejected;
+    s.interrupted = interrupted;
+    s
 }
 
 /// The name serde gives a unit enum variant (`pso_star`, `lockstep`, ...).

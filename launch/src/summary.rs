@@ -24,6 +24,35 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// The summary of a run of `cfg` over `transport` with the world's `metrics`; faults,
+    /// rejected messages and latency are filled in by the caller.
+    pub fn new(
+        cfg: &swarmhunt_shared::Scenario,
+        transport: &str,
+        metrics: MetricsSummary,
+        wall_s: f64,
+    ) -> Self {
+        use crate::engine::serde_name;
+        let sim = metrics.sim_time_s;
+        Self {
+            scenario: cfg.name.clone(),
+            seed: cfg.seed,
+            transport: transport.to_string(),
+            mode: serde_name(&cfg.mode),
+            hunters: cfg.hunters.len(),
+            planner: serde_name(&cfg.planner.kind),
+            avoidance: cfg.avoidance.enabled,
+            downwash_model: serde_name(&cfg.downwash.model),
+            metrics,
+            wall_time_s: wall_s,
+            real_time_factor: if wall_s > 0.0 { sim / wall_s } else { 0.0 },
+            faults: Vec::new(),
+            rejected_messages: 0,
+            latency_us: serde_json::Map::new(),
+            interrupted: false,
+        }
+    }
+
     /// A few lines for the terminal.
     pub fn table(&self) -> String {
         let m = &self.metrics;

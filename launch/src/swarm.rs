@@ -17,7 +17,7 @@ use swarmhunt_shared::ipc::{RunIpc, TickMonitor};
 use swarmhunt_shared::runfolder::{self, Event, EventWriter};
 use swarmhunt_shared::{Scenario, codec, hunter_name};
 
-use crate::engine::{RunOutcome, prepare_run_folder, serde_name};
+use crate::engine::{RunOutcome, prepare_run_folder};
 use crate::summary::Summary;
 
 /// How long children get to stop on their own before they are killed.
@@ -647,24 +647,10 @@ fn compose_summary(
             latency.insert("deadline_misses".into(), m.into());
         }
     }
-    let sim = metrics.sim_time_s;
-    Summary {
-        scenario: cfg.name.clone(),
-        seed: cfg.seed,
-        transport: "ipc".into(),
-        mode: serde_name(&cfg.mode),
-        hunters: cfg.hunters.len(),
-        planner: serde_name(&cfg.planner.kind),
-        avoidance: cfg.avoidance.enabled,
-        downwash_model: serde_name(&cfg.downwash.model),
-        metrics,
-        wall_time_s: wall_s,
-        real_time_factor: if wall_s > 0.0 { sim / wall_s } else { 0.0 },
-        faults: faults_from_events(dir),
-        rejected_messages: rejected,
-        latency_us: latency,
-        interrupted: interrupted
-            || world.as_ref().is_some_and(|w| w["interrupted"] == true)
-            || world.is_none(),
-    }
+    let mut s = Summary::new(cfg, "ipc", metrics, wall_s);
+    s.faults = faults_from_events(dir);
+    s.rejected_messages = rejected;
+    s.latency_us = latency;
+    s.interrupted = interrupted || world.as_ref().is_none_or(|w| w["interrupted"] == true);
+    s
 }

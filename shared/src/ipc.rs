@@ -398,6 +398,14 @@ fn state_limits(run: &RunIpc) -> Limits {
     one_writer(run.hunters)
 }
 
+/// What an agent's run loop needs of its endpoint: the ticks, and a hello for the world's start
+/// barrier.
+pub trait TickSource {
+    /// Sleeps until a tick is there or `timeout` passes; the newest tick, if any.
+    fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>>;
+    fn say_hello(&self) -> transport::Result<()>;
+}
+
 /// The world's end of a run.
 pub struct WorldEndpoint {
     pub node: Node<ipc::Service>,
@@ -926,5 +934,23 @@ impl Probe {
 
     pub fn assignment(&self, m: Assignment) -> transport::Result<usize> {
         self.assign.send_copy(m).map_err(|e| err("send", e))
+    }
+}
+
+impl TickSource for HunterEndpoint {
+    fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
+        HunterEndpoint::wait_tick(self, timeout)
+    }
+    fn say_hello(&self) -> transport::Result<()> {
+        HunterEndpoint::say_hello(self)
+    }
+}
+
+impl TickSource for CoordinatorEndpoint {
+    fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
+        CoordinatorEndpoint::wait_tick(self, timeout)
+    }
+    fn say_hello(&self) -> transport::Result<()> {
+        CoordinatorEndpoint::say_hello(self)
     }
 }
