@@ -382,21 +382,11 @@ impl World {
             match commands.get(i).copied().flatten() {
                 Some(c) => self.accept_command(i, &c, t),
                 None => {
-                    let u = &mut self.uavs[i];
+                    let u = &self.uavs[i];
                     // Zero-order hold until the silence is too long, then the failsafe.
                     let silent = self.tick - u.last_cmd_tick.map_or(0, |k| k + 1) + 1;
                     if u.pilot == Pilot::Hunter && silent >= silent_limit {
-                        u.pilot = Pilot::Failsafe {
-                            since_s: t,
-                            anchor: u.state.position,
-                            z_ref: u.state.position.z,
-                        };
-                        u.status = UavStatus::Failsafe;
-                        self.events.push(
-                            Event::new(t, "failsafe")
-                                .with("agent", u.name.clone())
-                                .with("silent_ticks", silent),
-                        );
+                        self.engage_failsafe(i, &format!("silent for {silent} ticks"));
                     }
                 }
             }
