@@ -260,7 +260,12 @@ pub fn faults(
             &mut |_, _| {},
         )?;
         collisions += outcome.summary.metrics.collisions;
-        for f in &outcome.summary.faults {
+        for f in outcome
+            .summary
+            .faults
+            .iter()
+            .filter(|f| f["kind"] == "planned kill")
+        {
             kills += 1;
             if let Some(s) = f["detection_latency"]["sim_s"].as_f64() {
                 detected += 1;

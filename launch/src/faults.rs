@@ -42,9 +42,9 @@ pub fn add_kills(
     let at: f64 = at
         .parse()
         .map_err(|_| bad(format!("'{at}' is not a number of seconds")))?;
-    if !(at.is_finite() && at >= 0.0 && at <= cfg.duration_s) {
+    if !(at.is_finite() && at > 0.0 && at < cfg.duration_s) {
         return Err(bad(format!(
-            "the time must be within 0..{} s",
+            "the time must be after 0 and before the end ({} s)",
             cfg.duration_s
         )));
     }

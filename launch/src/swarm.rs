@@ -14,6 +14,7 @@ use anyhow::{Context, bail};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use swarmhunt_shared::ipc::{RunIpc, TickMonitor};
+use swarmhunt_shared::messages::RUN_STOPPING;
 use swarmhunt_shared::runfolder::{self, Event, EventWriter};
 use swarmhunt_shared::{Scenario, codec, hunter_name};
 
@@ -396,6 +397,7 @@ fn supervise(
     let mut killed_by_plan: Vec<u32> = Vec::new();
     let ticks = cfg.ticks();
     let mut sim_t = 0.0;
+    let mut stopping = false;
     let mut ending = Ending {
         interrupted: false,
         failure: None,
@@ -405,10 +407,11 @@ fn supervise(
     loop {
         if let Ok(Some(t)) = monitor.wait(Duration::from_millis(20)) {
             sim_t = t.sim_time_s;
+            stopping |= t.run_state == RUN_STOPPING;
             progress(t.tick, ticks);
         }
         // Planned kills due at this simulated time (the world holds the tick until it is done).
-        while kills.first().is_some_and(|k| k.at_s <= sim_t + 1e-9) {
+        while !stopping && kills.first().is_some_and(|k| k.at_s <= sim_t + 1e-9) {
             let k = kills.remove(0);
             let Some(agent) = agent_of(&k.agent, n) else {
                 continue;
@@ -431,8 +434,9 @@ fn supervise(
                 if agent == Agent::World {
                     ending.failure = Some("the world process was killed".into());
                 }
+                // The planned time, as the world computes it, not the time it was seen.
                 if let (Agent::Hunter(_), Some(after)) = (agent, k.respawn_after_s) {
-                    respawns.push((agent, sim_t + after));
+                    respawns.push((agent, k.at_s + after));
                 }
             }
         }
@@ -455,7 +459,12 @@ fn supervise(
             stop_all(&mut children);
             break;
         }
-        // Agents that died: the swarm carries on; the coordinator always comes back.
+        // Agents that died: the swarm carries on; the coordinator always comes back. Once the
+        // world has said the run is over, agents leaving is the normal ending, not a fault.
+        if let Ok(Some(t)) = monitor.wait(Duration::ZERO) {
+            sim_t = t.sim_time_s;
+            stopping |= t.run_state == RUN_STOPPING;
+        }
         for r in children.iter_mut().skip(1) {
             let Some(status) = r.status else {
                 continue;
@@ -464,6 +473,9 @@ fn supervise(
                 continue;
             }
             r.handled = true;
+            if stopping {
+                continue;
+            }
             let agent = r.agent;
             let pid = r.child.id();
             if !killed_by_plan.contains(&pid) {

@@ -366,7 +366,8 @@ impl Validate for Command {
     fn validate(&self, e: &Expect) -> Result<(), Reject> {
         e.hunter(self.id)?;
         finite(&[self.roll, self.pitch, self.yaw, self.thrust_n])?;
-        if self.thrust_n < 0.0 {
+        // Stage times beyond an hour are nonsense (and would overflow sums).
+        if self.thrust_n < 0.0 || self.stage_ns.iter().any(|ns| *ns > 3_600_000_000_000) {
             return Err(Reject::OutOfRange);
         }
         e.tick(self.tick)

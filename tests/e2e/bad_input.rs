@@ -90,6 +90,7 @@ const CASES: &[Case] = &[
     // Zero or negative sizes and periods.
     case("zero_duration", Replace("duration_s = 60.0", "duration_s = 0.0"), "duration_s", "> 0"),
     case("negative_control_dt", Top("control_dt_s = -0.1"), "control_dt_s", "> 0"),
+    case("huge_control_dt", Replace("duration_s = 60.0", "duration_s = 1e20\ncontrol_dt_s = 1e20\nphysics_dt_s = 1e20"), "control_dt_s", "at most"),
     case("zero_physics_dt", Top("physics_dt_s = 0.0"), "physics_dt_s", "> 0"),
     case("zero_obstacle_radius", Replace("radius_m = 0.5", "radius_m = 0.0"), "obstacles[0].radius_m", "> 0"),
     case("negative_obstacle_height", Replace("height_m = 10.0", "height_m = -1.0"), "obstacles[0].height_m", "> 0"),
@@ -157,6 +158,8 @@ const CASES: &[Case] = &[
     case("fault_zero_padded_hunter", Append("[[faults]]\nagent = \"hunter-01\"\nat_s = 1.0"), "faults[0].agent", "hunter-01"),
     case("fault_signed_hunter", Append("[[faults]]\nagent = \"hunter-+1\"\nat_s = 1.0"), "faults[0].agent", "hunter-+1"),
     case("fault_after_the_end", Append("[[faults]]\nagent = \"coordinator\"\nat_s = 61.0"), "faults[0].at_s", "duration_s"),
+    case("fault_at_the_start", Append("[[faults]]\nagent = \"hunter-1\"\nat_s = 0.0"), "faults[0].at_s", "duration_s"),
+    case("fault_at_the_end", Append("[[faults]]\nagent = \"hunter-1\"\nat_s = 60.0"), "faults[0].at_s", "duration_s"),
     // Random obstacles (resolved before validation).
     case("random_obstacles_unknown_kind", Append("[random_obstacles]\ncount = 2\nkind = \"cone\"\nradius_m = 0.4"), "random_obstacles.kind", "unknown variant `cone`"),
     case("random_obstacles_zero_radius", Append("[random_obstacles]\ncount = 2\nkind = \"cylinder\"\nradius_m = 0.0"), "random_obstacles.radius_m", "> 0"),

@@ -202,7 +202,7 @@ impl WorldNode {
 
     /// Real time: starts the period with the commands that are in (zero-order hold for the rest).
     pub fn begin_period_realtime(&mut self) {
-        if let Some(a) = self.assignment {
+        if let Some(a) = self.assignment.filter(|a| a.valid == 1) {
             self.world.set_assignment(&a);
         }
         let cmds = std::mem::replace(&mut self.pending, vec![None; self.hunters as usize]);
@@ -243,7 +243,9 @@ impl WorldNode {
             if a.validate(&window).is_err() {
                 self.rejected += 1;
             } else {
-                self.world.set_assignment(&a);
+                if a.valid == 1 {
+                    self.world.set_assignment(&a);
+                }
                 self.assignment = Some(a);
                 self.coordinator_lost = false;
             }
@@ -264,7 +266,8 @@ impl WorldNode {
 
     /// Integrates to the next tick with what has arrived; returns the world's events.
     pub fn end_tick(&mut self) -> Vec<Event> {
-        if let Some(a) = self.assignment {
+        // A restarting coordinator's placeholder (valid = 0) says nothing about the formation.
+        if let Some(a) = self.assignment.filter(|a| a.valid == 1) {
             self.world.set_assignment(&a);
         }
         let cmds = std::mem::replace(&mut self.pending, vec![None; self.hunters as usize]);
@@ -290,7 +293,11 @@ pub fn record_tick_latency(
         for (stage, ns) in hop::STAGES.iter().zip(c.stage_ns) {
             book.record(stage, &name, ns);
         }
-        book.record(hop::HUNTER_COMPUTE, &name, c.stage_ns.iter().sum());
+        book.record(
+            hop::HUNTER_COMPUTE,
+            &name,
+            c.stage_ns.iter().fold(0u64, |a, b| a.saturating_add(*b)),
+        );
         for (h, ns) in [
             (hop::TICK_DELIVERY, c.tick_delivery_ns),
             (hop::OBS_DELIVERY, c.obs_delivery_ns),

@@ -106,8 +106,8 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let mut jitter = LatencyHist::new();
     let mut deadline_misses = 0;
     let mut interrupted = false;
-    let dt = Duration::from_secs_f64(cfg.control_dt_s);
-    let h = Duration::from_secs_f64(cfg.physics_dt_s);
+    let dt = Duration::try_from_secs_f64(cfg.control_dt_s).context("control_dt_s")?;
+    let h = Duration::try_from_secs_f64(cfg.physics_dt_s).context("physics_dt_s")?;
     let substeps = cfg.physics_substeps();
     let start = Instant::now();
 
@@ -147,7 +147,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                             .pending()
                             .iter()
                             .flatten()
-                            .map(|c| c.stage_ns.iter().sum::<u64>())
+                            .map(|c| c.stage_ns.iter().fold(0u64, |a, b| a.saturating_add(*b)))
                             .max();
                         book.record(
                             hop::TICK_OVERHEAD,

@@ -86,13 +86,17 @@ impl TargetBrain {
                 // last point leads back to the first.
                 let mut budget = speed_mps * dt;
                 let mut velocity = Vec3::zeros();
-                while budget > 1e-12 {
+                // A loop whose legs are all of zero length (one point, or the same point
+                // repeated) would never use up the budget: stop after one lap without progress.
+                let mut empty_legs = 0;
+                while budget > 1e-12 && empty_legs <= points.len() {
                     let Some(goal) = leg_goal(points, self.leg, *looped) else {
                         break;
                     };
                     let to_goal = goal - self.point;
                     let d = to_goal.norm();
                     if d <= budget {
+                        empty_legs = if d <= 1e-12 { empty_legs + 1 } else { 0 };
                         self.point = goal;
                         budget -= d;
                         self.leg += 1;
@@ -198,6 +202,38 @@ mod tests {
             last = r.position;
         }
         assert!((last - Vec3::new(1.0, 1.0, 0.0)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_loop_of_one_point_does_not_hang() {
+        let b = Behaviour::Waypoints(WaypointsSpec {
+            points: vec![[1.0, 0.0, 0.0]],
+            speed_mps: 1.0,
+            looped: true,
+        });
+        let mut brain = TargetBrain::new(&b, Vec3::zeros());
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for k in 0..30 {
+            brain.reference(
+                k as f64 * 0.1,
+                0.1,
+                Vec3::zeros(),
+                &[],
+                &[],
+                &Bounds::default(),
+                &mut rng,
+            );
+        }
+        let r = brain.reference(
+            3.0,
+            0.1,
+            Vec3::zeros(),
+            &[],
+            &[],
+            &Bounds::default(),
+            &mut rng,
+        );
+        assert_eq!(r.position, Vec3::new(1.0, 0.0, 0.0));
     }
 
     #[test]

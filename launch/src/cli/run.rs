@@ -33,7 +33,7 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub mode: Option<ModeArg>,
     /// Override the scenario's seed.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=i64::MAX as u64))]
     pub seed: Option<u64>,
     /// Override the scenario's duration (s).
     #[arg(long)]
@@ -114,6 +114,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     for spec in &args.kills {
         crate::faults::add_kills(&mut cfg, spec, args.respawn_after).map_err(CliError::BadInput)?;
     }
+    scenario::round_faults(&mut cfg);
     scenario::validate(&cfg, &args.scenario)?;
     if args.transport == Transport::Inproc && !cfg.faults.is_empty() {
         return Err(CliError::BadInput(

@@ -129,8 +129,26 @@ fn first_non_finite(value: &toml::Value, path: String) -> Option<String> {
     }
 }
 
+/// Rounds fault times to whole control periods: a kill happens at a tick, and the world and the
+/// launcher must agree on which one (also for the respawn).
+pub fn round_faults(s: &mut Scenario) {
+    let dt = s.control_dt_s;
+    if !(dt.is_finite() && dt > 0.0) {
+        return;
+    }
+    let to_tick = |t: f64| (t / dt).round() * dt;
+    for f in &mut s.faults {
+        f.at_s = to_tick(f.at_s);
+        // Only valid (positive) delays are rounded; validation judges the others as written.
+        f.respawn_after_s = f
+            .respawn_after_s
+            .map(|r| if r > 0.0 { to_tick(r).max(dt) } else { r });
+    }
+}
+
 /// Turns `random_obstacles` into concrete `obstacles`, so the resolved file replays exactly.
 fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
+    round_faults(&mut s);
     let Some(spec) = s.random_obstacles.take() else {
         return Ok(s);
     };

@@ -47,6 +47,12 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     }
     positive("duration_s", s.duration_s)?;
     positive("control_dt_s", s.control_dt_s)?;
+    if s.control_dt_s > 10.0 {
+        return err(
+            "control_dt_s".into(),
+            format!("at most 10 s, got {}", s.control_dt_s),
+        );
+    }
     positive("physics_dt_s", s.physics_dt_s)?;
     let ratio = s.control_dt_s / s.physics_dt_s;
     // The substep count is a u32 (`Scenario::physics_substeps`): bound it well below saturation.
@@ -299,10 +305,11 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                 ),
             );
         }
-        if !(fault.at_s >= 0.0 && fault.at_s <= s.duration_s) {
+        // After the start (the agents must be up) and before the last tick.
+        if !(fault.at_s > 0.0 && fault.at_s < s.duration_s) {
             return err(
                 key("at_s"),
-                format!("must be within [0, duration_s = {}]", s.duration_s),
+                format!("must be within (0, duration_s = {})", s.duration_s),
             );
         }
         if let Some(r) = fault.respawn_after_s {
