@@ -2,14 +2,13 @@
 //! respawn, a coordinator restart, the world's death — and nothing left behind after each.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, pids, run_swarmhunt, summary,
-    swarmhunt,
+    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, finish, pids, run_swarmhunt,
+    start, summary, wait_for,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -181,29 +180,16 @@ fn a_hunter_killed_by_pid_is_detected_the_same_way() {
     let dir = tmp.join("run");
     let _guard = RunGuard::new(&dir);
     // A long lockstep run, so there is time to kill by hand.
-    let mut child = Command::new(swarmhunt())
-        .args([
-            "run",
-            "scenario2",
-            "--duration",
-            "600",
-            "-q",
-            "--out",
-            dir.to_str().expect("utf-8"),
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn");
-    let start = Instant::now();
-    while !dir.join("pids.json").exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "watchdog: no pids.json"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    let mut child = start(&[
+        "run",
+        "scenario2",
+        "--duration",
+        "600",
+        "-q",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
     std::thread::sleep(Duration::from_millis(300));
     let victim = pids(&dir)
         .into_iter()
@@ -215,16 +201,7 @@ fn a_hunter_killed_by_pid_is_detected_the_same_way() {
         nix::sys::signal::Signal::SIGKILL,
     )
     .expect("kill -9");
-    let status = loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            break s;
-        }
-        if start.elapsed() > LIMIT {
-            let _ = child.kill();
-            panic!("watchdog: run did not end");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let status = finish(&mut child, LIMIT);
     assert!(status.success(), "{status:?}");
     let ev = events(&dir);
     let died = ev

@@ -2,15 +2,14 @@
 //! prefix and root), a watchdog on every process, and a check that nothing is left behind.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use swarmhunt_shared::ipc::{Probe, RunIpc};
 use swarmhunt_shared::messages::{Assignment, Command as Cmd, HunterState};
 
 use crate::support::{
-    RunGuard, TempDir, alive, assert_complete_lines, assert_nothing_left, pids, run_id,
-    run_swarmhunt, summary, swarmhunt,
+    RunGuard, TempDir, alive, assert_complete_lines, assert_nothing_left, finish, pids, run_id,
+    run_swarmhunt, start, summary, wait_for,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -59,45 +58,6 @@ fn ipc_lockstep_is_byte_identical_to_inproc() {
         );
         assert_eq!(ipc["rejected_messages"], 0, "{scenario}");
         assert_nothing_left(&tmp.join("ipc"));
-    }
-}
-
-/// Starts `swarmhunt run ARGS` in the background.
-fn start(args: &[&str]) -> std::process::Child {
-    Command::new(swarmhunt())
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn swarmhunt")
-}
-
-/// Waits for `path` to exist (the watchdog fails the test after `limit`).
-fn wait_for(path: &Path, limit: Duration) {
-    let start = Instant::now();
-    while !path.exists() {
-        assert!(
-            start.elapsed() < limit,
-            "watchdog: {} never appeared",
-            path.display()
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-/// Waits for the child with a watchdog; kills it and fails if it outlives `limit`.
-fn finish(child: &mut std::process::Child, limit: Duration) -> std::process::ExitStatus {
-    let start = Instant::now();
-    loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            return s;
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("watchdog: swarmhunt still running after {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
     }
 }
 

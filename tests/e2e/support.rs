@@ -179,3 +179,42 @@ impl Drop for RunGuard {
         }
     }
 }
+
+/// Starts `swarmhunt run ARGS` in the background.
+pub fn start(args: &[&str]) -> std::process::Child {
+    Command::new(swarmhunt())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn swarmhunt")
+}
+
+/// Waits for `path` to exist (the watchdog fails the test after `limit`).
+pub fn wait_for(path: &Path, limit: Duration) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(
+            start.elapsed() < limit,
+            "watchdog: {} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Waits for the child with a watchdog; kills it and fails if it outlives `limit`.
+pub fn finish(child: &mut std::process::Child, limit: Duration) -> std::process::ExitStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            return s;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("watchdog: swarmhunt still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
