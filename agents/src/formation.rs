@@ -472,29 +472,15 @@ mod tests {
 
     /// Distance from the origin to the nearest face of the convex hull (0 if outside or flat).
     fn hull_inradius(points: &[Vec3]) -> f64 {
-        let n = points.len();
-        let mut best = f64::INFINITY;
-        let mut faces = 0;
-        for i in 0..n {
-            for j in i + 1..n {
-                for k in j + 1..n {
-                    let normal = (points[j] - points[i]).cross(&(points[k] - points[i]));
-                    let len = normal.norm();
-                    if len < 1e-9 {
-                        continue;
-                    }
-                    let nrm = normal / len;
-                    let side: Vec<f64> = points.iter().map(|p| (p - points[i]).dot(&nrm)).collect();
-                    let all_neg = side.iter().all(|s| *s <= 1e-9);
-                    let all_pos = side.iter().all(|s| *s >= -1e-9);
-                    if all_neg || all_pos {
-                        faces += 1;
-                        best = best.min(points[i].dot(&nrm).abs());
-                    }
-                }
-            }
+        let faces = swarmhunt_shared::geometry::hull_faces(points);
+        if faces.is_empty() {
+            return 0.0;
         }
-        if faces == 0 { 0.0 } else { best }
+        faces
+            .iter()
+            .map(|(_, d)| *d)
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0)
     }
 
     /// N for which the default cylinder is clear at the default radius (2 m). 12 and 20 are the

@@ -125,17 +125,16 @@ pub fn attitude_for_accel(
     (roll, pitch, thrust)
 }
 
-/// Is `p` inside the convex hull of `points`? For four or more points not all coplanar.
+/// The faces of the convex hull of `points`: every plane through three of them with all the
+/// others on one side, as (unit outward normal n, offset d) with n·x ≤ d for every point. A face
+/// of more than three points appears more than once. Empty when the points are all coplanar.
 ///
-/// Hand-written (no maintained 3D hull crate fits a 20-point check): `p` is inside iff it lies
-/// on the inner side of every supporting plane through three of the points.
-pub fn inside_convex_hull(p: &Vec3, points: &[Vec3]) -> bool {
+/// Hand-written (no maintained 3D hull crate fits a 20-point check): O(n⁴), fine for the
+/// formation sizes it serves.
+pub fn hull_faces(points: &[Vec3]) -> Vec<(Vec3, f64)> {
     let n = points.len();
-    if n < 4 {
-        return false;
-    }
     let eps = 1e-9;
-    let mut faces = 0;
+    let mut faces = Vec::new();
     for i in 0..n {
         for j in i + 1..n {
             for k in j + 1..n {
@@ -146,27 +145,26 @@ pub fn inside_convex_hull(p: &Vec3, points: &[Vec3]) -> bool {
                 }
                 let normal = normal / len;
                 let side = |q: &Vec3| normal.dot(&(q - points[i]));
-                let (mut pos, mut neg) = (false, false);
-                for q in points {
-                    let s = side(q);
-                    pos |= s > eps;
-                    neg |= s < -eps;
-                }
-                if pos && neg {
-                    continue; // not a supporting plane
-                }
-                if !pos && !neg {
-                    return false; // all coplanar: no interior
-                }
-                faces += 1;
-                let sp = side(p);
-                if (pos && sp < -eps) || (neg && sp > eps) {
-                    return false;
+                let pos = points.iter().any(|q| side(q) > eps);
+                let neg = points.iter().any(|q| side(q) < -eps);
+                match (pos, neg) {
+                    (true, false) => faces.push((-normal, -normal.dot(&points[i]))),
+                    (false, true) => faces.push((normal, normal.dot(&points[i]))),
+                    _ => {} // not a supporting plane, or everything on it (coplanar)
                 }
             }
         }
     }
-    faces >= 4
+    faces
+}
+
+/// Is `p` inside the convex hull of `points` (four or more, not all coplanar)?
+pub fn inside_convex_hull(p: &Vec3, points: &[Vec3]) -> bool {
+    if points.len() < 4 {
+        return false;
+    }
+    let faces = hull_faces(points);
+    faces.len() >= 4 && faces.iter().all(|(n, d)| n.dot(p) <= d + 1e-9)
 }
 
 #[cfg(test)]

@@ -384,6 +384,14 @@ fn newest<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     Ok(last)
 }
 
+/// Wakes the world: something it waits for is in.
+fn wake(inbox: &Notifier<ipc::Service>) -> transport::Result<()> {
+    inbox
+        .notify()
+        .map(|_| ())
+        .map_err(|e| err("inbox notify", e))
+}
+
 /// Drops the messages from `out[from..]` that fail `belongs` (an id that is not its topic's);
 /// returns how many.
 fn drop_misaddressed<T>(out: &mut Vec<T>, from: usize, belongs: impl Fn(&T) -> bool) -> u64 {
@@ -703,10 +711,7 @@ impl HunterPort for HunterEndpoint {
                 ..*m
             },
         )?;
-        self.inbox
-            .notify()
-            .map(|_| ())
-            .map_err(|e| err("inbox notify", e))
+        wake(&self.inbox)
     }
 }
 
@@ -814,10 +819,7 @@ impl CoordinatorPort for CoordinatorEndpoint {
                 ..*m
             },
         )?;
-        self.inbox
-            .notify()
-            .map(|_| ())
-            .map_err(|e| err("inbox notify", e))
+        wake(&self.inbox)
     }
 }
 
