@@ -401,6 +401,40 @@ fn drop_misaddressed<T>(out: &mut Vec<T>, from: usize, belongs: impl Fn(&T) -> b
     (before - (out.len() - from)) as u64
 }
 
+/// The services several roles open, each with its limits in this one place, so every opener
+/// asks for exactly what the creator set.
+///
+/// `world/tick` (+ its event): the world writes; hunters, coordinator and monitor read; the newest
+/// tick is kept for a restarted agent.
+fn tick_services(
+    run: &RunIpc,
+    node: &Node<ipc::Service>,
+) -> Result<(PubSub<TickMsg>, EventService), TransportError> {
+    let n = run.hunters;
+    Ok((
+        pubsub::<TickMsg>(run, node, names::TICK, one_writer_with_history(n + 1))?,
+        event(run, node, names::TICK, 2, n + 3)?,
+    ))
+}
+
+/// `coord/assign`: the coordinator writes; hunters and the world read.
+fn assign_service(
+    run: &RunIpc,
+    node: &Node<ipc::Service>,
+) -> Result<PubSub<Assignment>, TransportError> {
+    pubsub::<Assignment>(run, node, names::ASSIGN, one_writer(run.hunters + 1))
+}
+
+/// `run/hello`: every agent writes, the world reads.
+fn hello_service(run: &RunIpc, node: &Node<ipc::Service>) -> Result<PubSub<Hello>, TransportError> {
+    pubsub::<Hello>(run, node, names::HELLO, hello_limits(run.hunters))
+}
+
+/// `world/inbox` (event): every agent wakes the world.
+fn inbox_service(run: &RunIpc, node: &Node<ipc::Service>) -> Result<EventService, TransportError> {
+    event(run, node, names::INBOX, run.hunters + 3, 2)
+}
+
 /// Readers of every hunter's state: the other hunters, the coordinator.
 fn state_limits(run: &RunIpc) -> Limits {
     one_writer(run.hunters)
@@ -439,12 +473,11 @@ impl WorldEndpoint {
     pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
         let node = run.node("world")?;
         let n = run.hunters;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
-        let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
+        let (tick_s, tick_e) = tick_services(run, &node)?;
         let target_s = pubsub::<TargetMsg>(run, &node, names::TARGET, one_writer(1))?;
-        let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, hello_limits(n))?;
-        let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
+        let assign_s = assign_service(run, &node)?;
+        let hello_s = hello_service(run, &node)?;
+        let inbox_e = inbox_service(run, &node)?;
         let mut obs = Vec::with_capacity(n);
         let mut cmds = Vec::with_capacity(n);
         for i in 0..n {
@@ -588,13 +621,12 @@ impl HunterEndpoint {
     pub fn open(run: &RunIpc, id: usize) -> Result<Self, TransportError> {
         let n = run.hunters;
         let node = run.node(&crate::hunter_name(id))?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
-        let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
+        let (tick_s, tick_e) = tick_services(run, &node)?;
         let obs_s = pubsub::<Observation>(run, &node, &names::obs(id), one_writer_with_history(1))?;
         let cmd_s = pubsub::<Command>(run, &node, &names::cmd(id), one_writer(1))?;
-        let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, hello_limits(n))?;
-        let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
+        let assign_s = assign_service(run, &node)?;
+        let hello_s = hello_service(run, &node)?;
+        let inbox_e = inbox_service(run, &node)?;
         let mut states_in = Vec::with_capacity(n);
         let mut state_out = None;
         for j in 0..n {
@@ -741,12 +773,11 @@ impl CoordinatorEndpoint {
     pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
         let n = run.hunters;
         let node = run.node("coordinator")?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
-        let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
+        let (tick_s, tick_e) = tick_services(run, &node)?;
         let target_s = pubsub::<TargetMsg>(run, &node, names::TARGET, one_writer(1))?;
-        let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let hello_s = pubsub::<Hello>(run, &node, names::HELLO, hello_limits(n))?;
-        let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
+        let assign_s = assign_service(run, &node)?;
+        let hello_s = hello_service(run, &node)?;
+        let inbox_e = inbox_service(run, &node)?;
         let mut states = Vec::with_capacity(n);
         for j in 0..n {
             let s = pubsub::<HunterState>(run, &node, &names::state(j), state_limits(run))?;
@@ -838,10 +869,8 @@ impl std::fmt::Debug for TickMonitor {
 
 impl TickMonitor {
     pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
-        let n = run.hunters;
         let node = run.node("launcher")?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
-        let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
+        let (tick_s, tick_e) = tick_services(run, &node)?;
         Ok(Self {
             tick: subscriber(&tick_s, names::TICK)?,
             listener: tick_e
@@ -881,10 +910,9 @@ impl Probe {
     pub fn open(run: &RunIpc, name: &str) -> Result<Self, TransportError> {
         let n = run.hunters;
         let node = run.node(name)?;
-        let tick_s = pubsub::<TickMsg>(run, &node, names::TICK, one_writer_with_history(n + 1))?;
-        let tick_e = event(run, &node, names::TICK, 2, n + 3)?;
-        let assign_s = pubsub::<Assignment>(run, &node, names::ASSIGN, one_writer(n + 1))?;
-        let inbox_e = event(run, &node, names::INBOX, n + 3, 2)?;
+        let (tick_s, tick_e) = tick_services(run, &node)?;
+        let assign_s = assign_service(run, &node)?;
+        let inbox_e = inbox_service(run, &node)?;
         let mut cmds = Vec::with_capacity(n);
         let mut states = Vec::with_capacity(n);
         for i in 0..n {
