@@ -20,6 +20,61 @@ pub struct DownwashSummary {
     pub per_uav: Vec<UavDownwash>,
 }
 
+/// Collisions by who hit what. A hunter's collision ends its flight; the target's are counted
+/// apart, because a target that crashes is a failed scenario, not a hunter's fault.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct CollisionCounts {
+    pub hunter_hunter: u64,
+    pub hunter_target: u64,
+    pub hunter_obstacle: u64,
+    pub hunter_ground: u64,
+    pub target_obstacle: u64,
+    pub target_ground: u64,
+}
+
+/// What a collision was between, for [`CollisionCounts::record`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CollisionKind {
+    /// Two drones; `with_target` when one of them is the target.
+    Uav {
+        with_target: bool,
+    },
+    Obstacle {
+        target: bool,
+    },
+    Ground {
+        target: bool,
+    },
+}
+
+impl CollisionCounts {
+    pub fn record(&mut self, kind: CollisionKind) {
+        let slot = match kind {
+            CollisionKind::Uav { with_target: false } => &mut self.hunter_hunter,
+            CollisionKind::Uav { with_target: true } => &mut self.hunter_target,
+            CollisionKind::Obstacle { target: false } => &mut self.hunter_obstacle,
+            CollisionKind::Obstacle { target: true } => &mut self.target_obstacle,
+            CollisionKind::Ground { target: false } => &mut self.hunter_ground,
+            CollisionKind::Ground { target: true } => &mut self.target_ground,
+        };
+        *slot += 1;
+    }
+
+    /// Collisions that a hunter took part in (a hunter–target contact counts: a hunter crashed).
+    pub fn hunter(&self) -> u64 {
+        self.hunter_hunter + self.hunter_target + self.hunter_obstacle + self.hunter_ground
+    }
+
+    /// The target's own crashes, into an obstacle or the ground.
+    pub fn target(&self) -> u64 {
+        self.target_obstacle + self.target_ground
+    }
+
+    pub fn total(&self) -> u64 {
+        self.hunter() + self.target()
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct EncirclementError {
     pub mean: f64,
@@ -41,7 +96,9 @@ pub struct MetricsSummary {
     pub path_length_m: PathLength,
     pub min_separation_m: f64,
     pub min_obstacle_clearance_m: Option<f64>,
+    /// All collisions, the target's included; `collisions_by_kind` splits them.
     pub collisions: u64,
+    pub collisions_by_kind: CollisionCounts,
     pub downwash: DownwashSummary,
     pub sim_time_s: f64,
 }
@@ -54,7 +111,7 @@ pub struct Metrics {
     tolerance: f64,
     capture_tolerance: f64,
     hold_s: f64,
-    pub collisions: u64,
+    pub collisions: CollisionCounts,
     min_separation: f64,
     min_clearance: Option<f64>,
     path: Vec<f64>,
@@ -109,7 +166,7 @@ impl Metrics {
             tolerance,
             capture_tolerance,
             hold_s,
-            collisions: 0,
+            collisions: CollisionCounts::default(),
             min_separation: f64::INFINITY,
             min_clearance: None,
             path: vec![0.0; hunters],
@@ -234,7 +291,8 @@ impl Metrics {
                 0.0
             },
             min_obstacle_clearance_m: self.min_clearance,
-            collisions: self.collisions,
+            collisions: self.collisions.total(),
+            collisions_by_kind: self.collisions,
             downwash: DownwashSummary {
                 exposure_s: self.exposure_any,
                 tolerance_mps2: self.tolerance,

@@ -13,7 +13,7 @@ use swarmhunt_shared::{MAX_SENSED_OBSTACLES, hunter_name, seeding};
 
 use crate::autopilot;
 use crate::downwash::{Rotorcraft, downwash_accel};
-use crate::metrics::{Encirclement, Metrics, MetricsSummary, Slot};
+use crate::metrics::{CollisionKind, Encirclement, Metrics, MetricsSummary, Slot};
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
@@ -338,6 +338,7 @@ impl World {
             })
             .collect();
         let mut downwash = vec![0.0; self.uavs.len()];
+        let target_index = self.hunters();
         for (i, u) in self.uavs.iter_mut().enumerate() {
             // `aero` holds every drone; the model skips the lower drone itself.
             downwash[i] =
@@ -350,7 +351,9 @@ impl World {
             {
                 u.status = UavStatus::Crashed;
                 u.cmd = AttitudeCmd::default();
-                self.metrics.collisions += 1;
+                self.metrics.collisions.record(CollisionKind::Ground {
+                    target: i == target_index,
+                });
                 self.events.push(
                     Event::new(ts + h, "collision")
                         .with("kind", "ground")
@@ -472,7 +475,9 @@ impl World {
                 match (touching && !parked, known) {
                     (true, None) => {
                         self.contacts.push((i, j));
-                        self.metrics.collisions += 1;
+                        self.metrics.collisions.record(CollisionKind::Uav {
+                            with_target: j == m - 1,
+                        });
                         self.events.push(
                             Event::new(t, "collision")
                                 .with("kind", "uav")
@@ -491,7 +496,7 @@ impl World {
                 }
             }
         }
-        for u in &mut self.uavs {
+        for (i, u) in self.uavs.iter_mut().enumerate() {
             if u.status == UavStatus::Crashed {
                 continue;
             }
@@ -499,7 +504,9 @@ impl World {
                 if o.clearance(&u.state.position).0 < body {
                     u.status = UavStatus::Crashed;
                     u.cmd = AttitudeCmd::default();
-                    self.metrics.collisions += 1;
+                    self.metrics
+                        .collisions
+                        .record(CollisionKind::Obstacle { target: i == m - 1 });
                     self.events.push(
                         Event::new(t, "collision")
                             .with("kind", "obstacle")

@@ -75,21 +75,7 @@ impl RunArgs {
 }
 
 pub fn run(args: RunArgs) -> Result<(), CliError> {
-    let mut cfg = scenario::load(&args.scenario)?;
-    if let Some(seed) = args.seed {
-        cfg.seed = seed;
-        // Seeded parts of the scenario (random obstacles) follow the new seed.
-        let text = swarmhunt_shared::scenario::builtin(&args.scenario)
-            .map(str::to_string)
-            .or_else(|| std::fs::read_to_string(&args.scenario).ok());
-        if let Some(text) = text {
-            let mut raw: toml::Table = text
-                .parse()
-                .map_err(|e| CliError::BadInput(format!("{}: {e}", args.scenario)))?;
-            raw.insert("seed".into(), toml::Value::Integer(seed as i64));
-            cfg = scenario::parse(&toml::to_string(&raw).unwrap_or_default(), &args.scenario)?;
-        }
-    }
+    let mut cfg = scenario::load_seeded(&args.scenario, args.seed)?;
     if let Some(mode) = args.mode {
         cfg.mode = match mode {
             ModeArg::Lockstep => Mode::Lockstep,

@@ -55,6 +55,30 @@ pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
     parse(&text, name_or_path)
 }
 
+/// [`load`] with the seed replaced: everything seeded (random obstacles, `[randomise]`) is drawn
+/// from the new seed, exactly as if the file had said `seed = S`.
+pub fn load_seeded(name_or_path: &str, seed: Option<u64>) -> Result<Scenario, ScenarioError> {
+    let Some(seed) = seed else {
+        return load(name_or_path);
+    };
+    // Load once first: a missing file or a bad key is reported as `load` reports it.
+    load(name_or_path)?;
+    let text = match builtin(name_or_path) {
+        Some(t) => t.to_string(),
+        None => std::fs::read_to_string(name_or_path)
+            .map_err(|e| ScenarioError::new(name_or_path, "file", format!("cannot read: {e}")))?,
+    };
+    let mut raw: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ScenarioError::new(name_or_path, "syntax", e.message()))?;
+    let seed = i64::try_from(seed)
+        .map_err(|_| ScenarioError::new(name_or_path, "seed", "must be at most 2^63 - 1"))?;
+    raw.insert("seed".into(), toml::Value::Integer(seed));
+    let text = toml::to_string(&raw)
+        .map_err(|e| ScenarioError::new(name_or_path, "seed", e.to_string()))?;
+    parse(&text, name_or_path)
+}
+
 /// Parses, validates and resolves scenario text; `file` only names the source in errors.
 pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
