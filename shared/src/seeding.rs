@@ -19,6 +19,8 @@ pub enum Stream {
     Coordinator,
     /// Random fault plans (`--kill random:K`).
     Faults,
+    /// `[randomise]`: hunter starts, target start, behaviour and speed.
+    Randomise,
 }
 
 impl Stream {
@@ -28,6 +30,7 @@ impl Stream {
             Stream::World => 2,
             Stream::Coordinator => 3,
             Stream::Faults => 4,
+            Stream::Randomise => 5,
             Stream::Hunter(i) => 1000 + u64::from(i),
         }
     }

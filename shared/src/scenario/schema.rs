@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use super::randomise::{Randomise, Spread};
+
 /// Capacity of every fixed-size message: the most hunters a run can have.
 pub const MAX_HUNTERS: usize = 32;
 /// Capacity of the sensed-obstacle list in an observation.
@@ -33,6 +35,9 @@ pub struct Scenario {
     /// Obstacles placed at seeded random spots; resolving a scenario turns them into `obstacles`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub random_obstacles: Option<RandomObstacles>,
+    /// What varies per seed besides the obstacles; resolving applies it and drops it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub randomise: Option<Randomise>,
     #[serde(default)]
     pub formation: FormationCfg,
     #[serde(default)]
@@ -259,20 +264,24 @@ impl<'de> Deserialize<'de> for ObstacleSpec {
 pub enum ObstacleKind {
     Cylinder,
     Sphere,
+    /// Each obstacle a cylinder or a sphere, half and half at random.
+    Mixed,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomObstacles {
-    pub count: usize,
+    /// How many; a range `[lo, hi]` draws the count per seed (so do the other ranges, per
+    /// obstacle).
+    pub count: Spread<usize>,
     pub kind: ObstacleKind,
-    pub radius_m: f64,
+    pub radius_m: Spread<f64>,
     /// Cylinders only.
     #[serde(default = "defaults::random_height_m")]
-    pub height_m: f64,
+    pub height_m: Spread<f64>,
     /// Every obstacle moves at this speed in a seeded random horizontal direction.
-    #[serde(default)]
-    pub speed_mps: f64,
+    #[serde(default = "defaults::still")]
+    pub speed_mps: Spread<f64>,
     /// Keep this far (horizontally, m) from every start and every target waypoint.
     #[serde(default = "defaults::random_clearance_m")]
     pub clearance_m: f64,
@@ -593,8 +602,11 @@ mod defaults {
     pub fn evade_range_m() -> f64 {
         6.0
     }
-    pub fn random_height_m() -> f64 {
-        6.0
+    pub fn random_height_m() -> super::Spread<f64> {
+        super::Spread::Fixed(6.0)
+    }
+    pub fn still() -> super::Spread<f64> {
+        super::Spread::Fixed(0.0)
     }
     pub fn random_clearance_m() -> f64 {
         1.5
