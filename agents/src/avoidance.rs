@@ -11,9 +11,13 @@
 //!   the tie is broken sideways by id, so neither is pushed down into the ground.
 //! - Obstacles repel along their surface normal once the gap between body and surface is below
 //!   `obstacle_range_m`, with the same bump, growing as 1/gap close in so contact always loses;
-//!   the gap is shortened by the braking distance of the speed towards the obstacle.
+//!   the gap is shortened by the reaction and braking distance of the closing speed, relative to
+//!   the obstacle, and measured to the volume a moving obstacle sweeps while the hunter stops
+//!   (`shared::clutter`, the same law that keeps the target clear).
 
-use swarmhunt_shared::geometry::{Solid, Vec3, clamp_norm};
+pub use swarmhunt_shared::clutter::bump;
+use swarmhunt_shared::clutter::{Moving, Repulsion};
+use swarmhunt_shared::geometry::{Vec3, clamp_norm};
 use swarmhunt_shared::scenario::AvoidanceCfg;
 
 /// A UAV near the hunter: a hunter from V2V, or the target and uncontrolled drones sensed.
@@ -25,19 +29,6 @@ pub struct Neighbour {
     pub velocity: Vec3,
     /// Hunters take part in velocity consensus (eq 19); other UAVs are only avoided.
     pub consensus: bool,
-}
-
-/// Bump function of eqs 17–18: 1 below `bet`, a cosine fall to 0 at 1, 0 beyond.
-pub fn bump(z: f64, bet: f64) -> f64 {
-    if z < 0.0 {
-        0.0
-    } else if z < bet {
-        1.0
-    } else if z <= 1.0 {
-        0.5 * (1.0 + (std::f64::consts::PI * (z - bet) / (1.0 - bet)).cos())
-    } else {
-        0.0
-    }
 }
 
 /// σ-norm of eq 21.
@@ -54,7 +45,7 @@ fn sigma1(z: f64) -> f64 {
 #[derive(Debug, Clone)]
 pub struct Flocking {
     cfg: AvoidanceCfg,
-    body_radius_m: f64,
+    repulsion: Repulsion,
 }
 
 /// The two terms of eq 13, for logging and tests.
@@ -72,10 +63,18 @@ impl AvoidanceTerms {
 }
 
 impl Flocking {
-    pub fn new(cfg: &AvoidanceCfg, body_radius_m: f64) -> Self {
+    /// `reaction_s`: how long from sensing to acting (a control period and the attitude lag).
+    pub fn new(cfg: &AvoidanceCfg, body_radius_m: f64, reaction_s: f64) -> Self {
         Self {
             cfg: cfg.clone(),
-            body_radius_m,
+            repulsion: Repulsion {
+                gain_mps2: cfg.obstacle_gain,
+                range_m: cfg.obstacle_range_m,
+                bump_start: cfg.r_bet,
+                max_accel_mps2: cfg.max_accel_mps2,
+                body_radius_m,
+                reaction_s,
+            },
         }
     }
 
@@ -92,7 +91,7 @@ impl Flocking {
         position: Vec3,
         velocity: Vec3,
         neighbours: &[Neighbour],
-        obstacles: &[Solid],
+        obstacles: &[Moving],
     ) -> Vec3 {
         clamp_norm(
             self.terms(id, position, velocity, neighbours, obstacles)
@@ -107,7 +106,7 @@ impl Flocking {
         position: Vec3,
         velocity: Vec3,
         neighbours: &[Neighbour],
-        obstacles: &[Solid],
+        obstacles: &[Moving],
     ) -> AvoidanceTerms {
         let c = &self.cfg;
         let mut t = AvoidanceTerms::default();
@@ -145,18 +144,7 @@ impl Flocking {
                 t.consensus += (n.velocity - velocity) * (c.a2 * rho);
             }
         }
-        for o in obstacles {
-            let (centre_gap, normal) = o.clearance(&position);
-            // Approaching fast, the gap that matters is what is left after braking.
-            let closing = (-velocity.dot(&normal)).max(0.0);
-            let braking = closing * closing / (2.0 * c.max_accel_mps2);
-            let gap = (centre_gap - self.body_radius_m - braking).max(0.0);
-            let rho = bump(gap / c.obstacle_range_m, c.r_bet);
-            if rho > 0.0 {
-                let closeness = (c.obstacle_range_m / gap.max(0.1 * c.obstacle_range_m)).min(4.0);
-                t.obstacles += normal * (c.obstacle_gain * rho * closeness);
-            }
-        }
+        t.obstacles = self.repulsion.accel(position, velocity, obstacles);
         t
     }
 }
@@ -184,7 +172,7 @@ mod tests {
 
     #[test]
     fn nothing_outside_the_cylinder() {
-        let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25, 0.2);
         let me = Vec3::new(0.0, 0.0, 5.0);
         for p in [
             Vec3::new(1.0, 0.0, 5.0),
@@ -201,7 +189,7 @@ mod tests {
 
     #[test]
     fn a_drone_above_pushes_me_mostly_sideways() {
-        let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25, 0.2);
         let me = Vec3::new(0.0, 0.0, 5.0);
         let above = hunter(1, Vec3::new(0.2, 0.0, 6.5));
         let a = f.accel(0, me, Vec3::zeros(), &[above], &[]);
@@ -231,7 +219,7 @@ mod tests {
     #[test]
     fn closer_is_stronger_and_disabled_is_zero() {
         let cfg = AvoidanceCfg::default();
-        let f = Flocking::new(&cfg, 0.25);
+        let f = Flocking::new(&cfg, 0.25, 0.2);
         let me = Vec3::zeros();
         let near = f
             .accel(
@@ -258,6 +246,7 @@ mod tests {
                 ..cfg
             },
             0.25,
+            0.2,
         );
         assert_eq!(
             off.accel(
@@ -273,12 +262,15 @@ mod tests {
 
     #[test]
     fn obstacles_push_outwards() {
-        let f = Flocking::new(&AvoidanceCfg::default(), 0.25);
-        let wall = Solid::Cylinder {
-            center: Vec3::zeros(),
-            radius_m: 0.5,
-            height_m: 10.0,
-        };
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25, 0.2);
+        let wall = Moving::new(
+            swarmhunt_shared::geometry::Solid::Cylinder {
+                center: Vec3::zeros(),
+                radius_m: 0.5,
+                height_m: 10.0,
+            },
+            Vec3::zeros(),
+        );
         let a = f.accel(0, Vec3::new(1.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]);
         assert!(a.x > 0.0 && a.y.abs() < 1e-12);
         assert_eq!(

@@ -6,6 +6,7 @@
 //! depend on the order in which messages arrive.
 
 use rand_chacha::ChaCha8Rng;
+use swarmhunt_shared::clutter::{Flyable, Moving, safe_goal};
 use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
 use swarmhunt_shared::messages::{
     Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL,
@@ -52,6 +53,10 @@ pub struct Hunter {
     body_radius_m: f64,
     /// Body radius + planner margin: how far from an obstacle's surface a goal must lie.
     planning_clearance_m: f64,
+    /// Where goals may lie: inside the bounds, above the ground margin.
+    flyable: Flyable,
+    /// Moving obstacles are predicted this far ahead (s).
+    horizon_s: f64,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -78,7 +83,13 @@ impl Hunter {
                 v.body_radius_m + cfg.planner.margin_m,
                 v.max_speed_mps,
             ),
-            flocking: Flocking::new(&cfg.avoidance, v.body_radius_m),
+            flocking: Flocking::new(
+                &cfg.avoidance,
+                v.body_radius_m,
+                cfg.control_dt_s + v.attitude_tau_s,
+            ),
+            flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
+            horizon_s: cfg.planner.obstacle_horizon_s,
             planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             pi: CascadePi::new(&cfg.control, v),
             rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
@@ -119,7 +130,11 @@ impl Hunter {
                     .update(v3(a.target_position), v3(a.target_velocity), self.dt)
             })
         };
-        let obstacles: Vec<Solid> = obs.obstacles().iter().map(|o| o.solid()).collect();
+        let obstacles: Vec<Moving> = obs
+            .obstacles()
+            .iter()
+            .map(|o| Moving::new(o.solid(), v3(o.velocity)))
+            .collect();
         let mut flock: Vec<Neighbour> = Vec::with_capacity(neighbours.len() + 2);
         let fresh = |s: &&HunterState| s.id != self.id && s.tick + self.stale_ticks >= k;
         for s in neighbours.iter().filter(fresh) {
@@ -166,35 +181,52 @@ impl Hunter {
             _ => (*self.hold_anchor.get_or_insert(me.position), Vec3::zeros()),
         };
 
-        // A vertex inside an obstacle cannot be reached: aim for the nearest point outside it.
-        let goal = reachable(goal, &obstacles, self.planning_clearance_m);
+        // A vertex below the ground margin, outside the bounds, inside an obstacle or in the way
+        // of a moving one cannot be held: aim for the nearest point that can.
+        let goal = safe_goal(
+            goal,
+            &self.flyable,
+            &obstacles,
+            self.planning_clearance_m,
+            self.horizon_s,
+        );
 
         // 3. PSO* towards the goal; close to it the goal itself is the waypoint.
         let mut tangent_rule = false;
         let waypoint = if (goal - me.position).norm() <= self.lookahead_m
-            && segment_clear(&me.position, &goal, &obstacles, self.planning_clearance_m)
-        {
+            && segment_clear(
+                &me.position,
+                &goal,
+                &obstacles,
+                self.planning_clearance_m,
+                self.horizon_s,
+            ) {
             goal
         } else {
-            let mut plan_obstacles: Vec<PlanObstacle> = obs
-                .obstacles()
-                .iter()
-                .map(|o| match o.solid() {
-                    Solid::Cylinder {
-                        center,
-                        radius_m,
-                        height_m,
-                    } => PlanObstacle::Cylinder {
-                        center: Vec3::new(center.x, center.y, 0.0),
-                        radius: radius_m,
-                        height: height_m,
-                    },
-                    Solid::Sphere { center, radius_m } => PlanObstacle::Sphere {
-                        center,
-                        radius: radius_m,
-                    },
-                })
-                .collect();
+            // A moving obstacle is planned around where it is and where it will be over the
+            // horizon: copies along its path, spaced less than its inflated radius apart.
+            let mut plan_obstacles: Vec<PlanObstacle> = Vec::with_capacity(obstacles.len() * 3);
+            for o in &obstacles {
+                let copies = if o.is_moving() { 3 } else { 1 };
+                for c in 0..copies {
+                    let t = self.horizon_s * c as f64 / 2.0;
+                    plan_obstacles.push(match o.at(t) {
+                        Solid::Cylinder {
+                            center,
+                            radius_m,
+                            height_m,
+                        } => PlanObstacle::Cylinder {
+                            center: Vec3::new(center.x, center.y, 0.0),
+                            radius: radius_m,
+                            height: height_m,
+                        },
+                        Solid::Sphere { center, radius_m } => PlanObstacle::Sphere {
+                            center,
+                            radius: radius_m,
+                        },
+                    });
+                }
+            }
             // The target and uncontrolled drones are in the way too: a hunter bound for the far
             // side of the target must fly around it, not through it. They are planned around as
             // spheres of one body radius (the planner adds its own inflation).
@@ -269,31 +301,15 @@ impl Hunter {
     }
 }
 
-/// `goal`, moved out of every obstacle to `clearance` m from its surface (a few passes settle
-/// overlapping obstacles).
-fn reachable(mut goal: Vec3, obstacles: &[Solid], clearance: f64) -> Vec3 {
-    for _ in 0..4 {
-        let mut moved = false;
-        for o in obstacles {
-            let (gap, normal) = o.clearance(&goal);
-            if gap < clearance {
-                goal += normal * (clearance - gap);
-                moved = true;
-            }
-        }
-        if !moved {
-            break;
-        }
-    }
-    goal
-}
-
-/// Does the straight segment `a`–`b` keep `clearance` m from every obstacle's surface?
-fn segment_clear(a: &Vec3, b: &Vec3, obstacles: &[Solid], clearance: f64) -> bool {
+/// Does the straight segment `a`–`b` keep `clearance` m from what every obstacle sweeps in the
+/// next `horizon_s`?
+fn segment_clear(a: &Vec3, b: &Vec3, obstacles: &[Moving], clearance: f64, horizon_s: f64) -> bool {
     const SAMPLES: usize = 12;
     obstacles.iter().all(|o| {
-        (0..=SAMPLES)
-            .all(|k| o.clearance(&(a + (b - a) * (k as f64 / SAMPLES as f64))).0 >= clearance)
+        (0..=SAMPLES).all(|k| {
+            let p = a + (b - a) * (k as f64 / SAMPLES as f64);
+            o.swept_clearance(&p, horizon_s).0 >= clearance
+        })
     })
 }
 

@@ -3,6 +3,7 @@
 //! traits with their in-process implementation.
 
 pub mod clock;
+pub mod clutter;
 pub mod codec;
 pub mod geometry;
 pub mod ipc;

@@ -1,6 +1,7 @@
 //! The world's own position controller: flies the target along its behaviour and a hunter's
 //! drone in failsafe. A PD on position with gravity compensation, run once per control period.
 
+use swarmhunt_shared::clutter::{Moving, slide_along};
 use swarmhunt_shared::geometry::{Vec3, attitude_for_accel, clamp_norm};
 use swarmhunt_shared::scenario::VehicleCfg;
 
@@ -13,7 +14,29 @@ const KD: f64 = 2.2;
 /// Command that steers `s` towards `p_ref` moving at `v_ref`.
 pub fn track(s: &VehicleState, p_ref: Vec3, v_ref: Vec3, v: &VehicleCfg) -> AttitudeCmd {
     let accel = (p_ref - s.position) * KP + (v_ref - s.velocity) * KD;
-    let accel = clamp_norm(accel, v.max_accel_mps2);
+    attitude(clamp_norm(accel, v.max_accel_mps2), v)
+}
+
+/// [`track`] with an avoidance acceleration that has priority over tracking (it gets what it
+/// asks for, tracking the rest of the budget), and without the part of the tracking that pushes
+/// into an obstacle within `range_m` of the body.
+pub fn track_avoiding(
+    s: &VehicleState,
+    p_ref: Vec3,
+    v_ref: Vec3,
+    avoid: Vec3,
+    obstacles: &[Moving],
+    v: &VehicleCfg,
+    range_m: f64,
+) -> AttitudeCmd {
+    let tracking = (p_ref - s.position) * KP + (v_ref - s.velocity) * KD;
+    let tracking = slide_along(tracking, s.position, obstacles, v.body_radius_m, range_m);
+    let avoid = clamp_norm(avoid, v.max_accel_mps2);
+    let accel = clamp_norm(tracking, v.max_accel_mps2 - avoid.norm()) + avoid;
+    attitude(accel, v)
+}
+
+fn attitude(accel: Vec3, v: &VehicleCfg) -> AttitudeCmd {
     let (roll, pitch, thrust_n) = attitude_for_accel(
         accel,
         0.0,

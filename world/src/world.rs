@@ -17,6 +17,7 @@ use crate::metrics::{CollisionKind, Encirclement, Metrics, MetricsSummary, Slot}
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
+use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion, safe_goal};
 
 /// Who flies a drone.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -231,6 +232,32 @@ impl World {
         obs
     }
 
+    /// The obstacles as they move now.
+    pub fn moving_obstacles(&self) -> Vec<Moving> {
+        self.obstacles
+            .iter()
+            .map(|o| Moving::new(o.solid(), o.velocity))
+            .collect()
+    }
+
+    /// Where a hunter can hold the vertex `v`: the same correction the hunters make (inside the
+    /// bounds, above the ground margin, clear of obstacles and their paths), so the capture check
+    /// judges them against the point they can reach.
+    pub fn holdable_vertex(&self, v: Vec3) -> Vec3 {
+        let c = &self.cfg;
+        safe_goal(
+            v,
+            &Flyable::new(
+                &c.bounds,
+                c.vehicle.body_radius_m,
+                c.formation.ground_margin_m,
+            ),
+            &self.moving_obstacles(),
+            c.vehicle.body_radius_m + c.planner.margin_m,
+            c.planner.obstacle_horizon_s,
+        )
+    }
+
     /// The latest assignment, for the capture metrics.
     pub fn set_assignment(&mut self, a: &Assignment) {
         self.assignment = Some(*a);
@@ -411,7 +438,30 @@ impl World {
             &mut self.rng,
         );
         if self.uavs[n].status != UavStatus::Crashed {
-            self.uavs[n].cmd = autopilot::track(&me, r.position, r.velocity, &self.cfg.vehicle);
+            // The target is a drone too: it keeps inside the flyable box and clear of obstacles
+            // with the same law as the hunters, sliding along a surface rather than into it.
+            let v = &self.cfg.vehicle;
+            let flyable = Flyable::new(&self.cfg.bounds, v.body_radius_m, v.body_radius_m + 0.5);
+            let obstacles = self.moving_obstacles();
+            let a = &self.cfg.avoidance;
+            let repulsion = Repulsion {
+                gain_mps2: a.obstacle_gain,
+                range_m: a.obstacle_range_m,
+                bump_start: a.r_bet,
+                max_accel_mps2: a.max_accel_mps2,
+                body_radius_m: v.body_radius_m,
+                reaction_s: dt + v.attitude_tau_s,
+            };
+            let avoid = repulsion.accel(me.position, me.velocity, &obstacles);
+            self.uavs[n].cmd = autopilot::track_avoiding(
+                &me,
+                flyable.clamp(r.position),
+                r.velocity,
+                avoid,
+                &obstacles,
+                v,
+                a.obstacle_range_m,
+            );
         }
         let fs = &self.cfg.failsafe;
         for u in &mut self.uavs[..n] {
@@ -549,7 +599,7 @@ impl World {
                     .filter(|&i| a.live[i] == 1)
                     .map(|i| Slot {
                         position: positions[i],
-                        vertex: target + v3(a.offsets[i]),
+                        vertex: self.holdable_vertex(target + v3(a.offsets[i])),
                     })
                     .collect()
             }

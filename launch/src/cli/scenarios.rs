@@ -9,7 +9,7 @@ pub fn list() -> Result<(), CliError> {
             .lines()
             .find_map(|l| l.strip_prefix("# "))
             .unwrap_or("");
-        crate::cli::say!("{name:<10} {about}");
+        crate::cli::say!("{name:<15} {about}");
     }
     Ok(())
 }

@@ -22,6 +22,51 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "crossing",
         include_str!("../../../launch/scenarios/crossing.toml"),
     ),
+    // Scenario families for `swarmhunt batch`: a ladder of difficulty.
+    (
+        "clutter-static",
+        include_str!("../../../launch/scenarios/clutter-static.toml"),
+    ),
+    (
+        "clutter-move03",
+        include_str!("../../../launch/scenarios/clutter-move03.toml"),
+    ),
+    (
+        "clutter-move05",
+        include_str!("../../../launch/scenarios/clutter-move05.toml"),
+    ),
+    (
+        "clutter-move08",
+        include_str!("../../../launch/scenarios/clutter-move08.toml"),
+    ),
+    (
+        "clutter-dense",
+        include_str!("../../../launch/scenarios/clutter-dense.toml"),
+    ),
+    (
+        "target-fast",
+        include_str!("../../../launch/scenarios/target-fast.toml"),
+    ),
+    (
+        "team-4",
+        include_str!("../../../launch/scenarios/team-4.toml"),
+    ),
+    (
+        "team-6",
+        include_str!("../../../launch/scenarios/team-6.toml"),
+    ),
+    (
+        "team-8",
+        include_str!("../../../launch/scenarios/team-8.toml"),
+    ),
+    (
+        "team-12",
+        include_str!("../../../launch/scenarios/team-12.toml"),
+    ),
+    (
+        "team-20",
+        include_str!("../../../launch/scenarios/team-20.toml"),
+    ),
 ];
 
 /// The TOML text of a built-in scenario.

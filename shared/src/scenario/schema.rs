@@ -309,6 +309,9 @@ pub struct FormationCfg {
     /// Capture is declared once the encirclement has held this long (s).
     pub hold_s: f64,
     pub assignment: AssignmentKind,
+    /// No vertex or hold point lies lower than this above the floor (m): a target flying low, or
+    /// falling, is encircled from above the ground, not from below it.
+    pub ground_margin_m: f64,
 }
 
 impl Default for FormationCfg {
@@ -319,6 +322,7 @@ impl Default for FormationCfg {
             capture_tolerance_m: 0.5,
             hold_s: 2.0,
             assignment: AssignmentKind::Hungarian,
+            ground_margin_m: 1.0,
         }
     }
 }
@@ -363,6 +367,11 @@ pub struct PlannerCfg {
     pub lookahead_s: f64,
     /// Apply the tangent-line rule of Fig. 5–6.
     pub tangent_rule: bool,
+    /// Moving obstacles are planned around, and goals kept out of, the volume they sweep in
+    /// this many seconds (beyond the paper, which plans against obstacles where they are). Two
+    /// seconds cover a hunter's braking time at cruise speed several times over and let a
+    /// holding hunter step aside before a cylinder walking at 0.8 m/s reaches it.
+    pub obstacle_horizon_s: f64,
 }
 
 impl Default for PlannerCfg {
@@ -383,6 +392,7 @@ impl Default for PlannerCfg {
             cruise_speed_mps: 1.5,
             lookahead_s: 1.0,
             tangent_rule: true,
+            obstacle_horizon_s: 2.0,
         }
     }
 }

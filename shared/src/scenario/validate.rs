@@ -220,6 +220,7 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     positive("formation.gate_range_m", f.gate_range_m)?;
     positive("formation.capture_tolerance_m", f.capture_tolerance_m)?;
     non_negative("formation.hold_s", f.hold_s)?;
+    non_negative("formation.ground_margin_m", f.ground_margin_m)?;
     if f.gate_range_m <= f.radius_m {
         return err(
             "formation.gate_range_m".into(),
@@ -251,6 +252,13 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     non_negative("planner.c2", p.c2)?;
     non_negative("planner.beta", p.beta)?;
     non_negative("planner.margin_m", p.margin_m)?;
+    non_negative("planner.obstacle_horizon_s", p.obstacle_horizon_s)?;
+    if p.obstacle_horizon_s > 60.0 {
+        return err(
+            "planner.obstacle_horizon_s".into(),
+            format!("at most 60 s, got {}", p.obstacle_horizon_s),
+        );
+    }
     positive("planner.cruise_speed_mps", p.cruise_speed_mps)?;
     positive("planner.lookahead_s", p.lookahead_s)?;
 

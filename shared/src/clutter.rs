@@ -1,0 +1,289 @@
+//! What every drone — hunter or target — does about clutter, in one place: moving obstacles are
+//! predicted over a horizon (their swept volume), goals are kept inside the flyable box and out of
+//! that swept volume, and obstacles repel with the closing speed taken into account.
+//!
+//! Beyond the paper, which treats obstacles as static in each planning step: a cylinder that
+//! walks at 0.8 m/s covers more than a drone's braking distance in one second, so reacting to where
+//! it is now is too late. Pure functions: the hunters call them with what they sense, the world
+//! with the truth (for the target and for the capture check), and both get the same answers.
+
+use crate::geometry::{Solid, Vec3};
+use crate::scenario::Bounds;
+
+/// An obstacle and its velocity (m/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moving {
+    pub solid: Solid,
+    pub velocity: Vec3,
+}
+
+impl Moving {
+    pub fn new(solid: Solid, velocity: Vec3) -> Self {
+        Self { solid, velocity }
+    }
+
+    pub fn is_moving(&self) -> bool {
+        self.velocity.norm_squared() > 1e-12
+    }
+
+    /// The solid moved by `d` (a cylinder only horizontally: it stands on the ground).
+    pub fn translated(&self, d: Vec3) -> Solid {
+        match self.solid {
+            Solid::Cylinder {
+                center,
+                radius_m,
+                height_m,
+            } => Solid::Cylinder {
+                center: center + Vec3::new(d.x, d.y, 0.0),
+                radius_m,
+                height_m,
+            },
+            Solid::Sphere { center, radius_m } => Solid::Sphere {
+                center: center + d,
+                radius_m,
+            },
+        }
+    }
+
+    /// Where it will be after `t` s.
+    pub fn at(&self, t: f64) -> Solid {
+        self.translated(self.velocity * t)
+    }
+
+    /// Clearance (negative inside) and outward normal of the volume the obstacle sweeps in the
+    /// next `horizon_s` seconds. Beside its path the normal is perpendicular to the motion, so a
+    /// point pushed out along it steps aside instead of running ahead of the obstacle.
+    pub fn swept_clearance(&self, p: &Vec3, horizon_s: f64) -> (f64, Vec3) {
+        let sweep = self.velocity * horizon_s.max(0.0);
+        let len2 = match self.solid {
+            Solid::Cylinder { .. } => sweep.x * sweep.x + sweep.y * sweep.y,
+            Solid::Sphere { .. } => sweep.norm_squared(),
+        };
+        if len2 < 1e-12 {
+            return self.solid.clearance(p);
+        }
+        // The nearest copy along the sweep: the closest point of the centre's path to `p`
+        // (horizontally for a cylinder, whose clearance depends on z only through its top).
+        let rel = match self.solid {
+            Solid::Cylinder { center, .. } => {
+                let rel = p - center;
+                Vec3::new(rel.x, rel.y, 0.0)
+            }
+            Solid::Sphere { center, .. } => p - center,
+        };
+        let s = (rel.dot(&sweep) / len2).clamp(0.0, 1.0);
+        self.translated(sweep * s).clearance(p)
+    }
+}
+
+/// The box a drone may aim for: the bounds less the body radius on every side, and at least
+/// `ground_margin_m` above the floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flyable {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Flyable {
+    pub fn new(bounds: &Bounds, body_radius_m: f64, ground_margin_m: f64) -> Self {
+        let lo = Vec3::new(
+            bounds.min[0] + body_radius_m,
+            bounds.min[1] + body_radius_m,
+            bounds.min[2] + ground_margin_m.max(body_radius_m),
+        );
+        let hi = Vec3::new(
+            bounds.max[0] - body_radius_m,
+            bounds.max[1] - body_radius_m,
+            bounds.max[2] - body_radius_m,
+        );
+        // A box too small to fly in collapses to its middle rather than inverting.
+        let mid = (lo + hi) / 2.0;
+        Self {
+            min: lo.zip_map(&mid, |l, m| if l <= m { l } else { m }),
+            max: hi.zip_map(&mid, |h, m| if h >= m { h } else { m }),
+        }
+    }
+
+    pub fn clamp(&self, p: Vec3) -> Vec3 {
+        Vec3::new(
+            p.x.max(self.min.x).min(self.max.x),
+            p.y.max(self.min.y).min(self.max.y),
+            p.z.max(self.min.z).min(self.max.z),
+        )
+    }
+}
+
+/// `goal` inside the flyable box and `clearance_m` clear of what every obstacle sweeps in the
+/// next `horizon_s` (a few passes settle overlapping obstacles; the box has the last word).
+/// A formation vertex below the ground margin, outside the bounds or inside an obstacle is moved
+/// to the nearest point a drone can hold; the world's capture check uses the same vertex.
+pub fn safe_goal(
+    goal: Vec3,
+    flyable: &Flyable,
+    obstacles: &[Moving],
+    clearance_m: f64,
+    horizon_s: f64,
+) -> Vec3 {
+    let mut g = flyable.clamp(goal);
+    for _ in 0..4 {
+        let mut moved = false;
+        for o in obstacles {
+            let (gap, normal) = o.swept_clearance(&g, horizon_s);
+            if gap < clearance_m {
+                g += normal * (clearance_m - gap);
+                moved = true;
+            }
+        }
+        g = flyable.clamp(g);
+        if !moved {
+            break;
+        }
+    }
+    g
+}
+
+/// How obstacles push a drone away (m/s²): along the swept volume's normal, once the gap left
+/// after reacting and braking is below `range_m`, growing as 1/gap close in so that contact always
+/// loses. The closing speed is relative: an obstacle walking into a hovering drone closes too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Repulsion {
+    pub gain_mps2: f64,
+    pub range_m: f64,
+    /// Where the bump starts falling (fraction of the range).
+    pub bump_start: f64,
+    pub max_accel_mps2: f64,
+    pub body_radius_m: f64,
+    /// Time from seeing a gap close to acting on it (s): a control period and the attitude lag.
+    pub reaction_s: f64,
+}
+
+impl Repulsion {
+    pub fn accel(&self, position: Vec3, velocity: Vec3, obstacles: &[Moving]) -> Vec3 {
+        let mut total = Vec3::zeros();
+        let range = self.range_m.max(1e-6);
+        for o in obstacles {
+            let relative = velocity - o.velocity;
+            // Look ahead as long as it takes to stop relative to the obstacle.
+            let horizon = self.reaction_s + relative.norm() / self.max_accel_mps2.max(1e-6);
+            let (centre_gap, normal) = o.swept_clearance(&position, horizon);
+            let closing = (-relative.dot(&normal)).max(0.0);
+            let braking = closing * self.reaction_s
+                + closing * closing / (2.0 * self.max_accel_mps2.max(1e-6));
+            let gap = (centre_gap - self.body_radius_m - braking).max(0.0);
+            let rho = bump(gap / range, self.bump_start);
+            if rho > 0.0 {
+                let closeness = (range / gap.max(0.1 * range)).min(4.0);
+                total += normal * (self.gain_mps2 * rho * closeness);
+            }
+        }
+        total
+    }
+}
+
+/// Bump function of the paper's eqs 17–18: 1 below `bet`, a cosine fall to 0 at 1, 0 beyond.
+pub fn bump(z: f64, bet: f64) -> f64 {
+    if z < 0.0 {
+        0.0
+    } else if z < bet {
+        1.0
+    } else if z <= 1.0 {
+        0.5 * (1.0 + (std::f64::consts::PI * (z - bet) / (1.0 - bet)).cos())
+    } else {
+        0.0
+    }
+}
+
+/// `accel` without the part that pushes into a nearby obstacle: near a surface (within
+/// `range_m` of the body) a drone tracking a goal beyond it slides along it instead.
+pub fn slide_along(
+    accel: Vec3,
+    position: Vec3,
+    obstacles: &[Moving],
+    body_radius_m: f64,
+    range_m: f64,
+) -> Vec3 {
+    let mut a = accel;
+    for o in obstacles {
+        let (gap, normal) = o.solid.clearance(&position);
+        let w = bump((gap - body_radius_m).max(0.0) / range_m.max(1e-6), 0.3);
+        let into = a.dot(&normal);
+        if w > 0.0 && into < 0.0 {
+            a -= normal * (into * w);
+        }
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn walking_cylinder() -> Moving {
+        Moving::new(
+            Solid::Cylinder {
+                center: Vec3::zeros(),
+                radius_m: 0.5,
+                height_m: 10.0,
+            },
+            Vec3::new(1.0, 0.0, 0.0),
+        )
+    }
+
+    #[test]
+    fn the_swept_volume_reaches_ahead_and_pushes_sideways() {
+        let o = walking_cylinder();
+        // 1.5 m ahead of the axis: clear now, inside the volume swept in 2 s.
+        let p = Vec3::new(1.5, 0.2, 5.0);
+        assert!(o.solid.clearance(&p).0 > 0.9);
+        let (gap, normal) = o.swept_clearance(&p, 2.0);
+        assert!(gap < 0.0, "{gap}");
+        assert!(
+            normal.y > 0.99,
+            "sideways, to the side it is on: {normal:?}"
+        );
+        // Behind it nothing changes.
+        let q = Vec3::new(-2.0, 0.0, 5.0);
+        assert_eq!(o.swept_clearance(&q, 2.0), o.solid.clearance(&q));
+    }
+
+    #[test]
+    fn goals_stay_in_the_box_and_out_of_the_way() {
+        let bounds = Bounds::default();
+        let f = Flyable::new(&bounds, 0.25, 1.0);
+        let g = safe_goal(Vec3::new(0.0, 0.0, -1.0), &f, &[], 0.6, 2.0);
+        assert_eq!(g, Vec3::new(0.0, 0.0, 1.0));
+        let g = safe_goal(Vec3::new(12.0, 0.0, 5.0), &f, &[], 0.6, 2.0);
+        assert!((g.x - 9.75).abs() < 1e-12);
+        let o = walking_cylinder();
+        let g = safe_goal(Vec3::new(1.0, 0.1, 5.0), &f, &[o], 0.6, 2.0);
+        let (gap, _) = o.swept_clearance(&g, 2.0);
+        assert!(gap >= 0.6 - 1e-9 && g.y > 1.0, "{g:?}");
+    }
+
+    #[test]
+    fn a_walking_obstacle_repels_a_hovering_drone_before_a_standing_one_would() {
+        let r = Repulsion {
+            gain_mps2: 3.0,
+            range_m: 0.5,
+            bump_start: 0.3,
+            max_accel_mps2: 4.0,
+            body_radius_m: 0.25,
+            reaction_s: 0.3,
+        };
+        let p = Vec3::new(1.9, 0.0, 5.0);
+        let standing = Moving::new(walking_cylinder().solid, Vec3::zeros());
+        assert_eq!(r.accel(p, Vec3::zeros(), &[standing]), Vec3::zeros());
+        let a = r.accel(p, Vec3::zeros(), &[walking_cylinder()]);
+        assert!(a.x > 0.5, "{a:?}");
+    }
+
+    #[test]
+    fn sliding_removes_only_the_push_into_the_surface() {
+        let o = Moving::new(walking_cylinder().solid, Vec3::zeros());
+        let p = Vec3::new(0.9, 0.0, 5.0);
+        let a = slide_along(Vec3::new(-2.0, 1.0, 0.0), p, &[o], 0.25, 0.5);
+        assert!(a.x.abs() < 1e-9 && (a.y - 1.0).abs() < 1e-12, "{a:?}");
+        let away = slide_along(Vec3::new(2.0, 1.0, 0.0), p, &[o], 0.25, 0.5);
+        assert_eq!(away, Vec3::new(2.0, 1.0, 0.0));
+    }
+}
