@@ -16,6 +16,11 @@ pub struct AttitudeSetpoint {
     pub thrust_n: f64,
 }
 
+/// Below this avoidance acceleration (m/s²) the integrator runs.
+const AVOIDANCE_QUIET_MPS2: f64 = 0.2;
+/// How hard (1/s) the governor brakes a drone above its speed cap.
+const GOVERNOR_GAIN: f64 = 2.0;
+
 /// The integrating controller of one hunter.
 #[derive(Debug, Clone)]
 pub struct CascadePi {
@@ -28,6 +33,7 @@ pub struct CascadePi {
     max_tilt: f64,
     max_thrust_n: f64,
     max_accel: f64,
+    catch_up_mps: f64,
 }
 
 impl CascadePi {
@@ -42,7 +48,15 @@ impl CascadePi {
             max_tilt: v.max_tilt_deg.to_radians(),
             max_thrust_n: v.max_thrust_ratio * v.mass_kg * GRAVITY,
             max_accel: v.max_accel_mps2,
+            catch_up_mps: f64::INFINITY,
         }
+    }
+
+    /// Caps the speed the tracking may drive the drone to at the reference's speed plus
+    /// `catch_up_mps` (the hunter's cruise speed).
+    pub fn with_speed_cap(mut self, catch_up_mps: f64) -> Self {
+        self.catch_up_mps = catch_up_mps;
+        self
     }
 
     pub fn reset(&mut self) {
@@ -64,12 +78,30 @@ impl CascadePi {
         let v = velocity - reference_velocity;
         let e = self.kpx.component_mul(&x) + v;
         let limit = Vec3::repeat(self.integral_limit);
-        self.integral = (self.integral + e * dt).inf(&limit).sup(&-limit);
+        // Conditional integration (anti-windup beyond the clamp): while avoidance holds the
+        // drone off its reference the error is not the controller's to remove, and integrating
+        // it would release as a sprint once the way is clear.
+        if extra_accel.norm() < AVOIDANCE_QUIET_MPS2 {
+            self.integral = (self.integral + e * dt).inf(&limit).sup(&-limit);
+        }
         let u = -self.kpv.component_mul(&e) - self.kiv.component_mul(&self.integral);
         // Avoidance first: it gets the acceleration it asks for, tracking the rest of the
         // budget, so near an obstacle the tracking term can never out-push the repulsion.
         let avoid = clamp_norm(extra_accel, self.max_accel);
-        let accel = clamp_norm(u * GRAVITY, self.max_accel - avoid.norm()) + avoid;
+        let mut tracking = u * GRAVITY;
+        // A speed governor: the tracking never drives the drone faster than the reference moves
+        // plus `catch_up_mps`, so a hunter that fell behind does not sprint through clutter.
+        let cap = reference_velocity.norm() + self.catch_up_mps;
+        let speed = velocity.norm();
+        if speed > cap {
+            let along = velocity / speed;
+            let push = tracking.dot(&along);
+            if push > 0.0 {
+                tracking -= along * push;
+            }
+            tracking -= along * ((speed - cap) * GOVERNOR_GAIN);
+        }
+        let accel = clamp_norm(tracking, self.max_accel - avoid.norm()) + avoid;
         let (roll, pitch, thrust_n) =
             attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);
         AttitudeSetpoint {

@@ -6,7 +6,7 @@
 //! depend on the order in which messages arrive.
 
 use rand_chacha::ChaCha8Rng;
-use swarmhunt_shared::clutter::{Flyable, Moving, safe_goal};
+use swarmhunt_shared::clutter::{Flyable, Moving, safe_goal, wake_column};
 use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
 use swarmhunt_shared::messages::{
     Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL,
@@ -20,7 +20,7 @@ use crate::avoidance::{Flocking, Neighbour};
 use crate::control::CascadePi;
 use crate::inbox::StateInbox;
 use crate::planner::{self, PlanObstacle, PlanRequest, Planner};
-use crate::sensing::AlphaFilter;
+use crate::sensing::{AlphaFilter, Estimate};
 use crate::timing::StageTimer;
 
 /// What a hunter decides in one tick.
@@ -57,6 +57,8 @@ pub struct Hunter {
     flyable: Flyable,
     /// Moving obstacles are predicted this far ahead (s).
     horizon_s: f64,
+    /// The avoidance cylinder's radius and half-height (m): where another drone's wake is felt.
+    wake: (f64, f64),
 }
 
 impl std::fmt::Debug for Hunter {
@@ -90,8 +92,9 @@ impl Hunter {
             ),
             flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
             horizon_s: cfg.planner.obstacle_horizon_s,
+            wake: (cfg.avoidance.r_sens_m, cfg.avoidance.h_sens_m),
             planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
-            pi: CascadePi::new(&cfg.control, v),
+            pi: CascadePi::new(&cfg.control, v).with_speed_cap(cfg.planner.cruise_speed_mps),
             rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
             own: AlphaFilter::new(cfg.sensing.filter_gain),
             target: AlphaFilter::new(cfg.sensing.filter_gain),
@@ -105,6 +108,20 @@ impl Hunter {
 
     pub fn id(&self) -> u32 {
         self.id
+    }
+
+    /// What a goal must keep clear of: the obstacles and the target's wake (a vertex pushed
+    /// under the target by an obstacle would sit in its downwash).
+    fn goal_obstacles(&self, obstacles: &[Moving], target: Option<Estimate>) -> Vec<Moving> {
+        let mut all = obstacles.to_vec();
+        if let Some(t) = target {
+            all.push(wake_column(
+                t.position,
+                t.velocity,
+                self.wake.0 - self.planning_clearance_m,
+            ));
+        }
+        all
     }
 
     /// Computes tick `obs.tick` from the hunter's own sensing, the neighbours' states of the
@@ -186,7 +203,7 @@ impl Hunter {
         let goal = safe_goal(
             goal,
             &self.flyable,
-            &obstacles,
+            &self.goal_obstacles(&obstacles, target),
             self.planning_clearance_m,
             self.horizon_s,
         );
@@ -240,6 +257,18 @@ impl Hunter {
                 plan_obstacles.push(PlanObstacle::Sphere {
                     center: v3(u.position),
                     radius: self.body_radius_m,
+                });
+            }
+            // Every other drone's downwash cylinder is in the way too (beyond the paper, whose
+            // avoidance only reacts inside the cylinder): a path that passes under a drone
+            // spends seconds in its wake. Planned as a vertical capsule that the inflation
+            // widens to the cylinder's radius.
+            let wake_radius = (self.wake.0 - self.planning_clearance_m).max(0.05);
+            for n in &flock {
+                plan_obstacles.push(PlanObstacle::Cylinder {
+                    center: n.position - Vec3::new(0.0, 0.0, self.wake.1),
+                    radius: wake_radius,
+                    height: 2.0 * self.wake.1,
                 });
             }
             let plan = self.planner.plan(

@@ -76,6 +76,20 @@ impl Moving {
     }
 }
 
+/// The column below a drone at `p` in which its wake is felt, as an obstacle for goals: a
+/// cylinder from the ground up to the drone, `radius_m` wide (the avoidance cylinder's radius less
+/// the goal clearance, so that a goal pushed out of it lands outside the avoidance cylinder).
+pub fn wake_column(p: Vec3, velocity: Vec3, radius_m: f64) -> Moving {
+    Moving::new(
+        Solid::Cylinder {
+            center: Vec3::new(p.x, p.y, 0.0),
+            radius_m: radius_m.max(0.05),
+            height_m: p.z.max(0.0),
+        },
+        Vec3::new(velocity.x, velocity.y, 0.0),
+    )
+}
+
 /// The box a drone may aim for: the bounds less the body radius on every side, and at least
 /// `ground_margin_m` above the floor.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -163,12 +177,14 @@ impl Repulsion {
         let range = self.range_m.max(1e-6);
         for o in obstacles {
             let relative = velocity - o.velocity;
+            // Braking is planned at half the avoidance budget: the attitude lag eats into the
+            // rest, and the repulsion ramps up over the range rather than jumping to its cap.
+            let decel = 0.5 * self.max_accel_mps2.max(1e-6);
             // Look ahead as long as it takes to stop relative to the obstacle.
-            let horizon = self.reaction_s + relative.norm() / self.max_accel_mps2.max(1e-6);
+            let horizon = self.reaction_s + relative.norm() / decel;
             let (centre_gap, normal) = o.swept_clearance(&position, horizon);
             let closing = (-relative.dot(&normal)).max(0.0);
-            let braking = closing * self.reaction_s
-                + closing * closing / (2.0 * self.max_accel_mps2.max(1e-6));
+            let braking = closing * self.reaction_s + closing * closing / (2.0 * decel);
             let gap = (centre_gap - self.body_radius_m - braking).max(0.0);
             let rho = bump(gap / range, self.bump_start);
             if rho > 0.0 {

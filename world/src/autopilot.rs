@@ -28,8 +28,14 @@ pub fn track_avoiding(
     obstacles: &[Moving],
     v: &VehicleCfg,
     range_m: f64,
+    max_speed_mps: f64,
 ) -> AttitudeCmd {
-    let tracking = (p_ref - s.position) * KP + (v_ref - s.velocity) * KD;
+    let mut tracking = (p_ref - s.position) * KP + (v_ref - s.velocity) * KD;
+    // Pushed off its path, the drone returns at its own pace, not in a sprint.
+    let speed = s.velocity.norm();
+    if speed > max_speed_mps {
+        tracking -= s.velocity / speed * ((speed - max_speed_mps) * KD);
+    }
     let tracking = slide_along(tracking, s.position, obstacles, v.body_radius_m, range_m);
     let avoid = clamp_norm(avoid, v.max_accel_mps2);
     let accel = clamp_norm(tracking, v.max_accel_mps2 - avoid.norm()) + avoid;

@@ -17,7 +17,7 @@ use crate::metrics::{CollisionKind, Encirclement, Metrics, MetricsSummary, Slot}
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
-use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion, safe_goal};
+use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion, safe_goal, wake_column};
 
 /// Who flies a drone.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -245,6 +245,14 @@ impl World {
     /// judges them against the point they can reach.
     pub fn holdable_vertex(&self, v: Vec3) -> Vec3 {
         let c = &self.cfg;
+        let clearance = c.vehicle.body_radius_m + c.planner.margin_m;
+        let t = &self.target().state;
+        let mut keep_clear = self.moving_obstacles();
+        keep_clear.push(wake_column(
+            t.position,
+            t.velocity,
+            c.avoidance.r_sens_m - clearance,
+        ));
         safe_goal(
             v,
             &Flyable::new(
@@ -252,8 +260,8 @@ impl World {
                 c.vehicle.body_radius_m,
                 c.formation.ground_margin_m,
             ),
-            &self.moving_obstacles(),
-            c.vehicle.body_radius_m + c.planner.margin_m,
+            &keep_clear,
+            clearance,
             c.planner.obstacle_horizon_s,
         )
     }
@@ -461,6 +469,11 @@ impl World {
                 &obstacles,
                 v,
                 a.obstacle_range_m,
+                self.cfg
+                    .target
+                    .behaviour
+                    .speed_mps()
+                    .map_or(1.0, |s| 1.5 * s + 0.3),
             );
         }
         let fs = &self.cfg.failsafe;

@@ -115,6 +115,18 @@ pub enum Behaviour {
     Evade(EvadeSpec),
 }
 
+impl Behaviour {
+    /// The behaviour's speed (m/s); `None` for hover.
+    pub fn speed_mps(&self) -> Option<f64> {
+        match self {
+            Behaviour::Hover => None,
+            Behaviour::Circle(c) => Some(c.speed_mps),
+            Behaviour::Waypoints(w) => Some(w.speed_mps),
+            Behaviour::Evade(e) => Some(e.speed_mps),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CircleSpec {
@@ -437,7 +449,7 @@ impl Default for AvoidanceCfg {
             h_bet: 0.3,
             epsilon: 0.1,
             obstacle_gain: 3.0,
-            obstacle_range_m: 0.5,
+            obstacle_range_m: 1.0,
             max_accel_mps2: 4.0,
         }
     }
