@@ -449,7 +449,7 @@ impl Default for AvoidanceCfg {
             h_bet: 0.3,
             epsilon: 0.1,
             obstacle_gain: 3.0,
-            obstacle_range_m: 1.0,
+            obstacle_range_m: 0.6,
             max_accel_mps2: 4.0,
         }
     }
