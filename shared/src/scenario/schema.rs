@@ -392,7 +392,7 @@ impl Default for PlannerCfg {
             kind: PlannerKind::PsoStar,
             particles: 24,
             iterations: 25,
-            n_inter: 2,
+            n_inter: 4,
             inertia: 0.6,
             inertia_start: 0.9,
             inertia_end: 0.4,
