@@ -17,7 +17,7 @@
 
 pub use swarmhunt_shared::clutter::bump;
 use swarmhunt_shared::clutter::{Moving, Repulsion};
-use swarmhunt_shared::geometry::{Vec3, clamp_norm};
+use swarmhunt_shared::geometry::{Solid, Vec3, clamp_norm};
 use swarmhunt_shared::scenario::AvoidanceCfg;
 
 /// A UAV near the hunter: a hunter from V2V, or the target and uncontrolled drones sensed.
@@ -54,11 +54,15 @@ pub struct AvoidanceTerms {
     pub gradient: Vec3,
     pub consensus: Vec3,
     pub obstacles: Vec3,
+    /// Beyond the paper: other drones' bodies repel like obstacles, with the closing speed, so
+    /// two hunters never meet even where the cylinder term (which acts sideways, against the
+    /// wake) is too weak or too late.
+    pub contact: Vec3,
 }
 
 impl AvoidanceTerms {
     pub fn total(&self) -> Vec3 {
-        self.gradient + self.consensus + self.obstacles
+        self.gradient + self.consensus + self.obstacles + self.contact
     }
 }
 
@@ -145,6 +149,19 @@ impl Flocking {
             }
         }
         t.obstacles = self.repulsion.accel(position, velocity, obstacles);
+        let bodies: Vec<Moving> = neighbours
+            .iter()
+            .map(|n| {
+                Moving::new(
+                    Solid::Sphere {
+                        center: n.position,
+                        radius_m: self.repulsion.body_radius_m,
+                    },
+                    n.velocity,
+                )
+            })
+            .collect();
+        t.contact = self.repulsion.accel(position, velocity, &bodies);
         t
     }
 }

@@ -155,9 +155,11 @@ impl Hunter {
         let mut flock: Vec<Neighbour> = Vec::with_capacity(neighbours.len() + 2);
         let fresh = |s: &&HunterState| s.id != self.id && s.tick + self.stale_ticks >= k;
         for s in neighbours.iter().filter(fresh) {
+            // V2V states are at least a tick old: where the neighbour is now.
+            let age = k.saturating_sub(s.tick) as f64 * self.dt;
             flock.push(Neighbour {
                 id: s.id,
-                position: v3(s.position),
+                position: v3(s.position) + v3(s.velocity) * age,
                 velocity: v3(s.velocity),
                 consensus: true,
             });
