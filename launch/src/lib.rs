@@ -1,6 +1,7 @@
 //! The `swarmhunt` launcher as a library: the command line, the in-process engine, the run
 //! folder and the summary. `main.rs` only parses and calls [`cli::main`].
 
+pub mod batch;
 pub mod bench;
 pub mod bench_ipc;
 pub mod cli;

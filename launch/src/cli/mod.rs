@@ -9,6 +9,7 @@ macro_rules! say {
 }
 pub(crate) use say;
 
+mod batch;
 mod bench;
 mod run;
 mod scenarios;
@@ -38,6 +39,9 @@ pub enum Command {
     Scenarios,
     /// Measure: `bench ipc` (raw transport), `bench scale` (4–20 hunters), `bench faults`.
     Bench(bench::BenchArgs),
+    /// Run many seeds of a scenario in process, in parallel: success rate with a 95 % interval,
+    /// batch.csv and batch.json; a stopped batch resumes with the same command.
+    Batch(batch::BatchArgs),
     /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
     /// beside it).
     #[command(hide = true, subcommand)]
@@ -98,6 +102,7 @@ pub fn main() -> i32 {
         Some(Command::Validate(args)) => validate::validate(&args),
         Some(Command::Scenarios) => scenarios::list(),
         Some(Command::Bench(args)) => bench::bench(args),
+        Some(Command::Batch(args)) => batch::batch(args),
         Some(Command::Agent(agent)) => {
             return match agent {
                 AgentCommand::World(a) => swarmhunt_world::process::run_main(a),
