@@ -2,6 +2,7 @@
 //! One test binary for all of them, to save link time.
 
 mod bad_input;
+mod batch;
 mod faults;
 mod hunt;
 mod ipc;

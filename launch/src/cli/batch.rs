@@ -105,12 +105,12 @@ pub fn batch(args: BatchArgs) -> Result<(), CliError> {
     };
     show(&bar, &store);
     if store.resumed > 0 && !args.json && !args.quiet {
-        bar.println(format!(
+        eprintln!(
             "resuming {}: {} of {} seeds already done",
             dir.display(),
             store.resumed,
             plan.key.seeds
-        ));
+        );
     }
     let ending = batch::run(&plan, &mut store, &stop, &mut |_, store| show(&bar, store))?;
     bar.finish_and_clear();
@@ -163,9 +163,13 @@ fn table(r: &Report) -> String {
     let exposure = r
         .exposure_s_max
         .map_or("-".to_string(), |e| format!("{e:.2} s"));
+    let seeds = if r.complete {
+        r.seeds.to_string()
+    } else {
+        format!("{} of {} (interrupted)", r.done, r.seeds)
+    };
     format!(
-        "seeds {}  success {}/{} = {:.1} % (95 % CI {:.1}–{:.1})  {capture}  collisions hh {} ht {} ho {} hg {} target {}  exposure max {exposure}  wall {:.1} s",
-        r.done,
+        "seeds {seeds}  success {}/{} = {:.1} % (95 % CI {:.1}–{:.1})  {capture}  collisions hh {} ht {} ho {} hg {} target {}  exposure max {exposure}  wall {:.1} s",
         r.successes,
         r.done,
         100.0 * r.success_rate,
