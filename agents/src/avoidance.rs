@@ -196,12 +196,23 @@ mod tests {
             Vec3::new(0.0, 0.0, 9.0),
             Vec3::new(0.7, 0.7, 5.0),
         ] {
-            assert_eq!(
-                f.accel(0, me, Vec3::zeros(), &[hunter(1, p)], &[]),
-                Vec3::zeros(),
-                "{p:?}"
-            );
+            let t = f.terms(0, me, Vec3::zeros(), &[hunter(1, p)], &[]);
+            assert_eq!(t.gradient + t.consensus, Vec3::zeros(), "{p:?}");
         }
+        // Far enough that not even the bodies' repulsion reaches.
+        let far = hunter(1, Vec3::new(1.5, 0.0, 5.0));
+        assert_eq!(f.accel(0, me, Vec3::zeros(), &[far], &[]), Vec3::zeros());
+    }
+
+    #[test]
+    fn two_hunters_closing_fast_repel_before_their_cylinders_meet() {
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25, 0.2);
+        let me = Vec3::new(0.0, 0.0, 5.0);
+        let mut other = hunter(1, Vec3::new(2.0, 0.0, 5.0));
+        assert_eq!(f.accel(0, me, Vec3::zeros(), &[other], &[]), Vec3::zeros());
+        other.velocity = Vec3::new(-2.0, 0.0, 0.0);
+        let a = f.accel(0, me, Vec3::new(1.0, 0.0, 0.0), &[other], &[]);
+        assert!(a.x < -1.0, "brakes away from it: {a:?}");
     }
 
     #[test]

@@ -463,3 +463,110 @@ impl HunterNode {
         Ok(Some(decision))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::timing::NoTimer;
+    use swarmhunt_shared::scenario;
+
+    fn four_hunters() -> Scenario {
+        scenario::parse(
+            "name = \"t\"\n[[hunters]]\nstart = [3.0, 0.0, 3.0]\n[[hunters]]\nstart = [-3.0, 0.0, 3.0]\n\
+             [[hunters]]\nstart = [0.0, 3.0, 3.0]\n[[hunters]]\nstart = [0.0, -3.0, 3.0]\n\
+             [target]\nstart = [0.0, 0.0, 3.0]\n",
+            "test.toml",
+        )
+        .expect("valid")
+    }
+
+    /// A target that crashed and falls: the hunter's vertex below it must not lead the hunter
+    /// into the ground (regression: hunters followed a falling target down at 1.5 m/s).
+    #[test]
+    fn a_falling_target_does_not_drag_its_hunter_into_the_ground() {
+        let cfg = four_hunters();
+        let floor = cfg.bounds.min[2] + cfg.formation.ground_margin_m;
+        let mut hunter = Hunter::new(&cfg, 0);
+        let mut position = Vec3::new(1.0, 1.0, 1.5);
+        let mut lowest = f64::INFINITY;
+        for k in 0..40u64 {
+            // From 3 m down to the ground at 1.5 m/s, then lying there.
+            let target_z = (3.0 - 0.15 * k as f64).max(0.0);
+            let obs = Observation {
+                tick: k,
+                hunter_id: 0,
+                position: arr(&position),
+                target_visible: 1,
+                target_position: [0.0, 0.0, target_z],
+                target_velocity: [0.0, 0.0, if target_z > 0.0 { -1.5 } else { 0.0 }],
+                ..Observation::default()
+            };
+            let mut a = Assignment {
+                tick: k.saturating_sub(1),
+                n_hunters: 4,
+                target_valid: 1,
+                valid: 1,
+                go: 1,
+                ..Assignment::default()
+            };
+            a.live[..4].fill(1);
+            // The vertex lies 1.2 m below the target.
+            a.offsets[0] = [1.0, 1.0, -1.2];
+            let d = hunter.step(&obs, &[], Some(&a), &mut NoTimer);
+            let waypoint = v3(d.state.next_waypoint);
+            lowest = lowest.min(waypoint.z);
+            position = waypoint;
+        }
+        assert!(
+            lowest >= floor - 1e-9,
+            "waypoint {lowest:.2} m, below the ground margin {floor} m"
+        );
+    }
+
+    #[test]
+    fn a_vertex_inside_an_obstacle_is_moved_out_of_it() {
+        let mut cfg = four_hunters();
+        cfg.obstacles
+            .push(scenario::ObstacleSpec::Cylinder(scenario::CylinderSpec {
+                center: [1.0, 0.0],
+                radius_m: 0.5,
+                height_m: 10.0,
+                velocity: [0.0; 3],
+            }));
+        let mut hunter = Hunter::new(&cfg, 0);
+        let mut obs = Observation {
+            tick: 1,
+            hunter_id: 0,
+            position: [1.5, 0.0, 3.0],
+            target_visible: 1,
+            target_position: [0.0, 0.0, 3.0],
+            n_obstacles: 1,
+            ..Observation::default()
+        };
+        obs.obstacles[0] = swarmhunt_shared::messages::SensedObstacle {
+            kind: swarmhunt_shared::messages::OBSTACLE_CYLINDER,
+            _pad: 0,
+            center: [1.0, 0.0, 0.0],
+            radius_m: 0.5,
+            height_m: 10.0,
+            velocity: [0.0; 3],
+        };
+        let mut a = Assignment {
+            tick: 0,
+            n_hunters: 4,
+            target_valid: 1,
+            valid: 1,
+            go: 1,
+            ..Assignment::default()
+        };
+        a.live[..4].fill(1);
+        a.offsets[0] = [1.0, 0.0, 0.0];
+        let d = hunter.step(&obs, &[], Some(&a), &mut NoTimer);
+        let w = v3(d.state.next_waypoint);
+        let gap = ((w.x - 1.0).hypot(w.y) - 0.5) - 0.25;
+        assert!(
+            gap > 0.0,
+            "waypoint {w:?} inside the obstacle (gap {gap:.2})"
+        );
+    }
+}

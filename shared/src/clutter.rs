@@ -72,7 +72,14 @@ impl Moving {
             Solid::Sphere { center, .. } => p - center,
         };
         let s = (rel.dot(&sweep) / len2).clamp(0.0, 1.0);
-        self.translated(sweep * s).clearance(p)
+        let (gap, normal) = self.translated(sweep * s).clearance(p);
+        // On the path's axis the nearest copy gives no direction: step away from where the
+        // obstacle is now.
+        let off_axis = rel - sweep * s;
+        if off_axis.norm() < 1e-6 && rel.norm() > 1e-6 {
+            return (gap, rel / rel.norm());
+        }
+        (gap, normal)
     }
 }
 

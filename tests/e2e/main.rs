@@ -3,6 +3,7 @@
 
 mod bad_input;
 mod batch;
+mod clutter;
 mod faults;
 mod hunt;
 mod ipc;

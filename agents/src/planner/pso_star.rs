@@ -496,7 +496,13 @@ mod tests {
         // A wide cylinder close ahead: the inflated circle (r 1.8 m at (−2, 0)) covers both
         // tangents towards the first waypoint's circle.
         let obs = [cylinder(-2.0, 0.0, 1.2)];
-        let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
+        // The geometry below is laid out for two intermediate waypoints (the first at a third
+        // of the way); the rule itself does not depend on the count.
+        let two = PlannerCfg {
+            n_inter: 2,
+            ..PlannerCfg::default()
+        };
+        let mut planner = PsoStar::new(&two, INFLATE, 5.0);
         let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(3));
         assert!(plan.tangent_rule);
         assert_eq!(plan.violation, 0.0);
