@@ -58,7 +58,8 @@ pub struct Hunter {
     /// Moving obstacles are predicted this far ahead (s).
     horizon_s: f64,
     /// The avoidance cylinder's radius and half-height (m): where another drone's wake is felt.
-    wake: (f64, f64),
+    /// `None` with avoidance off: then nothing steers clear of the wakes.
+    wake: Option<(f64, f64)>,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -92,7 +93,10 @@ impl Hunter {
             ),
             flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
             horizon_s: cfg.planner.obstacle_horizon_s,
-            wake: (cfg.avoidance.r_sens_m, cfg.avoidance.h_sens_m),
+            wake: cfg
+                .avoidance
+                .enabled
+                .then_some((cfg.avoidance.r_sens_m, cfg.avoidance.h_sens_m)),
             planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             pi: CascadePi::new(&cfg.control, v).with_speed_cap(cfg.planner.cruise_speed_mps),
             rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
@@ -114,11 +118,11 @@ impl Hunter {
     /// under the target by an obstacle would sit in its downwash).
     fn goal_obstacles(&self, obstacles: &[Moving], target: Option<Estimate>) -> Vec<Moving> {
         let mut all = obstacles.to_vec();
-        if let Some(t) = target {
+        if let (Some(t), Some((radius, _))) = (target, self.wake) {
             all.push(wake_column(
                 t.position,
                 t.velocity,
-                self.wake.0 - self.planning_clearance_m,
+                radius - self.planning_clearance_m,
             ));
         }
         all
@@ -265,13 +269,15 @@ impl Hunter {
             // avoidance only reacts inside the cylinder): a path that passes under a drone
             // spends seconds in its wake. Planned as a vertical capsule that the inflation
             // widens to the cylinder's radius.
-            let wake_radius = (self.wake.0 - self.planning_clearance_m).max(0.05);
-            for n in &flock {
-                plan_obstacles.push(PlanObstacle::Cylinder {
-                    center: n.position - Vec3::new(0.0, 0.0, self.wake.1),
-                    radius: wake_radius,
-                    height: 2.0 * self.wake.1,
-                });
+            if let Some((radius, half_height)) = self.wake {
+                let wake_radius = (radius - self.planning_clearance_m).max(0.05);
+                for n in &flock {
+                    plan_obstacles.push(PlanObstacle::Cylinder {
+                        center: n.position - Vec3::new(0.0, 0.0, half_height),
+                        radius: wake_radius,
+                        height: 2.0 * half_height,
+                    });
+                }
             }
             let plan = self.planner.plan(
                 &PlanRequest {

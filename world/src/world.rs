@@ -248,11 +248,13 @@ impl World {
         let clearance = c.vehicle.body_radius_m + c.planner.margin_m;
         let t = &self.target().state;
         let mut keep_clear = self.moving_obstacles();
-        keep_clear.push(wake_column(
-            t.position,
-            t.velocity,
-            c.avoidance.r_sens_m - clearance,
-        ));
+        if c.avoidance.enabled {
+            keep_clear.push(wake_column(
+                t.position,
+                t.velocity,
+                c.avoidance.r_sens_m - clearance,
+            ));
+        }
         safe_goal(
             v,
             &Flyable::new(
