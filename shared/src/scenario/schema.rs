@@ -424,7 +424,10 @@ pub struct AvoidanceCfg {
     pub a1: f64,
     /// a2 of eq 19: velocity-consensus gain (1/s).
     pub a2: f64,
-    /// r_bet, h_bet of eqs 17–18: where the bump starts falling.
+    /// r_bet, h_bet of eqs 17–18: where the bump starts falling. h_bet = 0.6, not 0.3: the jet
+    /// wake still exceeds the tolerance 2.4 m below a drone (0.66 of h_sens), and with 0.3 the
+    /// vertical bump had faded to a fifth there; on 20 seeds of the 0.3 m/s moving-clutter
+    /// family 0.6 took the success rate from 19/20 to 20/20 (exposure was the only failure).
     pub r_bet: f64,
     pub h_bet: f64,
     /// ε of the σ-norm (eq 21).
@@ -446,7 +449,7 @@ impl Default for AvoidanceCfg {
             a1: 3.0,
             a2: 0.4,
             r_bet: 0.3,
-            h_bet: 0.3,
+            h_bet: 0.6,
             epsilon: 0.1,
             obstacle_gain: 3.0,
             obstacle_range_m: 0.6,
