@@ -17,17 +17,24 @@ pub fn track(s: &VehicleState, p_ref: Vec3, v_ref: Vec3, v: &VehicleCfg) -> Atti
     attitude(clamp_norm(accel, v.max_accel_mps2), v)
 }
 
+/// What the target's autopilot avoids with: the repulsion it asks for, the obstacles it must not
+/// push into, within `range_m` of its body.
+#[derive(Debug, Clone, Copy)]
+pub struct Avoiding<'a> {
+    pub accel: Vec3,
+    pub obstacles: &'a [Moving],
+    pub range_m: f64,
+}
+
 /// [`track`] with an avoidance acceleration that has priority over tracking (it gets what it
-/// asks for, tracking the rest of the budget), and without the part of the tracking that pushes
-/// into an obstacle within `range_m` of the body.
+/// asks for, tracking the rest of the budget), without the part of the tracking that pushes into
+/// a nearby obstacle, and at most `max_speed_mps` fast.
 pub fn track_avoiding(
     s: &VehicleState,
     p_ref: Vec3,
     v_ref: Vec3,
-    avoid: Vec3,
-    obstacles: &[Moving],
+    avoiding: Avoiding<'_>,
     v: &VehicleCfg,
-    range_m: f64,
     max_speed_mps: f64,
 ) -> AttitudeCmd {
     let mut tracking = (p_ref - s.position) * KP + (v_ref - s.velocity) * KD;
@@ -36,8 +43,14 @@ pub fn track_avoiding(
     if speed > max_speed_mps {
         tracking -= s.velocity / speed * ((speed - max_speed_mps) * KD);
     }
-    let tracking = slide_along(tracking, s.position, obstacles, v.body_radius_m, range_m);
-    let avoid = clamp_norm(avoid, v.max_accel_mps2);
+    let tracking = slide_along(
+        tracking,
+        s.position,
+        avoiding.obstacles,
+        v.body_radius_m,
+        avoiding.range_m,
+    );
+    let avoid = clamp_norm(avoiding.accel, v.max_accel_mps2);
     let accel = clamp_norm(tracking, v.max_accel_mps2 - avoid.norm()) + avoid;
     attitude(accel, v)
 }

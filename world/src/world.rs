@@ -467,10 +467,12 @@ impl World {
                 &me,
                 flyable.clamp(r.position),
                 r.velocity,
-                avoid,
-                &obstacles,
+                autopilot::Avoiding {
+                    accel: avoid,
+                    obstacles: &obstacles,
+                    range_m: a.obstacle_range_m,
+                },
                 v,
-                a.obstacle_range_m,
                 self.cfg
                     .target
                     .behaviour

@@ -120,14 +120,14 @@ impl Randomise {
     /// Checks the section's own numbers; each failure names the key.
     pub fn check(&self, file: &str) -> Result<(), ScenarioError> {
         let key = |k: &str| format!("randomise.{k}");
-        if !(self.hunter_jitter_m >= 0.0) {
+        if self.hunter_jitter_m < 0.0 {
             return Err(ScenarioError::new(
                 file,
                 key("hunter_jitter_m"),
                 "must be >= 0",
             ));
         }
-        if !(self.target_jitter_m >= 0.0) {
+        if self.target_jitter_m < 0.0 {
             return Err(ScenarioError::new(
                 file,
                 key("target_jitter_m"),

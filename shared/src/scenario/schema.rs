@@ -358,8 +358,9 @@ pub struct PlannerCfg {
     /// Particle sets (candidate paths).
     pub particles: usize,
     pub iterations: usize,
-    /// n_inter of eq 1. Two, not three: on dense random layouts (5–20 cylinders near the line)
-    /// it raised the share of collision-free plans from 0.76 to 0.95 (5 cylinders).
+    /// n_inter of eq 1. Four: on the `pso` bench's 5-cylinder layout two gave 54 % collision-free
+    /// plans and four 91 %; on 20 seeds of `clutter-static` the batch success went from 19/20 to
+    /// 20/20 (a hunter trapped in a pocket between two cylinders and the bounds got out).
     pub n_inter: usize,
     /// ω of eq 4 (PSO*); standard PSO ramps from `inertia_start` to `inertia_end` (eq 10).
     pub inertia: f64,
