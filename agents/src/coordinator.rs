@@ -49,8 +49,12 @@ impl Coordinator {
             dt: cfg.control_dt_s,
             radius_m: cfg.formation.radius_m,
             gate_range_m: cfg.formation.gate_range_m,
+            // Vertices keep out of each other's cylinders with a margin of the capture tolerance:
+            // two hunters that hold their vertices only to within the tolerance must still be
+            // out of each other's wake (a cube at 2 m clears the 0.9 m cylinder by 0.18 m, and
+            // hunters holding it sat in the wake in a third of the team-8 runs).
             cylinder: Cylinder {
-                radius_m: cfg.avoidance.r_sens_m,
+                radius_m: cfg.avoidance.r_sens_m + cfg.formation.capture_tolerance_m,
                 half_height_m: cfg.avoidance.h_sens_m,
             },
             kind: cfg.formation.assignment,
