@@ -114,16 +114,32 @@ impl Hunter {
         self.id
     }
 
-    /// What a goal must keep clear of: the obstacles and the target's wake (a vertex pushed
-    /// under the target by an obstacle would sit in its downwash).
-    fn goal_obstacles(&self, obstacles: &[Moving], target: Option<Estimate>) -> Vec<Moving> {
+    /// What a goal must keep clear of: the obstacles, the target's wake (a vertex pushed under
+    /// the target by an obstacle would sit in its downwash), and the other hunters' cylinders
+    /// (a goal pushed aside by an obstacle must not land in a neighbour's wake, nor put the
+    /// neighbour in its own).
+    fn goal_obstacles(
+        &self,
+        obstacles: &[Moving],
+        target: Option<Estimate>,
+        goal: Vec3,
+        flock: &[Neighbour],
+    ) -> Vec<Moving> {
         let mut all = obstacles.to_vec();
-        if let (Some(t), Some((radius, _))) = (target, self.wake) {
-            all.push(wake_column(
-                t.position,
-                t.velocity,
-                radius - self.planning_clearance_m,
-            ));
+        let Some((radius, half_height)) = self.wake else {
+            return all;
+        };
+        let column = radius - self.planning_clearance_m;
+        if let Some(t) = target {
+            all.push(wake_column(t.position, t.velocity, column));
+        }
+        for n in flock.iter().filter(|n| n.consensus) {
+            // Only neighbours within the cylinder's height of the goal: a column stands on the
+            // ground and reaches `half_height` above the neighbour.
+            if (n.position.z - goal.z).abs() < half_height {
+                let top = n.position + Vec3::new(0.0, 0.0, half_height);
+                all.push(wake_column(top, n.velocity, column));
+            }
         }
         all
     }
@@ -209,7 +225,7 @@ impl Hunter {
         let goal = safe_goal(
             goal,
             &self.flyable,
-            &self.goal_obstacles(&obstacles, target),
+            &self.goal_obstacles(&obstacles, target, goal, &flock),
             self.planning_clearance_m,
             self.horizon_s,
         );
