@@ -74,6 +74,30 @@ impl CascadePi {
         extra_accel: Vec3,
         dt: f64,
     ) -> AttitudeSetpoint {
+        self.next_setpoint_shaped(
+            position,
+            velocity,
+            reference,
+            reference_velocity,
+            extra_accel,
+            dt,
+            |a| a,
+        )
+    }
+
+    /// [`Self::next_setpoint`] with the tracking acceleration passed through `shape` before the
+    /// avoidance is added (the hunter removes the part that pushes into a nearby obstacle).
+    #[allow(clippy::too_many_arguments)]
+    pub fn next_setpoint_shaped(
+        &mut self,
+        position: Vec3,
+        velocity: Vec3,
+        reference: Vec3,
+        reference_velocity: Vec3,
+        extra_accel: Vec3,
+        dt: f64,
+        shape: impl Fn(Vec3) -> Vec3,
+    ) -> AttitudeSetpoint {
         let x = position - reference;
         let v = velocity - reference_velocity;
         let e = self.kpx.component_mul(&x) + v;
@@ -101,6 +125,7 @@ impl CascadePi {
             }
             tracking -= along * ((speed - cap) * GOVERNOR_GAIN);
         }
+        let tracking = shape(tracking);
         let accel = clamp_norm(tracking, self.max_accel - avoid.norm()) + avoid;
         let (roll, pitch, thrust_n) =
             attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);

@@ -6,7 +6,7 @@
 //! depend on the order in which messages arrive.
 
 use rand_chacha::ChaCha8Rng;
-use swarmhunt_shared::clutter::{Flyable, Moving, safe_goal, wake_column};
+use swarmhunt_shared::clutter::{Flyable, Moving, safe_goal, slide_along, wake_column};
 use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
 use swarmhunt_shared::messages::{
     Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL,
@@ -60,6 +60,8 @@ pub struct Hunter {
     /// The avoidance cylinder's radius and half-height (m): where another drone's wake is felt.
     /// `None` with avoidance off: then nothing steers clear of the wakes.
     wake: Option<(f64, f64)>,
+    /// Within this gap of an obstacle (m) the tracking slides along it.
+    obstacle_range_m: f64,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -93,6 +95,7 @@ impl Hunter {
             ),
             flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
             horizon_s: cfg.planner.obstacle_horizon_s,
+            obstacle_range_m: cfg.avoidance.obstacle_range_m,
             wake: cfg
                 .avoidance
                 .enabled
@@ -317,13 +320,25 @@ impl Hunter {
         timer.lap(STAGE_AVOIDANCE);
 
         // 5. Cascade PI to the waypoint, plus the avoidance acceleration.
-        let sp = self.pi.next_setpoint(
+        // Near an obstacle the tracking slides along it instead of pressing into it, as the
+        // target's autopilot does: two-sided repulsion in a narrow gap cancels out, and the
+        // tracking alone must not push the hunter into either side.
+        let (body, range) = (self.body_radius_m, self.obstacle_range_m);
+        // Only standing obstacles: a walking one is dodged by prediction (its swept volume),
+        // and sliding along where it is now would stop the dodge.
+        let standing: Vec<Moving> = obstacles
+            .iter()
+            .filter(|o| !o.is_moving())
+            .copied()
+            .collect();
+        let sp = self.pi.next_setpoint_shaped(
             me.position,
             me.velocity,
             waypoint,
             goal_velocity,
             avoid,
             self.dt,
+            |a| slide_along(a, me.position, &standing, body, range),
         );
         timer.lap(STAGE_CONTROL);
 

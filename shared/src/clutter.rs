@@ -145,8 +145,17 @@ pub fn safe_goal(
     clearance_m: f64,
     horizon_s: f64,
 ) -> Vec3 {
+    let worst_gap = |p: &Vec3| {
+        obstacles
+            .iter()
+            .map(|o| o.swept_clearance(p, horizon_s).0)
+            .fold(f64::INFINITY, f64::min)
+    };
     let mut g = flyable.clamp(goal);
-    for _ in 0..4 {
+    // Where the clearance cannot be had (a gap narrower than twice the clearance), the passes
+    // bounce between the sides: keep the roomiest point seen, not the last.
+    let mut best = (worst_gap(&g), g);
+    for _ in 0..6 {
         let mut moved = false;
         for o in obstacles {
             let (gap, normal) = o.swept_clearance(&g, horizon_s);
@@ -157,10 +166,14 @@ pub fn safe_goal(
         }
         g = flyable.clamp(g);
         if !moved {
-            break;
+            return g;
+        }
+        let gap = worst_gap(&g);
+        if gap > best.0 {
+            best = (gap, g);
         }
     }
-    g
+    best.1
 }
 
 /// How obstacles push a drone away (m/s²): along the swept volume's normal, once the gap left
