@@ -6,7 +6,9 @@
 //! depend on the order in which messages arrive.
 
 use rand_chacha::ChaCha8Rng;
-use swarmhunt_shared::clutter::{Flyable, Moving, safe_goal, slide_along, wake_column};
+use swarmhunt_shared::clutter::{
+    Flyable, Moving, formation_shift, safe_goal, slide_along, wake_column,
+};
 use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
 use swarmhunt_shared::messages::{
     Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL,
@@ -210,7 +212,8 @@ impl Hunter {
         let my = self.id as usize;
         let vertex = match (assignment, target) {
             (Some(a), Some(t)) if a.live.get(my) == Some(&1) => {
-                Some((a, t, t.position + v3(a.offsets[my])))
+                let shift = formation_shift(t.position, &live_offsets(a), &self.flyable);
+                Some((a, t, t.position + v3(a.offsets[my]) + shift))
             }
             _ => None,
         };
@@ -367,6 +370,15 @@ impl Hunter {
             tangent_rule,
         }
     }
+}
+
+/// The vertex offsets of every live hunter of an assignment.
+pub fn live_offsets(a: &Assignment) -> Vec<Vec3> {
+    let n = (a.n_hunters as usize).min(a.live.len());
+    (0..n)
+        .filter(|&i| a.live[i] == 1)
+        .map(|i| v3(a.offsets[i]))
+        .collect()
 }
 
 /// Does the straight segment `a`–`b` keep `clearance` m from what every obstacle sweeps in the

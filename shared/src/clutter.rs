@@ -134,6 +134,41 @@ impl Flyable {
     }
 }
 
+/// How far to move a whole formation so that every vertex `target + offset` lies inside the
+/// flyable box, per axis (a formation taller than the box is centred in it). Moving the
+/// formation as one keeps every pair of vertices as far apart as the orientation made them:
+/// clamping vertices one by one would squash a pair stacked 4 m apart into each other's wake.
+/// The shift is at most a quarter of the formation's radius per axis, which keeps the target
+/// inside the hull of every platonic solid (the tetrahedron's inradius is a third of its
+/// radius); what is left over is clamped vertex by vertex (`safe_goal`).
+pub fn formation_shift(target: Vec3, offsets: &[Vec3], flyable: &Flyable) -> Vec3 {
+    let mut shift = Vec3::zeros();
+    if offsets.is_empty() {
+        return shift;
+    }
+    let limit = 0.25 * offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
+    for a in 0..3 {
+        let lo = offsets.iter().map(|o| o[a]).fold(f64::INFINITY, f64::min) + target[a];
+        let hi = offsets
+            .iter()
+            .map(|o| o[a])
+            .fold(f64::NEG_INFINITY, f64::max)
+            + target[a];
+        let (min, max) = (flyable.min[a], flyable.max[a]);
+        shift[a] = if hi - lo > max - min {
+            (min + max) / 2.0 - (lo + hi) / 2.0
+        } else if lo < min {
+            min - lo
+        } else if hi > max {
+            max - hi
+        } else {
+            0.0
+        };
+        shift[a] = shift[a].clamp(-limit, limit);
+    }
+    shift
+}
+
 /// `goal` inside the flyable box and `clearance_m` clear of what every obstacle sweeps in the
 /// next `horizon_s` (a few passes settle overlapping obstacles; the box has the last word).
 /// A formation vertex below the ground margin, outside the bounds or inside an obstacle is moved

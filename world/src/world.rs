@@ -17,7 +17,9 @@ use crate::metrics::{CollisionKind, Encirclement, Metrics, MetricsSummary, Slot}
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
-use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion, safe_goal, wake_column};
+use swarmhunt_shared::clutter::{
+    Flyable, Moving, Repulsion, formation_shift, safe_goal, wake_column,
+};
 
 /// Who flies a drone.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -240,6 +242,16 @@ impl World {
             .collect()
     }
 
+    /// Where hunters may aim: inside the bounds, above the ground margin.
+    fn flyable(&self) -> Flyable {
+        let c = &self.cfg;
+        Flyable::new(
+            &c.bounds,
+            c.vehicle.body_radius_m,
+            c.formation.ground_margin_m,
+        )
+    }
+
     /// Where a hunter can hold the vertex `v`: the same correction the hunters make (inside the
     /// bounds, above the ground margin, clear of obstacles and their paths), so the capture check
     /// judges them against the point they can reach.
@@ -257,11 +269,7 @@ impl World {
         }
         safe_goal(
             v,
-            &Flyable::new(
-                &c.bounds,
-                c.vehicle.body_radius_m,
-                c.formation.ground_margin_m,
-            ),
+            &self.flyable(),
             &keep_clear,
             clearance,
             c.planner.obstacle_horizon_s,
@@ -610,13 +618,21 @@ impl World {
         // Every hunter the coordinator counts as live must be flying its vertex, and the target
         // must still be flying: a crashed target or hunter is no encirclement.
         let target_flying = self.target().status == UavStatus::Alive;
+        // The same whole-formation shift the hunters make (see `clutter::formation_shift`).
+        let shift = self.assignment.as_ref().map_or(Vec3::zeros(), |a| {
+            let offsets: Vec<Vec3> = (0..n)
+                .filter(|&i| a.live[i] == 1)
+                .map(|i| v3(a.offsets[i]))
+                .collect();
+            formation_shift(target, &offsets, &self.flyable())
+        });
         let slots: Vec<Slot> = match &self.assignment {
             Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => {
                 (0..n)
                     .filter(|&i| a.live[i] == 1)
                     .map(|i| Slot {
                         position: positions[i],
-                        vertex: self.holdable_vertex(target + v3(a.offsets[i])),
+                        vertex: self.holdable_vertex(target + v3(a.offsets[i]) + shift),
                     })
                     .collect()
             }
