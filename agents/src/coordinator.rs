@@ -17,6 +17,11 @@ use crate::formation::{self, Cylinder};
 use crate::gate::Gate;
 use crate::inbox::StateInbox;
 
+/// Vertices stacked one above the other keep this much more than the cylinder's half-height
+/// apart (m): 3.5 m below a drone that is manoeuvring, not hovering, its jet still exceeds the
+/// tolerance (icosahedron pairs stacked 4.0 m apart were a third of all team-12 exposure).
+const STACK_MARGIN_M: f64 = 0.3;
+
 /// The pure coordinator.
 #[derive(Debug, Clone)]
 pub struct Coordinator {
@@ -55,7 +60,7 @@ impl Coordinator {
             // hunters holding it sat in the wake in a third of the team-8 runs).
             cylinder: Cylinder {
                 radius_m: cfg.avoidance.r_sens_m + cfg.formation.capture_tolerance_m,
-                half_height_m: cfg.avoidance.h_sens_m,
+                half_height_m: cfg.avoidance.h_sens_m + STACK_MARGIN_M,
             },
             kind: cfg.formation.assignment,
             stale_ticks: u64::from(cfg.failsafe.silent_ticks),
