@@ -16,7 +16,7 @@
 //!   (`shared::clutter`, the same law that keeps the target clear).
 
 pub use swarmhunt_shared::clutter::bump;
-use swarmhunt_shared::clutter::{Moving, Repulsion};
+use swarmhunt_shared::clutter::{Moving, OBSTACLE_BUMP_START, Repulsion};
 use swarmhunt_shared::geometry::{Solid, Vec3, clamp_norm};
 use swarmhunt_shared::scenario::AvoidanceCfg;
 
@@ -74,7 +74,7 @@ impl Flocking {
             repulsion: Repulsion {
                 gain_mps2: cfg.obstacle_gain,
                 range_m: cfg.obstacle_range_m,
-                bump_start: cfg.r_bet,
+                bump_start: OBSTACLE_BUMP_START,
                 max_accel_mps2: cfg.max_accel_mps2,
                 body_radius_m,
                 reaction_s,

@@ -482,11 +482,9 @@ pub fn run_dir(dir: &Path, seed: u64) -> PathBuf {
     dir.join(RUNS_DIR).join(format!("seed-{seed}"))
 }
 
-/// `name` written whole or not at all (a sibling `.tmp` renamed over it).
+/// `name` in `dir`, written whole or not at all.
 fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = dir.join(format!("{name}.tmp"));
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, dir.join(name))
+    swarmhunt_shared::runfolder::write_atomic(&dir.join(name), bytes)
 }
 
 /// Round-trips a record through its progress.jsonl line. A fresh result goes through the same

@@ -211,6 +211,9 @@ pub fn safe_goal(
     best.1
 }
 
+/// Where the obstacle repulsion's bump starts falling (fraction of its range).
+pub const OBSTACLE_BUMP_START: f64 = 0.3;
+
 /// How obstacles push a drone away (m/s²): along the swept volume's normal, once the gap left
 /// after reacting and braking is below `range_m`, growing as 1/gap close in so that contact always
 /// loses. The closing speed is relative: an obstacle walking into a hovering drone closes too.

@@ -111,7 +111,11 @@ impl TargetBrain {
                     velocity,
                 }
             }
-            Behaviour::Evade(EvadeSpec { speed_mps, range_m }) => {
+            Behaviour::Evade(EvadeSpec {
+                speed_mps,
+                range_m,
+                margin_m,
+            }) => {
                 let mut away = Vec3::zeros();
                 for h in hunters {
                     let d = me - h;
@@ -120,17 +124,18 @@ impl TargetBrain {
                         away += d / (n * n);
                     }
                 }
-                // Keep inside the bounds (1 m margin) and clear of obstacles.
+                // Keep `margin_m` from the bounds, ever harder closer in, and clear of obstacles.
                 let lo = v3(bounds.min);
                 let hi = v3(bounds.max);
+                let margin = margin_m.max(0.1);
                 for axis in 0..3 {
                     let low_gap = (me[axis] - lo[axis]).max(0.05);
                     let high_gap = (hi[axis] - me[axis]).max(0.05);
-                    if low_gap < 2.0 {
-                        away[axis] += 1.0 / low_gap;
+                    if low_gap < margin {
+                        away[axis] += (margin - low_gap) / low_gap;
                     }
-                    if high_gap < 2.0 {
-                        away[axis] -= 1.0 / high_gap;
+                    if high_gap < margin {
+                        away[axis] -= (margin - high_gap) / high_gap;
                     }
                 }
                 for o in obstacles {
@@ -273,6 +278,7 @@ mod tests {
         let b = Behaviour::Evade(EvadeSpec {
             speed_mps: 1.0,
             range_m: 6.0,
+            margin_m: 2.0,
         });
         let mut brain = TargetBrain::new(&b, Vec3::new(0.0, 0.0, 5.0));
         let mut rng = ChaCha8Rng::seed_from_u64(1);

@@ -465,7 +465,7 @@ impl World {
             let repulsion = Repulsion {
                 gain_mps2: a.obstacle_gain,
                 range_m: a.obstacle_range_m,
-                bump_start: a.r_bet,
+                bump_start: swarmhunt_shared::clutter::OBSTACLE_BUMP_START,
                 max_accel_mps2: a.max_accel_mps2,
                 body_radius_m: v.body_radius_m,
                 reaction_s: dt + v.attitude_tau_s,

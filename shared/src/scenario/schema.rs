@@ -151,6 +151,10 @@ pub struct EvadeSpec {
     /// Hunters farther than this are ignored (m).
     #[serde(default = "defaults::evade_range_m")]
     pub range_m: f64,
+    /// It keeps this far from the bounds (m), pushed back ever harder closer in. A target in a
+    /// corner cannot be encircled at all; give a large team (a big formation) room.
+    #[serde(default = "defaults::evade_margin_m")]
+    pub margin_m: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -358,9 +362,12 @@ pub struct PlannerCfg {
     /// Particle sets (candidate paths).
     pub particles: usize,
     pub iterations: usize,
-    /// n_inter of eq 1. Four: on the `pso` bench's 5-cylinder layout two gave 54 % collision-free
-    /// plans and four 91 %; on 20 seeds of `clutter-static` the batch success went from 19/20 to
-    /// 20/20 (a hunter trapped in a pocket between two cylinders and the bounds got out).
+    /// n_inter of eq 1. Four, from measurements: the `pso` bench's collision-free share is
+    /// 0.54 / 0.35 / 0.91 with 2 / 3 / 4 on its 5-cylinder layout and 0.83 / 0.57 / 0.47 on its
+    /// 20-cylinder one (two layouts only, so weak evidence either way); whole hunts decide it:
+    /// over 60 seeds each, 2 → 4 took `clutter-static` from 59 to 60 successes, `clutter-dense`
+    /// from 57 to 59 and `clutter-move05` from 52 to 53 (a hunter trapped in a pocket between
+    /// cylinders and the bounds finds the way out with more waypoints to bend the path).
     pub n_inter: usize,
     /// ω of eq 4 (PSO*); standard PSO ramps from `inertia_start` to `inertia_end` (eq 10).
     pub inertia: f64,
@@ -627,6 +634,9 @@ mod defaults {
     }
     pub fn evade_range_m() -> f64 {
         6.0
+    }
+    pub fn evade_margin_m() -> f64 {
+        2.0
     }
     pub fn random_height_m() -> super::Spread<f64> {
         super::Spread::Fixed(6.0)

@@ -195,9 +195,14 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                 );
             }
         }
-        Behaviour::Evade(EvadeSpec { speed_mps, range_m }) => {
+        Behaviour::Evade(EvadeSpec {
+            speed_mps,
+            range_m,
+            margin_m,
+        }) => {
             positive("target.behaviour.speed_mps", *speed_mps)?;
             positive("target.behaviour.range_m", *range_m)?;
+            non_negative("target.behaviour.margin_m", *margin_m)?;
         }
     }
 
