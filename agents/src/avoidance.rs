@@ -104,6 +104,35 @@ impl Flocking {
         )
     }
 
+    /// `tracking` without the horizontal part that drives into a neighbour's cylinder (weighted
+    /// by the cylinder's bump, fully from half way in). Beyond the paper: its eq 13 adds the
+    /// avoidance to the tracking, and a tracking term with most of the acceleration budget can
+    /// carry a hunter through a neighbour's wake towards a goal on the far side; here the
+    /// avoidance has the right of way in direction too, not only in budget.
+    pub fn yield_to_wakes(&self, tracking: Vec3, position: Vec3, neighbours: &[Neighbour]) -> Vec3 {
+        let c = &self.cfg;
+        if !c.enabled {
+            return tracking;
+        }
+        let mut a = tracking;
+        for n in neighbours {
+            let d = n.position - position;
+            let rho =
+                bump(d.xy().norm() / c.r_sens_m, c.r_bet) * bump(d.z.abs() / c.h_sens_m, c.h_bet);
+            let horizontal = Vec3::new(d.x, d.y, 0.0);
+            let len = horizontal.norm();
+            if rho <= 0.0 || len < 1e-9 {
+                continue;
+            }
+            let towards = horizontal / len;
+            let into = a.dot(&towards);
+            if into > 0.0 {
+                a -= towards * (into * (2.0 * rho).min(1.0));
+            }
+        }
+        a
+    }
+
     pub fn terms(
         &self,
         id: u32,

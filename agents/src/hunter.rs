@@ -341,7 +341,10 @@ impl Hunter {
             goal_velocity,
             avoid,
             self.dt,
-            |a| slide_along(a, me.position, &standing, body, range),
+            |a| {
+                let a = self.flocking.yield_to_wakes(a, me.position, &flock);
+                slide_along(a, me.position, &standing, body, range)
+            },
         );
         timer.lap(STAGE_CONTROL);
 
