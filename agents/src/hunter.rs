@@ -25,6 +25,9 @@ use crate::planner::{self, PlanObstacle, PlanRequest, Planner};
 use crate::sensing::{AlphaFilter, Estimate};
 use crate::timing::StageTimer;
 
+/// Staging points lie at this fraction of the gate range: inside it, with room for tracking error.
+const STAGING_FRACTION: f64 = 0.9;
+
 /// What a hunter decides in one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decision {
@@ -64,6 +67,8 @@ pub struct Hunter {
     wake: Option<(f64, f64)>,
     /// Within this gap of an obstacle (m) the tracking slides along it.
     obstacle_range_m: f64,
+    /// Where hunters wait for the gate (m from the target); `None`: Algorithm 1 literally.
+    staging_radius_m: Option<f64>,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -98,6 +103,10 @@ impl Hunter {
             flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
             horizon_s: cfg.planner.obstacle_horizon_s,
             obstacle_range_m: cfg.avoidance.obstacle_range_m,
+            staging_radius_m: cfg
+                .formation
+                .staging
+                .then_some(STAGING_FRACTION * cfg.formation.gate_range_m),
             wake: cfg
                 .avoidance
                 .enabled
@@ -208,16 +217,33 @@ impl Hunter {
         }
         timer.lap(STAGE_SENSING);
 
-        // 2. Goal (Algorithm 1: hold, or the assigned vertex).
+        // 2. Goal (Algorithm 1: hold, or the assigned vertex). With staging, until the gate opens
+        // every hunter flies to, and waits at, its own vertex pushed out to just inside the gate
+        // range instead of wherever it crossed the range: the formation scaled up is as clear of
+        // the wakes as the formation itself, and the radial paths in from it never cross.
         let my = self.id as usize;
         let vertex = match (assignment, target) {
             (Some(a), Some(t)) if a.live.get(my) == Some(&1) => {
-                let shift = formation_shift(t.position, &live_offsets(a), &self.flyable);
-                Some((a, t, t.position + v3(a.offsets[my]) + shift))
+                let offsets = live_offsets(a);
+                let scale = match self.staging_radius_m {
+                    Some(r) if a.go == 0 => {
+                        let radius = offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
+                        if radius > 1e-9 {
+                            (r / radius).max(1.0)
+                        } else {
+                            1.0
+                        }
+                    }
+                    _ => 1.0,
+                };
+                let scaled: Vec<Vec3> = offsets.iter().map(|o| o * scale).collect();
+                let shift = formation_shift(t.position, &scaled, &self.flyable);
+                Some((a, t, t.position + v3(a.offsets[my]) * scale + shift))
             }
             _ => None,
         };
-        let holding = vertex.is_none_or(|(a, _, _)| a.hold[my] == 1);
+        let holding =
+            vertex.is_none_or(|(a, _, _)| a.hold[my] == 1 && self.staging_radius_m.is_none());
         let (goal, goal_velocity) = match vertex {
             Some((_, t, goal)) if !holding => {
                 self.hold_anchor = None;

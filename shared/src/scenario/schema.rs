@@ -328,6 +328,11 @@ pub struct FormationCfg {
     /// No vertex or hold point lies lower than this above the floor (m): a target flying low, or
     /// falling, is encircled from above the ground, not from below it.
     pub ground_margin_m: f64,
+    /// Until the gate opens, each hunter flies to and waits at its own vertex pushed out to 0.9 ×
+    /// `gate_range_m` (beyond the paper, whose Algorithm 1 holds a hunter wherever it crosses
+    /// the range: twelve or twenty hunters converging from a ring then wait in each other's
+    /// wakes). `false` flies Algorithm 1 literally.
+    pub staging: bool,
 }
 
 impl Default for FormationCfg {
@@ -339,6 +344,7 @@ impl Default for FormationCfg {
             hold_s: 2.0,
             assignment: AssignmentKind::Hungarian,
             ground_margin_m: 1.0,
+            staging: true,
         }
     }
 }
