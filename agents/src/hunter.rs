@@ -144,15 +144,17 @@ impl Hunter {
             return all;
         };
         let column = radius - self.planning_clearance_m;
+        // Columns are not swept ahead like obstacles: a vertex moves with the target and its
+        // neighbours, so their motion does not close on it.
         if let Some(t) = target {
-            all.push(wake_column(t.position, t.velocity, column));
+            all.push(wake_column(t.position, column));
         }
         for n in flock.iter().filter(|n| n.consensus) {
             // Only neighbours within the cylinder's height of the goal: a column stands on the
             // ground and reaches `half_height` above the neighbour.
             if (n.position.z - goal.z).abs() < half_height {
                 let top = n.position + Vec3::new(0.0, 0.0, half_height);
-                all.push(wake_column(top, n.velocity, column));
+                all.push(wake_column(top, column));
             }
         }
         all

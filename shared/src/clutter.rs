@@ -86,14 +86,15 @@ impl Moving {
 /// The column below a drone at `p` in which its wake is felt, as an obstacle for goals: a
 /// cylinder from the ground up to the drone, `radius_m` wide (the avoidance cylinder's radius less
 /// the goal clearance, so that a goal pushed out of it lands outside the avoidance cylinder).
-pub fn wake_column(p: Vec3, velocity: Vec3, radius_m: f64) -> Moving {
+/// It stands still: the goals it guards move with the drone.
+pub fn wake_column(p: Vec3, radius_m: f64) -> Moving {
     Moving::new(
         Solid::Cylinder {
             center: Vec3::new(p.x, p.y, 0.0),
             radius_m: radius_m.max(0.05),
             height_m: p.z.max(0.0),
         },
-        Vec3::new(velocity.x, velocity.y, 0.0),
+        Vec3::zeros(),
     )
 }
 

@@ -261,11 +261,7 @@ impl World {
         let t = &self.target().state;
         let mut keep_clear = self.moving_obstacles();
         if c.avoidance.enabled {
-            keep_clear.push(wake_column(
-                t.position,
-                t.velocity,
-                c.avoidance.r_sens_m - clearance,
-            ));
+            keep_clear.push(wake_column(t.position, c.avoidance.r_sens_m - clearance));
         }
         safe_goal(
             v,
