@@ -56,8 +56,9 @@ impl Coordinator {
             gate_range_m: cfg.formation.gate_range_m,
             // Vertices keep out of each other's cylinders with a margin of the capture tolerance:
             // two hunters that hold their vertices only to within the tolerance must still be
-            // out of each other's wake (a cube at 2 m clears the 0.9 m cylinder by 0.18 m, and
-            // hunters holding it sat in the wake in a third of the team-8 runs).
+            // out of each other's wake (with a 0.9 m cylinder a cube at 2 m cleared it by 0.18 m,
+            // and hunters holding it sat in the wake in a third of the team-8 runs). The solids
+            // grow to fit: 2.6 m for 4 and 6 hunters, 3.5 m for 8, 3.9 m for 12, 5.6 m for 20.
             cylinder: Cylinder {
                 radius_m: cfg.avoidance.r_sens_m + cfg.formation.capture_tolerance_m,
                 half_height_m: cfg.avoidance.h_sens_m + STACK_MARGIN_M,

@@ -27,7 +27,10 @@
 //! (an equatorial ring and a smaller one alternately above and below it; see `rings`): projected
 //! on the ground that is two concentric rings, the way the disc packs best.
 //!
-//! # Feasibility with the project defaults (cylinder 0.9 m × ±3.5 m, R = 2 m)
+//! # Feasibility with the hovering-wake cylinder (0.9 m × ±3.5 m, R = 2 m)
+//!
+//! (The coordinator uses the scenario's cylinder, 1.5 m by default, widened by the capture
+//! tolerance, and grows the sphere to fit; see `coordinator.rs`.)
 //!
 //! A 2 m sphere spans at most 4 m in z, barely more than the 3.5 m half-height, so the condition
 //! is in effect horizontal: every vertex at least 0.9 m from the target's axis and every pair at
@@ -47,7 +50,8 @@ pub struct Cylinder {
 }
 
 impl Default for Cylinder {
-    /// The project default (`avoidance.r_sens_m`, `avoidance.h_sens_m`).
+    /// The cylinder that bounds a hovering neighbour's jet wake (0.9 m × ±3.5 m): the reference
+    /// the formation tests are laid out for.
     fn default() -> Self {
         Self {
             radius_m: 0.9,

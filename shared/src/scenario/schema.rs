@@ -423,9 +423,15 @@ impl Default for PlannerCfg {
     }
 }
 
-/// Flocking avoidance (eqs 13–21) inside the cylinder around each hunter. `r_sens_m` and
-/// `h_sens_m` follow from the jet downwash model: outside them a hovering neighbour's wake stays
-/// below `downwash.tolerance_mps2` (a test in `world::downwash` holds the two together).
+/// Flocking avoidance (eqs 13–21) inside the cylinder around each hunter. `h_sens_m` follows
+/// from the jet downwash model: below it a hovering neighbour's wake stays under
+/// `downwash.tolerance_mps2` (a test in `world::downwash` holds the two together). `r_sens_m`
+/// is 1.5 m, not the 0.9 m that bounds a *hovering* neighbour's wake: a neighbour that climbs or
+/// brakes thrusts harder and its jet widens further down (3·r_half is 1.2 m at 2 m below, 1.5 m
+/// at 3 m), and hunters hold their vertices only to within the capture tolerance. Measured over
+/// 60 seeds each of `clutter-move05`, `clutter-move08`, `target-fast`, `team-6`, `team-8`:
+/// 266 / 273 / 287 / 298 / 293 successes of 300 at 0.9 / 1.1 / 1.3 / 1.5 / 1.7 m, and 20 seeds of
+/// `team-20` went from 5 to 20 successes (0.9 → 1.5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AvoidanceCfg {
@@ -458,7 +464,7 @@ impl Default for AvoidanceCfg {
     fn default() -> Self {
         Self {
             enabled: true,
-            r_sens_m: 0.9,
+            r_sens_m: 1.5,
             h_sens_m: 3.5,
             a1: 3.0,
             a2: 0.4,
