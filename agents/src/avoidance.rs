@@ -216,9 +216,17 @@ mod tests {
         assert!(sigma_norm(2.0, 0.1) < 2.0 && sigma_norm(2.0, 0.1) > 0.0);
     }
 
+    /// The cylinder these tests are laid out for (0.9 m × ±3.5 m, the hovering-wake bound).
+    fn narrow() -> AvoidanceCfg {
+        AvoidanceCfg {
+            r_sens_m: 0.9,
+            ..AvoidanceCfg::default()
+        }
+    }
+
     #[test]
     fn nothing_outside_the_cylinder() {
-        let f = Flocking::new(&AvoidanceCfg::default(), 0.25, 0.2);
+        let f = Flocking::new(&narrow(), 0.25, 0.2);
         let me = Vec3::new(0.0, 0.0, 5.0);
         for p in [
             Vec3::new(1.0, 0.0, 5.0),
@@ -246,7 +254,7 @@ mod tests {
 
     #[test]
     fn a_drone_above_pushes_me_mostly_sideways() {
-        let f = Flocking::new(&AvoidanceCfg::default(), 0.25, 0.2);
+        let f = Flocking::new(&narrow(), 0.25, 0.2);
         let me = Vec3::new(0.0, 0.0, 5.0);
         let above = hunter(1, Vec3::new(0.2, 0.0, 6.5));
         let a = f.accel(0, me, Vec3::zeros(), &[above], &[]);

@@ -28,7 +28,8 @@ pub struct Coordinator {
     n: usize,
     dt: f64,
     radius_m: f64,
-    gate_range_m: f64,
+    /// Radius and gate range: the gate moves out with a grown formation.
+    formation_cfg: swarmhunt_shared::scenario::FormationCfg,
     cylinder: Cylinder,
     kind: AssignmentKind,
     stale_ticks: u64,
@@ -53,7 +54,7 @@ impl Coordinator {
             n,
             dt: cfg.control_dt_s,
             radius_m: cfg.formation.radius_m,
-            gate_range_m: cfg.formation.gate_range_m,
+            formation_cfg: cfg.formation.clone(),
             // Vertices keep out of each other's cylinders with a margin of the capture tolerance:
             // two hunters that hold their vertices only to within the tolerance must still be
             // out of each other's wake (with a 0.9 m cylinder a cube at 2 m cleared it by 0.18 m,
@@ -220,7 +221,8 @@ impl Coordinator {
                 .map(|&i| (positions[i] - tp).norm())
                 .collect();
             let was_go = self.gate.go;
-            let d = self.gate.update(&distances, self.gate_range_m);
+            let range = self.formation_cfg.gate_range_for(self.radius_used);
+            let d = self.gate.update(&distances, range);
             for (slot, &i) in live_ids.iter().enumerate() {
                 a.hold[i] = u8::from(d.hold[slot]);
             }

@@ -14,7 +14,7 @@ use swarmhunt_shared::messages::{
     Assignment, Command, Expect, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL,
     STAGE_PLANNING, STAGE_SENSING, TickMsg, UAV_HUNTER, UAV_UNCONTROLLED, Validate,
 };
-use swarmhunt_shared::scenario::Scenario;
+use swarmhunt_shared::scenario::{FormationCfg, Scenario};
 use swarmhunt_shared::seeding;
 use swarmhunt_shared::transport::{self, HunterPort};
 
@@ -67,8 +67,9 @@ pub struct Hunter {
     wake: Option<(f64, f64)>,
     /// Within this gap of an obstacle (m) the tracking slides along it.
     obstacle_range_m: f64,
-    /// Where hunters wait for the gate (m from the target); `None`: Algorithm 1 literally.
-    staging_radius_m: Option<f64>,
+    /// The formation settings staging needs (radius and gate range); `None`: Algorithm 1
+    /// literally.
+    staging: Option<FormationCfg>,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -103,10 +104,7 @@ impl Hunter {
             flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
             horizon_s: cfg.planner.obstacle_horizon_s,
             obstacle_range_m: cfg.avoidance.obstacle_range_m,
-            staging_radius_m: cfg
-                .formation
-                .staging
-                .then_some(STAGING_FRACTION * cfg.formation.gate_range_m),
+            staging: cfg.formation.staging.then(|| cfg.formation.clone()),
             wake: cfg
                 .avoidance
                 .enabled
@@ -126,6 +124,23 @@ impl Hunter {
 
     pub fn id(&self) -> u32 {
         self.id
+    }
+
+    /// `goal` made holdable: see [`safe_goal`] and [`Self::goal_obstacles`].
+    fn holdable(
+        &self,
+        goal: Vec3,
+        obstacles: &[Moving],
+        target: Option<Estimate>,
+        flock: &[Neighbour],
+    ) -> Vec3 {
+        safe_goal(
+            goal,
+            &self.flyable,
+            &self.goal_obstacles(obstacles, target, goal, flock),
+            self.planning_clearance_m,
+            self.horizon_s,
+        )
     }
 
     /// What a goal must keep clear of: the obstacles, the target's wake (a vertex pushed under
@@ -223,46 +238,49 @@ impl Hunter {
         // every hunter flies to, and waits at, its own vertex pushed out to just inside the gate
         // range instead of wherever it crossed the range: the formation scaled up is as clear of
         // the wakes as the formation itself, and the radial paths in from it never cross.
+        // Every goal is then made holdable (`safe_goal`): above the ground margin, inside the
+        // bounds, clear of obstacles, their paths and the other drones' wakes.
         let my = self.id as usize;
-        let vertex = match (assignment, target) {
-            (Some(a), Some(t)) if a.live.get(my) == Some(&1) => {
-                let offsets = live_offsets(a);
-                let scale = match self.staging_radius_m {
-                    Some(r) if a.go == 0 => {
-                        let radius = offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
-                        if radius > 1e-9 {
-                            (r / radius).max(1.0)
-                        } else {
-                            1.0
-                        }
-                    }
-                    _ => 1.0,
-                };
-                let scaled: Vec<Vec3> = offsets.iter().map(|o| o * scale).collect();
-                let shift = formation_shift(t.position, &scaled, &self.flyable);
-                Some((a, t, t.position + v3(a.offsets[my]) * scale + shift))
-            }
+        let formation = match (assignment, target) {
+            (Some(a), Some(t)) if a.live.get(my) == Some(&1) => Some((a, t)),
             _ => None,
         };
-        let holding =
-            vertex.is_none_or(|(a, _, _)| a.hold[my] == 1 && self.staging_radius_m.is_none());
-        let (goal, goal_velocity) = match vertex {
-            Some((_, t, goal)) if !holding => {
+        let holding = formation.is_none_or(|(a, _)| a.hold[my] == 1 && self.staging.is_none());
+        let (goal, goal_velocity) = match formation {
+            Some((a, t)) if !holding => {
                 self.hold_anchor = None;
+                let offsets = live_offsets(a);
+                let radius = offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
+                let goal_at = |scale: f64| {
+                    let scaled: Vec<Vec3> = offsets.iter().map(|o| o * scale).collect();
+                    let shift = formation_shift(t.position, &scaled, &self.flyable);
+                    let g = t.position + v3(a.offsets[my]) * scale + shift;
+                    self.holdable(g, &obstacles, Some(t), &flock)
+                };
+                let goal = match &self.staging {
+                    Some(f) if a.go == 0 && radius > 1e-9 => {
+                        let gate = f.gate_range_for(radius);
+                        let scale = (STAGING_FRACTION * gate / radius).max(1.0);
+                        // Lifted off the floor or pushed aside, a staging point may leave the
+                        // gate range, and the gate would never open: step it in until it is
+                        // inside.
+                        (0..=4)
+                            .map(|k| goal_at(scale - (scale - 1.0) * k as f64 / 4.0))
+                            .find(|g| (g - t.position).norm() <= 0.95 * gate)
+                            .unwrap_or_else(|| goal_at(1.0))
+                    }
+                    _ => goal_at(1.0),
+                };
                 (goal, t.velocity)
             }
-            _ => (*self.hold_anchor.get_or_insert(me.position), Vec3::zeros()),
+            _ => {
+                let anchor = *self.hold_anchor.get_or_insert(me.position);
+                (
+                    self.holdable(anchor, &obstacles, target, &flock),
+                    Vec3::zeros(),
+                )
+            }
         };
-
-        // A vertex below the ground margin, outside the bounds, inside an obstacle or in the way
-        // of a moving one cannot be held: aim for the nearest point that can.
-        let goal = safe_goal(
-            goal,
-            &self.flyable,
-            &self.goal_obstacles(&obstacles, target, goal, &flock),
-            self.planning_clearance_m,
-            self.horizon_s,
-        );
 
         // 3. PSO* towards the goal; close to it the goal itself is the waypoint.
         let mut tangent_rule = false;

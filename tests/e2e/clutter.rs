@@ -37,9 +37,11 @@ fn eight_seeds_of_moving_clutter_all_succeed() {
     assert_eq!(report["successes"], 8, "failures: {:#}", report["failures"]);
 }
 
-/// A target hovering 1 m above the ground: the tetrahedron's lower vertices would lie below the
-/// floor. They are lifted to the ground margin, the hunters hold them there, and the capture
-/// still counts.
+/// A target hovering 1 m above the ground: the lower vertices of the formation would lie below
+/// the floor. The formation is lifted (as one, then vertex by vertex) to the ground margin, and
+/// the hunters hold there around the target without touching the ground. (No capture is asked
+/// for: with the floor 1 m below, no vertex can lie below the target, so it cannot be inside the
+/// hull.)
 #[test]
 fn a_formation_around_a_low_target_stays_above_the_ground_margin() {
     let tmp = TempDir::new("low-target");
@@ -71,13 +73,44 @@ fn a_formation_around_a_low_target_stays_above_the_ground_margin() {
         String::from_utf8_lossy(&out.stderr)
     );
     let s = summary(&dir);
-    assert_eq!(s["captured"], true, "{s:#}");
     assert_eq!(s["collisions"], 0, "{s:#}");
-    let capture = s["capture_time_s"].as_f64().expect("capture time");
-    // After the capture every hunter stays at or above the ground margin (1 m, less the
-    // capture tolerance it may sit off its vertex).
-    let lowest = lowest_hunter_after(&dir.join("trajectory.csv"), capture);
-    assert!(lowest >= 1.0 - 0.5, "a hunter flew down to {lowest:.2} m");
+    // Once they have arrived (20 s), every hunter stays at the ground margin (1 m) or above,
+    // less what it may sit off its vertex.
+    let trajectory = dir.join("trajectory.csv");
+    let lowest = lowest_hunter_after(&trajectory, 20.0);
+    assert!(lowest >= 1.0 - 0.3, "a hunter flew down to {lowest:.2} m");
+    // And they are around the target, not parked somewhere: within the formation's reach.
+    let farthest = farthest_hunter_after(&trajectory, 20.0);
+    assert!(
+        farthest < 4.0,
+        "a hunter stayed {farthest:.2} m from the target"
+    );
+}
+
+/// The largest hunter–target distance (m) from `t0` on.
+fn farthest_hunter_after(trajectory: &Path, t0: f64) -> f64 {
+    let text = std::fs::read_to_string(trajectory).expect("trajectory.csv");
+    let mut target = [0.0f64; 3];
+    let mut hunters: Vec<(f64, [f64; 3])> = Vec::new();
+    for line in text.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        let t: f64 = c[0].parse().expect("t");
+        let p = [4, 5, 6].map(|i| c[i].parse::<f64>().expect("position"));
+        if c[3] == "target" && (t - 0.0).abs() < 1e-9 {
+            target = p;
+        } else if c[3] == "hunter" && t >= t0 {
+            hunters.push((t, p));
+        }
+    }
+    hunters
+        .iter()
+        .map(|(_, p)| {
+            (0..3)
+                .map(|i| (p[i] - target[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max)
 }
 
 fn lowest_hunter_after(trajectory: &Path, t0: f64) -> f64 {

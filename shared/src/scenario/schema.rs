@@ -349,6 +349,16 @@ impl Default for FormationCfg {
     }
 }
 
+impl FormationCfg {
+    /// The gate range for a formation of `radius_used_m` (m): a formation grown beyond
+    /// `radius_m` (a solid that needs more room to keep its vertices out of each other's wakes)
+    /// moves the gate out by as much, so the gate keeps its margin over the vertices and can
+    /// open. The coordinator and the hunters both use this.
+    pub fn gate_range_for(&self, radius_used_m: f64) -> f64 {
+        self.gate_range_m + (radius_used_m - self.radius_m).max(0.0)
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlannerKind {
