@@ -212,6 +212,9 @@ pub fn safe_goal(
     best.1
 }
 
+/// Damping of the motion along an obstacle's normal inside the repulsion's range (1/s).
+const DAMPING_PER_S: f64 = 2.0;
+
 /// Where the obstacle repulsion's bump starts falling (fraction of its range).
 pub const OBSTACLE_BUMP_START: f64 = 0.3;
 
@@ -248,7 +251,10 @@ impl Repulsion {
             let rho = bump(gap / range, self.bump_start);
             if rho > 0.0 {
                 let closeness = (range / gap.max(0.1 * range)).min(4.0);
-                total += normal * (self.gain_mps2 * rho * closeness);
+                // Damped along the normal, both ways: without it a drone in a narrow gap is
+                // thrown from one wall to the other and gains speed each time.
+                let along = relative.dot(&normal);
+                total += normal * (self.gain_mps2 * rho * closeness - DAMPING_PER_S * rho * along);
             }
         }
         total
