@@ -574,8 +574,16 @@ pub fn faults_from_events(dir: &Path) -> Vec<serde_json::Value> {
             e["t"].as_f64().unwrap_or(0.0),
             e["wall_s"].as_f64().unwrap_or(0.0),
         );
-        let after = &events[k + 1..];
-        let find = |pred: &dyn Fn(&Value) -> bool| after.iter().find(|x| pred(x));
+        // What followed the fault in simulated time. Events of the same tick may carry a wall
+        // time a little before the kill's (the world can see the node gone before the launcher
+        // has written its kill line), so they count as after it too.
+        let after: Vec<&Value> = events
+            .iter()
+            .enumerate()
+            .filter(|(j, x)| *j != k && x["t"].as_f64().unwrap_or(0.0) >= t0 - 1e-9)
+            .map(|(_, x)| x)
+            .collect();
+        let find = |pred: &dyn Fn(&Value) -> bool| after.iter().copied().find(|x| pred(x));
         let of_agent = |x: &Value| x["agent"] == agent.as_str();
         // A hunter's loss is detected by the coordinator; the coordinator's by the world.
         let detection = if agent.starts_with("hunter-") {
