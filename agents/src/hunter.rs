@@ -7,7 +7,7 @@
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{
-    Flyable, Moving, formation_shift, safe_goal, slide_along, wake_column,
+    Flyable, Moving, floor_under, formation_shift, safe_goal, slide_along, wake_column,
 };
 use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
 use swarmhunt_shared::messages::{
@@ -363,9 +363,13 @@ impl Hunter {
         timer.lap(STAGE_PLANNING);
 
         // 4. Flocking avoidance inside the downwash cylinder.
+        // The floor repels too: a hunter pushed down by wakes or by its neighbours must not
+        // sink into the ground while its goal is held above it.
+        let mut repelling = obstacles.clone();
+        repelling.push(floor_under(me.position, self.bounds_min.z));
         let avoid = self
             .flocking
-            .accel(self.id, me.position, me.velocity, &flock, &obstacles);
+            .accel(self.id, me.position, me.velocity, &flock, &repelling);
         timer.lap(STAGE_AVOIDANCE);
 
         // 5. Cascade PI to the waypoint, plus the avoidance acceleration.

@@ -98,6 +98,19 @@ pub fn wake_column(p: Vec3, radius_m: f64) -> Moving {
     )
 }
 
+/// The floor under a drone at `p`, as an obstacle the repulsion understands: a sphere so large
+/// (1 km) that under the drone it is the plane `z = floor_z` to well under a millimetre.
+pub fn floor_under(p: Vec3, floor_z: f64) -> Moving {
+    const R: f64 = 1000.0;
+    Moving::new(
+        Solid::Sphere {
+            center: Vec3::new(p.x, p.y, floor_z - R),
+            radius_m: R,
+        },
+        Vec3::zeros(),
+    )
+}
+
 /// The box a drone may aim for: the bounds less the body radius on every side, and at least
 /// `ground_margin_m` above the floor.
 #[derive(Debug, Clone, Copy, PartialEq)]
