@@ -358,7 +358,21 @@ impl Hunter {
                 &mut self.rng,
             );
             tangent_rule = plan.tangent_rule;
-            plan.waypoint
+            let first_leg_blocked = !segment_clear(
+                &me.position,
+                &plan.waypoint,
+                &obstacles,
+                self.body_radius_m + 0.1,
+                0.0,
+            );
+            if plan.violation > 0.0 && first_leg_blocked {
+                // No way found, and the first leg runs into something: wait here for a plan
+                // (the next tick draws new particles, and moving obstacles move) rather than fly
+                // at a wall and be thrown back by the repulsion.
+                me.position
+            } else {
+                plan.waypoint
+            }
         };
         timer.lap(STAGE_PLANNING);
 
