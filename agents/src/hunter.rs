@@ -653,7 +653,7 @@ mod tests {
         let mut obs = Observation {
             tick: 1,
             hunter_id: 0,
-            position: [1.5, 0.0, 3.0],
+            position: [3.0, 0.0, 3.0],
             target_visible: 1,
             target_position: [0.0, 0.0, 3.0],
             n_obstacles: 1,
