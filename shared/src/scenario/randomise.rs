@@ -51,10 +51,13 @@ impl<'de, T: serde::de::DeserializeOwned> Deserialize<'de> for Spread<T> {
     }
 }
 
-impl Spread<f64> {
+impl<T> Spread<T>
+where
+    T: rand::distr::uniform::SampleUniform + PartialOrd + Copy,
+{
     /// The value for one use: a range draws from `rng`, a fixed value draws nothing (so a file
     /// without ranges keeps the random stream it always had).
-    pub fn draw(&self, rng: &mut ChaCha8Rng) -> f64 {
+    pub fn draw(&self, rng: &mut ChaCha8Rng) -> T {
         match *self {
             Spread::Fixed(v) => v,
             Spread::Range([lo, hi]) if hi > lo => rng.random_range(lo..=hi),
@@ -63,24 +66,7 @@ impl Spread<f64> {
     }
 
     /// `[lo, hi]` (equal for a fixed value).
-    pub fn bounds(&self) -> [f64; 2] {
-        match *self {
-            Spread::Fixed(v) => [v, v],
-            Spread::Range(r) => r,
-        }
-    }
-}
-
-impl Spread<usize> {
-    pub fn draw(&self, rng: &mut ChaCha8Rng) -> usize {
-        match *self {
-            Spread::Fixed(v) => v,
-            Spread::Range([lo, hi]) if hi > lo => rng.random_range(lo..=hi),
-            Spread::Range([lo, _]) => lo,
-        }
-    }
-
-    pub fn bounds(&self) -> [usize; 2] {
+    pub fn bounds(&self) -> [T; 2] {
         match *self {
             Spread::Fixed(v) => [v, v],
             Spread::Range(r) => r,
