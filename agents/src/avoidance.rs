@@ -16,7 +16,7 @@
 //!   (`shared::clutter`, the same law that keeps the target clear).
 
 pub use swarmhunt_shared::clutter::bump;
-use swarmhunt_shared::clutter::{Moving, OBSTACLE_BUMP_START, Repulsion};
+use swarmhunt_shared::clutter::{Moving, Repulsion};
 use swarmhunt_shared::geometry::{Solid, Vec3, clamp_norm};
 use swarmhunt_shared::scenario::AvoidanceCfg;
 
@@ -71,14 +71,7 @@ impl Flocking {
     pub fn new(cfg: &AvoidanceCfg, body_radius_m: f64, reaction_s: f64) -> Self {
         Self {
             cfg: cfg.clone(),
-            repulsion: Repulsion {
-                gain_mps2: cfg.obstacle_gain,
-                range_m: cfg.obstacle_range_m,
-                bump_start: OBSTACLE_BUMP_START,
-                max_accel_mps2: cfg.max_accel_mps2,
-                body_radius_m,
-                reaction_s,
-            },
+            repulsion: Repulsion::new(cfg, body_radius_m, reaction_s),
         }
     }
 

@@ -249,7 +249,7 @@ impl Hunter {
         let (goal, goal_velocity) = match formation {
             Some((a, t)) if !holding => {
                 self.hold_anchor = None;
-                let offsets = live_offsets(a);
+                let offsets = a.live_offsets();
                 let radius = offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
                 let goal_at = |scale: f64| {
                     let scaled: Vec<Vec3> = offsets.iter().map(|o| o * scale).collect();
@@ -439,15 +439,6 @@ impl Hunter {
     }
 }
 
-/// The vertex offsets of every live hunter of an assignment.
-pub fn live_offsets(a: &Assignment) -> Vec<Vec3> {
-    let n = (a.n_hunters as usize).min(a.live.len());
-    (0..n)
-        .filter(|&i| a.live[i] == 1)
-        .map(|i| v3(a.offsets[i]))
-        .collect()
-}
-
 /// Does the straight segment `a`–`b` keep `clearance` m from what every obstacle sweeps in the
 /// next `horizon_s`?
 fn segment_clear(a: &Vec3, b: &Vec3, obstacles: &[Moving], clearance: f64, horizon_s: f64) -> bool {
@@ -596,6 +587,21 @@ mod tests {
         .expect("valid")
     }
 
+    /// Tick `tick`'s assignment for four live hunters, gate open, hunter 0 at `offset`.
+    fn go_assignment(tick: u64, offset: [f64; 3]) -> Assignment {
+        let mut a = Assignment {
+            tick,
+            n_hunters: 4,
+            target_valid: 1,
+            valid: 1,
+            go: 1,
+            ..Assignment::default()
+        };
+        a.live[..4].fill(1);
+        a.offsets[0] = offset;
+        a
+    }
+
     /// A target that crashed and falls: the hunter's vertex below it must not lead the hunter
     /// into the ground (regression: hunters followed a falling target down at 1.5 m/s).
     #[test]
@@ -617,17 +623,8 @@ mod tests {
                 target_velocity: [0.0, 0.0, if target_z > 0.0 { -1.5 } else { 0.0 }],
                 ..Observation::default()
             };
-            let mut a = Assignment {
-                tick: k.saturating_sub(1),
-                n_hunters: 4,
-                target_valid: 1,
-                valid: 1,
-                go: 1,
-                ..Assignment::default()
-            };
-            a.live[..4].fill(1);
             // The vertex lies 1.2 m below the target.
-            a.offsets[0] = [1.0, 1.0, -1.2];
+            let a = go_assignment(k.saturating_sub(1), [1.0, 1.0, -1.2]);
             let d = hunter.step(&obs, &[], Some(&a), &mut NoTimer);
             let waypoint = v3(d.state.next_waypoint);
             lowest = lowest.min(waypoint.z);
@@ -667,16 +664,7 @@ mod tests {
             height_m: 10.0,
             velocity: [0.0; 3],
         };
-        let mut a = Assignment {
-            tick: 0,
-            n_hunters: 4,
-            target_valid: 1,
-            valid: 1,
-            go: 1,
-            ..Assignment::default()
-        };
-        a.live[..4].fill(1);
-        a.offsets[0] = [1.0, 0.0, 0.0];
+        let a = go_assignment(0, [1.0, 0.0, 0.0]);
         let d = hunter.step(&obs, &[], Some(&a), &mut NoTimer);
         let w = v3(d.state.next_waypoint);
         let gap = ((w.x - 1.0).hypot(w.y) - 0.5) - 0.25;

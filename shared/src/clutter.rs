@@ -8,7 +8,7 @@
 //! with the truth (for the target and for the capture check), and both get the same answers.
 
 use crate::geometry::{Solid, Vec3};
-use crate::scenario::Bounds;
+use crate::scenario::{AvoidanceCfg, Bounds};
 
 /// An obstacle and its velocity (m/s).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -247,6 +247,19 @@ pub struct Repulsion {
 }
 
 impl Repulsion {
+    /// The repulsion of `cfg`'s obstacle gains for a drone of `body_radius_m` that takes
+    /// `reaction_s` from sensing to acting. Hunters and the target use the same law.
+    pub fn new(cfg: &AvoidanceCfg, body_radius_m: f64, reaction_s: f64) -> Self {
+        Self {
+            gain_mps2: cfg.obstacle_gain,
+            range_m: cfg.obstacle_range_m,
+            bump_start: OBSTACLE_BUMP_START,
+            max_accel_mps2: cfg.max_accel_mps2,
+            body_radius_m,
+            reaction_s,
+        }
+    }
+
     pub fn accel(&self, position: Vec3, velocity: Vec3, obstacles: &[Moving]) -> Vec3 {
         let mut total = Vec3::zeros();
         let range = self.range_m.max(1e-6);

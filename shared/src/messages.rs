@@ -219,6 +219,17 @@ pub struct Assignment {
     pub recv_ns: u64,
 }
 
+impl Assignment {
+    /// The vertex offsets of every live hunter, in id order.
+    pub fn live_offsets(&self) -> Vec<crate::geometry::Vec3> {
+        let n = (self.n_hunters as usize).min(self.live.len());
+        (0..n)
+            .filter(|&i| self.live[i] == 1)
+            .map(|i| crate::geometry::v3(self.offsets[i]))
+            .collect()
+    }
+}
+
 impl Default for Assignment {
     fn default() -> Self {
         Self {

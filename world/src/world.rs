@@ -252,23 +252,34 @@ impl World {
         )
     }
 
-    /// Where a hunter can hold the vertex `v`: the same correction the hunters make (inside the
-    /// bounds, above the ground margin, clear of obstacles and their paths), so the capture check
-    /// judges them against the point they can reach.
-    pub fn holdable_vertex(&self, v: Vec3) -> Vec3 {
+    /// What a vertex keeps clear of this tick: the obstacles and the target's wake column.
+    fn vertex_keep_clear(&self) -> Vec<Moving> {
         let c = &self.cfg;
-        let clearance = c.vehicle.body_radius_m + c.planner.margin_m;
-        let t = &self.target().state;
         let mut keep_clear = self.moving_obstacles();
         if c.avoidance.enabled {
-            keep_clear.push(wake_column(t.position, c.avoidance.r_sens_m - clearance));
+            keep_clear.push(wake_column(
+                self.target().state.position,
+                c.avoidance.r_sens_m - self.goal_clearance_m(),
+            ));
         }
+        keep_clear
+    }
+
+    /// How far a goal keeps from an obstacle's surface (m): body radius and planner margin.
+    fn goal_clearance_m(&self) -> f64 {
+        self.cfg.vehicle.body_radius_m + self.cfg.planner.margin_m
+    }
+
+    /// Where a hunter can hold the vertex `v`: the same correction the hunters make (inside the
+    /// bounds, above the ground margin, clear of `keep_clear`, see [`Self::vertex_keep_clear`]),
+    /// so the capture check judges them against the point they can reach.
+    pub fn holdable_vertex(&self, v: Vec3, keep_clear: &[Moving]) -> Vec3 {
         safe_goal(
             v,
             &self.flyable(),
-            &keep_clear,
-            clearance,
-            c.planner.obstacle_horizon_s,
+            keep_clear,
+            self.goal_clearance_m(),
+            self.cfg.planner.obstacle_horizon_s,
         )
     }
 
@@ -458,14 +469,7 @@ impl World {
             let flyable = Flyable::new(&self.cfg.bounds, v.body_radius_m, v.body_radius_m + 0.5);
             let obstacles = self.moving_obstacles();
             let a = &self.cfg.avoidance;
-            let repulsion = Repulsion {
-                gain_mps2: a.obstacle_gain,
-                range_m: a.obstacle_range_m,
-                bump_start: swarmhunt_shared::clutter::OBSTACLE_BUMP_START,
-                max_accel_mps2: a.max_accel_mps2,
-                body_radius_m: v.body_radius_m,
-                reaction_s: dt + v.attitude_tau_s,
-            };
+            let repulsion = Repulsion::new(a, v.body_radius_m, dt + v.attitude_tau_s);
             let avoid = repulsion.accel(me.position, me.velocity, &obstacles);
             self.uavs[n].cmd = autopilot::track_avoiding(
                 &me,
@@ -616,19 +620,17 @@ impl World {
         let target_flying = self.target().status == UavStatus::Alive;
         // The same whole-formation shift the hunters make (see `clutter::formation_shift`).
         let shift = self.assignment.as_ref().map_or(Vec3::zeros(), |a| {
-            let offsets: Vec<Vec3> = (0..n)
-                .filter(|&i| a.live[i] == 1)
-                .map(|i| v3(a.offsets[i]))
-                .collect();
-            formation_shift(target, &offsets, &self.flyable())
+            formation_shift(target, &a.live_offsets(), &self.flyable())
         });
+        let keep_clear = self.vertex_keep_clear();
         let slots: Vec<Slot> = match &self.assignment {
             Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => {
                 (0..n)
                     .filter(|&i| a.live[i] == 1)
                     .map(|i| Slot {
                         position: positions[i],
-                        vertex: self.holdable_vertex(target + v3(a.offsets[i]) + shift),
+                        vertex: self
+                            .holdable_vertex(target + v3(a.offsets[i]) + shift, &keep_clear),
                     })
                     .collect()
             }
