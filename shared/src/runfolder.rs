@@ -1,5 +1,16 @@
-//! Writers for the run folder (SPEC §9). Lines are written whole and flushed at least once per
-//! simulated second, so a killed writer leaves only complete lines.
+//! The run folder (SPEC §9): its writers, and its records typed both ways ([`RunEvent`] for
+//! events.jsonl, the per-process stats and [`LatencyReport`] in `records`). Lines are written
+//! whole and flushed at least once per simulated second, so a killed writer leaves only
+//! complete lines.
+
+mod events;
+mod records;
+
+pub use events::{Collision, EventRecord, RunEvent, read_events};
+pub use records::{
+    CoordinatorStats, HopLatency, HunterStats, LatencyReport, RejectedByPort, WorldStats,
+    read_json, read_latency, read_stats,
+};
 
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
