@@ -1,15 +1,19 @@
 //! `swarmhunt bench ...`: measurements that report, never assert. One JSON document with
 //! `--json`, a table otherwise.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context;
 use serde::Serialize;
-use swarmhunt_shared::Scenario;
-use swarmhunt_shared::scenario;
+use swarmhunt_shared::latency::hop;
+use swarmhunt_shared::runfolder::{self, TRAJECTORY_FILE};
+use swarmhunt_shared::{Scenario, scenario};
+use swarmhunt_world::metrics::MetricsSummary;
 
 use crate::engine;
+use crate::summary::{FaultKind, LatencyFigure};
 use crate::swarm::{self, SwarmOptions};
 
 /// A scenario with `n` hunters on a ring 8 m out, at three altitudes, around a target circling
@@ -54,7 +58,7 @@ pub struct ScaleRow {
     pub captured: bool,
     pub identical_trajectory: bool,
     /// Per-hop aggregates of the multi-process run (µs): count, p50, p99, max.
-    pub hops_us: serde_json::Map<String, serde_json::Value>,
+    pub hops_us: BTreeMap<String, LatencyFigure>,
     /// The world's tick loop per tick (µs).
     pub tick_cost_us: f64,
 }
@@ -93,23 +97,14 @@ pub fn scale(scenarios: &[Scenario], out: &Path) -> anyhow::Result<Vec<ScaleRow>
         let t = Instant::now();
         let ipc = swarm::run_ipc(cfg, &ipc_dir, &SwarmOptions::default(), &mut |_, _| {})?;
         let ipc_wall = t.elapsed().as_secs_f64();
-        let rtt = ipc
-            .summary
-            .latency_us
-            .get("tick_round_trip")
-            .cloned()
-            .unwrap_or_default();
-        let identical = std::fs::read(inproc_dir.join("trajectory.csv"))
+        let rtt = ipc.summary.hop(hop::TICK_ROUND_TRIP).copied();
+        let identical = std::fs::read(inproc_dir.join(TRAJECTORY_FILE))
             .context("inproc trajectory")?
-            == std::fs::read(ipc_dir.join("trajectory.csv")).context("ipc trajectory")?;
+            == std::fs::read(ipc_dir.join(TRAJECTORY_FILE)).context("ipc trajectory")?;
         let ticks = cfg.ticks();
-        let world_json =
-            std::fs::read_to_string(swarmhunt_shared::process::stats_path(&ipc_dir, "world"))
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-        let loop_s = world_json
-            .and_then(|w| w["wall_time_s"].as_f64())
-            .unwrap_or(f64::NAN);
+        let loop_s =
+            runfolder::read_stats::<runfolder::WorldStats<MetricsSummary>>(&ipc_dir, "world")
+                .map_or(f64::NAN, |w| w.wall_time_s);
         rows.push(ScaleRow {
             scenario: cfg.name.clone(),
             hunters: cfg.hunters.len(),
@@ -120,8 +115,8 @@ pub fn scale(scenarios: &[Scenario], out: &Path) -> anyhow::Result<Vec<ScaleRow>
             ipc_over_inproc: ipc_wall / inproc_wall.max(1e-9),
             ticks_per_s: ticks as f64 / ipc_wall.max(1e-9),
             real_time_factor: ipc.summary.real_time_factor,
-            tick_round_trip_p50_us: rtt["p50"].as_f64().unwrap_or(f64::NAN),
-            tick_round_trip_p99_us: rtt["p99"].as_f64().unwrap_or(f64::NAN),
+            tick_round_trip_p50_us: rtt.map_or(f64::NAN, |h| h.p50),
+            tick_round_trip_p99_us: rtt.map_or(f64::NAN, |h| h.p99),
             captured: ipc.summary.metrics.captured,
             identical_trajectory: identical,
             hops_us: ipc.summary.latency_us.clone(),
@@ -134,12 +129,12 @@ pub fn scale(scenarios: &[Scenario], out: &Path) -> anyhow::Result<Vec<ScaleRow>
 /// Per-hop p50/p99 (µs) of each row, for the hops that matter most.
 pub fn scale_hops_table(rows: &[ScaleRow]) -> String {
     let hops = [
-        "tick_delivery",
-        "hunter_compute",
-        "command_delivery",
-        "coordinator_compute",
-        "tick_round_trip",
-        "tick_overhead",
+        hop::TICK_DELIVERY,
+        hop::HUNTER_COMPUTE,
+        hop::COMMAND_DELIVERY,
+        hop::COORDINATOR_COMPUTE,
+        hop::TICK_ROUND_TRIP,
+        hop::TICK_OVERHEAD,
     ];
     let mut s = format!("{:<10} {:>7}", "scenario", "hunters");
     for h in hops {
@@ -149,12 +144,9 @@ pub fn scale_hops_table(rows: &[ScaleRow]) -> String {
     for r in rows {
         s.push_str(&format!("{:<10} {:>7}", r.scenario, r.hunters));
         for h in hops {
-            let v = r.hops_us.get(h);
-            let f = |k: &str| v.and_then(|v| v[k].as_f64()).unwrap_or(f64::NAN);
-            s.push_str(&format!(
-                " {:>24}",
-                format!("{:.0}/{:.0}", f("p50"), f("p99"))
-            ));
+            let v = r.hops_us.get(h).and_then(LatencyFigure::hop);
+            let (p50, p99) = v.map_or((f64::NAN, f64::NAN), |v| (v.p50, v.p99));
+            s.push_str(&format!(" {:>24}", format!("{p50:.0}/{p99:.0}")));
         }
         s.push('\n');
     }
@@ -264,19 +256,15 @@ pub fn faults(
             .summary
             .faults
             .iter()
-            .filter(|f| f["kind"] == "planned kill")
+            .filter(|f| f.kind == FaultKind::PlannedKill)
         {
             kills += 1;
-            if let Some(s) = f["detection_latency"]["sim_s"].as_f64() {
+            if let Some(d) = f.detection_latency {
                 detected += 1;
-                detection_sim.push(s);
-                detection_wall.push(
-                    f["detection_latency"]["wall_ms"]
-                        .as_f64()
-                        .unwrap_or(f64::NAN),
-                );
+                detection_sim.push(d.sim_s);
+                detection_wall.push(d.wall_ms);
             }
-            if let Some(r) = f["kill_to_recapture_s"].as_f64() {
+            if let Some(r) = f.kill_to_recapture_s {
                 recaptured += 1;
                 recapture.push(r);
             }

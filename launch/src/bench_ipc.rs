@@ -8,7 +8,6 @@
 //! here only: the swarm itself always sleeps on events.
 
 use std::os::unix::net::UnixDatagram;
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -339,9 +338,4 @@ pub fn table(rows: &[IpcRow]) -> String {
         ));
     }
     s
-}
-
-/// Where `bench ipc` keeps its swarm run.
-pub fn default_out() -> PathBuf {
-    crate::cli::default_run_dir("bench-ipc")
 }

@@ -1,7 +1,7 @@
 //! The in-process engine: the same world, hunter and coordinator nodes as the multi-process
 //! swarm, called in a fixed order each tick over the in-process bus.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -12,38 +12,12 @@ use swarmhunt_shared::Scenario;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::latency::{LatencyBook, hop};
 use swarmhunt_shared::messages::STAGE_PLANNING;
-use swarmhunt_shared::runfolder::{self, Event, Recorder};
+use swarmhunt_shared::runfolder::{self, LatencyReport, Recorder, RunEvent};
 use swarmhunt_shared::transport::InProcBus;
 use swarmhunt_world::node::{RUNNING, WorldNode, record_tick_latency};
 
-use crate::summary::Summary;
-
-/// What a finished run hands back.
-#[derive(Debug, Clone)]
-pub struct RunOutcome {
-    pub dir: PathBuf,
-    pub summary: Summary,
-}
-
-/// Called after each tick with (tick, ticks in all): for progress bars.
-pub type Progress<'a> = &'a mut dyn FnMut(u64, u64);
-
-/// Writes the run folder's static files: the resolved scenario.
-pub fn prepare_run_folder(cfg: &Scenario, dir: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create run folder {}", dir.display()))?;
-    runfolder::write_atomic(
-        &dir.join(runfolder::SCENARIO_FILE),
-        cfg.to_toml().as_bytes(),
-    )
-    .with_context(|| {
-        format!(
-            "cannot write {}",
-            dir.join(runfolder::SCENARIO_FILE).display()
-        )
-    })?;
-    Ok(())
-}
+use crate::run_dir::{Progress, RunOutcome, prepare_run_folder};
+use crate::summary::{latency_digest, summarise};
 
 /// Runs `cfg` in this process and writes the run folder `dir`.
 pub fn run_inproc(
@@ -62,11 +36,12 @@ pub fn run_inproc(
     let mut book = LatencyBook::default();
     let mut rec =
         Recorder::create(dir, origin).context("cannot create trajectory.csv / events.jsonl")?;
-    rec.event(
-        Event::new(0.0, "start")
-            .with("transport", "inproc")
-            .with("hunters", n),
-    )?;
+    let start = RunEvent::Start {
+        transport: "inproc".into(),
+        hunters: n,
+        run_id: None,
+    };
+    rec.event(start.at(0.0))?;
 
     for _ in 0..ticks {
         rec.rows(&world.world().rows())
@@ -99,44 +74,19 @@ pub fn run_inproc(
         + coordinator.rejected
         + hunters.iter().map(|h| h.rejected.total()).sum::<u64>();
     let mut summary = summarise(cfg, &world, "inproc", wall, rejected, false);
-    let mut latency = book.to_json();
-    summary.latency_us = crate::summary::latency_digest(&latency);
-    rec.event(
-        Event::new(world.world().time_s(), "end").with("captured", summary.metrics.captured),
-    )?;
+    let latency = LatencyReport::new(&book, "inproc", "lockstep", world.world().tick())?;
+    summary.latency_us = latency_digest(&latency);
+    let end = RunEvent::End {
+        interrupted: None,
+        captured: Some(summary.metrics.captured),
+    };
+    rec.event(end.at(world.world().time_s()))?;
     rec.finish()?;
-    latency["transport"] = "inproc".into();
-    latency["mode"] = "lockstep".into();
-    latency["ticks"] = world.world().tick().into();
-    runfolder::write_json(dir, runfolder::LATENCY_FILE, &latency)
-        .context("cannot write latency.json")?;
+    latency.write(dir).context("cannot write latency.json")?;
     runfolder::write_json(dir, runfolder::SUMMARY_FILE, &summary)
         .context("cannot write summary.json")?;
     Ok(RunOutcome {
         dir: dir.to_path_buf(),
         summary,
     })
-}
-
-/// summary.json from the world's metrics and the run's facts.
-pub fn summarise(
-    cfg: &Scenario,
-    world: &WorldNode,
-    transport: &str,
-    wall_s: f64,
-    rejected: u64,
-    interrupted: bool,
-) -> Summary {
-    let mut s = Summary::new(cfg, transport, world.world().metrics(), wall_s);
-    s.rejected_messages = rejected;
-    s.interrupted = interrupted;
-    s
-}
-
-/// The name serde gives a unit enum variant (`pso_star`, `lockstep`, ...).
-pub fn serde_name<T: serde::Serialize>(v: &T) -> String {
-    serde_json::to_value(v)
-        .ok()
-        .and_then(|j| j.as_str().map(str::to_string))
-        .unwrap_or_default()
 }

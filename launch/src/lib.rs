@@ -1,5 +1,11 @@
 //! The `swarmhunt` launcher as a library: the command line, the in-process engine, the run
 //! folder and the summary. `main.rs` only parses and calls [`cli::main`].
+//!
+//! Layers, each using only the ones below it:
+//! - [`cli`]: the command line;
+//! - [`bench`], [`bench_ipc`], [`batch`]: what runs many runs;
+//! - [`swarm`] (multi-process) and [`engine`] (in process): one run;
+//! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan.
 
 pub mod batch;
 pub mod bench;
@@ -7,6 +13,7 @@ pub mod bench_ipc;
 pub mod cli;
 pub mod engine;
 pub mod faults;
+pub mod run_dir;
 pub mod summary;
 pub mod swarm;
 

@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::CliError;
 use crate::batch::{self, BatchError, Plan, Report, Store};
+use crate::run_dir::default_run_dir;
 
 #[derive(Debug, Args)]
 pub struct BatchArgs {
@@ -80,7 +81,7 @@ pub fn batch(args: BatchArgs) -> Result<(), CliError> {
     let dir = args
         .out
         .clone()
-        .unwrap_or_else(|| super::default_run_dir(&format!("batch-{}", plan.name)));
+        .unwrap_or_else(|| default_run_dir(&format!("batch-{}", plan.name)));
     let mut store = Store::open(&dir, &plan, args.force)?;
     let stop = install_interrupt();
 

@@ -2,8 +2,11 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 
+use swarmhunt_shared::latency::hop;
+
 use super::CliError;
 use crate::bench;
+use crate::run_dir::default_run_dir;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -91,7 +94,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
     }
     let rows = crate::bench_ipc::raw(&a.sizes, a.samples)?;
     // The swarm's own tick, measured right after on the same machine.
-    let out = a.out.unwrap_or_else(crate::bench_ipc::default_out);
+    let out = a.out.unwrap_or_else(|| default_run_dir("bench-ipc"));
     let mut cfg = swarmhunt_shared::scenario::load("scenario2")?;
     cfg.duration_s = 30.0;
     let run = crate::swarm::run_ipc(
@@ -100,24 +103,19 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
         &crate::swarm::SwarmOptions::default(),
         &mut |_, _| {},
     )?;
-    let hop = |name: &str, k: &str| {
-        run.summary
-            .latency_us
-            .get(name)
-            .and_then(|v| v[k].as_f64())
-            .unwrap_or(f64::NAN)
-    };
+    let p50 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p50);
+    let p99 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p99);
     let event_rtt = rows
         .iter()
         .find(|r| r.wire == crate::bench_ipc::Wire::Event)
         .map_or(f64::NAN, |r| r.round_trip_us.p50);
-    let overhead = hop("tick_overhead", "p50");
+    let overhead = p50(hop::TICK_OVERHEAD);
     let swarm = serde_json::json!({
         "scenario": "scenario2", "hunters": 4, "duration_s": 30.0,
-        "tick_round_trip_p50_us": hop("tick_round_trip", "p50"),
-        "tick_round_trip_p99_us": hop("tick_round_trip", "p99"),
+        "tick_round_trip_p50_us": p50(hop::TICK_ROUND_TRIP),
+        "tick_round_trip_p99_us": p99(hop::TICK_ROUND_TRIP),
         "tick_overhead_p50_us": overhead,
-        "tick_overhead_p99_us": hop("tick_overhead", "p99"),
+        "tick_overhead_p99_us": p99(hop::TICK_OVERHEAD),
         "event_round_trip_p50_us": event_rtt,
         "overhead_over_event_round_trip": overhead / event_rtt,
     });
@@ -128,7 +126,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
         say!("{}", crate::bench_ipc::table(&rows));
         say!(
             "swarm (scenario2, 4 hunters, lockstep): tick round trip p50 {:.1} µs, overhead (minus the slowest hunter's compute) p50 {:.1} µs = {:.2} × the event-woken raw round trip ({:.1} µs)",
-            hop("tick_round_trip", "p50"),
+            p50(hop::TICK_ROUND_TRIP),
             overhead,
             overhead / event_rtt,
             event_rtt
@@ -151,9 +149,7 @@ fn faults(a: FaultsArgs) -> Result<(), CliError> {
     }
     swarmhunt_shared::scenario::load(&a.scenario)?;
     let respawn = (a.respawn_after > 0.0).then_some(a.respawn_after);
-    let out = a
-        .out
-        .unwrap_or_else(|| super::run::default_run_dir("bench-faults"));
+    let out = a.out.unwrap_or_else(|| default_run_dir("bench-faults"));
     let r = bench::faults(&a.scenario, a.runs, a.kills, respawn, &out)?;
     if a.json {
         let doc = serde_json::json!({ "bench": "faults", "result": r, "out": out });
@@ -208,9 +204,7 @@ fn scale(a: ScaleArgs) -> Result<(), CliError> {
     for name in &a.scenarios {
         scenarios.push(swarmhunt_shared::scenario::load(name)?);
     }
-    let out = a
-        .out
-        .unwrap_or_else(|| super::run::default_run_dir("bench-scale"));
+    let out = a.out.unwrap_or_else(|| default_run_dir("bench-scale"));
     let rows = bench::scale(&scenarios, &out)?;
     if a.json {
         let doc =

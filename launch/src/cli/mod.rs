@@ -17,7 +17,7 @@ mod validate;
 
 use clap::{Parser, Subcommand};
 
-pub use run::{RunArgs, default_run_dir};
+pub use run::RunArgs;
 
 /// Multi-UAV cooperative hunting with downwash-aware formations.
 ///

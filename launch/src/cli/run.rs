@@ -5,6 +5,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use swarmhunt_shared::scenario::{self, Mode};
 
 use super::CliError;
+use crate::run_dir::default_run_dir;
 use crate::{engine, swarm};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -49,7 +50,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "SECONDS")]
     pub respawn_after: Option<f64>,
     /// Lockstep: how long the world waits for one tick's commands before going on without them (ms).
-    #[arg(long, default_value_t = 5000)]
+    #[arg(long, default_value_t = swarm::DEFAULT_DEADLINE_MS)]
     pub deadline_ms: u64,
     /// Do not print progress.
     #[arg(long, short)]
@@ -58,19 +59,11 @@ pub struct RunArgs {
 
 impl RunArgs {
     /// What `swarmhunt` with no arguments runs.
+    /// What `swarmhunt` with no arguments runs: `swarmhunt run` with clap's defaults.
     pub fn default_job() -> Self {
-        Self {
-            scenario: "scenario2".into(),
-            transport: Transport::Ipc,
-            mode: None,
-            seed: None,
-            duration: None,
-            out: None,
-            kills: Vec::new(),
-            respawn_after: None,
-            deadline_ms: 5000,
-            quiet: false,
-        }
+        use clap::FromArgMatches;
+        let matches = Self::augment_args(clap::Command::new("run")).get_matches_from(["run"]);
+        Self::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
     }
 }
 
@@ -138,7 +131,6 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             let opts = swarm::SwarmOptions {
                 deadline_ms: args.deadline_ms,
                 respawn_after_s: args.respawn_after,
-                origin_ns: 0,
             };
             swarm::run_ipc(&cfg, &dir, &opts, &mut progress)?
         }
@@ -150,41 +142,18 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `runs/<scenario>-<UTC time>/` under the current directory.
-pub fn default_run_dir(name: &str) -> PathBuf {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, m, d) = civil_from_days(days as i64);
-    PathBuf::from("runs").join(format!(
-        "{name}-{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
-        rem / 3600,
-        (rem % 3600) / 60,
-        rem % 60
-    ))
-}
-
-/// Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm): a date for a
-/// folder name does not justify a time-zone crate.
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    (yoe + era * 400 + i64::from(m <= 2), m, d)
-}
-
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
-    fn dates() {
-        assert_eq!(super::civil_from_days(0), (1970, 1, 1));
-        assert_eq!(super::civil_from_days(20_437), (2025, 12, 15));
+    fn the_default_job_is_run_with_its_defaults() {
+        let job = RunArgs::default_job();
+        assert_eq!(job.scenario, "scenario2");
+        assert_eq!(job.transport, Transport::Ipc);
+        assert_eq!(job.deadline_ms, swarm::DEFAULT_DEADLINE_MS);
+        assert!(job.mode.is_none() && job.seed.is_none() && job.duration.is_none());
+        assert!(job.out.is_none() && job.kills.is_empty() && job.respawn_after.is_none());
+        assert!(!job.quiet);
     }
 }

@@ -1,0 +1,222 @@
+//! The agent processes of a swarm: which binary each one is, how it is started, and how it is
+//! stopped.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use swarmhunt_shared::{hunter_name, runfolder};
+
+use super::SwarmOptions;
+
+/// How long children get to stop on their own before they are killed.
+pub(super) const STOP_GRACE: Duration = Duration::from_millis(1500);
+
+/// Which agent a process is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Agent {
+    World,
+    Coordinator,
+    Hunter(usize),
+}
+
+impl Agent {
+    pub fn name(self) -> String {
+        match self {
+            Agent::World => "world".into(),
+            Agent::Coordinator => "coordinator".into(),
+            Agent::Hunter(i) => hunter_name(i),
+        }
+    }
+
+    /// The agent called `name` in a swarm of `hunters` hunters.
+    pub fn from_name(name: &str, hunters: usize) -> Option<Agent> {
+        match name {
+            "world" => Some(Agent::World),
+            "coordinator" => Some(Agent::Coordinator),
+            _ => name
+                .strip_prefix("hunter-")
+                .and_then(|i| i.parse().ok())
+                .filter(|i| *i < hunters)
+                .map(Agent::Hunter),
+        }
+    }
+
+    fn binary(self) -> &'static str {
+        match self {
+            Agent::World => "swarmhunt-world",
+            Agent::Coordinator => "swarmhunt-coordinator",
+            Agent::Hunter(_) => "swarmhunt-hunter",
+        }
+    }
+
+    fn subcommand(self) -> &'static str {
+        match self {
+            Agent::World => "world",
+            Agent::Coordinator => "coordinator",
+            Agent::Hunter(_) => "hunter",
+        }
+    }
+}
+
+/// What every agent of one run is started with.
+#[derive(Debug)]
+pub(super) struct Spawner<'a> {
+    pub run_id: String,
+    pub run_dir: &'a Path,
+    /// The resolved scenario, encoded: each agent reads it from its stdin.
+    pub scenario: Vec<u8>,
+    pub opts: &'a SwarmOptions,
+    /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
+    pub origin_ns: u64,
+}
+
+impl Spawner<'_> {
+    /// The command that starts `agent`: its own binary beside this one, or — when only
+    /// `swarmhunt` was built, as `cargo run` does — this binary's hidden `agent` subcommand,
+    /// which runs the same library code.
+    fn command(&self, agent: Agent, resume: bool) -> anyhow::Result<Command> {
+        let me = std::env::current_exe().context("cannot find the launcher's own executable")?;
+        let beside = me.parent().map(|d| d.join(agent.binary()));
+        let mut cmd = match beside {
+            Some(bin) if bin.exists() => Command::new(bin),
+            _ => {
+                let mut c = Command::new(&me);
+                c.args(["agent", agent.subcommand()]);
+                c
+            }
+        };
+        cmd.arg("--run-id")
+            .arg(&self.run_id)
+            .arg("--run-dir")
+            .arg(self.run_dir);
+        let origin = self.origin_ns.to_string();
+        match agent {
+            Agent::World => {
+                cmd.arg("--deadline-ms")
+                    .arg(self.opts.deadline_ms.to_string());
+                cmd.arg("--origin-ns").arg(origin);
+            }
+            Agent::Coordinator => {
+                cmd.arg("--origin-ns").arg(origin);
+                if resume {
+                    cmd.arg("--resume");
+                }
+            }
+            Agent::Hunter(i) => {
+                cmd.arg("--id").arg(i.to_string());
+            }
+        }
+        cmd.stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        Ok(cmd)
+    }
+
+    /// Starts `agent`, hands it the scenario and relays its output.
+    pub fn spawn(&self, agent: Agent, resume: bool) -> anyhow::Result<Running> {
+        let mut child = self
+            .command(agent, resume)?
+            .spawn()
+            .with_context(|| format!("cannot start {}", agent.name()))?;
+        if let Some(mut stdin) = child.stdin.take() {
+            // The resolved scenario, one encoded message; closing stdin ends it.
+            stdin
+                .write_all(&self.scenario)
+                .with_context(|| format!("cannot send the scenario to {}", agent.name()))?;
+        }
+        if let Some(out) = child.stdout.take() {
+            relay(agent.name(), out);
+        }
+        if let Some(err) = child.stderr.take() {
+            relay(agent.name(), err);
+        }
+        Ok(Running {
+            agent,
+            child,
+            status: None,
+            handled: false,
+        })
+    }
+}
+
+/// One running agent process.
+#[derive(Debug)]
+pub(super) struct Running {
+    pub agent: Agent,
+    pub child: Child,
+    pub status: Option<ExitStatus>,
+    /// Its death has been dealt with.
+    pub handled: bool,
+}
+
+impl Running {
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// SIGKILL now, and wait for it.
+    pub fn kill_now(&mut self) {
+        let _ = self.child.kill();
+        self.status = self.child.wait().ok();
+    }
+
+    fn signal(&self, sig: Signal) {
+        if self.status.is_none() {
+            let _ = kill(Pid::from_raw(self.child.id() as i32), sig);
+        }
+    }
+}
+
+/// Relays a child's output, line by line, with its name in front.
+fn relay(name: String, stream: impl std::io::Read + Send + 'static) {
+    std::thread::spawn(move || {
+        for line in BufReader::new(stream).lines().map_while(Result::ok) {
+            let _ = writeln!(std::io::stderr(), "[{name}] {line}");
+        }
+    });
+}
+
+/// Notes the exit status of every child that has ended.
+pub(super) fn reap(children: &mut [Running]) {
+    for r in children.iter_mut().filter(|r| r.status.is_none()) {
+        if let Ok(Some(s)) = r.child.try_wait() {
+            r.status = Some(s);
+        }
+    }
+}
+
+/// Waits up to `limit` for every child to end on its own.
+pub(super) fn wait_all(children: &mut [Running], limit: Duration) {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        reap(children);
+        if children.iter().all(|r| r.status.is_some()) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Asks every child to stop, waits up to the grace period, then kills what is left.
+pub(super) fn stop_all(children: &mut [Running]) {
+    children.iter().for_each(|r| r.signal(Signal::SIGTERM));
+    wait_all(children, STOP_GRACE);
+    for r in children.iter_mut().filter(|r| r.status.is_none()) {
+        r.kill_now();
+    }
+}
+
+/// pids.json: the launcher's and every child's process id.
+pub(super) fn write_pids(dir: &Path, children: &[Running]) -> anyhow::Result<()> {
+    let mut pids = serde_json::Map::new();
+    pids.insert("launcher".into(), std::process::id().into());
+    for r in children {
+        pids.insert(r.agent.name(), r.pid().into());
+    }
+    runfolder::write_json(dir, runfolder::PIDS_FILE, &pids).context("cannot write pids.json")
+}

@@ -1,0 +1,323 @@
+//! The supervisor of one multi-process run: it owns the run's children and shared memory, and
+//! watches the ticks. Each pass of [`Supervisor::watch`] reads the newest tick, applies the
+//! planned kills that are due, notes the agents that died and restarts the ones that are due
+//! to come back; it ends when the world ends or the launcher is interrupted. Dropping it stops
+//! every child and removes the run's shared memory, whatever happened before.
+
+use std::process::ExitStatus;
+use std::time::Duration;
+
+use anyhow::Context;
+use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::ipc::{RunIpc, TickMonitor};
+use swarmhunt_shared::messages::RUN_STOPPING;
+use swarmhunt_shared::process::StopFlag;
+use swarmhunt_shared::runfolder::{Event, EventWriter, RunEvent};
+use swarmhunt_shared::{Scenario, codec};
+
+use super::child::{Agent, Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
+use super::{SwarmOptions, new_run_id};
+use crate::run_dir::Progress;
+
+/// How long one pass waits for a tick.
+const TICK_WAIT: Duration = Duration::from_millis(20);
+
+/// How the watch ended.
+#[derive(Debug)]
+pub(super) struct Ending {
+    pub interrupted: bool,
+    pub failure: Option<String>,
+    /// The last simulated time the launcher saw.
+    pub last_sim_s: f64,
+}
+
+/// A kill the launcher has to do at a simulated time, and what to do after it.
+#[derive(Debug, Clone)]
+struct PlannedKill {
+    agent: String,
+    at_s: f64,
+    respawn_after_s: Option<f64>,
+}
+
+#[derive(Debug)]
+pub(super) struct Supervisor<'a> {
+    cfg: &'a Scenario,
+    run: RunIpc,
+    spawner: Spawner<'a>,
+    events: EventWriter,
+    children: Vec<Running>,
+    monitor: Option<TickMonitor>,
+    /// Planned kills still to do, in time order.
+    kills: Vec<PlannedKill>,
+    /// (agent, simulated time to restart it at).
+    respawns: Vec<(Agent, f64)>,
+    /// Deaths the launcher caused, so they are not also reported as unexpected.
+    killed_by_plan: Vec<u32>,
+    /// The newest simulated time seen on the ticks.
+    sim_t: f64,
+    /// The world has said the run is over.
+    stopping: bool,
+    failure: Option<String>,
+    shm_removed: bool,
+}
+
+impl<'a> Supervisor<'a> {
+    /// A supervisor for a run of `cfg` into `dir` (which exists): a fresh run id, no file of
+    /// an earlier run with it, events.jsonl open and its `start` line written.
+    pub fn new(
+        cfg: &'a Scenario,
+        dir: &'a std::path::Path,
+        opts: &'a SwarmOptions,
+    ) -> anyhow::Result<Self> {
+        let run_id = new_run_id();
+        let run = RunIpc::new(&run_id, cfg.hunters.len());
+        // A dead earlier run with this id would have left files: they go first.
+        let _ = run.remove_all();
+        let scenario = codec::encode_scenario(cfg)?;
+        let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
+        let mut kills: Vec<PlannedKill> = cfg
+            .faults
+            .iter()
+            .map(|f| PlannedKill {
+                agent: f.agent.clone(),
+                at_s: f.at_s,
+                respawn_after_s: f.respawn_after_s.or(opts.respawn_after_s),
+            })
+            .collect();
+        kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        let mut sup = Self {
+            cfg,
+            run,
+            spawner: Spawner {
+                run_id: run_id.clone(),
+                run_dir: dir,
+                scenario,
+                opts,
+                origin_ns: monotonic_ns(),
+            },
+            events,
+            children: Vec::with_capacity(cfg.hunters.len() + 2),
+            monitor: None,
+            kills,
+            respawns: Vec::new(),
+            killed_by_plan: Vec::new(),
+            sim_t: 0.0,
+            stopping: false,
+            failure: None,
+            shm_removed: false,
+        };
+        let start = RunEvent::Start {
+            transport: "ipc".into(),
+            hunters: cfg.hunters.len(),
+            run_id: Some(run_id),
+        };
+        sup.log(start.at(0.0));
+        Ok(sup)
+    }
+
+    /// Wall time since the run started (s).
+    pub fn wall_s(&self) -> f64 {
+        monotonic_ns().saturating_sub(self.spawner.origin_ns) as f64 / 1e9
+    }
+
+    /// Appends `e` to events.jsonl with its wall time.
+    pub fn log(&mut self, mut e: Event) {
+        e.wall_s = self.wall_s();
+        let _ = self.events.write(&e);
+    }
+
+    /// Starts the world, the coordinator and every hunter, writes pids.json and opens the tick
+    /// monitor.
+    pub fn spawn_all(&mut self) -> anyhow::Result<()> {
+        let agents = [Agent::World, Agent::Coordinator]
+            .into_iter()
+            .chain((0..self.cfg.hunters.len()).map(Agent::Hunter));
+        for agent in agents {
+            let r = self.spawner.spawn(agent, false)?;
+            self.children.push(r);
+        }
+        write_pids(self.spawner.run_dir, &self.children)?;
+        self.monitor = Some(TickMonitor::open(&self.run)?);
+        Ok(())
+    }
+
+    /// Watches the run until the world ends or `stop` is set; every child has ended then.
+    pub fn watch(&mut self, stop: &StopFlag, progress: Progress<'_>) -> anyhow::Result<Ending> {
+        let ticks = self.cfg.ticks();
+        let mut interrupted = false;
+        loop {
+            if let Some(tick) = self.observe(TICK_WAIT) {
+                progress(tick, ticks);
+            }
+            self.apply_due_kills();
+            reap(&mut self.children);
+            if stop.stopped() {
+                interrupted = true;
+                stop_all(&mut self.children);
+                break;
+            }
+            if let Some(status) = self.world_status() {
+                self.drain_after_world_exit(status);
+                break;
+            }
+            self.observe(Duration::ZERO);
+            self.note_deaths();
+            self.respawn_due()?;
+        }
+        self.monitor = None;
+        Ok(Ending {
+            interrupted,
+            failure: self.failure.take(),
+            last_sim_s: self.sim_t,
+        })
+    }
+
+    /// Reads the newest tick, if one came within `timeout`; returns its number.
+    fn observe(&mut self, timeout: Duration) -> Option<u64> {
+        let t = self.monitor.as_ref()?.wait(timeout).ok().flatten()?;
+        self.sim_t = t.sim_time_s;
+        self.stopping |= t.run_state == RUN_STOPPING;
+        Some(t.tick)
+    }
+
+    /// The planned kills due at the current simulated time (the world holds the tick until they
+    /// are done).
+    fn apply_due_kills(&mut self) {
+        while !self.stopping
+            && self
+                .kills
+                .first()
+                .is_some_and(|k| k.at_s <= self.sim_t + 1e-9)
+        {
+            let k = self.kills.remove(0);
+            let Some(agent) = Agent::from_name(&k.agent, self.cfg.hunters.len()) else {
+                continue;
+            };
+            let Some(r) = self.children.iter_mut().find(|r| r.agent == agent) else {
+                continue;
+            };
+            if r.status.is_some() {
+                continue;
+            }
+            let pid = r.pid();
+            r.kill_now();
+            self.killed_by_plan.push(pid);
+            let kill = RunEvent::Kill {
+                agent: k.agent.clone(),
+                pid,
+                signal: "SIGKILL".into(),
+            };
+            self.log(kill.at(self.sim_t));
+            if agent == Agent::World {
+                self.failure = Some("the world process was killed".into());
+            }
+            // The planned time, as the world computes it, not the time it was seen.
+            if let (Agent::Hunter(_), Some(after)) = (agent, k.respawn_after_s) {
+                self.respawns.push((agent, k.at_s + after));
+            }
+        }
+    }
+
+    /// The world's exit status, once it has ended.
+    fn world_status(&self) -> Option<ExitStatus> {
+        self.children
+            .iter()
+            .find(|r| r.agent == Agent::World)
+            .and_then(|r| r.status)
+    }
+
+    /// The world ended: the others stop on its last tick, or within a grace period of its
+    /// death; then whatever is left is stopped.
+    fn drain_after_world_exit(&mut self, status: ExitStatus) {
+        if !status.success() && self.failure.is_none() {
+            self.failure = Some(format!("the world process ended with {status}"));
+        }
+        wait_all(&mut self.children, STOP_GRACE);
+        stop_all(&mut self.children);
+    }
+
+    /// Agents that died: the swarm carries on, and the coordinator always comes back. Once the
+    /// world has said the run is over, agents leaving is the normal ending, not a fault.
+    fn note_deaths(&mut self) {
+        let mut exits = Vec::new();
+        for r in self.children.iter_mut().filter(|r| r.agent != Agent::World) {
+            let Some(status) = r.status else {
+                continue;
+            };
+            if r.handled {
+                continue;
+            }
+            r.handled = true;
+            if !self.stopping {
+                exits.push((r.agent, r.pid(), status));
+            }
+        }
+        for (agent, pid, status) in exits {
+            if !self.killed_by_plan.contains(&pid) {
+                let exit = RunEvent::Exit {
+                    agent: agent.name(),
+                    pid,
+                    status: status.to_string(),
+                };
+                self.log(exit.at(self.sim_t));
+                if let (Agent::Hunter(_), Some(after)) = (agent, self.spawner.opts.respawn_after_s)
+                {
+                    self.respawns.push((agent, self.sim_t + after));
+                }
+            }
+            // Free the dead node's resources so its successor finds its ports' slots.
+            let _ = self.run.clean_dead_nodes();
+            if agent == Agent::Coordinator {
+                self.respawns.push((agent, self.sim_t));
+            }
+        }
+    }
+
+    /// Restarts the agents that are due back; a restarted coordinator resumes.
+    fn respawn_due(&mut self) -> anyhow::Result<()> {
+        let now = self.sim_t + 1e-9;
+        let (due, later): (Vec<_>, Vec<_>) = self.respawns.iter().partition(|(_, at)| *at <= now);
+        self.respawns = later;
+        for (agent, _) in due {
+            let r = self.spawner.spawn(agent, agent == Agent::Coordinator)?;
+            let respawn = RunEvent::Respawn {
+                agent: agent.name(),
+                pid: r.pid(),
+            };
+            self.log(respawn.at(self.sim_t));
+            if let Some(slot) = self.children.iter_mut().find(|c| c.agent == agent) {
+                *slot = r;
+            }
+            write_pids(self.spawner.run_dir, &self.children)?;
+        }
+        Ok(())
+    }
+
+    /// Removes the run's shared memory now (dropping does it too, silently).
+    pub fn remove_shared_memory(&mut self) -> std::io::Result<usize> {
+        self.monitor = None;
+        self.shm_removed = true;
+        self.run.remove_all()
+    }
+
+    /// `world=Some(0), coordinator=Some(0), ...`: how each child ended.
+    pub fn exit_codes(&self) -> String {
+        let codes: Vec<String> = self
+            .children
+            .iter()
+            .map(|r| format!("{}={:?}", r.agent.name(), r.status.and_then(|s| s.code())))
+            .collect();
+        codes.join(", ")
+    }
+}
+
+impl Drop for Supervisor<'_> {
+    /// No process and no shared-memory file of the run is left, whatever happened.
+    fn drop(&mut self) {
+        self.monitor = None;
+        stop_all(&mut self.children);
+        if !self.shm_removed {
+            let _ = self.run.remove_all();
+        }
+    }
+}
