@@ -1,7 +1,7 @@
 //! `swarmhunt batch`: the arguments, the progress bar and the table printed at the end. The
 //! batch itself is [`crate::batch`].
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -84,28 +84,10 @@ pub fn batch(args: BatchArgs) -> Result<(), CliError> {
         .unwrap_or_else(|| default_run_dir(&format!("batch-{}", plan.name)));
     let mut store = Store::open(&dir, &plan, args.force)?;
     let stop = install_interrupt();
-
-    let bar = if args.quiet || args.json {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(plan.key.seeds)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} {prefix} [{bar:30}] {pos}/{len} seeds, {msg} ({eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(plan.name.clone());
-    let show = |bar: &ProgressBar, store: &Store| {
-        let done = store.records.len() as u64;
-        let ok = store.records.values().filter(|r| r.success).count();
-        bar.set_position(done);
-        bar.set_message(format!("{ok}/{done} ok"));
-    };
+    let quiet = args.quiet || args.json;
+    let bar = progress_bar(&plan, quiet);
     show(&bar, &store);
-    if store.resumed > 0 && !args.json && !args.quiet {
+    if store.resumed > 0 && !quiet {
         eprintln!(
             "resuming {}: {} of {} seeds already done",
             dir.display(),
@@ -115,23 +97,12 @@ pub fn batch(args: BatchArgs) -> Result<(), CliError> {
     }
     let ending = batch::run(&plan, &mut store, &stop, &mut |_, store| show(&bar, store))?;
     bar.finish_and_clear();
-
     let report = &ending.report;
     if args.json {
         let doc = serde_json::to_string_pretty(report).map_err(anyhow::Error::from)?;
         say!("{doc}");
     } else {
-        say!("{}", table(report));
-        for f in &report.failures {
-            say!(
-                "  seed {:<6} {:<40} {}  ({})",
-                f.seed,
-                f.reasons.join(", "),
-                f.replay,
-                f.run_dir
-            );
-        }
-        say!("batch folder  {}", dir.display());
+        print_report(report, &dir);
     }
     if ending.interrupted {
         return Err(CliError::Failed(anyhow::anyhow!(
@@ -150,6 +121,47 @@ pub fn batch(args: BatchArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+/// The batch's progress bar (hidden when `quiet`).
+fn progress_bar(plan: &Plan, quiet: bool) -> ProgressBar {
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(plan.key.seeds)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} {prefix} [{bar:30}] {pos}/{len} seeds, {msg} ({eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(plan.name.clone());
+    bar
+}
+
+/// Seeds done and how many of them succeeded, on the bar.
+fn show(bar: &ProgressBar, store: &Store) {
+    let done = store.records.len() as u64;
+    let ok = store.records.values().filter(|r| r.success).count();
+    bar.set_position(done);
+    bar.set_message(format!("{ok}/{done} ok"));
+}
+
+/// The table, one line per failed seed, and where the batch is.
+fn print_report(report: &Report, dir: &Path) {
+    say!("{}", table(report));
+    for f in &report.failures {
+        say!(
+            "  seed {:<6} {:<40} {}  ({})",
+            f.seed,
+            f.reasons.join(", "),
+            f.replay,
+            f.run_dir
+        );
+    }
+    say!("batch folder  {}", dir.display());
 }
 
 /// The one-line result: `seeds 100  success 97/100 = 97.0 % (95 % CI 91.5–99.0)  ...`.
