@@ -105,7 +105,7 @@ pub fn coordinator_main(args: CoordinatorArgs) -> i32 {
 /// Is the world's node still alive? (Absent counts as gone once the run has started.)
 fn world_alive(run: &RunIpc) -> bool {
     run.nodes()
-        .map(|nodes| nodes.iter().any(|(name, alive)| name == "world" && *alive))
+        .map(|nodes| nodes.is_alive("world"))
         .unwrap_or(true)
 }
 
@@ -205,10 +205,10 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     } = node.rejected;
     let stats = HunterStats {
         ticks: computed,
-        rejected: node.rejected.total() + rejected_ticks + ep.misaddressed,
+        rejected: node.rejected.total() + rejected_ticks + ep.rejected(),
         rejected_by_port: RejectedJson {
             observations,
-            states: states + ep.misaddressed,
+            states: states + ep.rejected(),
             assignments,
             ticks: rejected_ticks,
         },
@@ -238,8 +238,7 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
             && let Ok(nodes) = run.nodes()
         {
             for i in stale {
-                let name = hunter_name(i);
-                if !nodes.iter().any(|(n, alive)| *n == name && *alive) {
+                if !nodes.is_alive(&hunter_name(i)) {
                     node.set_node_dead(i);
                 }
             }
@@ -256,7 +255,7 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         "coordinator",
         &CoordinatorStats {
             ticks: computed,
-            rejected: node.rejected + rejected_ticks + ep.misaddressed,
+            rejected: node.rejected + rejected_ticks + ep.rejected(),
         },
     )?;
     Ok(())

@@ -405,7 +405,7 @@ fn supervise(
     };
     let index = |children: &[Running], agent: Agent| children.iter().position(|r| r.agent == agent);
     loop {
-        if let Ok(Some(t)) = monitor.wait(Duration::from_millis(20)) {
+        if let Ok(Some(t)) = monitor.wait_tick(Duration::from_millis(20)) {
             sim_t = t.sim_time_s;
             stopping |= t.run_state == RUN_STOPPING;
             progress(t.tick, ticks);
@@ -461,7 +461,7 @@ fn supervise(
         }
         // Agents that died: the swarm carries on; the coordinator always comes back. Once the
         // world has said the run is over, agents leaving is the normal ending, not a fault.
-        if let Ok(Some(t)) = monitor.wait(Duration::ZERO) {
+        if let Ok(Some(t)) = monitor.wait_tick(Duration::ZERO) {
             sim_t = t.sim_time_s;
             stopping |= t.run_state == RUN_STOPPING;
         }

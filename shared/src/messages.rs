@@ -400,6 +400,97 @@ impl Validate for Assignment {
     }
 }
 
+/// run/hello: the hello an agent repeats until the first tick arrives, the world's start
+/// barrier (and how a restarted agent tells the world it is back).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("swarmhunt::Hello")]
+pub struct Hello {
+    /// A [`Role`] as its wire id.
+    pub role: u32,
+    pub id: u32,
+    pub pid: u32,
+    pub _pad: u32,
+}
+
+impl Hello {
+    /// This process's hello as `role` number `id`.
+    pub fn new(role: Role, id: u32) -> Self {
+        Self {
+            role: role.into(),
+            id,
+            pid: std::process::id(),
+            _pad: 0,
+        }
+    }
+
+    /// Who says hello; `None` for a role id no agent has.
+    pub fn role(&self) -> Option<Role> {
+        Role::try_from(self.role).ok()
+    }
+}
+
+/// What an agent process is, as its hello says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    Hunter,
+    Coordinator,
+}
+
+impl From<Role> for u32 {
+    fn from(r: Role) -> u32 {
+        match r {
+            Role::Hunter => 0,
+            Role::Coordinator => 1,
+        }
+    }
+}
+
+impl TryFrom<u32> for Role {
+    type Error = u32;
+    fn try_from(id: u32) -> Result<Self, u32> {
+        match id {
+            0 => Ok(Role::Hunter),
+            1 => Ok(Role::Coordinator),
+            other => Err(other),
+        }
+    }
+}
+
+/// The event ids on `world/inbox`: what woke the world.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InboxEvent {
+    Hello,
+    Command,
+    Assignment,
+    /// Sent by iceoryx2 when it cleans up a dead notifier (on every event service of a run).
+    NotifierDead,
+}
+
+impl From<InboxEvent> for iceoryx2::prelude::EventId {
+    fn from(e: InboxEvent) -> Self {
+        Self::new(match e {
+            InboxEvent::Hello => 1,
+            InboxEvent::Command => 2,
+            InboxEvent::Assignment => 3,
+            InboxEvent::NotifierDead => 7,
+        })
+    }
+}
+
+impl TryFrom<iceoryx2::prelude::EventId> for InboxEvent {
+    type Error = iceoryx2::prelude::EventId;
+    fn try_from(id: iceoryx2::prelude::EventId) -> Result<Self, Self::Error> {
+        match id.as_value() {
+            1 => Ok(InboxEvent::Hello),
+            2 => Ok(InboxEvent::Command),
+            3 => Ok(InboxEvent::Assignment),
+            7 => Ok(InboxEvent::NotifierDead),
+            _ => Err(id),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

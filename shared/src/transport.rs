@@ -1,15 +1,71 @@
 //! How messages move. Each role sees only its own ports, through one trait per role; the
 //! in-process bus implements all three, the iceoryx2 endpoints one each.
 //!
-//! Ports only carry messages; the nodes that use them validate what they receive, so the
-//! same checks run over every transport.
+//! Ports carry messages, and the iceoryx2 ports stamp the latency fields (send and receive
+//! times, the deliveries a hunter saw); the nodes that use them validate what they receive, so
+//! the same checks run over every transport.
 
 use crate::messages::{Assignment, Command, HunterState, Observation, TargetMsg, TickMsg};
 
+/// What went wrong, and where: the run's setup, an operation on one named service (the hop),
+/// or a per-hunter topic that does not exist. The iceoryx2 error, if any, is the source.
 #[derive(Debug, thiserror::Error)]
 pub enum TransportError {
-    #[error("transport: {0}")]
-    Other(String),
+    /// The run's namespace: its config, a node, the node listing.
+    #[error("transport: setting up the {what}")]
+    Setup { what: &'static str, source: Cause },
+    #[error("transport: {op} {service}")]
+    Service {
+        op: Op,
+        service: String,
+        source: Cause,
+    },
+    /// An id beyond the run's hunters.
+    #[error("transport: {service} has no topic for hunter {index}")]
+    NoTopic { service: &'static str, index: usize },
+}
+
+/// The error underneath a [`TransportError`].
+pub type Cause = Box<dyn std::error::Error + Send + Sync>;
+
+/// What a port was doing on its service when it failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Op {
+    Open,
+    Connect,
+    Send,
+    Receive,
+    Wait,
+}
+
+impl std::fmt::Display for Op {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Op::Open => "opening",
+            Op::Connect => "connecting",
+            Op::Send => "sending on",
+            Op::Receive => "receiving on",
+            Op::Wait => "waiting on",
+        })
+    }
+}
+
+impl TransportError {
+    pub(crate) fn setup(what: &'static str, e: impl Into<Cause>) -> Self {
+        Self::Setup {
+            what,
+            source: e.into(),
+        }
+    }
+
+    /// `op` failed on `service`.
+    pub(crate) fn on(op: Op, service: &str, e: impl Into<Cause>) -> Self {
+        Self::Service {
+            op,
+            service: service.into(),
+            source: e.into(),
+        }
+    }
 }
 
 pub type Result<T> = std::result::Result<T, TransportError>;
@@ -99,11 +155,14 @@ impl WorldPort for InProcWorld<'_> {
         Ok(())
     }
     fn publish_observation(&mut self, m: &Observation) -> Result<()> {
-        let slot = self
-            .0
-            .observations
-            .get_mut(m.hunter_id as usize)
-            .ok_or_else(|| TransportError::Other(format!("no hunter {}", m.hunter_id)))?;
+        let slot =
+            self.0
+                .observations
+                .get_mut(m.hunter_id as usize)
+                .ok_or(TransportError::NoTopic {
+                    service: "world/obs",
+                    index: m.hunter_id as usize,
+                })?;
         *slot = Some(*m);
         Ok(())
     }

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use swarmhunt_shared::ipc::{Probe, RunIpc};
-use swarmhunt_shared::messages::{Assignment, Command as Cmd, HunterState};
+use swarmhunt_shared::messages::{Assignment, Command as Cmd, HunterState, RUN_RUNNING};
 
 use crate::support::{
     RunGuard, TempDir, alive, assert_complete_lines, assert_nothing_left, finish, pids, run_id,
@@ -252,7 +252,7 @@ fn a_rogue_publisher_changes_nothing() {
         let Ok(Some(t)) = probe.wait_tick(Duration::from_millis(20)) else {
             continue;
         };
-        if last_tick == Some(t.tick) || t.run_state != 0 {
+        if last_tick == Some(t.tick) || t.run_state != RUN_RUNNING {
             continue;
         }
         last_tick = Some(t.tick);

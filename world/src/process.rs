@@ -10,9 +10,9 @@ use anyhow::{Context, bail};
 use clap::Parser;
 use serde::Serialize;
 use swarmhunt_shared::clock::monotonic_ns;
-use swarmhunt_shared::ipc::{Hello, ROLE_COORDINATOR, ROLE_HUNTER, RunIpc, WorldEndpoint};
+use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::latency::{LatencyBook, LatencyHist, Percentiles, hop};
-use swarmhunt_shared::messages::{RUN_RUNNING, RUN_STOPPING};
+use swarmhunt_shared::messages::{Hello, RUN_RUNNING, RUN_STOPPING, Role};
 use swarmhunt_shared::process::{StopFlag, die_with_parent, scenario_from_stdin, write_stats};
 use swarmhunt_shared::runfolder::{Event, Recorder};
 use swarmhunt_shared::scenario::Mode;
@@ -178,7 +178,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                         )?;
                         break;
                     }
-                    ep.wait((deadline - waited).min(SWEEP_AFTER))?;
+                    ep.wait_inbox((deadline - waited).min(SWEEP_AFTER))?;
                 }
                 let cmds: Vec<_> = node.pending().iter().flatten().copied().collect();
                 record_tick_latency(&mut book, &cmds, node.assignment());
@@ -217,7 +217,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
                         if now >= at {
                             break;
                         }
-                        ep.wait(at - now)?;
+                        ep.wait_inbox(at - now)?;
                     }
                     node.substep(s);
                 }
@@ -243,7 +243,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let stats = WorldStats {
         metrics: node.world().metrics(),
         ticks: node.world().tick(),
-        rejected_messages: node.rejected + ep.misaddressed,
+        rejected_messages: node.rejected + ep.rejected(),
         deadline_misses,
         interrupted,
         tick_round_trip_us: round_trip.percentiles_us(),
@@ -318,12 +318,12 @@ fn welcome_back(ep: &mut WorldEndpoint, node: &mut WorldNode) -> anyhow::Result<
 }
 
 fn greet(ep: &mut WorldEndpoint, node: &mut WorldNode, h: &Hello) -> anyhow::Result<()> {
-    match h.role {
-        ROLE_HUNTER if node.is_lost(h.id as usize) => {
+    match h.role() {
+        Some(Role::Hunter) if node.is_lost(h.id as usize) => {
             ep.reconnect(Some(h.id as usize))?;
             node.mark_found(h.id as usize);
         }
-        ROLE_COORDINATOR if node.coordinator_lost() => ep.reconnect(None)?,
+        Some(Role::Coordinator) if node.coordinator_lost() => ep.reconnect(None)?,
         _ => {}
     }
     Ok(())
@@ -336,9 +336,11 @@ fn await_hello(
     agent: &str,
     limit: Duration,
 ) -> anyhow::Result<()> {
-    let want = |h: &Hello| match agent {
-        "coordinator" => h.role == ROLE_COORDINATOR,
-        _ => h.role == ROLE_HUNTER && swarmhunt_shared::hunter_name(h.id as usize) == agent,
+    let want = |h: &Hello| match (agent, h.role()) {
+        ("coordinator", role) => role == Some(Role::Coordinator),
+        (_, role) => {
+            role == Some(Role::Hunter) && swarmhunt_shared::hunter_name(h.id as usize) == agent
+        }
     };
     let start = Instant::now();
     let mut hellos = Vec::new();
@@ -353,7 +355,7 @@ fn await_hello(
         if found {
             return Ok(());
         }
-        ep.wait(Duration::from_millis(5))?;
+        ep.wait_inbox(Duration::from_millis(5))?;
     }
     Ok(())
 }
@@ -367,14 +369,10 @@ fn await_death(
 ) -> anyhow::Result<()> {
     let start = Instant::now();
     while start.elapsed() < limit {
-        let alive = run
-            .nodes()?
-            .iter()
-            .any(|(name, alive)| name == agent && *alive);
-        if !alive {
+        if !run.nodes()?.is_alive(agent) {
             return Ok(());
         }
-        ep.wait(Duration::from_millis(2))?;
+        ep.wait_inbox(Duration::from_millis(2))?;
     }
     Ok(())
 }
@@ -408,7 +406,7 @@ fn sweep(
     coordinator: bool,
 ) -> anyhow::Result<()> {
     let nodes = run.nodes()?;
-    let alive = |name: &str| nodes.iter().any(|(n, a)| n == name && *a);
+    let alive = |name: &str| nodes.is_alive(name);
     for i in hunters {
         let name = swarmhunt_shared::hunter_name(i);
         if !alive(&name) {
@@ -427,7 +425,7 @@ fn sleep_until(ep: &WorldEndpoint, at: Instant) -> anyhow::Result<()> {
         if now >= at {
             return Ok(());
         }
-        ep.wait(at - now)?;
+        ep.wait_inbox(at - now)?;
     }
 }
 
@@ -446,9 +444,11 @@ fn wait_for_hellos(
         hellos.clear();
         ep.receive_hellos(&mut hellos)?;
         for h in &hellos {
-            match h.role {
-                ROLE_HUNTER if (h.id as usize) < hunters => seen_hunters[h.id as usize] = true,
-                ROLE_COORDINATOR => seen_coordinator = true,
+            match h.role() {
+                Some(Role::Hunter) if (h.id as usize) < hunters => {
+                    seen_hunters[h.id as usize] = true;
+                }
+                Some(Role::Coordinator) => seen_coordinator = true,
                 _ => {}
             }
         }
@@ -465,6 +465,6 @@ fn wait_for_hellos(
             }
             bail!("agents never came up: {}", missing.join(", "));
         }
-        ep.wait(Duration::from_millis(20))?;
+        ep.wait_inbox(Duration::from_millis(20))?;
     }
 }

@@ -1,0 +1,143 @@
+//! Hunter i's end of a run: it sleeps on the tick, reads its observation, its neighbours'
+//! states and the assignment, and writes its state and its command (which wakes the world).
+//!
+//! The command carries the one-way latencies of the tick, observation and assignment this
+//! hunter saw (the world records them).
+
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+
+use super::port::{Rx, Tx};
+use super::services::Services;
+use super::{RunIpc, TickSource};
+use crate::clock::monotonic_ns;
+use crate::messages::{Assignment, Command, Hello, HunterState, InboxEvent, Observation};
+use crate::messages::{Role, TickMsg};
+use crate::transport::{self, HunterPort, TransportError};
+
+/// Hunter i's end.
+#[derive(Debug)]
+pub struct HunterEndpoint {
+    id: usize,
+    tick: Rx<TickMsg>,
+    obs: Rx<Observation>,
+    states_in: Vec<(usize, Rx<HunterState>)>,
+    state_out: Tx<HunterState>,
+    cmd: Tx<Command>,
+    assign: Rx<Assignment>,
+    hello: Tx<Hello>,
+    /// States whose id did not match their topic (dropped).
+    rejected: u64,
+    /// One-way latencies of the newest tick, observation and assignment (ns), reported in the
+    /// next command.
+    tick_delivery_ns: u64,
+    obs_delivery_ns: u64,
+    assign_delivery_ns: u64,
+    _node: Node<ipc::Service>,
+}
+
+impl HunterEndpoint {
+    pub fn open(run: &RunIpc, id: usize) -> Result<Self, TransportError> {
+        let node = run.node(&crate::hunter_name(id))?;
+        let open = Services::new(run, &node);
+        let inbox = open.inbox()?.notifier()?;
+        let mut states_in = Vec::with_capacity(run.hunters);
+        let mut state_out = None;
+        for j in 0..run.hunters {
+            let s = open.state(j)?;
+            if j == id {
+                state_out = Some(s.tx()?);
+            } else {
+                states_in.push((j, s.rx()?));
+            }
+        }
+        let state_out = state_out.ok_or(TransportError::NoTopic {
+            service: "hunter/state",
+            index: id,
+        })?;
+        Ok(Self {
+            id,
+            tick: open.tick()?.rx()?,
+            obs: open.obs(id)?.rx()?,
+            states_in,
+            state_out,
+            cmd: open
+                .cmd(id)?
+                .tx_waking(Some(inbox.wake(InboxEvent::Command)))?,
+            assign: open.assign()?.rx()?,
+            hello: open
+                .hello()?
+                .tx_waking(Some(inbox.wake(InboxEvent::Hello)))?,
+            rejected: 0,
+            tick_delivery_ns: 0,
+            obs_delivery_ns: 0,
+            assign_delivery_ns: 0,
+            _node: node,
+        })
+    }
+
+    /// Neighbour states dropped because their id was not their topic's.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+}
+
+/// `now − sent` on the shared clock, 0 when the stamp is missing or implausible.
+fn one_way(sent_ns: u64) -> u64 {
+    let now = monotonic_ns();
+    if sent_ns > 0 && now >= sent_ns && now - sent_ns < 60_000_000_000 {
+        now - sent_ns
+    } else {
+        0
+    }
+}
+
+impl TickSource for HunterEndpoint {
+    fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>> {
+        let t = self.tick.wait(timeout)?;
+        if let Some(t) = &t {
+            self.tick_delivery_ns = one_way(t.t_send_ns);
+        }
+        Ok(t)
+    }
+
+    fn say_hello(&self) -> transport::Result<()> {
+        self.hello.send(Hello::new(Role::Hunter, self.id as u32))
+    }
+}
+
+impl HunterPort for HunterEndpoint {
+    fn receive_observation(&mut self) -> transport::Result<Option<Observation>> {
+        let obs = self.obs.newest()?;
+        if let Some(o) = &obs {
+            self.obs_delivery_ns = one_way(o.t_send_ns);
+        }
+        Ok(obs)
+    }
+    fn receive_states(&mut self, out: &mut Vec<HunterState>) -> transport::Result<()> {
+        for (j, s) in &self.states_in {
+            self.rejected += s.drain_addressed(out, |m| m.id as usize == *j)?;
+        }
+        Ok(())
+    }
+    fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> transport::Result<()> {
+        let before = out.len();
+        self.assign.drain(out)?;
+        if let Some(a) = out[before..].iter().max_by_key(|a| a.tick) {
+            self.assign_delivery_ns = one_way(a.t_send_ns);
+        }
+        Ok(())
+    }
+    fn publish_state(&mut self, m: &HunterState) -> transport::Result<()> {
+        self.state_out.send(*m)
+    }
+    fn publish_command(&mut self, m: &Command) -> transport::Result<()> {
+        self.cmd.send(Command {
+            tick_delivery_ns: self.tick_delivery_ns,
+            obs_delivery_ns: self.obs_delivery_ns,
+            assign_delivery_ns: std::mem::take(&mut self.assign_delivery_ns),
+            ..*m
+        })
+    }
+}

@@ -1,0 +1,112 @@
+//! The iceoryx2 transport, one concern a file:
+//!
+//! - `run`: the run's namespace (prefix, root, config, nodes, cleanup): [`RunIpc`];
+//! - `services`: the service names, their limits and one opener per service;
+//! - `topic`: an opened service, from which a process makes its ports;
+//! - `port`: the typed halves of a topic, `Tx` (stamps the send time, wakes the readers) and
+//!   `Rx` (drain, newest, wait);
+//! - one endpoint per role, each implementing its port trait of [`crate::transport`]:
+//!   [`WorldEndpoint`], [`HunterEndpoint`], [`CoordinatorEndpoint`], and the launcher's
+//!   [`TickMonitor`];
+//! - `probe`: a test tool, [`Probe`], that writes on a live run's topics.
+//!
+//! Only the process mains and the launcher use this module; the nodes see the port traits.
+
+mod coordinator;
+mod hunter;
+mod monitor;
+mod port;
+mod probe;
+mod run;
+mod services;
+mod topic;
+mod world;
+
+use std::time::Duration;
+
+pub use coordinator::CoordinatorEndpoint;
+pub use hunter::HunterEndpoint;
+pub use monitor::TickMonitor;
+pub use probe::Probe;
+pub use run::{NodeStates, RunIpc};
+pub use services::names;
+pub use world::WorldEndpoint;
+
+use crate::messages::TickMsg;
+use crate::transport;
+
+/// What an agent's run loop needs of its endpoint: the ticks, and a hello for the world's start
+/// barrier.
+pub trait TickSource {
+    /// Sleeps until a tick is there or `timeout` passes; the newest tick, if any.
+    fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>>;
+    /// Tells the world this agent's ports are open.
+    fn say_hello(&self) -> transport::Result<()>;
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use iceoryx2::prelude::EventId;
+
+    use super::RunIpc;
+    use super::services::Services;
+    use crate::messages::{Hello, HunterState, InboxEvent, Role};
+
+    #[test]
+    fn wire_ids_are_what_they_were() {
+        assert_eq!(u32::from(Role::Hunter), 0);
+        assert_eq!(u32::from(Role::Coordinator), 1);
+        assert_eq!(Role::try_from(2), Err(2));
+        for (e, id) in [
+            (InboxEvent::Hello, 1),
+            (InboxEvent::Command, 2),
+            (InboxEvent::Assignment, 3),
+            (InboxEvent::NotifierDead, 7),
+        ] {
+            assert_eq!(EventId::from(e).as_value(), id);
+            assert_eq!(InboxEvent::try_from(EventId::new(id)), Ok(e));
+        }
+        assert!(InboxEvent::try_from(EventId::default()).is_err());
+        assert_eq!(std::mem::size_of::<Hello>(), 16);
+        let h = Hello::new(Role::Coordinator, 0);
+        assert_eq!(
+            (h.role, h.role(), h.pid),
+            (1, Some(Role::Coordinator), std::process::id())
+        );
+    }
+
+    #[test]
+    fn a_topic_stamps_drops_misaddressed_and_keeps_the_newest() {
+        let run = RunIpc::new(&format!("t{}", std::process::id()), 2);
+        let node = run.node("test").expect("node");
+        let topic = Services::new(&run, &node).state(1).expect("open");
+        let (tx, rx) = (topic.tx().expect("tx"), topic.rx().expect("rx"));
+        for (id, tick) in [(1, 5), (7, 5), (1, 6)] {
+            tx.send(HunterState {
+                id,
+                tick,
+                ..HunterState::default()
+            })
+            .expect("send");
+        }
+        let mut got = Vec::new();
+        assert_eq!(
+            rx.drain_addressed(&mut got, |m| m.id == 1).expect("drain"),
+            1
+        );
+        assert_eq!(got.iter().map(|m| m.tick).collect::<Vec<_>>(), [5, 6]);
+        assert!(got.iter().all(|m| m.t_send_ns > 0), "send time stamped");
+        assert_eq!(tx.send_as_is(HunterState::default()).expect("send"), 1);
+        tx.send(HunterState {
+            tick: 9,
+            ..HunterState::default()
+        })
+        .expect("send");
+        let newest = rx.wait(Duration::from_millis(1)).expect("wait");
+        assert_eq!(newest.map(|m| m.tick), Some(9));
+        drop((tx, rx, topic, node));
+        run.remove_all().expect("cleanup");
+    }
+}

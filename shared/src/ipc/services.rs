@@ -1,0 +1,188 @@
+//! The run's services: their names, their limits and one opener each.
+//!
+//! Every process opens a service through the opener here, with the same limits, so an opener
+//! never asks for more than the creator set (iceoryx2 refuses that with
+//! `DoesNotSupportRequestedAmountOf*`).
+
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+
+use super::RunIpc;
+use super::port::Payload;
+use super::topic::{EventService, Inbox, Topic};
+use crate::messages::{Assignment, Command, Hello, HunterState, InboxEvent, Observation};
+use crate::messages::{TargetMsg, TickMsg};
+use crate::transport::{Op, Result, TransportError};
+
+/// Service names (under the run's prefix).
+pub mod names {
+    pub const TICK: &str = "world/tick";
+    pub const TARGET: &str = "world/target";
+    pub const INBOX: &str = "world/inbox";
+    pub const HELLO: &str = "run/hello";
+    pub const ASSIGN: &str = "coord/assign";
+    pub fn obs(i: usize) -> String {
+        format!("world/obs/{i}")
+    }
+    pub fn state(i: usize) -> String {
+        format!("hunter/{i}/state")
+    }
+    pub fn cmd(i: usize) -> String {
+        format!("hunter/{i}/cmd")
+    }
+}
+
+/// Limits of one pub-sub service.
+#[derive(Debug, Clone, Copy)]
+struct Limits {
+    publishers: usize,
+    subscribers: usize,
+    buffer: usize,
+    /// Samples a late subscriber receives on connecting (ticks and observations keep the newest,
+    /// so a restarted agent can pick up the tick in progress).
+    history: usize,
+}
+
+impl Limits {
+    /// A single-writer topic: its owner and one spare writer (a respawned agent, a diagnostic);
+    /// its readers plus the launcher's monitor and one spare reader.
+    fn one_writer(readers: usize) -> Self {
+        Self {
+            publishers: 2,
+            subscribers: readers + 2,
+            buffer: 4,
+            history: 0,
+        }
+    }
+
+    /// A single-writer topic whose newest sample a late subscriber receives.
+    fn one_writer_with_history(readers: usize) -> Self {
+        Self {
+            history: 1,
+            ..Self::one_writer(readers)
+        }
+    }
+}
+
+/// Opens a service, retrying briefly while another process is creating it at the same moment
+/// (or iceoryx2 is cleaning up after a dead one).
+fn retry_open<S, E>(service: &str, mut open: impl FnMut() -> std::result::Result<S, E>) -> Result<S>
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
+    const ATTEMPTS: u64 = 20;
+    let mut attempt = 1;
+    loop {
+        match open() {
+            Ok(s) => return Ok(s),
+            Err(e) => {
+                std::thread::sleep(Duration::from_millis(5 * attempt));
+                if attempt == ATTEMPTS {
+                    return Err(TransportError::on(Op::Open, service, e));
+                }
+                attempt += 1;
+            }
+        }
+    }
+}
+
+/// One opener per service of the run, for the process whose node is `node`.
+pub(crate) struct Services<'a> {
+    run: &'a RunIpc,
+    node: &'a Node<ipc::Service>,
+}
+
+impl<'a> Services<'a> {
+    pub(crate) fn new(run: &'a RunIpc, node: &'a Node<ipc::Service>) -> Self {
+        Self { run, node }
+    }
+
+    /// `world/tick` (+ its event): the world writes; hunters, coordinator and monitor read;
+    /// the newest tick is kept for a restarted agent.
+    pub(crate) fn tick(&self) -> Result<Topic<TickMsg>> {
+        let n = self.run.hunters;
+        let topic = self.pubsub(names::TICK, Limits::one_writer_with_history(n + 1))?;
+        Ok(topic.woken_by(names::TICK, self.event(names::TICK, 2, n + 3)?))
+    }
+
+    /// `world/target`: the world writes, the coordinator reads.
+    pub(crate) fn target(&self) -> Result<Topic<TargetMsg>> {
+        self.pubsub(names::TARGET, Limits::one_writer(1))
+    }
+
+    /// `world/obs/<i>`: the world writes, hunter i reads (a restarted one gets the newest).
+    pub(crate) fn obs(&self, i: usize) -> Result<Topic<Observation>> {
+        self.pubsub(&names::obs(i), Limits::one_writer_with_history(1))
+    }
+
+    /// `hunter/<i>/cmd`: hunter i writes, the world reads.
+    pub(crate) fn cmd(&self, i: usize) -> Result<Topic<Command>> {
+        self.pubsub(&names::cmd(i), Limits::one_writer(1))
+    }
+
+    /// `hunter/<i>/state`: hunter i writes; the other hunters and the coordinator read.
+    pub(crate) fn state(&self, i: usize) -> Result<Topic<HunterState>> {
+        self.pubsub(&names::state(i), Limits::one_writer(self.run.hunters))
+    }
+
+    /// `coord/assign`: the coordinator writes; hunters and the world read.
+    pub(crate) fn assign(&self) -> Result<Topic<Assignment>> {
+        self.pubsub(names::ASSIGN, Limits::one_writer(self.run.hunters + 1))
+    }
+
+    /// `run/hello`: every agent writes, the world reads.
+    pub(crate) fn hello(&self) -> Result<Topic<Hello>> {
+        let n = self.run.hunters;
+        let l = Limits {
+            publishers: n + 3,
+            subscribers: 2,
+            buffer: 2 * n + 8,
+            history: 0,
+        };
+        self.pubsub(names::HELLO, l)
+    }
+
+    /// `world/inbox` (event only): every agent wakes the world.
+    pub(crate) fn inbox(&self) -> Result<Inbox> {
+        let n = self.run.hunters;
+        Ok(Inbox(self.event(names::INBOX, n + 3, 2)?))
+    }
+
+    fn pubsub<T: Payload>(&self, name: &str, l: Limits) -> Result<Topic<T>> {
+        let service = service_name(name)?;
+        let pubsub = retry_open(name, || {
+            self.node
+                .service_builder(&service)
+                .publish_subscribe::<T>()
+                .max_publishers(l.publishers)
+                .max_subscribers(l.subscribers)
+                .max_nodes(self.run.max_nodes())
+                .history_size(l.history)
+                .subscriber_max_buffer_size(l.buffer)
+                .enable_safe_overflow(true)
+                .open_or_create()
+        })?;
+        Ok(Topic::new(name, pubsub))
+    }
+
+    /// Every event service of a run sends [`InboxEvent::NotifierDead`] when a dead notifier
+    /// is cleaned up.
+    fn event(&self, name: &str, notifiers: usize, listeners: usize) -> Result<EventService> {
+        let service = service_name(name)?;
+        retry_open(name, || {
+            self.node
+                .service_builder(&service)
+                .event()
+                .max_notifiers(notifiers)
+                .max_listeners(listeners)
+                .max_nodes(self.run.max_nodes())
+                .notifier_dead_event(InboxEvent::NotifierDead.into())
+                .open_or_create()
+        })
+    }
+}
+
+fn service_name(name: &str) -> Result<ServiceName> {
+    ServiceName::new(name).map_err(|e| TransportError::on(Op::Open, name, e))
+}

@@ -1,0 +1,112 @@
+//! The world's end of a run: it writes the tick, the observations and the target, reads the
+//! commands, the assignment and the hellos, and sleeps on `world/inbox` until an agent wakes it.
+
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+
+use super::RunIpc;
+use super::port::{Rx, Tx, Waiter};
+use super::services::Services;
+use crate::clock::monotonic_ns;
+use crate::messages::{Assignment, Command, Hello, Observation, TargetMsg, TickMsg};
+use crate::transport::{self, TransportError, WorldPort};
+
+/// The world's end of a run.
+#[derive(Debug)]
+pub struct WorldEndpoint {
+    tick: Tx<TickMsg>,
+    target: Tx<TargetMsg>,
+    obs: Vec<Tx<Observation>>,
+    cmds: Vec<Rx<Command>>,
+    assign: Rx<Assignment>,
+    hello: Rx<Hello>,
+    inbox: Waiter,
+    /// Commands whose id did not match their topic (dropped).
+    rejected: u64,
+    _node: Node<ipc::Service>,
+}
+
+impl WorldEndpoint {
+    pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
+        let node = run.node("world")?;
+        let open = Services::new(run, &node);
+        let hunters = 0..run.hunters;
+        Ok(Self {
+            tick: open.tick()?.tx()?,
+            target: open.target()?.tx()?,
+            assign: open.assign()?.rx()?,
+            hello: open.hello()?.rx()?,
+            inbox: open.inbox()?.waiter()?,
+            obs: hunters
+                .clone()
+                .map(|i| open.obs(i)?.tx())
+                .collect::<Result<_, _>>()?,
+            cmds: hunters
+                .map(|i| open.cmd(i)?.rx())
+                .collect::<Result<_, _>>()?,
+            rejected: 0,
+            _node: node,
+        })
+    }
+
+    /// Delivers the tick in progress (and hunter `hunter`'s observation) to agents that
+    /// subscribed after it was published — a restarted agent — and wakes them.
+    pub fn reconnect(&self, hunter: Option<usize>) -> transport::Result<()> {
+        self.tick.update_connections()?;
+        if let Some(p) = hunter.and_then(|i| self.obs.get(i)) {
+            p.update_connections()?;
+        }
+        self.tick.wake()
+    }
+
+    /// Hellos received since the last call.
+    pub fn receive_hellos(&mut self, out: &mut Vec<Hello>) -> transport::Result<()> {
+        self.hello.drain(out)
+    }
+
+    /// Sleeps until an agent wakes the inbox or `timeout` passes; drains the wake-ups.
+    pub fn wait_inbox(&self, timeout: Duration) -> transport::Result<()> {
+        self.inbox.sleep(timeout)
+    }
+
+    /// Commands dropped because their id was not their topic's.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+}
+
+impl WorldPort for WorldEndpoint {
+    fn publish_tick(&mut self, m: &TickMsg) -> transport::Result<()> {
+        self.tick.send(*m)
+    }
+    fn publish_observation(&mut self, m: &Observation) -> transport::Result<()> {
+        let p = self
+            .obs
+            .get(m.hunter_id as usize)
+            .ok_or(TransportError::NoTopic {
+                service: "world/obs",
+                index: m.hunter_id as usize,
+            })?;
+        p.send(*m)
+    }
+    fn publish_target(&mut self, m: &TargetMsg) -> transport::Result<()> {
+        self.target.send(*m)
+    }
+    fn receive_commands(&mut self, out: &mut Vec<Command>) -> transport::Result<()> {
+        for (i, c) in self.cmds.iter().enumerate() {
+            let before = out.len();
+            self.rejected += c.drain_addressed(out, |m| m.id as usize == i)?;
+            let now = monotonic_ns();
+            out[before..].iter_mut().for_each(|m| m.recv_ns = now);
+        }
+        Ok(())
+    }
+    fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> transport::Result<()> {
+        let before = out.len();
+        self.assign.drain(out)?;
+        let now = monotonic_ns();
+        out[before..].iter_mut().for_each(|m| m.recv_ns = now);
+        Ok(())
+    }
+}
