@@ -11,10 +11,10 @@ use swarmhunt_agents::timing::ClockTimer;
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::latency::{LatencyBook, hop};
-use swarmhunt_shared::messages::STAGE_PLANNING;
+use swarmhunt_shared::messages::{RUN_RUNNING, STAGE_PLANNING};
 use swarmhunt_shared::runfolder::{self, Event, Recorder};
 use swarmhunt_shared::transport::InProcBus;
-use swarmhunt_world::node::{RUNNING, WorldNode, record_tick_latency};
+use swarmhunt_world::node::{WorldNode, record_tick_latency};
 
 use crate::summary::Summary;
 
@@ -71,7 +71,7 @@ pub fn run_inproc(
     for _ in 0..ticks {
         rec.rows(&world.world().rows())
             .context("cannot write trajectory.csv")?;
-        let tick = world.begin_tick(&mut bus.world(), RUNNING)?;
+        let tick = world.begin_tick(&mut bus.world(), RUN_RUNNING)?;
         let tick_start = monotonic_ns();
         for h in &mut hunters {
             let delay = std::time::Duration::from_secs_f64(

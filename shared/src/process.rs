@@ -77,3 +77,17 @@ pub fn init_tracing() {
         .with_writer(std::io::stderr)
         .try_init();
 }
+
+/// The body of every process main: tracing installed, tied to the launcher's life, `body` run;
+/// returns the exit code (1 after printing `who: <error chain>` on stderr).
+pub fn run_process<E: std::fmt::Display>(who: &str, body: impl FnOnce() -> Result<(), E>) -> i32 {
+    init_tracing();
+    die_with_parent();
+    match body() {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("{who}: {e:#}");
+            1
+        }
+    }
+}

@@ -3,7 +3,8 @@
 //! drones whose controller is gone, and the run's metrics.
 //!
 //! [`World`] is pure (state and inputs in, state and outputs out, no clock, no IO);
-//! [`node::WorldNode`] adapts it to a transport.
+//! [`node::WorldNode`] adapts it to a transport; [`world_process`] is the `swarmhunt-world`
+//! process around it (its liveness rules in `liveness.rs`).
 
 pub mod autopilot;
 pub mod downwash;
@@ -14,5 +15,6 @@ pub mod vehicle;
 mod world;
 
 pub use world::{Pilot, Uav, World};
+mod liveness;
 pub mod node;
-pub mod process;
+pub mod world_process;

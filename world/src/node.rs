@@ -1,7 +1,7 @@
 //! The world as a node on a transport: publish tick k (tick, observations, target), collect the
 //! commands and the assignment of k (validated: a bad one is dropped and counted), integrate.
 
-use swarmhunt_shared::messages::{Assignment, Command, Expect, RUN_RUNNING, TickMsg, Validate};
+use swarmhunt_shared::messages::{Assignment, Command, Expect, TickMsg, Validate};
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::transport::{self, WorldPort};
@@ -275,9 +275,6 @@ impl WorldNode {
         self.world.take_events()
     }
 }
-
-/// The tick's run state while running.
-pub const RUNNING: u32 = RUN_RUNNING;
 
 /// Records what one tick's messages say about latency: per hunter the deliveries it saw and its
 /// stage times, the command's own delivery, and the coordinator's compute and delivery.

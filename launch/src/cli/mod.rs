@@ -50,7 +50,7 @@ pub enum Command {
 
 #[derive(Debug, Subcommand)]
 pub enum AgentCommand {
-    World(swarmhunt_world::process::WorldArgs),
+    World(swarmhunt_world::world_process::WorldArgs),
     Hunter(swarmhunt_agents::process::HunterArgs),
     Coordinator(swarmhunt_agents::process::CoordinatorArgs),
     /// The peer of `bench ipc`.
@@ -105,7 +105,7 @@ pub fn main() -> i32 {
         Some(Command::Batch(args)) => batch::batch(args),
         Some(Command::Agent(agent)) => {
             return match agent {
-                AgentCommand::World(a) => swarmhunt_world::process::run_main(a),
+                AgentCommand::World(a) => swarmhunt_world::world_process::run_main(a),
                 AgentCommand::Hunter(a) => swarmhunt_agents::process::hunter_main(a),
                 AgentCommand::Coordinator(a) => swarmhunt_agents::process::coordinator_main(a),
                 AgentCommand::Pong(a) => crate::bench_ipc::pong_main(a),

@@ -1,6 +1,6 @@
 use clap::Parser;
 
 fn main() {
-    let args = swarmhunt_world::process::WorldArgs::parse();
-    std::process::exit(swarmhunt_world::process::run_main(args));
+    let args = swarmhunt_world::world_process::WorldArgs::parse();
+    std::process::exit(swarmhunt_world::world_process::run_main(args));
 }

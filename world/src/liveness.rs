@@ -1,0 +1,212 @@
+//! Which agents are there, as the world process sees it: the start barrier, the scenario's
+//! planned kills, hellos from restarted agents, and the node-state sweeps that find the dead.
+//!
+//! A lost hunter's drone goes to the failsafe and the world stops waiting for it; a lost
+//! coordinator means ticks go on without assignments until it is back.
+
+use std::time::{Duration, Instant};
+
+use anyhow::bail;
+use swarmhunt_shared::Scenario;
+use swarmhunt_shared::hunter_name;
+use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
+use swarmhunt_shared::messages::{Hello, Role};
+use swarmhunt_shared::process::StopFlag;
+use swarmhunt_shared::runfolder::{Event, Recorder};
+
+use crate::node::WorldNode;
+
+/// The scenario's planned kills and respawns, in time order, each handled once.
+#[derive(Debug)]
+pub(crate) struct PlannedKills {
+    kills: Vec<(f64, String)>,
+    respawns: Vec<(f64, String)>,
+}
+
+impl PlannedKills {
+    pub(crate) fn new(cfg: &Scenario) -> Self {
+        let mut kills: Vec<(f64, String)> = cfg
+            .faults
+            .iter()
+            .map(|f| (f.at_s, f.agent.clone()))
+            .collect();
+        let mut respawns: Vec<(f64, String)> = cfg
+            .faults
+            .iter()
+            .filter(|f| f.agent.starts_with("hunter-"))
+            .filter_map(|f| f.respawn_after_s.map(|r| (f.at_s + r, f.agent.clone())))
+            .collect();
+        kills.sort_by(|a, b| a.0.total_cmp(&b.0));
+        respawns.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Self { kills, respawns }
+    }
+
+    fn take_due(list: &mut Vec<(f64, String)>, t: f64) -> Vec<String> {
+        let n = list.iter().take_while(|(at, _)| *at <= t + 1e-9).count();
+        list.drain(..n).map(|(_, a)| a).collect()
+    }
+
+    /// The agents to be killed at simulated time `t`.
+    pub(crate) fn due(&mut self, t: f64) -> Vec<String> {
+        Self::take_due(&mut self.kills, t)
+    }
+
+    /// The hunters to be restarted at simulated time `t`.
+    pub(crate) fn respawns_due(&mut self, t: f64) -> Vec<String> {
+        Self::take_due(&mut self.respawns, t)
+    }
+}
+
+/// Hellos from restarted agents: hand them the tick in progress and expect them again.
+pub(crate) fn welcome_back(ep: &mut WorldEndpoint, node: &mut WorldNode) -> anyhow::Result<()> {
+    let mut hellos = Vec::new();
+    ep.receive_hellos(&mut hellos)?;
+    for h in hellos {
+        greet(ep, node, &h)?;
+    }
+    Ok(())
+}
+
+fn greet(ep: &mut WorldEndpoint, node: &mut WorldNode, h: &Hello) -> anyhow::Result<()> {
+    match h.role() {
+        Some(Role::Hunter) if node.is_lost(h.id as usize) => {
+            ep.reconnect(Some(h.id as usize))?;
+            node.mark_found(h.id as usize);
+        }
+        Some(Role::Coordinator) if node.coordinator_lost() => ep.reconnect(None)?,
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Holds the current tick until `agent` (restarted) says hello, at most `limit`.
+pub(crate) fn await_hello(
+    ep: &mut WorldEndpoint,
+    node: &mut WorldNode,
+    agent: &str,
+    limit: Duration,
+) -> anyhow::Result<()> {
+    let want = |h: &Hello| match (agent, h.role()) {
+        ("coordinator", role) => role == Some(Role::Coordinator),
+        (_, role) => role == Some(Role::Hunter) && hunter_name(h.id as usize) == agent,
+    };
+    let start = Instant::now();
+    let mut hellos = Vec::new();
+    while start.elapsed() < limit {
+        hellos.clear();
+        ep.receive_hellos(&mut hellos)?;
+        let mut found = false;
+        for h in &hellos {
+            greet(ep, node, h)?;
+            found |= want(h);
+        }
+        if found {
+            return Ok(());
+        }
+        ep.wait_inbox(Duration::from_millis(5))?;
+    }
+    Ok(())
+}
+
+/// Waits until `agent`'s node is no longer alive (at most `limit`).
+pub(crate) fn await_death(
+    run: &RunIpc,
+    agent: &str,
+    ep: &WorldEndpoint,
+    limit: Duration,
+) -> anyhow::Result<()> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if !run.nodes()?.is_alive(agent) {
+            return Ok(());
+        }
+        ep.wait_inbox(Duration::from_millis(2))?;
+    }
+    Ok(())
+}
+
+/// Marks `agent` as gone in the world and logs it.
+pub(crate) fn lose(
+    node: &mut WorldNode,
+    agent: &str,
+    how: &str,
+    rec: &mut Recorder,
+) -> anyhow::Result<()> {
+    let t = node.world().time_s();
+    if agent == "coordinator" {
+        if !node.coordinator_lost() {
+            node.mark_coordinator_lost();
+            rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
+        }
+    } else if let Some(i) = agent
+        .strip_prefix("hunter-")
+        .and_then(|i| i.parse::<usize>().ok())
+        && !node.is_lost(i)
+    {
+        node.mark_lost(i);
+        rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
+    }
+    Ok(())
+}
+
+/// Looks at the node states of `hunters` (and the coordinator's if `coordinator`); the dead
+/// are marked lost.
+pub(crate) fn sweep(
+    run: &RunIpc,
+    node: &mut WorldNode,
+    rec: &mut Recorder,
+    hunters: Vec<usize>,
+    coordinator: bool,
+) -> anyhow::Result<()> {
+    let nodes = run.nodes()?;
+    for i in hunters {
+        let name = hunter_name(i);
+        if !nodes.is_alive(&name) {
+            lose(node, &name, "node state", rec)?;
+        }
+    }
+    if coordinator && !nodes.is_alive("coordinator") {
+        lose(node, "coordinator", "node state", rec)?;
+    }
+    Ok(())
+}
+
+/// The start barrier: every hunter and the coordinator have their ports open.
+pub(crate) fn wait_for_hellos(
+    ep: &mut WorldEndpoint,
+    hunters: usize,
+    timeout: Duration,
+    stop: &StopFlag,
+) -> anyhow::Result<()> {
+    let mut seen_hunters = vec![false; hunters];
+    let mut seen_coordinator = false;
+    let mut hellos: Vec<Hello> = Vec::new();
+    let start = Instant::now();
+    loop {
+        hellos.clear();
+        ep.receive_hellos(&mut hellos)?;
+        for h in &hellos {
+            match h.role() {
+                Some(Role::Hunter) if (h.id as usize) < hunters => {
+                    seen_hunters[h.id as usize] = true;
+                }
+                Some(Role::Coordinator) => seen_coordinator = true,
+                _ => {}
+            }
+        }
+        if seen_coordinator && seen_hunters.iter().all(|s| *s) {
+            return Ok(());
+        }
+        if start.elapsed() > timeout || stop.stopped() {
+            let mut missing: Vec<String> = (0..hunters)
+                .filter(|&i| !seen_hunters[i])
+                .map(hunter_name)
+                .collect();
+            if !seen_coordinator {
+                missing.push("coordinator".into());
+            }
+            bail!("agents never came up: {}", missing.join(", "));
+        }
+        ep.wait_inbox(Duration::from_millis(20))?;
+    }
+}

@@ -1,0 +1,352 @@
+//! The `swarmhunt-world` process: the world node over iceoryx2. It waits for every agent's
+//! hello, then runs the ticks — in lockstep (wait for every command, or a wall-clock deadline)
+//! or in real time (paced by the wall clock, commands applied from the physics step after they
+//! arrive) — and writes trajectory.csv, its events and `agents/world.json`.
+//!
+//! Who is there and who is lost is `liveness.rs`'s business; this file runs the ticks.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::Parser;
+use serde::Serialize;
+use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
+use swarmhunt_shared::latency::{LatencyBook, LatencyHist, Percentiles, hop};
+use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
+use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
+use swarmhunt_shared::runfolder::{self, Event, Recorder};
+use swarmhunt_shared::scenario::{Mode, Scenario};
+use swarmhunt_shared::transport::WorldPort;
+
+use crate::liveness::{
+    PlannedKills, await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back,
+};
+use crate::metrics::MetricsSummary;
+use crate::node::{WorldNode, record_tick_latency};
+
+/// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
+#[derive(Debug, Clone, Parser)]
+#[command(name = "swarmhunt-world", version)]
+pub struct WorldArgs {
+    /// The run's id: names its iceoryx2 prefix and root.
+    #[arg(long)]
+    pub run_id: String,
+    /// The run folder to write into.
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// Lockstep: how long to wait for the commands of one tick before going on without them.
+    #[arg(long, default_value_t = 5000)]
+    pub deadline_ms: u64,
+    /// How long to wait for every agent's hello at the start.
+    #[arg(long, default_value_t = 30_000)]
+    pub start_timeout_ms: u64,
+    /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
+    #[arg(long)]
+    pub origin_ns: Option<u64>,
+}
+
+/// What the world leaves in `agents/world.json` for the launcher's summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct WorldStats {
+    pub metrics: MetricsSummary,
+    pub ticks: u64,
+    pub rejected_messages: u64,
+    pub deadline_misses: u64,
+    pub interrupted: bool,
+    /// Publish of tick k to the last command of k (lockstep), µs.
+    pub tick_round_trip_us: Percentiles,
+    /// Actual minus scheduled tick start (real time), µs.
+    pub tick_jitter_us: Percentiles,
+    pub wall_time_s: f64,
+}
+
+/// Runs the world with parsed arguments; returns the exit code.
+pub fn run_main(args: WorldArgs) -> i32 {
+    run_process("world", || run(&args))
+}
+
+fn run(args: &WorldArgs) -> anyhow::Result<()> {
+    let stop = StopFlag::install();
+    let cfg = scenario_from_stdin()?;
+    let mut w = WorldProcess::open(args, &cfg, stop)?;
+    wait_for_hellos(
+        &mut w.ep,
+        cfg.hunters.len(),
+        Duration::from_millis(args.start_timeout_ms),
+        &w.stop,
+    )?;
+    w.rec.event(
+        Event::new(0.0, "world_start").with("mode", format!("{:?}", cfg.mode).to_lowercase()),
+    )?;
+    let pace = Pace::new(&cfg)?;
+    let interrupted = w.fly(&cfg, &pace)?;
+    w.finish(args, &cfg, interrupted, pace.start)
+}
+
+/// How to pace the ticks: the control period, the physics step and the run's start.
+#[derive(Debug)]
+struct Pace {
+    dt: Duration,
+    h: Duration,
+    substeps: u32,
+    start: Instant,
+}
+
+impl Pace {
+    fn new(cfg: &Scenario) -> anyhow::Result<Self> {
+        Ok(Self {
+            dt: Duration::try_from_secs_f64(cfg.control_dt_s).context("control_dt_s")?,
+            h: Duration::try_from_secs_f64(cfg.physics_dt_s).context("physics_dt_s")?,
+            substeps: cfg.physics_substeps(),
+            start: Instant::now(),
+        })
+    }
+}
+
+/// The world process between its start and its end: the node, its endpoint and its records.
+#[derive(Debug)]
+struct WorldProcess {
+    stop: StopFlag,
+    run: RunIpc,
+    ep: WorldEndpoint,
+    node: WorldNode,
+    rec: Recorder,
+    faults: PlannedKills,
+    deadline: Duration,
+    deadline_misses: u64,
+    round_trip: LatencyHist,
+    jitter: LatencyHist,
+    book: LatencyBook,
+}
+
+/// How long a late command may be before the world checks on its sender's process.
+const SWEEP_AFTER: Duration = Duration::from_millis(2);
+
+impl WorldProcess {
+    fn open(args: &WorldArgs, cfg: &Scenario, stop: StopFlag) -> anyhow::Result<Self> {
+        let run = RunIpc::new(&args.run_id, cfg.hunters.len());
+        let ep = WorldEndpoint::open(&run).context("opening the world's services")?;
+        // Event wall times count from the launcher's start, as in every process of the run.
+        let since_origin = args
+            .origin_ns
+            .map_or(0, |o| monotonic_ns().saturating_sub(o));
+        let origin = Instant::now()
+            .checked_sub(Duration::from_nanos(since_origin))
+            .unwrap_or_else(Instant::now);
+        let rec = Recorder::create(&args.run_dir, origin).context("creating trajectory.csv")?;
+        Ok(Self {
+            stop,
+            run,
+            ep,
+            node: WorldNode::new(cfg),
+            rec,
+            faults: PlannedKills::new(cfg),
+            deadline: Duration::from_millis(args.deadline_ms),
+            deadline_misses: 0,
+            round_trip: LatencyHist::new(),
+            jitter: LatencyHist::new(),
+            book: LatencyBook::default(),
+        })
+    }
+
+    /// Runs every tick; returns whether SIGINT/SIGTERM cut the run short.
+    fn fly(&mut self, cfg: &Scenario, pace: &Pace) -> anyhow::Result<bool> {
+        for k in 0..cfg.ticks() {
+            if self.stop.stopped() {
+                return Ok(true);
+            }
+            self.rec.rows(&self.node.world().rows())?;
+            match cfg.mode {
+                Mode::Lockstep => self.lockstep_tick()?,
+                Mode::Realtime => self.realtime_tick(k, pace)?,
+            }
+        }
+        Ok(false)
+    }
+
+    /// Lockstep: publish tick k, wait for every command and the assignment of k (or the
+    /// deadline), integrate.
+    fn lockstep_tick(&mut self) -> anyhow::Result<()> {
+        self.node.begin_tick(&mut self.ep, RUN_RUNNING)?;
+        let published = Instant::now();
+        self.hold_for_planned_faults()?;
+        if let Some(rtt) = self.collect_tick(published)? {
+            self.record_round_trip(rtt);
+        }
+        let cmds: Vec<Command> = self.node.pending().iter().flatten().copied().collect();
+        record_tick_latency(&mut self.book, &cmds, self.node.assignment());
+        self.rec.events(self.node.end_tick())?;
+        Ok(())
+    }
+
+    /// A planned kill at this tick: hold the tick until the launcher has done it (and, for a
+    /// respawn or the coordinator, until the new process is up), so the fault lands at its
+    /// simulated time however fast lockstep runs.
+    fn hold_for_planned_faults(&mut self) -> anyhow::Result<()> {
+        let now_t = self.node.world().time_s();
+        for victim in self.faults.due(now_t) {
+            await_death(&self.run, &victim, &self.ep, Duration::from_secs(3))?;
+            lose(&mut self.node, &victim, "planned kill", &mut self.rec)?;
+            if victim == "coordinator" {
+                // The launcher restarts it at once: hold the tick until it is up.
+                await_hello(
+                    &mut self.ep,
+                    &mut self.node,
+                    &victim,
+                    Duration::from_secs(10),
+                )?;
+            }
+        }
+        for back in self.faults.respawns_due(now_t) {
+            await_hello(&mut self.ep, &mut self.node, &back, Duration::from_secs(10))?;
+        }
+        Ok(())
+    }
+
+    /// Takes in the messages of the tick until they are all in — returns the round trip (ns)
+    /// — or the deadline passes. Whoever is late is checked on every `SWEEP_AFTER`.
+    fn collect_tick(&mut self, published: Instant) -> anyhow::Result<Option<u64>> {
+        let mut last_sweep = published;
+        loop {
+            self.node.collect(&mut self.ep)?;
+            welcome_back(&mut self.ep, &mut self.node)?;
+            if self.node.complete() {
+                return Ok(Some(published.elapsed().as_nanos() as u64));
+            }
+            let waited = published.elapsed();
+            // Something is late: is its process still there?
+            if waited >= SWEEP_AFTER && last_sweep.elapsed() >= SWEEP_AFTER {
+                let (hunters, assignment) = self.node.missing();
+                sweep(
+                    &self.run,
+                    &mut self.node,
+                    &mut self.rec,
+                    hunters,
+                    assignment,
+                )?;
+                last_sweep = Instant::now();
+                continue;
+            }
+            if waited >= self.deadline || self.stop.stopped() {
+                self.deadline_misses += 1;
+                let missing: Vec<String> = self
+                    .node
+                    .missing()
+                    .0
+                    .into_iter()
+                    .map(swarmhunt_shared::hunter_name)
+                    .collect();
+                let t = self.node.world().time_s();
+                self.rec
+                    .event(Event::new(t, "deadline_miss").with("missing", missing))?;
+                return Ok(None);
+            }
+            self.ep
+                .wait_inbox((self.deadline - waited).min(SWEEP_AFTER))?;
+        }
+    }
+
+    /// The tick's round trip, and what of it was not the slowest hunter's own compute.
+    fn record_round_trip(&mut self, rtt: u64) {
+        self.round_trip.record_ns(rtt);
+        self.book.record(hop::TICK_ROUND_TRIP, "world", rtt);
+        let slowest = self
+            .node
+            .pending()
+            .iter()
+            .flatten()
+            .map(|c| c.stage_ns.iter().fold(0u64, |a, b| a.saturating_add(*b)))
+            .max();
+        let overhead = rtt.saturating_sub(slowest.unwrap_or(0));
+        self.book.record(hop::TICK_OVERHEAD, "world", overhead);
+    }
+
+    /// Real time: start tick k on the wall clock, check on whoever stayed silent, then step the
+    /// physics on schedule, applying each command from the step after it arrives.
+    fn realtime_tick(&mut self, k: u64, pace: &Pace) -> anyhow::Result<()> {
+        let scheduled = pace.start + pace.dt * k as u32;
+        self.sleep_until(scheduled)?;
+        let late = Instant::now()
+            .saturating_duration_since(scheduled)
+            .as_nanos() as u64;
+        self.book.record(hop::TICK_JITTER, "world", late);
+        self.jitter.record_ns(late);
+        // Whoever stayed silent through the last period: is its process still there?
+        welcome_back(&mut self.ep, &mut self.node)?;
+        let silent = self.node.silent_hunters();
+        if k > 0 && !silent.is_empty() {
+            sweep(&self.run, &mut self.node, &mut self.rec, silent, false)?;
+        }
+        self.node.begin_tick(&mut self.ep, RUN_RUNNING)?;
+        self.node.begin_period_realtime();
+        for s in 0..pace.substeps {
+            // Sleep until this physics step, taking in whatever arrives meanwhile.
+            let at = scheduled + pace.h * s;
+            loop {
+                let applied = self.node.collect_realtime(&mut self.ep)?;
+                record_tick_latency(&mut self.book, &applied, None);
+                let now = Instant::now();
+                if now >= at {
+                    break;
+                }
+                self.ep.wait_inbox(at - now)?;
+            }
+            self.node.substep(s);
+        }
+        let applied = self.node.collect_realtime(&mut self.ep)?;
+        record_tick_latency(&mut self.book, &applied, self.node.assignment());
+        self.rec.events(self.node.end_period_realtime())?;
+        Ok(())
+    }
+
+    fn sleep_until(&self, at: Instant) -> anyhow::Result<()> {
+        loop {
+            let now = Instant::now();
+            if now >= at {
+                return Ok(());
+            }
+            self.ep.wait_inbox(at - now)?;
+        }
+    }
+
+    /// Tells everyone the run is over and leaves the world's records.
+    fn finish(
+        mut self,
+        args: &WorldArgs,
+        cfg: &Scenario,
+        interrupted: bool,
+        start: Instant,
+    ) -> anyhow::Result<()> {
+        let world = self.node.world();
+        self.rec.rows(&world.rows())?;
+        self.ep.publish_tick(&TickMsg {
+            tick: world.tick(),
+            sim_time_s: world.time_s(),
+            t_send_ns: monotonic_ns(),
+            run_state: RUN_STOPPING,
+            lost: 0,
+        })?;
+        let end = Event::new(world.time_s(), "world_end").with("interrupted", interrupted);
+        self.rec.event(end)?;
+        self.rec.finish()?;
+        let stats = WorldStats {
+            metrics: world.metrics(),
+            ticks: world.tick(),
+            rejected_messages: self.node.rejected + self.ep.rejected(),
+            deadline_misses: self.deadline_misses,
+            interrupted,
+            tick_round_trip_us: self.round_trip.percentiles_us(),
+            tick_jitter_us: self.jitter.percentiles_us(),
+            wall_time_s: start.elapsed().as_secs_f64(),
+        };
+        write_stats(&args.run_dir, "world", &stats)?;
+        let mut latency = self.book.to_json();
+        latency["transport"] = "ipc".into();
+        latency["mode"] = format!("{:?}", cfg.mode).to_lowercase().into();
+        latency["ticks"] = world.tick().into();
+        runfolder::write_json(&args.run_dir, runfolder::LATENCY_FILE, &latency)?;
+        Ok(())
+    }
+}
