@@ -1,6 +1,8 @@
 use clap::Parser;
 
 fn main() {
-    let args = swarmhunt_agents::process::CoordinatorArgs::parse();
-    std::process::exit(swarmhunt_agents::process::coordinator_main(args));
+    let args = swarmhunt_agents::coordinator_process::CoordinatorArgs::parse();
+    std::process::exit(swarmhunt_agents::coordinator_process::coordinator_main(
+        args,
+    ));
 }

@@ -1,6 +1,6 @@
 use clap::Parser;
 
 fn main() {
-    let args = swarmhunt_agents::process::HunterArgs::parse();
-    std::process::exit(swarmhunt_agents::process::hunter_main(args));
+    let args = swarmhunt_agents::hunter_process::HunterArgs::parse();
+    std::process::exit(swarmhunt_agents::hunter_process::hunter_main(args));
 }

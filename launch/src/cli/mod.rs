@@ -51,8 +51,8 @@ pub enum Command {
 #[derive(Debug, Subcommand)]
 pub enum AgentCommand {
     World(swarmhunt_world::world_process::WorldArgs),
-    Hunter(swarmhunt_agents::process::HunterArgs),
-    Coordinator(swarmhunt_agents::process::CoordinatorArgs),
+    Hunter(swarmhunt_agents::hunter_process::HunterArgs),
+    Coordinator(swarmhunt_agents::coordinator_process::CoordinatorArgs),
     /// The peer of `bench ipc`.
     Pong(crate::bench_ipc::PongArgs),
 }
@@ -94,7 +94,7 @@ pub fn main() -> i32 {
         }
     };
     if !matches!(cli.command, Some(Command::Agent(_))) {
-        init_tracing();
+        swarmhunt_shared::process::init_tracing();
     }
     let result = match cli.command {
         None => run::run(RunArgs::default_job()),
@@ -106,8 +106,10 @@ pub fn main() -> i32 {
         Some(Command::Agent(agent)) => {
             return match agent {
                 AgentCommand::World(a) => swarmhunt_world::world_process::run_main(a),
-                AgentCommand::Hunter(a) => swarmhunt_agents::process::hunter_main(a),
-                AgentCommand::Coordinator(a) => swarmhunt_agents::process::coordinator_main(a),
+                AgentCommand::Hunter(a) => swarmhunt_agents::hunter_process::hunter_main(a),
+                AgentCommand::Coordinator(a) => {
+                    swarmhunt_agents::coordinator_process::coordinator_main(a)
+                }
                 AgentCommand::Pong(a) => crate::bench_ipc::pong_main(a),
             };
         }
@@ -123,5 +125,3 @@ pub fn main() -> i32 {
         }
     }
 }
-
-pub use swarmhunt_shared::process::init_tracing;

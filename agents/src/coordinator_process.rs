@@ -1,0 +1,88 @@
+//! The `swarmhunt-coordinator` process: the coordinator node over iceoryx2, driven by the
+//! agents' tick loop. It checks on hunters whose state is missing, writes its events to
+//! events.jsonl and leaves its tick count and rejects in `agents/coordinator.json`.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Parser;
+use serde::Serialize;
+use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::hunter_name;
+use swarmhunt_shared::ipc::{CoordinatorEndpoint, RunIpc};
+use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
+use swarmhunt_shared::runfolder::EventWriter;
+
+use crate::coordinator::CoordinatorNode;
+use crate::tick_loop::drive;
+
+/// The coordinator process of a swarmhunt run.
+#[derive(Debug, Clone, Parser)]
+#[command(name = "swarmhunt-coordinator", version)]
+pub struct CoordinatorArgs {
+    #[arg(long)]
+    pub run_id: String,
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// Restarted mid-run: gather the hunters' states before re-forming.
+    #[arg(long)]
+    pub resume: bool,
+    /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
+    #[arg(long)]
+    pub origin_ns: Option<u64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct CoordinatorStats {
+    ticks: u64,
+    rejected: u64,
+}
+
+/// Seconds since `origin_ns` on CLOCK_MONOTONIC.
+fn wall_s(origin_ns: u64) -> f64 {
+    monotonic_ns().saturating_sub(origin_ns) as f64 / 1e9
+}
+
+pub fn coordinator_main(args: CoordinatorArgs) -> i32 {
+    run_process("coordinator", || run_coordinator(&args))
+}
+
+fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
+    let stop = StopFlag::install();
+    let cfg = scenario_from_stdin()?;
+    let run = RunIpc::new(&args.run_id, cfg.hunters.len());
+    let mut ep = CoordinatorEndpoint::open(&run).context("opening the coordinator's services")?;
+    let mut node = if args.resume {
+        CoordinatorNode::resuming(&cfg)
+    } else {
+        CoordinatorNode::new(&cfg)
+    };
+    let mut events = EventWriter::open(&args.run_dir).context("opening events.jsonl")?;
+    let origin = args.origin_ns.unwrap_or_else(monotonic_ns);
+    let mut computed = 0;
+    let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
+        // Someone's state of the last tick is missing: is its process still there?
+        let stale = node.stale_hunters(t.tick, ep)?;
+        if !stale.is_empty()
+            && let Ok(nodes) = run.nodes()
+        {
+            for i in stale {
+                if !nodes.is_alive(&hunter_name(i)) {
+                    node.set_node_dead(i);
+                }
+            }
+        }
+        for mut e in node.on_tick(t, ep)? {
+            e.wall_s = wall_s(origin);
+            events.write(&e)?;
+        }
+        computed += 1;
+        Ok(())
+    })?;
+    let stats = CoordinatorStats {
+        ticks: computed,
+        rejected: node.rejected + rejected_ticks + ep.rejected(),
+    };
+    write_stats(&args.run_dir, "coordinator", &stats)?;
+    Ok(())
+}

@@ -1,0 +1,91 @@
+//! The `swarmhunt-hunter` process: one hunter node over iceoryx2, driven by the agents' tick
+//! loop; it leaves its tick count and rejects in `agents/hunter-<i>.json`.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::Parser;
+use serde::Serialize;
+use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::hunter_name;
+use swarmhunt_shared::ipc::{HunterEndpoint, RunIpc};
+use swarmhunt_shared::messages::STAGE_PLANNING;
+use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
+
+use crate::hunter::{HunterNode, Rejected};
+use crate::tick_loop::drive;
+use crate::timing::ClockTimer;
+
+/// A hunter process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
+#[derive(Debug, Clone, Parser)]
+#[command(name = "swarmhunt-hunter", version)]
+pub struct HunterArgs {
+    #[arg(long)]
+    pub run_id: String,
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// Which hunter (0-based).
+    #[arg(long)]
+    pub id: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct HunterStats {
+    ticks: u64,
+    rejected: u64,
+    rejected_by_port: RejectedJson,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct RejectedJson {
+    observations: u64,
+    states: u64,
+    assignments: u64,
+    ticks: u64,
+}
+
+pub fn hunter_main(args: HunterArgs) -> i32 {
+    run_process(&hunter_name(args.id), || run_hunter(&args))
+}
+
+fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
+    let stop = StopFlag::install();
+    let cfg = scenario_from_stdin()?;
+    if args.id >= cfg.hunters.len() {
+        anyhow::bail!(
+            "--id {}: the scenario has {} hunters",
+            args.id,
+            cfg.hunters.len()
+        );
+    }
+    let run = RunIpc::new(&args.run_id, cfg.hunters.len());
+    let mut ep = HunterEndpoint::open(&run, args.id).context("opening the hunter's services")?;
+    let mut node = HunterNode::new(&cfg, args.id as u32);
+    let delay = Duration::from_secs_f64(cfg.hunters[args.id].compute_delay_ms / 1000.0);
+    let mut computed = 0;
+    let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
+        let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
+        if node.on_tick(t, ep, &mut timer)?.is_some() {
+            computed += 1;
+        }
+        Ok(())
+    })?;
+    let Rejected {
+        observations,
+        states,
+        assignments,
+    } = node.rejected;
+    let stats = HunterStats {
+        ticks: computed,
+        rejected: node.rejected.total() + rejected_ticks + ep.rejected(),
+        rejected_by_port: RejectedJson {
+            observations,
+            states: states + ep.rejected(),
+            assignments,
+            ticks: rejected_ticks,
+        },
+    };
+    write_stats(&args.run_dir, &hunter_name(args.id), &stats)?;
+    Ok(())
+}

@@ -1,0 +1,82 @@
+//! The loop every agent process runs: hello until the first tick, then one computation per new
+//! tick, sleeping on the tick event in between. It ends on the world's stopping tick, on
+//! SIGINT/SIGTERM, or — within a second — when the world's node is gone.
+
+use std::time::{Duration, Instant};
+
+use swarmhunt_shared::ipc::{RunIpc, TickSource};
+use swarmhunt_shared::messages::{RUN_STOPPING, TickMsg};
+use swarmhunt_shared::process::StopFlag;
+
+/// How long an agent waits for a tick before it checks that the world is still there.
+const WORLD_CHECK_AFTER: Duration = Duration::from_millis(200);
+
+/// Is the world's node still alive? (Absent counts as gone once the run has started.)
+fn world_alive(run: &RunIpc) -> bool {
+    run.nodes()
+        .map(|nodes| nodes.is_alive("world"))
+        .unwrap_or(true)
+}
+
+/// Accepts ticks that move forward; counts the others.
+#[derive(Debug, Default)]
+struct TickGate {
+    last: Option<u64>,
+    rejected: u64,
+}
+
+impl TickGate {
+    fn accept(&mut self, t: &TickMsg, ticks: u64) -> bool {
+        let fresh =
+            t.sim_time_s.is_finite() && t.tick <= ticks && self.last.is_none_or(|l| t.tick > l);
+        if fresh || t.run_state == RUN_STOPPING {
+            self.last = Some(t.tick);
+            true
+        } else {
+            self.rejected += 1;
+            false
+        }
+    }
+}
+
+/// Runs `on_tick` once per new tick of a run of `ticks` ticks, until the run ends; returns how
+/// many ticks were rejected (stale or malformed).
+pub(crate) fn drive<E: TickSource>(
+    ep: &mut E,
+    run: &RunIpc,
+    stop: &StopFlag,
+    ticks: u64,
+    mut on_tick: impl FnMut(&mut E, &TickMsg) -> anyhow::Result<()>,
+) -> anyhow::Result<u64> {
+    let mut gate = TickGate::default();
+    let mut quiet_since = Instant::now();
+    let mut started = false;
+    while !stop.stopped() {
+        let wait = if started {
+            Duration::from_millis(100)
+        } else {
+            Duration::from_millis(20)
+        };
+        match ep.wait_tick(wait)? {
+            Some(t) if gate.accept(&t, ticks) => {
+                started = true;
+                quiet_since = Instant::now();
+                if t.run_state == RUN_STOPPING {
+                    break;
+                }
+                on_tick(ep, &t)?;
+            }
+            Some(_) => {}
+            None if !started => ep.say_hello()?,
+            None => {
+                if quiet_since.elapsed() >= WORLD_CHECK_AFTER {
+                    if !world_alive(run) {
+                        anyhow::bail!("the world is gone; stopping");
+                    }
+                    quiet_since = Instant::now();
+                }
+            }
+        }
+    }
+    Ok(gate.rejected)
+}
