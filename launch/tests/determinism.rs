@@ -8,11 +8,12 @@ use swarmhunt_agents::hunter::{Decision, HunterNode};
 use swarmhunt_agents::timing::NoTimer;
 use swarmhunt_launch::engine;
 use swarmhunt_shared::Scenario;
+use swarmhunt_shared::messages::RUN_RUNNING as RUNNING;
 use swarmhunt_shared::messages::{Assignment, V3};
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario;
 use swarmhunt_shared::transport::InProcBus;
-use swarmhunt_world::node::{RUNNING, WorldNode};
+use swarmhunt_world::node::WorldNode;
 use swarmhunt_world::obstacles::Shape;
 use swarmhunt_world::{Pilot, World};
 

@@ -10,7 +10,7 @@
 use std::mem::{align_of, offset_of, size_of};
 
 use swarmhunt_shared::codec;
-use swarmhunt_shared::ipc::Hello;
+use swarmhunt_shared::messages::Hello;
 use swarmhunt_shared::messages::{
     Assignment, Command, HunterState, Observation, SensedObstacle, SensedUav, TargetMsg, TickMsg,
 };

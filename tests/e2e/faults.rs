@@ -202,7 +202,11 @@ fn a_hunter_killed_by_pid_is_detected_the_same_way() {
     )
     .expect("kill -9");
     let status = finish(&mut child, LIMIT);
-    assert!(status.success(), "{status:?}");
+    let mut stderr = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
+    }
+    assert!(status.success(), "{status:?}: {stderr}");
     let ev = events(&dir);
     let died = ev
         .iter()

@@ -4,10 +4,11 @@
 
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::messages::Command;
+use swarmhunt_shared::messages::RUN_RUNNING as RUNNING;
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario;
 use swarmhunt_shared::transport::{HunterPort, InProcBus};
-use swarmhunt_world::node::{RUNNING, WorldNode};
+use swarmhunt_world::node::WorldNode;
 
 /// Four hunters around a hovering target, no obstacles.
 fn four_hunters() -> Scenario {

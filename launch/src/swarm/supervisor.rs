@@ -174,7 +174,7 @@ impl<'a> Supervisor<'a> {
 
     /// Reads the newest tick, if one came within `timeout`; returns its number.
     fn observe(&mut self, timeout: Duration) -> Option<u64> {
-        let t = self.monitor.as_ref()?.wait(timeout).ok().flatten()?;
+        let t = self.monitor.as_ref()?.wait_tick(timeout).ok().flatten()?;
         self.sim_t = t.sim_time_s;
         self.stopping |= t.run_state == RUN_STOPPING;
         Some(t.tick)
