@@ -6,12 +6,11 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Parser;
-use serde::Serialize;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::hunter_name;
 use swarmhunt_shared::ipc::{CoordinatorEndpoint, RunIpc};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
-use swarmhunt_shared::runfolder::EventWriter;
+use swarmhunt_shared::runfolder::{CoordinatorStats, EventWriter};
 
 use crate::coordinator::CoordinatorNode;
 use crate::tick_loop::drive;
@@ -30,12 +29,6 @@ pub struct CoordinatorArgs {
     /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
     #[arg(long)]
     pub origin_ns: Option<u64>,
-}
-
-#[derive(Debug, Clone, Serialize)]
-struct CoordinatorStats {
-    ticks: u64,
-    rejected: u64,
 }
 
 /// Seconds since `origin_ns` on CLOCK_MONOTONIC.

@@ -6,12 +6,12 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use serde::Serialize;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::hunter_name;
 use swarmhunt_shared::ipc::{HunterEndpoint, RunIpc};
 use swarmhunt_shared::messages::STAGE_PLANNING;
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
+use swarmhunt_shared::runfolder::{HunterStats, RejectedByPort};
 
 use crate::hunter::{HunterNode, Rejected};
 use crate::tick_loop::drive;
@@ -28,21 +28,6 @@ pub struct HunterArgs {
     /// Which hunter (0-based).
     #[arg(long)]
     pub id: usize,
-}
-
-#[derive(Debug, Clone, Serialize)]
-struct HunterStats {
-    ticks: u64,
-    rejected: u64,
-    rejected_by_port: RejectedJson,
-}
-
-#[derive(Debug, Clone, Serialize)]
-struct RejectedJson {
-    observations: u64,
-    states: u64,
-    assignments: u64,
-    ticks: u64,
 }
 
 pub fn hunter_main(args: HunterArgs) -> i32 {
@@ -79,7 +64,7 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     let stats = HunterStats {
         ticks: computed,
         rejected: node.rejected.total() + rejected_ticks + ep.rejected(),
-        rejected_by_port: RejectedJson {
+        rejected_by_port: RejectedByPort {
             observations,
             states: states + ep.rejected(),
             assignments,

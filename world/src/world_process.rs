@@ -10,20 +10,18 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Parser;
-use serde::Serialize;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
-use swarmhunt_shared::latency::{LatencyBook, LatencyHist, Percentiles, hop};
+use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
 use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
-use swarmhunt_shared::runfolder::{self, Event, Recorder};
+use swarmhunt_shared::runfolder::{Event, LatencyReport, Recorder, WorldStats};
 use swarmhunt_shared::scenario::{Mode, Scenario};
 use swarmhunt_shared::transport::WorldPort;
 
 use crate::liveness::{
     PlannedKills, await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back,
 };
-use crate::metrics::MetricsSummary;
 use crate::node::{WorldNode, record_tick_latency};
 
 /// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
@@ -45,21 +43,6 @@ pub struct WorldArgs {
     /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
     #[arg(long)]
     pub origin_ns: Option<u64>,
-}
-
-/// What the world leaves in `agents/world.json` for the launcher's summary.
-#[derive(Debug, Clone, Serialize)]
-pub struct WorldStats {
-    pub metrics: MetricsSummary,
-    pub ticks: u64,
-    pub rejected_messages: u64,
-    pub deadline_misses: u64,
-    pub interrupted: bool,
-    /// Publish of tick k to the last command of k (lockstep), µs.
-    pub tick_round_trip_us: Percentiles,
-    /// Actual minus scheduled tick start (real time), µs.
-    pub tick_jitter_us: Percentiles,
-    pub wall_time_s: f64,
 }
 
 /// Runs the world with parsed arguments; returns the exit code.
@@ -342,11 +325,8 @@ impl WorldProcess {
             wall_time_s: start.elapsed().as_secs_f64(),
         };
         write_stats(&args.run_dir, "world", &stats)?;
-        let mut latency = self.book.to_json();
-        latency["transport"] = "ipc".into();
-        latency["mode"] = format!("{:?}", cfg.mode).to_lowercase().into();
-        latency["ticks"] = world.tick().into();
-        runfolder::write_json(&args.run_dir, runfolder::LATENCY_FILE, &latency)?;
+        let mode = format!("{:?}", cfg.mode).to_lowercase();
+        LatencyReport::new(&self.book, "ipc", &mode, world.tick())?.write(&args.run_dir)?;
         Ok(())
     }
 }
