@@ -11,7 +11,7 @@ pub mod pso_star;
 mod spline;
 
 use rand_chacha::ChaCha8Rng;
-use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::geometry::{Solid, Vec3};
 use swarmhunt_shared::scenario::{PlannerCfg, PlannerKind};
 
 pub use pso::Pso;
@@ -30,6 +30,28 @@ pub enum PlanObstacle {
     },
     /// Sphere of `radius` m around `center`.
     Sphere { center: Vec3, radius: f64 },
+}
+
+impl From<Solid> for PlanObstacle {
+    /// A sensed solid as the planner takes it: a cylinder stands on the ground (its `center.z` is
+    /// ignored, see [`Solid`]).
+    fn from(solid: Solid) -> Self {
+        match solid {
+            Solid::Cylinder {
+                center,
+                radius_m,
+                height_m,
+            } => PlanObstacle::Cylinder {
+                center: Vec3::new(center.x, center.y, 0.0),
+                radius: radius_m,
+                height: height_m,
+            },
+            Solid::Sphere { center, radius_m } => PlanObstacle::Sphere {
+                center,
+                radius: radius_m,
+            },
+        }
+    }
 }
 
 /// One planning problem: from `start` to `goal` among `obstacles`, inside the box
@@ -76,6 +98,43 @@ pub fn build(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Box<dyn Pl
     match cfg.kind {
         PlannerKind::PsoStar => Box::new(PsoStar::new(cfg, inflate_m, max_speed_mps)),
         PlannerKind::Pso => Box::new(Pso::new(cfg, inflate_m, max_speed_mps)),
+    }
+}
+
+/// The obstacle inflation a planner is built with, made safe: `inflate_m` (m) if it is finite,
+/// never below 0.
+pub(crate) fn inflation_m(inflate_m: f64) -> f64 {
+    if inflate_m.is_finite() {
+        inflate_m.max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// One scored trajectory: its length (m), its collision cost (eq 7's C_vio for PSO*, eq 12's
+/// Penalty for standard PSO) and the cost both planners minimise (eq 6 or eq 11).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Score {
+    pub(crate) length: f64,
+    pub(crate) violation: f64,
+    pub(crate) cost: f64,
+}
+
+impl Score {
+    pub(crate) const WORST: Score = Score {
+        length: f64::INFINITY,
+        violation: f64::INFINITY,
+        cost: f64::INFINITY,
+    };
+
+    /// Is `self` better than `other`? A collision-free path beats any colliding one, else the
+    /// lower cost wins. The cost alone would let a path that grazes an obstacle by a fraction of
+    /// a millimetre win by a shorter length (β·C_vio is tiny at the surface), so the swarm
+    /// settles on the wrong side of the surface as often as not; the rule keeps the cost's
+    /// ranking among collision-free paths and among colliding ones.
+    pub(crate) fn better_than(&self, other: &Score) -> bool {
+        let (a, b) = (self.violation == 0.0, other.violation == 0.0);
+        if a != b { a } else { self.cost < other.cost }
     }
 }
 

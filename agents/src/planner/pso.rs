@@ -25,8 +25,8 @@ use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::scenario::PlannerCfg;
 
 use super::{
-    Inflated, Plan, PlanRequest, Planner, clamp_box, clampf, lookahead_m, point_at_arc_length,
-    prepare,
+    Inflated, Plan, PlanRequest, Planner, Score, clamp_box, clampf, inflation_m, lookahead_m,
+    point_at_arc_length, prepare,
 };
 
 /// The standard PSO planner; one per hunter, its buffers reused between calls.
@@ -41,13 +41,14 @@ pub struct Pso {
     /// Particle velocities (m per iteration).
     pub(crate) vel: Vec<Vec3>,
     pbest: Vec<Vec3>,
-    pbest_cost: Vec<(f64, f64)>,
+    pbest_cost: Vec<Score>,
 }
 
-/// Is (cost, penalty) `a` better than `b`? Penalty-free first, then the lower cost.
-fn better(a: &(f64, f64), b: &(f64, f64)) -> bool {
-    let (fa, fb) = (a.1 == 0.0, b.1 == 0.0);
-    if fa != fb { fa } else { a.0 < b.0 }
+/// The best particle so far: where it is and its score.
+#[derive(Debug, Clone, Copy)]
+struct Best {
+    at: Vec3,
+    score: Score,
 }
 
 impl Pso {
@@ -56,11 +57,7 @@ impl Pso {
     pub fn new(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Self {
         Self {
             cfg: cfg.clone(),
-            inflate_m: if inflate_m.is_finite() {
-                inflate_m.max(0.0)
-            } else {
-                0.0
-            },
+            inflate_m: inflation_m(inflate_m),
             lookahead_m: lookahead_m(cfg, max_speed_mps),
             obs: Vec::new(),
             pos: Vec::with_capacity(cfg.particles),
@@ -96,44 +93,40 @@ impl Pso {
         sum
     }
 
-    /// Eq 11: (cost, penalty) of the path start→p→goal.
-    fn cost(&self, s: &Vec3, p: &Vec3, g: &Vec3) -> (f64, f64) {
+    /// Eq 11 for the path start→p→goal: its length, its penalty, and their sum as the cost.
+    fn cost(&self, s: &Vec3, p: &Vec3, g: &Vec3) -> Score {
         let penalty = self.penalty(s, p) + self.penalty(p, g);
-        ((p - s).norm() + (g - p).norm() + penalty, penalty)
+        let length = (p - s).norm() + (g - p).norm();
+        Score {
+            length,
+            violation: penalty,
+            cost: length + penalty,
+        }
     }
 
-    fn output(&self, s: Vec3, best: Vec3, g: Vec3, cost: (f64, f64), evaluations: u64) -> Plan {
-        let path = vec![s, best, g];
+    fn output(&self, s: Vec3, best: Best, g: Vec3, evaluations: u64) -> Plan {
+        let path = vec![s, best.at, g];
         Plan {
             waypoint: point_at_arc_length(&path, self.lookahead_m),
-            length: (best - s).norm() + (g - best).norm(),
-            violation: cost.1,
-            cost: cost.0,
+            length: best.score.length,
+            violation: best.score.violation,
+            cost: best.score.cost,
             path,
             tangent_rule: false,
             evaluations,
         }
     }
-}
 
-impl Planner for Pso {
-    fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
-        let (lo, hi) = (req.bounds_min, req.bounds_max);
-        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
-            Ok(v) => v,
-            Err(plan) => return plan,
-        };
-
-        // The straight line, with its middle point at the lookahead distance.
-        let on_line = s + (g - s) * (self.lookahead_m.min(dist) / dist);
-        let straight = self.cost(&s, &on_line, &g);
-        let mut evaluations = 1u64;
+    /// Eqs 8–9 in 3D: particles in a ball of the step radius around the start, at rest; each
+    /// scored, the first pbest. Returns the best of them.
+    fn seed_swarm(
+        &mut self,
+        s: &Vec3,
+        g: &Vec3,
+        (lo, hi): (&Vec3, &Vec3),
+        rng: &mut ChaCha8Rng,
+    ) -> Best {
         let sets = self.cfg.particles;
-        if straight.1 == 0.0 || sets == 0 {
-            return self.output(s, on_line, g, straight, evaluations);
-        }
-
-        // Eqs 8–9 in 3D: particles in a ball of the step radius around the start, at rest.
         let radius = self.step_radius_m();
         self.pos.clear();
         self.vel.clear();
@@ -148,58 +141,95 @@ impl Planner for Pso {
                 phi.sin() * theta.sin(),
                 theta.cos(),
             );
-            self.pos.push(clamp_box(&(s + dir * rad), &lo, &hi));
+            self.pos.push(clamp_box(&(s + dir * rad), lo, hi));
         }
         self.vel.resize(sets, Vec3::zeros());
         self.pbest.extend_from_slice(&self.pos);
-        let mut gbest = self.pos[0];
-        let mut gbest_cost = (f64::INFINITY, f64::INFINITY);
+        let mut gbest = Best {
+            at: self.pos[0],
+            score: Score::WORST,
+        };
         for i in 0..sets {
-            let c = self.cost(&s, &self.pos[i], &g);
-            evaluations += 1;
+            let c = self.cost(s, &self.pos[i], g);
             self.pbest_cost.push(c);
-            if better(&c, &gbest_cost) {
-                gbest_cost = c;
-                gbest = self.pos[i];
+            if c.better_than(&gbest.score) {
+                gbest = Best {
+                    at: self.pos[i],
+                    score: c,
+                };
             }
         }
+        gbest
+    }
 
-        // Eqs 4–5 with ω ramped by eq 10.
-        let vmax = radius;
+    /// Eqs 4–5 with ω ramped by eq 10, the speed limited to the step radius per axis.
+    fn iterate(
+        &mut self,
+        s: &Vec3,
+        g: &Vec3,
+        (lo, hi): (&Vec3, &Vec3),
+        rng: &mut ChaCha8Rng,
+        gbest: &mut Best,
+    ) {
+        let vmax = self.step_radius_m();
         let iters = self.cfg.iterations;
         let (w0, w1) = (self.cfg.inertia_start, self.cfg.inertia_end);
         let (c1, c2) = (self.cfg.c1, self.cfg.c2);
         for t in 0..iters {
             let w = w0 - (w0 - w1) / iters as f64 * t as f64;
-            for i in 0..sets {
+            for i in 0..self.cfg.particles {
                 let r1 = rng.random::<f64>();
                 let r2 = rng.random::<f64>();
                 let p = self.pos[i];
-                let v = self.vel[i] * w + (self.pbest[i] - p) * (c1 * r1) + (gbest - p) * (c2 * r2);
+                let v =
+                    self.vel[i] * w + (self.pbest[i] - p) * (c1 * r1) + (gbest.at - p) * (c2 * r2);
                 let v = Vec3::new(
                     clampf(v.x, -vmax, vmax),
                     clampf(v.y, -vmax, vmax),
                     clampf(v.z, -vmax, vmax),
                 );
-                let p = clamp_box(&(p + v), &lo, &hi);
+                let p = clamp_box(&(p + v), lo, hi);
                 self.vel[i] = v;
                 self.pos[i] = p;
-                let c = self.cost(&s, &p, &g);
-                evaluations += 1;
-                if better(&c, &self.pbest_cost[i]) {
+                let c = self.cost(s, &p, g);
+                if c.better_than(&self.pbest_cost[i]) {
                     self.pbest_cost[i] = c;
                     self.pbest[i] = p;
                 }
-                if better(&c, &gbest_cost) {
-                    gbest_cost = c;
-                    gbest = p;
+                if c.better_than(&gbest.score) {
+                    *gbest = Best { at: p, score: c };
                 }
             }
         }
-        if !better(&gbest_cost, &straight) {
-            return self.output(s, on_line, g, straight, evaluations);
+    }
+}
+
+impl Planner for Pso {
+    fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
+        let (lo, hi) = (req.bounds_min, req.bounds_max);
+        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
+            Ok(v) => v,
+            Err(plan) => return plan,
+        };
+
+        // The straight line, with its middle point at the lookahead distance.
+        let on_line = s + (g - s) * (self.lookahead_m.min(dist) / dist);
+        let straight = Best {
+            at: on_line,
+            score: self.cost(&s, &on_line, &g),
+        };
+        let sets = self.cfg.particles;
+        if straight.score.violation == 0.0 || sets == 0 {
+            return self.output(s, straight, g, 1);
         }
-        self.output(s, gbest, g, gbest_cost, evaluations)
+        let mut gbest = self.seed_swarm(&s, &g, (&lo, &hi), rng);
+        self.iterate(&s, &g, (&lo, &hi), rng, &mut gbest);
+        // The straight line, then every particle of the first swarm and of each iteration.
+        let evaluations = 1 + (sets + sets * self.cfg.iterations) as u64;
+        if !gbest.score.better_than(&straight.score) {
+            return self.output(s, straight, g, evaluations);
+        }
+        self.output(s, gbest, g, evaluations)
     }
 }
 

@@ -30,8 +30,8 @@ use swarmhunt_shared::scenario::PlannerCfg;
 
 use super::spline::sample_centripetal;
 use super::{
-    Inflated, Plan, PlanRequest, Planner, clamp_box, clampf, lookahead_m, measure,
-    point_at_arc_length, prepare,
+    Inflated, Plan, PlanRequest, Planner, Score, clamp_box, clampf, inflation_m, lookahead_m,
+    measure, point_at_arc_length, prepare,
 };
 
 type V2 = Vector2<f64>;
@@ -39,32 +39,6 @@ type V2 = Vector2<f64>;
 /// Angle step (rad) of the polygon that replaces the arc of a tangent-rule detour: its vertices
 /// stand off the circle by < 2 % of the radius.
 const ARC_STEP_RAD: f64 = PI / 8.0;
-
-/// One scored trajectory.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Score {
-    length: f64,
-    violation: f64,
-    cost: f64,
-}
-
-impl Score {
-    const WORST: Score = Score {
-        length: f64::INFINITY,
-        violation: f64::INFINITY,
-        cost: f64::INFINITY,
-    };
-
-    /// Is `self` better than `other`? A collision-free path beats any colliding one, else the
-    /// lower J wins. J alone would let a path that grazes an obstacle by a fraction of a
-    /// millimetre win by a shorter length (β·C_vio is tiny at the surface), so the swarm settles
-    /// on the wrong side of the surface as often as not; the rule keeps J's ranking among
-    /// collision-free paths and among colliding ones.
-    fn better_than(&self, other: &Score) -> bool {
-        let (a, b) = (self.violation == 0.0, other.violation == 0.0);
-        if a != b { a } else { self.cost < other.cost }
-    }
-}
 
 /// What the limits test looks at: the worst excess over the speed and position limits seen in
 /// any particle update (0 when the limits hold).
@@ -108,11 +82,7 @@ impl PsoStar {
         let samples = cfg.segments.max(1) + 1;
         Self {
             cfg: cfg.clone(),
-            inflate_m: if inflate_m.is_finite() {
-                inflate_m.max(0.0)
-            } else {
-                0.0
-            },
+            inflate_m: inflation_m(inflate_m),
             lookahead_m: lookahead_m(cfg, max_speed_mps),
             obs: Vec::new(),
             pos: Vec::with_capacity(sets * n),
@@ -270,39 +240,42 @@ impl PsoStar {
     }
 }
 
-impl Planner for PsoStar {
-    fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
-        let (lo, hi) = (req.bounds_min, req.bounds_max);
-        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
-            Ok(v) => v,
-            Err(plan) => return plan,
-        };
+/// The best trajectories of a search so far and what they cost to find.
+struct Search {
+    /// The best trajectory of all, the straight line included (its samples in `best_samples`).
+    best: Score,
+    /// The best particle set (its particles in `gbest`): the swarm's attractor.
+    gbest: Score,
+    /// Cost-function calls spent.
+    evaluations: u64,
+}
+
+impl PsoStar {
+    /// Eq 1: the intermediate waypoints, set as control points that make the straight line
+    /// start→goal; scored, and kept as the best so far.
+    fn straight_line(&mut self, s: &Vec3, g: &Vec3, lo: &Vec3, hi: &Vec3) -> Score {
         let n = self.cfg.n_inter;
-        let sets = self.cfg.particles;
-        let r = dist / (2.0 * (n + 1) as f64); // eq 2
-
-        if self.cfg.tangent_rule
-            && n > 0
-            && let Some((c, rho)) = self.tangent_blocker(&s, &g, r)
-        {
-            return self.detour(&s, &g, c, rho, &lo, &hi);
-        }
-
-        // Eq 1: the intermediate waypoints; as control points they make the straight line.
         self.ctrl.clear();
-        self.ctrl.push(s);
+        self.ctrl.push(*s);
         self.ctrl
             .extend((1..=n).map(|k| s + (g - s) * (k as f64 / (n + 1) as f64)));
-        self.ctrl.push(g);
-        let mut best = self.score_ctrl(&lo, &hi);
+        self.ctrl.push(*g);
+        let best = self.score_ctrl(lo, hi);
         self.best_samples.clone_from(&self.samples);
-        let mut evaluations = 1u64;
-        if best.violation == 0.0 || n == 0 || sets == 0 {
-            return self.output(best, false, evaluations);
-        }
+        best
+    }
 
-        // Eq 3: each set's particles in balls of radius r around the waypoints, at rest.
-        let total = sets * n;
+    /// Eq 3: each set's particles in balls of radius `r` around the waypoints, at rest; each
+    /// set scored, the first pbest.
+    fn seed_swarm(
+        &mut self,
+        r: f64,
+        (lo, hi): (&Vec3, &Vec3),
+        rng: &mut ChaCha8Rng,
+        search: &mut Search,
+    ) {
+        let n = self.cfg.n_inter;
+        let sets = self.cfg.particles;
         self.pos.clear();
         self.vel.clear();
         self.pbest.clear();
@@ -320,77 +293,123 @@ impl Planner for PsoStar {
                     theta.cos(),
                 );
                 self.pos
-                    .push(clamp_box(&(self.ctrl[k] + dir * rad), &lo, &hi));
+                    .push(clamp_box(&(self.ctrl[k] + dir * rad), lo, hi));
             }
         }
-        self.vel.resize(total, Vec3::zeros());
+        self.vel.resize(sets * n, Vec3::zeros());
         self.pbest.extend_from_slice(&self.pos);
-        let mut gbest = Score::WORST;
         for i in 0..sets {
-            let sc = self.score_set(i, &lo, &hi);
-            evaluations += 1;
+            let sc = self.score_set(i, lo, hi);
+            search.evaluations += 1;
             self.pbest_score.push(sc);
-            if sc.better_than(&gbest) {
-                gbest = sc;
-                self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
-                if sc.better_than(&best) {
-                    best = sc;
-                    self.best_samples.clone_from(&self.samples);
-                }
-            }
+            self.offer(i, sc, search);
         }
+    }
 
-        // Eqs 4–5 with the speed and position limits.
-        let vmax = r;
+    /// Eqs 4–5 with the speed limit `vmax` and the position limits, for the configured number
+    /// of iterations.
+    fn iterate(
+        &mut self,
+        vmax: f64,
+        (lo, hi): (&Vec3, &Vec3),
+        rng: &mut ChaCha8Rng,
+        search: &mut Search,
+    ) {
         self.speed_limit = vmax;
-        let (w, c1, c2) = (self.cfg.inertia, self.cfg.c1, self.cfg.c2);
         for _ in 0..self.cfg.iterations {
-            for i in 0..sets {
-                for k in 0..n {
-                    let idx = i * n + k;
-                    let r1 = Vec3::new(
-                        rng.random::<f64>(),
-                        rng.random::<f64>(),
-                        rng.random::<f64>(),
-                    );
-                    let r2 = Vec3::new(
-                        rng.random::<f64>(),
-                        rng.random::<f64>(),
-                        rng.random::<f64>(),
-                    );
-                    let p = self.pos[idx];
-                    let v = self.vel[idx] * w
-                        + (self.pbest[idx] - p).component_mul(&r1) * c1
-                        + (self.gbest[k] - p).component_mul(&r2) * c2;
-                    let v = Vec3::new(
-                        clampf(v.x, -vmax, vmax),
-                        clampf(v.y, -vmax, vmax),
-                        clampf(v.z, -vmax, vmax),
-                    );
-                    let p = clamp_box(&(p + v), &lo, &hi);
-                    self.vel[idx] = v;
-                    self.pos[idx] = p;
-                    #[cfg(test)]
-                    self.trace_update(&v, &p, vmax, &lo, &hi);
-                }
-                let sc = self.score_set(i, &lo, &hi);
-                evaluations += 1;
+            for i in 0..self.cfg.particles {
+                self.move_set(i, vmax, (lo, hi), rng);
+                let sc = self.score_set(i, lo, hi);
+                search.evaluations += 1;
                 if sc.better_than(&self.pbest_score[i]) {
                     self.pbest_score[i] = sc;
+                    let n = self.cfg.n_inter;
                     let (from, to) = (i * n, (i + 1) * n);
                     self.pbest[from..to].copy_from_slice(&self.pos[from..to]);
                 }
-                if sc.better_than(&gbest) {
-                    gbest = sc;
-                    self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
-                    if sc.better_than(&best) {
-                        best = sc;
-                        self.best_samples.clone_from(&self.samples);
-                    }
-                }
+                self.offer(i, sc, search);
             }
         }
-        self.output(best, false, evaluations)
+    }
+
+    /// Eqs 4–5 for the particles of set `i`.
+    fn move_set(&mut self, i: usize, vmax: f64, (lo, hi): (&Vec3, &Vec3), rng: &mut ChaCha8Rng) {
+        let (w, c1, c2) = (self.cfg.inertia, self.cfg.c1, self.cfg.c2);
+        let n = self.cfg.n_inter;
+        for k in 0..n {
+            let idx = i * n + k;
+            let r1 = Vec3::new(
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+            );
+            let r2 = Vec3::new(
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+                rng.random::<f64>(),
+            );
+            let p = self.pos[idx];
+            let v = self.vel[idx] * w
+                + (self.pbest[idx] - p).component_mul(&r1) * c1
+                + (self.gbest[k] - p).component_mul(&r2) * c2;
+            let v = Vec3::new(
+                clampf(v.x, -vmax, vmax),
+                clampf(v.y, -vmax, vmax),
+                clampf(v.z, -vmax, vmax),
+            );
+            let p = clamp_box(&(p + v), lo, hi);
+            self.vel[idx] = v;
+            self.pos[idx] = p;
+            #[cfg(test)]
+            self.trace_update(&v, &p, vmax, lo, hi);
+        }
+    }
+
+    /// Set `i`, just scored `sc` (its samples in `samples`), becomes gbest if it beats it, and
+    /// then the best trajectory too if it beats that.
+    fn offer(&mut self, i: usize, sc: Score, search: &mut Search) {
+        if sc.better_than(&search.gbest) {
+            search.gbest = sc;
+            let n = self.cfg.n_inter;
+            self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
+            if sc.better_than(&search.best) {
+                search.best = sc;
+                self.best_samples.clone_from(&self.samples);
+            }
+        }
+    }
+}
+
+impl Planner for PsoStar {
+    fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
+        let (lo, hi) = (req.bounds_min, req.bounds_max);
+        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
+            Ok(v) => v,
+            Err(plan) => return plan,
+        };
+        let n = self.cfg.n_inter;
+        let r = dist / (2.0 * (n + 1) as f64); // eq 2
+
+        if self.cfg.tangent_rule
+            && n > 0
+            && let Some((c, rho)) = self.tangent_blocker(&s, &g, r)
+        {
+            return self.detour(&s, &g, c, rho, &lo, &hi);
+        }
+
+        let best = self.straight_line(&s, &g, &lo, &hi);
+        if best.violation == 0.0 || n == 0 || self.cfg.particles == 0 {
+            return self.output(best, false, 1);
+        }
+        let mut search = Search {
+            best,
+            gbest: Score::WORST,
+            evaluations: 1,
+        };
+        self.seed_swarm(r, (&lo, &hi), rng, &mut search);
+        // The speed limit is the search radius.
+        self.iterate(r, (&lo, &hi), rng, &mut search);
+        self.output(search.best, false, search.evaluations)
     }
 }
 
