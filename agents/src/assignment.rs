@@ -153,7 +153,7 @@ mod tests {
         // square's corners (level with the target, 6 m out, in a shuffled order) each take the
         // vertex over or under their corner.
         let target = Vec3::new(-3.0, 2.0, 4.0);
-        let verts = formation(4, 2.0, Cylinder::default());
+        let verts = formation(4, 2.0, Cylinder::HOVERING_WAKE);
         let order = [2, 0, 3, 1];
         let hunters: Vec<Vec3> = order
             .iter()
@@ -168,7 +168,7 @@ mod tests {
     #[test]
     fn tetrahedron_hunters_near_their_vertices_keep_them() {
         let target = Vec3::new(5.0, 5.0, 3.0);
-        let verts = formation(4, 2.0, Cylinder::default());
+        let verts = formation(4, 2.0, Cylinder::HOVERING_WAKE);
         // Hunter i stands 3 m out in the direction of vertex (i + 1) % 4, slightly disturbed.
         let hunters: Vec<Vec3> = (0..4)
             .map(|i| target + verts[(i + 1) % 4] * 1.5 + Vec3::new(0.1, -0.05, 0.02))
@@ -198,7 +198,7 @@ mod tests {
     #[test]
     fn deterministic() {
         let target = Vec3::zeros();
-        let verts = formation(12, 2.0, Cylinder::default());
+        let verts = formation(12, 2.0, Cylinder::HOVERING_WAKE);
         let hunters: Vec<Vec3> = (0..12)
             .map(|i| {
                 Vec3::new(

@@ -60,10 +60,8 @@ impl Coordinator {
             // out of each other's wake (with a 0.9 m cylinder a cube at 2 m cleared it by 0.18 m,
             // and hunters holding it sat in the wake in a third of the team-8 runs). The solids
             // grow to fit: 2.6 m for 4 and 6 hunters, 3.5 m for 8, 3.9 m for 12, 5.6 m for 20.
-            cylinder: Cylinder {
-                radius_m: cfg.avoidance.r_sens_m + cfg.formation.capture_tolerance_m,
-                half_height_m: cfg.avoidance.h_sens_m + STACK_MARGIN_M,
-            },
+            cylinder: Cylinder::from(&cfg.avoidance)
+                .grown(cfg.formation.capture_tolerance_m, STACK_MARGIN_M),
             kind: cfg.formation.assignment,
             stale_ticks: u64::from(cfg.failsafe.silent_ticks),
             starts: cfg.hunters.iter().map(|h| v3(h.start)).collect(),
@@ -113,42 +111,64 @@ impl Coordinator {
         let t = k as f64 * self.dt;
         let mut events = Vec::new();
         let first = *self.first_tick.get_or_insert(k);
-        // A hunter that has not reported yet is live during the start-up grace; after that it
-        // must have a fresh heartbeat, and its process must not be known dead.
+        let live = self.liveness(k, first, states);
+        if !self.resume_or_detect(k, first, t, states, &live, &mut events) {
+            // Still gathering: the hunters keep flying their last assignment.
+            let waiting = Assignment {
+                valid: 0,
+                ..self.blank(k, target)
+            };
+            return (waiting, events);
+        }
+        let positions: Vec<Vec3> = (0..self.n)
+            .map(|i| {
+                states
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .map_or(self.starts[i], |s| v3(s.position))
+            })
+            .collect();
+        let target_position = target.map(|m| v3(m.position));
+        if let Some(tp) = target_position {
+            self.reform_if_changed(t, &live, &positions, tp, &mut events);
+        }
+        let mut a = self.blank(k, target);
+        for i in 0..self.n.min(MAX_HUNTERS) {
+            a.live[i] = u8::from(self.live[i]);
+            a.offsets[i] = arr(&self.offsets[i]);
+        }
+        self.gate(t, &mut a, &positions, target_position, &mut events);
+        (a, events)
+    }
+
+    /// Who is live at tick `k`. A hunter that has not reported yet is live during the start-up
+    /// grace (from the `first` tick decided); after that it must have a fresh heartbeat, and its
+    /// process must not be known dead.
+    fn liveness(&self, k: u64, first: u64, states: &[Option<HunterState>]) -> Vec<bool> {
         let fresh = |i: usize| match states.get(i).copied().flatten() {
             Some(s) => s.tick + self.stale_ticks >= k,
             None => k < first + self.stale_ticks,
         };
-        let live: Vec<bool> = (0..self.n)
+        (0..self.n)
             .map(|i| !self.known_dead[i] && fresh(i))
-            .collect();
-        if self.resuming {
-            let heard_all = (0..self.n)
-                .all(|i| self.known_dead[i] || states.get(i).copied().flatten().is_some());
-            if !heard_all && k < first + self.stale_ticks {
-                let mut a = Assignment {
-                    tick: k,
-                    n_hunters: self.n as u32,
-                    valid: 0,
-                    ..Assignment::default()
-                };
-                if let Some(m) = target {
-                    a.target_valid = 1;
-                    a.target_position = m.position;
-                    a.target_velocity = m.velocity;
-                }
-                return (a, events);
-            }
-            self.resuming = false;
-            self.epoch = states
-                .iter()
-                .flatten()
-                .map(|s| u64::from(s.epoch))
-                .max()
-                .unwrap_or(0);
-            // Adopt the live set as it is, so only later changes count as detections.
-            events.push(Event::new(t, "resume").with("epoch", self.epoch));
-        } else {
+            .collect()
+    }
+
+    /// A resuming coordinator waits until it has heard from every hunter not known dead (or the
+    /// grace is over), then takes up the hunters' newest epoch and the live set as it is, so
+    /// only later changes count as detections: `false` while it waits. Otherwise every hunter
+    /// that has dropped out of the live set is a detection.
+    fn resume_or_detect(
+        &mut self,
+        k: u64,
+        first: u64,
+        t: f64,
+        states: &[Option<HunterState>],
+        live: &[bool],
+        events: &mut Vec<Event>,
+    ) -> bool {
+        if !self.resuming {
             for (i, now_live) in live.iter().enumerate() {
                 if self.live.get(i) == Some(&true) && !now_live {
                     let via = if self.known_dead[i] {
@@ -163,42 +183,59 @@ impl Coordinator {
                     );
                 }
             }
+            return true;
         }
-        let positions: Vec<Vec3> = (0..self.n)
-            .map(|i| {
-                states
-                    .get(i)
-                    .copied()
-                    .flatten()
-                    .map_or(self.starts[i], |s| v3(s.position))
-            })
+        let heard_all =
+            (0..self.n).all(|i| self.known_dead[i] || states.get(i).copied().flatten().is_some());
+        if !heard_all && k < first + self.stale_ticks {
+            return false;
+        }
+        self.resuming = false;
+        self.epoch = states
+            .iter()
+            .flatten()
+            .map(|s| u64::from(s.epoch))
+            .max()
+            .unwrap_or(0);
+        events.push(Event::new(t, "resume").with("epoch", self.epoch));
+        true
+    }
+
+    /// A new formation (and epoch) when the live set has changed, logged as an `assignment`
+    /// event.
+    fn reform_if_changed(
+        &mut self,
+        t: f64,
+        live: &[bool],
+        positions: &[Vec3],
+        target: Vec3,
+        events: &mut Vec<Event>,
+    ) {
+        if live == self.live {
+            return;
+        }
+        self.reform(live, positions, target);
+        let ids: Vec<String> = (0..self.n).filter(|&i| live[i]).map(hunter_name).collect();
+        let vertices: Vec<Vec<f64>> = (0..self.n)
+            .filter(|&i| live[i])
+            .map(|i| arr(&self.offsets[i]).to_vec())
             .collect();
-        let target_position = target.map(|m| v3(m.position));
+        events.push(
+            Event::new(t, "assignment")
+                .with("epoch", self.epoch)
+                .with("live", ids)
+                .with(
+                    "shape",
+                    formation::shape_name(live.iter().filter(|l| **l).count()),
+                )
+                .with("radius_m", self.radius_used)
+                .with("offsets", vertices),
+        );
+    }
 
-        if live != self.live
-            && let Some(tp) = target_position
-        {
-            {
-                self.reform(&live, &positions, tp);
-                let ids: Vec<String> = (0..self.n).filter(|&i| live[i]).map(hunter_name).collect();
-                let vertices: Vec<Vec<f64>> = (0..self.n)
-                    .filter(|&i| live[i])
-                    .map(|i| arr(&self.offsets[i]).to_vec())
-                    .collect();
-                events.push(
-                    Event::new(t, "assignment")
-                        .with("epoch", self.epoch)
-                        .with("live", ids)
-                        .with(
-                            "shape",
-                            formation::shape_name(live.iter().filter(|l| **l).count()),
-                        )
-                        .with("radius_m", self.radius_used)
-                        .with("offsets", vertices),
-                );
-            }
-        }
-
+    /// The assignment of tick `k` in the current epoch with the target fix, if there is one;
+    /// no one live, no one holding, the gate closed.
+    fn blank(&self, k: u64, target: Option<&TargetMsg>) -> Assignment {
         let mut a = Assignment {
             tick: k,
             epoch: self.epoch,
@@ -210,37 +247,44 @@ impl Coordinator {
             a.target_position = m.position;
             a.target_velocity = m.velocity;
         }
-        for i in 0..self.n.min(MAX_HUNTERS) {
-            a.live[i] = u8::from(self.live[i]);
-            a.offsets[i] = arr(&self.offsets[i]);
-        }
-        if let Some(tp) = target_position {
-            let live_ids: Vec<usize> = (0..self.n).filter(|&i| self.live[i]).collect();
-            let distances: Vec<f64> = live_ids
-                .iter()
-                .map(|&i| (positions[i] - tp).norm())
-                .collect();
-            let was_go = self.gate.go;
-            let range = self.formation_cfg.gate_range_for(self.radius_used);
-            let d = self.gate.update(&distances, range);
-            for (slot, &i) in live_ids.iter().enumerate() {
-                a.hold[i] = u8::from(d.hold[slot]);
-            }
-            a.go = u32::from(d.go);
-            if d.go != was_go {
-                events.push(
-                    Event::new(t, "gate")
-                        .with("go", d.go)
-                        .with("epoch", self.epoch),
-                );
-            }
-        } else {
-            // No target yet: everyone holds.
+        a
+    }
+
+    /// Algorithm 1's gate on `a`: who holds, and whether they all go, from the live hunters'
+    /// distances to the target. With no target yet everyone holds.
+    fn gate(
+        &mut self,
+        t: f64,
+        a: &mut Assignment,
+        positions: &[Vec3],
+        target: Option<Vec3>,
+        events: &mut Vec<Event>,
+    ) {
+        let Some(tp) = target else {
             for i in 0..self.n {
                 a.hold[i] = u8::from(self.live[i]);
             }
+            return;
+        };
+        let live_ids: Vec<usize> = (0..self.n).filter(|&i| self.live[i]).collect();
+        let distances: Vec<f64> = live_ids
+            .iter()
+            .map(|&i| (positions[i] - tp).norm())
+            .collect();
+        let was_go = self.gate.go;
+        let range = self.formation_cfg.gate_range_for(self.radius_used);
+        let d = self.gate.update(&distances, range);
+        for (slot, &i) in live_ids.iter().enumerate() {
+            a.hold[i] = u8::from(d.hold[slot]);
         }
-        (a, events)
+        a.go = u32::from(d.go);
+        if d.go != was_go {
+            events.push(
+                Event::new(t, "gate")
+                    .with("go", d.go)
+                    .with("epoch", self.epoch),
+            );
+        }
     }
 
     fn reform(&mut self, live: &[bool], positions: &[Vec3], target: Vec3) {
@@ -311,7 +355,6 @@ impl CoordinatorNode {
         }
     }
 
-    /// Decides tick `k`: publishes the assignment and returns the events to log.
     /// Takes in the states waiting on the port (validated) without deciding anything.
     fn absorb(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<()> {
         let window = Expect {

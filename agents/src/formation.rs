@@ -40,6 +40,7 @@
 //! The Fibonacci spread fits for 5, 7, 9, 10, 11; 13…19 need the ring layout.
 
 use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::scenario::AvoidanceCfg;
 
 /// The downwash cylinder two drones must keep out of: |Δxy| < radius_m and |Δz| < half_height_m
 /// means "inside".
@@ -49,13 +50,37 @@ pub struct Cylinder {
     pub half_height_m: f64,
 }
 
-impl Default for Cylinder {
-    /// The cylinder that bounds a hovering neighbour's jet wake (0.9 m × ±3.5 m): the reference
-    /// the formation tests are laid out for.
-    fn default() -> Self {
+impl From<&AvoidanceCfg> for Cylinder {
+    /// The scenario's avoidance cylinder: `r_sens_m` wide, `h_sens_m` high each way.
+    fn from(a: &AvoidanceCfg) -> Self {
         Self {
-            radius_m: 0.9,
-            half_height_m: 3.5,
+            radius_m: a.r_sens_m,
+            half_height_m: a.h_sens_m,
+        }
+    }
+}
+
+impl Cylinder {
+    /// The cylinder that bounds a hovering neighbour's jet wake (0.9 m × ±3.5 m): the reference
+    /// the feasibility table above and the tests are laid out for. Runs use the scenario's.
+    #[cfg(test)]
+    pub(crate) const HOVERING_WAKE: Cylinder = Cylinder {
+        radius_m: 0.9,
+        half_height_m: 3.5,
+    };
+
+    /// This cylinder grown by `radius_m` sideways and by `half_height_m` up and down (m).
+    pub fn grown(self, radius_m: f64, half_height_m: f64) -> Self {
+        Self {
+            radius_m: self.radius_m + radius_m,
+            half_height_m: self.half_height_m + half_height_m,
+        }
+    }
+
+    fn scaled(self, k: f64) -> Self {
+        Self {
+            radius_m: self.radius_m * k,
+            half_height_m: self.half_height_m * k,
         }
     }
 }
@@ -154,15 +179,6 @@ fn ratio(d: f64, limit: f64) -> f64 {
         d / limit
     } else {
         f64::INFINITY
-    }
-}
-
-impl Cylinder {
-    fn scaled(self, k: f64) -> Self {
-        Self {
-            radius_m: self.radius_m * k,
-            half_height_m: self.half_height_m * k,
-        }
     }
 }
 
@@ -288,15 +304,19 @@ fn rings(n: usize, unit_cylinder: Cylinder) -> Option<(Vec<Vec3>, f64)> {
 
 /// The golden-angle spiral: near-uniform for any n, deterministic, unit length.
 fn fibonacci_sphere(n: usize) -> Vec<Vec3> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     (0..n)
-        .map(|k| {
-            let z = 1.0 - (2 * k + 1) as f64 / n as f64;
-            let rho = (1.0 - z * z).max(0.0).sqrt();
-            let a = golden * k as f64;
-            Vec3::new(rho * a.cos(), rho * a.sin(), z)
-        })
+        .map(|k| spiral_point(k, 1.0 - (2 * k + 1) as f64 / n as f64))
         .collect()
+}
+
+/// Point `k` of the golden-angle spiral, at height `z` (|z| ≤ 1) on the unit sphere: each point
+/// turned by the golden angle from the one before, so evenly spaced heights give a near-uniform
+/// spread.
+fn spiral_point(k: usize, z: f64) -> Vec3 {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let rho = (1.0 - z * z).max(0.0).sqrt();
+    let a = golden * k as f64;
+    Vec3::new(rho * a.cos(), rho * a.sin(), z)
 }
 
 /// Directions in the grid scan (upper hemisphere), about 4° apart. With the polish below this
@@ -381,14 +401,10 @@ impl Scorer {
     }
 
     fn best_up(&self) -> Vec3 {
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
         // Top POLISH grid directions, best first; ties keep the earlier one.
         let mut top: Vec<(f64, Vec3)> = Vec::with_capacity(POLISH + 1);
         for k in 0..GRID {
-            let z = 1.0 - (k as f64 + 0.5) / GRID as f64;
-            let rho = (1.0 - z * z).max(0.0).sqrt();
-            let a = golden * k as f64;
-            let u = Vec3::new(rho * a.cos(), rho * a.sin(), z);
+            let u = spiral_point(k, 1.0 - (k as f64 + 0.5) / GRID as f64);
             let s = self.score(&u);
             let pos = top.iter().position(|(t, _)| s > *t).unwrap_or(top.len());
             if pos < POLISH {
@@ -487,8 +503,8 @@ mod tests {
             .max(0.0)
     }
 
-    /// N for which the default cylinder is clear at the default radius (2 m). 12 and 20 are the
-    /// icosahedron and the dodecahedron: no rotation of either fits (both need ≈ 2.40 m).
+    /// N for which the hovering-wake cylinder is clear at the default radius (2 m). 12 and 20
+    /// are the icosahedron and the dodecahedron: no rotation of either fits (both need ≈ 2.40 m).
     fn feasible_at_2m(n: usize) -> bool {
         !matches!(n, 12 | 20)
     }
@@ -496,7 +512,7 @@ mod tests {
     #[test]
     fn every_n_gives_n_distinct_points_on_the_sphere() {
         for n in 1..=20 {
-            let f = formation(n, R, Cylinder::default());
+            let f = formation(n, R, Cylinder::HOVERING_WAKE);
             assert_eq!(f.len(), n, "n = {n}");
             for p in &f {
                 assert!((p.norm() - R).abs() < 1e-9, "n = {n}: |p| = {}", p.norm());
@@ -517,7 +533,7 @@ mod tests {
             (20, 4.0 / (3f64.sqrt() * (1.0 + 5f64.sqrt())), 3),
         ];
         for (n, edge, degree) in table {
-            let f = formation(n, R, Cylinder::default());
+            let f = formation(n, R, Cylinder::HOVERING_WAKE);
             for (i, a) in f.iter().enumerate() {
                 let d: Vec<f64> = f
                     .iter()
@@ -560,7 +576,7 @@ mod tests {
 
     #[test]
     fn horizontal_shapes_for_one_to_three() {
-        let cyl = Cylinder::default();
+        let cyl = Cylinder::HOVERING_WAKE;
         let one = formation(1, R, cyl);
         assert_eq!(one, vec![Vec3::new(R, 0.0, 0.0)]);
         let two = formation(2, R, cyl);
@@ -575,8 +591,8 @@ mod tests {
     }
 
     #[test]
-    fn default_cylinder_is_clear_at_2m_where_possible() {
-        let cyl = Cylinder::default();
+    fn the_hovering_wake_is_clear_at_2m_where_possible() {
+        let cyl = Cylinder::HOVERING_WAKE;
         for n in 1..=20 {
             let worst = worst_separation(&formation(n, R, cyl), cyl);
             let min_r = min_feasible_radius(n, cyl);
@@ -596,7 +612,7 @@ mod tests {
     #[test]
     fn clear_at_the_min_feasible_radius_and_not_below_for_solids() {
         for cyl in [
-            Cylinder::default(),
+            Cylinder::HOVERING_WAKE,
             Cylinder {
                 radius_m: 0.5,
                 half_height_m: 1.0,
@@ -618,7 +634,7 @@ mod tests {
     #[test]
     fn no_vertex_straight_above_the_target() {
         // Cube on a vertex, icosahedron on a vertex, octahedron on a vertex: the search must tilt.
-        let cyl = Cylinder::default();
+        let cyl = Cylinder::HOVERING_WAKE;
         for n in [6, 8, 12, 20] {
             let f = formation(n, 2.5, cyl);
             for p in &f {
@@ -629,7 +645,7 @@ mod tests {
 
     #[test]
     fn target_inside_the_hull_for_four_or_more() {
-        let cyl = Cylinder::default();
+        let cyl = Cylinder::HOVERING_WAKE;
         for n in 4..=20 {
             let f = formation(n, R, cyl);
             assert!(
@@ -652,8 +668,8 @@ mod tests {
         };
         for n in 0..=24 {
             for radius in [1.0, R, 3.7] {
-                let a = formation(n, radius, Cylinder::default());
-                let b = formation(n, radius, Cylinder::default());
+                let a = formation(n, radius, Cylinder::HOVERING_WAKE);
+                let b = formation(n, radius, Cylinder::HOVERING_WAKE);
                 assert_eq!(bits(&a), bits(&b), "n = {n}");
             }
         }
@@ -662,7 +678,7 @@ mod tests {
     #[test]
     fn orientation_search_matches_a_dense_scan() {
         // The grid + polish must be as good as a 60 000-direction scan (to 1e-3).
-        let cyl = Cylinder::default().scaled(1.0 / R);
+        let cyl = Cylinder::HOVERING_WAKE.scaled(1.0 / R);
         for n in [4, 6, 8, 12, 20, 13] {
             let pts = if n == 13 {
                 fibonacci_sphere(n)
@@ -673,16 +689,9 @@ mod tests {
             let found = scorer.score(&scorer.best_up()).sqrt();
             let mut dense = 0.0f64;
             let m = 60_000;
-            let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
             for k in 0..m {
-                let z = 1.0 - (k as f64 + 0.5) / m as f64;
-                let rho = (1.0 - z * z).sqrt();
-                let a = golden * k as f64;
-                dense = dense.max(
-                    scorer
-                        .score(&Vec3::new(rho * a.cos(), rho * a.sin(), z))
-                        .sqrt(),
-                );
+                let u = spiral_point(k, 1.0 - (k as f64 + 0.5) / m as f64);
+                dense = dense.max(scorer.score(&u).sqrt());
             }
             println!("n = {n}: search {found:.6}, scan {dense:.6}");
             assert!(
@@ -694,16 +703,16 @@ mod tests {
 
     #[test]
     fn degenerate_inputs() {
-        assert!(formation(0, R, Cylinder::default()).is_empty());
+        assert!(formation(0, R, Cylinder::HOVERING_WAKE).is_empty());
         assert_eq!(
-            formation(3, 0.0, Cylinder::default()),
+            formation(3, 0.0, Cylinder::HOVERING_WAKE),
             vec![Vec3::zeros(); 3]
         );
         assert_eq!(
-            formation(2, f64::NAN, Cylinder::default()),
+            formation(2, f64::NAN, Cylinder::HOVERING_WAKE),
             vec![Vec3::zeros(); 2]
         );
-        assert_eq!(min_feasible_radius(0, Cylinder::default()), 0.0);
+        assert_eq!(min_feasible_radius(0, Cylinder::HOVERING_WAKE), 0.0);
         // A cylinder of zero size: nothing can be inside it; the shape is still on the sphere.
         let none = Cylinder {
             radius_m: 0.0,
@@ -719,7 +728,7 @@ mod tests {
     #[test]
     #[ignore = "prints the feasibility table"]
     fn print_feasibility_table() {
-        let cyl = Cylinder::default();
+        let cyl = Cylinder::HOVERING_WAKE;
         for n in 1..=20 {
             let t = std::time::Instant::now();
             let f = formation(n, R, cyl);
