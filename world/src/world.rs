@@ -1,25 +1,25 @@
 //! [`World`]: the ground truth of a run, advanced one control period at a time.
+//!
+//! The state, the pilots and the physics step are here; the sensor model is in `sensing.rs`,
+//! and the referee (collisions, metrics, capture) in `referee.rs`.
 
-use rand::RngExt;
+mod referee;
+mod sensing;
+
 use rand_chacha::ChaCha8Rng;
+use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion};
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
-use swarmhunt_shared::messages::{
-    Assignment, Command, Observation, SensedUav, TARGET_ID, TargetMsg, UAV_HUNTER, UAV_TARGET,
-    UAV_UNCONTROLLED,
-};
+use swarmhunt_shared::messages::{Assignment, Command, TargetMsg};
 use swarmhunt_shared::runfolder::{Event, TrajectoryRow, UavStatus};
 use swarmhunt_shared::scenario::Scenario;
-use swarmhunt_shared::{MAX_SENSED_OBSTACLES, hunter_name, seeding};
+use swarmhunt_shared::{hunter_name, seeding};
 
 use crate::autopilot;
 use crate::downwash::{Rotorcraft, downwash_accel};
-use crate::metrics::{CollisionKind, Encirclement, Metrics, MetricsSummary, Slot};
+use crate::metrics::{CollisionKind, Metrics, MetricsSummary};
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
-use swarmhunt_shared::clutter::{
-    Flyable, Moving, Repulsion, formation_shift, safe_goal, wake_column,
-};
 
 /// Who flies a drone.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -173,67 +173,6 @@ impl World {
         }
     }
 
-    /// Hunter `i`'s onboard view. Draws sensing noise: call for every hunter, in id order,
-    /// once per tick, so the noise stream is the same whoever listens.
-    pub fn observation(&mut self, i: usize) -> Observation {
-        let range = self.cfg.sensing.range_m;
-        let noise_p = self.cfg.sensing.noise_m;
-        let noise_v = self.cfg.sensing.velocity_noise_mps;
-        let n = self.hunters();
-        let me = self.uavs[i].state;
-        let mut obs = Observation {
-            tick: self.tick,
-            hunter_id: i as u32,
-            position: arr(&(me.position + noise(&mut self.rng, noise_p))),
-            velocity: arr(&(me.velocity + noise(&mut self.rng, noise_v))),
-            attitude: arr(&me.attitude),
-            thrust_n: me.thrust_n,
-            ..Observation::default()
-        };
-        for j in 0..self.uavs.len() {
-            if j == i {
-                continue;
-            }
-            let other = self.uavs[j].state;
-            let (np, nv) = (noise(&mut self.rng, noise_p), noise(&mut self.rng, noise_v));
-            if (other.position - me.position).norm() > range {
-                continue;
-            }
-            let (id, kind) = if j == n {
-                obs.target_visible = 1;
-                obs.target_position = arr(&(other.position + np));
-                obs.target_velocity = arr(&(other.velocity + nv));
-                (TARGET_ID, UAV_TARGET)
-            } else if self.is_controlled(j) {
-                (j as u32, UAV_HUNTER)
-            } else {
-                (j as u32, UAV_UNCONTROLLED)
-            };
-            let k = obs.n_uavs as usize;
-            obs.uavs[k] = SensedUav {
-                id,
-                kind,
-                position: arr(&(other.position + np)),
-                velocity: arr(&(other.velocity + nv)),
-            };
-            obs.n_uavs += 1;
-        }
-        // The nearest obstacles first, as many as fit.
-        let mut near: Vec<(f64, usize)> = self
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(k, o)| (o.clearance(&me.position).0, k))
-            .filter(|(d, _)| *d <= range)
-            .collect();
-        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for (_, k) in near.into_iter().take(MAX_SENSED_OBSTACLES) {
-            obs.obstacles[obs.n_obstacles as usize] = self.obstacles[k].to_sensed();
-            obs.n_obstacles += 1;
-        }
-        obs
-    }
-
     /// The obstacles as they move now.
     pub fn moving_obstacles(&self) -> Vec<Moving> {
         self.obstacles
@@ -242,48 +181,9 @@ impl World {
             .collect()
     }
 
-    /// Where hunters may aim: inside the bounds, above the ground margin.
-    fn flyable(&self) -> Flyable {
-        let c = &self.cfg;
-        Flyable::new(
-            &c.bounds,
-            c.vehicle.body_radius_m,
-            c.formation.ground_margin_m,
-        )
-    }
-
-    /// What a vertex keeps clear of this tick: the obstacles and the target's wake column.
-    fn vertex_keep_clear(&self) -> Vec<Moving> {
-        let c = &self.cfg;
-        let mut keep_clear = self.moving_obstacles();
-        if c.avoidance.enabled {
-            keep_clear.push(wake_column(
-                self.target().state.position,
-                c.avoidance.r_sens_m - self.goal_clearance_m(),
-            ));
-        }
-        keep_clear
-    }
-
-    /// How far a goal keeps from an obstacle's surface (m): body radius and planner margin.
-    fn goal_clearance_m(&self) -> f64 {
-        self.cfg.vehicle.body_radius_m + self.cfg.planner.margin_m
-    }
-
-    /// Where a hunter can hold the vertex `v`: the same correction the hunters make (inside the
-    /// bounds, above the ground margin, clear of `keep_clear`, see [`Self::vertex_keep_clear`]),
-    /// so the capture check judges them against the point they can reach.
-    pub fn holdable_vertex(&self, v: Vec3, keep_clear: &[Moving]) -> Vec3 {
-        safe_goal(
-            v,
-            &self.flyable(),
-            keep_clear,
-            self.goal_clearance_m(),
-            self.cfg.planner.obstacle_horizon_s,
-        )
-    }
-
-    /// The latest assignment, for the capture metrics.
+    /// The latest assignment, for the capture metric: capture is judged against the vertices
+    /// the coordinator assigned, so this one piece of the ground truth rests on an agent's
+    /// output.
     pub fn set_assignment(&mut self, a: &Assignment) {
         self.assignment = Some(*a);
     }
@@ -391,27 +291,25 @@ impl World {
             .collect();
         let mut downwash = vec![0.0; self.uavs.len()];
         let target_index = self.hunters();
-        for (i, u) in self.uavs.iter_mut().enumerate() {
+        for i in 0..self.uavs.len() {
             // `aero` holds every drone; the model skips the lower drone itself.
             downwash[i] =
                 downwash_accel(self.cfg.downwash.model, &aero[i], &aero, &self.cfg.vehicle);
+            let u = &mut self.uavs[i];
             u.downwash_az = downwash[i];
             let report = vehicle::step(&mut u.state, &u.cmd, downwash[i], h, &self.cfg.vehicle);
             if let Some(speed) = report.touchdown_speed
                 && speed > 0.5
                 && u.status != UavStatus::Crashed
             {
-                u.status = UavStatus::Crashed;
-                u.cmd = AttitudeCmd::default();
-                self.metrics.collisions.record(CollisionKind::Ground {
+                let event = Event::new(ts + h, "collision")
+                    .with("kind", "ground")
+                    .with("agent", u.name.clone())
+                    .with("speed_mps", speed);
+                let kind = CollisionKind::Ground {
                     target: i == target_index,
-                });
-                self.events.push(
-                    Event::new(ts + h, "collision")
-                        .with("kind", "ground")
-                        .with("agent", u.name.clone())
-                        .with("speed_mps", speed),
-                );
+                };
+                self.crash(&[i], kind, event);
             }
         }
         for o in &mut self.obstacles {
@@ -450,6 +348,12 @@ impl World {
 
     /// The target's behaviour and every failsafe drone, flown by the world's autopilot.
     fn fly_autopilots(&mut self, t: f64, dt: f64) {
+        self.fly_target(t, dt);
+        self.fly_failsafes(t, dt);
+    }
+
+    /// The target's behaviour sets its reference; the autopilot tracks it unless it crashed.
+    fn fly_target(&mut self, t: f64, dt: f64) {
         let n = self.hunters();
         let hunters: Vec<Vec3> = self.uavs[..n].iter().map(|u| u.state.position).collect();
         let me = self.uavs[n].state;
@@ -462,32 +366,39 @@ impl World {
             &self.cfg.bounds,
             &mut self.rng,
         );
-        if self.uavs[n].status != UavStatus::Crashed {
-            // The target is a drone too: it keeps inside the flyable box and clear of obstacles
-            // with the same law as the hunters, sliding along a surface rather than into it.
-            let v = &self.cfg.vehicle;
-            let flyable = Flyable::new(&self.cfg.bounds, v.body_radius_m, v.body_radius_m + 0.5);
-            let obstacles = self.moving_obstacles();
-            let a = &self.cfg.avoidance;
-            let repulsion = Repulsion::new(a, v.body_radius_m, dt + v.attitude_tau_s);
-            let avoid = repulsion.accel(me.position, me.velocity, &obstacles);
-            self.uavs[n].cmd = autopilot::track_avoiding(
-                &me,
-                flyable.clamp(r.position),
-                r.velocity,
-                autopilot::Avoiding {
-                    accel: avoid,
-                    obstacles: &obstacles,
-                    range_m: a.obstacle_range_m,
-                },
-                v,
-                self.cfg
-                    .target
-                    .behaviour
-                    .speed_mps()
-                    .map_or(1.0, |s| 1.5 * s + 0.3),
-            );
+        if self.uavs[n].status == UavStatus::Crashed {
+            return;
         }
+        // The target is a drone too: it keeps inside the flyable box and clear of obstacles
+        // with the same law as the hunters, sliding along a surface rather than into it.
+        let v = &self.cfg.vehicle;
+        let flyable = Flyable::new(&self.cfg.bounds, v.body_radius_m, v.body_radius_m + 0.5);
+        let obstacles = self.moving_obstacles();
+        let a = &self.cfg.avoidance;
+        let repulsion = Repulsion::new(a, v.body_radius_m, dt + v.attitude_tau_s);
+        let avoid = repulsion.accel(me.position, me.velocity, &obstacles);
+        self.uavs[n].cmd = autopilot::track_avoiding(
+            &me,
+            flyable.clamp(r.position),
+            r.velocity,
+            autopilot::Avoiding {
+                accel: avoid,
+                obstacles: &obstacles,
+                range_m: a.obstacle_range_m,
+            },
+            v,
+            self.cfg
+                .target
+                .behaviour
+                .speed_mps()
+                .map_or(1.0, |s| 1.5 * s + 0.3),
+        );
+    }
+
+    /// Every drone in failsafe hovers at its anchor for `failsafe.hover_s`, then descends and
+    /// lands; once landed or crashed its motors stay off.
+    fn fly_failsafes(&mut self, t: f64, dt: f64) {
+        let n = self.hunters();
         let fs = &self.cfg.failsafe;
         for u in &mut self.uavs[..n] {
             let Pilot::Failsafe {
@@ -533,135 +444,6 @@ impl World {
             }
         }
     }
-
-    fn check_collisions(&mut self, t: f64) {
-        let body = self.cfg.vehicle.body_radius_m;
-        let m = self.uavs.len();
-        for i in 0..m {
-            for j in i + 1..m {
-                let (a, b) = (&self.uavs[i], &self.uavs[j]);
-                let d = (a.state.position - b.state.position).norm();
-                let touching = d < 2.0 * body
-                    && a.status != UavStatus::Crashed
-                    && b.status != UavStatus::Crashed;
-                // Two drones idle on the ground next to each other are not a collision.
-                let parked = a.state.on_ground() && b.state.on_ground();
-                let known = self.contacts.iter().position(|c| *c == (i, j));
-                match (touching && !parked, known) {
-                    (true, None) => {
-                        self.contacts.push((i, j));
-                        self.metrics.collisions.record(CollisionKind::Uav {
-                            with_target: j == m - 1,
-                        });
-                        self.events.push(
-                            Event::new(t, "collision")
-                                .with("kind", "uav")
-                                .with("agents", vec![a.name.clone(), b.name.clone()])
-                                .with("distance_m", d),
-                        );
-                        for k in [i, j] {
-                            self.uavs[k].status = UavStatus::Crashed;
-                            self.uavs[k].cmd = AttitudeCmd::default();
-                        }
-                    }
-                    (false, Some(idx)) => {
-                        self.contacts.swap_remove(idx);
-                    }
-                    _ => {}
-                }
-            }
-        }
-        for (i, u) in self.uavs.iter_mut().enumerate() {
-            if u.status == UavStatus::Crashed {
-                continue;
-            }
-            for (k, o) in self.obstacles.iter().enumerate() {
-                if o.clearance(&u.state.position).0 < body {
-                    u.status = UavStatus::Crashed;
-                    u.cmd = AttitudeCmd::default();
-                    self.metrics
-                        .collisions
-                        .record(CollisionKind::Obstacle { target: i == m - 1 });
-                    self.events.push(
-                        Event::new(t, "collision")
-                            .with("kind", "obstacle")
-                            .with("agent", u.name.clone())
-                            .with("obstacle", k),
-                    );
-                    break;
-                }
-            }
-        }
-    }
-
-    /// Metrics at the end of a control period.
-    fn after_period(&mut self, n: usize) {
-        let t = self.time_s();
-        let m = self.uavs.len();
-        for i in 0..m {
-            for j in i + 1..m {
-                let d = (self.uavs[i].state.position - self.uavs[j].state.position).norm();
-                self.metrics.record_separation(d);
-            }
-        }
-        let body = self.cfg.vehicle.body_radius_m;
-        for u in &self.uavs[..n] {
-            for o in &self.obstacles {
-                self.metrics
-                    .record_clearance(o.clearance(&u.state.position).0 - body);
-            }
-        }
-        let positions: Vec<Vec3> = self.uavs[..n].iter().map(|u| u.state.position).collect();
-        self.metrics.record_positions(&positions);
-
-        let target = self.target().state.position;
-        // Every hunter the coordinator counts as live must be flying its vertex, and the target
-        // must still be flying: a crashed target or hunter is no encirclement.
-        let target_flying = self.target().status == UavStatus::Alive;
-        // The same whole-formation shift the hunters make (see `clutter::formation_shift`).
-        let shift = self.assignment.as_ref().map_or(Vec3::zeros(), |a| {
-            formation_shift(target, &a.live_offsets(), &self.flyable())
-        });
-        let keep_clear = self.vertex_keep_clear();
-        let slots: Vec<Slot> = match &self.assignment {
-            Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => {
-                (0..n)
-                    .filter(|&i| a.live[i] == 1)
-                    .map(|i| Slot {
-                        position: positions[i],
-                        vertex: self
-                            .holdable_vertex(target + v3(a.offsets[i]) + shift, &keep_clear),
-                    })
-                    .collect()
-            }
-            _ => Vec::new(),
-        };
-        let live = slots.len();
-        match self.metrics.record_encirclement(t, &target, &slots) {
-            Some(Encirclement::Captured { since }) => self.events.push(
-                Event::new(t, "capture")
-                    .with("capture_time_s", since)
-                    .with("hunters", live),
-            ),
-            Some(Encirclement::Recaptured { since }) => self.events.push(
-                Event::new(t, "recapture")
-                    .with("since_s", since)
-                    .with("hunters", live),
-            ),
-            Some(Encirclement::Lost) => self.events.push(Event::new(t, "encirclement_lost")),
-            None => {}
-        }
-    }
-}
-
-fn noise(rng: &mut ChaCha8Rng, std: f64) -> Vec3 {
-    if std <= 0.0 {
-        return Vec3::zeros();
-    }
-    // Sum of uniforms: cheap, bounded, close enough to Gaussian (Irwin–Hall with 4 terms).
-    let mut one =
-        || (0..4).map(|_| rng.random_range(-1.0..1.0)).sum::<f64>() * (3.0f64 / 4.0).sqrt();
-    Vec3::new(one(), one(), one()) * std
 }
 
 #[cfg(test)]

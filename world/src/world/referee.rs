@@ -1,0 +1,177 @@
+//! The referee: collisions (counted once per contact, the drones crashed), the metrics fed at
+//! the end of every control period, and the capture events.
+
+use swarmhunt_shared::clutter::{Flyable, Moving, formation_shift, safe_goal, wake_column};
+use swarmhunt_shared::geometry::{Vec3, v3};
+use swarmhunt_shared::runfolder::{Event, UavStatus};
+
+use super::World;
+use crate::metrics::{CollisionKind, Encirclement, Slot};
+use crate::vehicle::AttitudeCmd;
+
+impl World {
+    /// Drones `who` crash in one collision of `kind`, told by `event`: their motors stop, and
+    /// the collision is counted and logged once.
+    pub(super) fn crash(&mut self, who: &[usize], kind: CollisionKind, event: Event) {
+        for &i in who {
+            self.uavs[i].status = UavStatus::Crashed;
+            self.uavs[i].cmd = AttitudeCmd::default();
+        }
+        self.metrics.collisions.record(kind);
+        self.events.push(event);
+    }
+
+    /// Drones that touch each other or an obstacle at time `t` crash.
+    pub(super) fn check_collisions(&mut self, t: f64) {
+        let body = self.cfg.vehicle.body_radius_m;
+        let m = self.uavs.len();
+        for i in 0..m {
+            for j in i + 1..m {
+                let (a, b) = (&self.uavs[i], &self.uavs[j]);
+                let d = (a.state.position - b.state.position).norm();
+                let touching = d < 2.0 * body
+                    && a.status != UavStatus::Crashed
+                    && b.status != UavStatus::Crashed;
+                // Two drones idle on the ground next to each other are not a collision.
+                let parked = a.state.on_ground() && b.state.on_ground();
+                let known = self.contacts.iter().position(|c| *c == (i, j));
+                match (touching && !parked, known) {
+                    (true, None) => {
+                        let event = Event::new(t, "collision")
+                            .with("kind", "uav")
+                            .with("agents", vec![a.name.clone(), b.name.clone()])
+                            .with("distance_m", d);
+                        self.contacts.push((i, j));
+                        let kind = CollisionKind::Uav {
+                            with_target: j == m - 1,
+                        };
+                        self.crash(&[i, j], kind, event);
+                    }
+                    (false, Some(idx)) => {
+                        self.contacts.swap_remove(idx);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        for i in 0..m {
+            let u = &self.uavs[i];
+            if u.status == UavStatus::Crashed {
+                continue;
+            }
+            let p = u.state.position;
+            if let Some(k) = self.obstacles.iter().position(|o| o.clearance(&p).0 < body) {
+                let event = Event::new(t, "collision")
+                    .with("kind", "obstacle")
+                    .with("agent", u.name.clone())
+                    .with("obstacle", k);
+                self.crash(&[i], CollisionKind::Obstacle { target: i == m - 1 }, event);
+            }
+        }
+    }
+
+    /// Metrics at the end of a control period, for the `n` hunters.
+    pub(super) fn after_period(&mut self, n: usize) {
+        let m = self.uavs.len();
+        for i in 0..m {
+            for j in i + 1..m {
+                let d = (self.uavs[i].state.position - self.uavs[j].state.position).norm();
+                self.metrics.record_separation(d);
+            }
+        }
+        let body = self.cfg.vehicle.body_radius_m;
+        for u in &self.uavs[..n] {
+            for o in &self.obstacles {
+                self.metrics
+                    .record_clearance(o.clearance(&u.state.position).0 - body);
+            }
+        }
+        let positions: Vec<Vec3> = self.uavs[..n].iter().map(|u| u.state.position).collect();
+        self.metrics.record_positions(&positions);
+        self.judge_encirclement(n, &positions);
+    }
+
+    /// Feeds the encirclement metric with every live hunter against its vertex, and logs
+    /// capture, recapture and loss.
+    fn judge_encirclement(&mut self, n: usize, positions: &[Vec3]) {
+        let t = self.time_s();
+        let target = self.target().state.position;
+        // Every hunter the coordinator counts as live must be flying its vertex, and the target
+        // must still be flying: a crashed target or hunter is no encirclement.
+        let target_flying = self.target().status == UavStatus::Alive;
+        // The same whole-formation shift the hunters make (see `clutter::formation_shift`).
+        let shift = self.assignment.as_ref().map_or(Vec3::zeros(), |a| {
+            formation_shift(target, &a.live_offsets(), &self.flyable())
+        });
+        let keep_clear = self.vertex_keep_clear();
+        let slots: Vec<Slot> = match &self.assignment {
+            Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => {
+                (0..n)
+                    .filter(|&i| a.live[i] == 1)
+                    .map(|i| Slot {
+                        position: positions[i],
+                        vertex: self
+                            .holdable_vertex(target + v3(a.offsets[i]) + shift, &keep_clear),
+                    })
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
+        let live = slots.len();
+        match self.metrics.record_encirclement(t, &target, &slots) {
+            Some(Encirclement::Captured { since }) => self.events.push(
+                Event::new(t, "capture")
+                    .with("capture_time_s", since)
+                    .with("hunters", live),
+            ),
+            Some(Encirclement::Recaptured { since }) => self.events.push(
+                Event::new(t, "recapture")
+                    .with("since_s", since)
+                    .with("hunters", live),
+            ),
+            Some(Encirclement::Lost) => self.events.push(Event::new(t, "encirclement_lost")),
+            None => {}
+        }
+    }
+
+    /// Where hunters may aim: inside the bounds, above the ground margin.
+    fn flyable(&self) -> Flyable {
+        let c = &self.cfg;
+        Flyable::new(
+            &c.bounds,
+            c.vehicle.body_radius_m,
+            c.formation.ground_margin_m,
+        )
+    }
+
+    /// What a vertex keeps clear of this tick: the obstacles and the target's wake column.
+    fn vertex_keep_clear(&self) -> Vec<Moving> {
+        let c = &self.cfg;
+        let mut keep_clear = self.moving_obstacles();
+        if c.avoidance.enabled {
+            keep_clear.push(wake_column(
+                self.target().state.position,
+                c.avoidance.r_sens_m - self.goal_clearance_m(),
+            ));
+        }
+        keep_clear
+    }
+
+    /// How far a goal keeps from an obstacle's surface (m): body radius and planner margin.
+    fn goal_clearance_m(&self) -> f64 {
+        self.cfg.vehicle.body_radius_m + self.cfg.planner.margin_m
+    }
+
+    /// Where a hunter can hold the vertex `v`: the same correction the hunters make (inside the
+    /// bounds, above the ground margin, clear of `keep_clear`, see [`Self::vertex_keep_clear`]),
+    /// so the capture check judges them against the point they can reach.
+    pub fn holdable_vertex(&self, v: Vec3, keep_clear: &[Moving]) -> Vec3 {
+        safe_goal(
+            v,
+            &self.flyable(),
+            keep_clear,
+            self.goal_clearance_m(),
+            self.cfg.planner.obstacle_horizon_s,
+        )
+    }
+}
