@@ -1,335 +1,383 @@
 //! The rules of SPEC §8 that serde cannot express. Each failure names the key.
 
 use super::{
-    Behaviour, CircleSpec, CylinderSpec, EvadeSpec, MAX_HUNTERS, ObstacleSpec, Scenario,
-    ScenarioError, SphereSpec, WaypointsSpec,
+    AvoidanceCfg, Behaviour, CircleSpec, ControlCfg, CylinderSpec, EvadeSpec, FormationCfg,
+    MAX_HUNTERS, ObstacleSpec, PlannerCfg, Scenario, ScenarioError, SphereSpec, VehicleCfg,
+    WaypointsSpec,
 };
 
 /// Checks a parsed scenario; the first broken rule is returned.
 pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
-    let err = |key: String, reason: String| Err(ScenarioError::new(file, key, reason));
-    let positive = |key: &str, v: f64| -> Result<(), ScenarioError> {
+    let c = Check { file };
+    if s.name.trim().is_empty() {
+        return c.fail("name", "must not be empty");
+    }
+    c.timing(s)?;
+    c.bounds(s)?;
+    c.hunters(s)?;
+    c.vehicle(&s.vehicle)?;
+    c.starts(s)?;
+    c.target(s)?;
+    c.obstacles(&s.obstacles)?;
+    c.formation(&s.formation)?;
+    c.planner(&s.planner)?;
+    c.avoidance(&s.avoidance)?;
+    c.control(&s.control)?;
+    c.world_model(s)?;
+    c.faults(s)
+}
+
+/// The rules, one section of the file each, reporting against `file`.
+struct Check<'a> {
+    file: &'a str,
+}
+
+type Checked = Result<(), ScenarioError>;
+
+impl Check<'_> {
+    fn fail(&self, key: impl Into<String>, reason: impl Into<String>) -> Checked {
+        Err(ScenarioError::new(self.file, key, reason))
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Checked {
         if v > 0.0 {
             Ok(())
         } else {
-            Err(ScenarioError::new(
-                file,
-                key,
-                format!("must be > 0, got {v}"),
-            ))
+            self.fail(key, format!("must be > 0, got {v}"))
         }
-    };
-    let non_negative = |key: &str, v: f64| -> Result<(), ScenarioError> {
+    }
+
+    fn non_negative(&self, key: &str, v: f64) -> Checked {
         if v >= 0.0 {
             Ok(())
         } else {
-            Err(ScenarioError::new(
-                file,
-                key,
-                format!("must be >= 0, got {v}"),
-            ))
+            self.fail(key, format!("must be >= 0, got {v}"))
         }
-    };
-    let unit = |key: &str, v: f64| -> Result<(), ScenarioError> {
+    }
+
+    fn unit(&self, key: &str, v: f64) -> Checked {
         if (0.0..=1.0).contains(&v) {
             Ok(())
         } else {
-            Err(ScenarioError::new(
-                file,
-                key,
-                format!("must be within [0, 1], got {v}"),
-            ))
+            self.fail(key, format!("must be within [0, 1], got {v}"))
         }
-    };
+    }
 
-    if s.name.trim().is_empty() {
-        return err("name".into(), "must not be empty".into());
-    }
-    positive("duration_s", s.duration_s)?;
-    positive("control_dt_s", s.control_dt_s)?;
-    if s.control_dt_s > 10.0 {
-        return err(
-            "control_dt_s".into(),
-            format!("at most 10 s, got {}", s.control_dt_s),
-        );
-    }
-    positive("physics_dt_s", s.physics_dt_s)?;
-    let ratio = s.control_dt_s / s.physics_dt_s;
-    // The substep count is a u32 (`Scenario::physics_substeps`): bound it well below saturation.
-    if ratio > 1_000_000.0 {
-        return err(
-            "physics_dt_s".into(),
-            format!("more than a million physics steps per control period ({ratio:.0})"),
-        );
-    }
-    if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 {
-        return err(
-            "physics_dt_s".into(),
-            format!(
-                "must divide control_dt_s = {} evenly, got {}",
-                s.control_dt_s, s.physics_dt_s
-            ),
-        );
-    }
-    if s.duration_s / s.control_dt_s > 10_000_000.0 {
-        return err(
-            "duration_s".into(),
-            "more than 10 million control periods".into(),
-        );
-    }
-    for axis in 0..3 {
-        if s.bounds.min[axis] >= s.bounds.max[axis] {
-            return err(
-                format!("bounds.max[{axis}]"),
-                "must be greater than bounds.min".into(),
+    /// `duration_s`, `control_dt_s`, `physics_dt_s`.
+    fn timing(&self, s: &Scenario) -> Checked {
+        self.positive("duration_s", s.duration_s)?;
+        self.positive("control_dt_s", s.control_dt_s)?;
+        if s.control_dt_s > 10.0 {
+            return self.fail(
+                "control_dt_s",
+                format!("at most 10 s, got {}", s.control_dt_s),
             );
         }
-    }
-
-    if s.hunters.is_empty() {
-        return err("hunters".into(), "at least one hunter is needed".into());
-    }
-    if s.hunters.len() > MAX_HUNTERS {
-        return err(
-            "hunters".into(),
-            format!("at most {MAX_HUNTERS} hunters, got {}", s.hunters.len()),
-        );
-    }
-
-    for (i, h) in s.hunters.iter().enumerate() {
-        if !(0.0..=10_000.0).contains(&h.compute_delay_ms) {
-            return err(
-                format!("hunters[{i}].compute_delay_ms"),
-                "must be within 0..10000 ms".into(),
+        self.positive("physics_dt_s", s.physics_dt_s)?;
+        let ratio = s.control_dt_s / s.physics_dt_s;
+        // The substep count is a u32 (`Scenario::physics_substeps`): bound it well below saturation.
+        if ratio > 1_000_000.0 {
+            return self.fail(
+                "physics_dt_s",
+                format!("more than a million physics steps per control period ({ratio:.0})"),
             );
         }
-    }
-    let v = &s.vehicle;
-    positive("vehicle.mass_kg", v.mass_kg)?;
-    if v.rotors == 0 {
-        return err("vehicle.rotors".into(), "must be > 0".into());
-    }
-    positive("vehicle.rotor_radius_m", v.rotor_radius_m)?;
-    positive("vehicle.motor_distance_m", v.motor_distance_m)?;
-    positive("vehicle.body_radius_m", v.body_radius_m)?;
-    if v.max_thrust_ratio <= 1.0 {
-        return err(
-            "vehicle.max_thrust_ratio".into(),
-            "must exceed 1 (the drone must lift itself)".into(),
-        );
-    }
-    if !(v.max_tilt_deg > 0.0 && v.max_tilt_deg < 90.0) {
-        return err(
-            "vehicle.max_tilt_deg".into(),
-            "must be within (0, 90)".into(),
-        );
-    }
-    positive("vehicle.attitude_tau_s", v.attitude_tau_s)?;
-    positive("vehicle.max_speed_mps", v.max_speed_mps)?;
-    positive("vehicle.max_accel_mps2", v.max_accel_mps2)?;
-    non_negative("vehicle.drag_coeff", v.drag_coeff)?;
-
-    let inside = |p: &[f64; 3]| (0..3).all(|a| p[a] >= s.bounds.min[a] && p[a] <= s.bounds.max[a]);
-    let mut starts: Vec<(String, [f64; 3])> = s
-        .hunters
-        .iter()
-        .enumerate()
-        .map(|(i, h)| (format!("hunters[{i}].start"), h.start))
-        .collect();
-    starts.push(("target.start".into(), s.target.start));
-    for (key, p) in &starts {
-        if !inside(p) {
-            return err(key.clone(), format!("{p:?} is outside the bounds"));
-        }
-        for (k, o) in s.obstacles.iter().enumerate() {
-            if obstacle_contains(o, p, v.body_radius_m) {
-                return err(key.clone(), format!("{p:?} is inside obstacles[{k}]"));
-            }
-        }
-    }
-    for (i, (ka, a)) in starts.iter().enumerate() {
-        for (kb, b) in &starts[i + 1..] {
-            let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
-            if d < 2.0 * v.body_radius_m {
-                return err(
-                    kb.clone(),
-                    format!(
-                        "closer than two body radii ({d:.3} m) to {}",
-                        ka.trim_end_matches(".start")
-                    ),
-                );
-            }
-        }
-    }
-
-    match &s.target.behaviour {
-        Behaviour::Hover => {}
-        Behaviour::Circle(CircleSpec {
-            center,
-            radius_m,
-            speed_mps,
-        }) => {
-            positive("target.behaviour.radius_m", *radius_m)?;
-            positive("target.behaviour.speed_mps", *speed_mps)?;
-            if !inside(center) {
-                return err(
-                    "target.behaviour.center".into(),
-                    "is outside the bounds".into(),
-                );
-            }
-        }
-        Behaviour::Waypoints(WaypointsSpec {
-            points, speed_mps, ..
-        }) => {
-            positive("target.behaviour.speed_mps", *speed_mps)?;
-            if points.is_empty() {
-                return err(
-                    "target.behaviour.points".into(),
-                    "needs at least one point".into(),
-                );
-            }
-            if let Some(i) = points.iter().position(|p| !inside(p)) {
-                return err(
-                    format!("target.behaviour.points[{i}]"),
-                    "is outside the bounds".into(),
-                );
-            }
-        }
-        Behaviour::Evade(EvadeSpec {
-            speed_mps,
-            range_m,
-            margin_m,
-        }) => {
-            positive("target.behaviour.speed_mps", *speed_mps)?;
-            positive("target.behaviour.range_m", *range_m)?;
-            non_negative("target.behaviour.margin_m", *margin_m)?;
-        }
-    }
-
-    for (k, o) in s.obstacles.iter().enumerate() {
-        match o {
-            ObstacleSpec::Cylinder(CylinderSpec {
-                radius_m, height_m, ..
-            }) => {
-                positive(&format!("obstacles[{k}].radius_m"), *radius_m)?;
-                positive(&format!("obstacles[{k}].height_m"), *height_m)?;
-            }
-            ObstacleSpec::Sphere(SphereSpec { radius_m, .. }) => {
-                positive(&format!("obstacles[{k}].radius_m"), *radius_m)?;
-            }
-        }
-    }
-
-    let f = &s.formation;
-    positive("formation.radius_m", f.radius_m)?;
-    positive("formation.gate_range_m", f.gate_range_m)?;
-    positive("formation.capture_tolerance_m", f.capture_tolerance_m)?;
-    non_negative("formation.hold_s", f.hold_s)?;
-    non_negative("formation.ground_margin_m", f.ground_margin_m)?;
-    if f.gate_range_m <= f.radius_m {
-        return err(
-            "formation.gate_range_m".into(),
-            "must exceed formation.radius_m".into(),
-        );
-    }
-
-    let p = &s.planner;
-    for (key, n) in [
-        ("planner.particles", p.particles),
-        ("planner.iterations", p.iterations),
-        ("planner.n_inter", p.n_inter),
-        ("planner.segments", p.segments),
-    ] {
-        if n == 0 {
-            return err(key.into(), "must be at least 1".into());
-        }
-    }
-    if p.particles > 1000 || p.iterations > 1000 || p.n_inter > 32 || p.segments > 1000 {
-        return err(
-            "planner".into(),
-            "particles, iterations, segments ≤ 1000 and n_inter ≤ 32".into(),
-        );
-    }
-    unit("planner.inertia", p.inertia)?;
-    unit("planner.inertia_start", p.inertia_start)?;
-    unit("planner.inertia_end", p.inertia_end)?;
-    non_negative("planner.c1", p.c1)?;
-    non_negative("planner.c2", p.c2)?;
-    non_negative("planner.beta", p.beta)?;
-    non_negative("planner.margin_m", p.margin_m)?;
-    non_negative("planner.obstacle_horizon_s", p.obstacle_horizon_s)?;
-    if p.obstacle_horizon_s > 60.0 {
-        return err(
-            "planner.obstacle_horizon_s".into(),
-            format!("at most 60 s, got {}", p.obstacle_horizon_s),
-        );
-    }
-    positive("planner.cruise_speed_mps", p.cruise_speed_mps)?;
-    positive("planner.lookahead_s", p.lookahead_s)?;
-
-    let a = &s.avoidance;
-    positive("avoidance.r_sens_m", a.r_sens_m)?;
-    positive("avoidance.h_sens_m", a.h_sens_m)?;
-    non_negative("avoidance.a1", a.a1)?;
-    non_negative("avoidance.a2", a.a2)?;
-    if !(0.0..1.0).contains(&a.r_bet) {
-        return err("avoidance.r_bet".into(), "must be within [0, 1)".into());
-    }
-    if !(0.0..1.0).contains(&a.h_bet) {
-        return err("avoidance.h_bet".into(), "must be within [0, 1)".into());
-    }
-    positive("avoidance.epsilon", a.epsilon)?;
-    non_negative("avoidance.obstacle_gain", a.obstacle_gain)?;
-    positive("avoidance.obstacle_range_m", a.obstacle_range_m)?;
-    positive("avoidance.max_accel_mps2", a.max_accel_mps2)?;
-
-    for (i, gains) in [
-        ("control.kpx", s.control.kpx),
-        ("control.kpv", s.control.kpv),
-        ("control.kiv", s.control.kiv),
-    ] {
-        if let Some(ax) = gains.iter().position(|g| *g < 0.0) {
-            return err(format!("{i}[{ax}]"), "gains must be >= 0".into());
-        }
-    }
-    positive("control.integral_limit", s.control.integral_limit)?;
-    positive("downwash.tolerance_mps2", s.downwash.tolerance_mps2)?;
-    positive("sensing.range_m", s.sensing.range_m)?;
-    non_negative("sensing.noise_m", s.sensing.noise_m)?;
-    non_negative("sensing.velocity_noise_mps", s.sensing.velocity_noise_mps)?;
-    if !(s.sensing.filter_gain > 0.0 && s.sensing.filter_gain <= 1.0) {
-        return err("sensing.filter_gain".into(), "must be within (0, 1]".into());
-    }
-    if s.failsafe.silent_ticks == 0 {
-        return err("failsafe.silent_ticks".into(), "must be at least 1".into());
-    }
-    non_negative("failsafe.hover_s", s.failsafe.hover_s)?;
-    positive("failsafe.descend_mps", s.failsafe.descend_mps)?;
-
-    for (k, fault) in s.faults.iter().enumerate() {
-        let key = |f: &str| format!("faults[{k}].{f}");
-        if !is_agent_name(&fault.agent, s.hunters.len()) {
-            return err(
-                key("agent"),
+        if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 {
+            return self.fail(
+                "physics_dt_s",
                 format!(
-                    "'{}' is not world, coordinator or hunter-0..hunter-{}",
-                    fault.agent,
-                    s.hunters.len() - 1
+                    "must divide control_dt_s = {} evenly, got {}",
+                    s.control_dt_s, s.physics_dt_s
                 ),
             );
         }
-        // After the start (the agents must be up) and before the last tick.
-        if !(fault.at_s > 0.0 && fault.at_s < s.duration_s) {
-            return err(
-                key("at_s"),
-                format!("must be within (0, duration_s = {})", s.duration_s),
+        if s.duration_s / s.control_dt_s > 10_000_000.0 {
+            return self.fail("duration_s", "more than 10 million control periods");
+        }
+        Ok(())
+    }
+
+    fn bounds(&self, s: &Scenario) -> Checked {
+        for axis in 0..3 {
+            if s.bounds.min[axis] >= s.bounds.max[axis] {
+                return self.fail(
+                    format!("bounds.max[{axis}]"),
+                    "must be greater than bounds.min",
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// How many hunters, and their `compute_delay_ms`.
+    fn hunters(&self, s: &Scenario) -> Checked {
+        if s.hunters.is_empty() {
+            return self.fail("hunters", "at least one hunter is needed");
+        }
+        if s.hunters.len() > MAX_HUNTERS {
+            return self.fail(
+                "hunters",
+                format!("at most {MAX_HUNTERS} hunters, got {}", s.hunters.len()),
             );
         }
-        if let Some(r) = fault.respawn_after_s {
-            positive(&key("respawn_after_s"), r)?;
+        for (i, h) in s.hunters.iter().enumerate() {
+            if !(0.0..=10_000.0).contains(&h.compute_delay_ms) {
+                return self.fail(
+                    format!("hunters[{i}].compute_delay_ms"),
+                    "must be within 0..10000 ms",
+                );
+            }
         }
+        Ok(())
     }
-    Ok(())
+
+    fn vehicle(&self, v: &VehicleCfg) -> Checked {
+        self.positive("vehicle.mass_kg", v.mass_kg)?;
+        if v.rotors == 0 {
+            return self.fail("vehicle.rotors", "must be > 0");
+        }
+        self.positive("vehicle.rotor_radius_m", v.rotor_radius_m)?;
+        self.positive("vehicle.motor_distance_m", v.motor_distance_m)?;
+        self.positive("vehicle.body_radius_m", v.body_radius_m)?;
+        if v.max_thrust_ratio <= 1.0 {
+            return self.fail(
+                "vehicle.max_thrust_ratio",
+                "must exceed 1 (the drone must lift itself)",
+            );
+        }
+        if !(v.max_tilt_deg > 0.0 && v.max_tilt_deg < 90.0) {
+            return self.fail("vehicle.max_tilt_deg", "must be within (0, 90)");
+        }
+        self.positive("vehicle.attitude_tau_s", v.attitude_tau_s)?;
+        self.positive("vehicle.max_speed_mps", v.max_speed_mps)?;
+        self.positive("vehicle.max_accel_mps2", v.max_accel_mps2)?;
+        self.non_negative("vehicle.drag_coeff", v.drag_coeff)
+    }
+
+    /// Every start inside the bounds, outside every obstacle, and two body radii from every
+    /// other start.
+    fn starts(&self, s: &Scenario) -> Checked {
+        let body = s.vehicle.body_radius_m;
+        let mut starts: Vec<(String, [f64; 3])> = s
+            .hunters
+            .iter()
+            .enumerate()
+            .map(|(i, h)| (format!("hunters[{i}].start"), h.start))
+            .collect();
+        starts.push(("target.start".into(), s.target.start));
+        for (key, p) in &starts {
+            if !inside(s, p) {
+                return self.fail(key.clone(), format!("{p:?} is outside the bounds"));
+            }
+            for (k, o) in s.obstacles.iter().enumerate() {
+                if obstacle_contains(o, p, body) {
+                    return self.fail(key.clone(), format!("{p:?} is inside obstacles[{k}]"));
+                }
+            }
+        }
+        for (i, (ka, a)) in starts.iter().enumerate() {
+            for (kb, b) in &starts[i + 1..] {
+                let d =
+                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+                if d < 2.0 * body {
+                    return self.fail(
+                        kb.clone(),
+                        format!(
+                            "closer than two body radii ({d:.3} m) to {}",
+                            ka.trim_end_matches(".start")
+                        ),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The target's behaviour.
+    fn target(&self, s: &Scenario) -> Checked {
+        match &s.target.behaviour {
+            Behaviour::Hover => {}
+            Behaviour::Circle(CircleSpec {
+                center,
+                radius_m,
+                speed_mps,
+            }) => {
+                self.positive("target.behaviour.radius_m", *radius_m)?;
+                self.positive("target.behaviour.speed_mps", *speed_mps)?;
+                if !inside(s, center) {
+                    return self.fail("target.behaviour.center", "is outside the bounds");
+                }
+            }
+            Behaviour::Waypoints(WaypointsSpec {
+                points, speed_mps, ..
+            }) => {
+                self.positive("target.behaviour.speed_mps", *speed_mps)?;
+                if points.is_empty() {
+                    return self.fail("target.behaviour.points", "needs at least one point");
+                }
+                if let Some(i) = points.iter().position(|p| !inside(s, p)) {
+                    return self.fail(
+                        format!("target.behaviour.points[{i}]"),
+                        "is outside the bounds",
+                    );
+                }
+            }
+            Behaviour::Evade(EvadeSpec {
+                speed_mps,
+                range_m,
+                margin_m,
+            }) => {
+                self.positive("target.behaviour.speed_mps", *speed_mps)?;
+                self.positive("target.behaviour.range_m", *range_m)?;
+                self.non_negative("target.behaviour.margin_m", *margin_m)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every obstacle's size.
+    fn obstacles(&self, obstacles: &[ObstacleSpec]) -> Checked {
+        for (k, o) in obstacles.iter().enumerate() {
+            match o {
+                ObstacleSpec::Cylinder(CylinderSpec {
+                    radius_m, height_m, ..
+                }) => {
+                    self.positive(&format!("obstacles[{k}].radius_m"), *radius_m)?;
+                    self.positive(&format!("obstacles[{k}].height_m"), *height_m)?;
+                }
+                ObstacleSpec::Sphere(SphereSpec { radius_m, .. }) => {
+                    self.positive(&format!("obstacles[{k}].radius_m"), *radius_m)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn formation(&self, f: &FormationCfg) -> Checked {
+        self.positive("formation.radius_m", f.radius_m)?;
+        self.positive("formation.gate_range_m", f.gate_range_m)?;
+        self.positive("formation.capture_tolerance_m", f.capture_tolerance_m)?;
+        self.non_negative("formation.hold_s", f.hold_s)?;
+        self.non_negative("formation.ground_margin_m", f.ground_margin_m)?;
+        if f.gate_range_m <= f.radius_m {
+            return self.fail("formation.gate_range_m", "must exceed formation.radius_m");
+        }
+        Ok(())
+    }
+
+    fn planner(&self, p: &PlannerCfg) -> Checked {
+        for (key, n) in [
+            ("planner.particles", p.particles),
+            ("planner.iterations", p.iterations),
+            ("planner.n_inter", p.n_inter),
+            ("planner.segments", p.segments),
+        ] {
+            if n == 0 {
+                return self.fail(key, "must be at least 1");
+            }
+        }
+        if p.particles > 1000 || p.iterations > 1000 || p.n_inter > 32 || p.segments > 1000 {
+            return self.fail(
+                "planner",
+                "particles, iterations, segments ≤ 1000 and n_inter ≤ 32",
+            );
+        }
+        self.unit("planner.inertia", p.inertia)?;
+        self.unit("planner.inertia_start", p.inertia_start)?;
+        self.unit("planner.inertia_end", p.inertia_end)?;
+        self.non_negative("planner.c1", p.c1)?;
+        self.non_negative("planner.c2", p.c2)?;
+        self.non_negative("planner.beta", p.beta)?;
+        self.non_negative("planner.margin_m", p.margin_m)?;
+        self.non_negative("planner.obstacle_horizon_s", p.obstacle_horizon_s)?;
+        if p.obstacle_horizon_s > 60.0 {
+            return self.fail(
+                "planner.obstacle_horizon_s",
+                format!("at most 60 s, got {}", p.obstacle_horizon_s),
+            );
+        }
+        self.positive("planner.cruise_speed_mps", p.cruise_speed_mps)?;
+        self.positive("planner.lookahead_s", p.lookahead_s)
+    }
+
+    fn avoidance(&self, a: &AvoidanceCfg) -> Checked {
+        self.positive("avoidance.r_sens_m", a.r_sens_m)?;
+        self.positive("avoidance.h_sens_m", a.h_sens_m)?;
+        self.non_negative("avoidance.a1", a.a1)?;
+        self.non_negative("avoidance.a2", a.a2)?;
+        if !(0.0..1.0).contains(&a.r_bet) {
+            return self.fail("avoidance.r_bet", "must be within [0, 1)");
+        }
+        if !(0.0..1.0).contains(&a.h_bet) {
+            return self.fail("avoidance.h_bet", "must be within [0, 1)");
+        }
+        self.positive("avoidance.epsilon", a.epsilon)?;
+        self.non_negative("avoidance.obstacle_gain", a.obstacle_gain)?;
+        self.positive("avoidance.obstacle_range_m", a.obstacle_range_m)?;
+        self.positive("avoidance.max_accel_mps2", a.max_accel_mps2)
+    }
+
+    fn control(&self, c: &ControlCfg) -> Checked {
+        for (i, gains) in [
+            ("control.kpx", c.kpx),
+            ("control.kpv", c.kpv),
+            ("control.kiv", c.kiv),
+        ] {
+            if let Some(ax) = gains.iter().position(|g| *g < 0.0) {
+                return self.fail(format!("{i}[{ax}]"), "gains must be >= 0");
+            }
+        }
+        self.positive("control.integral_limit", c.integral_limit)
+    }
+
+    /// `[downwash]`, `[sensing]` and `[failsafe]`: the world's side.
+    fn world_model(&self, s: &Scenario) -> Checked {
+        self.positive("downwash.tolerance_mps2", s.downwash.tolerance_mps2)?;
+        self.positive("sensing.range_m", s.sensing.range_m)?;
+        self.non_negative("sensing.noise_m", s.sensing.noise_m)?;
+        self.non_negative("sensing.velocity_noise_mps", s.sensing.velocity_noise_mps)?;
+        if !(s.sensing.filter_gain > 0.0 && s.sensing.filter_gain <= 1.0) {
+            return self.fail("sensing.filter_gain", "must be within (0, 1]");
+        }
+        if s.failsafe.silent_ticks == 0 {
+            return self.fail("failsafe.silent_ticks", "must be at least 1");
+        }
+        self.non_negative("failsafe.hover_s", s.failsafe.hover_s)?;
+        self.positive("failsafe.descend_mps", s.failsafe.descend_mps)
+    }
+
+    /// Every fault: a known agent, a time within the run, a positive respawn delay.
+    fn faults(&self, s: &Scenario) -> Checked {
+        for (k, fault) in s.faults.iter().enumerate() {
+            let key = |f: &str| format!("faults[{k}].{f}");
+            if !is_agent_name(&fault.agent, s.hunters.len()) {
+                return self.fail(
+                    key("agent"),
+                    format!(
+                        "'{}' is not world, coordinator or hunter-0..hunter-{}",
+                        fault.agent,
+                        s.hunters.len() - 1
+                    ),
+                );
+            }
+            // After the start (the agents must be up) and before the last tick.
+            if !(fault.at_s > 0.0 && fault.at_s < s.duration_s) {
+                return self.fail(
+                    key("at_s"),
+                    format!("must be within (0, duration_s = {})", s.duration_s),
+                );
+            }
+            if let Some(r) = fault.respawn_after_s {
+                self.positive(&key("respawn_after_s"), r)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Is `p` inside the scenario's bounds (on them counts)?
+fn inside(s: &Scenario, p: &[f64; 3]) -> bool {
+    (0..3).all(|a| p[a] >= s.bounds.min[a] && p[a] <= s.bounds.max[a])
 }
 
 /// `world`, `coordinator` or `hunter-<i>` with i below the hunter count.
