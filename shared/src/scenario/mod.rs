@@ -1,6 +1,7 @@
 //! Scenario files: schema, loading with one-line errors, validation, built-ins, resolution.
 
 mod builtin;
+mod placement;
 mod randomise;
 mod schema;
 mod validate;
@@ -10,8 +11,6 @@ pub use schema::*;
 pub use validate::{is_agent_name, validate};
 
 use std::path::Path;
-
-use rand::RngExt;
 
 use crate::seeding;
 
@@ -182,153 +181,8 @@ fn resolve(mut s: Scenario, file: &str) -> Result<Scenario, ScenarioError> {
     let Some(spec) = s.random_obstacles.take() else {
         return Ok(s);
     };
-    place_random_obstacles(&mut s, &spec, file)?;
+    placement::place_random_obstacles(&mut s, &spec, file)?;
     Ok(s)
-}
-
-fn place_random_obstacles(
-    s: &mut Scenario,
-    spec: &RandomObstacles,
-    file: &str,
-) -> Result<(), ScenarioError> {
-    let key = |k: &str| format!("random_obstacles.{k}");
-    let [c_lo, c_hi] = spec.count.bounds();
-    if c_lo > c_hi {
-        return Err(ScenarioError::new(
-            file,
-            key("count"),
-            "range [lo, hi] needs lo <= hi",
-        ));
-    }
-    for (name, spread, min) in [
-        ("radius_m", spec.radius_m, f64::MIN_POSITIVE),
-        ("height_m", spec.height_m, f64::MIN_POSITIVE),
-        ("speed_mps", spec.speed_mps, 0.0),
-        ("clearance_m", Spread::Fixed(spec.clearance_m), 0.0),
-    ] {
-        let [lo, hi] = spread.bounds();
-        if !(lo >= min && hi >= lo) {
-            let reason = match (spread, min > 0.0) {
-                (Spread::Range(_), _) => format!(
-                    "range [lo, hi] needs {} lo <= hi, got [{lo}, {hi}]",
-                    if min > 0.0 { "0 <" } else { "0 <=" }
-                ),
-                (Spread::Fixed(_), true) => "must be > 0".to_string(),
-                (Spread::Fixed(_), false) => "must be >= 0".to_string(),
-            };
-            return Err(ScenarioError::new(file, key(name), reason));
-        }
-    }
-    let mut rng = seeding::stream(s.seed, seeding::Stream::Obstacles);
-    let count = spec.count.draw(&mut rng);
-    let mut keep_clear: Vec<[f64; 2]> =
-        s.hunters.iter().map(|h| [h.start[0], h.start[1]]).collect();
-    keep_clear.push([s.target.start[0], s.target.start[1]]);
-    match &s.target.behaviour {
-        Behaviour::Waypoints(WaypointsSpec { points, .. }) => {
-            keep_clear.extend(points.iter().map(|p| [p[0], p[1]]));
-        }
-        // The circle itself is the target's path: keep obstacles off it at the start.
-        Behaviour::Circle(CircleSpec {
-            center, radius_m, ..
-        }) => keep_clear.extend((0..12).map(|k| {
-            let a = k as f64 * std::f64::consts::TAU / 12.0;
-            [
-                center[0] + radius_m * a.cos(),
-                center[1] + radius_m * a.sin(),
-            ]
-        })),
-        Behaviour::Hover | Behaviour::Evade(_) => {}
-    }
-    let (lo, hi) = (s.bounds.min, s.bounds.max);
-    let max_radius = spec.radius_m.bounds()[1];
-    // `random_range` panics on an empty or non-finite range (huge bounds or radius): say so instead.
-    let draw = |rng: &mut _, a: f64, b: f64| -> Result<f64, ScenarioError> {
-        let b = b.max(a + 1e-9);
-        if !(b - a).is_finite() {
-            Err(ScenarioError::new(
-                file,
-                "bounds",
-                format!("too large to place random_obstacles in: {lo:?}..{hi:?}"),
-            ))
-        } else if a < b {
-            Ok(rand::RngExt::random_range(rng, a..b))
-        } else {
-            Err(ScenarioError::new(
-                file,
-                key("radius_m"),
-                format!(
-                    "obstacles of radius {max_radius:?} m do not fit inside the bounds {lo:?}..{hi:?}"
-                ),
-            ))
-        }
-    };
-    let mut placed = 0;
-    for _attempt in 0..10_000 {
-        if placed == count {
-            break;
-        }
-        // Fixed values draw nothing, so files without ranges keep their old layouts.
-        let radius = spec.radius_m.draw(&mut rng);
-        let height = spec.height_m.draw(&mut rng);
-        let speed = spec.speed_mps.draw(&mut rng);
-        let kind = match spec.kind {
-            ObstacleKind::Mixed if rng.random_bool(0.5) => ObstacleKind::Sphere,
-            ObstacleKind::Mixed => ObstacleKind::Cylinder,
-            k => k,
-        };
-        let pad = radius + 0.5;
-        let x = draw(&mut rng, lo[0] + pad, hi[0] - pad)?;
-        let y = draw(&mut rng, lo[1] + pad, hi[1] - pad)?;
-        let z_top = match kind {
-            ObstacleKind::Sphere => hi[2],
-            _ => height,
-        };
-        let z = draw(&mut rng, lo[2] + pad, z_top - pad)?;
-        let heading = rng.random_range(0.0..std::f64::consts::TAU);
-        let clear = radius + spec.clearance_m;
-        let too_close = keep_clear
-            .iter()
-            .any(|c| (c[0] - x).hypot(c[1] - y) < clear)
-            || s.obstacles.iter().any(|o| {
-                let (c, r) = match o {
-                    ObstacleSpec::Cylinder(CylinderSpec {
-                        center, radius_m, ..
-                    }) => (*center, *radius_m),
-                    ObstacleSpec::Sphere(SphereSpec {
-                        center, radius_m, ..
-                    }) => ([center[0], center[1]], *radius_m),
-                };
-                (c[0] - x).hypot(c[1] - y) < r + radius + 1.0
-            });
-        if too_close {
-            continue;
-        }
-        let velocity = [speed * heading.cos(), speed * heading.sin(), 0.0];
-        let round = |v: f64| (v * 1e6).round() / 1e6;
-        s.obstacles.push(match kind {
-            ObstacleKind::Sphere => ObstacleSpec::Sphere(SphereSpec {
-                center: [round(x), round(y), round(z)],
-                radius_m: round(radius),
-                velocity: velocity.map(round),
-            }),
-            _ => ObstacleSpec::Cylinder(CylinderSpec {
-                center: [round(x), round(y)],
-                radius_m: round(radius),
-                height_m: round(height),
-                velocity: velocity.map(round),
-            }),
-        });
-        placed += 1;
-    }
-    if placed < count {
-        return Err(ScenarioError::new(
-            file,
-            key("count"),
-            format!("only {placed} of {count} obstacles fit inside the bounds"),
-        ));
-    }
-    Ok(())
 }
 
 impl Scenario {
