@@ -1,0 +1,217 @@
+//! The sections that tune the agents' algorithms: `[formation]` (with the assignment),
+//! `[planner]`, `[avoidance]` and `[control]`.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AssignmentKind {
+    /// Eq 22: maximise the summed cosines between hunter and vertex directions.
+    #[default]
+    Hungarian,
+    /// Hunter i takes vertex i: a baseline that shows what the assignment buys.
+    Index,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FormationCfg {
+    /// Sphere radius of the encirclement (m).
+    pub radius_m: f64,
+    /// Algorithm 1's range `a` (m): inside it a hunter holds until all are inside.
+    pub gate_range_m: f64,
+    /// A hunter is on its vertex when closer than this (m).
+    pub capture_tolerance_m: f64,
+    /// Capture is declared once the encirclement has held this long (s).
+    pub hold_s: f64,
+    pub assignment: AssignmentKind,
+    /// No vertex or hold point lies lower than this above the floor (m): a target flying low, or
+    /// falling, is encircled from above the ground, not from below it.
+    pub ground_margin_m: f64,
+    /// Until the gate opens, each hunter flies to and waits at its own vertex pushed out to 0.9 ×
+    /// `gate_range_m` (beyond the paper, whose Algorithm 1 holds a hunter wherever it crosses
+    /// the range: twelve or twenty hunters converging from a ring then wait in each other's
+    /// wakes). `false` flies Algorithm 1 literally.
+    pub staging: bool,
+}
+
+impl Default for FormationCfg {
+    fn default() -> Self {
+        Self {
+            radius_m: 2.0,
+            gate_range_m: 4.5,
+            capture_tolerance_m: 0.5,
+            hold_s: 2.0,
+            assignment: AssignmentKind::Hungarian,
+            ground_margin_m: 1.0,
+            staging: true,
+        }
+    }
+}
+
+impl FormationCfg {
+    /// The gate range for a formation of `radius_used_m` (m): a formation grown beyond
+    /// `radius_m` (a solid that needs more room to keep its vertices out of each other's wakes)
+    /// moves the gate out by as much, so the gate keeps its margin over the vertices and can
+    /// open. The coordinator and the hunters both use this.
+    pub fn gate_range_for(&self, radius_used_m: f64) -> f64 {
+        self.gate_range_m + (radius_used_m - self.radius_m).max(0.0)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlannerKind {
+    /// The paper's revised PSO (eqs 1–7, tangent-line rule).
+    #[default]
+    PsoStar,
+    /// Standard PSO (eqs 8–12), for comparison.
+    Pso,
+}
+
+/// PSO*/PSO parameters. The paper leaves them open; these values plan a 20 m path around a
+/// blocking cylinder reliably in well under a millisecond (see the `pso` criterion bench).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerCfg {
+    pub kind: PlannerKind,
+    /// Particle sets (candidate paths).
+    pub particles: usize,
+    pub iterations: usize,
+    /// n_inter of eq 1. Four, from measurements: the `pso` bench's collision-free share is
+    /// 0.54 / 0.35 / 0.91 with 2 / 3 / 4 on its 5-cylinder layout and 0.83 / 0.57 / 0.47 on its
+    /// 20-cylinder one (two layouts only, so weak evidence either way); whole hunts decide it:
+    /// over 60 seeds each, 2 → 4 took `clutter-static` from 59 to 60 successes, `clutter-dense`
+    /// from 57 to 59 and `clutter-move05` from 52 to 53 (a hunter trapped in a pocket between
+    /// cylinders and the bounds finds the way out with more waypoints to bend the path).
+    pub n_inter: usize,
+    /// ω of eq 4 (PSO*); standard PSO ramps from `inertia_start` to `inertia_end` (eq 10).
+    pub inertia: f64,
+    pub inertia_start: f64,
+    pub inertia_end: f64,
+    pub c1: f64,
+    pub c2: f64,
+    /// β of eq 6: weight of the violation cost against the length.
+    pub beta: f64,
+    /// n_l of eq 7: line segments the spline is cut into.
+    pub segments: usize,
+    /// Obstacles are inflated by the body radius plus this margin (m).
+    pub margin_m: f64,
+    /// Cruise speed along the plan (m/s): the next waypoint is this far ahead per second of lookahead.
+    pub cruise_speed_mps: f64,
+    /// The waypoint handed to the controller lies `cruise_speed_mps * lookahead_s` along the plan.
+    pub lookahead_s: f64,
+    /// Apply the tangent-line rule of Fig. 5–6.
+    pub tangent_rule: bool,
+    /// Moving obstacles are planned around, and goals kept out of, the volume they sweep in
+    /// this many seconds (beyond the paper, which plans against obstacles where they are). Two
+    /// seconds cover a hunter's braking time at cruise speed several times over and let a
+    /// holding hunter step aside before a cylinder walking at 0.8 m/s reaches it.
+    pub obstacle_horizon_s: f64,
+}
+
+impl Default for PlannerCfg {
+    fn default() -> Self {
+        Self {
+            kind: PlannerKind::PsoStar,
+            particles: 24,
+            iterations: 25,
+            n_inter: 4,
+            inertia: 0.6,
+            inertia_start: 0.9,
+            inertia_end: 0.4,
+            c1: 1.5,
+            c2: 1.5,
+            beta: 60.0,
+            segments: 24,
+            margin_m: 0.35,
+            cruise_speed_mps: 1.5,
+            lookahead_s: 1.0,
+            tangent_rule: true,
+            obstacle_horizon_s: 2.0,
+        }
+    }
+}
+
+/// Flocking avoidance (eqs 13–21) inside the cylinder around each hunter. `h_sens_m` follows
+/// from the jet downwash model: below it a hovering neighbour's wake stays under
+/// `downwash.tolerance_mps2` (a test in `world::downwash` holds the two together). `r_sens_m`
+/// is 1.5 m, not the 0.9 m that bounds a *hovering* neighbour's wake: a neighbour that climbs or
+/// brakes thrusts harder and its jet widens further down (3·r_half is 1.2 m at 2 m below, 1.5 m
+/// at 3 m), and hunters hold their vertices only to within the capture tolerance. Measured over
+/// 60 seeds each of `clutter-move05`, `clutter-move08`, `target-fast`, `team-6`, `team-8`:
+/// 266 / 273 / 287 / 298 / 293 successes of 300 at 0.9 / 1.1 / 1.3 / 1.5 / 1.7 m, and 20 seeds of
+/// `team-20` went from 5 to 20 successes (0.9 → 1.5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AvoidanceCfg {
+    pub enabled: bool,
+    /// Radial half-width of the cylinder (m).
+    pub r_sens_m: f64,
+    /// Axial half-height of the cylinder (m).
+    pub h_sens_m: f64,
+    /// a1 of eq 14: repulsion gain (m/s²).
+    pub a1: f64,
+    /// a2 of eq 19: velocity-consensus gain (1/s).
+    pub a2: f64,
+    /// r_bet, h_bet of eqs 17–18: where the bump starts falling. h_bet = 0.6, not 0.3: the jet
+    /// wake still exceeds the tolerance 2.4 m below a drone (0.66 of h_sens), and with 0.3 the
+    /// vertical bump had faded to a fifth there; on 20 seeds of the 0.3 m/s moving-clutter
+    /// family 0.6 took the success rate from 19/20 to 20/20 (exposure was the only failure).
+    pub r_bet: f64,
+    pub h_bet: f64,
+    /// ε of the σ-norm (eq 21).
+    pub epsilon: f64,
+    /// Repulsion gain from obstacles (m/s²) and the gap between body and obstacle surface (m)
+    /// inside which it acts.
+    pub obstacle_gain: f64,
+    pub obstacle_range_m: f64,
+    /// Cap on the avoidance acceleration (m/s²).
+    pub max_accel_mps2: f64,
+}
+
+impl Default for AvoidanceCfg {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            r_sens_m: 1.5,
+            h_sens_m: 3.5,
+            a1: 3.0,
+            a2: 0.4,
+            r_bet: 0.3,
+            h_bet: 0.6,
+            epsilon: 0.1,
+            obstacle_gain: 3.0,
+            obstacle_range_m: 0.6,
+            max_accel_mps2: 4.0,
+        }
+    }
+}
+
+/// Cascade PI gains (eqs 23–28). The outputs of eq 24 are read as accelerations in units of g
+/// (pitch and roll in radians, thrust per weight), the reading under which the paper's numbers
+/// fly. Kpx and the z gains are the paper's (eqs 26–28). The horizontal Kpv and Kiv are the
+/// paper's ×3 (0.08 → 0.24, 0.02 → 0.06): with the paper's own values the inner velocity loop is
+/// slower than the outer position loop and a 1 m step overshoots by 35 %, settling in 15 s;
+/// ×3 gives 2–6 % and about 2–4 s. Set `kpv = [0.08, 0.08, 0.3]`, `kiv = [0.02, 0.02, 0.02]`
+/// to fly the paper's exact gains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlCfg {
+    pub kpx: [f64; 3],
+    pub kpv: [f64; 3],
+    pub kiv: [f64; 3],
+    /// Anti-windup clamp on ∫e dt (m).
+    pub integral_limit: f64,
+}
+
+impl Default for ControlCfg {
+    fn default() -> Self {
+        Self {
+            kpx: [0.95, 0.95, 1.0],
+            kpv: [0.24, 0.24, 0.3],
+            kiv: [0.06, 0.06, 0.02],
+            integral_limit: 5.0,
+        }
+    }
+}
