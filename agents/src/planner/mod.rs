@@ -101,13 +101,35 @@ pub fn build(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Box<dyn Pl
     }
 }
 
-/// The obstacle inflation a planner is built with, made safe: `inflate_m` (m) if it is finite,
-/// never below 0.
-pub(crate) fn inflation_m(inflate_m: f64) -> f64 {
-    if inflate_m.is_finite() {
-        inflate_m.max(0.0)
-    } else {
-        0.0
+/// What both planners are built with and keep between calls: their settings, the obstacle
+/// inflation (m; finite and never below 0), the lookahead distance (m), and the current
+/// request's obstacles, inflated.
+#[derive(Debug, Clone)]
+pub(crate) struct Base {
+    pub(crate) cfg: PlannerCfg,
+    pub(crate) inflate_m: f64,
+    pub(crate) lookahead_m: f64,
+    pub(crate) obs: Vec<Inflated>,
+}
+
+impl Base {
+    /// See [`build`] for `inflate_m` and `max_speed_mps`.
+    pub(crate) fn new(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            inflate_m: if inflate_m.is_finite() {
+                inflate_m.max(0.0)
+            } else {
+                0.0
+            },
+            lookahead_m: lookahead_m(cfg, max_speed_mps),
+            obs: Vec::new(),
+        }
+    }
+
+    /// [`prepare`] with this planner's inflation, into its obstacle buffer.
+    pub(crate) fn prepare(&mut self, req: &PlanRequest<'_>) -> Result<(Vec3, Vec3, f64), Plan> {
+        prepare(req, self.inflate_m, &mut self.obs)
     }
 }
 

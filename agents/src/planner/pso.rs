@@ -24,18 +24,12 @@ use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::scenario::PlannerCfg;
 
-use super::{
-    Inflated, Plan, PlanRequest, Planner, Score, clamp_box, clampf, inflation_m, lookahead_m,
-    point_at_arc_length, prepare,
-};
+use super::{Base, Plan, PlanRequest, Planner, Score, clamp_box, clampf, point_at_arc_length};
 
 /// The standard PSO planner; one per hunter, its buffers reused between calls.
 #[derive(Debug, Clone)]
 pub struct Pso {
-    cfg: PlannerCfg,
-    inflate_m: f64,
-    lookahead_m: f64,
-    obs: Vec<Inflated>,
+    base: Base,
     /// Particle positions (m).
     pub(crate) pos: Vec<Vec3>,
     /// Particle velocities (m per iteration).
@@ -56,10 +50,7 @@ impl Pso {
     /// speed that sets the lookahead distance.
     pub fn new(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Self {
         Self {
-            cfg: cfg.clone(),
-            inflate_m: inflation_m(inflate_m),
-            lookahead_m: lookahead_m(cfg, max_speed_mps),
-            obs: Vec::new(),
+            base: Base::new(cfg, inflate_m, max_speed_mps),
             pos: Vec::with_capacity(cfg.particles),
             vel: Vec::with_capacity(cfg.particles),
             pbest: Vec::with_capacity(cfg.particles),
@@ -69,13 +60,13 @@ impl Pso {
 
     /// Radius of the ball the particles start in (m): the "maximum step size".
     fn step_radius_m(&self) -> f64 {
-        2.0 * self.lookahead_m
+        2.0 * self.base.lookahead_m
     }
 
     /// Eq 12 for one straight segment a–b (m of arc).
     fn penalty(&self, a: &Vec3, b: &Vec3) -> f64 {
         let mut sum = 0.0;
-        for o in &self.obs {
+        for o in &self.base.obs {
             let d = if o.sphere {
                 o.distance(a, b)
             } else {
@@ -107,7 +98,7 @@ impl Pso {
     fn output(&self, s: Vec3, best: Best, g: Vec3, evaluations: u64) -> Plan {
         let path = vec![s, best.at, g];
         Plan {
-            waypoint: point_at_arc_length(&path, self.lookahead_m),
+            waypoint: point_at_arc_length(&path, self.base.lookahead_m),
             length: best.score.length,
             violation: best.score.violation,
             cost: best.score.cost,
@@ -126,7 +117,7 @@ impl Pso {
         (lo, hi): (&Vec3, &Vec3),
         rng: &mut ChaCha8Rng,
     ) -> Best {
-        let sets = self.cfg.particles;
+        let sets = self.base.cfg.particles;
         let radius = self.step_radius_m();
         self.pos.clear();
         self.vel.clear();
@@ -172,12 +163,12 @@ impl Pso {
         gbest: &mut Best,
     ) {
         let vmax = self.step_radius_m();
-        let iters = self.cfg.iterations;
-        let (w0, w1) = (self.cfg.inertia_start, self.cfg.inertia_end);
-        let (c1, c2) = (self.cfg.c1, self.cfg.c2);
+        let iters = self.base.cfg.iterations;
+        let (w0, w1) = (self.base.cfg.inertia_start, self.base.cfg.inertia_end);
+        let (c1, c2) = (self.base.cfg.c1, self.base.cfg.c2);
         for t in 0..iters {
             let w = w0 - (w0 - w1) / iters as f64 * t as f64;
-            for i in 0..self.cfg.particles {
+            for i in 0..self.base.cfg.particles {
                 let r1 = rng.random::<f64>();
                 let r2 = rng.random::<f64>();
                 let p = self.pos[i];
@@ -207,25 +198,25 @@ impl Pso {
 impl Planner for Pso {
     fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
         let (lo, hi) = (req.bounds_min, req.bounds_max);
-        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
+        let (s, g, dist) = match self.base.prepare(req) {
             Ok(v) => v,
             Err(plan) => return plan,
         };
 
         // The straight line, with its middle point at the lookahead distance.
-        let on_line = s + (g - s) * (self.lookahead_m.min(dist) / dist);
+        let on_line = s + (g - s) * (self.base.lookahead_m.min(dist) / dist);
         let straight = Best {
             at: on_line,
             score: self.cost(&s, &on_line, &g),
         };
-        let sets = self.cfg.particles;
+        let sets = self.base.cfg.particles;
         if straight.score.violation == 0.0 || sets == 0 {
             return self.output(s, straight, g, 1);
         }
         let mut gbest = self.seed_swarm(&s, &g, (&lo, &hi), rng);
         self.iterate(&s, &g, (&lo, &hi), rng, &mut gbest);
         // The straight line, then every particle of the first swarm and of each iteration.
-        let evaluations = 1 + (sets + sets * self.cfg.iterations) as u64;
+        let evaluations = 1 + (sets + sets * self.base.cfg.iterations) as u64;
         if !gbest.score.better_than(&straight.score) {
             return self.output(s, straight, g, evaluations);
         }
@@ -282,7 +273,7 @@ mod tests {
     fn penalty_is_the_shorter_arc() {
         let obs = blocking();
         let mut planner = Pso::new(&PlannerCfg::default(), 0.5, 5.0);
-        crate::planner::inflate_into(&obs, 0.5, &mut planner.obs);
+        crate::planner::inflate_into(&obs, 0.5, &mut planner.base.obs);
         // Through the centre: half the circle, π·R.
         let p = planner.penalty(&Vec3::new(-3.0, 0.0, 5.0), &Vec3::new(3.0, 0.0, 5.0));
         assert!((p - PI).abs() < 1e-12);

@@ -30,8 +30,7 @@ use swarmhunt_shared::scenario::PlannerCfg;
 
 use super::spline::sample_centripetal;
 use super::{
-    Inflated, Plan, PlanRequest, Planner, Score, clamp_box, clampf, inflation_m, lookahead_m,
-    measure, point_at_arc_length, prepare,
+    Base, Plan, PlanRequest, Planner, Score, clamp_box, clampf, measure, point_at_arc_length,
 };
 
 type V2 = Vector2<f64>;
@@ -53,10 +52,7 @@ pub(crate) struct LimitTrace {
 /// The PSO* planner; one per hunter, its buffers reused between calls.
 #[derive(Debug, Clone)]
 pub struct PsoStar {
-    cfg: PlannerCfg,
-    inflate_m: f64,
-    lookahead_m: f64,
-    obs: Vec<Inflated>,
+    base: Base,
     /// Particle positions (m), set-major: set i's particle k is at `i * n_inter + k`.
     pub(crate) pos: Vec<Vec3>,
     /// Particle velocities (m per iteration), same layout.
@@ -81,10 +77,7 @@ impl PsoStar {
         let sets = cfg.particles;
         let samples = cfg.segments.max(1) + 1;
         Self {
-            cfg: cfg.clone(),
-            inflate_m: inflation_m(inflate_m),
-            lookahead_m: lookahead_m(cfg, max_speed_mps),
-            obs: Vec::new(),
+            base: Base::new(cfg, inflate_m, max_speed_mps),
             pos: Vec::with_capacity(sets * n),
             vel: Vec::with_capacity(sets * n),
             pbest: Vec::with_capacity(sets * n),
@@ -101,29 +94,29 @@ impl PsoStar {
 
     /// Scores the trajectory through `self.ctrl`, leaving its samples in `self.samples`.
     fn score_ctrl(&mut self, lo: &Vec3, hi: &Vec3) -> Score {
-        sample_centripetal(&self.ctrl, self.cfg.segments, &mut self.samples);
+        sample_centripetal(&self.ctrl, self.base.cfg.segments, &mut self.samples);
         for p in self.samples.iter_mut() {
             *p = clamp_box(p, lo, hi);
         }
-        let (length, sum) = measure(&self.samples, &self.obs);
+        let (length, sum) = measure(&self.samples, &self.base.obs);
         let violation = sum / self.samples.len().saturating_sub(1).max(1) as f64;
         Score {
             length,
             violation,
-            cost: length + self.cfg.beta * violation,
+            cost: length + self.base.cfg.beta * violation,
         }
     }
 
     /// Scores particle set `i`.
     fn score_set(&mut self, i: usize, lo: &Vec3, hi: &Vec3) -> Score {
-        let n = self.cfg.n_inter;
+        let n = self.base.cfg.n_inter;
         self.ctrl[1..=n].copy_from_slice(&self.pos[i * n..(i + 1) * n]);
         self.score_ctrl(lo, hi)
     }
 
     fn output(&self, best: Score, tangent_rule: bool, evaluations: u64) -> Plan {
         Plan {
-            waypoint: point_at_arc_length(&self.best_samples, self.lookahead_m),
+            waypoint: point_at_arc_length(&self.best_samples, self.base.lookahead_m),
             path: self.best_samples.clone(),
             length: best.length,
             violation: best.violation,
@@ -143,7 +136,7 @@ impl PsoStar {
         let sh = V2::new(s.x, s.y);
         let gh = V2::new(g.x, g.y);
         let dh = (gh - sh).norm();
-        let d1 = dh / (self.cfg.n_inter + 1) as f64;
+        let d1 = dh / (self.base.cfg.n_inter + 1) as f64;
         // A steep climb puts the start inside the circle: no tangents.
         if d1.is_nan() || d1 <= r {
             return None;
@@ -152,7 +145,7 @@ impl PsoStar {
         let alpha = (r / d1).asin();
         let ends = [sh + rotate(&u, alpha) * d1, sh + rotate(&u, -alpha) * d1];
         let mut best: Option<(f64, V2, f64)> = None;
-        for o in &self.obs {
+        for o in &self.base.obs {
             let Some(rho) = o.cross_section(s.z) else {
                 continue;
             };
@@ -229,12 +222,12 @@ impl PsoStar {
         for p in path.iter_mut() {
             *p = clamp_box(p, lo, hi);
         }
-        let (length, sum) = measure(path, &self.obs);
+        let (length, sum) = measure(path, &self.base.obs);
         let violation = sum / last.max(1) as f64;
         let score = Score {
             length,
             violation,
-            cost: length + self.cfg.beta * violation,
+            cost: length + self.base.cfg.beta * violation,
         };
         self.output(score, true, 1)
     }
@@ -254,7 +247,7 @@ impl PsoStar {
     /// Eq 1: the intermediate waypoints, set as control points that make the straight line
     /// start→goal; scored, and kept as the best so far.
     fn straight_line(&mut self, s: &Vec3, g: &Vec3, lo: &Vec3, hi: &Vec3) -> Score {
-        let n = self.cfg.n_inter;
+        let n = self.base.cfg.n_inter;
         self.ctrl.clear();
         self.ctrl.push(*s);
         self.ctrl
@@ -274,8 +267,8 @@ impl PsoStar {
         rng: &mut ChaCha8Rng,
         search: &mut Search,
     ) {
-        let n = self.cfg.n_inter;
-        let sets = self.cfg.particles;
+        let n = self.base.cfg.n_inter;
+        let sets = self.base.cfg.particles;
         self.pos.clear();
         self.vel.clear();
         self.pbest.clear();
@@ -316,14 +309,14 @@ impl PsoStar {
         search: &mut Search,
     ) {
         self.speed_limit = vmax;
-        for _ in 0..self.cfg.iterations {
-            for i in 0..self.cfg.particles {
+        for _ in 0..self.base.cfg.iterations {
+            for i in 0..self.base.cfg.particles {
                 self.move_set(i, vmax, (lo, hi), rng);
                 let sc = self.score_set(i, lo, hi);
                 search.evaluations += 1;
                 if sc.better_than(&self.pbest_score[i]) {
                     self.pbest_score[i] = sc;
-                    let n = self.cfg.n_inter;
+                    let n = self.base.cfg.n_inter;
                     let (from, to) = (i * n, (i + 1) * n);
                     self.pbest[from..to].copy_from_slice(&self.pos[from..to]);
                 }
@@ -334,8 +327,8 @@ impl PsoStar {
 
     /// Eqs 4–5 for the particles of set `i`.
     fn move_set(&mut self, i: usize, vmax: f64, (lo, hi): (&Vec3, &Vec3), rng: &mut ChaCha8Rng) {
-        let (w, c1, c2) = (self.cfg.inertia, self.cfg.c1, self.cfg.c2);
-        let n = self.cfg.n_inter;
+        let (w, c1, c2) = (self.base.cfg.inertia, self.base.cfg.c1, self.base.cfg.c2);
+        let n = self.base.cfg.n_inter;
         for k in 0..n {
             let idx = i * n + k;
             let r1 = Vec3::new(
@@ -370,7 +363,7 @@ impl PsoStar {
     fn offer(&mut self, i: usize, sc: Score, search: &mut Search) {
         if sc.better_than(&search.gbest) {
             search.gbest = sc;
-            let n = self.cfg.n_inter;
+            let n = self.base.cfg.n_inter;
             self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
             if sc.better_than(&search.best) {
                 search.best = sc;
@@ -383,14 +376,14 @@ impl PsoStar {
 impl Planner for PsoStar {
     fn plan(&mut self, req: &PlanRequest<'_>, rng: &mut ChaCha8Rng) -> Plan {
         let (lo, hi) = (req.bounds_min, req.bounds_max);
-        let (s, g, dist) = match prepare(req, self.inflate_m, &mut self.obs) {
+        let (s, g, dist) = match self.base.prepare(req) {
             Ok(v) => v,
             Err(plan) => return plan,
         };
-        let n = self.cfg.n_inter;
+        let n = self.base.cfg.n_inter;
         let r = dist / (2.0 * (n + 1) as f64); // eq 2
 
-        if self.cfg.tangent_rule
+        if self.base.cfg.tangent_rule
             && n > 0
             && let Some((c, rho)) = self.tangent_blocker(&s, &g, r)
         {
@@ -398,7 +391,7 @@ impl Planner for PsoStar {
         }
 
         let best = self.straight_line(&s, &g, &lo, &hi);
-        if best.violation == 0.0 || n == 0 || self.cfg.particles == 0 {
+        if best.violation == 0.0 || n == 0 || self.base.cfg.particles == 0 {
             return self.output(best, false, 1);
         }
         let mut search = Search {
