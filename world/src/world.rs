@@ -64,6 +64,10 @@ pub struct World {
     events: Vec<Event>,
     /// Pairs (i, j) currently in contact, so a collision is counted once.
     contacts: Vec<(usize, usize)>,
+    /// Scratch of every physics step, kept so a step allocates nothing: each drone as the
+    /// downwash model sees it, and the downwash each feels (m/s²).
+    aero: Vec<Rotorcraft>,
+    downwash: Vec<f64>,
 }
 
 impl World {
@@ -111,6 +115,8 @@ impl World {
             assignment: None,
             events: Vec::new(),
             contacts: Vec::new(),
+            aero: Vec::with_capacity(n + 1),
+            downwash: Vec::with_capacity(n + 1),
             uavs,
             cfg: cfg.clone(),
         }
@@ -280,16 +286,16 @@ impl World {
     pub fn substep(&mut self, s: u32) {
         let h = self.cfg.physics_dt_s;
         let ts = self.time_s() + f64::from(s) * h;
-        let aero: Vec<Rotorcraft> = self
-            .uavs
-            .iter()
-            .map(|u| Rotorcraft {
-                position: u.state.position,
-                thrust_axis: u.state.thrust_axis(),
-                thrust_n: u.state.thrust_n,
-            })
-            .collect();
-        let mut downwash = vec![0.0; self.uavs.len()];
+        let mut aero = std::mem::take(&mut self.aero);
+        aero.clear();
+        aero.extend(self.uavs.iter().map(|u| Rotorcraft {
+            position: u.state.position,
+            thrust_axis: u.state.thrust_axis(),
+            thrust_n: u.state.thrust_n,
+        }));
+        let mut downwash = std::mem::take(&mut self.downwash);
+        downwash.clear();
+        downwash.resize(self.uavs.len(), 0.0);
         let target_index = self.hunters();
         for i in 0..self.uavs.len() {
             // `aero` holds every drone; the model skips the lower drone itself.
@@ -316,6 +322,7 @@ impl World {
             o.advance(h, &self.cfg.bounds);
         }
         self.metrics.record_downwash(&downwash, h);
+        (self.aero, self.downwash) = (aero, downwash);
         self.check_collisions(ts + h);
     }
 
