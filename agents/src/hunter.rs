@@ -415,7 +415,7 @@ impl Hunter {
             self.dt,
             |a| {
                 let a = self.flocking.yield_to_wakes(a, me.position, &s.flock);
-                slide_along(a, me.position, &standing, body, range)
+                slide_along(a, me.position, me.velocity, &standing, body, range)
             },
         )
     }

@@ -231,6 +231,24 @@ const DAMPING_PER_S: f64 = 2.0;
 /// Where the obstacle repulsion's bump starts falling (fraction of its range).
 pub const OBSTACLE_BUMP_START: f64 = 0.3;
 
+/// The share of the repulsion's range that a standing obstacle keeps against a drone that does
+/// not close on it, and the closing speed at which it has the whole range again (m/s).
+const CREEP_RANGE_FRACTION: f64 = 0.35;
+const FULL_RANGE_CLOSING_MPS: f64 = 1.0;
+
+/// The reach of a standing obstacle's repulsion for a drone closing on it at `closing_mps`.
+/// A full-range push at any speed makes a gap narrower than twice the range impassable (both
+/// walls push back at its mouth) and throws a drone inside it from wall to wall; a drone that
+/// creeps is stopped close in, one that rushes from as far as before. A walking obstacle closes
+/// by itself and keeps the whole range.
+fn reach(range_m: f64, o: &Moving, closing_mps: f64) -> f64 {
+    if o.is_moving() {
+        return range_m;
+    }
+    let share = (closing_mps / FULL_RANGE_CLOSING_MPS).clamp(0.0, 1.0);
+    range_m * (CREEP_RANGE_FRACTION + (1.0 - CREEP_RANGE_FRACTION) * share)
+}
+
 /// How obstacles push a drone away (m/s²): along the swept volume's normal, once the gap left
 /// after reacting and braking is below `range_m`, growing as 1/gap close in so that contact always
 /// loses. The closing speed is relative: an obstacle walking into a hovering drone closes too.
@@ -274,6 +292,7 @@ impl Repulsion {
             let closing = (-relative.dot(&normal)).max(0.0);
             let braking = closing * self.reaction_s + closing * closing / (2.0 * decel);
             let gap = (centre_gap - self.body_radius_m - braking).max(0.0);
+            let range = reach(range, o, closing);
             let rho = bump(gap / range, self.bump_start);
             if rho > 0.0 {
                 let closeness = (range / gap.max(0.1 * range)).min(4.0);
@@ -305,6 +324,7 @@ pub fn bump(z: f64, bet: f64) -> f64 {
 pub fn slide_along(
     accel: Vec3,
     position: Vec3,
+    velocity: Vec3,
     obstacles: &[Moving],
     body_radius_m: f64,
     range_m: f64,
@@ -312,7 +332,9 @@ pub fn slide_along(
     let mut a = accel;
     for o in obstacles {
         let (gap, normal) = o.solid.clearance(&position);
-        let w = bump((gap - body_radius_m).max(0.0) / range_m.max(1e-6), 0.3);
+        let closing = (-(velocity - o.velocity).dot(&normal)).max(0.0);
+        let range = reach(range_m, o, closing).max(1e-6);
+        let w = bump((gap - body_radius_m).max(0.0) / range, 0.3);
         let into = a.dot(&normal);
         if w > 0.0 && into < 0.0 {
             a -= normal * (into * w);
@@ -388,9 +410,65 @@ mod tests {
     fn sliding_removes_only_the_push_into_the_surface() {
         let o = Moving::new(walking_cylinder().solid, Vec3::zeros());
         let p = Vec3::new(0.9, 0.0, 5.0);
-        let a = slide_along(Vec3::new(-2.0, 1.0, 0.0), p, &[o], 0.25, 0.5);
+        // Closing at full speed: the whole range, and the push into the surface is gone.
+        let closing = Vec3::new(-FULL_RANGE_CLOSING_MPS, 0.0, 0.0);
+        let a = slide_along(Vec3::new(-2.0, 1.0, 0.0), p, closing, &[o], 0.25, 0.5);
         assert!(a.x.abs() < 1e-9 && (a.y - 1.0).abs() < 1e-12, "{a:?}");
-        let away = slide_along(Vec3::new(2.0, 1.0, 0.0), p, &[o], 0.25, 0.5);
+        let away = slide_along(Vec3::new(2.0, 1.0, 0.0), p, closing, &[o], 0.25, 0.5);
         assert_eq!(away, Vec3::new(2.0, 1.0, 0.0));
+    }
+
+    /// Two standing cylinders (r 0.4 m) 1.2 m apart at the surfaces, a drone (r 0.25 m) at the
+    /// mouth of the gap between them, flying in along its axis.
+    fn gap_mouth(speed_mps: f64) -> (Vec3, Vec3, [Moving; 2]) {
+        let post = |y: f64| {
+            Moving::new(
+                Solid::Cylinder {
+                    center: Vec3::new(0.0, y, 0.0),
+                    radius_m: 0.4,
+                    height_m: 10.0,
+                },
+                Vec3::zeros(),
+            )
+        };
+        (
+            Vec3::new(-0.3, 0.0, 5.0),
+            Vec3::new(speed_mps, 0.0, 0.0),
+            [post(1.0), post(-1.0)],
+        )
+    }
+
+    fn default_repulsion() -> Repulsion {
+        Repulsion::new(&AvoidanceCfg::default(), 0.25, 0.2)
+    }
+
+    #[test]
+    fn a_drone_that_creeps_into_a_narrow_gap_is_not_pushed_back() {
+        let (p, v, posts) = gap_mouth(0.3);
+        let a = default_repulsion().accel(p, v, &posts);
+        assert!(a.x > -0.2 && a.y.abs() < 1e-9, "{a:?}");
+        let tracking = slide_along(
+            Vec3::new(1.0, 0.0, 0.0),
+            p,
+            v,
+            &posts,
+            0.25,
+            AvoidanceCfg::default().obstacle_range_m,
+        );
+        assert!(tracking.x > 0.8, "{tracking:?}");
+    }
+
+    #[test]
+    fn a_drone_that_rushes_at_a_standing_obstacle_is_pushed_from_the_whole_range() {
+        let (_, _, [post, _]) = gap_mouth(0.0);
+        // 0.5 m between body and surface, closing at 1.5 m/s.
+        let p = Vec3::new(0.0, 1.0 - 0.4 - 0.25 - 0.5, 5.0);
+        let a = default_repulsion().accel(p, Vec3::new(0.0, 1.5, 0.0), &[post]);
+        assert!(a.y < -1.0, "{a:?}");
+        assert_eq!(
+            default_repulsion().accel(p, Vec3::zeros(), &[post]),
+            Vec3::zeros(),
+            "hovering there, it is left alone"
+        );
     }
 }

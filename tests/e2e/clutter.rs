@@ -37,6 +37,35 @@ fn eight_seeds_of_moving_clutter_all_succeed() {
     assert_eq!(report["successes"], 8, "failures: {:#}", report["failures"]);
 }
 
+/// A picket fence of standing posts with 1.2 m gaps across the whole field: every hunter must
+/// fly through a gap only 0.35 m wider than itself on each side. A repulsion that pushes from its
+/// whole range whatever the speed makes such a gap a wall (both posts push back at its mouth).
+#[test]
+fn hunters_pass_a_picket_fence() {
+    let tmp = TempDir::new("fence-batch");
+    let dir = tmp.join("batch");
+    let out = run_swarmhunt(
+        &[
+            "batch",
+            "clutter-fence",
+            "--seeds",
+            "4",
+            "--json",
+            "--out",
+            dir.to_str().expect("utf-8 path"),
+        ],
+        LIMIT,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("batch.json on stdout");
+    assert_eq!(report["successes"], 4, "failures: {:#}", report["failures"]);
+}
+
 /// A target hovering 1 m above the ground: the lower vertices of the formation would lie below
 /// the floor. The formation is lifted (as one, then vertex by vertex) to the ground margin, and
 /// the hunters hold there around the target without touching the ground. (No capture is asked

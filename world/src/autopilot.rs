@@ -46,6 +46,7 @@ pub fn track_avoiding(
     let tracking = slide_along(
         tracking,
         s.position,
+        s.velocity,
         avoiding.obstacles,
         v.body_radius_m,
         avoiding.range_m,

@@ -44,6 +44,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../../../launch/scenarios/clutter-dense.toml"),
     ),
     (
+        "clutter-fence",
+        include_str!("../../../launch/scenarios/clutter-fence.toml"),
+    ),
+    (
         "target-fast",
         include_str!("../../../launch/scenarios/target-fast.toml"),
     ),
