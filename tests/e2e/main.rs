@@ -5,6 +5,7 @@ mod bad_input;
 mod batch;
 mod clutter;
 mod faults;
+mod hardening;
 mod hunt;
 mod ipc;
 mod latency;

@@ -63,8 +63,8 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     w.rec.event(
         Event::new(0.0, "world_start").with("mode", format!("{:?}", cfg.mode).to_lowercase()),
     )?;
-    let pace = Pace::new(&cfg)?;
-    let interrupted = w.fly(&cfg, &pace)?;
+    let mut pace = Pace::new(&cfg)?;
+    let interrupted = w.fly(&cfg, &mut pace)?;
     w.finish(args, &cfg, interrupted, pace.start)
 }
 
@@ -75,6 +75,8 @@ struct Pace {
     h: Duration,
     substeps: u32,
     start: Instant,
+    /// How far the schedule has moved on after stalls (a paused world, an overloaded machine).
+    slip: Duration,
 }
 
 impl Pace {
@@ -84,6 +86,7 @@ impl Pace {
             h: Duration::try_from_secs_f64(cfg.physics_dt_s).context("physics_dt_s")?,
             substeps: cfg.physics_substeps(),
             start: Instant::now(),
+            slip: Duration::ZERO,
         })
     }
 }
@@ -135,7 +138,7 @@ impl WorldProcess {
     }
 
     /// Runs every tick; returns whether SIGINT/SIGTERM cut the run short.
-    fn fly(&mut self, cfg: &Scenario, pace: &Pace) -> anyhow::Result<bool> {
+    fn fly(&mut self, cfg: &Scenario, pace: &mut Pace) -> anyhow::Result<bool> {
         for k in 0..cfg.ticks() {
             if self.stop.stopped() {
                 return Ok(true);
@@ -248,12 +251,24 @@ impl WorldProcess {
 
     /// Real time: start tick k on the wall clock, check on whoever stayed silent, then step the
     /// physics on schedule, applying each command from the step after it arrives.
-    fn realtime_tick(&mut self, k: u64, pace: &Pace) -> anyhow::Result<()> {
-        let scheduled = pace.start + pace.dt * k as u32;
+    ///
+    /// A world that falls more than a period behind (paused by SIGSTOP or a debugger, or starved
+    /// of CPU) moves its schedule on instead of catching up: a burst of ticks back to back would
+    /// leave every hunter a few ticks behind and silent, and they would all be taken for hung.
+    fn realtime_tick(&mut self, k: u64, pace: &mut Pace) -> anyhow::Result<()> {
+        let mut scheduled = pace.start + pace.slip + pace.dt * k as u32;
         self.sleep_until(scheduled)?;
-        let late = Instant::now()
-            .saturating_duration_since(scheduled)
-            .as_nanos() as u64;
+        let behind = Instant::now().saturating_duration_since(scheduled);
+        let late = behind.as_nanos() as u64;
+        if behind > pace.dt {
+            tracing::warn!(
+                tick = k,
+                behind_ms = behind.as_millis() as u64,
+                "the world fell behind real time; its schedule moves on"
+            );
+            pace.slip += behind;
+            scheduled += behind;
+        }
         self.book.record(hop::TICK_JITTER, "world", late);
         self.jitter.record_ns(late);
         // Whoever stayed silent through the last period: is its process still there?

@@ -5,7 +5,7 @@
 use std::rc::Rc;
 use std::time::Duration;
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -62,15 +62,20 @@ impl Waiter {
     /// Sleeps until woken or `timeout` passes, draining the wake-ups. A timeout below a few
     /// microseconds does not sleep at all: the socket timeout underneath has microsecond
     /// resolution and takes zero to mean "wait forever".
+    ///
+    /// A signal that interrupts the sleep (SIGSTOP/SIGCONT from a debugger attach, `strace -p`
+    /// or a shell's Ctrl-Z, and SIGINT/SIGTERM, which set the stop flag) ends it early like a
+    /// wake-up: every caller sleeps in a loop that checks its clock and the stop flag again.
     pub(crate) fn sleep(&self, timeout: Duration) -> Result<()> {
         let woken = if timeout < Duration::from_micros(5) {
             self.listener.try_wait(|_| {})
         } else {
             self.listener.timed_wait(|_| {}, timeout)
         };
-        woken
-            .map(|_| ())
-            .map_err(|e| TransportError::on(Op::Wait, self.service, e))
+        match woken {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(TransportError::on(Op::Wait, self.service, e)),
+        }
     }
 }
 
