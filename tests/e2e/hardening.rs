@@ -3,7 +3,7 @@
 //! real time a hunter silent for longer than `failsafe.silent_ticks` is taken for hung and rejoins.
 
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
@@ -154,4 +154,206 @@ fn a_paused_coordinator_in_real_time_is_a_pause_not_a_death() {
 #[test]
 fn a_paused_world_in_real_time_is_a_pause_not_a_death() {
     a_pause_is_not_a_death("realtime", "world");
+}
+
+// What issue 10 still asks for, written first; run with `cargo test -p swarmhunt-suite --test e2e
+// hardening -- --ignored`.
+
+/// A world that stops for good ends the run with exit 1 and a clear line, in bounded time.
+#[test]
+#[ignore = "issue 10: a stopped world is not detected yet"]
+fn a_stopped_world_ends_the_run() {
+    let tmp = TempDir::new("stopped-world");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let mut child = start_long(&dir, "lockstep");
+    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(300));
+    let world = pid_of(&dir, "world");
+    kill(world, Signal::SIGSTOP).expect("SIGSTOP");
+    let stopped = Instant::now();
+    let status = finish(&mut child, LIMIT);
+    let _ = kill(world, Signal::SIGCONT);
+    assert_eq!(status.code(), Some(1), "{status:?}");
+    assert!(
+        stopped.elapsed() < Duration::from_secs(30),
+        "took {:?}",
+        stopped.elapsed()
+    );
+    let ev = events(&dir);
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "hang" && e["agent"] == "world"),
+        "no hang event for the world"
+    );
+    assert_complete_lines(&dir);
+    assert_nothing_left(&dir);
+}
+
+/// SIGTERM to the launcher at any moment: summary.json still agrees with events.jsonl on the
+/// capture, says the run was interrupted, and the exit code says it did not finish.
+#[test]
+#[ignore = "issue 10: the summary is not rebuilt from disk yet, and the exit code is 0"]
+fn after_a_sigterm_the_summary_agrees_with_the_events() {
+    let tmp = TempDir::new("sigterm");
+    // Moments spread over the run's life, from start-up to the end (fixed, not random, so a
+    // failure replays).
+    for (i, after_ms) in (0..20).map(|i| (i, 100 + i * 97)) {
+        let dir = tmp.join(&format!("run-{i}"));
+        let _guard = RunGuard::new(&dir);
+        let mut child = start_long(&dir, "lockstep");
+        wait_for(&dir.join("pids.json"), Duration::from_secs(20));
+        std::thread::sleep(Duration::from_millis(after_ms));
+        kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM).expect("SIGTERM");
+        let status = finish(&mut child, LIMIT);
+        let s = summary(&dir);
+        let captured_in_events = events(&dir).iter().any(|e| e["event"] == "capture");
+        assert_eq!(
+            s["captured"].as_bool(),
+            Some(captured_in_events),
+            "run {i} (SIGTERM after {after_ms} ms): summary says captured={}, events say {captured_in_events}",
+            s["captured"]
+        );
+        if s["interrupted"] == true {
+            assert_ne!(status.code(), Some(0), "run {i}: interrupted but exit 0");
+        }
+        if captured_in_events {
+            assert!(
+                s["capture_time_s"].as_f64().is_some_and(|t| t > 0.0),
+                "run {i}: {s}"
+            );
+            assert!(
+                s["min_separation_m"].as_f64().is_some_and(|m| m > 0.0),
+                "run {i}: {s}"
+            );
+        }
+        assert_complete_lines(&dir);
+        assert_nothing_left(&dir);
+    }
+}
+
+/// `kill -9` of the launcher: its agents do not outlive it, and the next run removes what the
+/// first left in shared memory and the runtime root.
+#[test]
+#[ignore = "issue 10: agents outlive a killed launcher and leftovers are not cleaned"]
+fn a_killed_launcher_leaves_nothing_after_the_next_run() {
+    let tmp = TempDir::new("kill-launcher");
+    let first = tmp.join("first");
+    let _guard = RunGuard::new(&first);
+    let mut child = start_long(&first, "lockstep");
+    wait_for(&first.join("pids.json"), Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(300));
+    kill(Pid::from_raw(child.id() as i32), Signal::SIGKILL).expect("kill -9");
+    let _ = child.wait();
+    let agents: Vec<(String, u32)> = pids(&first)
+        .into_iter()
+        .filter(|(n, _)| n != "launcher")
+        .collect();
+    let gone = Instant::now();
+    while agents.iter().any(|&(_, p)| crate::support::alive(p)) {
+        assert!(
+            gone.elapsed() < Duration::from_secs(10),
+            "agents outlived the launcher: {agents:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let second = tmp.join("second");
+    let _guard2 = RunGuard::new(&second);
+    let out = crate::support::run_swarmhunt(
+        &[
+            "run",
+            "scenario2",
+            "--duration",
+            "5",
+            "-q",
+            "--out",
+            second.to_str().expect("utf-8"),
+        ],
+        LIMIT,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_nothing_left(&first);
+    assert_nothing_left(&second);
+}
+
+/// A run folder is one run: a reused `--out` is refused (exit 2, nothing touched) unless
+/// `--force`, which starts it afresh.
+#[test]
+#[ignore = "issue 10: a reused --out is not refused yet"]
+fn a_reused_out_is_refused_unless_forced() {
+    let tmp = TempDir::new("reuse-out");
+    let dir = tmp.join("run");
+    let out_arg = dir.to_str().expect("utf-8").to_string();
+    let args = [
+        "run",
+        "scenario2",
+        "--transport",
+        "inproc",
+        "--duration",
+        "3",
+        "-q",
+        "--out",
+        &out_arg,
+    ];
+    let first = crate::support::run_swarmhunt(&args, LIMIT);
+    assert!(first.status.success());
+    let before = std::fs::read(dir.join("events.jsonl")).expect("events");
+    let again = crate::support::run_swarmhunt(&args, LIMIT);
+    assert_eq!(again.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert!(stderr.contains("--force"), "{stderr}");
+    assert_eq!(
+        std::fs::read(dir.join("events.jsonl")).expect("events"),
+        before
+    );
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    let third = crate::support::run_swarmhunt(&forced, LIMIT);
+    assert!(third.status.success());
+    assert_eq!(
+        std::fs::read(dir.join("events.jsonl")).expect("events"),
+        before,
+        "forced: a fresh run, not appended"
+    );
+}
+
+/// A planned coordinator kill in lockstep is part of the scenario: every run is the same.
+#[test]
+#[ignore = "issue 10: the resumed coordinator's gathering depends on wall time"]
+fn planned_coordinator_kills_are_deterministic() {
+    let tmp = TempDir::new("coordinator-det");
+    let mut first: Option<Vec<u8>> = None;
+    for i in 0..8 {
+        let dir = tmp.join(&format!("run-{i}"));
+        let _guard = RunGuard::new(&dir);
+        let out = crate::support::run_swarmhunt(
+            &[
+                "run",
+                "ring6",
+                "--kill",
+                "coordinator@5",
+                "--duration",
+                "20",
+                "-q",
+                "--out",
+                dir.to_str().expect("utf-8"),
+            ],
+            LIMIT,
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let traj = std::fs::read(dir.join("trajectory.csv")).expect("trajectory");
+        match &first {
+            None => first = Some(traj),
+            Some(f) => assert!(f == &traj, "run {i} differs from run 0"),
+        }
+        assert_nothing_left(&dir);
+    }
 }
