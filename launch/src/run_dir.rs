@@ -28,7 +28,9 @@ pub fn prepare_run_folder(cfg: &Scenario, dir: &Path) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// `runs/<name>-<UTC time>/` under the current directory.
+/// `runs/<name>-<UTC time>/` under the current directory, with `-2`, `-3`, … added when a run
+/// of the same second already has that folder. The name is the scenario's, sanitised: it cannot
+/// leave `runs/`.
 pub fn default_run_dir(name: &str) -> PathBuf {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -36,12 +38,75 @@ pub fn default_run_dir(name: &str) -> PathBuf {
         .unwrap_or(0);
     let (days, rem) = (secs / 86_400, secs % 86_400);
     let (y, m, d) = civil_from_days(days as i64);
-    PathBuf::from("runs").join(format!(
-        "{name}-{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+    let stem = format!(
+        "{}-{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+        folder_name(name),
         rem / 3600,
         (rem % 3600) / 60,
         rem % 60
-    ))
+    );
+    let runs = PathBuf::from("runs");
+    let mut dir = runs.join(&stem);
+    for n in 2.. {
+        if !dir.exists() {
+            break;
+        }
+        dir = runs.join(format!("{stem}-{n}"));
+    }
+    dir
+}
+
+/// `name` as one safe path component: letters, digits, `-`, `_` and `.` kept, anything else
+/// (a slash, `..`, a space) turned into `_`, no leading dot.
+fn folder_name(name: &str) -> String {
+    let safe: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let safe = safe.trim_start_matches('.');
+    if safe.is_empty() {
+        "run".into()
+    } else {
+        safe.into()
+    }
+}
+
+/// Makes `dir` ready for a new run: a run folder holds one run, so a folder with files in it is
+/// refused, unless `force`, which clears it first — but only if it looks like a run folder (it
+/// has a scenario.toml, events.jsonl or summary.json), so a mistyped `--out ~` loses nothing.
+pub fn claim_run_folder(dir: &Path, force: bool) -> Result<(), String> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e.count(),
+        Err(_) => return Ok(()),
+    };
+    if entries == 0 {
+        return Ok(());
+    }
+    let looks_like_a_run = [
+        runfolder::SCENARIO_FILE,
+        runfolder::EVENTS_FILE,
+        runfolder::SUMMARY_FILE,
+    ]
+    .iter()
+    .any(|f| dir.join(f).exists());
+    match (force, looks_like_a_run) {
+        (false, _) => Err(format!(
+            "--out {}: the folder is not empty (a run folder holds one run); pass --force to clear it, or choose another",
+            dir.display()
+        )),
+        (true, false) => Err(format!(
+            "--out {}: the folder is not empty and is not a run folder; not clearing it",
+            dir.display()
+        )),
+        (true, true) => std::fs::remove_dir_all(dir)
+            .map_err(|e| format!("--out {}: cannot clear it: {e}", dir.display())),
+    }
 }
 
 /// Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm): a date for a
@@ -64,5 +129,13 @@ mod tests {
     fn dates() {
         assert_eq!(super::civil_from_days(0), (1970, 1, 1));
         assert_eq!(super::civil_from_days(20_437), (2025, 12, 15));
+    }
+
+    #[test]
+    fn a_scenario_name_cannot_leave_the_runs_folder() {
+        assert_eq!(super::folder_name("../../x"), "_.._x");
+        assert_eq!(super::folder_name("a b/c"), "a_b_c");
+        assert_eq!(super::folder_name("..."), "run");
+        assert_eq!(super::folder_name("clutter-move03"), "clutter-move03");
     }
 }

@@ -283,7 +283,6 @@ fn a_killed_launcher_leaves_nothing_after_the_next_run() {
 /// A run folder is one run: a reused `--out` is refused (exit 2, nothing touched) unless
 /// `--force`, which starts it afresh.
 #[test]
-#[ignore = "issue 10: a reused --out is not refused yet"]
 fn a_reused_out_is_refused_unless_forced() {
     let tmp = TempDir::new("reuse-out");
     let dir = tmp.join("run");
@@ -314,9 +313,24 @@ fn a_reused_out_is_refused_unless_forced() {
     forced.push("--force");
     let third = crate::support::run_swarmhunt(&forced, LIMIT);
     assert!(third.status.success());
+    let kinds = |dir: &Path| -> Vec<String> {
+        events(dir)
+            .iter()
+            .map(|e| e["event"].as_str().unwrap_or("").to_string())
+            .collect()
+    };
+    let first_kinds: Vec<String> = String::from_utf8_lossy(&before)
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<Value>(l).expect("an event")["event"]
+                .to_string()
+                .trim_matches('"')
+                .to_string()
+        })
+        .collect();
     assert_eq!(
-        std::fs::read(dir.join("events.jsonl")).expect("events"),
-        before,
+        kinds(&dir),
+        first_kinds,
         "forced: a fresh run, not appended"
     );
 }

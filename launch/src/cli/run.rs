@@ -5,7 +5,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use swarmhunt_shared::scenario::{self, Mode};
 
 use super::CliError;
-use crate::run_dir::default_run_dir;
+use crate::run_dir::{claim_run_folder, default_run_dir};
 use crate::{engine, swarm};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -42,6 +42,9 @@ pub struct RunArgs {
     /// Run folder (default: runs/<scenario>-<UTC time>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Clear a non-empty `--out` run folder first (without it, one is refused).
+    #[arg(long)]
+    pub force: bool,
     /// Kill an agent with SIGKILL at a simulated time: `hunter-1@5`, `coordinator@8`, `world@20`;
     /// or `random:K` for K hunters at seeded random times. Repeatable.
     #[arg(long = "kill", value_name = "AGENT@SECONDS|random:K")]
@@ -109,6 +112,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir(&cfg.name));
+    claim_run_folder(&dir, args.force).map_err(CliError::BadInput)?;
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -154,6 +158,6 @@ mod tests {
         assert_eq!(job.deadline_ms, swarm::DEFAULT_DEADLINE_MS);
         assert!(job.mode.is_none() && job.seed.is_none() && job.duration.is_none());
         assert!(job.out.is_none() && job.kills.is_empty() && job.respawn_after.is_none());
-        assert!(!job.quiet);
+        assert!(!job.quiet && !job.force);
     }
 }
