@@ -329,8 +329,12 @@ mod tests {
             },
             Vec3::zeros(),
         );
-        let a = f.accel(0, Vec3::new(1.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]);
-        assert!(a.x > 0.0 && a.y.abs() < 1e-12);
+        // Hovering close in, and closing from further out: both pushed out along the normal.
+        let a = f.accel(0, Vec3::new(0.85, 0.0, 5.0), Vec3::zeros(), &[], &[wall]);
+        assert!(a.x > 0.0 && a.y.abs() < 1e-12, "{a:?}");
+        let closing = Vec3::new(-0.5, 0.0, 0.0);
+        let a = f.accel(0, Vec3::new(1.2, 0.0, 5.0), closing, &[], &[wall]);
+        assert!(a.x > 0.0 && a.y.abs() < 1e-12, "{a:?}");
         assert_eq!(
             f.accel(0, Vec3::new(3.0, 0.0, 5.0), Vec3::zeros(), &[], &[wall]),
             Vec3::zeros()

@@ -24,10 +24,12 @@ pub fn scenario_from_stdin() -> Result<Scenario, ProcessError> {
     Ok(codec::decode_scenario(&bytes)?)
 }
 
-/// Asks the kernel to send SIGTERM to this process when its parent (the launcher) dies, so a
-/// killed launcher leaves no agent behind.
+/// Asks the kernel to kill this process when its parent (the launcher) dies, so a killed
+/// launcher leaves no agent behind. SIGKILL, not SIGTERM: a stopped agent (SIGSTOP, a debugger)
+/// would hold a SIGTERM pending and stay behind; with its launcher gone no one reads what it
+/// would write on the way out, and the next run removes its shared memory.
 pub fn die_with_parent() {
-    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+    let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL);
 }
 
 /// A flag set by SIGINT or SIGTERM.

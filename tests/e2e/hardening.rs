@@ -156,6 +156,49 @@ fn a_paused_world_in_real_time_is_a_pause_not_a_death() {
     a_pause_is_not_a_death("realtime", "world");
 }
 
+/// No file of a run — shared memory, sockets, the runtime folder — is open to other users.
+#[test]
+fn no_file_of_a_run_is_open_to_others() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = TempDir::new("permissions");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let mut child = start_long(&dir, "realtime");
+    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(1500));
+    let id = crate::support::run_id(&dir).expect("run id");
+    let run = swarmhunt_shared::ipc::RunIpc::new(&id, 4);
+    let mut paths: Vec<std::path::PathBuf> = run
+        .leftovers()
+        .0
+        .iter()
+        .map(|n| Path::new("/dev/shm").join(n))
+        .collect();
+    let mut stack = vec![swarmhunt_shared::ipc::runtime_dir()];
+    while let Some(p) = stack.pop() {
+        if p.is_dir() && (p == swarmhunt_shared::ipc::runtime_dir() || p.starts_with(run.root())) {
+            stack.extend(
+                std::fs::read_dir(&p)
+                    .expect("read")
+                    .flatten()
+                    .map(|e| e.path()),
+            );
+        }
+        paths.push(p);
+    }
+    assert!(paths.len() > 10, "{paths:?}");
+    let open: Vec<String> = paths
+        .iter()
+        .filter_map(|p| {
+            let mode = std::fs::symlink_metadata(p).ok()?.permissions().mode();
+            (mode & 0o077 != 0 && p.starts_with("/dev/shm") || mode & 0o022 != 0)
+                .then(|| format!("{} {:o}", p.display(), mode & 0o7777))
+        })
+        .collect();
+    let _ = finish(&mut child, LIMIT);
+    assert!(open.is_empty(), "open to others: {open:?}");
+}
+
 // What issue 10 still asks for, written first; run with `cargo test -p swarmhunt-suite --test e2e
 // hardening -- --ignored`.
 
@@ -235,7 +278,6 @@ fn after_a_sigterm_the_summary_agrees_with_the_events() {
 /// `kill -9` of the launcher: its agents do not outlive it, and the next run removes what the
 /// first left in shared memory and the runtime root.
 #[test]
-#[ignore = "issue 10: agents outlive a killed launcher and leftovers are not cleaned"]
 fn a_killed_launcher_leaves_nothing_after_the_next_run() {
     let tmp = TempDir::new("kill-launcher");
     let first = tmp.join("first");

@@ -42,6 +42,9 @@ pub enum Command {
     /// Run many seeds of a scenario in process, in parallel: success rate with a 95 % interval,
     /// batch.csv and batch.json; a stopped batch resumes with the same command.
     Batch(batch::BatchArgs),
+    /// Remove what runs whose launcher died (killed with SIGKILL, say) left in shared memory and
+    /// the runtime folder. Every run does this at its start too.
+    Clean,
     /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
     /// beside it).
     #[command(hide = true, subcommand)]
@@ -101,6 +104,20 @@ pub fn main() -> i32 {
         Some(Command::Run(args)) => run::run(args),
         Some(Command::Validate(args)) => validate::validate(&args),
         Some(Command::Scenarios) => scenarios::list(),
+        Some(Command::Clean) => {
+            let removed = swarmhunt_shared::ipc::remove_stale_runs();
+            say!(
+                "removed {} dead run(s) from {}{}",
+                removed.len(),
+                swarmhunt_shared::ipc::runtime_dir().display(),
+                if removed.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", removed.join(" "))
+                }
+            );
+            Ok(())
+        }
         Some(Command::Bench(args)) => bench::bench(args),
         Some(Command::Batch(args)) => batch::batch(args),
         Some(Command::Agent(agent)) => {

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use swarmhunt_shared::clock::monotonic_ns;
-use swarmhunt_shared::ipc::{RunIpc, TickMonitor};
+use swarmhunt_shared::ipc::{RunIpc, RunLock, TickMonitor};
 use swarmhunt_shared::messages::RUN_STOPPING;
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Event, EventWriter, RunEvent};
@@ -59,6 +59,8 @@ pub(super) struct Supervisor<'a> {
     stopping: bool,
     failure: Option<String>,
     shm_removed: bool,
+    /// Held for the launcher's life: a later run sees this run as live (dropped last).
+    _lock: RunLock,
 }
 
 impl<'a> Supervisor<'a> {
@@ -69,10 +71,14 @@ impl<'a> Supervisor<'a> {
         dir: &'a std::path::Path,
         opts: &'a SwarmOptions,
     ) -> anyhow::Result<Self> {
+        for id in swarmhunt_shared::ipc::remove_stale_runs() {
+            tracing::info!("removed the leftovers of run {id}, whose launcher died");
+        }
         let run_id = new_run_id();
         let run = RunIpc::new(&run_id, cfg.hunters.len());
         // A dead earlier run with this id would have left files: they go first.
         let _ = run.remove_all();
+        let lock = run.lock().context("cannot take the run's lock")?;
         let scenario = codec::encode_scenario(cfg)?;
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
         let mut kills: Vec<PlannedKill> = cfg
@@ -105,6 +111,7 @@ impl<'a> Supervisor<'a> {
             stopping: false,
             failure: None,
             shm_removed: false,
+            _lock: lock,
         };
         let start = RunEvent::Start {
             transport: "ipc".into(),

@@ -1,6 +1,7 @@
 //! A run's iceoryx2 namespace: its prefix and root, the config every process of the run builds
 //! from them, its nodes, and the cleanup once every process has gone.
 
+use std::os::unix::fs::{DirBuilderExt, MetadataExt, OpenOptionsExt, PermissionsExt};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -30,8 +31,9 @@ impl RunIpc {
         format!("sh_{}_", self.run_id)
     }
 
+    /// `<runtime folder>/<run id>`: see [`runtime_dir`].
     pub fn root(&self) -> PathBuf {
-        PathBuf::from(format!("/tmp/swarmhunt/{}", self.run_id))
+        runtime_dir().join(&self.run_id)
     }
 
     pub fn config(&self) -> Result<Config, TransportError> {
@@ -66,6 +68,8 @@ impl RunIpc {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
             Err(e) => return Err(e),
         }
+        // The lock file goes too; a launcher that still holds it keeps its lock (on the inode).
+        let _ = std::fs::remove_file(self.lock_path());
         Ok(removed)
     }
 
@@ -84,15 +88,34 @@ impl RunIpc {
     }
 
     /// This process's node in the run, named `name` (what the others see of its liveness).
+    /// The runtime folder is made (or checked) first, and the run's shared memory is closed to
+    /// other users after.
     pub fn node(&self, name: &str) -> Result<Node<ipc::Service>, TransportError> {
         set_log_level_from_env_or(LogLevel::Error);
+        claim_runtime_dir().map_err(|e| TransportError::setup("runtime folder", e))?;
         let cfg = self.config()?;
         let name = NodeName::new(name).map_err(|e| TransportError::setup("node name", e))?;
-        NodeBuilder::new()
+        let node = NodeBuilder::new()
             .name(&name)
             .config(&cfg)
             .create::<ipc::Service>()
-            .map_err(|e| TransportError::setup("node", e))
+            .map_err(|e| TransportError::setup("node", e))?;
+        self.restrict_shared_memory();
+        Ok(node)
+    }
+
+    /// iceoryx2 makes one file of the run (its node-id management) writable by everyone, for
+    /// sharing among users; a run is one user's, and another user who wrote into it could stop
+    /// every new agent from starting. Whichever process gets here first closes it.
+    fn restrict_shared_memory(&self) {
+        for name in self.leftovers().0 {
+            let path = std::path::Path::new("/dev/shm").join(name);
+            if let Ok(meta) = std::fs::metadata(&path)
+                && meta.permissions().mode() & 0o077 != 0
+            {
+                let _ = std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600));
+            }
+        }
     }
 
     /// The run's nodes and whether each is alive. Dead entries without details (a known
@@ -140,5 +163,137 @@ impl NodeStates {
     /// Is the node called `name` there and alive?
     pub fn is_alive(&self, name: &str) -> bool {
         self.0.iter().any(|(n, alive)| n == name && *alive)
+    }
+}
+
+/// The folder that holds every run's root: `$XDG_RUNTIME_DIR/swarmhunt` when the session has one
+/// (per user, mode 0700, emptied at logout), else `/tmp/swarmhunt-<uid>`. Per user so that no one
+/// else can create it first and move a run's files away.
+pub fn runtime_dir() -> PathBuf {
+    match std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from) {
+        Some(dir) if dir.is_absolute() && dir.is_dir() => dir.join("swarmhunt"),
+        _ => PathBuf::from(format!("/tmp/swarmhunt-{}", my_uid())),
+    }
+}
+
+/// This process's effective user id: the owner of its own /proc entry (no libc call needed).
+fn my_uid() -> u32 {
+    std::fs::metadata("/proc/self").map_or(u32::MAX, |m| m.uid())
+}
+
+/// Makes the runtime folder (mode 0700), or checks that the one there is this user's and closed
+/// to others: a folder someone else made first is refused, not used.
+pub fn claim_runtime_dir() -> std::io::Result<PathBuf> {
+    let dir = runtime_dir();
+    match std::fs::DirBuilder::new().mode(0o700).create(&dir) {
+        Ok(()) => return Ok(dir),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(e) => return Err(e),
+    }
+    let meta = std::fs::symlink_metadata(&dir)?;
+    let me = my_uid();
+    if !meta.is_dir() || meta.uid() != me || meta.mode() & 0o077 != 0 {
+        return Err(std::io::Error::other(format!(
+            "{} is not a folder of this user's closed to others (owner uid {}, mode {:o}): remove it",
+            dir.display(),
+            meta.uid(),
+            meta.mode() & 0o7777
+        )));
+    }
+    Ok(dir)
+}
+
+/// A launcher's hold on its run: an exclusive lock on `<runtime folder>/<run id>.lock` for as
+/// long as the launcher lives. The kernel lets go of it when the launcher dies, however it dies,
+/// which is how a later run tells a dead run's leftovers from a live run.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: std::fs::File,
+}
+
+impl RunIpc {
+    fn lock_path(&self) -> PathBuf {
+        runtime_dir().join(format!("{}.lock", self.run_id))
+    }
+
+    /// Takes the run's lock (see [`RunLock`]).
+    pub fn lock(&self) -> std::io::Result<RunLock> {
+        claim_runtime_dir()?;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .mode(0o600)
+            .open(self.lock_path())?;
+        file.try_lock().map_err(std::io::Error::other)?;
+        Ok(RunLock { _file: file })
+    }
+}
+
+/// The runs whose launcher died without cleaning up (killed with SIGKILL, say): every run id in
+/// the runtime folder with a lock file that no one holds. Their shared memory, root folder and
+/// lock file are removed; their ids come back. Runs without a lock file (tools and tests that
+/// open a run namespace by hand) are never touched.
+pub fn remove_stale_runs() -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(runtime_dir()) else {
+        return Vec::new();
+    };
+    let mut ids: Vec<String> = entries
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().to_string();
+            name.strip_suffix(".lock").map(str::to_string)
+        })
+        .collect();
+    ids.sort();
+    ids.retain(|id| {
+        let run = RunIpc::new(id, 1);
+        let path = run.lock_path();
+        let Ok(file) = std::fs::OpenOptions::new().write(true).open(&path) else {
+            return false;
+        };
+        // Held: its launcher lives. Free: it is dead, and this process now holds the lock
+        // while it removes the run (the lock file with it).
+        file.try_lock().is_ok() && run.remove_all().is_ok()
+    });
+    ids
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fake_run(id: &str) -> RunIpc {
+        let run = RunIpc::new(id, 1);
+        std::fs::create_dir_all(run.root()).expect("root");
+        run
+    }
+
+    #[test]
+    fn only_runs_whose_lock_is_free_are_stale() {
+        let pid = std::process::id();
+        let (dead, live, bare) = (
+            fake_run(&format!("t{pid}dead")),
+            fake_run(&format!("t{pid}live")),
+            fake_run(&format!("t{pid}bare")),
+        );
+        drop(dead.lock().expect("lock")); // its launcher died: the lock file stays, free
+        let held = live.lock().expect("lock");
+        let removed = remove_stale_runs();
+        assert!(removed.contains(&dead.run_id), "{removed:?}");
+        assert!(!dead.root().exists() && !dead.lock_path().exists());
+        assert!(live.root().exists() && bare.root().exists(), "{removed:?}");
+        drop(held);
+        for run in [live, bare] {
+            run.remove_all().expect("clean up");
+        }
+    }
+
+    #[test]
+    fn the_runtime_folder_is_this_users_and_closed() {
+        let dir = claim_runtime_dir().expect("runtime folder");
+        let meta = std::fs::metadata(&dir).expect("metadata");
+        assert_eq!(meta.uid(), my_uid());
+        assert_eq!(meta.mode() & 0o077, 0, "{:o}", meta.mode());
     }
 }
