@@ -10,7 +10,7 @@ use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TargetMsg, Tic
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario::{AssignmentKind, Scenario};
 use swarmhunt_shared::transport::{self, CoordinatorPort};
-use swarmhunt_shared::{MAX_HUNTERS, hunter_name};
+use swarmhunt_shared::{AgentId, MAX_HUNTERS};
 
 use crate::assignment::assign;
 use crate::formation::{self, Cylinder};
@@ -178,7 +178,7 @@ impl Coordinator {
                     };
                     events.push(
                         Event::new(t, "detection")
-                            .with("agent", hunter_name(i))
+                            .with("agent", AgentId::Hunter(i).to_string())
                             .with("via", via),
                     );
                 }
@@ -215,7 +215,10 @@ impl Coordinator {
             return;
         }
         self.reform(live, positions, target);
-        let ids: Vec<String> = (0..self.n).filter(|&i| live[i]).map(hunter_name).collect();
+        let ids: Vec<String> = (0..self.n)
+            .filter(|&i| live[i])
+            .map(|i| AgentId::Hunter(i).to_string())
+            .collect();
         let vertices: Vec<Vec<f64>> = (0..self.n)
             .filter(|&i| live[i])
             .map(|i| arr(&self.offsets[i]).to_vec())

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Parser;
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::monotonic_ns;
-use swarmhunt_shared::hunter_name;
 use swarmhunt_shared::ipc::{CoordinatorEndpoint, RunIpc};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
 use swarmhunt_shared::runfolder::{CoordinatorStats, EventWriter};
@@ -60,7 +60,7 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
             && let Ok(nodes) = run.nodes()
         {
             for i in stale {
-                if !nodes.is_alive(&hunter_name(i)) {
+                if !nodes.is_alive(&AgentId::Hunter(i).to_string()) {
                     node.set_node_dead(i);
                 }
             }

@@ -6,8 +6,8 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::monotonic_ns;
-use swarmhunt_shared::hunter_name;
 use swarmhunt_shared::ipc::{HunterEndpoint, RunIpc};
 use swarmhunt_shared::messages::STAGE_PLANNING;
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
@@ -31,7 +31,7 @@ pub struct HunterArgs {
 }
 
 pub fn hunter_main(args: HunterArgs) -> i32 {
-    run_process(&hunter_name(args.id), || run_hunter(&args))
+    run_process(&AgentId::Hunter(args.id).to_string(), || run_hunter(&args))
 }
 
 fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
@@ -71,6 +71,6 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
             ticks: rejected_ticks,
         },
     };
-    write_stats(&args.run_dir, &hunter_name(args.id), &stats)?;
+    write_stats(&args.run_dir, &AgentId::Hunter(args.id).to_string(), &stats)?;
     Ok(())
 }

@@ -23,7 +23,7 @@ pub fn add_kills(
             let at = rng.random_range(0.15..0.6) * cfg.duration_s;
             let at = (at / cfg.control_dt_s).round() * cfg.control_dt_s;
             cfg.faults.push(FaultSpec {
-                agent: swarmhunt_shared::hunter_name(hunter),
+                agent: swarmhunt_shared::AgentId::Hunter(hunter).to_string(),
                 at_s: at,
                 respawn_after_s,
             });
@@ -33,12 +33,12 @@ pub fn add_kills(
     let (agent, at) = spec
         .split_once('@')
         .ok_or_else(|| bad("expected AGENT@SECONDS or random:K".into()))?;
-    if !swarmhunt_shared::scenario::is_agent_name(agent, n) {
+    let Some(id) = swarmhunt_shared::AgentId::in_swarm(agent, n) else {
         return Err(bad(format!(
             "no agent '{agent}' (world, coordinator, hunter-0..hunter-{})",
             n.saturating_sub(1)
         )));
-    }
+    };
     let at: f64 = at
         .parse()
         .map_err(|_| bad(format!("'{at}' is not a number of seconds")))?;
@@ -48,13 +48,13 @@ pub fn add_kills(
             cfg.duration_s
         )));
     }
-    let respawn = if agent.starts_with("hunter-") {
+    let respawn = if id.is_hunter() {
         respawn_after_s
     } else {
         None
     };
     cfg.faults.push(FaultSpec {
-        agent: agent.to_string(),
+        agent: id.to_string(),
         at_s: at,
         respawn_after_s: respawn,
     });

@@ -18,7 +18,6 @@ use swarmhunt_shared::Scenario;
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{self, RunEvent};
 
-pub use child::Agent;
 use supervisor::Supervisor;
 
 use crate::run_dir::{Progress, RunOutcome, prepare_run_folder};

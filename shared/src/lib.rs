@@ -2,6 +2,7 @@
 //! schema, geometry helpers, seeded RNG streams, the run-folder writers and the transport
 //! traits with their in-process implementation.
 
+pub mod agent;
 pub mod clock;
 pub mod clutter;
 pub mod codec;
@@ -15,12 +16,8 @@ pub mod scenario;
 pub mod seeding;
 pub mod transport;
 
+pub use agent::AgentId;
 pub use scenario::{MAX_HUNTERS, MAX_SENSED_OBSTACLES, Scenario, ScenarioError};
 
 /// Gravity (m/s²).
 pub const GRAVITY: f64 = 9.81;
-
-/// The agent name of hunter `i` (`hunter-<i>`).
-pub fn hunter_name(i: usize) -> String {
-    format!("hunter-{i}")
-}

@@ -28,7 +28,7 @@ fn at_wall(mut e: Event, wall_s: f64) -> Event {
 
 fn hunters(ids: &[usize]) -> Vec<String> {
     ids.iter()
-        .map(|&i| swarmhunt_shared::hunter_name(i))
+        .map(|&i| swarmhunt_shared::AgentId::Hunter(i).to_string())
         .collect()
 }
 

@@ -7,52 +7,51 @@
 use std::time::{Duration, Instant};
 
 use anyhow::bail;
-use swarmhunt_shared::Scenario;
-use swarmhunt_shared::hunter_name;
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::messages::{Hello, Role};
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Event, Recorder};
+use swarmhunt_shared::{AgentId, Scenario};
 
 use crate::node::WorldNode;
 
 /// The scenario's planned kills and respawns, in time order, each handled once.
 #[derive(Debug)]
 pub(crate) struct PlannedKills {
-    kills: Vec<(f64, String)>,
-    respawns: Vec<(f64, String)>,
+    kills: Vec<(f64, AgentId)>,
+    respawns: Vec<(f64, AgentId)>,
 }
 
 impl PlannedKills {
     pub(crate) fn new(cfg: &Scenario) -> Self {
-        let mut kills: Vec<(f64, String)> = cfg
-            .faults
-            .iter()
-            .map(|f| (f.at_s, f.agent.clone()))
-            .collect();
-        let mut respawns: Vec<(f64, String)> = cfg
-            .faults
-            .iter()
-            .filter(|f| f.agent.starts_with("hunter-"))
-            .filter_map(|f| f.respawn_after_s.map(|r| (f.at_s + r, f.agent.clone())))
+        let n = cfg.hunters.len();
+        let planned = || {
+            cfg.faults
+                .iter()
+                .filter_map(move |f| Some((f, AgentId::in_swarm(&f.agent, n)?)))
+        };
+        let mut kills: Vec<(f64, AgentId)> = planned().map(|(f, a)| (f.at_s, a)).collect();
+        let mut respawns: Vec<(f64, AgentId)> = planned()
+            .filter(|(_, a)| a.is_hunter())
+            .filter_map(|(f, a)| f.respawn_after_s.map(|r| (f.at_s + r, a)))
             .collect();
         kills.sort_by(|a, b| a.0.total_cmp(&b.0));
         respawns.sort_by(|a, b| a.0.total_cmp(&b.0));
         Self { kills, respawns }
     }
 
-    fn take_due(list: &mut Vec<(f64, String)>, t: f64) -> Vec<String> {
+    fn take_due(list: &mut Vec<(f64, AgentId)>, t: f64) -> Vec<AgentId> {
         let n = list.iter().take_while(|(at, _)| *at <= t + 1e-9).count();
         list.drain(..n).map(|(_, a)| a).collect()
     }
 
     /// The agents to be killed at simulated time `t`.
-    pub(crate) fn due(&mut self, t: f64) -> Vec<String> {
+    pub(crate) fn due(&mut self, t: f64) -> Vec<AgentId> {
         Self::take_due(&mut self.kills, t)
     }
 
     /// The hunters to be restarted at simulated time `t`.
-    pub(crate) fn respawns_due(&mut self, t: f64) -> Vec<String> {
+    pub(crate) fn respawns_due(&mut self, t: f64) -> Vec<AgentId> {
         Self::take_due(&mut self.respawns, t)
     }
 }
@@ -83,12 +82,13 @@ fn greet(ep: &mut WorldEndpoint, node: &mut WorldNode, h: &Hello) -> anyhow::Res
 pub(crate) fn await_hello(
     ep: &mut WorldEndpoint,
     node: &mut WorldNode,
-    agent: &str,
+    agent: AgentId,
     limit: Duration,
 ) -> anyhow::Result<()> {
     let want = |h: &Hello| match (agent, h.role()) {
-        ("coordinator", role) => role == Some(Role::Coordinator),
-        (_, role) => role == Some(Role::Hunter) && hunter_name(h.id as usize) == agent,
+        (AgentId::Coordinator, role) => role == Some(Role::Coordinator),
+        (AgentId::Hunter(i), role) => role == Some(Role::Hunter) && h.id as usize == i,
+        (AgentId::World, _) => false,
     };
     let start = Instant::now();
     let mut hellos = Vec::new();
@@ -111,13 +111,14 @@ pub(crate) fn await_hello(
 /// Waits until `agent`'s node is no longer alive (at most `limit`).
 pub(crate) fn await_death(
     run: &RunIpc,
-    agent: &str,
+    agent: AgentId,
     ep: &WorldEndpoint,
     limit: Duration,
 ) -> anyhow::Result<()> {
+    let name = agent.to_string();
     let start = Instant::now();
     while start.elapsed() < limit {
-        if !run.nodes()?.is_alive(agent) {
+        if !run.nodes()?.is_alive(&name) {
             return Ok(());
         }
         ep.wait_inbox(Duration::from_millis(2))?;
@@ -128,24 +129,28 @@ pub(crate) fn await_death(
 /// Marks `agent` as gone in the world and logs it.
 pub(crate) fn lose(
     node: &mut WorldNode,
-    agent: &str,
+    agent: AgentId,
     how: &str,
     rec: &mut Recorder,
 ) -> anyhow::Result<()> {
-    let t = node.world().time_s();
-    if agent == "coordinator" {
-        if !node.coordinator_lost() {
-            node.mark_coordinator_lost();
-            rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
-        }
-    } else if let Some(i) = agent
-        .strip_prefix("hunter-")
-        .and_then(|i| i.parse::<usize>().ok())
-        && !node.is_lost(i)
-    {
-        node.mark_lost(i);
-        rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
+    let newly_lost = match agent {
+        AgentId::Coordinator => !node.coordinator_lost(),
+        AgentId::Hunter(i) => !node.is_lost(i),
+        AgentId::World => false,
+    };
+    if !newly_lost {
+        return Ok(());
     }
+    match agent {
+        AgentId::Hunter(i) => node.mark_lost(i),
+        _ => node.mark_coordinator_lost(),
+    }
+    let t = node.world().time_s();
+    rec.event(
+        Event::new(t, "lost")
+            .with("agent", agent.to_string())
+            .with("via", how),
+    )?;
     Ok(())
 }
 
@@ -160,13 +165,12 @@ pub(crate) fn sweep(
 ) -> anyhow::Result<()> {
     let nodes = run.nodes()?;
     for i in hunters {
-        let name = hunter_name(i);
-        if !nodes.is_alive(&name) {
-            lose(node, &name, "node state", rec)?;
+        if !nodes.is_alive(&AgentId::Hunter(i).to_string()) {
+            lose(node, AgentId::Hunter(i), "node state", rec)?;
         }
     }
     if coordinator && !nodes.is_alive("coordinator") {
-        lose(node, "coordinator", "node state", rec)?;
+        lose(node, AgentId::Coordinator, "node state", rec)?;
     }
     Ok(())
 }
@@ -200,7 +204,7 @@ pub(crate) fn wait_for_hellos(
         if start.elapsed() > timeout || stop.stopped() {
             let mut missing: Vec<String> = (0..hunters)
                 .filter(|&i| !seen_hunters[i])
-                .map(hunter_name)
+                .map(|i| AgentId::Hunter(i).to_string())
                 .collect();
             if !seen_coordinator {
                 missing.push("coordinator".into());

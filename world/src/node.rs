@@ -285,7 +285,7 @@ pub fn record_tick_latency(
 ) {
     use swarmhunt_shared::latency::hop;
     for c in commands {
-        let name = swarmhunt_shared::hunter_name(c.id as usize);
+        let name = swarmhunt_shared::AgentId::Hunter(c.id as usize).to_string();
         book.record_between(hop::COMMAND_DELIVERY, &name, c.t_send_ns, c.recv_ns);
         for (stage, ns) in hop::STAGES.iter().zip(c.stage_ns) {
             book.record(stage, &name, ns);

@@ -12,7 +12,7 @@ use swarmhunt_shared::geometry::{Vec3, arr, v3};
 use swarmhunt_shared::messages::{Assignment, Command, TargetMsg};
 use swarmhunt_shared::runfolder::{Event, TrajectoryRow, UavStatus};
 use swarmhunt_shared::scenario::Scenario;
-use swarmhunt_shared::{hunter_name, seeding};
+use swarmhunt_shared::{AgentId, seeding};
 
 use crate::autopilot;
 use crate::downwash::{Rotorcraft, downwash_accel};
@@ -78,7 +78,7 @@ impl World {
             .iter()
             .enumerate()
             .map(|(i, h)| Uav {
-                name: hunter_name(i),
+                name: AgentId::Hunter(i).to_string(),
                 state: VehicleState::at_rest(v3(h.start), &cfg.vehicle),
                 cmd: AttitudeCmd::default(),
                 pilot: Pilot::Hunter,

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Parser;
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
@@ -170,20 +171,20 @@ impl WorldProcess {
     fn hold_for_planned_faults(&mut self) -> anyhow::Result<()> {
         let now_t = self.node.world().time_s();
         for victim in self.faults.due(now_t) {
-            await_death(&self.run, &victim, &self.ep, Duration::from_secs(3))?;
-            lose(&mut self.node, &victim, "planned kill", &mut self.rec)?;
-            if victim == "coordinator" {
+            await_death(&self.run, victim, &self.ep, Duration::from_secs(3))?;
+            lose(&mut self.node, victim, "planned kill", &mut self.rec)?;
+            if victim == AgentId::Coordinator {
                 // The launcher restarts it at once: hold the tick until it is up.
                 await_hello(
                     &mut self.ep,
                     &mut self.node,
-                    &victim,
+                    victim,
                     Duration::from_secs(10),
                 )?;
             }
         }
         for back in self.faults.respawns_due(now_t) {
-            await_hello(&mut self.ep, &mut self.node, &back, Duration::from_secs(10))?;
+            await_hello(&mut self.ep, &mut self.node, back, Duration::from_secs(10))?;
         }
         Ok(())
     }
@@ -219,7 +220,7 @@ impl WorldProcess {
                     .missing()
                     .0
                     .into_iter()
-                    .map(swarmhunt_shared::hunter_name)
+                    .map(|i| swarmhunt_shared::AgentId::Hunter(i).to_string())
                     .collect();
                 let t = self.node.world().time_s();
                 self.rec

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use swarmhunt_shared::latency::hop;
 use swarmhunt_shared::runfolder::{self, CoordinatorStats, HunterStats};
-use swarmhunt_shared::{Scenario, hunter_name};
+use swarmhunt_shared::{AgentId, Scenario};
 use swarmhunt_world::metrics::MetricsSummary;
 
 use super::{HopFigures, LatencyFigure, Summary, faults_from_events, latency_digest};
@@ -45,7 +45,7 @@ pub fn compose_summary(
 fn agents_rejected(cfg: &Scenario, dir: &Path) -> u64 {
     let coordinator = runfolder::read_stats::<CoordinatorStats>(dir, "coordinator");
     let hunters = (0..cfg.hunters.len())
-        .filter_map(|i| runfolder::read_stats::<HunterStats>(dir, &hunter_name(i)))
+        .filter_map(|i| runfolder::read_stats::<HunterStats>(dir, &AgentId::Hunter(i).to_string()))
         .map(|h| h.rejected);
     coordinator.map_or(0, |c| c.rejected) + hunters.sum::<u64>()
 }

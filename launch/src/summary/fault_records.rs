@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use serde::Serialize;
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::runfolder::{self, EventRecord, RunEvent};
 
 /// How an agent went.
@@ -97,7 +98,7 @@ fn fault_record(events: &[EventRecord], k: usize) -> Option<FaultRecord> {
     let find = |pred: &dyn Fn(&RunEvent) -> bool| after.iter().copied().find(|x| pred(&x.event));
     let of_agent = |x: &RunEvent| x.agent() == Some(agent);
     // A hunter's loss is detected by the coordinator; the coordinator's by the world.
-    let detection = if agent.starts_with("hunter-") {
+    let detection = if agent.parse::<AgentId>().is_ok_and(AgentId::is_hunter) {
         find(&|x| matches!(x, RunEvent::Detection { .. }) && of_agent(x))
     } else {
         find(&|x| matches!(x, RunEvent::Lost { .. }) && of_agent(x))

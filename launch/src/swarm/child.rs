@@ -9,57 +9,28 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-use swarmhunt_shared::{hunter_name, runfolder};
+use swarmhunt_shared::{AgentId, runfolder};
 
 use super::SwarmOptions;
 
 /// How long children get to stop on their own before they are killed.
 pub(super) const STOP_GRACE: Duration = Duration::from_millis(1500);
 
-/// Which agent a process is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Agent {
-    World,
-    Coordinator,
-    Hunter(usize),
+/// The binary that runs `agent`.
+fn binary(agent: AgentId) -> &'static str {
+    match agent {
+        AgentId::World => "swarmhunt-world",
+        AgentId::Coordinator => "swarmhunt-coordinator",
+        AgentId::Hunter(_) => "swarmhunt-hunter",
+    }
 }
 
-impl Agent {
-    pub fn name(self) -> String {
-        match self {
-            Agent::World => "world".into(),
-            Agent::Coordinator => "coordinator".into(),
-            Agent::Hunter(i) => hunter_name(i),
-        }
-    }
-
-    /// The agent called `name` in a swarm of `hunters` hunters.
-    pub fn from_name(name: &str, hunters: usize) -> Option<Agent> {
-        match name {
-            "world" => Some(Agent::World),
-            "coordinator" => Some(Agent::Coordinator),
-            _ => name
-                .strip_prefix("hunter-")
-                .and_then(|i| i.parse().ok())
-                .filter(|i| *i < hunters)
-                .map(Agent::Hunter),
-        }
-    }
-
-    fn binary(self) -> &'static str {
-        match self {
-            Agent::World => "swarmhunt-world",
-            Agent::Coordinator => "swarmhunt-coordinator",
-            Agent::Hunter(_) => "swarmhunt-hunter",
-        }
-    }
-
-    fn subcommand(self) -> &'static str {
-        match self {
-            Agent::World => "world",
-            Agent::Coordinator => "coordinator",
-            Agent::Hunter(_) => "hunter",
-        }
+/// The launcher's `agent` subcommand that runs `agent`.
+fn subcommand(agent: AgentId) -> &'static str {
+    match agent {
+        AgentId::World => "world",
+        AgentId::Coordinator => "coordinator",
+        AgentId::Hunter(_) => "hunter",
     }
 }
 
@@ -79,14 +50,14 @@ impl Spawner<'_> {
     /// The command that starts `agent`: its own binary beside this one, or — when only
     /// `swarmhunt` was built, as `cargo run` does — this binary's hidden `agent` subcommand,
     /// which runs the same library code.
-    fn command(&self, agent: Agent, resume: bool) -> anyhow::Result<Command> {
+    fn command(&self, agent: AgentId, resume: bool) -> anyhow::Result<Command> {
         let me = std::env::current_exe().context("cannot find the launcher's own executable")?;
-        let beside = me.parent().map(|d| d.join(agent.binary()));
+        let beside = me.parent().map(|d| d.join(binary(agent)));
         let mut cmd = match beside {
             Some(bin) if bin.exists() => Command::new(bin),
             _ => {
                 let mut c = Command::new(&me);
-                c.args(["agent", agent.subcommand()]);
+                c.args(["agent", subcommand(agent)]);
                 c
             }
         };
@@ -96,18 +67,18 @@ impl Spawner<'_> {
             .arg(self.run_dir);
         let origin = self.origin_ns.to_string();
         match agent {
-            Agent::World => {
+            AgentId::World => {
                 cmd.arg("--deadline-ms")
                     .arg(self.opts.deadline_ms.to_string());
                 cmd.arg("--origin-ns").arg(origin);
             }
-            Agent::Coordinator => {
+            AgentId::Coordinator => {
                 cmd.arg("--origin-ns").arg(origin);
                 if resume {
                     cmd.arg("--resume");
                 }
             }
-            Agent::Hunter(i) => {
+            AgentId::Hunter(i) => {
                 cmd.arg("--id").arg(i.to_string());
             }
         }
@@ -118,22 +89,22 @@ impl Spawner<'_> {
     }
 
     /// Starts `agent`, hands it the scenario and relays its output.
-    pub fn spawn(&self, agent: Agent, resume: bool) -> anyhow::Result<Running> {
+    pub fn spawn(&self, agent: AgentId, resume: bool) -> anyhow::Result<Running> {
         let mut child = self
             .command(agent, resume)?
             .spawn()
-            .with_context(|| format!("cannot start {}", agent.name()))?;
+            .with_context(|| format!("cannot start {agent}"))?;
         if let Some(mut stdin) = child.stdin.take() {
             // The resolved scenario, one encoded message; closing stdin ends it.
             stdin
                 .write_all(&self.scenario)
-                .with_context(|| format!("cannot send the scenario to {}", agent.name()))?;
+                .with_context(|| format!("cannot send the scenario to {agent}"))?;
         }
         if let Some(out) = child.stdout.take() {
-            relay(agent.name(), out);
+            relay(agent.to_string(), out);
         }
         if let Some(err) = child.stderr.take() {
-            relay(agent.name(), err);
+            relay(agent.to_string(), err);
         }
         Ok(Running {
             agent,
@@ -147,7 +118,7 @@ impl Spawner<'_> {
 /// One running agent process.
 #[derive(Debug)]
 pub(super) struct Running {
-    pub agent: Agent,
+    pub agent: AgentId,
     pub child: Child,
     pub status: Option<ExitStatus>,
     /// Its death has been dealt with.
@@ -216,7 +187,7 @@ pub(super) fn write_pids(dir: &Path, children: &[Running]) -> anyhow::Result<()>
     let mut pids = serde_json::Map::new();
     pids.insert("launcher".into(), std::process::id().into());
     for r in children {
-        pids.insert(r.agent.name(), r.pid().into());
+        pids.insert(r.agent.to_string(), r.pid().into());
     }
     runfolder::write_json(dir, runfolder::PIDS_FILE, &pids).context("cannot write pids.json")
 }

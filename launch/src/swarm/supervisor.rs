@@ -13,9 +13,9 @@ use swarmhunt_shared::ipc::{RunIpc, TickMonitor};
 use swarmhunt_shared::messages::RUN_STOPPING;
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Event, EventWriter, RunEvent};
-use swarmhunt_shared::{Scenario, codec};
+use swarmhunt_shared::{AgentId, Scenario, codec};
 
-use super::child::{Agent, Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
+use super::child::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
 use super::{SwarmOptions, new_run_id};
 use crate::run_dir::Progress;
 
@@ -50,7 +50,7 @@ pub(super) struct Supervisor<'a> {
     /// Planned kills still to do, in time order.
     kills: Vec<PlannedKill>,
     /// (agent, simulated time to restart it at).
-    respawns: Vec<(Agent, f64)>,
+    respawns: Vec<(AgentId, f64)>,
     /// Deaths the launcher caused, so they are not also reported as unexpected.
     killed_by_plan: Vec<u32>,
     /// The newest simulated time seen on the ticks.
@@ -129,9 +129,9 @@ impl<'a> Supervisor<'a> {
     /// Starts the world, the coordinator and every hunter, writes pids.json and opens the tick
     /// monitor.
     pub fn spawn_all(&mut self) -> anyhow::Result<()> {
-        let agents = [Agent::World, Agent::Coordinator]
+        let agents = [AgentId::World, AgentId::Coordinator]
             .into_iter()
-            .chain((0..self.cfg.hunters.len()).map(Agent::Hunter));
+            .chain((0..self.cfg.hunters.len()).map(AgentId::Hunter));
         for agent in agents {
             let r = self.spawner.spawn(agent, false)?;
             self.children.push(r);
@@ -190,7 +190,7 @@ impl<'a> Supervisor<'a> {
                 .is_some_and(|k| k.at_s <= self.sim_t + 1e-9)
         {
             let k = self.kills.remove(0);
-            let Some(agent) = Agent::from_name(&k.agent, self.cfg.hunters.len()) else {
+            let Some(agent) = AgentId::in_swarm(&k.agent, self.cfg.hunters.len()) else {
                 continue;
             };
             let Some(r) = self.children.iter_mut().find(|r| r.agent == agent) else {
@@ -208,11 +208,11 @@ impl<'a> Supervisor<'a> {
                 signal: "SIGKILL".into(),
             };
             self.log(kill.at(self.sim_t));
-            if agent == Agent::World {
+            if agent == AgentId::World {
                 self.failure = Some("the world process was killed".into());
             }
             // The planned time, as the world computes it, not the time it was seen.
-            if let (Agent::Hunter(_), Some(after)) = (agent, k.respawn_after_s) {
+            if let (AgentId::Hunter(_), Some(after)) = (agent, k.respawn_after_s) {
                 self.respawns.push((agent, k.at_s + after));
             }
         }
@@ -222,7 +222,7 @@ impl<'a> Supervisor<'a> {
     fn world_status(&self) -> Option<ExitStatus> {
         self.children
             .iter()
-            .find(|r| r.agent == Agent::World)
+            .find(|r| r.agent == AgentId::World)
             .and_then(|r| r.status)
     }
 
@@ -240,7 +240,11 @@ impl<'a> Supervisor<'a> {
     /// world has said the run is over, agents leaving is the normal ending, not a fault.
     fn note_deaths(&mut self) {
         let mut exits = Vec::new();
-        for r in self.children.iter_mut().filter(|r| r.agent != Agent::World) {
+        for r in self
+            .children
+            .iter_mut()
+            .filter(|r| r.agent != AgentId::World)
+        {
             let Some(status) = r.status else {
                 continue;
             };
@@ -255,19 +259,20 @@ impl<'a> Supervisor<'a> {
         for (agent, pid, status) in exits {
             if !self.killed_by_plan.contains(&pid) {
                 let exit = RunEvent::Exit {
-                    agent: agent.name(),
+                    agent: agent.to_string(),
                     pid,
                     status: status.to_string(),
                 };
                 self.log(exit.at(self.sim_t));
-                if let (Agent::Hunter(_), Some(after)) = (agent, self.spawner.opts.respawn_after_s)
+                if let (AgentId::Hunter(_), Some(after)) =
+                    (agent, self.spawner.opts.respawn_after_s)
                 {
                     self.respawns.push((agent, self.sim_t + after));
                 }
             }
             // Free the dead node's resources so its successor finds its ports' slots.
             let _ = self.run.clean_dead_nodes();
-            if agent == Agent::Coordinator {
+            if agent == AgentId::Coordinator {
                 self.respawns.push((agent, self.sim_t));
             }
         }
@@ -279,9 +284,9 @@ impl<'a> Supervisor<'a> {
         let (due, later): (Vec<_>, Vec<_>) = self.respawns.iter().partition(|(_, at)| *at <= now);
         self.respawns = later;
         for (agent, _) in due {
-            let r = self.spawner.spawn(agent, agent == Agent::Coordinator)?;
+            let r = self.spawner.spawn(agent, agent == AgentId::Coordinator)?;
             let respawn = RunEvent::Respawn {
-                agent: agent.name(),
+                agent: agent.to_string(),
                 pid: r.pid(),
             };
             self.log(respawn.at(self.sim_t));
@@ -305,7 +310,7 @@ impl<'a> Supervisor<'a> {
         let codes: Vec<String> = self
             .children
             .iter()
-            .map(|r| format!("{}={:?}", r.agent.name(), r.status.and_then(|s| s.code())))
+            .map(|r| format!("{}={:?}", r.agent, r.status.and_then(|s| s.code())))
             .collect();
         codes.join(", ")
     }

@@ -39,7 +39,7 @@ pub struct HunterEndpoint {
 
 impl HunterEndpoint {
     pub fn open(run: &RunIpc, id: usize) -> Result<Self, TransportError> {
-        let node = run.node(&crate::hunter_name(id))?;
+        let node = run.node(&crate::AgentId::Hunter(id).to_string())?;
         let open = Services::new(run, &node);
         let inbox = open.inbox()?.notifier()?;
         let mut states_in = Vec::with_capacity(run.hunters);

@@ -8,7 +8,7 @@ mod validate;
 
 pub use builtin::{BUILTIN, builtin};
 pub use schema::*;
-pub use validate::{is_agent_name, validate};
+pub use validate::validate;
 
 use std::path::Path;
 

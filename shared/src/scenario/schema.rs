@@ -311,7 +311,8 @@ pub struct RandomObstacles {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSpec {
-    /// `hunter-<i>`, `coordinator` or `world`.
+    /// `hunter-<i>`, `coordinator` or `world`: kept as written, so validation can say which
+    /// agents the scenario has; it is checked (and read) as an [`crate::AgentId`].
     pub agent: String,
     pub at_s: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -1,5 +1,7 @@
 //! The rules of SPEC §8 that serde cannot express. Each failure names the key.
 
+use crate::AgentId;
+
 use super::{
     AvoidanceCfg, Behaviour, CircleSpec, ControlCfg, CylinderSpec, EvadeSpec, FormationCfg,
     MAX_HUNTERS, ObstacleSpec, PlannerCfg, Scenario, ScenarioError, SphereSpec, VehicleCfg,
@@ -350,7 +352,7 @@ impl Check<'_> {
     fn faults(&self, s: &Scenario) -> Checked {
         for (k, fault) in s.faults.iter().enumerate() {
             let key = |f: &str| format!("faults[{k}].{f}");
-            if !is_agent_name(&fault.agent, s.hunters.len()) {
+            if AgentId::in_swarm(&fault.agent, s.hunters.len()).is_none() {
                 return self.fail(
                     key("agent"),
                     format!(
@@ -378,18 +380,6 @@ impl Check<'_> {
 /// Is `p` inside the scenario's bounds (on them counts)?
 fn inside(s: &Scenario, p: &[f64; 3]) -> bool {
     (0..3).all(|a| p[a] >= s.bounds.min[a] && p[a] <= s.bounds.max[a])
-}
-
-/// `world`, `coordinator` or `hunter-<i>` with i below the hunter count.
-pub fn is_agent_name(name: &str, hunters: usize) -> bool {
-    match name {
-        "world" | "coordinator" => true,
-        _ => name
-            .strip_prefix("hunter-")
-            .and_then(|i| i.parse::<usize>().ok())
-            // Only the canonical spelling: `usize::from_str` also takes "01" and "+1".
-            .is_some_and(|i| i < hunters && name == format!("hunter-{i}")),
-    }
 }
 
 fn obstacle_contains(o: &ObstacleSpec, p: &[f64; 3], body_radius: f64) -> bool {
