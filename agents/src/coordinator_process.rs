@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Parser;
 use swarmhunt_shared::AgentId;
-use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::ipc::{CoordinatorEndpoint, RunIpc};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
 use swarmhunt_shared::runfolder::{CoordinatorStats, EventWriter};
@@ -31,11 +31,6 @@ pub struct CoordinatorArgs {
     pub origin_ns: Option<u64>,
 }
 
-/// Seconds since `origin_ns` on CLOCK_MONOTONIC.
-fn wall_s(origin_ns: u64) -> f64 {
-    monotonic_ns().saturating_sub(origin_ns) as f64 / 1e9
-}
-
 pub fn coordinator_main(args: CoordinatorArgs) -> i32 {
     run_process("coordinator", || run_coordinator(&args))
 }
@@ -51,7 +46,7 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
         CoordinatorNode::new(&cfg)
     };
     let mut events = EventWriter::open(&args.run_dir).context("opening events.jsonl")?;
-    let origin = args.origin_ns.unwrap_or_else(monotonic_ns);
+    let clock = RunClock::from_arg(args.origin_ns);
     let mut computed = 0;
     let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
         // Someone's state of the last tick is missing: is its process still there?
@@ -66,7 +61,7 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
             }
         }
         for mut e in node.on_tick(t, ep)? {
-            e.wall_s = wall_s(origin);
+            e.wall_s = clock.wall_s();
             events.write(&e)?;
         }
         computed += 1;

@@ -2,14 +2,13 @@
 //! swarm, called in a fixed order each tick over the in-process bus.
 
 use std::path::Path;
-use std::time::Instant;
 
 use anyhow::Context;
 use swarmhunt_agents::coordinator::CoordinatorNode;
 use swarmhunt_agents::hunter::HunterNode;
 use swarmhunt_agents::timing::ClockTimer;
 use swarmhunt_shared::Scenario;
-use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::clock::{RunClock, monotonic_ns};
 use swarmhunt_shared::latency::{LatencyBook, hop};
 use swarmhunt_shared::messages::{RUN_RUNNING, STAGE_PLANNING};
 use swarmhunt_shared::runfolder::{self, LatencyReport, Recorder, RunEvent};
@@ -32,10 +31,10 @@ pub fn run_inproc(
     let mut hunters: Vec<HunterNode> = (0..n as u32).map(|i| HunterNode::new(cfg, i)).collect();
     let mut coordinator = CoordinatorNode::new(cfg);
     let ticks = cfg.ticks();
-    let origin = Instant::now();
+    let clock = RunClock::start();
     let mut book = LatencyBook::default();
     let mut rec =
-        Recorder::create(dir, origin).context("cannot create trajectory.csv / events.jsonl")?;
+        Recorder::create(dir, clock).context("cannot create trajectory.csv / events.jsonl")?;
     let start = RunEvent::Start {
         transport: "inproc".into(),
         hunters: n,
@@ -69,7 +68,7 @@ pub fn run_inproc(
         progress(tick.tick + 1, ticks);
     }
     rec.rows(&world.world().rows())?;
-    let wall = origin.elapsed().as_secs_f64();
+    let wall = clock.wall_s();
     let rejected = world.rejected
         + coordinator.rejected
         + hunters.iter().map(|h| h.rejected.total()).sum::<u64>();

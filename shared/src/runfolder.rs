@@ -18,6 +18,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::clock::RunClock;
+
 pub const SCENARIO_FILE: &str = "scenario.toml";
 pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 pub const EVENTS_FILE: &str = "events.jsonl";
@@ -185,20 +187,20 @@ impl Event {
 }
 
 /// What the process that owns the physics writes while a run goes: trajectory rows and events
-/// with their wall time since `origin`.
+/// with their wall time on the run's clock.
 #[derive(Debug)]
 pub struct Recorder {
     trajectory: TrajectoryWriter,
     events: EventWriter,
-    origin: std::time::Instant,
+    clock: RunClock,
 }
 
 impl Recorder {
-    pub fn create(dir: &Path, origin: std::time::Instant) -> io::Result<Self> {
+    pub fn create(dir: &Path, clock: RunClock) -> io::Result<Self> {
         Ok(Self {
             trajectory: TrajectoryWriter::create(dir)?,
             events: EventWriter::open(dir)?,
-            origin,
+            clock,
         })
     }
 
@@ -207,7 +209,7 @@ impl Recorder {
     }
 
     pub fn event(&mut self, mut e: Event) -> io::Result<()> {
-        e.wall_s = self.origin.elapsed().as_secs_f64();
+        e.wall_s = self.clock.wall_s();
         self.events.write(&e)
     }
 

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use clap::Parser;
 use swarmhunt_shared::AgentId;
-use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::clock::{RunClock, monotonic_ns};
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
 use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
@@ -113,13 +113,8 @@ impl WorldProcess {
         let run = RunIpc::new(&args.run_id, cfg.hunters.len());
         let ep = WorldEndpoint::open(&run).context("opening the world's services")?;
         // Event wall times count from the launcher's start, as in every process of the run.
-        let since_origin = args
-            .origin_ns
-            .map_or(0, |o| monotonic_ns().saturating_sub(o));
-        let origin = Instant::now()
-            .checked_sub(Duration::from_nanos(since_origin))
-            .unwrap_or_else(Instant::now);
-        let rec = Recorder::create(&args.run_dir, origin).context("creating trajectory.csv")?;
+        let clock = RunClock::from_arg(args.origin_ns);
+        let rec = Recorder::create(&args.run_dir, clock).context("creating trajectory.csv")?;
         Ok(Self {
             stop,
             run,

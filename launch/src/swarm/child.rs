@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
+use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::{AgentId, runfolder};
 
 use super::SwarmOptions;
@@ -42,8 +43,8 @@ pub(super) struct Spawner<'a> {
     /// The resolved scenario, encoded: each agent reads it from its stdin.
     pub scenario: Vec<u8>,
     pub opts: &'a SwarmOptions,
-    /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
-    pub origin_ns: u64,
+    /// The run's clock: every agent gets its origin, so event wall times count from it.
+    pub clock: RunClock,
 }
 
 impl Spawner<'_> {
@@ -65,7 +66,7 @@ impl Spawner<'_> {
             .arg(&self.run_id)
             .arg("--run-dir")
             .arg(self.run_dir);
-        let origin = self.origin_ns.to_string();
+        let origin = self.clock.origin_ns().to_string();
         match agent {
             AgentId::World => {
                 cmd.arg("--deadline-ms")

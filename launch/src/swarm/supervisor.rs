@@ -8,7 +8,7 @@ use std::process::ExitStatus;
 use std::time::Duration;
 
 use anyhow::Context;
-use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::ipc::{RunIpc, TickMonitor};
 use swarmhunt_shared::messages::RUN_STOPPING;
 use swarmhunt_shared::process::StopFlag;
@@ -93,7 +93,7 @@ impl<'a> Supervisor<'a> {
                 run_dir: dir,
                 scenario,
                 opts,
-                origin_ns: monotonic_ns(),
+                clock: RunClock::start(),
             },
             events,
             children: Vec::with_capacity(cfg.hunters.len() + 2),
@@ -117,7 +117,7 @@ impl<'a> Supervisor<'a> {
 
     /// Wall time since the run started (s).
     pub fn wall_s(&self) -> f64 {
-        monotonic_ns().saturating_sub(self.spawner.origin_ns) as f64 / 1e9
+        self.spawner.clock.wall_s()
     }
 
     /// Appends `e` to events.jsonl with its wall time.
