@@ -1,5 +1,6 @@
 //! Fault plans: what `--kill` adds to a scenario's `[[faults]]`, so every process of the run
-//! knows the plan (the world holds the tick of a planned kill until it is done).
+//! knows the plan (the world holds the tick of a planned kill until it is done). The added
+//! faults are rounded to ticks as the scenario's own were when it was loaded.
 
 /// Adds the faults of one `--kill` to the scenario, so every process knows the plan.
 pub fn add_kills(
@@ -8,7 +9,7 @@ pub fn add_kills(
     respawn_after_s: Option<f64>,
 ) -> Result<(), String> {
     use rand::RngExt;
-    use swarmhunt_shared::scenario::FaultSpec;
+    use swarmhunt_shared::scenario::{FaultSpec, round_fault};
     let bad = |why: String| format!("--kill {spec}: {why}");
     let n = cfg.hunters.len();
     if let Some(k) = spec.strip_prefix("random:") {
@@ -20,13 +21,13 @@ pub fn add_kills(
             swarmhunt_shared::seeding::stream(cfg.seed, swarmhunt_shared::seeding::Stream::Faults);
         for _ in 0..k {
             let hunter = rng.random_range(0..n);
-            let at = rng.random_range(0.15..0.6) * cfg.duration_s;
-            let at = (at / cfg.control_dt_s).round() * cfg.control_dt_s;
-            cfg.faults.push(FaultSpec {
+            let mut fault = FaultSpec {
                 agent: swarmhunt_shared::AgentId::Hunter(hunter).to_string(),
-                at_s: at,
+                at_s: rng.random_range(0.15..0.6) * cfg.duration_s,
                 respawn_after_s,
-            });
+            };
+            round_fault(&mut fault, cfg.control_dt_s);
+            cfg.faults.push(fault);
         }
         return Ok(());
     }
@@ -53,10 +54,12 @@ pub fn add_kills(
     } else {
         None
     };
-    cfg.faults.push(FaultSpec {
+    let mut fault = FaultSpec {
         agent: id.to_string(),
         at_s: at,
         respawn_after_s: respawn,
-    });
+    };
+    round_fault(&mut fault, cfg.control_dt_s);
+    cfg.faults.push(fault);
     Ok(())
 }

@@ -1,5 +1,5 @@
-//! Which agents are there, as the world process sees it: the start barrier, the scenario's
-//! planned kills, hellos from restarted agents, and the node-state sweeps that find the dead.
+//! Which agents are there, as the world process sees it: the start barrier, waiting out the
+//! scenario's planned kills, hellos from restarted agents, and the node-state sweeps that find the dead.
 //!
 //! A lost hunter's drone goes to the failsafe and the world stops waiting for it; a lost
 //! coordinator means ticks go on without assignments until it is back.
@@ -7,54 +7,13 @@
 use std::time::{Duration, Instant};
 
 use anyhow::bail;
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::messages::{Hello, Role};
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Event, Recorder};
-use swarmhunt_shared::{AgentId, Scenario};
 
 use crate::node::WorldNode;
-
-/// The scenario's planned kills and respawns, in time order, each handled once.
-#[derive(Debug)]
-pub(crate) struct PlannedKills {
-    kills: Vec<(f64, AgentId)>,
-    respawns: Vec<(f64, AgentId)>,
-}
-
-impl PlannedKills {
-    pub(crate) fn new(cfg: &Scenario) -> Self {
-        let n = cfg.hunters.len();
-        let planned = || {
-            cfg.faults
-                .iter()
-                .filter_map(move |f| Some((f, AgentId::in_swarm(&f.agent, n)?)))
-        };
-        let mut kills: Vec<(f64, AgentId)> = planned().map(|(f, a)| (f.at_s, a)).collect();
-        let mut respawns: Vec<(f64, AgentId)> = planned()
-            .filter(|(_, a)| a.is_hunter())
-            .filter_map(|(f, a)| f.respawn_after_s.map(|r| (f.at_s + r, a)))
-            .collect();
-        kills.sort_by(|a, b| a.0.total_cmp(&b.0));
-        respawns.sort_by(|a, b| a.0.total_cmp(&b.0));
-        Self { kills, respawns }
-    }
-
-    fn take_due(list: &mut Vec<(f64, AgentId)>, t: f64) -> Vec<AgentId> {
-        let n = list.iter().take_while(|(at, _)| *at <= t + 1e-9).count();
-        list.drain(..n).map(|(_, a)| a).collect()
-    }
-
-    /// The agents to be killed at simulated time `t`.
-    pub(crate) fn due(&mut self, t: f64) -> Vec<AgentId> {
-        Self::take_due(&mut self.kills, t)
-    }
-
-    /// The hunters to be restarted at simulated time `t`.
-    pub(crate) fn respawns_due(&mut self, t: f64) -> Vec<AgentId> {
-        Self::take_due(&mut self.respawns, t)
-    }
-}
 
 /// Hellos from restarted agents: hand them the tick in progress and expect them again.
 pub(crate) fn welcome_back(ep: &mut WorldEndpoint, node: &mut WorldNode) -> anyhow::Result<()> {

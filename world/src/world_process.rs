@@ -17,12 +17,10 @@ use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
 use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
 use swarmhunt_shared::runfolder::{Event, LatencyReport, Recorder, WorldStats};
-use swarmhunt_shared::scenario::{Mode, Scenario};
+use swarmhunt_shared::scenario::{FaultPlan, Mode, Scenario};
 use swarmhunt_shared::transport::WorldPort;
 
-use crate::liveness::{
-    PlannedKills, await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back,
-};
+use crate::liveness::{await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back};
 use crate::node::{WorldNode, record_tick_latency};
 
 /// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
@@ -97,7 +95,7 @@ struct WorldProcess {
     ep: WorldEndpoint,
     node: WorldNode,
     rec: Recorder,
-    faults: PlannedKills,
+    faults: FaultPlan,
     deadline: Duration,
     deadline_misses: u64,
     round_trip: LatencyHist,
@@ -121,7 +119,7 @@ impl WorldProcess {
             ep,
             node: WorldNode::new(cfg),
             rec,
-            faults: PlannedKills::new(cfg),
+            faults: FaultPlan::new(cfg),
             deadline: Duration::from_millis(args.deadline_ms),
             deadline_misses: 0,
             round_trip: LatencyHist::new(),
@@ -164,8 +162,8 @@ impl WorldProcess {
     /// respawn or the coordinator, until the new process is up), so the fault lands at its
     /// simulated time however fast lockstep runs.
     fn hold_for_planned_faults(&mut self) -> anyhow::Result<()> {
-        let now_t = self.node.world().time_s();
-        for victim in self.faults.due(now_t) {
+        let tick = self.node.world().tick();
+        for victim in self.faults.due(tick).into_iter().map(|k| k.agent) {
             await_death(&self.run, victim, &self.ep, Duration::from_secs(3))?;
             lose(&mut self.node, victim, "planned kill", &mut self.rec)?;
             if victim == AgentId::Coordinator {
@@ -178,7 +176,7 @@ impl WorldProcess {
                 )?;
             }
         }
-        for back in self.faults.respawns_due(now_t) {
+        for back in self.faults.respawns_due(tick) {
             await_hello(&mut self.ep, &mut self.node, back, Duration::from_secs(10))?;
         }
         Ok(())

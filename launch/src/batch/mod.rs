@@ -175,7 +175,6 @@ pub fn seed_config(
     if let Some(d) = duration_s {
         cfg.duration_s = d;
     }
-    scenario::round_faults(&mut cfg);
     scenario::validate(&cfg, scenario)?;
     Ok(cfg)
 }

@@ -93,7 +93,6 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     for spec in &args.kills {
         crate::faults::add_kills(&mut cfg, spec, args.respawn_after).map_err(CliError::BadInput)?;
     }
-    scenario::round_faults(&mut cfg);
     scenario::validate(&cfg, &args.scenario)?;
     if args.transport == Transport::Inproc && !cfg.faults.is_empty() {
         return Err(CliError::BadInput(

@@ -13,6 +13,7 @@ use swarmhunt_shared::ipc::{RunIpc, TickMonitor};
 use swarmhunt_shared::messages::RUN_STOPPING;
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Event, EventWriter, RunEvent};
+use swarmhunt_shared::scenario::{FaultPlan, to_ticks};
 use swarmhunt_shared::{AgentId, Scenario, codec};
 
 use super::child::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
@@ -31,14 +32,6 @@ pub(super) struct Ending {
     pub last_sim_s: f64,
 }
 
-/// A kill the launcher has to do at a simulated time, and what to do after it.
-#[derive(Debug, Clone)]
-struct PlannedKill {
-    agent: String,
-    at_s: f64,
-    respawn_after_s: Option<f64>,
-}
-
 #[derive(Debug)]
 pub(super) struct Supervisor<'a> {
     cfg: &'a Scenario,
@@ -47,13 +40,14 @@ pub(super) struct Supervisor<'a> {
     events: EventWriter,
     children: Vec<Running>,
     monitor: Option<TickMonitor>,
-    /// Planned kills still to do, in time order.
-    kills: Vec<PlannedKill>,
-    /// (agent, simulated time to restart it at).
-    respawns: Vec<(AgentId, f64)>,
+    /// Planned kills still to do.
+    faults: FaultPlan,
+    /// (agent, tick to restart it at).
+    respawns: Vec<(AgentId, u64)>,
     /// Deaths the launcher caused, so they are not also reported as unexpected.
     killed_by_plan: Vec<u32>,
-    /// The newest simulated time seen on the ticks.
+    /// The newest tick seen, and its simulated time.
+    tick: u64,
     sim_t: f64,
     /// The world has said the run is over.
     stopping: bool,
@@ -75,16 +69,6 @@ impl<'a> Supervisor<'a> {
         let _ = run.remove_all();
         let scenario = codec::encode_scenario(cfg)?;
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
-        let mut kills: Vec<PlannedKill> = cfg
-            .faults
-            .iter()
-            .map(|f| PlannedKill {
-                agent: f.agent.clone(),
-                at_s: f.at_s,
-                respawn_after_s: f.respawn_after_s.or(opts.respawn_after_s),
-            })
-            .collect();
-        kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
         let mut sup = Self {
             cfg,
             run,
@@ -98,9 +82,10 @@ impl<'a> Supervisor<'a> {
             events,
             children: Vec::with_capacity(cfg.hunters.len() + 2),
             monitor: None,
-            kills,
+            faults: FaultPlan::with_default_respawn(cfg, opts.respawn_after_s),
             respawns: Vec::new(),
             killed_by_plan: Vec::new(),
+            tick: 0,
             sim_t: 0.0,
             stopping: false,
             failure: None,
@@ -175,6 +160,7 @@ impl<'a> Supervisor<'a> {
     /// Reads the newest tick, if one came within `timeout`; returns its number.
     fn observe(&mut self, timeout: Duration) -> Option<u64> {
         let t = self.monitor.as_ref()?.wait_tick(timeout).ok().flatten()?;
+        self.tick = t.tick;
         self.sim_t = t.sim_time_s;
         self.stopping |= t.run_state == RUN_STOPPING;
         Some(t.tick)
@@ -183,16 +169,11 @@ impl<'a> Supervisor<'a> {
     /// The planned kills due at the current simulated time (the world holds the tick until they
     /// are done).
     fn apply_due_kills(&mut self) {
-        while !self.stopping
-            && self
-                .kills
-                .first()
-                .is_some_and(|k| k.at_s <= self.sim_t + 1e-9)
-        {
-            let k = self.kills.remove(0);
-            let Some(agent) = AgentId::in_swarm(&k.agent, self.cfg.hunters.len()) else {
-                continue;
-            };
+        if self.stopping {
+            return;
+        }
+        for k in self.faults.due(self.tick) {
+            let agent = k.agent;
             let Some(r) = self.children.iter_mut().find(|r| r.agent == agent) else {
                 continue;
             };
@@ -203,7 +184,7 @@ impl<'a> Supervisor<'a> {
             r.kill_now();
             self.killed_by_plan.push(pid);
             let kill = RunEvent::Kill {
-                agent: k.agent.clone(),
+                agent: agent.to_string(),
                 pid,
                 signal: "SIGKILL".into(),
             };
@@ -211,9 +192,9 @@ impl<'a> Supervisor<'a> {
             if agent == AgentId::World {
                 self.failure = Some("the world process was killed".into());
             }
-            // The planned time, as the world computes it, not the time it was seen.
-            if let (AgentId::Hunter(_), Some(after)) = (agent, k.respawn_after_s) {
-                self.respawns.push((agent, k.at_s + after));
+            // The planned tick, as the world computes it, not the tick it was seen at.
+            if let Some(at) = k.respawn_tick {
+                self.respawns.push((agent, at));
             }
         }
     }
@@ -267,20 +248,21 @@ impl<'a> Supervisor<'a> {
                 if let (AgentId::Hunter(_), Some(after)) =
                     (agent, self.spawner.opts.respawn_after_s)
                 {
-                    self.respawns.push((agent, self.sim_t + after));
+                    let after = to_ticks(after, self.cfg.control_dt_s);
+                    self.respawns.push((agent, self.tick + after));
                 }
             }
             // Free the dead node's resources so its successor finds its ports' slots.
             let _ = self.run.clean_dead_nodes();
             if agent == AgentId::Coordinator {
-                self.respawns.push((agent, self.sim_t));
+                self.respawns.push((agent, self.tick));
             }
         }
     }
 
     /// Restarts the agents that are due back; a restarted coordinator resumes.
     fn respawn_due(&mut self) -> anyhow::Result<()> {
-        let now = self.sim_t + 1e-9;
+        let now = self.tick;
         let (due, later): (Vec<_>, Vec<_>) = self.respawns.iter().partition(|(_, at)| *at <= now);
         self.respawns = later;
         for (agent, _) in due {

@@ -1,12 +1,15 @@
 //! Scenario files: schema, loading with one-line errors, validation, built-ins, resolution.
 
 mod builtin;
+mod faults;
 mod placement;
 mod randomise;
 mod schema;
 mod validate;
 
 pub use builtin::{BUILTIN, builtin};
+use faults::round_faults;
+pub use faults::{FaultPlan, PlannedKill, round_fault, to_ticks};
 pub use schema::*;
 pub use validate::validate;
 
@@ -150,23 +153,6 @@ fn first_non_finite(value: &toml::Value, path: String) -> Option<String> {
             .enumerate()
             .find_map(|(i, v)| first_non_finite(v, format!("{path}[{i}]"))),
         _ => None,
-    }
-}
-
-/// Rounds fault times to whole control periods: a kill happens at a tick, and the world and the
-/// launcher must agree on which one (also for the respawn).
-pub fn round_faults(s: &mut Scenario) {
-    let dt = s.control_dt_s;
-    if !(dt.is_finite() && dt > 0.0) {
-        return;
-    }
-    let to_tick = |t: f64| (t / dt).round() * dt;
-    for f in &mut s.faults {
-        f.at_s = to_tick(f.at_s);
-        // Only valid (positive) delays are rounded; validation judges the others as written.
-        f.respawn_after_s = f
-            .respawn_after_s
-            .map(|r| if r > 0.0 { to_tick(r).max(dt) } else { r });
     }
 }
 

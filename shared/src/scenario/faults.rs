@@ -1,0 +1,157 @@
+//! The fault plan in ticks: a kill happens at a tick, and the world (which holds that tick
+//! until it is done) and the launcher (which does it) read the same plan, so they agree on
+//! which tick without comparing float times.
+
+use super::{FaultSpec, Scenario};
+use crate::AgentId;
+
+/// Rounds fault times to whole control periods: a kill happens at a tick, and the world and the
+/// launcher must agree on which one (also for the respawn). Scenario loading does it for the
+/// `[[faults]]` of the file; faults added later go through [`round_fault`].
+pub(crate) fn round_faults(s: &mut Scenario) {
+    let dt = s.control_dt_s;
+    for f in &mut s.faults {
+        round_fault(f, dt);
+    }
+}
+
+/// Rounds one fault's times to whole control periods of `dt` (a respawn takes at least one).
+pub fn round_fault(f: &mut FaultSpec, dt: f64) {
+    if !(dt.is_finite() && dt > 0.0) {
+        return;
+    }
+    let to_tick = |t: f64| (t / dt).round() * dt;
+    f.at_s = to_tick(f.at_s);
+    // Only valid (positive) delays are rounded; validation judges the others as written.
+    f.respawn_after_s = f
+        .respawn_after_s
+        .map(|r| if r > 0.0 { to_tick(r).max(dt) } else { r });
+}
+
+/// The whole number of control periods of `dt` nearest to `s` seconds.
+pub fn to_ticks(s: f64, dt: f64) -> u64 {
+    (s / dt).round() as u64
+}
+
+/// One planned kill.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlannedKill {
+    pub agent: AgentId,
+    pub at_tick: u64,
+    /// When the killed agent is started again (hunters only).
+    pub respawn_tick: Option<u64>,
+}
+
+/// The scenario's kills and respawns in tick order; each is handed out once.
+#[derive(Debug, Clone, Default)]
+pub struct FaultPlan {
+    kills: Vec<PlannedKill>,
+    respawns: Vec<(u64, AgentId)>,
+}
+
+impl FaultPlan {
+    /// The plan of `cfg`'s faults (their times are whole ticks after loading).
+    pub fn new(cfg: &Scenario) -> Self {
+        Self::with_default_respawn(cfg, None)
+    }
+
+    /// The plan of `cfg`'s faults, a hunter without its own respawn delay coming back after
+    /// `respawn_after_s` if that is given.
+    pub fn with_default_respawn(cfg: &Scenario, respawn_after_s: Option<f64>) -> Self {
+        let dt = cfg.control_dt_s;
+        let n = cfg.hunters.len();
+        let mut kills: Vec<PlannedKill> = cfg
+            .faults
+            .iter()
+            .filter_map(|f| {
+                let agent = AgentId::in_swarm(&f.agent, n)?;
+                let at_tick = to_ticks(f.at_s, dt);
+                let respawn_tick = f
+                    .respawn_after_s
+                    .or(respawn_after_s)
+                    .filter(|_| agent.is_hunter())
+                    .map(|r| at_tick + to_ticks(r, dt));
+                Some(PlannedKill {
+                    agent,
+                    at_tick,
+                    respawn_tick,
+                })
+            })
+            .collect();
+        kills.sort_by_key(|k| k.at_tick);
+        let mut respawns: Vec<(u64, AgentId)> = kills
+            .iter()
+            .filter_map(|k| Some((k.respawn_tick?, k.agent)))
+            .collect();
+        respawns.sort_by_key(|r| r.0);
+        Self { kills, respawns }
+    }
+
+    /// The kills due at `tick` that were not handed out yet.
+    pub fn due(&mut self, tick: u64) -> Vec<PlannedKill> {
+        let n = self.kills.iter().take_while(|k| k.at_tick <= tick).count();
+        self.kills.drain(..n).collect()
+    }
+
+    /// The hunters due back at `tick` that were not handed out yet.
+    pub fn respawns_due(&mut self, tick: u64) -> Vec<AgentId> {
+        let n = self.respawns.iter().take_while(|r| r.0 <= tick).count();
+        self.respawns.drain(..n).map(|(_, a)| a).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fault(agent: &str, at_s: f64, respawn_after_s: Option<f64>) -> FaultSpec {
+        FaultSpec {
+            agent: agent.into(),
+            at_s,
+            respawn_after_s,
+        }
+    }
+
+    #[test]
+    fn kills_and_respawns_come_due_once_at_their_tick() {
+        let mut cfg = crate::scenario::load("scenario1").unwrap();
+        cfg.control_dt_s = 0.1;
+        cfg.faults = vec![
+            fault("hunter-1", 3.0, Some(0.5)),
+            fault("coordinator", 1.0, Some(9.0)),
+            fault("hunter-0", 1.0, None),
+        ];
+        let mut plan = FaultPlan::new(&cfg);
+        assert!(plan.due(9).is_empty());
+        let at_10: Vec<AgentId> = plan.due(10).iter().map(|k| k.agent).collect();
+        assert_eq!(at_10, [AgentId::Coordinator, AgentId::Hunter(0)]);
+        assert!(plan.due(10).is_empty());
+        let k = plan.due(31);
+        assert_eq!(k[0].respawn_tick, Some(35));
+        assert!(plan.respawns_due(34).is_empty());
+        assert_eq!(plan.respawns_due(40), [AgentId::Hunter(1)]);
+        assert!(plan.respawns_due(40).is_empty());
+    }
+
+    #[test]
+    fn a_default_respawn_applies_to_hunters_without_their_own() {
+        let mut cfg = crate::scenario::load("scenario1").unwrap();
+        cfg.control_dt_s = 0.1;
+        cfg.faults = vec![
+            fault("hunter-0", 1.0, None),
+            fault("coordinator", 2.0, None),
+        ];
+        let mut plan = FaultPlan::with_default_respawn(&cfg, Some(0.3));
+        let kills = plan.due(100);
+        assert_eq!(kills[0].respawn_tick, Some(13));
+        assert_eq!(kills[1].respawn_tick, None);
+    }
+
+    #[test]
+    fn rounding_puts_times_on_ticks() {
+        let mut f = fault("hunter-0", 1.04, Some(0.01));
+        round_fault(&mut f, 0.1);
+        assert!((f.at_s - 1.0).abs() < 1e-12);
+        assert_eq!(f.respawn_after_s, Some(0.1));
+    }
+}
