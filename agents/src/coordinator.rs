@@ -7,7 +7,7 @@
 
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
 use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TargetMsg, TickMsg, Validate};
-use swarmhunt_shared::runfolder::Event;
+use swarmhunt_shared::runfolder::{Event, RunEvent};
 use swarmhunt_shared::scenario::{AssignmentKind, Scenario};
 use swarmhunt_shared::transport::{self, CoordinatorPort};
 use swarmhunt_shared::{AgentId, MAX_HUNTERS};
@@ -176,11 +176,11 @@ impl Coordinator {
                     } else {
                         "heartbeat"
                     };
-                    events.push(
-                        Event::new(t, "detection")
-                            .with("agent", AgentId::Hunter(i).to_string())
-                            .with("via", via),
-                    );
+                    let detection = RunEvent::Detection {
+                        agent: AgentId::Hunter(i).to_string(),
+                        via: via.to_string(),
+                    };
+                    events.push(detection.at(t));
                 }
             }
             return true;
@@ -197,7 +197,7 @@ impl Coordinator {
             .map(|s| u64::from(s.epoch))
             .max()
             .unwrap_or(0);
-        events.push(Event::new(t, "resume").with("epoch", self.epoch));
+        events.push(RunEvent::Resume { epoch: self.epoch }.at(t));
         true
     }
 
@@ -219,21 +219,18 @@ impl Coordinator {
             .filter(|&i| live[i])
             .map(|i| AgentId::Hunter(i).to_string())
             .collect();
-        let vertices: Vec<Vec<f64>> = (0..self.n)
+        let offsets: Vec<Vec<f64>> = (0..self.n)
             .filter(|&i| live[i])
             .map(|i| arr(&self.offsets[i]).to_vec())
             .collect();
-        events.push(
-            Event::new(t, "assignment")
-                .with("epoch", self.epoch)
-                .with("live", ids)
-                .with(
-                    "shape",
-                    formation::shape_name(live.iter().filter(|l| **l).count()),
-                )
-                .with("radius_m", self.radius_used)
-                .with("offsets", vertices),
-        );
+        let assignment = RunEvent::Assignment {
+            epoch: self.epoch,
+            live: ids,
+            shape: formation::shape_name(live.iter().filter(|l| **l).count()).to_string(),
+            radius_m: self.radius_used,
+            offsets,
+        };
+        events.push(assignment.at(t));
     }
 
     /// The assignment of tick `k` in the current epoch with the target fix, if there is one;
@@ -282,11 +279,11 @@ impl Coordinator {
         }
         a.go = u32::from(d.go);
         if d.go != was_go {
-            events.push(
-                Event::new(t, "gate")
-                    .with("go", d.go)
-                    .with("epoch", self.epoch),
-            );
+            let gate = RunEvent::Gate {
+                go: d.go,
+                epoch: self.epoch,
+            };
+            events.push(gate.at(t));
         }
     }
 

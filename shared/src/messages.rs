@@ -373,6 +373,13 @@ impl Validate for HunterState {
     }
 }
 
+impl Command {
+    /// The hunter's whole compute time for this command: its stage times summed (ns).
+    pub fn compute_ns(&self) -> u64 {
+        self.stage_ns.iter().fold(0u64, |a, b| a.saturating_add(*b))
+    }
+}
+
 impl Validate for Command {
     fn validate(&self, e: &Expect) -> Result<(), Reject> {
         e.hunter(self.id)?;
@@ -501,6 +508,17 @@ mod tests {
             min_tick: 10,
             max_tick: 11,
         }
+    }
+
+    #[test]
+    fn compute_time_is_the_stage_sum_and_saturates() {
+        let mut c = Command {
+            stage_ns: [1, 2, 3, 4],
+            ..Default::default()
+        };
+        assert_eq!(c.compute_ns(), 10);
+        c.stage_ns[0] = u64::MAX;
+        assert_eq!(c.compute_ns(), u64::MAX);
     }
 
     #[test]

@@ -11,7 +11,7 @@ use swarmhunt_shared::AgentId;
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::messages::{Hello, Role};
 use swarmhunt_shared::process::StopFlag;
-use swarmhunt_shared::runfolder::{Event, Recorder};
+use swarmhunt_shared::runfolder::{Recorder, RunEvent};
 
 use crate::node::WorldNode;
 
@@ -105,11 +105,11 @@ pub(crate) fn lose(
         _ => node.mark_coordinator_lost(),
     }
     let t = node.world().time_s();
-    rec.event(
-        Event::new(t, "lost")
-            .with("agent", agent.to_string())
-            .with("via", how),
-    )?;
+    let lost = RunEvent::Lost {
+        agent: agent.to_string(),
+        via: how.to_string(),
+    };
+    rec.event(lost.at(t))?;
     Ok(())
 }
 

@@ -290,11 +290,7 @@ pub fn record_tick_latency(
         for (stage, ns) in hop::STAGES.iter().zip(c.stage_ns) {
             book.record(stage, &name, ns);
         }
-        book.record(
-            hop::HUNTER_COMPUTE,
-            &name,
-            c.stage_ns.iter().fold(0u64, |a, b| a.saturating_add(*b)),
-        );
+        book.record(hop::HUNTER_COMPUTE, &name, c.compute_ns());
         for (h, ns) in [
             (hop::TICK_DELIVERY, c.tick_delivery_ns),
             (hop::OBS_DELIVERY, c.obs_delivery_ns),

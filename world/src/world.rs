@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion};
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
 use swarmhunt_shared::messages::{Assignment, Command, TargetMsg};
-use swarmhunt_shared::runfolder::{Event, TrajectoryRow, UavStatus};
+use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, TrajectoryRow, UavStatus};
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::{AgentId, seeding};
 
@@ -245,8 +245,10 @@ impl World {
     fn accept_command(&mut self, i: usize, c: &Command, t: f64) {
         let u = &mut self.uavs[i];
         if u.pilot != Pilot::Hunter {
-            self.events
-                .push(Event::new(t, "rejoin").with("agent", u.name.clone()));
+            let rejoin = RunEvent::Rejoin {
+                agent: u.name.clone(),
+            };
+            self.events.push(rejoin.at(t));
             u.pilot = Pilot::Hunter;
             u.status = UavStatus::Alive;
         }
@@ -275,11 +277,11 @@ impl World {
             z_ref: u.state.position.z,
         };
         u.status = UavStatus::Failsafe;
-        self.events.push(
-            Event::new(t, "failsafe")
-                .with("agent", u.name.clone())
-                .with("reason", reason),
-        );
+        let failsafe = RunEvent::Failsafe {
+            agent: u.name.clone(),
+            reason: reason.to_string(),
+        };
+        self.events.push(failsafe.at(t));
     }
 
     /// Physics step `s` of the current control period.
@@ -308,10 +310,11 @@ impl World {
                 && speed > 0.5
                 && u.status != UavStatus::Crashed
             {
-                let event = Event::new(ts + h, "collision")
-                    .with("kind", "ground")
-                    .with("agent", u.name.clone())
-                    .with("speed_mps", speed);
+                let event = RunEvent::Collision(Collision::Ground {
+                    agent: u.name.clone(),
+                    speed_mps: speed,
+                })
+                .at(ts + h);
                 let kind = CollisionKind::Ground {
                     target: i == target_index,
                 };
@@ -446,8 +449,10 @@ impl World {
             if u.state.on_ground() && descending {
                 u.status = UavStatus::Landed;
                 u.cmd = AttitudeCmd::default();
-                self.events
-                    .push(Event::new(t, "landed").with("agent", u.name.clone()));
+                let landed = RunEvent::Landed {
+                    agent: u.name.clone(),
+                };
+                self.events.push(landed.at(t));
             }
         }
     }

@@ -16,7 +16,7 @@ use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
 use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
-use swarmhunt_shared::runfolder::{Event, LatencyReport, Recorder, WorldStats};
+use swarmhunt_shared::runfolder::{LatencyReport, Recorder, RunEvent, WorldStats};
 use swarmhunt_shared::scenario::{FaultPlan, Mode, Scenario};
 use swarmhunt_shared::transport::WorldPort;
 
@@ -59,9 +59,8 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
         Duration::from_millis(args.start_timeout_ms),
         &w.stop,
     )?;
-    w.rec.event(
-        Event::new(0.0, "world_start").with("mode", format!("{:?}", cfg.mode).to_lowercase()),
-    )?;
+    let mode = format!("{:?}", cfg.mode).to_lowercase();
+    w.rec.event(RunEvent::WorldStart { mode }.at(0.0))?;
     let pace = Pace::new(&cfg)?;
     let interrupted = w.fly(&cfg, &pace)?;
     w.finish(args, &cfg, interrupted, pace.start)
@@ -216,8 +215,7 @@ impl WorldProcess {
                     .map(|i| swarmhunt_shared::AgentId::Hunter(i).to_string())
                     .collect();
                 let t = self.node.world().time_s();
-                self.rec
-                    .event(Event::new(t, "deadline_miss").with("missing", missing))?;
+                self.rec.event(RunEvent::DeadlineMiss { missing }.at(t))?;
                 return Ok(None);
             }
             self.ep
@@ -234,7 +232,7 @@ impl WorldProcess {
             .pending()
             .iter()
             .flatten()
-            .map(|c| c.stage_ns.iter().fold(0u64, |a, b| a.saturating_add(*b)))
+            .map(Command::compute_ns)
             .max();
         let overhead = rtt.saturating_sub(slowest.unwrap_or(0));
         self.book.record(hop::TICK_OVERHEAD, "world", overhead);
@@ -305,8 +303,8 @@ impl WorldProcess {
             run_state: RUN_STOPPING,
             lost: 0,
         })?;
-        let end = Event::new(world.time_s(), "world_end").with("interrupted", interrupted);
-        self.rec.event(end)?;
+        let end = RunEvent::WorldEnd { interrupted };
+        self.rec.event(end.at(world.time_s()))?;
         self.rec.finish()?;
         let stats = WorldStats {
             metrics: world.metrics(),

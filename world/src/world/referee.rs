@@ -3,7 +3,7 @@
 
 use swarmhunt_shared::clutter::{Flyable, Moving, formation_shift, safe_goal, wake_column};
 use swarmhunt_shared::geometry::{Vec3, v3};
-use swarmhunt_shared::runfolder::{Event, UavStatus};
+use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, UavStatus};
 
 use super::World;
 use crate::metrics::{CollisionKind, Encirclement, Slot};
@@ -37,10 +37,11 @@ impl World {
                 let known = self.contacts.iter().position(|c| *c == (i, j));
                 match (touching && !parked, known) {
                     (true, None) => {
-                        let event = Event::new(t, "collision")
-                            .with("kind", "uav")
-                            .with("agents", vec![a.name.clone(), b.name.clone()])
-                            .with("distance_m", d);
+                        let event = RunEvent::Collision(Collision::Uav {
+                            agents: vec![a.name.clone(), b.name.clone()],
+                            distance_m: d,
+                        })
+                        .at(t);
                         self.contacts.push((i, j));
                         let kind = CollisionKind::Uav {
                             with_target: j == m - 1,
@@ -61,10 +62,11 @@ impl World {
             }
             let p = u.state.position;
             if let Some(k) = self.obstacles.iter().position(|o| o.clearance(&p).0 < body) {
-                let event = Event::new(t, "collision")
-                    .with("kind", "obstacle")
-                    .with("agent", u.name.clone())
-                    .with("obstacle", k);
+                let event = RunEvent::Collision(Collision::Obstacle {
+                    agent: u.name.clone(),
+                    obstacle: k,
+                })
+                .at(t);
                 self.crash(&[i], CollisionKind::Obstacle { target: i == m - 1 }, event);
             }
         }
@@ -118,20 +120,19 @@ impl World {
             _ => Vec::new(),
         };
         let live = slots.len();
-        match self.metrics.record_encirclement(t, &target, &slots) {
-            Some(Encirclement::Captured { since }) => self.events.push(
-                Event::new(t, "capture")
-                    .with("capture_time_s", since)
-                    .with("hunters", live),
-            ),
-            Some(Encirclement::Recaptured { since }) => self.events.push(
-                Event::new(t, "recapture")
-                    .with("since_s", since)
-                    .with("hunters", live),
-            ),
-            Some(Encirclement::Lost) => self.events.push(Event::new(t, "encirclement_lost")),
-            None => {}
-        }
+        let event = match self.metrics.record_encirclement(t, &target, &slots) {
+            Some(Encirclement::Captured { since }) => RunEvent::Capture {
+                capture_time_s: since,
+                hunters: live,
+            },
+            Some(Encirclement::Recaptured { since }) => RunEvent::Recapture {
+                since_s: since,
+                hunters: live,
+            },
+            Some(Encirclement::Lost) => RunEvent::EncirclementLost,
+            None => return,
+        };
+        self.events.push(event.at(t));
     }
 
     /// Where hunters may aim: inside the bounds, above the ground margin.
