@@ -1,4 +1,17 @@
-//! agents
+//! The agents of swarmhunt: the hunters and the coordinator, each an OS process of its own.
+//!
+//! The algorithms are pure (state and inputs in, decisions out, no clock, no IO):
+//! - a hunter ([`hunter::Hunter`]) runs [`sensing`] → goal ([`gate`]) → [`planner`] (PSO*) →
+//!   [`avoidance`] (flocking in the downwash cylinder) → [`control`] (cascade PI), once per tick;
+//! - the coordinator ([`coordinator::Coordinator`]) decides who is live, lays out the
+//!   [`formation`] for the live count, gives each hunter its vertex ([`assignment`]) and opens the
+//!   gate (Algorithm 1).
+//!
+//! [`hunter::HunterNode`] and [`coordinator::CoordinatorNode`] adapt them to a transport: they
+//! validate what arrives, keep the newest neighbour states ([`inbox`]) and time the stages
+//! ([`timing`]). [`hunter_process`] and [`coordinator_process`] are the `swarmhunt-hunter` and
+//! `swarmhunt-coordinator` processes around them, both driven by one tick loop (`tick_loop.rs`).
+
 pub mod assignment;
 pub mod avoidance;
 pub mod control;
