@@ -1,5 +1,6 @@
 //! Fault plans: what `--kill` adds to a scenario's `[[faults]]`, so every process of the run
-//! knows the plan (the world holds the tick of a planned kill until it is done).
+//! knows the plan (the world holds the tick of a planned kill until it is done). The added
+//! faults are rounded to ticks as the scenario's own were when it was loaded.
 
 /// Adds the faults of one `--kill` to the scenario, so every process knows the plan.
 pub fn add_kills(
@@ -8,7 +9,7 @@ pub fn add_kills(
     respawn_after_s: Option<f64>,
 ) -> Result<(), String> {
     use rand::RngExt;
-    use swarmhunt_shared::scenario::FaultSpec;
+    use swarmhunt_shared::scenario::{FaultSpec, round_fault};
     let bad = |why: String| format!("--kill {spec}: {why}");
     let n = cfg.hunters.len();
     if let Some(k) = spec.strip_prefix("random:") {
@@ -20,25 +21,25 @@ pub fn add_kills(
             swarmhunt_shared::seeding::stream(cfg.seed, swarmhunt_shared::seeding::Stream::Faults);
         for _ in 0..k {
             let hunter = rng.random_range(0..n);
-            let at = rng.random_range(0.15..0.6) * cfg.duration_s;
-            let at = (at / cfg.control_dt_s).round() * cfg.control_dt_s;
-            cfg.faults.push(FaultSpec {
-                agent: swarmhunt_shared::hunter_name(hunter),
-                at_s: at,
+            let mut fault = FaultSpec {
+                agent: swarmhunt_shared::AgentId::Hunter(hunter).to_string(),
+                at_s: rng.random_range(0.15..0.6) * cfg.duration_s,
                 respawn_after_s,
-            });
+            };
+            round_fault(&mut fault, cfg.control_dt_s);
+            cfg.faults.push(fault);
         }
         return Ok(());
     }
     let (agent, at) = spec
         .split_once('@')
         .ok_or_else(|| bad("expected AGENT@SECONDS or random:K".into()))?;
-    if !swarmhunt_shared::scenario::is_agent_name(agent, n) {
+    let Some(id) = swarmhunt_shared::AgentId::in_swarm(agent, n) else {
         return Err(bad(format!(
             "no agent '{agent}' (world, coordinator, hunter-0..hunter-{})",
             n.saturating_sub(1)
         )));
-    }
+    };
     let at: f64 = at
         .parse()
         .map_err(|_| bad(format!("'{at}' is not a number of seconds")))?;
@@ -48,15 +49,17 @@ pub fn add_kills(
             cfg.duration_s
         )));
     }
-    let respawn = if agent.starts_with("hunter-") {
+    let respawn = if id.is_hunter() {
         respawn_after_s
     } else {
         None
     };
-    cfg.faults.push(FaultSpec {
-        agent: agent.to_string(),
+    let mut fault = FaultSpec {
+        agent: id.to_string(),
         at_s: at,
         respawn_after_s: respawn,
-    });
+    };
+    round_fault(&mut fault, cfg.control_dt_s);
+    cfg.faults.push(fault);
     Ok(())
 }

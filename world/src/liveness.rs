@@ -1,5 +1,5 @@
-//! Which agents are there, as the world process sees it: the start barrier, the scenario's
-//! planned kills, hellos from restarted agents, and the node-state sweeps that find the dead.
+//! Which agents are there, as the world process sees it: the start barrier, waiting out the
+//! scenario's planned kills, hellos from restarted agents, and the node-state sweeps that find the dead.
 //!
 //! A lost hunter's drone goes to the failsafe and the world stops waiting for it; a lost
 //! coordinator means ticks go on without assignments until it is back.
@@ -7,55 +7,13 @@
 use std::time::{Duration, Instant};
 
 use anyhow::bail;
-use swarmhunt_shared::Scenario;
-use swarmhunt_shared::hunter_name;
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::messages::{Hello, Role};
 use swarmhunt_shared::process::StopFlag;
-use swarmhunt_shared::runfolder::{Event, Recorder};
+use swarmhunt_shared::runfolder::{Recorder, RunEvent};
 
 use crate::node::WorldNode;
-
-/// The scenario's planned kills and respawns, in time order, each handled once.
-#[derive(Debug)]
-pub(crate) struct PlannedKills {
-    kills: Vec<(f64, String)>,
-    respawns: Vec<(f64, String)>,
-}
-
-impl PlannedKills {
-    pub(crate) fn new(cfg: &Scenario) -> Self {
-        let mut kills: Vec<(f64, String)> = cfg
-            .faults
-            .iter()
-            .map(|f| (f.at_s, f.agent.clone()))
-            .collect();
-        let mut respawns: Vec<(f64, String)> = cfg
-            .faults
-            .iter()
-            .filter(|f| f.agent.starts_with("hunter-"))
-            .filter_map(|f| f.respawn_after_s.map(|r| (f.at_s + r, f.agent.clone())))
-            .collect();
-        kills.sort_by(|a, b| a.0.total_cmp(&b.0));
-        respawns.sort_by(|a, b| a.0.total_cmp(&b.0));
-        Self { kills, respawns }
-    }
-
-    fn take_due(list: &mut Vec<(f64, String)>, t: f64) -> Vec<String> {
-        let n = list.iter().take_while(|(at, _)| *at <= t + 1e-9).count();
-        list.drain(..n).map(|(_, a)| a).collect()
-    }
-
-    /// The agents to be killed at simulated time `t`.
-    pub(crate) fn due(&mut self, t: f64) -> Vec<String> {
-        Self::take_due(&mut self.kills, t)
-    }
-
-    /// The hunters to be restarted at simulated time `t`.
-    pub(crate) fn respawns_due(&mut self, t: f64) -> Vec<String> {
-        Self::take_due(&mut self.respawns, t)
-    }
-}
 
 /// Hellos from restarted agents: hand them the tick in progress and expect them again.
 pub(crate) fn welcome_back(ep: &mut WorldEndpoint, node: &mut WorldNode) -> anyhow::Result<()> {
@@ -83,12 +41,13 @@ fn greet(ep: &mut WorldEndpoint, node: &mut WorldNode, h: &Hello) -> anyhow::Res
 pub(crate) fn await_hello(
     ep: &mut WorldEndpoint,
     node: &mut WorldNode,
-    agent: &str,
+    agent: AgentId,
     limit: Duration,
 ) -> anyhow::Result<()> {
     let want = |h: &Hello| match (agent, h.role()) {
-        ("coordinator", role) => role == Some(Role::Coordinator),
-        (_, role) => role == Some(Role::Hunter) && hunter_name(h.id as usize) == agent,
+        (AgentId::Coordinator, role) => role == Some(Role::Coordinator),
+        (AgentId::Hunter(i), role) => role == Some(Role::Hunter) && h.id as usize == i,
+        (AgentId::World, _) => false,
     };
     let start = Instant::now();
     let mut hellos = Vec::new();
@@ -111,13 +70,14 @@ pub(crate) fn await_hello(
 /// Waits until `agent`'s node is no longer alive (at most `limit`).
 pub(crate) fn await_death(
     run: &RunIpc,
-    agent: &str,
+    agent: AgentId,
     ep: &WorldEndpoint,
     limit: Duration,
 ) -> anyhow::Result<()> {
+    let name = agent.to_string();
     let start = Instant::now();
     while start.elapsed() < limit {
-        if !run.nodes()?.is_alive(agent) {
+        if !run.nodes()?.is_alive(&name) {
             return Ok(());
         }
         ep.wait_inbox(Duration::from_millis(2))?;
@@ -128,24 +88,28 @@ pub(crate) fn await_death(
 /// Marks `agent` as gone in the world and logs it.
 pub(crate) fn lose(
     node: &mut WorldNode,
-    agent: &str,
+    agent: AgentId,
     how: &str,
     rec: &mut Recorder,
 ) -> anyhow::Result<()> {
-    let t = node.world().time_s();
-    if agent == "coordinator" {
-        if !node.coordinator_lost() {
-            node.mark_coordinator_lost();
-            rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
-        }
-    } else if let Some(i) = agent
-        .strip_prefix("hunter-")
-        .and_then(|i| i.parse::<usize>().ok())
-        && !node.is_lost(i)
-    {
-        node.mark_lost(i);
-        rec.event(Event::new(t, "lost").with("agent", agent).with("via", how))?;
+    let newly_lost = match agent {
+        AgentId::Coordinator => !node.coordinator_lost(),
+        AgentId::Hunter(i) => !node.is_lost(i),
+        AgentId::World => false,
+    };
+    if !newly_lost {
+        return Ok(());
     }
+    match agent {
+        AgentId::Hunter(i) => node.mark_lost(i),
+        _ => node.mark_coordinator_lost(),
+    }
+    let t = node.world().time_s();
+    let lost = RunEvent::Lost {
+        agent: agent.to_string(),
+        via: how.to_string(),
+    };
+    rec.event(lost.at(t))?;
     Ok(())
 }
 
@@ -160,13 +124,12 @@ pub(crate) fn sweep(
 ) -> anyhow::Result<()> {
     let nodes = run.nodes()?;
     for i in hunters {
-        let name = hunter_name(i);
-        if !nodes.is_alive(&name) {
-            lose(node, &name, "node state", rec)?;
+        if !nodes.is_alive(&AgentId::Hunter(i).to_string()) {
+            lose(node, AgentId::Hunter(i), "node state", rec)?;
         }
     }
     if coordinator && !nodes.is_alive("coordinator") {
-        lose(node, "coordinator", "node state", rec)?;
+        lose(node, AgentId::Coordinator, "node state", rec)?;
     }
     Ok(())
 }
@@ -200,7 +163,7 @@ pub(crate) fn wait_for_hellos(
         if start.elapsed() > timeout || stop.stopped() {
             let mut missing: Vec<String> = (0..hunters)
                 .filter(|&i| !seen_hunters[i])
-                .map(hunter_name)
+                .map(|i| AgentId::Hunter(i).to_string())
                 .collect();
             if !seen_coordinator {
                 missing.push("coordinator".into());

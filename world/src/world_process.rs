@@ -10,18 +10,17 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::Parser;
-use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::AgentId;
+use swarmhunt_shared::clock::{RunClock, monotonic_ns};
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
 use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
-use swarmhunt_shared::runfolder::{Event, LatencyReport, Recorder, WorldStats};
-use swarmhunt_shared::scenario::{Mode, Scenario};
+use swarmhunt_shared::runfolder::{LatencyReport, Recorder, RunEvent, WorldStats};
+use swarmhunt_shared::scenario::{FaultPlan, Mode, Scenario};
 use swarmhunt_shared::transport::WorldPort;
 
-use crate::liveness::{
-    PlannedKills, await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back,
-};
+use crate::liveness::{await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back};
 use crate::node::{WorldNode, record_tick_latency};
 
 /// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
@@ -60,9 +59,8 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
         Duration::from_millis(args.start_timeout_ms),
         &w.stop,
     )?;
-    w.rec.event(
-        Event::new(0.0, "world_start").with("mode", format!("{:?}", cfg.mode).to_lowercase()),
-    )?;
+    let mode = format!("{:?}", cfg.mode).to_lowercase();
+    w.rec.event(RunEvent::WorldStart { mode }.at(0.0))?;
     let mut pace = Pace::new(&cfg)?;
     let interrupted = w.fly(&cfg, &mut pace)?;
     w.finish(args, &cfg, interrupted, pace.start)
@@ -99,7 +97,7 @@ struct WorldProcess {
     ep: WorldEndpoint,
     node: WorldNode,
     rec: Recorder,
-    faults: PlannedKills,
+    faults: FaultPlan,
     deadline: Duration,
     deadline_misses: u64,
     round_trip: LatencyHist,
@@ -115,20 +113,15 @@ impl WorldProcess {
         let run = RunIpc::new(&args.run_id, cfg.hunters.len());
         let ep = WorldEndpoint::open(&run).context("opening the world's services")?;
         // Event wall times count from the launcher's start, as in every process of the run.
-        let since_origin = args
-            .origin_ns
-            .map_or(0, |o| monotonic_ns().saturating_sub(o));
-        let origin = Instant::now()
-            .checked_sub(Duration::from_nanos(since_origin))
-            .unwrap_or_else(Instant::now);
-        let rec = Recorder::create(&args.run_dir, origin).context("creating trajectory.csv")?;
+        let clock = RunClock::from_arg(args.origin_ns);
+        let rec = Recorder::create(&args.run_dir, clock).context("creating trajectory.csv")?;
         Ok(Self {
             stop,
             run,
             ep,
             node: WorldNode::new(cfg),
             rec,
-            faults: PlannedKills::new(cfg),
+            faults: FaultPlan::new(cfg),
             deadline: Duration::from_millis(args.deadline_ms),
             deadline_misses: 0,
             round_trip: LatencyHist::new(),
@@ -171,22 +164,22 @@ impl WorldProcess {
     /// respawn or the coordinator, until the new process is up), so the fault lands at its
     /// simulated time however fast lockstep runs.
     fn hold_for_planned_faults(&mut self) -> anyhow::Result<()> {
-        let now_t = self.node.world().time_s();
-        for victim in self.faults.due(now_t) {
-            await_death(&self.run, &victim, &self.ep, Duration::from_secs(3))?;
-            lose(&mut self.node, &victim, "planned kill", &mut self.rec)?;
-            if victim == "coordinator" {
+        let tick = self.node.world().tick();
+        for victim in self.faults.due(tick).into_iter().map(|k| k.agent) {
+            await_death(&self.run, victim, &self.ep, Duration::from_secs(3))?;
+            lose(&mut self.node, victim, "planned kill", &mut self.rec)?;
+            if victim == AgentId::Coordinator {
                 // The launcher restarts it at once: hold the tick until it is up.
                 await_hello(
                     &mut self.ep,
                     &mut self.node,
-                    &victim,
+                    victim,
                     Duration::from_secs(10),
                 )?;
             }
         }
-        for back in self.faults.respawns_due(now_t) {
-            await_hello(&mut self.ep, &mut self.node, &back, Duration::from_secs(10))?;
+        for back in self.faults.respawns_due(tick) {
+            await_hello(&mut self.ep, &mut self.node, back, Duration::from_secs(10))?;
         }
         Ok(())
     }
@@ -222,11 +215,10 @@ impl WorldProcess {
                     .missing()
                     .0
                     .into_iter()
-                    .map(swarmhunt_shared::hunter_name)
+                    .map(|i| swarmhunt_shared::AgentId::Hunter(i).to_string())
                     .collect();
                 let t = self.node.world().time_s();
-                self.rec
-                    .event(Event::new(t, "deadline_miss").with("missing", missing))?;
+                self.rec.event(RunEvent::DeadlineMiss { missing }.at(t))?;
                 return Ok(None);
             }
             self.ep
@@ -243,7 +235,7 @@ impl WorldProcess {
             .pending()
             .iter()
             .flatten()
-            .map(|c| c.stage_ns.iter().fold(0u64, |a, b| a.saturating_add(*b)))
+            .map(Command::compute_ns)
             .max();
         let overhead = rtt.saturating_sub(slowest.unwrap_or(0));
         self.book.record(hop::TICK_OVERHEAD, "world", overhead);
@@ -326,8 +318,8 @@ impl WorldProcess {
             run_state: RUN_STOPPING,
             lost: 0,
         })?;
-        let end = Event::new(world.time_s(), "world_end").with("interrupted", interrupted);
-        self.rec.event(end)?;
+        let end = RunEvent::WorldEnd { interrupted };
+        self.rec.event(end.at(world.time_s()))?;
         self.rec.finish()?;
         let stats = WorldStats {
             metrics: world.metrics(),

@@ -8,14 +8,15 @@ use std::process::ExitStatus;
 use std::time::Duration;
 
 use anyhow::Context;
-use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::ipc::{RunIpc, RunLock, TickMonitor};
 use swarmhunt_shared::messages::RUN_STOPPING;
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Event, EventWriter, RunEvent};
-use swarmhunt_shared::{Scenario, codec};
+use swarmhunt_shared::scenario::{FaultPlan, to_ticks};
+use swarmhunt_shared::{AgentId, Scenario, codec};
 
-use super::child::{Agent, Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
+use super::child::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
 use super::{SwarmOptions, new_run_id};
 use crate::run_dir::Progress;
 
@@ -31,14 +32,6 @@ pub(super) struct Ending {
     pub last_sim_s: f64,
 }
 
-/// A kill the launcher has to do at a simulated time, and what to do after it.
-#[derive(Debug, Clone)]
-struct PlannedKill {
-    agent: String,
-    at_s: f64,
-    respawn_after_s: Option<f64>,
-}
-
 #[derive(Debug)]
 pub(super) struct Supervisor<'a> {
     cfg: &'a Scenario,
@@ -47,13 +40,14 @@ pub(super) struct Supervisor<'a> {
     events: EventWriter,
     children: Vec<Running>,
     monitor: Option<TickMonitor>,
-    /// Planned kills still to do, in time order.
-    kills: Vec<PlannedKill>,
-    /// (agent, simulated time to restart it at).
-    respawns: Vec<(Agent, f64)>,
+    /// Planned kills still to do.
+    faults: FaultPlan,
+    /// (agent, tick to restart it at).
+    respawns: Vec<(AgentId, u64)>,
     /// Deaths the launcher caused, so they are not also reported as unexpected.
     killed_by_plan: Vec<u32>,
-    /// The newest simulated time seen on the ticks.
+    /// The newest tick seen, and its simulated time.
+    tick: u64,
     sim_t: f64,
     /// The world has said the run is over.
     stopping: bool,
@@ -81,16 +75,6 @@ impl<'a> Supervisor<'a> {
         let lock = run.lock().context("cannot take the run's lock")?;
         let scenario = codec::encode_scenario(cfg)?;
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
-        let mut kills: Vec<PlannedKill> = cfg
-            .faults
-            .iter()
-            .map(|f| PlannedKill {
-                agent: f.agent.clone(),
-                at_s: f.at_s,
-                respawn_after_s: f.respawn_after_s.or(opts.respawn_after_s),
-            })
-            .collect();
-        kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
         let mut sup = Self {
             cfg,
             run,
@@ -99,14 +83,15 @@ impl<'a> Supervisor<'a> {
                 run_dir: dir,
                 scenario,
                 opts,
-                origin_ns: monotonic_ns(),
+                clock: RunClock::start(),
             },
             events,
             children: Vec::with_capacity(cfg.hunters.len() + 2),
             monitor: None,
-            kills,
+            faults: FaultPlan::with_default_respawn(cfg, opts.respawn_after_s),
             respawns: Vec::new(),
             killed_by_plan: Vec::new(),
+            tick: 0,
             sim_t: 0.0,
             stopping: false,
             failure: None,
@@ -124,7 +109,7 @@ impl<'a> Supervisor<'a> {
 
     /// Wall time since the run started (s).
     pub fn wall_s(&self) -> f64 {
-        monotonic_ns().saturating_sub(self.spawner.origin_ns) as f64 / 1e9
+        self.spawner.clock.wall_s()
     }
 
     /// Appends `e` to events.jsonl with its wall time.
@@ -136,9 +121,9 @@ impl<'a> Supervisor<'a> {
     /// Starts the world, the coordinator and every hunter, writes pids.json and opens the tick
     /// monitor.
     pub fn spawn_all(&mut self) -> anyhow::Result<()> {
-        let agents = [Agent::World, Agent::Coordinator]
+        let agents = [AgentId::World, AgentId::Coordinator]
             .into_iter()
-            .chain((0..self.cfg.hunters.len()).map(Agent::Hunter));
+            .chain((0..self.cfg.hunters.len()).map(AgentId::Hunter));
         for agent in agents {
             let r = self.spawner.spawn(agent, false)?;
             self.children.push(r);
@@ -182,6 +167,7 @@ impl<'a> Supervisor<'a> {
     /// Reads the newest tick, if one came within `timeout`; returns its number.
     fn observe(&mut self, timeout: Duration) -> Option<u64> {
         let t = self.monitor.as_ref()?.wait_tick(timeout).ok().flatten()?;
+        self.tick = t.tick;
         self.sim_t = t.sim_time_s;
         self.stopping |= t.run_state == RUN_STOPPING;
         Some(t.tick)
@@ -190,16 +176,11 @@ impl<'a> Supervisor<'a> {
     /// The planned kills due at the current simulated time (the world holds the tick until they
     /// are done).
     fn apply_due_kills(&mut self) {
-        while !self.stopping
-            && self
-                .kills
-                .first()
-                .is_some_and(|k| k.at_s <= self.sim_t + 1e-9)
-        {
-            let k = self.kills.remove(0);
-            let Some(agent) = Agent::from_name(&k.agent, self.cfg.hunters.len()) else {
-                continue;
-            };
+        if self.stopping {
+            return;
+        }
+        for k in self.faults.due(self.tick) {
+            let agent = k.agent;
             let Some(r) = self.children.iter_mut().find(|r| r.agent == agent) else {
                 continue;
             };
@@ -210,17 +191,17 @@ impl<'a> Supervisor<'a> {
             r.kill_now();
             self.killed_by_plan.push(pid);
             let kill = RunEvent::Kill {
-                agent: k.agent.clone(),
+                agent: agent.to_string(),
                 pid,
                 signal: "SIGKILL".into(),
             };
             self.log(kill.at(self.sim_t));
-            if agent == Agent::World {
+            if agent == AgentId::World {
                 self.failure = Some("the world process was killed".into());
             }
-            // The planned time, as the world computes it, not the time it was seen.
-            if let (Agent::Hunter(_), Some(after)) = (agent, k.respawn_after_s) {
-                self.respawns.push((agent, k.at_s + after));
+            // The planned tick, as the world computes it, not the tick it was seen at.
+            if let Some(at) = k.respawn_tick {
+                self.respawns.push((agent, at));
             }
         }
     }
@@ -229,7 +210,7 @@ impl<'a> Supervisor<'a> {
     fn world_status(&self) -> Option<ExitStatus> {
         self.children
             .iter()
-            .find(|r| r.agent == Agent::World)
+            .find(|r| r.agent == AgentId::World)
             .and_then(|r| r.status)
     }
 
@@ -247,7 +228,11 @@ impl<'a> Supervisor<'a> {
     /// world has said the run is over, agents leaving is the normal ending, not a fault.
     fn note_deaths(&mut self) {
         let mut exits = Vec::new();
-        for r in self.children.iter_mut().filter(|r| r.agent != Agent::World) {
+        for r in self
+            .children
+            .iter_mut()
+            .filter(|r| r.agent != AgentId::World)
+        {
             let Some(status) = r.status else {
                 continue;
             };
@@ -262,33 +247,35 @@ impl<'a> Supervisor<'a> {
         for (agent, pid, status) in exits {
             if !self.killed_by_plan.contains(&pid) {
                 let exit = RunEvent::Exit {
-                    agent: agent.name(),
+                    agent: agent.to_string(),
                     pid,
                     status: status.to_string(),
                 };
                 self.log(exit.at(self.sim_t));
-                if let (Agent::Hunter(_), Some(after)) = (agent, self.spawner.opts.respawn_after_s)
+                if let (AgentId::Hunter(_), Some(after)) =
+                    (agent, self.spawner.opts.respawn_after_s)
                 {
-                    self.respawns.push((agent, self.sim_t + after));
+                    let after = to_ticks(after, self.cfg.control_dt_s);
+                    self.respawns.push((agent, self.tick + after));
                 }
             }
             // Free the dead node's resources so its successor finds its ports' slots.
             let _ = self.run.clean_dead_nodes();
-            if agent == Agent::Coordinator {
-                self.respawns.push((agent, self.sim_t));
+            if agent == AgentId::Coordinator {
+                self.respawns.push((agent, self.tick));
             }
         }
     }
 
     /// Restarts the agents that are due back; a restarted coordinator resumes.
     fn respawn_due(&mut self) -> anyhow::Result<()> {
-        let now = self.sim_t + 1e-9;
+        let now = self.tick;
         let (due, later): (Vec<_>, Vec<_>) = self.respawns.iter().partition(|(_, at)| *at <= now);
         self.respawns = later;
         for (agent, _) in due {
-            let r = self.spawner.spawn(agent, agent == Agent::Coordinator)?;
+            let r = self.spawner.spawn(agent, agent == AgentId::Coordinator)?;
             let respawn = RunEvent::Respawn {
-                agent: agent.name(),
+                agent: agent.to_string(),
                 pid: r.pid(),
             };
             self.log(respawn.at(self.sim_t));
@@ -312,7 +299,7 @@ impl<'a> Supervisor<'a> {
         let codes: Vec<String> = self
             .children
             .iter()
-            .map(|r| format!("{}={:?}", r.agent.name(), r.status.and_then(|s| s.code())))
+            .map(|r| format!("{}={:?}", r.agent, r.status.and_then(|s| s.code())))
             .collect();
         codes.join(", ")
     }
