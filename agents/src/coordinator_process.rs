@@ -9,7 +9,8 @@ use clap::Parser;
 use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::ipc::{CoordinatorEndpoint, RunIpc};
-use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
+use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
+use swarmhunt_shared::runfolder::write_stats;
 use swarmhunt_shared::runfolder::{CoordinatorStats, EventWriter};
 
 use crate::coordinator::CoordinatorNode;

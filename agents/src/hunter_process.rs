@@ -10,7 +10,8 @@ use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::monotonic_ns;
 use swarmhunt_shared::ipc::{HunterEndpoint, RunIpc};
 use swarmhunt_shared::messages::STAGE_PLANNING;
-use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin, write_stats};
+use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
+use swarmhunt_shared::runfolder::write_stats;
 use swarmhunt_shared::runfolder::{HunterStats, RejectedByPort};
 
 use crate::hunter::{HunterNode, Rejected};

@@ -2,7 +2,6 @@
 //! the launcher, stop on SIGINT/SIGTERM, and leave its statistics in the run folder.
 
 use std::io::Read;
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -48,25 +47,6 @@ impl StopFlag {
     pub fn stopped(&self) -> bool {
         self.0.load(Ordering::Relaxed)
     }
-}
-
-/// `<run>/agents/<name>.json`: where an agent leaves its statistics when it ends.
-pub fn stats_path(run_dir: &Path, agent: &str) -> PathBuf {
-    run_dir.join("agents").join(format!("{agent}.json"))
-}
-
-/// Writes an agent's statistics (whole file or nothing).
-pub fn write_stats<T: serde::Serialize>(
-    run_dir: &Path,
-    agent: &str,
-    stats: &T,
-) -> std::io::Result<()> {
-    let path = stats_path(run_dir, agent);
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let text = serde_json::to_string_pretty(stats).map_err(std::io::Error::other)?;
-    crate::runfolder::write_atomic(&path, text.as_bytes())
 }
 
 /// One tracing subscriber per process, on stderr; `RUST_LOG` wins over the default (`warn`).

@@ -9,7 +9,7 @@ mod records;
 pub use events::{Collision, EventRecord, RunEvent, read_events};
 pub use records::{
     CoordinatorStats, HopLatency, HunterStats, LatencyReport, RejectedByPort, WorldStats,
-    read_json, read_latency, read_stats,
+    read_json, read_latency, read_stats, stats_path, write_stats,
 };
 
 use std::fs::{File, OpenOptions};

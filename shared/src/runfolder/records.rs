@@ -3,12 +3,12 @@
 //! files' format.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::{LATENCY_FILE, write_json};
+use super::{LATENCY_FILE, write_atomic, write_json};
 use crate::latency::{LatencyBook, Percentiles};
 
 /// `agents/world.json`: what the world leaves for the launcher's summary. `M` is the world's
@@ -103,9 +103,28 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Option<T> {
     serde_json::from_str(&text).ok()
 }
 
-/// The statistics `agent` left in `run_dir` (see [`crate::process::write_stats`]).
+/// `<run>/agents/<name>.json`: where an agent leaves its statistics when it ends.
+pub fn stats_path(run_dir: &Path, agent: &str) -> PathBuf {
+    run_dir.join("agents").join(format!("{agent}.json"))
+}
+
+/// Writes an agent's statistics (whole file or nothing).
+pub fn write_stats<T: serde::Serialize>(
+    run_dir: &Path,
+    agent: &str,
+    stats: &T,
+) -> std::io::Result<()> {
+    let path = stats_path(run_dir, agent);
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let text = serde_json::to_string_pretty(stats).map_err(std::io::Error::other)?;
+    write_atomic(&path, text.as_bytes())
+}
+
+/// The statistics `agent` left in `run_dir` (see [`write_stats`]).
 pub fn read_stats<T: DeserializeOwned>(run_dir: &Path, agent: &str) -> Option<T> {
-    read_json(&crate::process::stats_path(run_dir, agent))
+    read_json(&stats_path(run_dir, agent))
 }
 
 /// `run_dir`'s latency.json.
