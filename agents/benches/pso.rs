@@ -1,4 +1,6 @@
-//! PSO* against standard PSO (SPEC §12): planning time per call, and the paper's Table 1.
+//! PSO* against standard PSO (SPEC §12): planning time per call, and the paper's Table 1 per
+//! call. One standard-PSO call is one step (at most the lookahead, 1.5 m, with the shortcut on);
+//! `swarmhunt bench pso` compares whole start→goal trajectories, the standard PSO stepped.
 //!
 //! Run: `cargo bench -p swarmhunt-agents --bench pso -- --warm-up-time 1 --measurement-time 3`.
 //! Before the criterion runs, summaries are printed: per case the mean path length over 200

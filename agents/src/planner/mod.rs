@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::{Solid, Vec3};
 use swarmhunt_shared::scenario::{PlannerCfg, PlannerKind};
 
-pub use pso::Pso;
+pub use pso::{Pso, SteppedPath};
 pub use pso_star::PsoStar;
 
 /// An obstacle as sensed, at its true size: the planner inflates it by the `inflate_m` it was
@@ -374,9 +374,10 @@ pub(crate) fn segment_segment_dist2(p1: &Vec3, q1: &Vec3, p2: &Vec3, q2: &Vec3) 
     (p1 + d1 * s - (p2 + d2 * t)).norm_squared()
 }
 
-/// Smallest clearance (m) of the polyline's segments from the inflated obstacles: negative inside.
-#[cfg(test)]
-pub(crate) fn min_clearance(path: &[Vec3], obstacles: &[PlanObstacle], inflate_m: f64) -> f64 {
+/// Smallest clearance (m) of the polyline's segments from the obstacles inflated by `inflate_m`:
+/// negative inside. The one collision check the planner comparison (`swarmhunt bench pso`) scores
+/// every planner's path with.
+pub fn min_clearance(path: &[Vec3], obstacles: &[PlanObstacle], inflate_m: f64) -> f64 {
     let mut obs = Vec::new();
     inflate_into(obstacles, inflate_m, &mut obs);
     let mut best = f64::INFINITY;

@@ -1,12 +1,19 @@
-//! Standard PSO (paper §2.2, eqs 8–12), the baseline PSO* is compared against.
+//! Standard PSO (paper §2.2, eqs 8–12, Fig. 8), the baseline PSO* is compared against: a step
+//! planner.
 //!
-//! Each particle is one intermediate point p; its path is start→p→goal and its cost is eq 11,
-//! |p − start| + |goal − p| + Penalty (eq 12), lengths in 3D. Choices where the paper is open:
-//! - Particles start in a 3D ball (eq 3's spherical draw: the 3D form of eqs 8–9) around the
-//!   start, of radius twice the lookahead distance: the paper's "maximum step size", taken as
-//!   two ticks' worth of planned travel so the swarm can see around a nearby obstacle.
-//! - Speed limit: |v| ≤ that radius per axis per iteration, the same rule as PSO*'s (the search
-//!   radius per step); positions clamped to the request's box.
+//! One optimisation chooses the next step. Each particle is a candidate next position p within
+//! the maximum step V_rmax (`step_m`) of the agent's current position s; its cost is eq 11,
+//! |p − s| + |goal − p| + Penalty (eq 12), lengths in 3D, and the inertia weight ramps linearly
+//! from `inertia_start` to `inertia_end` (eq 10). The plan is s→p→goal with p the best particle;
+//! [`Pso::plan_stepped`] repeats it from p until the goal is reached (the paper's whole
+//! trajectory). Choices where the paper is open:
+//! - Particles start in a 3D ball of radius `step_m` (eq 3's spherical draw: the 3D form of
+//!   eqs 8–9) around s, at rest, and stay in it: after each update a particle is clamped to the
+//!   request's box, then pulled back onto the ball along its ray from s. The goal is never
+//!   clamped to the ball (eq 11's second term is the distance to the true goal).
+//! - `step_m` defaults to the lookahead distance (cruise speed × lookahead time, what a hunter
+//!   is asked to fly per plan); [`Pso::with_step_m`] sets it (the bench uses v_max·dt).
+//! - Speed limit: |v| ≤ `step_m` per axis per iteration, the same rule as PSO*'s.
 //! - Penalty: for every obstacle that a straight segment comes closer to than its inflated
 //!   radius R, the shorter arc R·θ of its circle cut by the segment, θ = 2·acos(d/R) with d
 //!   the segment's distance from the centre. Cylinders are cut in the horizontal plane (and only
@@ -15,7 +22,11 @@
 //!   particle sinks into an obstacle.
 //! - As in PSO*, pbest and gbest compare by feasibility first (no penalty beats any penalty),
 //!   then by eq 11's cost.
-//! - As in PSO*, a straight line with no penalty is returned without running the swarm.
+//! - Straight-line shortcut (not in the paper; on by default, [`Pso::with_shortcut`] turns it
+//!   off, as the reproduction does): a clear straight line is returned without running the
+//!   swarm, and it stays a candidate after the swarm has run.
+//! - With the goal within one step and the straight segment to it clear, the step is the goal
+//!   (no optimisation): the last step of a stepped path.
 
 use std::f64::consts::{PI, TAU};
 
@@ -36,6 +47,26 @@ pub struct Pso {
     pub(crate) vel: Vec<Vec3>,
     pbest: Vec<Vec3>,
     pbest_cost: Vec<Score>,
+    /// V_rmax, the maximum step (m).
+    step_m: f64,
+    shortcut: bool,
+}
+
+/// A whole start→goal trajectory of [`Pso::plan_stepped`]: one optimisation per step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SteppedPath {
+    /// The positions visited, from the start; the goal last if it was reached.
+    pub path: Vec<Vec3>,
+    /// Length of `path` (m).
+    pub length: f64,
+    /// Steps taken (`path.len() − 1`).
+    pub steps: usize,
+    /// Steps that ran the swarm (the others were the clear last step, or shortcuts).
+    pub optimisations: usize,
+    /// Cost-function calls over all steps.
+    pub evaluations: u64,
+    /// False if `max_steps` ran out (or the request was degenerate) before the goal.
+    pub reached: bool,
 }
 
 /// The best particle so far: where it is and its score.
@@ -49,18 +80,109 @@ impl Pso {
     /// `inflate_m` (m) is added to every obstacle's radius; `max_speed_mps` caps the cruise
     /// speed that sets the lookahead distance.
     pub fn new(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Self {
+        let base = Base::new(cfg, inflate_m, max_speed_mps);
+        let lookahead = if base.lookahead_m > 0.0 {
+            base.lookahead_m
+        } else {
+            1.0
+        };
         Self {
-            base: Base::new(cfg, inflate_m, max_speed_mps),
+            base,
             pos: Vec::with_capacity(cfg.particles),
             vel: Vec::with_capacity(cfg.particles),
             pbest: Vec::with_capacity(cfg.particles),
             pbest_cost: Vec::with_capacity(cfg.particles),
+            step_m: lookahead,
+            shortcut: true,
         }
     }
 
-    /// Radius of the ball the particles start in (m): the "maximum step size".
-    fn step_radius_m(&self) -> f64 {
-        2.0 * self.base.lookahead_m
+    /// The same planner with the maximum step V_rmax set to `step_m` (m; a non-finite or
+    /// non-positive value keeps the current one).
+    pub fn with_step_m(mut self, step_m: f64) -> Self {
+        if step_m.is_finite() && step_m > 0.0 {
+            self.step_m = step_m;
+        }
+        self
+    }
+
+    /// The same planner with the straight-line shortcut on or off.
+    pub fn with_shortcut(mut self, on: bool) -> Self {
+        self.shortcut = on;
+        self
+    }
+
+    /// V_rmax (m): the radius of the ball the particles are drawn and kept in.
+    pub fn step_m(&self) -> f64 {
+        self.step_m
+    }
+
+    /// `p` clamped to the box, then pulled back onto the step ball around `s` (`s` is in the box,
+    /// so the result stays in it).
+    fn confine(&self, s: &Vec3, p: &Vec3, lo: &Vec3, hi: &Vec3) -> Vec3 {
+        let p = clamp_box(p, lo, hi);
+        let d = p - s;
+        let n = d.norm();
+        if n > self.step_m {
+            s + d * (self.step_m / n)
+        } else {
+            p
+        }
+    }
+
+    /// The whole trajectory the paper's standard PSO flies: [`Planner::plan`] from the start,
+    /// a step to the best particle, and again from there until the goal is reached or
+    /// `max_steps` steps are spent.
+    pub fn plan_stepped(
+        &mut self,
+        req: &PlanRequest<'_>,
+        rng: &mut ChaCha8Rng,
+        max_steps: usize,
+    ) -> SteppedPath {
+        let mut out = SteppedPath {
+            path: Vec::new(),
+            length: 0.0,
+            steps: 0,
+            optimisations: 0,
+            evaluations: 0,
+            reached: false,
+        };
+        let (s, g, _) = match self.base.prepare(req) {
+            Ok(v) => v,
+            Err(plan) => {
+                out.path = plan.path;
+                out.reached = plan.waypoint == req.goal;
+                return out;
+            }
+        };
+        out.path.push(s);
+        let mut pos = s;
+        while out.steps < max_steps {
+            let plan = self.plan(
+                &PlanRequest {
+                    start: pos,
+                    goal: g,
+                    ..*req
+                },
+                rng,
+            );
+            let Some(&next) = plan.path.get(1) else {
+                break;
+            };
+            out.evaluations += plan.evaluations;
+            if plan.evaluations > 1 {
+                out.optimisations += 1;
+            }
+            out.length += (next - pos).norm();
+            out.path.push(next);
+            out.steps += 1;
+            pos = next;
+            if pos == g {
+                out.reached = true;
+                break;
+            }
+        }
+        out
     }
 
     /// Eq 12 for one straight segment a–b (m of arc).
@@ -118,7 +240,7 @@ impl Pso {
         rng: &mut ChaCha8Rng,
     ) -> Best {
         let sets = self.base.cfg.particles;
-        let radius = self.step_radius_m();
+        let radius = self.step_m;
         self.pos.clear();
         self.vel.clear();
         self.pbest.clear();
@@ -132,7 +254,7 @@ impl Pso {
                 phi.sin() * theta.sin(),
                 theta.cos(),
             );
-            self.pos.push(clamp_box(&(s + dir * rad), lo, hi));
+            self.pos.push(self.confine(s, &(s + dir * rad), lo, hi));
         }
         self.vel.resize(sets, Vec3::zeros());
         self.pbest.extend_from_slice(&self.pos);
@@ -153,7 +275,8 @@ impl Pso {
         gbest
     }
 
-    /// Eqs 4–5 with ω ramped by eq 10, the speed limited to the step radius per axis.
+    /// Eqs 4–5 with ω ramped by eq 10, the speed limited to the step per axis, positions kept
+    /// in the step ball.
     fn iterate(
         &mut self,
         s: &Vec3,
@@ -162,7 +285,7 @@ impl Pso {
         rng: &mut ChaCha8Rng,
         gbest: &mut Best,
     ) {
-        let vmax = self.step_radius_m();
+        let vmax = self.step_m;
         let iters = self.base.cfg.iterations;
         let (w0, w1) = (self.base.cfg.inertia_start, self.base.cfg.inertia_end);
         let (c1, c2) = (self.base.cfg.c1, self.base.cfg.c2);
@@ -179,7 +302,7 @@ impl Pso {
                     clampf(v.y, -vmax, vmax),
                     clampf(v.z, -vmax, vmax),
                 );
-                let p = clamp_box(&(p + v), lo, hi);
+                let p = self.confine(s, &(p + v), lo, hi);
                 self.vel[i] = v;
                 self.pos[i] = p;
                 let c = self.cost(s, &p, g);
@@ -202,22 +325,34 @@ impl Planner for Pso {
             Ok(v) => v,
             Err(plan) => return plan,
         };
-
-        // The straight line, with its middle point at the lookahead distance.
-        let on_line = s + (g - s) * (self.base.lookahead_m.min(dist) / dist);
+        // The last step: the goal itself, when it is within reach and the way is clear.
+        if dist <= self.step_m && self.penalty(&s, &g) == 0.0 {
+            let path = vec![s, g];
+            return Plan {
+                waypoint: g,
+                path,
+                length: dist,
+                violation: 0.0,
+                cost: dist,
+                tangent_rule: false,
+                evaluations: 1,
+            };
+        }
+        // The straight line, with its middle point one step (or the lookahead) along.
+        let on_line = s + (g - s) * (self.base.lookahead_m.min(self.step_m).min(dist) / dist);
         let straight = Best {
             at: on_line,
             score: self.cost(&s, &on_line, &g),
         };
         let sets = self.base.cfg.particles;
-        if straight.score.violation == 0.0 || sets == 0 {
+        if (self.shortcut && straight.score.violation == 0.0) || sets == 0 {
             return self.output(s, straight, g, 1);
         }
         let mut gbest = self.seed_swarm(&s, &g, (&lo, &hi), rng);
         self.iterate(&s, &g, (&lo, &hi), rng, &mut gbest);
-        // The straight line, then every particle of the first swarm and of each iteration.
+        // Every particle of the first swarm and of each iteration, and the straight line.
         let evaluations = 1 + (sets + sets * self.base.cfg.iterations) as u64;
-        if !gbest.score.better_than(&straight.score) {
+        if self.shortcut && !gbest.score.better_than(&straight.score) {
             return self.output(s, straight, g, evaluations);
         }
         self.output(s, gbest, g, evaluations)
@@ -251,21 +386,20 @@ mod tests {
     }
 
     #[test]
-    fn standard_pso_finds_a_collision_free_waypoint() {
+    fn standard_pso_finds_a_collision_free_step() {
         let obs = blocking();
         let mut planner = Pso::new(&PlannerCfg::default(), INFLATE, 5.0);
         for seed in 0..20 {
             let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(seed));
-            assert_eq!(plan.violation, 0.0, "seed {seed}: {plan:?}");
-            assert!(
-                min_clearance(&plan.path, &obs, INFLATE) >= 0.0,
-                "seed {seed}"
-            );
-            assert!(min_clearance(&[plan.waypoint, plan.waypoint], &obs, INFLATE) >= 0.0);
             assert_eq!(plan.path.len(), 3);
+            // The step is clear; the rest is eq 11's straight estimate, which may cross.
+            assert!(
+                min_clearance(&plan.path[..2], &obs, INFLATE) >= 0.0,
+                "seed {seed}: {plan:?}"
+            );
+            assert!((plan.path[1] - plan.path[0]).norm() <= 1.5 + 1e-9);
             assert!((plan.waypoint - plan.path[0]).norm() <= 1.5 + 1e-9);
-            // Eq 11 sums the two legs and the (zero) penalty.
-            assert!((plan.cost - plan.length).abs() < 1e-12);
+            assert!((plan.cost - plan.length - plan.violation).abs() < 1e-12);
         }
     }
 
@@ -296,11 +430,73 @@ mod tests {
         let pa = a.plan(&req, &mut ChaCha8Rng::seed_from_u64(9));
         let pb = b.plan(&req, &mut ChaCha8Rng::seed_from_u64(9));
         assert_eq!(pa, pb);
-        let vmax = a.step_radius_m();
+        let vmax = a.step_m();
         assert!(a.vel.iter().all(|v| v.amax() <= vmax));
         let inside =
             |p: &Vec3| (0..3).all(|k| p[k] >= req.bounds_min[k] && p[k] <= req.bounds_max[k]);
         assert!(a.pos.iter().all(inside) && pa.path.iter().all(inside));
+    }
+
+    /// The paper's standard PSO, stepped (Fig. 8): from (−5, 0) to (5, 0) around a cylinder on
+    /// the line, no shortcut, steps of 0.5 m. It must arrive, never leave the step ball, and
+    /// never cut the obstacle.
+    #[test]
+    fn stepped_standard_pso_reaches_the_goal_in_steps_no_longer_than_v_rmax() {
+        let obs = blocking();
+        let step = 0.5;
+        for seed in 0..10 {
+            let mut planner = Pso::new(&PlannerCfg::default(), INFLATE, 5.0)
+                .with_step_m(step)
+                .with_shortcut(false);
+            let req = request(&obs);
+            let out = planner.plan_stepped(&req, &mut ChaCha8Rng::seed_from_u64(seed), 2000);
+            assert!(out.reached, "seed {seed}: {} steps", out.steps);
+            assert_eq!(out.path.last(), Some(&req.goal));
+            assert_eq!(out.steps + 1, out.path.len());
+            // Straight is 10 m; at least 10 / 0.5 steps, most of them optimised.
+            assert!(
+                out.steps >= 20 && out.optimisations + 1 >= out.steps,
+                "seed {seed}"
+            );
+            for w in out.path.windows(2) {
+                assert!((w[1] - w[0]).norm() <= step + 1e-9, "seed {seed}: {w:?}");
+            }
+            let clearance = min_clearance(&out.path, &obs, INFLATE);
+            assert!(clearance >= 0.0, "seed {seed}: clearance {clearance}");
+            // It went round, not through: longer than the straight line, yet not absurdly.
+            assert!(
+                out.length > 10.0 && out.length < 14.0,
+                "seed {seed}: {}",
+                out.length
+            );
+        }
+    }
+
+    #[test]
+    fn particles_stay_within_the_step_of_the_start_and_the_goal_is_not_clamped() {
+        let obs = blocking();
+        let req = PlanRequest {
+            start: Vec3::new(-1.6, 0.0, 5.0),
+            ..request(&obs)
+        };
+        let mut planner = Pso::new(&PlannerCfg::default(), INFLATE, 5.0)
+            .with_step_m(0.4)
+            .with_shortcut(false);
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(3));
+        assert!(
+            planner
+                .pos
+                .iter()
+                .all(|p| (p - req.start).norm() <= 0.4 + 1e-9)
+        );
+        assert_eq!(plan.path, vec![req.start, plan.path[1], req.goal]);
+        assert!((plan.path[1] - req.start).norm() <= 0.4 + 1e-9);
+        // Eq 11 with the true goal: both legs, and the arc the second one cuts (it still
+        // crosses the cylinder, 1.6 m ahead).
+        let legs = (plan.path[1] - req.start).norm() + (req.goal - plan.path[1]).norm();
+        assert!(plan.violation > 0.0 && plan.violation < PI * 1.1);
+        assert!((plan.cost - legs - plan.violation).abs() < 1e-12);
+        assert!(min_clearance(&plan.path[..2], &obs, INFLATE) >= 0.0);
     }
 
     #[test]
