@@ -3,13 +3,14 @@
 //!
 //! Layers, each using only the ones below it:
 //! - [`cli`]: the command line;
-//! - [`bench`], [`bench_ipc`], [`batch`]: what runs many runs;
+//! - [`bench`], [`bench_ipc`], [`bench_pso`], [`batch`]: what runs many runs (or many plans);
 //! - [`swarm`] (multi-process) and [`engine`] (in process): one run;
 //! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan.
 
 pub mod batch;
 pub mod bench;
 pub mod bench_ipc;
+pub mod bench_pso;
 pub mod cli;
 pub mod engine;
 pub mod faults;

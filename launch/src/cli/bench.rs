@@ -23,6 +23,25 @@ pub enum BenchKind {
     Scale(ScaleArgs),
     /// Random hunter kills across runs: detection latency and time to re-capture.
     Faults(FaultsArgs),
+    /// The paper's Table 1 and Fig. 9: PSO* (one optimisation per path) against the standard
+    /// PSO stepped to the goal, with a sweep of the step.
+    Pso(PsoArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PsoArgs {
+    /// Seeds per case (0..seeds), interleaved across the planners.
+    #[arg(long, default_value_t = 30)]
+    pub seeds: usize,
+    /// The standard PSO's maximum step V_rmax (m); default v_max·dt = 5 m/s × 0.1 s.
+    #[arg(long, default_value_t = crate::bench_pso::default_step_m())]
+    pub step: f64,
+    /// The steps of the sweep (m).
+    #[arg(long, value_delimiter = ',', default_values_t = crate::bench_pso::SWEEP_M)]
+    pub sweep: Vec<f64>,
+    /// Print one JSON document instead of the tables.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -83,7 +102,32 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
         BenchKind::Scale(a) => scale(a),
         BenchKind::Faults(a) => faults(a),
         BenchKind::Ipc(a) => ipc(a),
+        BenchKind::Pso(a) => pso(a),
     }
+}
+
+fn pso(a: PsoArgs) -> Result<(), CliError> {
+    if a.seeds == 0 || a.seeds > 10_000 {
+        return Err(CliError::BadInput(
+            "--seeds: must be within 1..=10000".into(),
+        ));
+    }
+    let ok = |s: f64| s.is_finite() && (0.01..=10.0).contains(&s);
+    if !ok(a.step) || !a.sweep.iter().all(|s| ok(*s)) {
+        return Err(CliError::BadInput(
+            "--step and --sweep: steps must be within 0.01..=10 m".into(),
+        ));
+    }
+    let cfg = swarmhunt_shared::scenario::PlannerCfg::default();
+    let b = crate::bench_pso::run(&cfg, a.step, &a.sweep, a.seeds);
+    if a.json {
+        let doc = serde_json::json!({ "bench": "pso", "result": b });
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else {
+        say!("{}", crate::bench_pso::table(&b));
+        say!("{}", crate::bench_pso::sweep_table(&b));
+    }
+    Ok(())
 }
 
 fn ipc(a: IpcArgs) -> Result<(), CliError> {

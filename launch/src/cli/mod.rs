@@ -37,7 +37,8 @@ pub enum Command {
     Validate(validate::ValidateArgs),
     /// List the built-in scenarios.
     Scenarios,
-    /// Measure: `bench ipc` (raw transport), `bench scale` (4–20 hunters), `bench faults`.
+    /// Measure: `bench ipc` (raw transport), `bench scale` (4–20 hunters), `bench faults`,
+    /// `bench pso` (the paper's Table 1).
     Bench(bench::BenchArgs),
     /// Run many seeds of a scenario in process, in parallel: success rate with a 95 % interval,
     /// batch.csv and batch.json; a stopped batch resumes with the same command.
