@@ -3,6 +3,7 @@
 
 mod bad_input;
 mod batch;
+mod bench_pso;
 mod clutter;
 mod faults;
 mod hardening;
