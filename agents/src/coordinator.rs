@@ -3,7 +3,7 @@
 //!
 //! The assignment is computed when the live set changes (a new epoch), not every tick: a
 //! re-assignment mid-flight would send hunters across each other's paths, which is what eq 22
-//! is there to prevent. [`Coordinator`] is pure; [`CoordinatorNode`] adapts it to a transport.
+//! is there to prevent. [`Coordinator`] is pure; [`CoordinatorTask`] adapts it to a transport.
 
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
 use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TargetMsg, TickMsg, Validate};
@@ -316,9 +316,9 @@ impl Coordinator {
     }
 }
 
-/// The coordinator as a node on a transport.
+/// The coordinator as a task on a transport.
 #[derive(Debug)]
-pub struct CoordinatorNode {
+pub struct CoordinatorTask {
     coordinator: Coordinator,
     hunters: u32,
     states: StateInbox,
@@ -329,7 +329,7 @@ pub struct CoordinatorNode {
     node_dead: Vec<bool>,
 }
 
-impl CoordinatorNode {
+impl CoordinatorTask {
     pub fn new(cfg: &Scenario) -> Self {
         let n = cfg.hunters.len();
         Self {
@@ -347,7 +347,7 @@ impl CoordinatorNode {
         &mut self.coordinator
     }
 
-    /// A coordinator node restarted mid-run (see [`Coordinator::resuming`]).
+    /// A coordinator task restarted mid-run (see [`Coordinator::resuming`]).
     pub fn resuming(cfg: &Scenario) -> Self {
         Self {
             coordinator: Coordinator::resuming(cfg),

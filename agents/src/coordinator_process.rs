@@ -13,7 +13,7 @@ use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
 use swarmhunt_shared::runfolder::write_stats;
 use swarmhunt_shared::runfolder::{CoordinatorStats, EventWriter};
 
-use crate::coordinator::CoordinatorNode;
+use crate::coordinator::CoordinatorTask;
 use crate::tick_loop::drive;
 
 /// The coordinator process of a swarmhunt run.
@@ -41,27 +41,27 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     let cfg = scenario_from_stdin()?;
     let run = RunIpc::new(&args.run_id, cfg.hunters.len());
     let mut ep = CoordinatorEndpoint::open(&run).context("opening the coordinator's services")?;
-    let mut node = if args.resume {
-        CoordinatorNode::resuming(&cfg)
+    let mut task = if args.resume {
+        CoordinatorTask::resuming(&cfg)
     } else {
-        CoordinatorNode::new(&cfg)
+        CoordinatorTask::new(&cfg)
     };
     let mut events = EventWriter::open(&args.run_dir).context("opening events.jsonl")?;
     let clock = RunClock::from_arg(args.origin_ns);
     let mut computed = 0;
     let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
         // Someone's state of the last tick is missing: is its process still there?
-        let stale = node.stale_hunters(t.tick, ep)?;
+        let stale = task.stale_hunters(t.tick, ep)?;
         if !stale.is_empty()
             && let Ok(nodes) = run.nodes()
         {
             for i in stale {
                 if !nodes.is_alive(&AgentId::Hunter(i).to_string()) {
-                    node.set_node_dead(i);
+                    task.set_node_dead(i);
                 }
             }
         }
-        for mut e in node.on_tick(t, ep)? {
+        for mut e in task.on_tick(t, ep)? {
             e.wall_s = clock.wall_s();
             events.write(&e)?;
         }
@@ -70,7 +70,7 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     })?;
     let stats = CoordinatorStats {
         ticks: computed,
-        rejected: node.rejected + rejected_ticks + ep.rejected(),
+        rejected: task.rejected + rejected_ticks + ep.rejected(),
     };
     write_stats(&args.run_dir, "coordinator", &stats)?;
     Ok(())

@@ -1,14 +1,14 @@
 //! One hunter: sensing → goal → PSO* → flocking avoidance → cascade PI, once per tick.
 //!
-//! [`Hunter`] is the pure algorithm; [`HunterNode`] adapts it to a transport: it validates what
+//! [`Hunter`] is the pure algorithm; [`HunterTask`] adapts it to a transport: it validates what
 //! arrives, keeps the neighbour states and assignments by tick, and picks exactly the inputs of
 //! SPEC §3 (own sensing at k, neighbours at k−1, assignment of k−1), so the result does not
 //! depend on the order in which messages arrive.
 
 mod keep_clear;
-mod node;
+mod task;
 
-pub use node::{HunterNode, Rejected};
+pub use task::{HunterTask, Rejected};
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, floor_under, formation_shift, slide_along};

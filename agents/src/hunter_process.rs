@@ -14,7 +14,7 @@ use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
 use swarmhunt_shared::runfolder::write_stats;
 use swarmhunt_shared::runfolder::{HunterStats, RejectedByPort};
 
-use crate::hunter::{HunterNode, Rejected};
+use crate::hunter::{HunterTask, Rejected};
 use crate::tick_loop::drive;
 use crate::timing::ClockTimer;
 
@@ -47,12 +47,12 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     }
     let run = RunIpc::new(&args.run_id, cfg.hunters.len());
     let mut ep = HunterEndpoint::open(&run, args.id).context("opening the hunter's services")?;
-    let mut node = HunterNode::new(&cfg, args.id as u32);
+    let mut task = HunterTask::new(&cfg, args.id as u32);
     let delay = Duration::from_secs_f64(cfg.hunters[args.id].compute_delay_ms / 1000.0);
     let mut computed = 0;
     let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
         let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
-        if node.on_tick(t, ep, &mut timer)?.is_some() {
+        if task.on_tick(t, ep, &mut timer)?.is_some() {
             computed += 1;
         }
         Ok(())
@@ -61,10 +61,10 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
         observations,
         states,
         assignments,
-    } = node.rejected;
+    } = task.rejected;
     let stats = HunterStats {
         ticks: computed,
-        rejected: node.rejected.total() + rejected_ticks + ep.rejected(),
+        rejected: task.rejected.total() + rejected_ticks + ep.rejected(),
         rejected_by_port: RejectedByPort {
             observations,
             states: states + ep.rejected(),

@@ -7,7 +7,7 @@
 //!   [`formation`] for the live count, gives each hunter its vertex ([`assignment`]) and opens the
 //!   gate (Algorithm 1).
 //!
-//! [`hunter::HunterNode`] and [`coordinator::CoordinatorNode`] adapt them to a transport: they
+//! [`hunter::HunterTask`] and [`coordinator::CoordinatorTask`] adapt them to a transport: they
 //! validate what arrives, keep the newest neighbour states ([`inbox`]) and time the stages
 //! ([`timing`]). [`hunter_process`] and [`coordinator_process`] are the `swarmhunt-hunter` and
 //! `swarmhunt-coordinator` processes around them, both driven by one tick loop (`tick_loop.rs`).

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use anyhow::Context;
-use swarmhunt_agents::coordinator::CoordinatorNode;
-use swarmhunt_agents::hunter::HunterNode;
+use swarmhunt_agents::coordinator::CoordinatorTask;
+use swarmhunt_agents::hunter::HunterTask;
 use swarmhunt_agents::timing::ClockTimer;
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::clock::{RunClock, monotonic_ns};
@@ -13,7 +13,7 @@ use swarmhunt_shared::latency::{LatencyBook, hop};
 use swarmhunt_shared::messages::{RUN_RUNNING, STAGE_PLANNING};
 use swarmhunt_shared::runfolder::{self, LatencyReport, Recorder, RunEvent};
 use swarmhunt_shared::transport::InProcBus;
-use swarmhunt_world::node::{WorldNode, record_tick_latency};
+use swarmhunt_world::task::{WorldTask, record_tick_latency};
 
 use crate::run_dir::{Progress, RunOutcome, prepare_run_folder};
 use crate::summary::{latency_digest, summarise};
@@ -27,9 +27,9 @@ pub fn run_inproc(
     prepare_run_folder(cfg, dir)?;
     let n = cfg.hunters.len();
     let mut bus = InProcBus::new(n);
-    let mut world = WorldNode::new(cfg);
-    let mut hunters: Vec<HunterNode> = (0..n as u32).map(|i| HunterNode::new(cfg, i)).collect();
-    let mut coordinator = CoordinatorNode::new(cfg);
+    let mut world = WorldTask::new(cfg);
+    let mut hunters: Vec<HunterTask> = (0..n as u32).map(|i| HunterTask::new(cfg, i)).collect();
+    let mut coordinator = CoordinatorTask::new(cfg);
     let ticks = cfg.ticks();
     let clock = RunClock::start();
     let mut book = LatencyBook::default();

@@ -15,7 +15,7 @@ use swarmhunt_shared::Scenario;
 use swarmhunt_shared::latency::{Percentiles, hop};
 use swarmhunt_shared::runfolder::LatencyReport;
 use swarmhunt_world::metrics::MetricsSummary;
-use swarmhunt_world::node::WorldNode;
+use swarmhunt_world::task::WorldTask;
 
 pub use compose::compose_summary;
 pub use fault_records::{
@@ -121,7 +121,7 @@ pub fn serde_name<T: serde::Serialize>(v: &T) -> String {
 /// summary.json from the world's metrics and the run's facts.
 pub fn summarise(
     cfg: &Scenario,
-    world: &WorldNode,
+    world: &WorldTask,
     transport: &str,
     wall_s: f64,
     rejected: u64,

@@ -3,8 +3,8 @@
 //! to the bit (`f64::to_bits`). Fast and without binaries: the pin under every refactor of the
 //! middle floor (the model is rapier's `issue_868_same_machine_determinism.rs`).
 
-use swarmhunt_agents::coordinator::CoordinatorNode;
-use swarmhunt_agents::hunter::{Decision, HunterNode};
+use swarmhunt_agents::coordinator::CoordinatorTask;
+use swarmhunt_agents::hunter::{Decision, HunterTask};
 use swarmhunt_agents::timing::NoTimer;
 use swarmhunt_launch::engine;
 use swarmhunt_shared::Scenario;
@@ -13,8 +13,8 @@ use swarmhunt_shared::messages::{Assignment, V3};
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario;
 use swarmhunt_shared::transport::InProcBus;
-use swarmhunt_world::node::WorldNode;
 use swarmhunt_world::obstacles::Shape;
+use swarmhunt_world::task::WorldTask;
 use swarmhunt_world::{Pilot, World};
 
 /// What one tick leaves behind: every number as its bits, and the events as written.
@@ -126,20 +126,20 @@ impl Tick {
 /// Flies `cfg` for its ticks in `launch/src/engine.rs`'s order (world begins, hunters in id
 /// order, coordinator, world collects and ends), hunter `i` seeded with `hunter_seed(i)`.
 /// Returns one [`Tick`] per tick plus the final state, and the world node.
-fn fly(cfg: &Scenario, hunter_seed: impl Fn(u32) -> u64) -> (Vec<Tick>, WorldNode) {
+fn fly(cfg: &Scenario, hunter_seed: impl Fn(u32) -> u64) -> (Vec<Tick>, WorldTask) {
     let n = cfg.hunters.len();
     let mut bus = InProcBus::new(n);
-    let mut world = WorldNode::new(cfg);
-    let mut hunters: Vec<HunterNode> = (0..n as u32)
+    let mut world = WorldTask::new(cfg);
+    let mut hunters: Vec<HunterTask> = (0..n as u32)
         .map(|i| {
             let seeded = Scenario {
                 seed: hunter_seed(i),
                 ..cfg.clone()
             };
-            HunterNode::new(&seeded, i)
+            HunterTask::new(&seeded, i)
         })
         .collect();
-    let mut coordinator = CoordinatorNode::new(cfg);
+    let mut coordinator = CoordinatorTask::new(cfg);
     let mut trace = Vec::new();
     for _ in 0..cfg.ticks() {
         let mut t = Tick::default();
@@ -194,7 +194,7 @@ fn short(name: &str, seed: Option<u64>, ticks: u64) -> Scenario {
 }
 
 /// A hunter moved: the runs did something worth comparing.
-fn assert_flew(trace: &[Tick], world: &WorldNode) {
+fn assert_flew(trace: &[Tick], world: &WorldTask) {
     let start = &world.world().scenario().hunters[0].start;
     let now = world.world().uavs()[0].state.position;
     let moved =

@@ -3,7 +3,7 @@
 //! drones whose controller is gone, and the run's metrics.
 //!
 //! [`World`] is pure (state and inputs in, state and outputs out, no clock, no IO);
-//! [`node::WorldNode`] adapts it to a transport; [`world_process`] is the `swarmhunt-world`
+//! [`task::WorldTask`] adapts it to a transport; [`world_process`] is the `swarmhunt-world`
 //! process around it (its liveness rules in `liveness.rs`).
 
 pub mod autopilot;
@@ -16,5 +16,5 @@ mod world;
 
 pub use world::{Pilot, Uav, World};
 mod liveness;
-pub mod node;
+pub mod task;
 pub mod world_process;

@@ -13,25 +13,25 @@ use swarmhunt_shared::messages::{Hello, Role};
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Recorder, RunEvent};
 
-use crate::node::WorldNode;
+use crate::task::WorldTask;
 
 /// Hellos from restarted agents: hand them the tick in progress and expect them again.
-pub(crate) fn welcome_back(ep: &mut WorldEndpoint, node: &mut WorldNode) -> anyhow::Result<()> {
+pub(crate) fn welcome_back(ep: &mut WorldEndpoint, task: &mut WorldTask) -> anyhow::Result<()> {
     let mut hellos = Vec::new();
     ep.receive_hellos(&mut hellos)?;
     for h in hellos {
-        greet(ep, node, &h)?;
+        greet(ep, task, &h)?;
     }
     Ok(())
 }
 
-fn greet(ep: &mut WorldEndpoint, node: &mut WorldNode, h: &Hello) -> anyhow::Result<()> {
+fn greet(ep: &mut WorldEndpoint, task: &mut WorldTask, h: &Hello) -> anyhow::Result<()> {
     match h.role() {
-        Some(Role::Hunter) if node.is_lost(h.id as usize) => {
+        Some(Role::Hunter) if task.is_lost(h.id as usize) => {
             ep.reconnect(Some(h.id as usize))?;
-            node.mark_found(h.id as usize);
+            task.mark_found(h.id as usize);
         }
-        Some(Role::Coordinator) if node.coordinator_lost() => ep.reconnect(None)?,
+        Some(Role::Coordinator) if task.coordinator_lost() => ep.reconnect(None)?,
         _ => {}
     }
     Ok(())
@@ -40,7 +40,7 @@ fn greet(ep: &mut WorldEndpoint, node: &mut WorldNode, h: &Hello) -> anyhow::Res
 /// Holds the current tick until `agent` (restarted) says hello, at most `limit`.
 pub(crate) fn await_hello(
     ep: &mut WorldEndpoint,
-    node: &mut WorldNode,
+    task: &mut WorldTask,
     agent: AgentId,
     limit: Duration,
 ) -> anyhow::Result<()> {
@@ -56,7 +56,7 @@ pub(crate) fn await_hello(
         ep.receive_hellos(&mut hellos)?;
         let mut found = false;
         for h in &hellos {
-            greet(ep, node, h)?;
+            greet(ep, task, h)?;
             found |= want(h);
         }
         if found {
@@ -87,24 +87,24 @@ pub(crate) fn await_death(
 
 /// Marks `agent` as gone in the world and logs it.
 pub(crate) fn lose(
-    node: &mut WorldNode,
+    task: &mut WorldTask,
     agent: AgentId,
     how: &str,
     rec: &mut Recorder,
 ) -> anyhow::Result<()> {
     let newly_lost = match agent {
-        AgentId::Coordinator => !node.coordinator_lost(),
-        AgentId::Hunter(i) => !node.is_lost(i),
+        AgentId::Coordinator => !task.coordinator_lost(),
+        AgentId::Hunter(i) => !task.is_lost(i),
         AgentId::World => false,
     };
     if !newly_lost {
         return Ok(());
     }
     match agent {
-        AgentId::Hunter(i) => node.mark_lost(i),
-        _ => node.mark_coordinator_lost(),
+        AgentId::Hunter(i) => task.mark_lost(i),
+        _ => task.mark_coordinator_lost(),
     }
-    let t = node.world().time_s();
+    let t = task.world().time_s();
     let lost = RunEvent::Lost {
         agent: agent.to_string(),
         via: how.to_string(),
@@ -117,7 +117,7 @@ pub(crate) fn lose(
 /// are marked lost.
 pub(crate) fn sweep(
     run: &RunIpc,
-    node: &mut WorldNode,
+    task: &mut WorldTask,
     rec: &mut Recorder,
     hunters: Vec<usize>,
     coordinator: bool,
@@ -125,11 +125,11 @@ pub(crate) fn sweep(
     let nodes = run.nodes()?;
     for i in hunters {
         if !nodes.is_alive(&AgentId::Hunter(i).to_string()) {
-            lose(node, AgentId::Hunter(i), "node state", rec)?;
+            lose(task, AgentId::Hunter(i), "node state", rec)?;
         }
     }
     if coordinator && !nodes.is_alive("coordinator") {
-        lose(node, AgentId::Coordinator, "node state", rec)?;
+        lose(task, AgentId::Coordinator, "node state", rec)?;
     }
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! The `swarmhunt-world` process: the world node over iceoryx2. It waits for every agent's
+//! The `swarmhunt-world` process: the world task over iceoryx2. It waits for every agent's
 //! hello, then runs the ticks — in lockstep (wait for every command, or a wall-clock deadline)
 //! or in real time (paced by the wall clock, commands applied from the physics step after they
 //! arrive) — and writes trajectory.csv, its events and `agents/world.json`.
@@ -22,7 +22,7 @@ use swarmhunt_shared::scenario::{FaultPlan, Mode, Scenario};
 use swarmhunt_shared::transport::WorldPort;
 
 use crate::liveness::{await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back};
-use crate::node::{WorldNode, record_tick_latency};
+use crate::task::{WorldTask, record_tick_latency};
 
 /// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
 #[derive(Debug, Clone, Parser)]
@@ -90,13 +90,13 @@ impl Pace {
     }
 }
 
-/// The world process between its start and its end: the node, its endpoint and its records.
+/// The world process between its start and its end: the task, its endpoint and its records.
 #[derive(Debug)]
 struct WorldProcess {
     stop: StopFlag,
     run: RunIpc,
     ep: WorldEndpoint,
-    node: WorldNode,
+    task: WorldTask,
     rec: Recorder,
     faults: FaultPlan,
     deadline: Duration,
@@ -120,7 +120,7 @@ impl WorldProcess {
             stop,
             run,
             ep,
-            node: WorldNode::new(cfg),
+            task: WorldTask::new(cfg),
             rec,
             faults: FaultPlan::new(cfg),
             deadline: Duration::from_millis(args.deadline_ms),
@@ -137,7 +137,7 @@ impl WorldProcess {
             if self.stop.stopped() {
                 return Ok(true);
             }
-            self.rec.rows(&self.node.world().rows())?;
+            self.rec.rows(&self.task.world().rows())?;
             match cfg.mode {
                 Mode::Lockstep => self.lockstep_tick()?,
                 Mode::Realtime => self.realtime_tick(k, pace)?,
@@ -149,15 +149,15 @@ impl WorldProcess {
     /// Lockstep: publish tick k, wait for every command and the assignment of k (or the
     /// deadline), integrate.
     fn lockstep_tick(&mut self) -> anyhow::Result<()> {
-        self.node.begin_tick(&mut self.ep, RUN_RUNNING)?;
+        self.task.begin_tick(&mut self.ep, RUN_RUNNING)?;
         let published = Instant::now();
         self.hold_for_planned_faults()?;
         if let Some(rtt) = self.collect_tick(published)? {
             self.record_round_trip(rtt);
         }
-        let cmds: Vec<Command> = self.node.pending().iter().flatten().copied().collect();
-        record_tick_latency(&mut self.book, &cmds, self.node.assignment());
-        self.rec.events(self.node.end_tick())?;
+        let cmds: Vec<Command> = self.task.pending().iter().flatten().copied().collect();
+        record_tick_latency(&mut self.book, &cmds, self.task.assignment());
+        self.rec.events(self.task.end_tick())?;
         Ok(())
     }
 
@@ -165,22 +165,22 @@ impl WorldProcess {
     /// respawn or the coordinator, until the new process is up), so the fault lands at its
     /// simulated time however fast lockstep runs.
     fn hold_for_planned_faults(&mut self) -> anyhow::Result<()> {
-        let tick = self.node.world().tick();
+        let tick = self.task.world().tick();
         for victim in self.faults.due(tick).into_iter().map(|k| k.agent) {
             await_death(&self.run, victim, &self.ep, Duration::from_secs(3))?;
-            lose(&mut self.node, victim, "planned kill", &mut self.rec)?;
+            lose(&mut self.task, victim, "planned kill", &mut self.rec)?;
             if victim == AgentId::Coordinator {
                 // The launcher restarts it at once: hold the tick until it is up.
                 await_hello(
                     &mut self.ep,
-                    &mut self.node,
+                    &mut self.task,
                     victim,
                     Duration::from_secs(10),
                 )?;
             }
         }
         for back in self.faults.respawns_due(tick) {
-            await_hello(&mut self.ep, &mut self.node, back, Duration::from_secs(10))?;
+            await_hello(&mut self.ep, &mut self.task, back, Duration::from_secs(10))?;
         }
         Ok(())
     }
@@ -190,18 +190,18 @@ impl WorldProcess {
     fn collect_tick(&mut self, published: Instant) -> anyhow::Result<Option<u64>> {
         let mut last_sweep = published;
         loop {
-            self.node.collect(&mut self.ep)?;
-            welcome_back(&mut self.ep, &mut self.node)?;
-            if self.node.complete() {
+            self.task.collect(&mut self.ep)?;
+            welcome_back(&mut self.ep, &mut self.task)?;
+            if self.task.complete() {
                 return Ok(Some(published.elapsed().as_nanos() as u64));
             }
             let waited = published.elapsed();
             // Something is late: is its process still there?
             if waited >= SWEEP_AFTER && last_sweep.elapsed() >= SWEEP_AFTER {
-                let (hunters, assignment) = self.node.missing();
+                let (hunters, assignment) = self.task.missing();
                 sweep(
                     &self.run,
-                    &mut self.node,
+                    &mut self.task,
                     &mut self.rec,
                     hunters,
                     assignment,
@@ -212,13 +212,13 @@ impl WorldProcess {
             if waited >= self.deadline || self.stop.stopped() {
                 self.deadline_misses += 1;
                 let missing: Vec<String> = self
-                    .node
+                    .task
                     .missing()
                     .0
                     .into_iter()
                     .map(|i| swarmhunt_shared::AgentId::Hunter(i).to_string())
                     .collect();
-                let t = self.node.world().time_s();
+                let t = self.task.world().time_s();
                 self.rec.event(RunEvent::DeadlineMiss { missing }.at(t))?;
                 return Ok(None);
             }
@@ -232,7 +232,7 @@ impl WorldProcess {
         self.round_trip.record_ns(rtt);
         self.book.record(hop::TICK_ROUND_TRIP, "world", rtt);
         let slowest = self
-            .node
+            .task
             .pending()
             .iter()
             .flatten()
@@ -265,18 +265,18 @@ impl WorldProcess {
         self.book.record(hop::TICK_JITTER, "world", late);
         self.jitter.record_ns(late);
         // Whoever stayed silent through the last period: is its process still there?
-        welcome_back(&mut self.ep, &mut self.node)?;
-        let silent = self.node.silent_hunters();
+        welcome_back(&mut self.ep, &mut self.task)?;
+        let silent = self.task.silent_hunters();
         if k > 0 && !silent.is_empty() {
-            sweep(&self.run, &mut self.node, &mut self.rec, silent, false)?;
+            sweep(&self.run, &mut self.task, &mut self.rec, silent, false)?;
         }
-        self.node.begin_tick(&mut self.ep, RUN_RUNNING)?;
-        self.node.begin_period_realtime();
+        self.task.begin_tick(&mut self.ep, RUN_RUNNING)?;
+        self.task.begin_period_realtime();
         for s in 0..pace.substeps {
             // Sleep until this physics step, taking in whatever arrives meanwhile.
             let at = scheduled + pace.h * s;
             loop {
-                let applied = self.node.collect_realtime(&mut self.ep)?;
+                let applied = self.task.collect_realtime(&mut self.ep)?;
                 record_tick_latency(&mut self.book, &applied, None);
                 let now = Instant::now();
                 if now >= at {
@@ -284,11 +284,11 @@ impl WorldProcess {
                 }
                 self.ep.wait_inbox(at - now)?;
             }
-            self.node.substep(s);
+            self.task.substep(s);
         }
-        let applied = self.node.collect_realtime(&mut self.ep)?;
-        record_tick_latency(&mut self.book, &applied, self.node.assignment());
-        self.rec.events(self.node.end_period_realtime())?;
+        let applied = self.task.collect_realtime(&mut self.ep)?;
+        record_tick_latency(&mut self.book, &applied, self.task.assignment());
+        self.rec.events(self.task.end_period_realtime())?;
         Ok(())
     }
 
@@ -310,7 +310,7 @@ impl WorldProcess {
         interrupted: bool,
         start: Instant,
     ) -> anyhow::Result<()> {
-        let world = self.node.world();
+        let world = self.task.world();
         self.rec.rows(&world.rows())?;
         self.ep.publish_tick(&TickMsg {
             tick: world.tick(),
@@ -325,7 +325,7 @@ impl WorldProcess {
         let stats = WorldStats {
             metrics: world.metrics(),
             ticks: world.tick(),
-            rejected_messages: self.node.rejected + self.ep.rejected(),
+            rejected_messages: self.task.rejected + self.ep.rejected(),
             deadline_misses: self.deadline_misses,
             interrupted,
             tick_round_trip_us: self.round_trip.percentiles_us(),

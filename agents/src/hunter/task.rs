@@ -1,4 +1,4 @@
-//! [`HunterNode`]: a [`Hunter`] on a transport. It validates what arrives, keeps the neighbour
+//! [`HunterTask`]: a [`Hunter`] on a transport. It validates what arrives, keeps the neighbour
 //! states and assignments by tick, and hands the hunter exactly the inputs of SPEC §3.
 
 use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TickMsg, Validate};
@@ -23,9 +23,9 @@ impl Rejected {
     }
 }
 
-/// Hunter i as a node on a transport.
+/// Hunter i as a task on a transport.
 #[derive(Debug)]
-pub struct HunterNode {
+pub struct HunterTask {
     hunter: Hunter,
     hunters: u32,
     states: StateInbox,
@@ -36,7 +36,7 @@ pub struct HunterNode {
     scratch_assign: Vec<Assignment>,
 }
 
-impl HunterNode {
+impl HunterTask {
     pub fn new(cfg: &Scenario, id: u32) -> Self {
         let n = cfg.hunters.len();
         Self {

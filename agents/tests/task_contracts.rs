@@ -3,8 +3,8 @@
 //! runs over iceoryx2, so these are the transport-independent contracts (the model is dora's
 //! `examples/rust-dataflow/node/src/tests.rs`).
 
-use swarmhunt_agents::coordinator::CoordinatorNode;
-use swarmhunt_agents::hunter::{HunterNode, Rejected};
+use swarmhunt_agents::coordinator::CoordinatorTask;
+use swarmhunt_agents::hunter::{HunterTask, Rejected};
 use swarmhunt_agents::timing::NoTimer;
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::messages::{Assignment, HunterState, Observation, TargetMsg, TickMsg};
@@ -115,7 +115,7 @@ fn run_hunter(
 ) -> Run {
     let cfg = four_hunters();
     let mut bus = InProcBus::new(4);
-    let mut node = HunterNode::new(&cfg, 0);
+    let mut task = HunterTask::new(&cfg, 0);
     let mut decisions = Vec::new();
     let due = |arrival: Arrival, k: u64| match arrival {
         Arrival::OnTime => k.checked_sub(1),
@@ -139,7 +139,7 @@ fn run_hunter(
         bus.world()
             .publish_observation(&observation(k))
             .expect("bus");
-        let d = node
+        let d = task
             .on_tick(&tick(k), &mut bus.hunter(0), &mut NoTimer)
             .expect("bus")
             .expect("an observation of this tick");
@@ -154,7 +154,7 @@ fn run_hunter(
     }
     Run {
         decisions,
-        rejected: node.rejected,
+        rejected: task.rejected,
     }
 }
 
@@ -238,8 +238,8 @@ fn an_assignment_from_the_future_is_counted_and_ignored() {
 fn an_observation_for_the_wrong_tick_or_hunter_is_rejected() {
     let cfg = four_hunters();
     let mut bus = InProcBus::new(4);
-    let mut node = HunterNode::new(&cfg, 0);
-    let mut fresh = HunterNode::new(&cfg, 0);
+    let mut task = HunterTask::new(&cfg, 0);
+    let mut fresh = HunterTask::new(&cfg, 0);
     let bad = [
         Observation {
             tick: 3,
@@ -255,17 +255,17 @@ fn an_observation_for_the_wrong_tick_or_hunter_is_rejected() {
         // An observation for hunter 2 sits in hunter 2's slot; hand it to hunter 0 as a
         // misrouting transport would.
         let mut port = Misrouted(&mut bus, obs);
-        let d = node
+        let d = task
             .on_tick(&tick(2), &mut port, &mut NoTimer)
             .expect("bus");
         assert!(d.is_none(), "computed from {obs:?}");
     }
-    assert_eq!(node.rejected.observations, 2);
+    assert_eq!(task.rejected.observations, 2);
     let mut out = Vec::new();
     bus.world().receive_commands(&mut out).expect("bus");
     assert!(out.is_empty(), "published {out:?}");
     // Tick 3 then comes out exactly as from a hunter that never saw the bad ones.
-    let decide = |n: &mut HunterNode, bus: &mut InProcBus| {
+    let decide = |n: &mut HunterTask, bus: &mut InProcBus| {
         bus.world()
             .publish_observation(&observation(3))
             .expect("bus");
@@ -274,7 +274,7 @@ fn an_observation_for_the_wrong_tick_or_hunter_is_rejected() {
             .expect("decides")
             .command
     };
-    let a = decide(&mut node, &mut bus);
+    let a = decide(&mut task, &mut bus);
     let b = decide(&mut fresh, &mut InProcBus::new(4));
     assert_eq!(
         [a.roll, a.pitch, a.thrust_n].map(f64::to_bits),
@@ -316,7 +316,7 @@ impl HunterPort for Misrouted<'_> {
 fn a_target_of_another_tick_is_rejected_by_the_coordinator() {
     let cfg = four_hunters();
     let mut bus = InProcBus::new(4);
-    let mut node = CoordinatorNode::new(&cfg);
+    let mut task = CoordinatorTask::new(&cfg);
     let target = |k| TargetMsg {
         tick: k,
         position: [0.0, 0.0, 3.0],
@@ -324,7 +324,7 @@ fn a_target_of_another_tick_is_rejected_by_the_coordinator() {
     };
     let mut decide = |bus: &mut InProcBus, k: u64, m: TargetMsg| {
         bus.world().publish_target(&m).expect("bus");
-        node.on_tick(&tick(k), &mut bus.coordinator()).expect("bus");
+        task.on_tick(&tick(k), &mut bus.coordinator()).expect("bus");
         let mut out = Vec::new();
         bus.world().receive_assignments(&mut out).expect("bus");
         let a = out.pop().expect("an assignment every tick");
@@ -333,5 +333,5 @@ fn a_target_of_another_tick_is_rejected_by_the_coordinator() {
     assert_eq!(decide(&mut bus, 0, target(0)), (0, 1));
     assert_eq!(decide(&mut bus, 1, target(0)), (1, 0), "stale target");
     assert_eq!(decide(&mut bus, 2, target(3)), (2, 0), "future target");
-    assert_eq!(node.rejected, 2);
+    assert_eq!(task.rejected, 2);
 }

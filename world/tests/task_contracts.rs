@@ -8,7 +8,7 @@ use swarmhunt_shared::messages::RUN_RUNNING as RUNNING;
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario;
 use swarmhunt_shared::transport::{HunterPort, InProcBus};
-use swarmhunt_world::node::WorldNode;
+use swarmhunt_world::task::WorldTask;
 
 /// Four hunters around a hovering target, no obstacles.
 fn four_hunters() -> Scenario {
@@ -35,8 +35,8 @@ fn command(i: u32, k: u64) -> Command {
 }
 
 /// Every UAV's position and velocity, as bits.
-fn state_bits(node: &WorldNode) -> Vec<u64> {
-    node.world()
+fn state_bits(task: &WorldTask) -> Vec<u64> {
+    task.world()
         .uavs()
         .iter()
         .flat_map(|u| [u.state.position, u.state.velocity])
@@ -46,8 +46,8 @@ fn state_bits(node: &WorldNode) -> Vec<u64> {
 }
 
 /// One lockstep tick: `extra`, then every hunter's command; returns the tick's events.
-fn tick(node: &mut WorldNode, bus: &mut InProcBus, extra: &[Command]) -> Vec<Event> {
-    let k = node
+fn tick(task: &mut WorldTask, bus: &mut InProcBus, extra: &[Command]) -> Vec<Event> {
+    let k = task
         .begin_tick(&mut bus.world(), RUNNING)
         .expect("bus")
         .tick;
@@ -59,8 +59,8 @@ fn tick(node: &mut WorldNode, bus: &mut InProcBus, extra: &[Command]) -> Vec<Eve
             .publish_command(&command(i, k))
             .expect("bus");
     }
-    node.collect(&mut bus.world()).expect("bus");
-    node.end_tick()
+    task.collect(&mut bus.world()).expect("bus");
+    task.end_tick()
 }
 
 /// Lockstep takes exactly the commands of the current tick from hunters that exist: a command
@@ -69,7 +69,7 @@ fn tick(node: &mut WorldNode, bus: &mut InProcBus, extra: &[Command]) -> Vec<Eve
 #[test]
 fn a_misaddressed_or_wrong_tick_command_is_dropped_and_counted() {
     let cfg = four_hunters();
-    let (mut clean, mut noisy) = (WorldNode::new(&cfg), WorldNode::new(&cfg));
+    let (mut clean, mut noisy) = (WorldTask::new(&cfg), WorldTask::new(&cfg));
     let (mut bus_a, mut bus_b) = (InProcBus::new(4), InProcBus::new(4));
     for k in 0..5u64 {
         tick(&mut clean, &mut bus_a, &[]);
@@ -99,13 +99,13 @@ fn a_misaddressed_or_wrong_tick_command_is_dropped_and_counted() {
 #[test]
 fn a_second_command_for_the_same_tick_is_ignored_and_not_counted() {
     let cfg = four_hunters();
-    let (mut clean, mut twice) = (WorldNode::new(&cfg), WorldNode::new(&cfg));
+    let (mut clean, mut twice) = (WorldTask::new(&cfg), WorldTask::new(&cfg));
     let (mut bus_a, mut bus_b) = (InProcBus::new(4), InProcBus::new(4));
     let mut first = command(0, 0);
     first.roll = -0.1;
     tick(&mut clean, &mut bus_a, &[first]);
     tick(&mut twice, &mut bus_b, &[first]);
-    let mut alone = WorldNode::new(&cfg);
+    let mut alone = WorldTask::new(&cfg);
     tick(&mut alone, &mut InProcBus::new(4), &[]);
     assert_eq!(state_bits(&twice), state_bits(&clean));
     assert_ne!(
@@ -122,42 +122,42 @@ fn a_second_command_for_the_same_tick_is_ignored_and_not_counted() {
 #[test]
 fn a_lost_hunter_goes_to_the_failsafe_and_rejoins_on_its_next_command() {
     let cfg = four_hunters();
-    let mut node = WorldNode::new(&cfg);
+    let mut task = WorldTask::new(&cfg);
     let mut bus = InProcBus::new(4);
     let line = |e: &Event| serde_json::to_string(e).expect("json");
     for _ in 0..2 {
-        tick(&mut node, &mut bus, &[]);
+        tick(&mut task, &mut bus, &[]);
     }
     // Tick 2: hunter 1 dies; its command of tick 2 arrives after that.
-    node.begin_tick(&mut bus.world(), RUNNING).expect("bus");
+    task.begin_tick(&mut bus.world(), RUNNING).expect("bus");
     for i in [0, 2, 3] {
         bus.hunter(i)
             .publish_command(&command(i as u32, 2))
             .expect("bus");
     }
-    node.mark_lost(1);
+    task.mark_lost(1);
     bus.hunter(1).publish_command(&command(1, 2)).expect("bus");
-    node.collect(&mut bus.world()).expect("bus");
+    task.collect(&mut bus.world()).expect("bus");
     assert!(
-        node.pending()[1].is_none(),
+        task.pending()[1].is_none(),
         "a dead process's command was taken"
     );
-    assert_eq!(node.rejected, 0);
+    assert_eq!(task.rejected, 0);
     assert_eq!(
-        node.missing(),
+        task.missing(),
         (vec![], true),
         "waits for no hunter, only the coordinator"
     );
-    let events: Vec<String> = node.end_tick().iter().map(line).collect();
+    let events: Vec<String> = task.end_tick().iter().map(line).collect();
     assert_eq!(
         events,
         [r#"{"t":0.2,"wall_s":0.0,"event":"failsafe","agent":"hunter-1","reason":"process gone"}"#]
     );
-    assert!(!node.world().is_controlled(1));
+    assert!(!task.world().is_controlled(1));
     // Tick 3: the respawned hunter 1 sends again.
-    let events: Vec<String> = tick(&mut node, &mut bus, &[]).iter().map(line).collect();
-    assert!(node.world().is_controlled(1));
-    assert!(!node.is_lost(1));
+    let events: Vec<String> = tick(&mut task, &mut bus, &[]).iter().map(line).collect();
+    assert!(task.world().is_controlled(1));
+    assert!(!task.is_lost(1));
     assert_eq!(
         events,
         [r#"{"t":0.30000000000000004,"wall_s":0.0,"event":"rejoin","agent":"hunter-1"}"#]

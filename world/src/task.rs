@@ -1,5 +1,6 @@
-//! The world as a node on a transport: publish tick k (tick, observations, target), collect the
-//! commands and the assignment of k (validated: a bad one is dropped and counted), integrate.
+//! The world as a task on a transport ("task" is copper's word for an adapter; "node" is left to
+//! iceoryx2): publish tick k (tick, observations, target), collect the commands and the
+//! assignment of k (validated: a bad one is dropped and counted), integrate.
 
 use swarmhunt_shared::messages::{Assignment, Command, Expect, TickMsg, Validate};
 use swarmhunt_shared::runfolder::Event;
@@ -9,7 +10,7 @@ use swarmhunt_shared::transport::{self, WorldPort};
 use crate::World;
 
 #[derive(Debug)]
-pub struct WorldNode {
+pub struct WorldTask {
     world: World,
     hunters: u32,
     pending: Vec<Option<Command>>,
@@ -26,7 +27,7 @@ pub struct WorldNode {
     scratch_assign: Vec<Assignment>,
 }
 
-impl WorldNode {
+impl WorldTask {
     pub fn new(cfg: &Scenario) -> Self {
         let n = cfg.hunters.len();
         Self {
