@@ -263,10 +263,26 @@ pub fn remove_stale_runs() -> Vec<String> {
 mod tests {
     use super::*;
 
-    fn fake_run(id: &str) -> RunIpc {
+    /// A run namespace with a root folder, removed when dropped (pass or fail).
+    struct FakeRun(RunIpc);
+
+    impl Drop for FakeRun {
+        fn drop(&mut self) {
+            let _ = self.0.remove_all();
+        }
+    }
+
+    impl std::ops::Deref for FakeRun {
+        type Target = RunIpc;
+        fn deref(&self) -> &RunIpc {
+            &self.0
+        }
+    }
+
+    fn fake_run(id: &str) -> FakeRun {
         let run = RunIpc::new(id, 1);
         std::fs::create_dir_all(run.root()).expect("root");
-        run
+        FakeRun(run)
     }
 
     #[test]
@@ -284,9 +300,6 @@ mod tests {
         assert!(!dead.root().exists() && !dead.lock_path().exists());
         assert!(live.root().exists() && bare.root().exists(), "{removed:?}");
         drop(held);
-        for run in [live, bare] {
-            run.remove_all().expect("clean up");
-        }
     }
 
     #[test]
