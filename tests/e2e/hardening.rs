@@ -204,7 +204,6 @@ fn no_file_of_a_run_is_open_to_others() {
 
 /// A world that stops for good ends the run with exit 1 and a clear line, in bounded time.
 #[test]
-#[ignore = "issue 10: a stopped world is not detected yet"]
 fn a_stopped_world_ends_the_run() {
     let tmp = TempDir::new("stopped-world");
     let dir = tmp.join("run");

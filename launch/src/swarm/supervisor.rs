@@ -23,6 +23,17 @@ use crate::run_dir::Progress;
 /// How long one pass waits for a tick.
 const TICK_WAIT: Duration = Duration::from_millis(20);
 
+/// How long a live world may go without a new tick before the run is declared hung: before its
+/// first tick it waits for every hello (30 s at most); after, a lockstep tick can take two
+/// command deadlines and a respawned hunter's hello (10 s) at the most.
+fn world_hang_limit(first_tick_seen: bool, deadline_ms: u64) -> Duration {
+    if first_tick_seen {
+        Duration::from_millis(2 * deadline_ms) + Duration::from_secs(12)
+    } else {
+        Duration::from_secs(60)
+    }
+}
+
 /// How the watch ended.
 #[derive(Debug)]
 pub(super) struct Ending {
@@ -137,9 +148,20 @@ impl<'a> Supervisor<'a> {
     pub fn watch(&mut self, stop: &StopFlag, progress: Progress<'_>) -> anyhow::Result<Ending> {
         let ticks = self.cfg.ticks();
         let mut interrupted = false;
+        let (mut last_progress, mut newest) = (std::time::Instant::now(), None);
         loop {
             if let Some(tick) = self.observe(TICK_WAIT) {
                 progress(tick, ticks);
+                if newest.is_none_or(|n| tick > n) {
+                    (last_progress, newest) = (std::time::Instant::now(), Some(tick));
+                }
+            }
+            let silent = last_progress.elapsed();
+            if !self.stopping
+                && silent > world_hang_limit(newest.is_some(), self.spawner.opts.deadline_ms)
+            {
+                self.world_hung(silent);
+                break;
             }
             self.apply_due_kills();
             reap(&mut self.children);
@@ -162,6 +184,21 @@ impl<'a> Supervisor<'a> {
             failure: self.failure.take(),
             last_sim_s: self.sim_t,
         })
+    }
+
+    /// A world alive but silent: the run cannot go on. Every child is stopped (a stopped world
+    /// too: it gets SIGKILL after the grace) and the run fails.
+    fn world_hung(&mut self, silent: Duration) {
+        let silent_s = silent.as_secs_f64();
+        let hang = RunEvent::Hang {
+            agent: AgentId::World.to_string(),
+            silent_s: (silent_s * 10.0).round() / 10.0,
+        };
+        self.log(hang.at(self.sim_t));
+        stop_all(&mut self.children);
+        self.failure = Some(format!(
+            "the world made no progress for {silent_s:.0} s (hung or stopped); the run was ended"
+        ));
     }
 
     /// Reads the newest tick, if one came within `timeout`; returns its number.

@@ -64,6 +64,11 @@ pub enum RunEvent {
         agent: String,
         pid: u32,
     },
+    /// The launcher saw a live agent make no progress for `silent_s` seconds of wall time.
+    Hang {
+        agent: String,
+        silent_s: f64,
+    },
     /// A drone in failsafe is flown by its hunter again.
     Rejoin {
         agent: String,
@@ -146,6 +151,7 @@ impl RunEvent {
             | RunEvent::Kill { agent, .. }
             | RunEvent::Exit { agent, .. }
             | RunEvent::Respawn { agent, .. }
+            | RunEvent::Hang { agent, .. }
             | RunEvent::Rejoin { agent }
             | RunEvent::Failsafe { agent, .. }
             | RunEvent::Landed { agent }
