@@ -22,3 +22,6 @@ pub mod swarm;
 pub const EXIT_BAD_INPUT: i32 = 2;
 /// Exit code for a run that failed.
 pub const EXIT_FAILED: i32 = 1;
+/// Exit code for a run cut short by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it); its
+/// summary.json says `"interrupted": true` and what was done until then.
+pub const EXIT_INTERRUPTED: i32 = 130;

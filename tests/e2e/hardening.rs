@@ -235,7 +235,6 @@ fn a_stopped_world_ends_the_run() {
 /// SIGTERM to the launcher at any moment: summary.json still agrees with events.jsonl on the
 /// capture, says the run was interrupted, and the exit code says it did not finish.
 #[test]
-#[ignore = "issue 10: the summary is not rebuilt from disk yet, and the exit code is 0"]
 fn after_a_sigterm_the_summary_agrees_with_the_events() {
     let tmp = TempDir::new("sigterm");
     // Moments spread over the run's life, from start-up to the end (fixed, not random, so a

@@ -194,7 +194,8 @@ fn sigint_stops_the_run_cleanly() {
         took < Duration::from_secs(2),
         "the launcher took {took:?} to stop"
     );
-    assert!(status.success(), "{status:?}");
+    // The exit code says the run did not finish (130, as for any Ctrl-C'd command).
+    assert_eq!(status.code(), Some(130), "{status:?}");
     let s = summary(&dir);
     assert_eq!(s["interrupted"], true, "{s:#}");
     assert!(s["sim_time_s"].as_f64().expect("sim time") < 60.0);

@@ -22,6 +22,7 @@ use swarmhunt_shared::scenario::{FaultPlan, Mode, Scenario};
 use swarmhunt_shared::transport::WorldPort;
 
 use crate::liveness::{await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back};
+use crate::metrics::MetricsSummary;
 use crate::task::{WorldTask, record_tick_latency};
 
 /// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
@@ -63,7 +64,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let mode = format!("{:?}", cfg.mode).to_lowercase();
     w.rec.event(RunEvent::WorldStart { mode }.at(0.0))?;
     let mut pace = Pace::new(&cfg)?;
-    let interrupted = w.fly(&cfg, &mut pace)?;
+    let interrupted = w.fly(args, &cfg, &mut pace)?;
     w.finish(args, &cfg, interrupted, pace.start)
 }
 
@@ -108,6 +109,8 @@ struct WorldProcess {
 
 /// How long a late command may be before the world checks on its sender's process.
 const SWEEP_AFTER: Duration = Duration::from_millis(2);
+/// How often the world leaves its statistics so far (wall time).
+const SNAPSHOT_EVERY: Duration = Duration::from_millis(500);
 
 impl WorldProcess {
     fn open(args: &WorldArgs, cfg: &Scenario, stop: StopFlag) -> anyhow::Result<Self> {
@@ -131,8 +134,11 @@ impl WorldProcess {
         })
     }
 
-    /// Runs every tick; returns whether SIGINT/SIGTERM cut the run short.
-    fn fly(&mut self, cfg: &Scenario, pace: &mut Pace) -> anyhow::Result<bool> {
+    /// Runs every tick; returns whether SIGINT/SIGTERM cut the run short. Every half second of
+    /// wall time the world's statistics so far go to `agents/world.json`, marked interrupted, so
+    /// a world that dies before its end (killed, or too slow to stop) still leaves what it did.
+    fn fly(&mut self, args: &WorldArgs, cfg: &Scenario, pace: &mut Pace) -> anyhow::Result<bool> {
+        let mut snapshot = Instant::now();
         for k in 0..cfg.ticks() {
             if self.stop.stopped() {
                 return Ok(true);
@@ -142,8 +148,27 @@ impl WorldProcess {
                 Mode::Lockstep => self.lockstep_tick()?,
                 Mode::Realtime => self.realtime_tick(k, pace)?,
             }
+            if snapshot.elapsed() >= SNAPSHOT_EVERY {
+                write_stats(&args.run_dir, "world", &self.stats(true, pace.start))?;
+                snapshot = Instant::now();
+            }
         }
         Ok(false)
+    }
+
+    /// The world's statistics now.
+    fn stats(&self, interrupted: bool, start: Instant) -> WorldStats<MetricsSummary> {
+        let world = self.task.world();
+        WorldStats {
+            metrics: world.metrics(),
+            ticks: world.tick(),
+            rejected_messages: self.task.rejected + self.ep.rejected(),
+            deadline_misses: self.deadline_misses,
+            interrupted,
+            tick_round_trip_us: self.round_trip.percentiles_us(),
+            tick_jitter_us: self.jitter.percentiles_us(),
+            wall_time_s: start.elapsed().as_secs_f64(),
+        }
     }
 
     /// Lockstep: publish tick k, wait for every command and the assignment of k (or the
@@ -321,17 +346,8 @@ impl WorldProcess {
         })?;
         let end = RunEvent::WorldEnd { interrupted };
         self.rec.event(end.at(world.time_s()))?;
+        let stats = self.stats(interrupted, start);
         self.rec.finish()?;
-        let stats = WorldStats {
-            metrics: world.metrics(),
-            ticks: world.tick(),
-            rejected_messages: self.task.rejected + self.ep.rejected(),
-            deadline_misses: self.deadline_misses,
-            interrupted,
-            tick_round_trip_us: self.round_trip.percentiles_us(),
-            tick_jitter_us: self.jitter.percentiles_us(),
-            wall_time_s: start.elapsed().as_secs_f64(),
-        };
         write_stats(&args.run_dir, "world", &stats)?;
         let mode = format!("{:?}", cfg.mode).to_lowercase();
         LatencyReport::new(&self.book, "ipc", &mode, world.tick())?.write(&args.run_dir)?;

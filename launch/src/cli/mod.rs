@@ -70,6 +70,9 @@ pub enum CliError {
     /// The run failed (exit 1).
     #[error(transparent)]
     Failed(#[from] anyhow::Error),
+    /// Ctrl-C or SIGTERM cut the run short (exit 130); its folder holds what was done.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl CliError {
@@ -77,6 +80,7 @@ impl CliError {
         match self {
             CliError::BadInput(_) => crate::EXIT_BAD_INPUT,
             CliError::Failed(_) => crate::EXIT_FAILED,
+            CliError::Interrupted(_) => crate::EXIT_INTERRUPTED,
         }
     }
 }
@@ -138,6 +142,7 @@ pub fn main() -> i32 {
             match &e {
                 CliError::BadInput(msg) => eprintln!("error: {msg}"),
                 CliError::Failed(err) => eprintln!("error: {err:#}"),
+                CliError::Interrupted(msg) => eprintln!("interrupted: {msg}"),
             }
             e.exit_code()
         }

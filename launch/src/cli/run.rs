@@ -142,6 +142,12 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     crate::cli::say!("{}", outcome.summary.table());
     crate::cli::say!("{}", outcome.summary.latency_table().trim_end());
     crate::cli::say!("run folder        {}", outcome.dir.display());
+    if outcome.summary.interrupted {
+        return Err(CliError::Interrupted(format!(
+            "the run did not finish; {} has what was done until then",
+            outcome.dir.join("summary.json").display()
+        )));
+    }
     Ok(())
 }
 

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use swarmhunt_shared::latency::hop;
-use swarmhunt_shared::runfolder::{self, CoordinatorStats, HunterStats};
+use swarmhunt_shared::runfolder::{self, CoordinatorStats, HunterStats, RunEvent};
 use swarmhunt_shared::{AgentId, Scenario};
 use swarmhunt_world::metrics::MetricsSummary;
 
@@ -23,7 +23,7 @@ pub fn compose_summary(
     last_sim_s: f64,
 ) -> Summary {
     let world: Option<WorldStats> = runfolder::read_stats(dir, "world");
-    let metrics = match &world {
+    let mut metrics = match &world {
         Some(w) => w.metrics.clone(),
         None => {
             // The world died before it could report: what is known is how far it got.
@@ -32,6 +32,20 @@ pub fn compose_summary(
             m
         }
     };
+    // A world that died after its last snapshot (agents/world.json) may have captured since:
+    // events.jsonl, written line by line, has the word on that.
+    if !metrics.captured {
+        let capture = runfolder::read_events(dir)
+            .into_iter()
+            .find_map(|e| match e.event {
+                RunEvent::Capture { capture_time_s, .. } => Some(capture_time_s),
+                _ => None,
+            });
+        if let Some(t) = capture {
+            metrics.captured = true;
+            metrics.capture_time_s = Some(t);
+        }
+    }
     let mut s = Summary::new(cfg, "ipc", metrics, wall_s);
     s.faults = faults_from_events(dir);
     s.rejected_messages =
