@@ -16,6 +16,11 @@ pub fn add_kills(
         let k: usize = k
             .parse()
             .map_err(|_| bad("K must be a whole number".into()))?;
+        if k > n && respawn_after_s.is_none() {
+            return Err(bad(format!(
+                "{k} kills of {n} hunters: without --respawn-after each hunter dies once at most"
+            )));
+        }
         // Seeded by the scenario: the same run kills the same hunters at the same times.
         let mut rng =
             swarmhunt_shared::seeding::stream(cfg.seed, swarmhunt_shared::seeding::Stream::Faults);
@@ -60,6 +65,12 @@ pub fn add_kills(
         respawn_after_s: respawn,
     };
     round_fault(&mut fault, cfg.control_dt_s);
+    if fault.at_s <= 0.0 {
+        return Err(bad(format!(
+            "{at} s is before the first control period ends; kills happen on ticks of {} s",
+            cfg.control_dt_s
+        )));
+    }
     cfg.faults.push(fault);
     Ok(())
 }

@@ -450,3 +450,31 @@ fn every_builtin_and_shipped_scenario_is_valid() {
     }
     assert_no_problems(&problems);
 }
+
+/// `swarmhunt run` flags that cannot do what they say are refused with one line and exit 2,
+/// before anything runs.
+#[test]
+fn impossible_run_flags_are_refused() {
+    let tmp = TempDir::new("bad-flags");
+    for (flags, expect) in [
+        (
+            &["--kill", "random:1000"][..],
+            "each hunter dies once at most",
+        ),
+        (
+            &["--kill", "hunter-1@0.04"][..],
+            "before the first control period ends",
+        ),
+        (&["--deadline-ms", "0"][..], "--deadline-ms"),
+    ] {
+        let out_dir = tmp.join("run");
+        let out_arg = out_dir.to_str().expect("utf-8").to_string();
+        let mut args = vec!["run", "scenario2", "-q", "--out", &out_arg];
+        args.extend_from_slice(flags);
+        let out = support::run_swarmhunt(&args, Duration::from_secs(60));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {stderr}");
+        assert!(stderr.contains(expect), "{flags:?}: {stderr}");
+        assert!(!out_dir.exists(), "{flags:?}: a run folder was made");
+    }
+}

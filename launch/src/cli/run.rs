@@ -53,7 +53,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "SECONDS")]
     pub respawn_after: Option<f64>,
     /// Lockstep: how long the world waits for one tick's commands before going on without them (ms).
-    #[arg(long, default_value_t = swarm::DEFAULT_DEADLINE_MS)]
+    /// At least 1: with no wait at all, which commands make a tick would depend on timing.
+    #[arg(long, default_value_t = swarm::DEFAULT_DEADLINE_MS,
+          value_parser = clap::value_parser!(u64).range(1..))]
     pub deadline_ms: u64,
     /// Do not print progress.
     #[arg(long, short)]
