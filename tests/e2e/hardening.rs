@@ -156,6 +156,61 @@ fn a_paused_world_in_real_time_is_a_pause_not_a_death() {
     a_pause_is_not_a_death("realtime", "world");
 }
 
+/// Lockstep: a hunter stopped for seconds costs at most `failsafe.silent_ticks` deadlines; then
+/// it is lost as silent (failsafe, re-formation) and the run goes on without waiting for it,
+/// and it rejoins when it goes on.
+#[test]
+fn a_hunter_stopped_in_lockstep_costs_a_few_deadlines_then_rejoins() {
+    let tmp = TempDir::new("stopped-hunter-lockstep");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    // Standing obstacles only: lockstep runs on without the stopped hunter, whose drone lands
+    // meanwhile, and a walking obstacle could hit it there (a crash is final).
+    let mut child = start(&[
+        "run",
+        "scenario1",
+        "--duration",
+        "600",
+        "--deadline-ms",
+        "300",
+        "-q",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(300));
+    pause(&dir, "hunter-1", Duration::from_secs(2));
+    let status = finish(&mut child, LIMIT);
+    assert!(status.success(), "{status:?}");
+    let ev = events(&dir);
+    let misses: Vec<&Value> = ev
+        .iter()
+        .filter(|e| e["event"] == "deadline_miss")
+        .collect();
+    assert!(
+        !misses.is_empty() && misses.len() <= 3,
+        "{} deadline misses: {misses:?}",
+        misses.len()
+    );
+    let lost = ev
+        .iter()
+        .position(|e| e["event"] == "lost" && e["agent"] == "hunter-1" && e["via"] == "silent")
+        .expect("hunter-1 lost as silent");
+    assert!(
+        ev[lost..]
+            .iter()
+            .any(|e| e["event"] == "rejoin" && e["agent"] == "hunter-1"),
+        "hunter-1 never rejoined"
+    );
+    assert!(
+        !ev.iter()
+            .any(|e| e["event"] == "exit" || e["event"] == "respawn"),
+        "a pause killed someone"
+    );
+    assert_complete_lines(&dir);
+    assert_nothing_left(&dir);
+}
+
 /// No file of a run — shared memory, sockets, the runtime folder — is open to other users.
 #[test]
 fn no_file_of_a_run_is_open_to_others() {

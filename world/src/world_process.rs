@@ -102,6 +102,10 @@ struct WorldProcess {
     faults: FaultPlan,
     deadline: Duration,
     deadline_misses: u64,
+    /// Deadlines each hunter has missed in a row; at `silent_after` the world stops waiting for
+    /// it (a stopped or hung process), until its commands come again.
+    missed_in_a_row: Vec<u32>,
+    silent_after: u32,
     round_trip: LatencyHist,
     jitter: LatencyHist,
     book: LatencyBook,
@@ -128,6 +132,8 @@ impl WorldProcess {
             faults: FaultPlan::new(cfg),
             deadline: Duration::from_millis(args.deadline_ms),
             deadline_misses: 0,
+            missed_in_a_row: vec![0; cfg.hunters.len()],
+            silent_after: cfg.failsafe.silent_ticks.max(1),
             round_trip: LatencyHist::new(),
             jitter: LatencyHist::new(),
             book: LatencyBook::default(),
@@ -180,9 +186,29 @@ impl WorldProcess {
         if let Some(rtt) = self.collect_tick(published)? {
             self.record_round_trip(rtt);
         }
+        self.give_up_on_the_silent()?;
         let cmds: Vec<Command> = self.task.pending().iter().flatten().copied().collect();
         record_tick_latency(&mut self.book, &cmds, self.task.assignment());
         self.rec.events(self.task.end_tick())?;
+        Ok(())
+    }
+
+    /// Lockstep: a hunter that missed `failsafe.silent_ticks` deadlines in a row is alive but
+    /// silent (stopped, hung, starved): it is treated as lost — failsafe, re-formation, and no
+    /// more waiting for it — until it sends again, as a paused process does when it goes on.
+    fn give_up_on_the_silent(&mut self) -> anyhow::Result<()> {
+        for i in 0..self.missed_in_a_row.len() {
+            let missed = self.task.pending()[i].is_none() && !self.task.is_lost(i);
+            self.missed_in_a_row[i] = if missed {
+                self.missed_in_a_row[i] + 1
+            } else {
+                0
+            };
+            if self.missed_in_a_row[i] >= self.silent_after {
+                self.missed_in_a_row[i] = 0;
+                lose(&mut self.task, AgentId::Hunter(i), "silent", &mut self.rec)?;
+            }
+        }
         Ok(())
     }
 
