@@ -161,11 +161,39 @@ fn a_paused_world_in_real_time_is_a_pause_not_a_death() {
 /// and it rejoins when it goes on.
 #[test]
 fn a_hunter_stopped_in_lockstep_costs_a_few_deadlines_then_rejoins() {
-    let tmp = TempDir::new("stopped-hunter-lockstep");
+    let ev = stop_in_lockstep("hunter-1");
+    let lost = ev
+        .iter()
+        .position(|e| e["event"] == "lost" && e["agent"] == "hunter-1" && e["via"] == "silent")
+        .expect("hunter-1 lost as silent");
+    assert!(
+        ev[lost..]
+            .iter()
+            .any(|e| e["event"] == "rejoin" && e["agent"] == "hunter-1"),
+        "hunter-1 never rejoined"
+    );
+}
+
+/// The same for the coordinator: lost as silent, the hunters keep their last assignment, and
+/// the run goes on.
+#[test]
+fn a_coordinator_stopped_in_lockstep_costs_a_few_deadlines() {
+    let ev = stop_in_lockstep("coordinator");
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "lost" && e["agent"] == "coordinator" && e["via"] == "silent"),
+        "the coordinator was not lost as silent"
+    );
+}
+
+/// Stops `agent` for 2 s in a long lockstep run of scenario1 with 300 ms deadlines (standing
+/// obstacles only: the run goes on without a stopped hunter, whose drone lands meanwhile, and a
+/// walking obstacle could hit it there, which is final); checks that it cost at most
+/// `failsafe.silent_ticks` (3) deadlines and killed no one; returns the events.
+fn stop_in_lockstep(agent: &str) -> Vec<Value> {
+    let tmp = TempDir::new(&format!("stopped-{agent}-lockstep"));
     let dir = tmp.join("run");
     let _guard = RunGuard::new(&dir);
-    // Standing obstacles only: lockstep runs on without the stopped hunter, whose drone lands
-    // meanwhile, and a walking obstacle could hit it there (a crash is final).
     let mut child = start(&[
         "run",
         "scenario1",
@@ -179,7 +207,7 @@ fn a_hunter_stopped_in_lockstep_costs_a_few_deadlines_then_rejoins() {
     ]);
     wait_for(&dir.join("pids.json"), Duration::from_secs(20));
     std::thread::sleep(Duration::from_millis(300));
-    pause(&dir, "hunter-1", Duration::from_secs(2));
+    pause(&dir, agent, Duration::from_secs(2));
     let status = finish(&mut child, LIMIT);
     assert!(status.success(), "{status:?}");
     let ev = events(&dir);
@@ -192,16 +220,6 @@ fn a_hunter_stopped_in_lockstep_costs_a_few_deadlines_then_rejoins() {
         "{} deadline misses: {misses:?}",
         misses.len()
     );
-    let lost = ev
-        .iter()
-        .position(|e| e["event"] == "lost" && e["agent"] == "hunter-1" && e["via"] == "silent")
-        .expect("hunter-1 lost as silent");
-    assert!(
-        ev[lost..]
-            .iter()
-            .any(|e| e["event"] == "rejoin" && e["agent"] == "hunter-1"),
-        "hunter-1 never rejoined"
-    );
     assert!(
         !ev.iter()
             .any(|e| e["event"] == "exit" || e["event"] == "respawn"),
@@ -209,6 +227,7 @@ fn a_hunter_stopped_in_lockstep_costs_a_few_deadlines_then_rejoins() {
     );
     assert_complete_lines(&dir);
     assert_nothing_left(&dir);
+    ev
 }
 
 /// No file of a run — shared memory, sockets, the runtime folder — is open to other users.

@@ -105,10 +105,23 @@ struct WorldProcess {
     /// Deadlines each hunter has missed in a row; at `silent_after` the world stops waiting for
     /// it (a stopped or hung process), until its commands come again.
     missed_in_a_row: Vec<u32>,
+    /// The same for the coordinator's assignments.
+    coordinator_missed_in_a_row: u32,
     silent_after: u32,
     round_trip: LatencyHist,
     jitter: LatencyHist,
     book: LatencyBook,
+}
+
+/// Counts one more deadline missed (or resets the count); true when it reaches `limit`, which
+/// starts the count again.
+fn count_miss(count: &mut u32, missed: bool, limit: u32) -> bool {
+    *count = if missed { *count + 1 } else { 0 };
+    let reached = *count >= limit;
+    if reached {
+        *count = 0;
+    }
+    reached
 }
 
 /// How long a late command may be before the world checks on its sender's process.
@@ -133,6 +146,7 @@ impl WorldProcess {
             deadline: Duration::from_millis(args.deadline_ms),
             deadline_misses: 0,
             missed_in_a_row: vec![0; cfg.hunters.len()],
+            coordinator_missed_in_a_row: 0,
             silent_after: cfg.failsafe.silent_ticks.max(1),
             round_trip: LatencyHist::new(),
             jitter: LatencyHist::new(),
@@ -193,21 +207,27 @@ impl WorldProcess {
         Ok(())
     }
 
-    /// Lockstep: a hunter that missed `failsafe.silent_ticks` deadlines in a row is alive but
-    /// silent (stopped, hung, starved): it is treated as lost — failsafe, re-formation, and no
-    /// more waiting for it — until it sends again, as a paused process does when it goes on.
+    /// Lockstep: an agent that missed `failsafe.silent_ticks` deadlines in a row is alive but
+    /// silent (stopped, hung, starved): it is treated as lost — a hunter's drone to the
+    /// failsafe and a re-formation; for the coordinator, the hunters keep their last
+    /// assignment — and no longer waited for, until it sends again, as a paused process does
+    /// when it goes on.
     fn give_up_on_the_silent(&mut self) -> anyhow::Result<()> {
+        let (late_hunters, late_assignment) = self.task.missing();
         for i in 0..self.missed_in_a_row.len() {
-            let missed = self.task.pending()[i].is_none() && !self.task.is_lost(i);
-            self.missed_in_a_row[i] = if missed {
-                self.missed_in_a_row[i] + 1
-            } else {
-                0
-            };
-            if self.missed_in_a_row[i] >= self.silent_after {
-                self.missed_in_a_row[i] = 0;
+            let missed = late_hunters.contains(&i);
+            if count_miss(&mut self.missed_in_a_row[i], missed, self.silent_after) {
                 lose(&mut self.task, AgentId::Hunter(i), "silent", &mut self.rec)?;
             }
+        }
+        let count = &mut self.coordinator_missed_in_a_row;
+        if count_miss(count, late_assignment, self.silent_after) {
+            lose(
+                &mut self.task,
+                AgentId::Coordinator,
+                "silent",
+                &mut self.rec,
+            )?;
         }
         Ok(())
     }
