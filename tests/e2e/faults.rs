@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, finish, pids, run_swarmhunt,
-    start, summary, wait_for,
+    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, pids,
+    run_swarmhunt, start, summary, wait_for,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -23,14 +23,6 @@ fn fly(args: &[&str], dir: &Path) -> (std::process::Output, Value) {
         Value::Null
     };
     (out, s)
-}
-
-fn events(dir: &Path) -> Vec<Value> {
-    std::fs::read_to_string(dir.join("events.jsonl"))
-        .expect("events.jsonl")
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("event is JSON"))
-        .collect()
 }
 
 fn t(e: &Value) -> f64 {

@@ -10,19 +10,11 @@ use nix::unistd::Pid;
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, finish, pids, start, summary,
-    wait_for,
+    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, pids, start,
+    summary, wait_for,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
-
-fn events(dir: &Path) -> Vec<Value> {
-    std::fs::read_to_string(dir.join("events.jsonl"))
-        .expect("events.jsonl")
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("an event per line"))
-        .collect()
-}
 
 fn pid_of(dir: &Path, agent: &str) -> Pid {
     let pid = pids(dir)
@@ -412,9 +404,16 @@ fn a_reused_out_is_refused_unless_forced() {
         "--out",
         &out_arg,
     ];
+    let kinds = |dir: &Path| -> Vec<String> {
+        events(dir)
+            .iter()
+            .map(|e| e["event"].as_str().unwrap_or("").to_string())
+            .collect()
+    };
     let first = crate::support::run_swarmhunt(&args, LIMIT);
     assert!(first.status.success());
     let before = std::fs::read(dir.join("events.jsonl")).expect("events");
+    let first_kinds = kinds(&dir);
     let again = crate::support::run_swarmhunt(&args, LIMIT);
     assert_eq!(again.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&again.stderr);
@@ -427,21 +426,6 @@ fn a_reused_out_is_refused_unless_forced() {
     forced.push("--force");
     let third = crate::support::run_swarmhunt(&forced, LIMIT);
     assert!(third.status.success());
-    let kinds = |dir: &Path| -> Vec<String> {
-        events(dir)
-            .iter()
-            .map(|e| e["event"].as_str().unwrap_or("").to_string())
-            .collect()
-    };
-    let first_kinds: Vec<String> = String::from_utf8_lossy(&before)
-        .lines()
-        .map(|l| {
-            serde_json::from_str::<Value>(l).expect("an event")["event"]
-                .to_string()
-                .trim_matches('"')
-                .to_string()
-        })
-        .collect();
     assert_eq!(
         kinds(&dir),
         first_kinds,

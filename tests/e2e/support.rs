@@ -85,6 +85,15 @@ pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&text).expect("summary.json is JSON")
 }
 
+/// events.jsonl of a run folder, one JSON value per line.
+pub fn events(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("events.jsonl"))
+        .expect("events.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("an event per line"))
+        .collect()
+}
+
 /// The run id a multi-process run recorded in its first event.
 pub fn run_id(dir: &Path) -> Option<String> {
     let text = std::fs::read_to_string(dir.join("events.jsonl")).ok()?;
