@@ -229,7 +229,7 @@ fn spawn_pong(run: &RunIpc, wire: Wire, size: usize, count: usize) -> anyhow::Re
 fn measure(wire: Wire, size: usize, samples: usize) -> anyhow::Result<IpcRow> {
     let run = RunIpc::new(&format!("b{}", crate::swarm::new_run_id()), 1);
     let _ = run.remove_all();
-    std::fs::create_dir_all(run.root())?;
+    run.create_root()?;
     let count = samples + WARMUP;
     let mut child = spawn_pong(&run, wire, size, count)?;
     let result = exchange(&run, wire, size, samples);

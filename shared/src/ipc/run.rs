@@ -54,6 +54,18 @@ impl RunIpc {
         self.hunters + 4
     }
 
+    /// Makes the run's root folder (mode 0700) inside the claimed runtime folder. Never
+    /// `create_dir_all` a root by hand: on a fresh machine it would make the runtime folder
+    /// world-readable, which every later claim then refuses.
+    pub fn create_root(&self) -> std::io::Result<PathBuf> {
+        claim_runtime_dir()?;
+        let root = self.root();
+        match std::fs::DirBuilder::new().mode(0o700).create(&root) {
+            Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => Err(e),
+            _ => Ok(root),
+        }
+    }
+
     /// Removes every shared-memory file and the root folder of this run. Call only when no
     /// process of the run is alive (a live process would lose its resources).
     pub fn remove_all(&self) -> std::io::Result<usize> {
@@ -281,7 +293,7 @@ mod tests {
 
     fn fake_run(id: &str) -> FakeRun {
         let run = RunIpc::new(id, 1);
-        std::fs::create_dir_all(run.root()).expect("root");
+        run.create_root().expect("root");
         FakeRun(run)
     }
 
@@ -300,6 +312,16 @@ mod tests {
         assert!(!dead.root().exists() && !dead.lock_path().exists());
         assert!(live.root().exists() && bare.root().exists(), "{removed:?}");
         drop(held);
+    }
+
+    #[test]
+    fn a_run_root_is_made_closed_inside_the_claimed_folder() {
+        let run = fake_run(&format!("t{}root", std::process::id()));
+        let dir = runtime_dir();
+        for path in [&dir, &run.root()] {
+            let mode = std::fs::metadata(path).expect("metadata").mode();
+            assert_eq!(mode & 0o077, 0, "{} {mode:o}", path.display());
+        }
     }
 
     #[test]
