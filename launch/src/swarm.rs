@@ -8,6 +8,7 @@
 //!   run goes.
 
 mod child;
+mod crash_loop;
 mod supervisor;
 
 use std::path::Path;

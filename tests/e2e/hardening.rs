@@ -265,6 +265,71 @@ fn no_file_of_a_run_is_open_to_others() {
     assert!(open.is_empty(), "open to others: {open:?}");
 }
 
+/// A coordinator that dies again and again just after it starts (here the test kills every new
+/// one at once) is restarted later each time, and after 8 such deaths the run fails with one
+/// line: it is not restarted as fast as the launcher watches, forever.
+#[test]
+fn a_restart_loop_backs_off_then_fails_the_run() {
+    let tmp = TempDir::new("restart-loop");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let mut child = start(&[
+        "run",
+        "scenario2",
+        "--mode",
+        "realtime",
+        "--duration",
+        "60",
+        "-q",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
+    let started = Instant::now();
+    let mut killed = Vec::new();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            break status;
+        }
+        assert!(started.elapsed() < LIMIT, "watchdog: the run never gave up");
+        let coordinator = pids(&dir).into_iter().find(|(n, _)| n == "coordinator");
+        if let Some((_, pid)) = coordinator
+            && !killed.contains(&pid)
+        {
+            let _ = kill(Pid::from_raw(pid as i32), Signal::SIGKILL);
+            killed.push(pid);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut stderr)
+        .expect("stderr");
+    assert_eq!(status.code(), Some(1), "{status:?}\n{stderr}");
+    assert!(
+        stderr.contains("coordinator died 8 times in a row within 2 s of starting"),
+        "{stderr}"
+    );
+    let ev = events(&dir);
+    let walls = |kind: &str| -> Vec<f64> {
+        ev.iter()
+            .filter(|e| e["event"] == kind && e["agent"] == "coordinator")
+            .map(|e| e["wall_s"].as_f64().expect("wall_s"))
+            .collect()
+    };
+    let (exits, respawns) = (walls("exit"), walls("respawn"));
+    assert_eq!((exits.len(), respawns.len()), (8, 7), "{ev:#?}");
+    // Each restart waits twice as long as the one before, 0.1 s after the first death up to 5 s.
+    let waits: Vec<f64> = respawns.iter().zip(&exits).map(|(r, e)| r - e).collect();
+    for (k, w) in waits.iter().enumerate() {
+        let planned = (0.1 * f64::from(1u32 << k)).min(5.0);
+        assert!(
+            *w >= planned - 0.02,
+            "restart {k} after {w:.2} s: {waits:?}"
+        );
+    }
+    assert_nothing_left(&dir);
+}
+
 // What issue 10 still asks for, written first; run with `cargo test -p swarmhunt-suite --test e2e
 // hardening -- --ignored`.
 

@@ -112,6 +112,7 @@ impl Spawner<'_> {
             child,
             status: None,
             handled: false,
+            started: std::time::Instant::now(),
         })
     }
 }
@@ -124,6 +125,8 @@ pub(super) struct Running {
     pub status: Option<ExitStatus>,
     /// Its death has been dealt with.
     pub handled: bool,
+    /// When it was started (how long it lived, when it dies).
+    pub started: std::time::Instant,
 }
 
 impl Running {

@@ -5,7 +5,7 @@
 //! every child and removes the run's shared memory, whatever happened before.
 
 use std::process::ExitStatus;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use swarmhunt_shared::clock::RunClock;
@@ -17,6 +17,7 @@ use swarmhunt_shared::scenario::{FaultPlan, to_ticks};
 use swarmhunt_shared::{AgentId, Scenario, codec};
 
 use super::child::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
+use super::crash_loop::{CrashLoops, QUICK_DEATH, Verdict};
 use super::{SwarmOptions, new_run_id};
 use crate::run_dir::Progress;
 
@@ -31,6 +32,24 @@ fn world_hang_limit(first_tick_seen: bool, deadline_ms: u64) -> Duration {
         Duration::from_millis(2 * deadline_ms) + Duration::from_secs(12)
     } else {
         Duration::from_secs(60)
+    }
+}
+
+/// An agent to restart at a tick, and not before a moment (a restart loop's backoff).
+#[derive(Debug, Clone, Copy)]
+struct Respawn {
+    agent: AgentId,
+    tick: u64,
+    not_before: Instant,
+}
+
+impl Respawn {
+    fn at(agent: AgentId, tick: u64) -> Self {
+        Self {
+            agent,
+            tick,
+            not_before: Instant::now(),
+        }
     }
 }
 
@@ -53,8 +72,10 @@ pub(super) struct Supervisor<'a> {
     monitor: Option<TickMonitor>,
     /// Planned kills still to do.
     faults: FaultPlan,
-    /// (agent, tick to restart it at).
-    respawns: Vec<(AgentId, u64)>,
+    /// Agents to restart.
+    respawns: Vec<Respawn>,
+    /// Agents that keep dying just after they start.
+    crash_loops: CrashLoops,
     /// Deaths the launcher caused, so they are not also reported as unexpected.
     killed_by_plan: Vec<u32>,
     /// The newest tick seen, and its simulated time.
@@ -101,6 +122,7 @@ impl<'a> Supervisor<'a> {
             monitor: None,
             faults: FaultPlan::with_default_respawn(cfg, opts.respawn_after_s),
             respawns: Vec::new(),
+            crash_loops: CrashLoops::default(),
             killed_by_plan: Vec::new(),
             tick: 0,
             sim_t: 0.0,
@@ -176,6 +198,10 @@ impl<'a> Supervisor<'a> {
             }
             self.observe(Duration::ZERO);
             self.note_deaths();
+            if self.failure.is_some() {
+                stop_all(&mut self.children);
+                break;
+            }
             self.respawn_due()?;
         }
         self.monitor = None;
@@ -238,7 +264,7 @@ impl<'a> Supervisor<'a> {
             }
             // The planned tick, as the world computes it, not the tick it was seen at.
             if let Some(at) = k.respawn_tick {
-                self.respawns.push((agent, at));
+                self.respawns.push(Respawn::at(agent, at));
             }
         }
     }
@@ -262,7 +288,8 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Agents that died: the swarm carries on, and the coordinator always comes back. Once the
-    /// world has said the run is over, agents leaving is the normal ending, not a fault.
+    /// world has said the run is over, agents leaving is the normal ending, not a fault. An
+    /// agent caught in a restart loop is restarted later each time, and then fails the run.
     fn note_deaths(&mut self) {
         let mut exits = Vec::new();
         for r in self
@@ -278,10 +305,11 @@ impl<'a> Supervisor<'a> {
             }
             r.handled = true;
             if !self.stopping {
-                exits.push((r.agent, r.pid(), status));
+                exits.push((r.agent, r.pid(), status, r.started.elapsed()));
             }
         }
-        for (agent, pid, status) in exits {
+        for (agent, pid, status, lived) in exits {
+            let mut not_before = Instant::now();
             if !self.killed_by_plan.contains(&pid) {
                 let exit = RunEvent::Exit {
                     agent: agent.to_string(),
@@ -289,27 +317,49 @@ impl<'a> Supervisor<'a> {
                     status: status.to_string(),
                 };
                 self.log(exit.at(self.sim_t));
+                match self.crash_loops.death(agent, lived) {
+                    Verdict::Restart { after } => not_before += after,
+                    Verdict::GiveUp { quick_deaths } => {
+                        self.failure = Some(format!(
+                            "{agent} died {quick_deaths} times in a row within {} s of starting \
+                             (last: {status}); the run was ended",
+                            QUICK_DEATH.as_secs()
+                        ));
+                        return;
+                    }
+                }
                 if let (AgentId::Hunter(_), Some(after)) =
                     (agent, self.spawner.opts.respawn_after_s)
                 {
                     let after = to_ticks(after, self.cfg.control_dt_s);
-                    self.respawns.push((agent, self.tick + after));
+                    self.respawns.push(Respawn {
+                        agent,
+                        tick: self.tick + after,
+                        not_before,
+                    });
                 }
             }
             // Free the dead node's resources so its successor finds its ports' slots.
             let _ = self.run.clean_dead_nodes();
             if agent == AgentId::Coordinator {
-                self.respawns.push((agent, self.tick));
+                self.respawns.push(Respawn {
+                    agent,
+                    tick: self.tick,
+                    not_before,
+                });
             }
         }
     }
 
     /// Restarts the agents that are due back; a restarted coordinator resumes.
     fn respawn_due(&mut self) -> anyhow::Result<()> {
-        let now = self.tick;
-        let (due, later): (Vec<_>, Vec<_>) = self.respawns.iter().partition(|(_, at)| *at <= now);
+        let (tick, now) = (self.tick, Instant::now());
+        let (due, later): (Vec<_>, Vec<_>) = self
+            .respawns
+            .iter()
+            .partition(|r| r.tick <= tick && r.not_before <= now);
         self.respawns = later;
-        for (agent, _) in due {
+        for Respawn { agent, .. } in due {
             let r = self.spawner.spawn(agent, agent == AgentId::Coordinator)?;
             let respawn = RunEvent::Respawn {
                 agent: agent.to_string(),
