@@ -166,6 +166,17 @@ fn a_respawned_hunter_rejoins_and_the_formation_grows_back() {
     assert_nothing_left(&dir);
 }
 
+/// Waits until the trajectory holds `bytes` (the world writes it as it goes, in buffered
+/// chunks), failing after `limit`.
+fn wait_for_trajectory(dir: &std::path::Path, bytes: u64, limit: Duration) {
+    let start = std::time::Instant::now();
+    let path = dir.join("trajectory.csv");
+    while std::fs::metadata(&path).map_or(0, |m| m.len()) < bytes {
+        assert!(start.elapsed() < limit, "watchdog: the run never got going");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 #[test]
 fn a_hunter_killed_by_pid_is_detected_the_same_way() {
     let tmp = TempDir::new("kill-pid");
@@ -182,7 +193,9 @@ fn a_hunter_killed_by_pid_is_detected_the_same_way() {
         dir.to_str().expect("utf-8"),
     ]);
     wait_for(&dir.join("pids.json"), Duration::from_secs(20));
-    std::thread::sleep(Duration::from_millis(300));
+    // Killed only once the hunt is under way: a hunter killed before the coordinator has seen
+    // it (a slow start on a loaded machine) is never "detected", it was never there.
+    wait_for_trajectory(&dir, 64 * 1024, Duration::from_secs(60));
     let victim = pids(&dir)
         .into_iter()
         .find(|(n, _)| n == "hunter-1")
