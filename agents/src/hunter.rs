@@ -12,6 +12,7 @@ pub use task::{HunterTask, Rejected};
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, floor_under, formation_shift, slide_along};
+use swarmhunt_shared::dodge::Dodge;
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
 use swarmhunt_shared::messages::{
     Assignment, Command, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL, STAGE_PLANNING,
@@ -29,6 +30,9 @@ use keep_clear::segment_clear;
 
 /// Staging points lie at this fraction of the gate range: inside it, with room for tracking error.
 const STAGING_FRACTION: f64 = 0.9;
+
+/// The fastest a dodge flies (m/s): beyond cruise speed, a walking cylinder must be outrun.
+const DODGE_SPEED_MPS: f64 = 2.5;
 
 /// What a hunter decides in one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,6 +98,14 @@ pub struct Hunter {
     /// The formation settings staging needs (radius and gate range); `None`: Algorithm 1
     /// literally.
     staging: Option<FormationCfg>,
+    /// `None` with `avoidance.dodge` off.
+    dodge: Option<Dodge>,
+    /// The velocity the last tick dodged with, if it dodged.
+    dodging: Option<Vec3>,
+    /// Kpx of the position loop and the cruise speed: what the hunter means to fly toward a
+    /// waypoint, the motion a dodge is judged against.
+    kpx: Vec3,
+    cruise_speed_mps: f64,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -129,6 +141,22 @@ impl Hunter {
             horizon_s: cfg.planner.obstacle_horizon_s,
             obstacle_range_m: cfg.avoidance.obstacle_range_m,
             staging: cfg.formation.staging.then(|| cfg.formation.clone()),
+            dodge: cfg.avoidance.dodge.then(|| Dodge {
+                horizon_s: cfg.avoidance.dodge_horizon_s,
+                body_radius_m: v.body_radius_m,
+                margin_m: cfg.avoidance.dodge_margin_m,
+                reaction_s: cfg.control_dt_s + v.attitude_tau_s,
+                max_accel_mps2: cfg.avoidance.max_accel_mps2,
+                max_speed_mps: DODGE_SPEED_MPS.min(v.max_speed_mps),
+                wake: cfg
+                    .avoidance
+                    .enabled
+                    .then_some((cfg.avoidance.r_sens_m, cfg.avoidance.h_sens_m)),
+                walls: Flyable::new(&cfg.bounds, v.body_radius_m, 0.0),
+            }),
+            dodging: None,
+            kpx: v3(cfg.control.kpx),
+            cruise_speed_mps: cfg.planner.cruise_speed_mps,
             wake: cfg
                 .avoidance
                 .enabled
@@ -166,8 +194,15 @@ impl Hunter {
         let (waypoint, tangent_rule) = self.plan(&sensed, goal.position);
         timer.lap(STAGE_PLANNING);
         let avoid = self.avoid(&sensed);
+        // A dodge is flown from where the hunter is at the dodge's velocity, its acceleration
+        // added to the avoidance (which still repels from every obstacle).
+        let (reference, reference_velocity, avoid) =
+            match self.dodge(&sensed, waypoint, goal.velocity) {
+                Some((w, accel)) => (sensed.me.position, w, avoid + accel),
+                None => (waypoint, goal.velocity, avoid),
+            };
         timer.lap(STAGE_AVOIDANCE);
-        let sp = self.control(&sensed, waypoint, goal.velocity, avoid);
+        let sp = self.control(&sensed, reference, reference_velocity, avoid);
         timer.lap(STAGE_CONTROL);
 
         self.heartbeat += 1;

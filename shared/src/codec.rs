@@ -41,7 +41,8 @@ struct ScenarioEnvelope {
     toml: String,
 }
 
-const SCENARIO_WIRE_VERSION: u32 = 1;
+/// 2: `avoidance.dodge`, `dodge_margin_m` and `dodge_horizon_s` joined the scenario.
+const SCENARIO_WIRE_VERSION: u32 = 2;
 
 pub fn encode_scenario(s: &crate::Scenario) -> Result<Vec<u8>, CodecError> {
     encode(&ScenarioEnvelope {

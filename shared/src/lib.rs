@@ -6,6 +6,7 @@ pub mod agent;
 pub mod clock;
 pub mod clutter;
 pub mod codec;
+pub mod dodge;
 pub mod geometry;
 pub mod ipc;
 pub mod latency;

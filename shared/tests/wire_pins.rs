@@ -122,9 +122,9 @@ const SMALL_SCENARIO: &str = "name = \"pin\"\nseed = 3\nduration_s = 1.0\n\
     [[hunters]]\nstart = [1.0, 0.0, 2.0]\n[[hunters]]\nstart = [-1.0, 0.0, 2.0]\n\
     [target]\nstart = [0.0, 0.0, 2.0]\n";
 
-/// The envelope's frame, as bincode 2 `standard()` writes it: the wire version (varint 1),
-/// then the length of the resolved TOML (varint 0xfb: a u16 follows, little-endian: 1446).
-const GOLDEN_FRAME_HEX: &str = "01fba605";
+/// The envelope's frame, as bincode 2 `standard()` writes it: the wire version (varint 2),
+/// then the length of the resolved TOML (varint 0xfb: a u16 follows, little-endian: 1503).
+const GOLDEN_FRAME_HEX: &str = "02fbdf05";
 
 /// The resolved TOML the envelope carries, byte for byte (also the run folder's scenario.toml).
 const GOLDEN_RESOLVED_TOML: &str = include_str!("golden/small_scenario.resolved.toml");
@@ -172,9 +172,9 @@ fn golden_scenario_envelope_decodes() {
 #[test]
 fn another_envelope_version_is_refused() {
     let mut bytes = golden_envelope();
-    bytes[0] = 0x02;
+    bytes[0] = 0x01;
     assert!(matches!(
         codec::decode_scenario(&bytes),
-        Err(codec::ScenarioWireError::Version(2))
+        Err(codec::ScenarioWireError::Version(1))
     ));
 }

@@ -1,4 +1,4 @@
-//! Robustness in clutter, end to end: a batch of the moving-clutter family, and a formation
+//! Robustness in clutter, end to end: batches of the clutter families, and a formation
 //! around a target that flies 1 m above the ground.
 
 use std::path::Path;
@@ -8,18 +8,19 @@ use crate::support::{TempDir, run_swarmhunt, summary};
 
 const LIMIT: Duration = Duration::from_secs(300);
 
-/// Eight seeds of the 0.3 m/s moving-clutter family all succeed: captured, no hunter collision,
-/// at most 0.5 s of downwash exposure (the batch's success rule).
-#[test]
-fn eight_seeds_of_moving_clutter_all_succeed() {
-    let tmp = TempDir::new("clutter-batch");
+/// The batch's report of `seeds` seeds of `family` from `first_seed`, which must have run.
+fn batch_report(family: &str, first_seed: u64, seeds: u64) -> serde_json::Value {
+    let tmp = TempDir::new(&format!("{family}-batch"));
     let dir = tmp.join("batch");
+    let (first, count) = (first_seed.to_string(), seeds.to_string());
     let out = run_swarmhunt(
         &[
             "batch",
-            "clutter-move03",
+            family,
+            "--first-seed",
+            &first,
             "--seeds",
-            "8",
+            &count,
             "--json",
             "--out",
             dir.to_str().expect("utf-8 path"),
@@ -32,8 +33,14 @@ fn eight_seeds_of_moving_clutter_all_succeed() {
         out.status,
         String::from_utf8_lossy(&out.stderr)
     );
-    let report: serde_json::Value =
-        serde_json::from_slice(&out.stdout).expect("batch.json on stdout");
+    serde_json::from_slice(&out.stdout).expect("batch.json on stdout")
+}
+
+/// Eight seeds of the 0.3 m/s moving-clutter family all succeed: captured, no hunter collision,
+/// at most 0.5 s of downwash exposure (the batch's success rule).
+#[test]
+fn eight_seeds_of_moving_clutter_all_succeed() {
+    let report = batch_report("clutter-move03", 1, 8);
     assert_eq!(report["successes"], 8, "failures: {:#}", report["failures"]);
 }
 
@@ -42,28 +49,18 @@ fn eight_seeds_of_moving_clutter_all_succeed() {
 /// whole range whatever the speed makes such a gap a wall (both posts push back at its mouth).
 #[test]
 fn hunters_pass_a_picket_fence() {
-    let tmp = TempDir::new("fence-batch");
-    let dir = tmp.join("batch");
-    let out = run_swarmhunt(
-        &[
-            "batch",
-            "clutter-fence",
-            "--seeds",
-            "4",
-            "--json",
-            "--out",
-            dir.to_str().expect("utf-8 path"),
-        ],
-        LIMIT,
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value =
-        serde_json::from_slice(&out.stdout).expect("batch.json on stdout");
+    let report = batch_report("clutter-fence", 1, 4);
     assert_eq!(report["successes"], 4, "failures: {:#}", report["failures"]);
+}
+
+/// Cylinders walking at 0.8 m/s that squeeze a hunter between two or three of them: seeds 163
+/// and 170 of `clutter-move08` each ended in a hunter–obstacle collision while the repulsions
+/// alone cancelled in the squeeze (`avoidance.dodge = false`). The dodge flies out by the side
+/// that opens.
+#[test]
+fn hunters_slip_out_of_squeezes_by_walking_cylinders() {
+    let report = batch_report("clutter-move08", 163, 8);
+    assert_eq!(report["successes"], 8, "failures: {:#}", report["failures"]);
 }
 
 /// A target hovering 1 m above the ground: the lower vertices of the formation would lie below

@@ -1,8 +1,10 @@
 //! What a hunter's goal and path keep clear of: obstacles (swept ahead when they move), the
-//! target, drones nobody flies, and the other drones' downwash cylinders.
+//! target, drones nobody flies, and the other drones' downwash cylinders; and the dodge out of
+//! the way of walking obstacles.
 
 use swarmhunt_shared::clutter::{Moving, safe_goal, wake_column};
-use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::dodge::{Drone, Surroundings};
+use swarmhunt_shared::geometry::{Vec3, clamp_norm};
 
 use super::{Hunter, Sensed};
 use crate::avoidance::Neighbour;
@@ -57,6 +59,39 @@ impl Hunter {
             }
         }
         all
+    }
+
+    /// The velocity to dodge with instead of flying to `waypoint`, and the acceleration that
+    /// gets there, if a walking obstacle is about to touch the hunter (see
+    /// [`swarmhunt_shared::dodge`]).
+    pub(super) fn dodge(
+        &mut self,
+        s: &Sensed,
+        waypoint: Vec3,
+        goal_velocity: Vec3,
+    ) -> Option<(Vec3, Vec3)> {
+        let d = self.dodge.as_ref()?;
+        let me = s.me;
+        let cap = goal_velocity.norm() + self.cruise_speed_mps;
+        let meant = clamp_norm(
+            goal_velocity + self.kpx.component_mul(&(waypoint - me.position)),
+            cap,
+        );
+        let drones: Vec<Drone> = s
+            .flock
+            .iter()
+            .map(|n| Drone {
+                position: n.position,
+                velocity: n.velocity,
+            })
+            .collect();
+        let around = Surroundings {
+            obstacles: &s.obstacles,
+            drones: &drones,
+            walls: true,
+        };
+        self.dodging = d.choose(me.position, me.velocity, meant, self.dodging, &around);
+        self.dodging.map(|w| (w, d.accel(me.velocity, w)))
     }
 
     /// What the planner flies around. A moving obstacle is planned around where it is and

@@ -316,7 +316,9 @@ impl Check<'_> {
         self.positive("avoidance.epsilon", a.epsilon)?;
         self.non_negative("avoidance.obstacle_gain", a.obstacle_gain)?;
         self.positive("avoidance.obstacle_range_m", a.obstacle_range_m)?;
-        self.positive("avoidance.max_accel_mps2", a.max_accel_mps2)
+        self.positive("avoidance.max_accel_mps2", a.max_accel_mps2)?;
+        self.positive("avoidance.dodge_margin_m", a.dodge_margin_m)?;
+        self.positive("avoidance.dodge_horizon_s", a.dodge_horizon_s)
     }
 
     fn control(&self, c: &ControlCfg) -> Checked {

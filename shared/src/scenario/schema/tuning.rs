@@ -168,6 +168,16 @@ pub struct AvoidanceCfg {
     pub obstacle_range_m: f64,
     /// Cap on the avoidance acceleration (m/s²).
     pub max_accel_mps2: f64,
+    /// Beyond the paper: dodge walking obstacles (`swarmhunt_shared::dodge`). A hunter whose
+    /// meant motion would touch an obstacle that walks within `dodge_horizon_s` flies instead
+    /// the candidate velocity nearest to it that keeps `dodge_margin_m` from everything, until
+    /// the meant motion keeps that margin again. 0.25 m and 2 s, from batches: held-out seeds
+    /// 101–200 of `clutter-move08` went from 93 % to 100 %; a dodge that also started within a
+    /// 0.4 m margin (not only at contact) made hunters dodge for most of a hunt and dropped
+    /// `team-8` from 100 % to 94 %.
+    pub dodge: bool,
+    pub dodge_margin_m: f64,
+    pub dodge_horizon_s: f64,
 }
 
 impl Default for AvoidanceCfg {
@@ -184,6 +194,9 @@ impl Default for AvoidanceCfg {
             obstacle_gain: 3.0,
             obstacle_range_m: 0.6,
             max_accel_mps2: 4.0,
+            dodge: true,
+            dodge_margin_m: 0.25,
+            dodge_horizon_s: 2.0,
         }
     }
 }
