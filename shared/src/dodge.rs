@@ -355,22 +355,67 @@ mod tests {
     }
 
     #[test]
-    fn a_dodge_prefers_what_was_meant_when_that_is_safe_enough() {
-        // One cylinder walks at the drone from the front; sideways and the meant heading both
-        // clear it, and the dodge picks the one nearest to the heading meant.
+    fn a_dodge_is_the_safe_candidate_nearest_to_what_was_meant() {
+        // One cylinder walks at the drone from the front while it means to fly straight at it:
+        // of every candidate that keeps the margin, the dodge is the one nearest to that.
         let d = dodge();
         let oncoming = [cylinder(2.0, 0.0, -0.8, 0.0)];
         let around = among(&oncoming);
         let p = Vec3::new(0.0, 0.0, 5.0);
-        let meant = Vec3::new(0.0, 0.75, 0.0);
+        let meant = Vec3::new(0.75, 0.0, 0.0);
+        let w = d
+            .choose(p, Vec3::zeros(), meant, None, &around)
+            .expect("flying at it is hit");
+        assert!(least_clearance(&d, w, &oncoming) >= d.margin_m);
+        let nearest_safe = d
+            .fan()
+            .filter(|c| least_clearance(&d, *c, &oncoming) >= d.margin_m)
+            .map(|c| (c - meant).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            ((w - meant).norm() - nearest_safe).abs() < 1e-9,
+            "{w:?} is {} m/s from the meant motion, the nearest safe one {nearest_safe}",
+            (w - meant).norm()
+        );
+    }
+
+    #[test]
+    fn the_last_dodge_is_kept_when_it_is_as_good() {
+        // A cylinder walks straight at a hovering drone: left and right are equally good ways
+        // out, and a drone that dodged right last tick goes on dodging right.
+        let d = dodge();
+        let oncoming = [cylinder(2.0, 0.0, -0.8, 0.0)];
+        let around = among(&oncoming);
+        let p = Vec3::new(0.0, 0.0, 5.0);
+        for side in [1.0, -1.0] {
+            let last = Vec3::new(0.0, side * 0.6 * d.max_speed_mps, 0.0);
+            let w = d
+                .choose(p, Vec3::zeros(), Vec3::zeros(), Some(last), &around)
+                .expect("hovering is hit");
+            assert!(w.y * side > 0.0, "dodged {w:?} after {last:?}");
+        }
+    }
+
+    #[test]
+    fn a_dodge_keeps_out_of_a_neighbours_wake() {
+        // One way out passes under a neighbour hovering 2 m up (on the side the fan tries
+        // first): the dodge takes the other, where nothing is above.
+        let d = dodge();
+        let oncoming = [cylinder(2.0, 0.0, -0.8, 0.0)];
+        let above_one_side = [Drone {
+            position: Vec3::new(0.0, 1.2, 7.0),
+            velocity: Vec3::zeros(),
+        }];
+        let around = Surroundings {
+            obstacles: &oncoming,
+            drones: &above_one_side,
+            walls: true,
+        };
+        let p = Vec3::new(0.0, 0.0, 5.0);
         let w = d
             .choose(p, Vec3::zeros(), Vec3::zeros(), None, &around)
             .expect("hovering is hit");
-        assert!(least_clearance(&d, w, &oncoming) >= d.margin_m);
-        let w_meant = d.choose(p, Vec3::zeros(), meant, None, &around);
-        if let Some(w_meant) = w_meant {
-            assert!((w_meant - meant).norm() <= (w - meant).norm() + 1e-9);
-        }
+        assert!(w.y < 0.0, "dodged {w:?}, under the neighbour");
     }
 
     #[test]
