@@ -121,6 +121,10 @@ impl Hunter {
     pub fn new(cfg: &Scenario, id: u32) -> Self {
         let v = &cfg.vehicle;
         let pad = v.body_radius_m;
+        let wake = cfg
+            .avoidance
+            .enabled
+            .then_some((cfg.avoidance.r_sens_m, cfg.avoidance.h_sens_m));
         Self {
             id,
             dt: cfg.control_dt_s,
@@ -148,19 +152,13 @@ impl Hunter {
                 reaction_s: cfg.control_dt_s + v.attitude_tau_s,
                 max_accel_mps2: cfg.avoidance.max_accel_mps2,
                 max_speed_mps: DODGE_SPEED_MPS.min(v.max_speed_mps),
-                wake: cfg
-                    .avoidance
-                    .enabled
-                    .then_some((cfg.avoidance.r_sens_m, cfg.avoidance.h_sens_m)),
+                wake,
                 walls: Flyable::new(&cfg.bounds, v.body_radius_m, 0.0),
             }),
             dodging: None,
             kpx: v3(cfg.control.kpx),
             cruise_speed_mps: cfg.planner.cruise_speed_mps,
-            wake: cfg
-                .avoidance
-                .enabled
-                .then_some((cfg.avoidance.r_sens_m, cfg.avoidance.h_sens_m)),
+            wake,
             planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             pi: CascadePi::new(&cfg.control, v).with_speed_cap(cfg.planner.cruise_speed_mps),
             rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
@@ -197,7 +195,7 @@ impl Hunter {
         // A dodge is flown from where the hunter is at the dodge's velocity, its acceleration
         // added to the avoidance (which still repels from every obstacle).
         let (reference, reference_velocity, avoid) =
-            match self.dodge(&sensed, waypoint, goal.velocity) {
+            match self.dodge_walkers(&sensed, waypoint, goal.velocity) {
                 Some((w, accel)) => (sensed.me.position, w, avoid + accel),
                 None => (waypoint, goal.velocity, avoid),
             };

@@ -64,7 +64,7 @@ impl Hunter {
     /// The velocity to dodge with instead of flying to `waypoint`, and the acceleration that
     /// gets there, if a walking obstacle is about to touch the hunter (see
     /// [`swarmhunt_shared::dodge`]).
-    pub(super) fn dodge(
+    pub(super) fn dodge_walkers(
         &mut self,
         s: &Sensed,
         waypoint: Vec3,

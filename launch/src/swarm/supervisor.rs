@@ -53,6 +53,13 @@ impl Respawn {
     }
 }
 
+/// Whether the deaths of a pass caught an agent in a restart loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Caught {
+    Nothing,
+    InARestartLoop,
+}
+
 /// How the watch ended.
 #[derive(Debug)]
 pub(super) struct Ending {
@@ -197,8 +204,7 @@ impl<'a> Supervisor<'a> {
                 break;
             }
             self.observe(Duration::ZERO);
-            self.note_deaths();
-            if self.failure.is_some() {
+            if self.note_deaths() == Caught::InARestartLoop {
                 stop_all(&mut self.children);
                 break;
             }
@@ -290,7 +296,7 @@ impl<'a> Supervisor<'a> {
     /// Agents that died: the swarm carries on, and the coordinator always comes back. Once the
     /// world has said the run is over, agents leaving is the normal ending, not a fault. An
     /// agent caught in a restart loop is restarted later each time, and then fails the run.
-    fn note_deaths(&mut self) {
+    fn note_deaths(&mut self) -> Caught {
         let mut exits = Vec::new();
         for r in self
             .children
@@ -325,7 +331,7 @@ impl<'a> Supervisor<'a> {
                              (last: {status}); the run was ended",
                             QUICK_DEATH.as_secs()
                         ));
-                        return;
+                        return Caught::InARestartLoop;
                     }
                 }
                 if let (AgentId::Hunter(_), Some(after)) =
@@ -349,6 +355,7 @@ impl<'a> Supervisor<'a> {
                 });
             }
         }
+        Caught::Nothing
     }
 
     /// Restarts the agents that are due back; a restarted coordinator resumes.
