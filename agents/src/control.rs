@@ -4,17 +4,9 @@
 //! acceleration, tilt and thrust limits.
 
 use swarmhunt_shared::GRAVITY;
+use swarmhunt_shared::domain::AttitudeCmd;
 use swarmhunt_shared::geometry::{Vec3, attitude_for_accel, clamp_norm, v3};
 use swarmhunt_shared::scenario::{ControlCfg, VehicleCfg};
-
-/// Roll, pitch, yaw (rad) and thrust (N).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct AttitudeSetpoint {
-    pub roll: f64,
-    pub pitch: f64,
-    pub yaw: f64,
-    pub thrust_n: f64,
-}
 
 /// Below this avoidance acceleration (m/s²) the integrator runs.
 const AVOIDANCE_QUIET_MPS2: f64 = 0.2;
@@ -73,7 +65,7 @@ impl CascadePi {
         reference_velocity: Vec3,
         extra_accel: Vec3,
         dt: f64,
-    ) -> AttitudeSetpoint {
+    ) -> AttitudeCmd {
         self.next_setpoint_shaped(
             position,
             velocity,
@@ -97,7 +89,7 @@ impl CascadePi {
         extra_accel: Vec3,
         dt: f64,
         shape: impl Fn(Vec3) -> Vec3,
-    ) -> AttitudeSetpoint {
+    ) -> AttitudeCmd {
         let x = position - reference;
         let v = velocity - reference_velocity;
         let e = self.kpx.component_mul(&x) + v;
@@ -129,7 +121,7 @@ impl CascadePi {
         let accel = clamp_norm(tracking, self.max_accel - avoid.norm()) + avoid;
         let (roll, pitch, thrust_n) =
             attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);
-        AttitudeSetpoint {
+        AttitudeCmd {
             roll,
             pitch,
             yaw: 0.0,

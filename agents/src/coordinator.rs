@@ -5,17 +5,19 @@
 //! re-assignment mid-flight would send hunters across each other's paths, which is what eq 22
 //! is there to prevent. [`Coordinator`] is pure; [`CoordinatorTask`] adapts it to a transport.
 
+mod task;
+
+pub use task::CoordinatorTask;
+
+use swarmhunt_shared::AgentId;
+use swarmhunt_shared::domain::{Orders, PeerState, Slot, Track};
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
-use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TargetMsg, TickMsg, Validate};
 use swarmhunt_shared::runfolder::{Event, RunEvent};
 use swarmhunt_shared::scenario::{AssignmentKind, Scenario};
-use swarmhunt_shared::transport::{self, CoordinatorPort};
-use swarmhunt_shared::{AgentId, MAX_HUNTERS};
 
 use crate::assignment::assign;
 use crate::formation::{self, Cylinder};
 use crate::gate::Gate;
-use crate::inbox::StateInbox;
 
 /// Vertices stacked one above the other keep this much more than the cylinder's half-height
 /// apart (m): 3.5 m below a drone that is manoeuvring, not hovering, its jet still exceeds the
@@ -101,24 +103,21 @@ impl Coordinator {
         }
     }
 
-    /// Decides tick `k` from the target at k and each hunter's newest state (of k−1 or older).
+    /// Decides tick `k` from the target at k and each hunter's newest state (of k−1 or older):
+    /// the orders, or `None` while a resuming coordinator still gathers the hunters' states
+    /// (they keep flying the orders they have).
     pub fn step(
         &mut self,
         k: u64,
-        target: Option<&TargetMsg>,
-        states: &[Option<HunterState>],
-    ) -> (Assignment, Vec<Event>) {
+        target: Option<&Track>,
+        states: &[Option<PeerState>],
+    ) -> (Option<Orders>, Vec<Event>) {
         let t = k as f64 * self.dt;
         let mut events = Vec::new();
         let first = *self.first_tick.get_or_insert(k);
         let live = self.liveness(k, first, states);
         if !self.resume_or_detect(k, first, t, states, &live, &mut events) {
-            // Still gathering: the hunters keep flying their last assignment.
-            let waiting = Assignment {
-                valid: 0,
-                ..self.blank(k, target)
-            };
-            return (waiting, events);
+            return (None, events);
         }
         let positions: Vec<Vec3> = (0..self.n)
             .map(|i| {
@@ -126,26 +125,34 @@ impl Coordinator {
                     .get(i)
                     .copied()
                     .flatten()
-                    .map_or(self.starts[i], |s| v3(s.position))
+                    .map_or(self.starts[i], |s| s.track.position)
             })
             .collect();
-        let target_position = target.map(|m| v3(m.position));
+        let target_position = target.map(|m| m.position);
         if let Some(tp) = target_position {
             self.reform_if_changed(t, &live, &positions, tp, &mut events);
         }
-        let mut a = self.blank(k, target);
-        for i in 0..self.n.min(MAX_HUNTERS) {
-            a.live[i] = u8::from(self.live[i]);
-            a.offsets[i] = arr(&self.offsets[i]);
-        }
-        self.gate(t, &mut a, &positions, target_position, &mut events);
-        (a, events)
+        let mut orders = Orders {
+            tick: k,
+            epoch: self.epoch,
+            go: false,
+            target: target.copied(),
+            slots: (0..self.n)
+                .map(|i| Slot {
+                    live: self.live[i],
+                    hold: false,
+                    offset: self.offsets[i],
+                })
+                .collect(),
+        };
+        self.gate(t, &mut orders, &positions, target_position, &mut events);
+        (Some(orders), events)
     }
 
     /// Who is live at tick `k`. A hunter that has not reported yet is live during the start-up
     /// grace (from the `first` tick decided); after that it must have a fresh heartbeat, and its
     /// process must not be known dead.
-    fn liveness(&self, k: u64, first: u64, states: &[Option<HunterState>]) -> Vec<bool> {
+    fn liveness(&self, k: u64, first: u64, states: &[Option<PeerState>]) -> Vec<bool> {
         let fresh = |i: usize| match states.get(i).copied().flatten() {
             Some(s) => s.tick + self.stale_ticks >= k,
             None => k < first + self.stale_ticks,
@@ -164,7 +171,7 @@ impl Coordinator {
         k: u64,
         first: u64,
         t: f64,
-        states: &[Option<HunterState>],
+        states: &[Option<PeerState>],
         live: &[bool],
         events: &mut Vec<Event>,
     ) -> bool {
@@ -191,12 +198,7 @@ impl Coordinator {
             return false;
         }
         self.resuming = false;
-        self.epoch = states
-            .iter()
-            .flatten()
-            .map(|s| u64::from(s.epoch))
-            .max()
-            .unwrap_or(0);
+        self.epoch = states.iter().flatten().map(|s| s.epoch).max().unwrap_or(0);
         events.push(RunEvent::Resume { epoch: self.epoch }.at(t));
         true
     }
@@ -233,36 +235,19 @@ impl Coordinator {
         events.push(assignment.at(t));
     }
 
-    /// The assignment of tick `k` in the current epoch with the target fix, if there is one;
-    /// no one live, no one holding, the gate closed.
-    fn blank(&self, k: u64, target: Option<&TargetMsg>) -> Assignment {
-        let mut a = Assignment {
-            tick: k,
-            epoch: self.epoch,
-            n_hunters: self.n as u32,
-            ..Assignment::default()
-        };
-        if let Some(m) = target {
-            a.target_valid = 1;
-            a.target_position = m.position;
-            a.target_velocity = m.velocity;
-        }
-        a
-    }
-
-    /// Algorithm 1's gate on `a`: who holds, and whether they all go, from the live hunters'
-    /// distances to the target. With no target yet everyone holds.
+    /// Algorithm 1's gate on `orders`: who holds, and whether they all go, from the live
+    /// hunters' distances to the target. With no target yet everyone holds.
     fn gate(
         &mut self,
         t: f64,
-        a: &mut Assignment,
+        orders: &mut Orders,
         positions: &[Vec3],
         target: Option<Vec3>,
         events: &mut Vec<Event>,
     ) {
         let Some(tp) = target else {
-            for i in 0..self.n {
-                a.hold[i] = u8::from(self.live[i]);
+            for (slot, live) in orders.slots.iter_mut().zip(&self.live) {
+                slot.hold = *live;
             }
             return;
         };
@@ -275,9 +260,9 @@ impl Coordinator {
         let range = self.formation_cfg.gate_range_for(self.radius_used);
         let d = self.gate.update(&distances, range);
         for (slot, &i) in live_ids.iter().enumerate() {
-            a.hold[i] = u8::from(d.hold[slot]);
+            orders.slots[i].hold = d.hold[slot];
         }
-        a.go = u32::from(d.go);
+        orders.go = d.go;
         if d.go != was_go {
             let gate = RunEvent::Gate {
                 go: d.go,
@@ -313,125 +298,5 @@ impl Coordinator {
         }
         // A new formation starts with the gate closed: Algorithm 1 again for the new set.
         self.gate = Gate::default();
-    }
-}
-
-/// The coordinator as a task on a transport.
-#[derive(Debug)]
-pub struct CoordinatorTask {
-    coordinator: Coordinator,
-    hunters: u32,
-    states: StateInbox,
-    target: Option<TargetMsg>,
-    pub rejected: u64,
-    scratch: Vec<HunterState>,
-    /// Hunters a node-state sweep found dead (until they are heard from again).
-    node_dead: Vec<bool>,
-}
-
-impl CoordinatorTask {
-    pub fn new(cfg: &Scenario) -> Self {
-        let n = cfg.hunters.len();
-        Self {
-            coordinator: Coordinator::new(cfg),
-            hunters: n as u32,
-            states: StateInbox::new(n),
-            target: None,
-            rejected: 0,
-            scratch: Vec::new(),
-            node_dead: vec![false; n],
-        }
-    }
-
-    pub fn coordinator_mut(&mut self) -> &mut Coordinator {
-        &mut self.coordinator
-    }
-
-    /// A coordinator task restarted mid-run (see [`Coordinator::resuming`]).
-    pub fn resuming(cfg: &Scenario) -> Self {
-        Self {
-            coordinator: Coordinator::resuming(cfg),
-            ..Self::new(cfg)
-        }
-    }
-
-    /// Takes in the states waiting on the port (validated) without deciding anything.
-    fn absorb(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<()> {
-        let window = Expect {
-            hunters: self.hunters,
-            min_tick: k.saturating_sub(8),
-            max_tick: k + 1,
-        };
-        self.scratch.clear();
-        port.receive_states(&mut self.scratch)?;
-        for s in self.scratch.drain(..) {
-            if !self.states.offer(s, &window) {
-                self.rejected += 1;
-            }
-        }
-        Ok(())
-    }
-
-    /// Hunters without a state of tick k−1 (and not already known dead): worth a look at their
-    /// node state before deciding tick `k`.
-    pub fn stale_hunters(
-        &mut self,
-        k: u64,
-        port: &mut dyn CoordinatorPort,
-    ) -> transport::Result<Vec<usize>> {
-        self.absorb(k, port)?;
-        let newest = self.states.newest_before(k);
-        Ok((0..self.hunters as usize)
-            .filter(|&i| !self.node_dead[i] && newest[i].is_none_or(|s| s.tick + 1 < k))
-            .collect())
-    }
-
-    /// The verdict of a node-state sweep: hunter `i`'s process is gone.
-    pub fn set_node_dead(&mut self, i: usize) {
-        if let Some(d) = self.node_dead.get_mut(i) {
-            *d = true;
-        }
-    }
-
-    /// Decides `tick`: publishes the assignment and returns the events to log. The world's
-    /// view of lost processes comes with the tick.
-    pub fn on_tick(
-        &mut self,
-        tick: &TickMsg,
-        port: &mut dyn CoordinatorPort,
-    ) -> transport::Result<Vec<Event>> {
-        let k = tick.tick;
-        self.absorb(k, port)?;
-        let newest = self.states.newest_before(k);
-        for (i, state) in newest.iter().enumerate() {
-            // A state of k−1 means the process is back (a respawn); otherwise trust the evidence.
-            if state.is_some_and(|s| s.tick + 1 == k) {
-                self.node_dead[i] = false;
-            }
-            let world_lost = i < 32 && tick.lost & (1 << i) != 0;
-            self.coordinator
-                .set_known_dead(i, world_lost || self.node_dead[i]);
-        }
-        self.decide(k, port)
-    }
-
-    fn decide(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<Vec<Event>> {
-        if let Some(m) = port.receive_target()? {
-            let exact = Expect {
-                hunters: self.hunters,
-                min_tick: k,
-                max_tick: k,
-            };
-            if m.validate(&exact).is_ok() {
-                self.target = Some(m);
-            } else {
-                self.rejected += 1;
-            }
-        }
-        let target = self.target.filter(|m| m.tick == k);
-        let newest = self.states.newest_before(k);
-        let (assignment, events) = self.coordinator.step(k, target.as_ref(), &newest);
-        port.publish_assignment(&assignment)?;
-        Ok(events)
     }
 }

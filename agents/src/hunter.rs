@@ -1,28 +1,26 @@
 //! One hunter: sensing → goal → PSO* → flocking avoidance → cascade PI, once per tick.
 //!
-//! [`Hunter`] is the pure algorithm; [`HunterTask`] adapts it to a transport: it validates what
-//! arrives, keeps the neighbour states and assignments by tick, and picks exactly the inputs of
-//! SPEC §3 (own sensing at k, neighbours at k−1, assignment of k−1), so the result does not
-//! depend on the order in which messages arrive.
+//! [`Hunter`] is the pure algorithm, on domain types; [`HunterTask`] adapts it to a transport:
+//! it validates and parses what arrives, keeps the neighbour states and orders by tick, and
+//! picks exactly the inputs of SPEC §3 (own sensing at k, neighbours at k−1, orders of k−1), so
+//! the result does not depend on the order in which messages arrive.
 
 mod keep_clear;
 mod task;
 
-pub use task::{HunterTask, Rejected};
+pub use task::{HunterTask, Published, Rejected};
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, floor_under, formation_shift, slide_along};
 use swarmhunt_shared::dodge::Dodge;
-use swarmhunt_shared::geometry::{Vec3, arr, v3};
-use swarmhunt_shared::messages::{
-    Assignment, Command, HunterState, Observation, STAGE_AVOIDANCE, STAGE_CONTROL, STAGE_PLANNING,
-    STAGE_SENSING, UAV_HUNTER, UAV_UNCONTROLLED,
-};
+use swarmhunt_shared::domain::{AttitudeCmd, DroneKind, Orders, PeerState, Perception, Track};
+use swarmhunt_shared::geometry::{Vec3, v3};
+use swarmhunt_shared::messages::{STAGE_AVOIDANCE, STAGE_CONTROL, STAGE_PLANNING, STAGE_SENSING};
 use swarmhunt_shared::scenario::{FormationCfg, Scenario};
 use swarmhunt_shared::seeding;
 
 use crate::avoidance::{Flocking, Neighbour};
-use crate::control::{AttitudeSetpoint, CascadePi};
+use crate::control::CascadePi;
 use crate::planner::{self, PlanRequest, Planner};
 use crate::sensing::{AlphaFilter, Estimate};
 use crate::timing::StageTimer;
@@ -37,8 +35,10 @@ const DODGE_SPEED_MPS: f64 = 2.5;
 /// What a hunter decides in one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decision {
-    pub command: Command,
-    pub state: HunterState,
+    pub attitude: AttitudeCmd,
+    /// Its own filtered state: what it tells the others.
+    pub own: Track,
+    pub next_waypoint: Vec3,
     /// Whether it holds (gate) or tracks its vertex.
     pub holding: bool,
     pub tangent_rule: bool,
@@ -48,7 +48,7 @@ pub struct Decision {
 struct Sensed {
     /// Its own filtered state.
     me: Estimate,
-    /// The target's filtered state: sensed, or else from the assignment.
+    /// The target's filtered state: sensed, or else from the orders.
     target: Option<Estimate>,
     obstacles: Vec<Moving>,
     /// Every other drone it knows of (see [`Hunter::flock`]).
@@ -81,7 +81,6 @@ pub struct Hunter {
     target: AlphaFilter,
     /// Where a holding hunter stays (Algorithm 1), set when the hold begins.
     hold_anchor: Option<Vec3>,
-    heartbeat: u64,
     lookahead_m: f64,
     body_radius_m: f64,
     /// Body radius + planner margin: how far from an obstacle's surface a goal must lie.
@@ -112,7 +111,6 @@ impl std::fmt::Debug for Hunter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Hunter")
             .field("id", &self.id)
-            .field("heartbeat", &self.heartbeat)
             .finish_non_exhaustive()
     }
 }
@@ -165,7 +163,6 @@ impl Hunter {
             own: AlphaFilter::new(cfg.sensing.filter_gain),
             target: AlphaFilter::new(cfg.sensing.filter_gain),
             hold_anchor: None,
-            heartbeat: 0,
             lookahead_m: planner::lookahead_m(&cfg.planner, v.max_speed_mps),
             body_radius_m: v.body_radius_m,
         }
@@ -175,20 +172,20 @@ impl Hunter {
         self.id
     }
 
-    /// Computes tick `obs.tick` from the hunter's own sensing, the neighbours' states of the
-    /// previous tick and the latest assignment (of the previous tick or older): it senses, picks
+    /// Computes tick `seen.tick` from the hunter's own sensing, the neighbours' states of the
+    /// previous tick and the latest orders (of the previous tick or older): it senses, picks
     /// a goal, plans a waypoint towards it, avoids its neighbours and controls towards the
     /// waypoint.
     pub fn step(
         &mut self,
-        obs: &Observation,
-        neighbours: &[HunterState],
-        assignment: Option<&Assignment>,
+        seen: &Perception,
+        neighbours: &[PeerState],
+        orders: Option<&Orders>,
         timer: &mut dyn StageTimer,
     ) -> Decision {
-        let sensed = self.sense(obs, neighbours, assignment);
+        let sensed = self.sense(seen, neighbours, orders);
         timer.lap(STAGE_SENSING);
-        let goal = self.goal(&sensed, assignment);
+        let goal = self.goal(&sensed, orders);
         let (waypoint, tangent_rule) = self.plan(&sensed, goal.position);
         timer.lap(STAGE_PLANNING);
         let avoid = self.avoid(&sensed);
@@ -203,103 +200,78 @@ impl Hunter {
         let sp = self.control(&sensed, reference, reference_velocity, avoid);
         timer.lap(STAGE_CONTROL);
 
-        self.heartbeat += 1;
-        let (k, me) = (obs.tick, sensed.me);
         Decision {
-            command: Command {
-                id: self.id,
-                tick: k,
-                roll: sp.roll,
-                pitch: sp.pitch,
-                yaw: sp.yaw,
-                thrust_n: sp.thrust_n,
-                ..Command::default()
+            attitude: sp,
+            own: Track {
+                position: sensed.me.position,
+                velocity: sensed.me.velocity,
             },
-            state: HunterState {
-                id: self.id,
-                tick: k,
-                heartbeat: self.heartbeat,
-                epoch: assignment.map_or(0, |a| a.epoch as u32),
-                position: arr(&me.position),
-                velocity: arr(&me.velocity),
-                next_waypoint: arr(&waypoint),
-                ..HunterState::default()
-            },
+            next_waypoint: waypoint,
             holding: goal.holding,
             tangent_rule,
         }
     }
 
-    /// Stage 1, sensing: the filtered own and target states (the target from the assignment when it
+    /// Stage 1, sensing: the filtered own and target states (the target from the orders when it
     /// is out of sight), the obstacles, and every other drone.
     fn sense(
         &mut self,
-        obs: &Observation,
-        neighbours: &[HunterState],
-        assignment: Option<&Assignment>,
+        seen: &Perception,
+        neighbours: &[PeerState],
+        orders: Option<&Orders>,
     ) -> Sensed {
-        let me = self.own.update(v3(obs.position), v3(obs.velocity), self.dt);
-        let target = if obs.target_visible == 1 {
-            Some(
-                self.target
-                    .update(v3(obs.target_position), v3(obs.target_velocity), self.dt),
-            )
-        } else {
-            assignment.filter(|a| a.target_valid == 1).map(|a| {
-                self.target
-                    .update(v3(a.target_position), v3(a.target_velocity), self.dt)
-            })
-        };
-        let obstacles = obs
-            .obstacles()
+        let me = self
+            .own
+            .update(seen.own.position, seen.own.velocity, self.dt);
+        let target = seen
+            .target
+            .or_else(|| orders.and_then(|o| o.target))
+            .map(|t| self.target.update(t.position, t.velocity, self.dt));
+        let uncontrolled = seen
+            .drones
             .iter()
-            .map(|o| Moving::new(o.solid(), v3(o.velocity)))
-            .collect();
-        let uncontrolled = obs
-            .uavs()
-            .iter()
-            .filter(|u| u.kind == UAV_UNCONTROLLED)
-            .map(|u| v3(u.position))
+            .filter(|u| u.kind == DroneKind::Uncontrolled)
+            .map(|u| u.track.position)
             .collect();
         Sensed {
             me,
             target,
-            obstacles,
-            flock: self.flock(obs, neighbours),
+            obstacles: seen.obstacles.clone(),
+            flock: self.flock(seen, neighbours),
             uncontrolled,
         }
     }
 
     /// The other drones: the fresh V2V states, moved on to now, and the sensed drones they do
     /// not cover (the target, drones nobody flies, and hunters not heard from).
-    fn flock(&self, obs: &Observation, neighbours: &[HunterState]) -> Vec<Neighbour> {
-        let k = obs.tick;
+    fn flock(&self, seen: &Perception, neighbours: &[PeerState]) -> Vec<Neighbour> {
+        let k = seen.tick;
         let mut flock: Vec<Neighbour> = Vec::with_capacity(neighbours.len() + 2);
-        let fresh = |s: &&HunterState| s.id != self.id && s.tick + self.stale_ticks >= k;
+        let fresh = |s: &&PeerState| s.id != self.id && s.tick + self.stale_ticks >= k;
         for s in neighbours.iter().filter(fresh) {
             // V2V states are at least a tick old: where the neighbour is now.
             let age = k.saturating_sub(s.tick) as f64 * self.dt;
             flock.push(Neighbour {
                 id: s.id,
-                position: v3(s.position) + v3(s.velocity) * age,
-                velocity: v3(s.velocity),
+                position: s.track.position + s.track.velocity * age,
+                velocity: s.track.velocity,
                 consensus: true,
             });
         }
-        for u in obs.uavs() {
-            let covered_by_v2v =
-                u.kind == UAV_HUNTER && neighbours.iter().filter(fresh).any(|s| s.id == u.id);
+        for u in &seen.drones {
+            let covered_by_v2v = u.kind == DroneKind::Hunter
+                && neighbours.iter().filter(fresh).any(|s| s.id == u.id);
             if covered_by_v2v {
                 continue;
             }
-            if u.kind == UAV_UNCONTROLLED {
+            if u.kind == DroneKind::Uncontrolled {
                 // Its last V2V state is stale by now; the sensed one is the truth.
                 flock.retain(|n| n.id != u.id);
             }
             flock.push(Neighbour {
                 id: u.id,
-                position: v3(u.position),
-                velocity: v3(u.velocity),
+                position: u.track.position,
+                velocity: u.track.velocity,
                 consensus: false,
             });
         }
@@ -309,13 +281,13 @@ impl Hunter {
     /// Stage 2, the goal (Algorithm 1: hold, or the assigned vertex), made holdable (`safe_goal`):
     /// above the ground margin, inside the bounds, clear of obstacles, their paths and the other
     /// drones' wakes.
-    fn goal(&mut self, s: &Sensed, assignment: Option<&Assignment>) -> Goal {
+    fn goal(&mut self, s: &Sensed, orders: Option<&Orders>) -> Goal {
         let my = self.id as usize;
-        let formation = match (assignment, s.target) {
-            (Some(a), Some(t)) if a.live.get(my) == Some(&1) => Some((a, t)),
+        let formation = match (orders, s.target) {
+            (Some(o), Some(t)) if o.slot(my).is_some_and(|slot| slot.live) => Some((o, t)),
             _ => None,
         };
-        let holding = formation.is_none_or(|(a, _)| a.hold[my] == 1 && self.staging.is_none());
+        let holding = formation.is_none_or(|(o, _)| o.slots[my].hold && self.staging.is_none());
         match formation {
             Some((a, t)) if !holding => {
                 self.hold_anchor = None;
@@ -336,22 +308,22 @@ impl Hunter {
         }
     }
 
-    /// The assigned vertex of `a` around the target `t`, holdable. With staging, until the gate
+    /// The vertex `o` assigns around the target `t`, holdable. With staging, until the gate
     /// opens every hunter flies to, and waits at, its own vertex pushed out to just inside the
     /// gate range instead of wherever it crossed the range: the formation scaled up is as clear
     /// of the wakes as the formation itself, and the radial paths in from it never cross.
-    fn vertex_goal(&self, a: &Assignment, t: Estimate, s: &Sensed) -> Vec3 {
+    fn vertex_goal(&self, o: &Orders, t: Estimate, s: &Sensed) -> Vec3 {
         let my = self.id as usize;
-        let offsets = a.live_offsets();
+        let offsets = o.live_offsets();
         let radius = offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
         let goal_at = |scale: f64| {
             let scaled: Vec<Vec3> = offsets.iter().map(|o| o * scale).collect();
             let shift = formation_shift(t.position, &scaled, &self.flyable);
-            let g = t.position + v3(a.offsets[my]) * scale + shift;
+            let g = t.position + o.slots[my].offset * scale + shift;
             self.holdable(g, &s.obstacles, Some(t), &s.flock)
         };
         match &self.staging {
-            Some(f) if a.go == 0 && radius > 1e-9 => {
+            Some(f) if !o.go && radius > 1e-9 => {
                 let gate = f.gate_range_for(radius);
                 let scale = (STAGING_FRACTION * gate / radius).max(1.0);
                 // Lifted off the floor or pushed aside, a staging point may leave the gate
@@ -428,7 +400,7 @@ impl Hunter {
         waypoint: Vec3,
         goal_velocity: Vec3,
         avoid: Vec3,
-    ) -> AttitudeSetpoint {
+    ) -> AttitudeCmd {
         let (body, range) = (self.body_radius_m, self.obstacle_range_m);
         // Only standing obstacles: a walking one is dodged by prediction (its swept volume),
         // and sliding along where it is now would stop the dodge.
@@ -458,6 +430,8 @@ impl Hunter {
 mod tests {
     use super::*;
     use crate::timing::NoTimer;
+    use swarmhunt_shared::domain::Slot;
+    use swarmhunt_shared::geometry::Solid;
     use swarmhunt_shared::scenario;
 
     fn four_hunters() -> Scenario {
@@ -470,19 +444,44 @@ mod tests {
         .expect("valid")
     }
 
-    /// Tick `tick`'s assignment for four live hunters, gate open, hunter 0 at `offset`.
-    fn go_assignment(tick: u64, offset: [f64; 3]) -> Assignment {
-        let mut a = Assignment {
+    /// Tick `tick`'s orders for four live hunters, gate open, hunter 0 at `offset`.
+    fn go_orders(tick: u64, offset: Vec3) -> Orders {
+        let mut slots = vec![
+            Slot {
+                live: true,
+                ..Slot::default()
+            };
+            4
+        ];
+        slots[0].offset = offset;
+        Orders {
             tick,
-            n_hunters: 4,
-            target_valid: 1,
-            valid: 1,
-            go: 1,
-            ..Assignment::default()
-        };
-        a.live[..4].fill(1);
-        a.offsets[0] = offset;
-        a
+            epoch: 0,
+            go: true,
+            target: Some(still(Vec3::zeros())),
+            slots,
+        }
+    }
+
+    fn still(position: Vec3) -> Track {
+        Track {
+            position,
+            velocity: Vec3::zeros(),
+        }
+    }
+
+    /// Hunter 0 at `position` sees the target at `target`, and `obstacles`.
+    fn seen(tick: u64, position: Vec3, target: Track, obstacles: Vec<Moving>) -> Perception {
+        Perception {
+            tick,
+            hunter: 0,
+            own: still(position),
+            attitude: Vec3::zeros(),
+            thrust_n: 0.0,
+            target: Some(target),
+            drones: Vec::new(),
+            obstacles,
+        }
     }
 
     /// A target that crashed and falls: the hunter's vertex below it must not lead the hunter
@@ -497,19 +496,15 @@ mod tests {
         for k in 0..40u64 {
             // From 3 m down to the ground at 1.5 m/s, then lying there.
             let target_z = (3.0 - 0.15 * k as f64).max(0.0);
-            let obs = Observation {
-                tick: k,
-                hunter_id: 0,
-                position: arr(&position),
-                target_visible: 1,
-                target_position: [0.0, 0.0, target_z],
-                target_velocity: [0.0, 0.0, if target_z > 0.0 { -1.5 } else { 0.0 }],
-                ..Observation::default()
+            let target = Track {
+                position: Vec3::new(0.0, 0.0, target_z),
+                velocity: Vec3::new(0.0, 0.0, if target_z > 0.0 { -1.5 } else { 0.0 }),
             };
+            let obs = seen(k, position, target, Vec::new());
             // The vertex lies 1.2 m below the target.
-            let a = go_assignment(k.saturating_sub(1), [1.0, 1.0, -1.2]);
+            let a = go_orders(k.saturating_sub(1), Vec3::new(1.0, 1.0, -1.2));
             let d = hunter.step(&obs, &[], Some(&a), &mut NoTimer);
-            let waypoint = v3(d.state.next_waypoint);
+            let waypoint = d.next_waypoint;
             lowest = lowest.min(waypoint.z);
             position = waypoint;
         }
@@ -530,26 +525,19 @@ mod tests {
                 velocity: [0.0; 3],
             }));
         let mut hunter = Hunter::new(&cfg, 0);
-        let mut obs = Observation {
-            tick: 1,
-            hunter_id: 0,
-            position: [3.0, 0.0, 3.0],
-            target_visible: 1,
-            target_position: [0.0, 0.0, 3.0],
-            n_obstacles: 1,
-            ..Observation::default()
-        };
-        obs.obstacles[0] = swarmhunt_shared::messages::SensedObstacle {
-            kind: swarmhunt_shared::messages::OBSTACLE_CYLINDER,
-            _pad: 0,
-            center: [1.0, 0.0, 0.0],
-            radius_m: 0.5,
-            height_m: 10.0,
-            velocity: [0.0; 3],
-        };
-        let a = go_assignment(0, [1.0, 0.0, 0.0]);
+        let post = Moving::new(
+            Solid::Cylinder {
+                center: Vec3::new(1.0, 0.0, 0.0),
+                radius_m: 0.5,
+                height_m: 10.0,
+            },
+            Vec3::zeros(),
+        );
+        let target = still(Vec3::new(0.0, 0.0, 3.0));
+        let obs = seen(1, Vec3::new(3.0, 0.0, 3.0), target, vec![post]);
+        let a = go_orders(0, Vec3::new(1.0, 0.0, 0.0));
         let d = hunter.step(&obs, &[], Some(&a), &mut NoTimer);
-        let w = v3(d.state.next_waypoint);
+        let w = d.next_waypoint;
         let gap = ((w.x - 1.0).hypot(w.y) - 0.5) - 0.25;
         assert!(
             gap > 0.0,

@@ -3,11 +3,12 @@
 //! That is what makes a node's inputs independent of message timing (SPEC §3). One hunter's
 //! states arrive in tick order (one publisher, one queue), so anything not newer is rejected.
 
-use swarmhunt_shared::messages::{Expect, HunterState, Validate};
+use swarmhunt_shared::domain::PeerState;
+use swarmhunt_shared::messages::{HunterState, Window};
 
 #[derive(Debug, Clone)]
 pub struct StateInbox {
-    slots: Vec<[Option<HunterState>; 2]>,
+    slots: Vec<[Option<PeerState>; 2]>,
 }
 
 impl StateInbox {
@@ -17,12 +18,12 @@ impl StateInbox {
         }
     }
 
-    /// Validates `s` against `window` and keeps it as its hunter's newest. Returns false if it
+    /// Parses `s` against `window` and keeps it as its hunter's newest. Returns false if it
     /// was rejected (invalid, or not newer than what is kept).
-    pub fn offer(&mut self, s: HunterState, window: &Expect) -> bool {
-        if s.validate(window).is_err() {
+    pub fn offer(&mut self, s: HunterState, window: &Window) -> bool {
+        let Ok(s) = s.parse(window) else {
             return false;
-        }
+        };
         let Some(slot) = self.slots.get_mut(s.id as usize) else {
             return false;
         };
@@ -30,7 +31,7 @@ impl StateInbox {
         if slot.iter().flatten().any(|x| x.tick >= s.tick) {
             return false;
         }
-        let age = |x: &Option<HunterState>| x.map_or(0, |x| x.tick + 1);
+        let age = |x: &Option<PeerState>| x.map_or(0, |x| x.tick + 1);
         let oldest = if age(&slot[0]) <= age(&slot[1]) { 0 } else { 1 };
         if slot[oldest].is_none_or(|o| o.tick < s.tick) {
             slot[oldest] = Some(s);
@@ -39,7 +40,7 @@ impl StateInbox {
     }
 
     /// Per hunter, its newest state from before tick `k`.
-    pub fn newest_before(&self, k: u64) -> Vec<Option<HunterState>> {
+    pub fn newest_before(&self, k: u64) -> Vec<Option<PeerState>> {
         self.slots
             .iter()
             .map(|pair| {
@@ -67,7 +68,7 @@ mod tests {
 
     #[test]
     fn newest_before_ignores_arrival_order() {
-        let window = Expect {
+        let window = Window {
             hunters: 2,
             min_tick: 0,
             max_tick: 100,

@@ -4,7 +4,7 @@
 //! middle floor (the model is rapier's `issue_868_same_machine_determinism.rs`).
 
 use swarmhunt_agents::coordinator::CoordinatorTask;
-use swarmhunt_agents::hunter::{Decision, HunterTask};
+use swarmhunt_agents::hunter::{HunterTask, Published};
 use swarmhunt_agents::timing::NoTimer;
 use swarmhunt_launch::engine;
 use swarmhunt_shared::Scenario;
@@ -77,7 +77,7 @@ impl Tick {
     }
 
     /// A hunter's command and V2V state (the stage times are wall clock: left out).
-    fn decision(&mut self, d: Option<&Decision>) {
+    fn decision(&mut self, d: Option<&Published>) {
         let Some(d) = d else {
             return self.n(u64::MAX);
         };

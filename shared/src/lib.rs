@@ -1,12 +1,14 @@
-//! What every swarmhunt process shares: the messages and their validation, the scenario
-//! schema, geometry helpers, seeded RNG streams, the run-folder writers and the transport
-//! traits with their in-process implementation.
+//! What every swarmhunt process shares: the messages and their validation, the domain types
+//! the algorithms read and write (parsed from the messages at each task), the scenario schema,
+//! geometry helpers, seeded RNG streams, the run-folder writers and the transport traits with
+//! their in-process implementation.
 
 pub mod agent;
 pub mod clock;
 pub mod clutter;
 pub mod codec;
 pub mod dodge;
+pub mod domain;
 pub mod geometry;
 pub mod ipc;
 pub mod latency;

@@ -8,7 +8,7 @@ use serde_json::Value;
 
 use crate::support::{
     RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, pids,
-    run_swarmhunt, start, summary, wait_for,
+    run_swarmhunt, start, summary, wait_for, wait_for_trajectory,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -164,17 +164,6 @@ fn a_respawned_hunter_rejoins_and_the_formation_grows_back() {
     assert_eq!(capture.expect("captured after the rejoin")["hunters"], 4);
     assert!(s["faults"][0]["respawn"].is_object());
     assert_nothing_left(&dir);
-}
-
-/// Waits until the trajectory holds `bytes` (the world writes it as it goes, in buffered
-/// chunks), failing after `limit`.
-fn wait_for_trajectory(dir: &std::path::Path, bytes: u64, limit: Duration) {
-    let start = std::time::Instant::now();
-    let path = dir.join("trajectory.csv");
-    while std::fs::metadata(&path).map_or(0, |m| m.len()) < bytes {
-        assert!(start.elapsed() < limit, "watchdog: the run never got going");
-        std::thread::sleep(Duration::from_millis(10));
-    }
 }
 
 #[test]

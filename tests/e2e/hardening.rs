@@ -11,7 +11,7 @@ use serde_json::Value;
 
 use crate::support::{
     RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, pids, start,
-    summary, wait_for,
+    summary, wait_for, wait_for_trajectory,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -341,7 +341,8 @@ fn a_stopped_world_ends_the_run() {
     let _guard = RunGuard::new(&dir);
     let mut child = start_long(&dir, "lockstep");
     wait_for(&dir.join("pids.json"), Duration::from_secs(20));
-    std::thread::sleep(Duration::from_millis(300));
+    // Stopped once it ticks: before its first tick the world is given 60 s (the hello wait).
+    wait_for_trajectory(&dir, 16 * 1024, Duration::from_secs(60));
     let world = pid_of(&dir, "world");
     kill(world, Signal::SIGSTOP).expect("SIGSTOP");
     let stopped = Instant::now();

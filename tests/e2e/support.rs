@@ -200,6 +200,17 @@ pub fn start(args: &[&str]) -> std::process::Child {
         .expect("spawn swarmhunt")
 }
 
+/// Waits until the trajectory holds `bytes` (the world writes it as it goes, in buffered
+/// chunks), failing after `limit`.
+pub fn wait_for_trajectory(dir: &Path, bytes: u64, limit: Duration) {
+    let start = Instant::now();
+    let path = dir.join("trajectory.csv");
+    while std::fs::metadata(&path).map_or(0, |m| m.len()) < bytes {
+        assert!(start.elapsed() < limit, "watchdog: the run never got going");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// Waits for `path` to exist (the watchdog fails the test after `limit`).
 pub fn wait_for(path: &Path, limit: Duration) {
     let start = Instant::now();

@@ -2,7 +2,8 @@
 //! iceoryx2): publish tick k (tick, observations, target), collect the commands and the
 //! assignment of k (validated: a bad one is dropped and counted), integrate.
 
-use swarmhunt_shared::messages::{Assignment, Command, Expect, TickMsg, Validate};
+use swarmhunt_shared::domain::AttitudeCmd;
+use swarmhunt_shared::messages::{Assignment, Command, TickMsg, Validate, Window};
 use swarmhunt_shared::runfolder::Event;
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::transport::{self, WorldPort};
@@ -73,10 +74,11 @@ impl WorldTask {
             ..TickMsg::default()
         };
         for i in 0..self.hunters as usize {
-            let obs = self.world.observation(i);
+            let obs = self.world.perception(i).to_wire();
             port.publish_observation(&obs)?;
         }
-        port.publish_target(&self.world.target_msg())?;
+        let target = self.world.target_track().to_target_msg(self.world.tick());
+        port.publish_target(&target)?;
         port.publish_tick(&tick)?;
         Ok(tick)
     }
@@ -84,7 +86,7 @@ impl WorldTask {
     /// Takes in the commands and assignments that have arrived for the current tick.
     pub fn collect(&mut self, port: &mut dyn WorldPort) -> transport::Result<()> {
         let k = self.world.tick();
-        let exact = Expect {
+        let exact = Window {
             hunters: self.hunters,
             min_tick: k,
             max_tick: k,
@@ -203,11 +205,23 @@ impl WorldTask {
 
     /// Real time: starts the period with the commands that are in (zero-order hold for the rest).
     pub fn begin_period_realtime(&mut self) {
-        if let Some(a) = self.assignment.filter(|a| a.valid == 1) {
-            self.world.set_assignment(&a);
-        }
-        let cmds = std::mem::replace(&mut self.pending, vec![None; self.hunters as usize]);
+        self.hand_over_orders();
+        let cmds = self.take_pending();
         self.world.begin_period(&cmds);
+    }
+
+    /// The newest orders to the world. A restarting coordinator's placeholder (valid = 0) says
+    /// nothing about the formation.
+    fn hand_over_orders(&mut self) {
+        if let Some(o) = self.assignment.and_then(|a| a.orders()) {
+            self.world.set_orders(o);
+        }
+    }
+
+    /// The commands of this tick, by hunter, leaving none pending.
+    fn take_pending(&mut self) -> Vec<Option<AttitudeCmd>> {
+        let pending = std::mem::replace(&mut self.pending, vec![None; self.hunters as usize]);
+        pending.iter().map(|c| c.map(|c| c.attitude())).collect()
     }
 
     /// Real time: takes in what has arrived and applies each new command from the next physics
@@ -217,7 +231,7 @@ impl WorldTask {
         port: &mut dyn WorldPort,
     ) -> transport::Result<Vec<Command>> {
         let k = self.world.tick();
-        let window = Expect {
+        let window = Window {
             hunters: self.hunters,
             min_tick: k.saturating_sub(1),
             max_tick: k,
@@ -234,7 +248,7 @@ impl WorldTask {
             if self.lost[i] && c.tick <= self.lost_at[i] {
                 continue;
             }
-            self.world.apply_late_command(&c);
+            self.world.apply_late_command(i, &c.attitude());
             self.lost[i] = false;
             applied.push(c);
         }
@@ -244,8 +258,8 @@ impl WorldTask {
             if a.validate(&window).is_err() {
                 self.rejected += 1;
             } else {
-                if a.valid == 1 {
-                    self.world.set_assignment(&a);
+                if let Some(o) = a.orders() {
+                    self.world.set_orders(o);
                 }
                 self.assignment = Some(a);
                 self.coordinator_lost = false;
@@ -267,11 +281,8 @@ impl WorldTask {
 
     /// Integrates to the next tick with what has arrived; returns the world's events.
     pub fn end_tick(&mut self) -> Vec<Event> {
-        // A restarting coordinator's placeholder (valid = 0) says nothing about the formation.
-        if let Some(a) = self.assignment.filter(|a| a.valid == 1) {
-            self.world.set_assignment(&a);
-        }
-        let cmds = std::mem::replace(&mut self.pending, vec![None; self.hunters as usize]);
+        self.hand_over_orders();
+        let cmds = self.take_pending();
         self.world.advance(&cmds);
         self.world.take_events()
     }

@@ -5,14 +5,7 @@ use swarmhunt_shared::GRAVITY;
 use swarmhunt_shared::geometry::{Vec3, thrust_axis};
 use swarmhunt_shared::scenario::VehicleCfg;
 
-/// What the autopilot is asked for: attitude angles (rad) and collective thrust (N).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct AttitudeCmd {
-    pub roll: f64,
-    pub pitch: f64,
-    pub yaw: f64,
-    pub thrust_n: f64,
-}
+pub use swarmhunt_shared::domain::AttitudeCmd;
 
 /// The physical state of one drone.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,8 +8,8 @@ mod sensing;
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion};
+use swarmhunt_shared::domain::{Orders, Track};
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
-use swarmhunt_shared::messages::{Assignment, Command, TargetMsg};
 use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, TrajectoryRow, UavStatus};
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::{AgentId, seeding};
@@ -60,7 +60,7 @@ pub struct World {
     brain: TargetBrain,
     rng: ChaCha8Rng,
     metrics: Metrics,
-    assignment: Option<Assignment>,
+    orders: Option<Orders>,
     events: Vec<Event>,
     /// Pairs (i, j) currently in contact, so a collision is counted once.
     contacts: Vec<(usize, usize)>,
@@ -112,7 +112,7 @@ impl World {
                 cfg.formation.capture_tolerance_m,
                 cfg.formation.hold_s,
             ),
-            assignment: None,
+            orders: None,
             events: Vec::new(),
             contacts: Vec::new(),
             aero: Vec::with_capacity(n + 1),
@@ -169,13 +169,11 @@ impl World {
     }
 
     /// The ground station's view of the target.
-    pub fn target_msg(&self) -> TargetMsg {
+    pub fn target_track(&self) -> Track {
         let t = &self.target().state;
-        TargetMsg {
-            tick: self.tick,
-            t_send_ns: 0,
-            position: arr(&t.position),
-            velocity: arr(&t.velocity),
+        Track {
+            position: t.position,
+            velocity: t.velocity,
         }
     }
 
@@ -187,11 +185,11 @@ impl World {
             .collect()
     }
 
-    /// The latest assignment, for the capture metric: capture is judged against the vertices
-    /// the coordinator assigned, so this one piece of the ground truth rests on an agent's
-    /// output.
-    pub fn set_assignment(&mut self, a: &Assignment) {
-        self.assignment = Some(*a);
+    /// The coordinator's latest orders, for the capture metric: capture is judged against the
+    /// vertices the coordinator assigned, so this one piece of the ground truth rests on an
+    /// agent's output.
+    pub fn set_orders(&mut self, o: Orders) {
+        self.orders = Some(o);
     }
 
     /// One trajectory row per UAV for the current state.
@@ -217,7 +215,7 @@ impl World {
 
     /// Applies the commands of the current tick (`commands[i]` for hunter i, `None` if it sent
     /// none) and integrates physics to the next tick.
-    pub fn advance(&mut self, commands: &[Option<Command>]) {
+    pub fn advance(&mut self, commands: &[Option<AttitudeCmd>]) {
         self.begin_period(commands);
         for s in 0..self.cfg.physics_substeps() {
             self.substep(s);
@@ -226,23 +224,22 @@ impl World {
     }
 
     /// Starts the control period of the current tick with the commands that are in.
-    pub fn begin_period(&mut self, commands: &[Option<Command>]) {
+    pub fn begin_period(&mut self, commands: &[Option<AttitudeCmd>]) {
         let t = self.time_s();
         self.take_commands(commands, t);
         self.fly_autopilots(t, self.cfg.control_dt_s);
     }
 
-    /// A command that arrived during the period (real-time mode): it acts from the next
-    /// physics step on, as on a real drone.
-    pub fn apply_late_command(&mut self, c: &Command) {
-        let i = c.id as usize;
+    /// Hunter `i`'s command that arrived during the period (real-time mode): it acts from the
+    /// next physics step on, as on a real drone.
+    pub fn apply_late_command(&mut self, i: usize, c: &AttitudeCmd) {
         if i < self.cfg.hunters.len() && self.uavs[i].status != UavStatus::Crashed {
             self.accept_command(i, c, self.time_s());
         }
     }
 
     /// Hunter `i` flies `c` from now on; a drone in failsafe goes back to its hunter.
-    fn accept_command(&mut self, i: usize, c: &Command, t: f64) {
+    fn accept_command(&mut self, i: usize, c: &AttitudeCmd, t: f64) {
         let u = &mut self.uavs[i];
         if u.pilot != Pilot::Hunter {
             let rejoin = RunEvent::Rejoin {
@@ -253,12 +250,7 @@ impl World {
             u.status = UavStatus::Alive;
         }
         u.last_cmd_tick = Some(self.tick);
-        u.cmd = AttitudeCmd {
-            roll: c.roll,
-            pitch: c.pitch,
-            yaw: c.yaw,
-            thrust_n: c.thrust_n,
-        };
+        u.cmd = *c;
     }
 
     /// Hands hunter `i`'s drone to the failsafe now (its process is known to be gone).
@@ -335,7 +327,7 @@ impl World {
         self.after_period(self.hunters());
     }
 
-    fn take_commands(&mut self, commands: &[Option<Command>], t: f64) {
+    fn take_commands(&mut self, commands: &[Option<AttitudeCmd>], t: f64) {
         let n = self.hunters();
         let silent_limit = u64::from(self.cfg.failsafe.silent_ticks);
         for i in 0..n {
@@ -505,7 +497,7 @@ mod tests {
         );
         let mut w = World::new(&cfg);
         for _ in 0..300 {
-            w.advance(&[Some(Command {
+            w.advance(&[Some(AttitudeCmd {
                 thrust_n: 1.5 * 9.81,
                 ..Default::default()
             })]);
@@ -524,7 +516,7 @@ mod tests {
         )
         .expect("valid");
         let mut w = World::new(&cfg);
-        let hover = Some(Command {
+        let hover = Some(AttitudeCmd {
             thrust_n: 1.5 * 9.81,
             ..Default::default()
         });

@@ -1,7 +1,9 @@
 //! [`HunterTask`]: a [`Hunter`] on a transport. It validates what arrives, keeps the neighbour
 //! states and assignments by tick, and hands the hunter exactly the inputs of SPEC §3.
 
-use swarmhunt_shared::messages::{Assignment, Expect, HunterState, TickMsg, Validate};
+use swarmhunt_shared::domain::{Orders, Parsed, PeerState};
+use swarmhunt_shared::geometry::arr;
+use swarmhunt_shared::messages::{Assignment, Command, HunterState, TickMsg, Window};
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::transport::{self, HunterPort};
 
@@ -23,14 +25,26 @@ impl Rejected {
     }
 }
 
+/// What a hunter task published for one tick, and how it decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Published {
+    pub command: Command,
+    pub state: HunterState,
+    /// Whether it holds (gate) or tracks its vertex.
+    pub holding: bool,
+    pub tangent_rule: bool,
+}
+
 /// Hunter i as a task on a transport.
 #[derive(Debug)]
 pub struct HunterTask {
     hunter: Hunter,
     hunters: u32,
     states: StateInbox,
-    /// The newest assignments, a few ticks deep.
-    assignments: Vec<Assignment>,
+    /// The newest orders, a few ticks deep.
+    orders: Vec<Orders>,
+    /// How many states it has published.
+    heartbeat: u64,
     pub rejected: Rejected,
     scratch_states: Vec<HunterState>,
     scratch_assign: Vec<Assignment>,
@@ -43,7 +57,8 @@ impl HunterTask {
             hunter: Hunter::new(cfg, id),
             hunters: n as u32,
             states: StateInbox::new(n),
-            assignments: Vec::new(),
+            orders: Vec::new(),
+            heartbeat: 0,
             rejected: Rejected::default(),
             scratch_states: Vec::new(),
             scratch_assign: Vec::new(),
@@ -60,7 +75,7 @@ impl HunterTask {
         port: &mut dyn HunterPort,
         current_tick: u64,
     ) -> transport::Result<()> {
-        let window = Expect {
+        let window = Window {
             hunters: self.hunters,
             min_tick: current_tick.saturating_sub(8),
             max_tick: current_tick + 1,
@@ -76,18 +91,17 @@ impl HunterTask {
         port.receive_assignments(&mut self.scratch_assign)?;
         for a in self.scratch_assign.drain(..) {
             // Ticks only move forward: a repeated or older tick is stale (or forged).
-            let old = self.assignments.last().is_some_and(|x| a.tick <= x.tick);
-            if a.valid == 0 && a.validate(&window).is_ok() {
-                // A restarted coordinator still gathering states: keep flying the last one.
-                continue;
-            }
-            if old || a.validate(&window).is_err() {
-                self.rejected.assignments += 1;
-                continue;
-            }
-            self.assignments.push(a);
-            if self.assignments.len() > 4 {
-                self.assignments.remove(0);
+            let old = self.orders.last().is_some_and(|x| a.tick <= x.tick);
+            match a.parse(&window) {
+                // A restarted coordinator still gathering states: keep flying the last orders.
+                Ok(Parsed::Gathering) => {}
+                Ok(Parsed::Orders(o)) if !old => {
+                    self.orders.push(o);
+                    if self.orders.len() > 4 {
+                        self.orders.remove(0);
+                    }
+                }
+                _ => self.rejected.assignments += 1,
             }
         }
         Ok(())
@@ -100,31 +114,62 @@ impl HunterTask {
         tick: &TickMsg,
         port: &mut dyn HunterPort,
         timer: &mut dyn StageTimer,
-    ) -> transport::Result<Option<Decision>> {
+    ) -> transport::Result<Option<Published>> {
         let k = tick.tick;
         self.absorb(port, k)?;
         let Some(obs) = port.receive_observation()? else {
             return Ok(None);
         };
-        let window = Expect {
+        let window = Window {
             hunters: self.hunters,
             min_tick: k,
             max_tick: k,
         };
-        if obs.validate(&window).is_err() || obs.hunter_id != self.hunter.id() {
+        let Ok(seen) = obs.parse(&window, self.hunter.id()) else {
             self.rejected.observations += 1;
             return Ok(None);
-        }
+        };
         // Neighbour states strictly before k; the newest of them.
-        let neighbours: Vec<HunterState> =
+        let neighbours: Vec<PeerState> =
             self.states.newest_before(k).into_iter().flatten().collect();
-        let assignment = self.assignments.iter().rev().find(|a| a.tick < k).copied();
-        let mut decision = self
-            .hunter
-            .step(&obs, &neighbours, assignment.as_ref(), timer);
-        decision.command.stage_ns = timer.stages_ns();
-        port.publish_state(&decision.state)?;
-        port.publish_command(&decision.command)?;
-        Ok(Some(decision))
+        let orders = self.orders.iter().rev().find(|o| o.tick < k);
+        let decision = self.hunter.step(&seen, &neighbours, orders, timer);
+        let epoch = orders.map_or(0, |o| o.epoch);
+        let published = self.publish(k, &decision, epoch, timer);
+        port.publish_state(&published.state)?;
+        port.publish_command(&published.command)?;
+        Ok(Some(published))
+    }
+
+    /// The wire records of `decision` for tick `k`, flown under the orders of `epoch`.
+    fn publish(
+        &mut self,
+        k: u64,
+        decision: &Decision,
+        epoch: u64,
+        timer: &dyn StageTimer,
+    ) -> Published {
+        let id = self.hunter.id();
+        self.heartbeat += 1;
+        let command = Command {
+            stage_ns: timer.stages_ns(),
+            ..decision.attitude.to_wire(id, k)
+        };
+        let state = HunterState {
+            id,
+            tick: k,
+            heartbeat: self.heartbeat,
+            epoch: epoch as u32,
+            position: arr(&decision.own.position),
+            velocity: arr(&decision.own.velocity),
+            next_waypoint: arr(&decision.next_waypoint),
+            ..HunterState::default()
+        };
+        Published {
+            command,
+            state,
+            holding: decision.holding,
+            tangent_rule: decision.tangent_rule,
+        }
     }
 }

@@ -2,7 +2,8 @@
 //! the end of every control period, and the capture events.
 
 use swarmhunt_shared::clutter::{Flyable, Moving, formation_shift, safe_goal, wake_column};
-use swarmhunt_shared::geometry::{Vec3, v3};
+use swarmhunt_shared::domain::Orders;
+use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, UavStatus};
 
 use super::World;
@@ -102,21 +103,20 @@ impl World {
         // must still be flying: a crashed target or hunter is no encirclement.
         let target_flying = self.target().status == UavStatus::Alive;
         // The same whole-formation shift the hunters make (see `clutter::formation_shift`).
-        let shift = self.assignment.as_ref().map_or(Vec3::zeros(), |a| {
-            formation_shift(target, &a.live_offsets(), &self.flyable())
+        let shift = self.orders.as_ref().map_or(Vec3::zeros(), |o| {
+            formation_shift(target, &o.live_offsets(), &self.flyable())
         });
         let keep_clear = self.vertex_keep_clear();
-        let slots: Vec<Slot> = match &self.assignment {
-            Some(a) if target_flying && (0..n).all(|i| a.live[i] == 0 || self.is_controlled(i)) => {
-                (0..n)
-                    .filter(|&i| a.live[i] == 1)
-                    .map(|i| Slot {
-                        position: positions[i],
-                        vertex: self
-                            .holdable_vertex(target + v3(a.offsets[i]) + shift, &keep_clear),
-                    })
-                    .collect()
-            }
+        let live = |o: &Orders, i: usize| o.slot(i).is_some_and(|s| s.live);
+        let slots: Vec<Slot> = match &self.orders {
+            Some(o) if target_flying && (0..n).all(|i| !live(o, i) || self.is_controlled(i)) => (0
+                ..n)
+                .filter(|&i| live(o, i))
+                .map(|i| Slot {
+                    position: positions[i],
+                    vertex: self.holdable_vertex(target + o.slots[i].offset + shift, &keep_clear),
+                })
+                .collect(),
             _ => Vec::new(),
         };
         let live = slots.len();

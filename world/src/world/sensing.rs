@@ -4,31 +4,28 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::MAX_SENSED_OBSTACLES;
-use swarmhunt_shared::geometry::{Vec3, arr};
-use swarmhunt_shared::messages::{
-    Observation, SensedUav, TARGET_ID, UAV_HUNTER, UAV_TARGET, UAV_UNCONTROLLED,
-};
+use swarmhunt_shared::clutter::Moving;
+use swarmhunt_shared::domain::{DroneKind, Perception, Sighting, Track};
+use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::messages::TARGET_ID;
 
 use super::World;
 
 impl World {
     /// Hunter `i`'s onboard view. Draws sensing noise: call for every hunter, in id order,
     /// once per tick, so the noise stream is the same whoever listens.
-    pub fn observation(&mut self, i: usize) -> Observation {
+    pub fn perception(&mut self, i: usize) -> Perception {
         let range = self.cfg.sensing.range_m;
         let noise_p = self.cfg.sensing.noise_m;
         let noise_v = self.cfg.sensing.velocity_noise_mps;
         let n = self.hunters();
         let me = self.uavs[i].state;
-        let mut obs = Observation {
-            tick: self.tick,
-            hunter_id: i as u32,
-            position: arr(&(me.position + noise(&mut self.rng, noise_p))),
-            velocity: arr(&(me.velocity + noise(&mut self.rng, noise_v))),
-            attitude: arr(&me.attitude),
-            thrust_n: me.thrust_n,
-            ..Observation::default()
+        let own = Track {
+            position: me.position + noise(&mut self.rng, noise_p),
+            velocity: me.velocity + noise(&mut self.rng, noise_v),
         };
+        let mut target = None;
+        let mut drones = Vec::with_capacity(self.uavs.len() - 1);
         for j in 0..self.uavs.len() {
             if j == i {
                 continue;
@@ -38,24 +35,19 @@ impl World {
             if (other.position - me.position).norm() > range {
                 continue;
             }
+            let track = Track {
+                position: other.position + np,
+                velocity: other.velocity + nv,
+            };
             let (id, kind) = if j == n {
-                obs.target_visible = 1;
-                obs.target_position = arr(&(other.position + np));
-                obs.target_velocity = arr(&(other.velocity + nv));
-                (TARGET_ID, UAV_TARGET)
+                target = Some(track);
+                (TARGET_ID, DroneKind::Target)
             } else if self.is_controlled(j) {
-                (j as u32, UAV_HUNTER)
+                (j as u32, DroneKind::Hunter)
             } else {
-                (j as u32, UAV_UNCONTROLLED)
+                (j as u32, DroneKind::Uncontrolled)
             };
-            let k = obs.n_uavs as usize;
-            obs.uavs[k] = SensedUav {
-                id,
-                kind,
-                position: arr(&(other.position + np)),
-                velocity: arr(&(other.velocity + nv)),
-            };
-            obs.n_uavs += 1;
+            drones.push(Sighting { id, kind, track });
         }
         // The nearest obstacles first, as many as fit.
         let mut near: Vec<(f64, usize)> = self
@@ -66,11 +58,21 @@ impl World {
             .filter(|(d, _)| *d <= range)
             .collect();
         near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for (_, k) in near.into_iter().take(MAX_SENSED_OBSTACLES) {
-            obs.obstacles[obs.n_obstacles as usize] = self.obstacles[k].to_sensed();
-            obs.n_obstacles += 1;
+        let obstacles = near
+            .into_iter()
+            .take(MAX_SENSED_OBSTACLES)
+            .map(|(_, k)| Moving::new(self.obstacles[k].solid(), self.obstacles[k].velocity))
+            .collect();
+        Perception {
+            tick: self.tick,
+            hunter: i as u32,
+            own,
+            attitude: me.attitude,
+            thrust_n: me.thrust_n,
+            target,
+            drones,
+            obstacles,
         }
-        obs
     }
 }
 
