@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use swarmhunt_shared::ipc::{RunIpc, TickSource};
-use swarmhunt_shared::messages::{RUN_STOPPING, TickMsg};
+use swarmhunt_shared::messages::{RUN_HOLDING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::StopFlag;
 
 /// How long an agent waits for a tick before it checks that the world is still there.
@@ -18,7 +18,8 @@ fn world_alive(run: &RunIpc) -> bool {
         .unwrap_or(true)
 }
 
-/// Accepts ticks that move forward; counts the others.
+/// Accepts ticks that move forward; counts the others. A hold is not a tick: it is skipped
+/// uncounted.
 #[derive(Debug, Default)]
 struct TickGate {
     last: Option<u64>,
@@ -27,6 +28,9 @@ struct TickGate {
 
 impl TickGate {
     fn accept(&mut self, t: &TickMsg, ticks: u64) -> bool {
+        if t.run_state == RUN_HOLDING {
+            return false;
+        }
         let fresh =
             t.sim_time_s.is_finite() && t.tick <= ticks && self.last.is_none_or(|l| t.tick > l);
         if fresh || t.run_state == RUN_STOPPING {
@@ -79,4 +83,30 @@ pub(crate) fn drive<E: TickSource>(
         }
     }
     Ok(gate.rejected)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmhunt_shared::messages::{RUN_HOLDING, RUN_RUNNING};
+
+    fn tick(tick: u64, run_state: u32) -> TickMsg {
+        TickMsg {
+            tick,
+            run_state,
+            ..TickMsg::default()
+        }
+    }
+
+    #[test]
+    fn a_hold_is_not_a_tick_and_not_a_rejection() {
+        let mut gate = TickGate::default();
+        assert!(gate.accept(&tick(4, RUN_RUNNING), 100));
+        assert!(!gate.accept(&tick(5, RUN_HOLDING), 100));
+        assert_eq!(gate.rejected, 0);
+        // The tick held for comes after the hold, and is computed.
+        assert!(gate.accept(&tick(5, RUN_RUNNING), 100));
+        assert!(!gate.accept(&tick(5, RUN_RUNNING), 100));
+        assert_eq!(gate.rejected, 1);
+    }
 }

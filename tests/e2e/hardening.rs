@@ -198,7 +198,8 @@ fn stop_in_lockstep(agent: &str) -> Vec<Value> {
         dir.to_str().expect("utf-8"),
     ]);
     wait_for(&dir.join("pids.json"), Duration::from_secs(20));
-    std::thread::sleep(Duration::from_millis(300));
+    // Paused once the run ticks: a pause during the start barrier only delays the start.
+    wait_for_trajectory(&dir, 16 * 1024, Duration::from_secs(60));
     pause(&dir, agent, Duration::from_secs(2));
     let status = finish(&mut child, LIMIT);
     assert!(status.success(), "{status:?}");
@@ -329,9 +330,6 @@ fn a_restart_loop_backs_off_then_fails_the_run() {
     }
     assert_nothing_left(&dir);
 }
-
-// What issue 10 still asks for, written first; run with `cargo test -p swarmhunt-suite --test e2e
-// hardening -- --ignored`.
 
 /// A world that stops for good ends the run with exit 1 and a clear line, in bounded time.
 #[test]
@@ -501,10 +499,9 @@ fn a_reused_out_is_refused_unless_forced() {
 
 /// A planned coordinator kill in lockstep is part of the scenario: every run is the same.
 #[test]
-#[ignore = "issue 10: the resumed coordinator's gathering depends on wall time"]
 fn planned_coordinator_kills_are_deterministic() {
     let tmp = TempDir::new("coordinator-det");
-    let mut first: Option<Vec<u8>> = None;
+    let mut first: Option<(Vec<u8>, Vec<String>)> = None;
     for i in 0..8 {
         let dir = tmp.join(&format!("run-{i}"));
         let _guard = RunGuard::new(&dir);
@@ -528,9 +525,30 @@ fn planned_coordinator_kills_are_deterministic() {
             String::from_utf8_lossy(&out.stderr)
         );
         let traj = std::fs::read(dir.join("trajectory.csv")).expect("trajectory");
+        // What happened, and when in simulated time: the same in every run, wall times aside.
+        let mut story: Vec<String> = events(&dir)
+            .iter()
+            .filter(|e| e["event"] != "end")
+            .map(|e| {
+                let text = |k: &str| e[k].as_str().unwrap_or("-").to_string();
+                format!("{} {} {}", e["t"], text("event"), text("agent"))
+            })
+            .collect();
+        for kind in ["kill", "lost", "respawn"] {
+            assert!(
+                story.contains(&format!("5.0 {kind} coordinator")),
+                "no {kind} of the coordinator at 5 s: {story:#?}"
+            );
+        }
+        assert!(story.iter().any(|l| l.contains(" resume ")), "{story:#?}");
+        // Two processes write events.jsonl: lines of one moment may come in either order.
+        story.sort();
         match &first {
-            None => first = Some(traj),
-            Some(f) => assert!(f == &traj, "run {i} differs from run 0"),
+            None => first = Some((traj, story)),
+            Some((t, s)) => {
+                assert!(t == &traj, "run {i}: the trajectory differs from run 0");
+                assert_eq!(s, &story, "run {i}: the events differ from run 0");
+            }
         }
         assert_nothing_left(&dir);
     }

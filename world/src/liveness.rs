@@ -37,13 +37,14 @@ fn greet(ep: &mut WorldEndpoint, task: &mut WorldTask, h: &Hello) -> anyhow::Res
     Ok(())
 }
 
-/// Holds the current tick until `agent` (restarted) says hello, at most `limit`.
+/// Holds the current tick until `agent` (restarted) says hello, at most `limit`; returns
+/// whether it did.
 pub(crate) fn await_hello(
     ep: &mut WorldEndpoint,
     task: &mut WorldTask,
     agent: AgentId,
     limit: Duration,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<bool> {
     let want = |h: &Hello| match (agent, h.role()) {
         (AgentId::Coordinator, role) => role == Some(Role::Coordinator),
         (AgentId::Hunter(i), role) => role == Some(Role::Hunter) && h.id as usize == i,
@@ -60,11 +61,11 @@ pub(crate) fn await_hello(
             found |= want(h);
         }
         if found {
-            return Ok(());
+            return Ok(true);
         }
         ep.wait_inbox(Duration::from_millis(5))?;
     }
-    Ok(())
+    Ok(false)
 }
 
 /// Waits until `agent`'s node is no longer alive (at most `limit`).

@@ -187,6 +187,11 @@ impl WorldTask {
         self.coordinator_lost = true;
     }
 
+    /// A restarted coordinator is up: wait for its assignments again, from this tick on.
+    pub fn mark_coordinator_found(&mut self) {
+        self.coordinator_lost = false;
+    }
+
     pub fn coordinator_lost(&self) -> bool {
         self.coordinator_lost
     }

@@ -14,7 +14,7 @@ use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::{RunClock, monotonic_ns};
 use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
 use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
-use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
+use swarmhunt_shared::messages::{Command, RUN_HOLDING, RUN_RUNNING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
 use swarmhunt_shared::runfolder::write_stats;
 use swarmhunt_shared::runfolder::{LatencyReport, Recorder, RunEvent, WorldStats};
@@ -126,6 +126,9 @@ fn count_miss(count: &mut u32, missed: bool, limit: u32) -> bool {
 
 /// How long a late command may be before the world checks on its sender's process.
 const SWEEP_AFTER: Duration = Duration::from_millis(2);
+/// How long a hold waits for the launcher to carry out a planned kill, or for a restarted
+/// agent's hello (a loaded machine can take seconds to start a process).
+const PLANNED_FAULT_WAIT: Duration = Duration::from_secs(10);
 /// How often the world leaves its statistics so far (wall time).
 const SNAPSHOT_EVERY: Duration = Duration::from_millis(500);
 
@@ -194,9 +197,9 @@ impl WorldProcess {
     /// Lockstep: publish tick k, wait for every command and the assignment of k (or the
     /// deadline), integrate.
     fn lockstep_tick(&mut self) -> anyhow::Result<()> {
+        self.hold_for_planned_faults()?;
         self.task.begin_tick(&mut self.ep, RUN_RUNNING)?;
         let published = Instant::now();
-        self.hold_for_planned_faults()?;
         if let Some(rtt) = self.collect_tick(published)? {
             self.record_round_trip(rtt);
         }
@@ -232,26 +235,37 @@ impl WorldProcess {
         Ok(())
     }
 
-    /// A planned kill at this tick: hold the tick until the launcher has done it (and, for a
-    /// respawn or the coordinator, until the new process is up), so the fault lands at its
-    /// simulated time however fast lockstep runs.
+    /// A planned kill or respawn before this tick: announce a hold (the launcher kills and
+    /// restarts on it), wait until the victim is dead and, for a respawn or the coordinator,
+    /// until the new process is up, then go on. Between two ticks every agent is idle, so the
+    /// fault lands at its simulated time, on the same inputs in every run: a victim never
+    /// half-computes the tick it dies in, and a restarted coordinator is waited for from its
+    /// first tick.
     fn hold_for_planned_faults(&mut self) -> anyhow::Result<()> {
-        let tick = self.task.world().tick();
+        let world = self.task.world();
+        let tick = world.tick();
+        if !self.faults.any_due(tick) {
+            return Ok(());
+        }
+        self.ep.publish_tick(&TickMsg {
+            tick,
+            sim_time_s: world.time_s(),
+            run_state: RUN_HOLDING,
+            ..TickMsg::default()
+        })?;
         for victim in self.faults.due(tick).into_iter().map(|k| k.agent) {
-            await_death(&self.run, victim, &self.ep, Duration::from_secs(3))?;
+            await_death(&self.run, victim, &self.ep, PLANNED_FAULT_WAIT)?;
             lose(&mut self.task, victim, "planned kill", &mut self.rec)?;
             if victim == AgentId::Coordinator {
-                // The launcher restarts it at once: hold the tick until it is up.
-                await_hello(
-                    &mut self.ep,
-                    &mut self.task,
-                    victim,
-                    Duration::from_secs(10),
-                )?;
+                // The launcher restarts it at once: hold until it is up, and wait for it.
+                let back = await_hello(&mut self.ep, &mut self.task, victim, PLANNED_FAULT_WAIT)?;
+                if back {
+                    self.task.mark_coordinator_found();
+                }
             }
         }
         for back in self.faults.respawns_due(tick) {
-            await_hello(&mut self.ep, &mut self.task, back, Duration::from_secs(10))?;
+            await_hello(&mut self.ep, &mut self.task, back, PLANNED_FAULT_WAIT)?;
         }
         Ok(())
     }

@@ -14,6 +14,9 @@ pub type V3 = [f64; 3];
 /// Run state carried by the tick.
 pub const RUN_RUNNING: u32 = 0;
 pub const RUN_STOPPING: u32 = 1;
+/// Lockstep: the world holds before tick `tick` for a planned fault (the launcher acts on it;
+/// agents compute nothing, and a restarted one goes on saying hello).
+pub const RUN_HOLDING: u32 = 2;
 
 /// world/tick: the world has published tick `tick`; everyone computes it.
 #[repr(C)]

@@ -2,7 +2,7 @@
 //! the [`Window`] it accepts before anything uses it.
 
 use super::{
-    Assignment, Command, HunterState, OBSTACLE_SPHERE, Observation, RUN_STOPPING, TARGET_ID,
+    Assignment, Command, HunterState, OBSTACLE_SPHERE, Observation, RUN_HOLDING, TARGET_ID,
     TargetMsg, TickMsg, UAV_UNCONTROLLED, V3,
 };
 
@@ -72,7 +72,7 @@ pub trait Validate {
 impl Validate for TickMsg {
     fn validate(&self, e: &Window) -> Result<(), Reject> {
         finite(&[self.sim_time_s])?;
-        if self.run_state > RUN_STOPPING {
+        if self.run_state > RUN_HOLDING {
             return Err(Reject::OutOfRange);
         }
         e.tick(self.tick)

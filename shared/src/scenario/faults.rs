@@ -87,6 +87,12 @@ impl FaultPlan {
         Self { kills, respawns }
     }
 
+    /// Is a kill or a respawn due at `tick` that was not handed out yet?
+    pub fn any_due(&self, tick: u64) -> bool {
+        self.kills.first().is_some_and(|k| k.at_tick <= tick)
+            || self.respawns.first().is_some_and(|r| r.0 <= tick)
+    }
+
     /// The kills due at `tick` that were not handed out yet.
     pub fn due(&mut self, tick: u64) -> Vec<PlannedKill> {
         let n = self.kills.iter().take_while(|k| k.at_tick <= tick).count();
