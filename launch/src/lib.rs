@@ -3,7 +3,9 @@
 //!
 //! Layers, each using only the ones below it:
 //! - [`cli`]: the command line;
-//! - [`bench`], [`bench_ipc`], [`bench_pso`], [`batch`]: what runs many runs (or many plans);
+//! - [`bench`], [`bench_ipc`], [`bench_pso`], [`batch`], [`soak`]: what runs many runs (or many
+//!   plans); the soak runs `swarmhunt run` as a child process per round and faults it from
+//!   outside;
 //! - [`swarm`] (multi-process) and [`engine`] (in process): one run;
 //! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan.
 
@@ -15,6 +17,7 @@ pub mod cli;
 pub mod engine;
 pub mod faults;
 pub mod run_dir;
+pub mod soak;
 pub mod summary;
 pub mod swarm;
 

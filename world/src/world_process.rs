@@ -110,6 +110,9 @@ struct WorldProcess {
     silent_after: u32,
     round_trip: LatencyHist,
     jitter: LatencyHist,
+    /// Real time: ticks that started more than two periods late (three periods or more after
+    /// the tick before).
+    stalls: u64,
     book: LatencyBook,
 }
 
@@ -153,6 +156,7 @@ impl WorldProcess {
             silent_after: cfg.failsafe.silent_ticks.max(1),
             round_trip: LatencyHist::new(),
             jitter: LatencyHist::new(),
+            stalls: 0,
             book: LatencyBook::default(),
         })
     }
@@ -190,6 +194,7 @@ impl WorldProcess {
             interrupted,
             tick_round_trip_us: self.round_trip.percentiles_us(),
             tick_jitter_us: self.jitter.percentiles_us(),
+            stalls: self.stalls,
             wall_time_s: start.elapsed().as_secs_f64(),
         }
     }
@@ -338,6 +343,9 @@ impl WorldProcess {
         self.sleep_until(scheduled)?;
         let behind = Instant::now().saturating_duration_since(scheduled);
         let late = behind.as_nanos() as u64;
+        if behind > 2 * pace.dt {
+            self.stalls += 1;
+        }
         if behind > pace.dt {
             tracing::warn!(
                 tick = k,

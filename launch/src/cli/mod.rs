@@ -13,6 +13,7 @@ mod batch;
 mod bench;
 mod run;
 mod scenarios;
+mod soak;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +44,9 @@ pub enum Command {
     /// Run many seeds of a scenario in process, in parallel: success rate with a 95 % interval,
     /// batch.csv and batch.json; a stopped batch resumes with the same command.
     Batch(batch::BatchArgs),
+    /// Fly a swarm for minutes or hours in real time while random hunters and the coordinator
+    /// are killed and paused; report stalls, lost records, undetected faults and resource growth.
+    Soak(soak::SoakArgs),
     /// Remove what runs whose launcher died (killed with SIGKILL, say) left in shared memory and
     /// the runtime folder. Every run does this at its start too.
     Clean,
@@ -125,6 +129,7 @@ pub fn main() -> i32 {
         }
         Some(Command::Bench(args)) => bench::bench(args),
         Some(Command::Batch(args)) => batch::batch(args),
+        Some(Command::Soak(args)) => soak::soak(args),
         Some(Command::Agent(agent)) => {
             return match agent {
                 AgentCommand::World(a) => swarmhunt_world::world_process::run_main(a),

@@ -24,6 +24,9 @@ pub struct WorldStats<M> {
     pub tick_round_trip_us: Percentiles,
     /// Actual minus scheduled tick start (real time), µs.
     pub tick_jitter_us: Percentiles,
+    /// Real time: ticks that started more than two periods late.
+    #[serde(default)]
+    pub stalls: u64,
     pub wall_time_s: f64,
 }
 
@@ -204,6 +207,7 @@ mod tests {
             interrupted: false,
             tick_round_trip_us: Percentiles::default(),
             tick_jitter_us: Percentiles::default(),
+            stalls: 1,
             wall_time_s: 1.5,
         };
         let v = serde_json::to_value(&w).expect("json");
@@ -220,6 +224,7 @@ mod tests {
                 "interrupted",
                 "metrics",
                 "rejected_messages",
+                "stalls",
                 "tick_jitter_us",
                 "tick_round_trip_us",
                 "ticks",
