@@ -131,8 +131,12 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
             };
             ScenarioError::new(file, key, reason)
         })?;
+    let (randomise, seed) = (scenario.randomise.clone(), scenario.seed);
     let scenario = resolve(scenario, file)?;
-    validate(&scenario, file)?;
+    validate(&scenario, file).map_err(|e| match &randomise {
+        Some(r) => r.blame(e, seed),
+        None => e,
+    })?;
     Ok(scenario)
 }
 

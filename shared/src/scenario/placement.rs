@@ -5,8 +5,8 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 use super::{
-    Behaviour, CircleSpec, CylinderSpec, ObstacleKind, ObstacleSpec, RandomObstacles, Scenario,
-    ScenarioError, SphereSpec, Spread, WaypointsSpec,
+    Behaviour, CircleSpec, CylinderSpec, MAX_OBSTACLES, ObstacleKind, ObstacleSpec,
+    RandomObstacles, Scenario, ScenarioError, SphereSpec, Spread, WaypointsSpec,
 };
 use crate::seeding;
 
@@ -17,6 +17,17 @@ pub(super) fn place_random_obstacles(
     file: &str,
 ) -> Result<(), ScenarioError> {
     check(spec, file)?;
+    let most = spec.count.bounds()[1];
+    if most > MAX_OBSTACLES.saturating_sub(s.obstacles.len()) {
+        return Err(ScenarioError::new(
+            file,
+            key("count"),
+            format!(
+                "at most {MAX_OBSTACLES} obstacles in all (obstacles has {}), got up to {most}",
+                s.obstacles.len()
+            ),
+        ));
+    }
     let mut rng = seeding::stream(s.seed, seeding::Stream::Obstacles);
     let count = spec.count.draw(&mut rng);
     let placer = Placer {
@@ -40,7 +51,15 @@ pub(super) fn place_random_obstacles(
         return Err(ScenarioError::new(
             file,
             key("count"),
-            format!("only {placed} of {count} obstacles fit inside the bounds"),
+            format!(
+                "only {placed} of {count} obstacles fit inside the bounds (bounds.min = {:?}, \
+                 bounds.max = {:?}) with random_obstacles.radius_m up to {} m, 1 m apart and \
+                 random_obstacles.clearance_m = {} m from the starts and the target's path",
+                s.bounds.min,
+                s.bounds.max,
+                spec.radius_m.bounds()[1],
+                spec.clearance_m
+            ),
         ));
     }
     Ok(())
@@ -78,6 +97,14 @@ fn check(spec: &RandomObstacles, file: &str) -> Result<(), ScenarioError> {
                 (Spread::Fixed(_), false) => "must be >= 0".to_string(),
             };
             return Err(ScenarioError::new(file, key(name), reason));
+        }
+        // The resolved file keeps sizes to the micrometre: a smaller one would become 0.
+        if min > 0.0 && lo < 1e-6 {
+            return Err(ScenarioError::new(
+                file,
+                key(name),
+                format!("must be at least 1e-6 m (sizes are resolved to the micrometre), got {lo}"),
+            ));
         }
     }
     Ok(())

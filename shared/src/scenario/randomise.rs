@@ -150,6 +150,15 @@ impl Randomise {
         file: &str,
     ) -> Result<(), ScenarioError> {
         self.check(file)?;
+        // Each candidate as it can be drawn (with the drawn speed), so that a bad one is named
+        // here rather than as `target.behaviour` of the seeds that happen to draw it.
+        for (i, b) in self.target_behaviours.iter().enumerate() {
+            let mut b = b.clone();
+            if let Some([lo, _]) = self.target_speed_mps {
+                set_speed(&mut b, lo);
+            }
+            super::validate::behaviour(s, &b, &format!("randomise.target_behaviours[{i}]"), file)?;
+        }
         let pad = s.vehicle.body_radius_m;
         let (lo, hi) = (s.bounds.min, s.bounds.max);
         let inside = |p: [f64; 3]| -> [f64; 3] {
@@ -221,6 +230,46 @@ impl Randomise {
             }
         }
         Ok(())
+    }
+}
+
+impl Randomise {
+    /// `e`, a rejection of the resolved scenario, saying which of this section's keys drew the
+    /// value it rejects (a start, the target's behaviour) and for which seed: the file holds
+    /// only the key that drew it, not the value.
+    pub(super) fn blame(&self, mut e: ScenarioError, seed: u64) -> ScenarioError {
+        let key = e.key.as_str();
+        let mut by = Vec::new();
+        if key.starts_with("hunters[") && key.ends_with(".start") {
+            if self.hunter_region.is_some() {
+                by.push("hunter_region");
+            } else if self.hunter_jitter_m > 0.0 {
+                by.push("hunter_jitter_m");
+            }
+        }
+        if key.starts_with("target.") {
+            let moved = key == "target.start"
+                || key.starts_with("target.behaviour.center")
+                || key.starts_with("target.behaviour.points");
+            if moved && self.target_jitter_m > 0.0 {
+                by.push("target_jitter_m");
+            }
+            if key.starts_with("target.behaviour") && !self.target_behaviours.is_empty() {
+                by.push("target_behaviours");
+            }
+            if key == "target.behaviour.speed_mps" && self.target_speed_mps.is_some() {
+                by.push("target_speed_mps");
+            }
+        }
+        if !by.is_empty() {
+            let by: Vec<String> = by.iter().map(|k| format!("randomise.{k}")).collect();
+            e.reason = format!(
+                "{} (as drawn by {} for seed {seed})",
+                e.reason,
+                by.join(" and ")
+            );
+        }
+        e
     }
 }
 

@@ -17,6 +17,33 @@ pub const MAX_HUNTERS: usize = 32;
 /// Capacity of the sensed-obstacle list in an observation.
 pub const MAX_SENSED_OBSTACLES: usize = 64;
 
+// Limits on settings that are valid but would make a run effectively endless. Each is far above
+// what a hunt needs (the built-ins sit orders of magnitude below) and is checked with the rest of
+// the scenario, so an absurd file is refused at once with a line naming the key, instead of a
+// run that never ends. The costs quoted were measured with the debug build on the 2-core CI
+// machine.
+
+/// The most obstacles a scenario can have, `obstacles` and `random_obstacles` together. The
+/// world checks every obstacle against every drone each physics step: 10 000 obstacles already
+/// run 4 hunters at about real time; 150 000 would take a quarter of an hour per simulated
+/// minute. The densest built-in has 24.
+pub const MAX_OBSTACLES: usize = 10_000;
+/// The longest `duration_s` (s): one simulated day. Hunts end in tens of seconds; a day is far
+/// beyond any soak test, and a day of `scenario1` in process still ends in about 6 minutes.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+/// The most physics steps a run can have (`duration_s / physics_dt_s`): a simulated day at the
+/// default 2 ms step is 43.2 million. A step of 4 hunters costs about 1 µs.
+pub const MAX_PHYSICS_STEPS: f64 = 100_000_000.0;
+/// The most `planner.particles × planner.iterations × planner.segments`: every hunter evaluates
+/// that many segments per plan, each plan about 0.1 µs per unit on this machine against a
+/// cluttered sky, and plans every control period. 1 000 000 (about 0.1 s a plan, 70 × the
+/// default 24 × 25 × 24) still fits a 0.1 s control period; the former limits, 1000 of each,
+/// made a single plan take minutes.
+pub const MAX_PLAN_COST: usize = 1_000_000;
+/// The longest look-ahead of `planner.obstacle_horizon_s` and `avoidance.dodge_horizon_s` (s): the
+/// dodge samples its horizon every 0.1 s for every candidate velocity, each control period.
+pub const MAX_HORIZON_S: f64 = 60.0;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {

@@ -4,8 +4,8 @@ use crate::AgentId;
 
 use super::{
     AvoidanceCfg, Behaviour, CircleSpec, ControlCfg, CylinderSpec, EvadeSpec, FormationCfg,
-    MAX_HUNTERS, ObstacleSpec, PlannerCfg, Scenario, ScenarioError, SphereSpec, VehicleCfg,
-    WaypointsSpec,
+    MAX_DURATION_S, MAX_HORIZON_S, MAX_HUNTERS, MAX_OBSTACLES, MAX_PHYSICS_STEPS, MAX_PLAN_COST,
+    ObstacleSpec, PlannerCfg, Scenario, ScenarioError, SphereSpec, VehicleCfg, WaypointsSpec,
 };
 
 /// Checks a parsed scenario; the first broken rule is returned.
@@ -19,7 +19,7 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     c.hunters(s)?;
     c.vehicle(&s.vehicle)?;
     c.starts(s)?;
-    c.target(s)?;
+    c.behaviour(s, &s.target.behaviour, "target.behaviour")?;
     c.obstacles(&s.obstacles)?;
     c.formation(&s.formation)?;
     c.planner(&s.planner)?;
@@ -27,6 +27,11 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     c.control(&s.control)?;
     c.world_model(s)?;
     c.faults(s)
+}
+
+/// Checks one behaviour of the target at `key` (a candidate of `randomise.target_behaviours`).
+pub(super) fn behaviour(s: &Scenario, b: &Behaviour, key: &str, file: &str) -> Checked {
+    Check { file }.behaviour(s, b, key)
 }
 
 /// The rules, one section of the file each, reporting against `file`.
@@ -57,6 +62,30 @@ impl Check<'_> {
         }
     }
 
+    /// `v` at most `max`: the limits against settings that would make a run endless.
+    fn at_most(&self, key: &str, v: f64, max: f64, unit: &str) -> Checked {
+        if v <= max {
+            Ok(())
+        } else {
+            self.fail(key, format!("at most {max}{unit}, got {v}"))
+        }
+    }
+
+    /// `p` (the value at `key`) inside the bounds, which the reason names.
+    fn inside(&self, s: &Scenario, key: &str, p: &[f64; 3]) -> Checked {
+        if inside(s, p) {
+            Ok(())
+        } else {
+            self.fail(
+                key,
+                format!(
+                    "{p:?} is outside the bounds (bounds.min = {:?}, bounds.max = {:?})",
+                    s.bounds.min, s.bounds.max
+                ),
+            )
+        }
+    }
+
     fn unit(&self, key: &str, v: f64) -> Checked {
         if (0.0..=1.0).contains(&v) {
             Ok(())
@@ -81,7 +110,10 @@ impl Check<'_> {
         if ratio > 1_000_000.0 {
             return self.fail(
                 "physics_dt_s",
-                format!("more than a million physics steps per control period ({ratio:.0})"),
+                format!(
+                    "more than a million physics steps per control period \
+                     (control_dt_s / physics_dt_s = {ratio:.0})"
+                ),
             );
         }
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 {
@@ -93,8 +125,30 @@ impl Check<'_> {
                 ),
             );
         }
-        if s.duration_s / s.control_dt_s > 10_000_000.0 {
-            return self.fail("duration_s", "more than 10 million control periods");
+        let periods = s.duration_s / s.control_dt_s;
+        if periods > 10_000_000.0 {
+            return self.fail(
+                "duration_s",
+                format!(
+                    "more than 10 million control periods (duration_s / control_dt_s = {periods:.0})"
+                ),
+            );
+        }
+        self.at_most(
+            "duration_s",
+            s.duration_s,
+            MAX_DURATION_S,
+            " s (a simulated day)",
+        )?;
+        let steps = s.duration_s / s.physics_dt_s;
+        if steps > MAX_PHYSICS_STEPS {
+            return self.fail(
+                "physics_dt_s",
+                format!(
+                    "more than {MAX_PHYSICS_STEPS:.0} physics steps in the run \
+                     (duration_s / physics_dt_s = {steps:.0}): use a longer physics_dt_s or a shorter duration_s"
+                ),
+            );
         }
         Ok(())
     }
@@ -168,12 +222,15 @@ impl Check<'_> {
             .collect();
         starts.push(("target.start".into(), s.target.start));
         for (key, p) in &starts {
-            if !inside(s, p) {
-                return self.fail(key.clone(), format!("{p:?} is outside the bounds"));
-            }
+            self.inside(s, key, p)?;
             for (k, o) in s.obstacles.iter().enumerate() {
                 if obstacle_contains(o, p, body) {
-                    return self.fail(key.clone(), format!("{p:?} is inside obstacles[{k}]"));
+                    return self.fail(
+                        key.clone(),
+                        format!(
+                            "{p:?} is inside obstacles[{k}] (grown by vehicle.body_radius_m = {body} m)"
+                        ),
+                    );
                 }
             }
         }
@@ -185,7 +242,8 @@ impl Check<'_> {
                     return self.fail(
                         kb.clone(),
                         format!(
-                            "closer than two body radii ({d:.3} m) to {}",
+                            "closer than two body radii (2 × vehicle.body_radius_m = {} m) to {}: {d:.3} m",
+                            2.0 * body,
                             ka.trim_end_matches(".start")
                         ),
                     );
@@ -195,33 +253,30 @@ impl Check<'_> {
         Ok(())
     }
 
-    /// The target's behaviour.
-    fn target(&self, s: &Scenario) -> Checked {
-        match &s.target.behaviour {
+    /// A behaviour of the target, at `key` (`target.behaviour`, or a candidate of
+    /// `randomise.target_behaviours`).
+    pub(super) fn behaviour(&self, s: &Scenario, b: &Behaviour, key: &str) -> Checked {
+        let k = |f: &str| format!("{key}.{f}");
+        match b {
             Behaviour::Hover => {}
             Behaviour::Circle(CircleSpec {
                 center,
                 radius_m,
                 speed_mps,
             }) => {
-                self.positive("target.behaviour.radius_m", *radius_m)?;
-                self.positive("target.behaviour.speed_mps", *speed_mps)?;
-                if !inside(s, center) {
-                    return self.fail("target.behaviour.center", "is outside the bounds");
-                }
+                self.positive(&k("radius_m"), *radius_m)?;
+                self.positive(&k("speed_mps"), *speed_mps)?;
+                self.inside(s, &k("center"), center)?;
             }
             Behaviour::Waypoints(WaypointsSpec {
                 points, speed_mps, ..
             }) => {
-                self.positive("target.behaviour.speed_mps", *speed_mps)?;
+                self.positive(&k("speed_mps"), *speed_mps)?;
                 if points.is_empty() {
-                    return self.fail("target.behaviour.points", "needs at least one point");
+                    return self.fail(k("points"), "needs at least one point");
                 }
-                if let Some(i) = points.iter().position(|p| !inside(s, p)) {
-                    return self.fail(
-                        format!("target.behaviour.points[{i}]"),
-                        "is outside the bounds",
-                    );
+                for (i, p) in points.iter().enumerate() {
+                    self.inside(s, &k(&format!("points[{i}]")), p)?;
                 }
             }
             Behaviour::Evade(EvadeSpec {
@@ -229,9 +284,9 @@ impl Check<'_> {
                 range_m,
                 margin_m,
             }) => {
-                self.positive("target.behaviour.speed_mps", *speed_mps)?;
-                self.positive("target.behaviour.range_m", *range_m)?;
-                self.non_negative("target.behaviour.margin_m", *margin_m)?;
+                self.positive(&k("speed_mps"), *speed_mps)?;
+                self.positive(&k("range_m"), *range_m)?;
+                self.non_negative(&k("margin_m"), *margin_m)?;
             }
         }
         Ok(())
@@ -239,6 +294,15 @@ impl Check<'_> {
 
     /// Every obstacle's size.
     fn obstacles(&self, obstacles: &[ObstacleSpec]) -> Checked {
+        if obstacles.len() > MAX_OBSTACLES {
+            return self.fail(
+                "obstacles",
+                format!(
+                    "at most {MAX_OBSTACLES} obstacles (with random_obstacles), got {}",
+                    obstacles.len()
+                ),
+            );
+        }
         for (k, o) in obstacles.iter().enumerate() {
             match o {
                 ObstacleSpec::Cylinder(CylinderSpec {
@@ -278,10 +342,25 @@ impl Check<'_> {
                 return self.fail(key, "must be at least 1");
             }
         }
-        if p.particles > 1000 || p.iterations > 1000 || p.n_inter > 32 || p.segments > 1000 {
+        for (key, n, max) in [
+            ("planner.particles", p.particles, 1000),
+            ("planner.iterations", p.iterations, 1000),
+            ("planner.n_inter", p.n_inter, 32),
+            ("planner.segments", p.segments, 1000),
+        ] {
+            if n > max {
+                return self.fail(key, format!("at most {max}, got {n}"));
+            }
+        }
+        let cost = p.particles * p.iterations * p.segments;
+        if cost > MAX_PLAN_COST {
             return self.fail(
                 "planner",
-                "particles, iterations, segments ≤ 1000 and n_inter ≤ 32",
+                format!(
+                    "planner.particles × planner.iterations × planner.segments must be at most \
+                     {MAX_PLAN_COST} (every hunter plans every control period), got {} × {} × {} = {cost}",
+                    p.particles, p.iterations, p.segments
+                ),
             );
         }
         self.unit("planner.inertia", p.inertia)?;
@@ -292,12 +371,12 @@ impl Check<'_> {
         self.non_negative("planner.beta", p.beta)?;
         self.non_negative("planner.margin_m", p.margin_m)?;
         self.non_negative("planner.obstacle_horizon_s", p.obstacle_horizon_s)?;
-        if p.obstacle_horizon_s > 60.0 {
-            return self.fail(
-                "planner.obstacle_horizon_s",
-                format!("at most 60 s, got {}", p.obstacle_horizon_s),
-            );
-        }
+        self.at_most(
+            "planner.obstacle_horizon_s",
+            p.obstacle_horizon_s,
+            MAX_HORIZON_S,
+            " s",
+        )?;
         self.positive("planner.cruise_speed_mps", p.cruise_speed_mps)?;
         self.positive("planner.lookahead_s", p.lookahead_s)
     }
@@ -318,7 +397,13 @@ impl Check<'_> {
         self.positive("avoidance.obstacle_range_m", a.obstacle_range_m)?;
         self.positive("avoidance.max_accel_mps2", a.max_accel_mps2)?;
         self.positive("avoidance.dodge_margin_m", a.dodge_margin_m)?;
-        self.positive("avoidance.dodge_horizon_s", a.dodge_horizon_s)
+        self.positive("avoidance.dodge_horizon_s", a.dodge_horizon_s)?;
+        self.at_most(
+            "avoidance.dodge_horizon_s",
+            a.dodge_horizon_s,
+            MAX_HORIZON_S,
+            " s",
+        )
     }
 
     fn control(&self, c: &ControlCfg) -> Checked {
