@@ -229,15 +229,54 @@ pub fn write_json<T: Serialize>(dir: &Path, name: &str, value: &T) -> io::Result
     write_atomic(&dir.join(name), text.as_bytes())
 }
 
+/// Writes `bytes` to `path` through `path` with the extension `tmp`, renamed over it: readers
+/// see the old file or the new one, whole. If writing or renaming fails (a full disk), the
+/// temporary file is removed and `path` is left as it was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let tmp: PathBuf = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
+    let written = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if written.is_err() {
+        // Best effort: the error to report is the write's, not this one.
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A fresh folder for one test.
+    fn scratch(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("swarmhunt-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("create scratch folder");
+        dir
+    }
+
+    #[test]
+    fn an_atomic_write_replaces_the_file_whole() {
+        let dir = scratch("atomic-ok");
+        let path = dir.join(SUMMARY_FILE);
+        std::fs::write(&path, "old").expect("write");
+        write_atomic(&path, b"new").expect("atomic write");
+        assert_eq!(std::fs::read_to_string(&path).expect("read"), "new");
+        assert!(!dir.join("summary.tmp").exists());
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+
+    #[test]
+    fn a_failed_atomic_write_leaves_no_tmp_file() {
+        // The rename fails: a non-empty folder stands where the file should go (as a full disk
+        // fails the write before it, through the same clean-up).
+        let dir = scratch("atomic-fail");
+        let path = dir.join(SUMMARY_FILE);
+        std::fs::create_dir_all(path.join("inside")).expect("create");
+        assert!(write_atomic(&path, b"{}").is_err());
+        assert!(!dir.join("summary.tmp").exists(), "a stray summary.tmp");
+        assert!(path.join("inside").is_dir(), "the old entry was touched");
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
 
     #[test]
     fn rows_are_fixed_precision_lines() {

@@ -103,7 +103,9 @@ fn check(spec: &RandomObstacles, file: &str) -> Result<(), ScenarioError> {
             return Err(ScenarioError::new(
                 file,
                 key(name),
-                format!("must be at least 1e-6 m (sizes are resolved to the micrometre), got {lo}"),
+                format!(
+                    "must be at least 1e-6 m (sizes are resolved to the micrometre), got {lo:?}"
+                ),
             ));
         }
     }

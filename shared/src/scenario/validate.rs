@@ -50,7 +50,7 @@ impl Check<'_> {
         if v > 0.0 {
             Ok(())
         } else {
-            self.fail(key, format!("must be > 0, got {v}"))
+            self.fail(key, format!("must be > 0, got {v:?}"))
         }
     }
 
@@ -58,7 +58,7 @@ impl Check<'_> {
         if v >= 0.0 {
             Ok(())
         } else {
-            self.fail(key, format!("must be >= 0, got {v}"))
+            self.fail(key, format!("must be >= 0, got {v:?}"))
         }
     }
 
@@ -67,7 +67,7 @@ impl Check<'_> {
         if v <= max {
             Ok(())
         } else {
-            self.fail(key, format!("at most {max}{unit}, got {v}"))
+            self.fail(key, format!("at most {max}{unit}, got {v:?}"))
         }
     }
 
@@ -90,7 +90,7 @@ impl Check<'_> {
         if (0.0..=1.0).contains(&v) {
             Ok(())
         } else {
-            self.fail(key, format!("must be within [0, 1], got {v}"))
+            self.fail(key, format!("must be within [0, 1], got {v:?}"))
         }
     }
 
@@ -228,7 +228,7 @@ impl Check<'_> {
                     return self.fail(
                         key.clone(),
                         format!(
-                            "{p:?} is inside obstacles[{k}] (grown by vehicle.body_radius_m = {body} m)"
+                            "{p:?} is inside obstacles[{k}] (grown by vehicle.body_radius_m = {body:?} m)"
                         ),
                     );
                 }
@@ -242,7 +242,7 @@ impl Check<'_> {
                     return self.fail(
                         kb.clone(),
                         format!(
-                            "closer than two body radii (2 × vehicle.body_radius_m = {} m) to {}: {d:.3} m",
+                            "closer than two body radii (2 × vehicle.body_radius_m = {:?} m) to {}: {d:.3} m",
                             2.0 * body,
                             ka.trim_end_matches(".start")
                         ),
