@@ -107,6 +107,13 @@ const CASES: &[Case] = &[
     case("too_many_control_periods", Replace("duration_s = 60.0", "duration_s = 1e9"), "duration_s", "10 million"),
     case("gate_range_not_above_radius", Append("[formation]\nradius_m = 3.0\ngate_range_m = 2.0"), "formation.gate_range_m", "exceed"),
     case("zero_particles", Append("[planner]\nparticles = 0"), "planner.particles", "at least 1"),
+    // Valid but absurd: refused rather than run (nearly) forever (`scenario::MAX_*`).
+    case("duration_over_a_day", Replace("duration_s = 60.0", "duration_s = 100000.0"), "duration_s", "at most 86400 s"),
+    case("too_many_physics_steps", Replace("duration_s = 60.0", "duration_s = 86400.0\nphysics_dt_s = 0.0005"), "physics_dt_s", "physics steps in the run"),
+    case("too_many_random_obstacles", Append("[random_obstacles]\ncount = 150000\nkind = \"cylinder\"\nradius_m = 0.4"), "random_obstacles.count", "at most 10000 obstacles"),
+    case("planner_at_its_limits", Append("[planner]\nparticles = 1000\niterations = 1000\nsegments = 1000\nn_inter = 32"), "planner", "particles × planner.iterations × planner.segments must be at most 1000000"),
+    case("planner_particles_over_limit", Append("[planner]\nparticles = 1001"), "planner.particles", "at most 1000"),
+    case("endless_dodge_horizon", Append("[avoidance]\ndodge_horizon_s = 1e300"), "avoidance.dodge_horizon_s", "at most 60 s"),
     case("filter_gain_above_one", Append("[sensing]\nfilter_gain = 1.5"), "sensing.filter_gain", "(0, 1]"),
     case("empty_name", Replace("name = \"base\"", "name = \"  \""), "name", "empty"),
     // Bounds.
@@ -115,6 +122,8 @@ const CASES: &[Case] = &[
     case("bounds_missing_max", Top("bounds = { min = [-10.0, -10.0, 0.0] }"), "bounds.max", "missing"),
     // Starts.
     case("hunter_outside_bounds", Replace("start = [6.0, -6.0, 5.0]", "start = [6.0, -16.0, 5.0]"), "hunters[3].start", "outside"),
+    case("bounds_under_a_start", Top("bounds = { min = [-10.0, -10.0, 0.0], max = [5.0, 10.0, 12.0] }"), "hunters[0].start", "outside the bounds (bounds.min"),
+    case("body_radius_puts_start_in_obstacle", Append("[vehicle]\nbody_radius_m = 5.0"), "hunters[0].start", "vehicle.body_radius_m"),
     case("target_below_ground", Replace("start = [2.0, 0.0, 5.0]", "start = [2.0, 0.0, -1.0]"), "target.start", "outside"),
     case("hunter_inside_obstacle", Replace("start = [6.0, 6.0, 5.0]", "start = [2.6, 2.4, 5.0]"), "hunters[0].start", "inside obstacles[0]"),
     case("two_hunters_too_close", Replace("start = [-6.0, 6.0, 5.0]", "start = [6.3, 6.0, 5.0]"), "hunters[1].start", "two body radii"),
