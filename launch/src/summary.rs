@@ -19,7 +19,8 @@ use swarmhunt_world::task::WorldTask;
 
 pub use compose::compose_summary;
 pub use fault_records::{
-    DetectionLatency, FaultKind, FaultRecord, Reformation, When, faults_from_events,
+    DetectionLatency, FaultKind, FaultRecord, NotRespawned, Reformation, When, faults_from_events,
+    faults_in,
 };
 
 #[derive(Debug, Clone, Serialize)]

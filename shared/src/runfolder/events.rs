@@ -64,6 +64,12 @@ pub enum RunEvent {
         agent: String,
         pid: u32,
     },
+    /// The launcher did not restart an agent that was due back (`reason`: why, e.g. its drone
+    /// crashed while it was dead, so there is nothing for it to fly).
+    NotRespawned {
+        agent: String,
+        reason: String,
+    },
     /// The launcher saw a live agent make no progress for `silent_s` seconds of wall time.
     Hang {
         agent: String,
@@ -151,6 +157,7 @@ impl RunEvent {
             | RunEvent::Kill { agent, .. }
             | RunEvent::Exit { agent, .. }
             | RunEvent::Respawn { agent, .. }
+            | RunEvent::NotRespawned { agent, .. }
             | RunEvent::Hang { agent, .. }
             | RunEvent::Rejoin { agent }
             | RunEvent::Failsafe { agent, .. }
@@ -159,6 +166,19 @@ impl RunEvent {
                 Collision::Ground { agent, .. } | Collision::Obstacle { agent, .. },
             ) => Some(agent),
             _ => None,
+        }
+    }
+}
+
+impl RunEvent {
+    /// Does this event say that `agent`'s drone crashed? Every collision the world logs crashes
+    /// the drones it names (a touchdown only counts as one when too fast).
+    pub fn crashes(&self, agent: &str) -> bool {
+        match self {
+            RunEvent::Collision(Collision::Ground { agent: a, .. })
+            | RunEvent::Collision(Collision::Obstacle { agent: a, .. }) => a == agent,
+            RunEvent::Collision(Collision::Uav { agents, .. }) => agents.iter().any(|a| a == agent),
+            _ => false,
         }
     }
 }
@@ -268,6 +288,15 @@ mod tests {
             Event::new(10.0, "respawn")
                 .with("agent", "hunter-2")
                 .with("pid", 9),
+        );
+        same(
+            RunEvent::NotRespawned {
+                agent: s("hunter-2"),
+                reason: s("drone crashed"),
+            },
+            Event::new(10.0, "not_respawned")
+                .with("agent", "hunter-2")
+                .with("reason", "drone crashed"),
         );
     }
 
@@ -430,5 +459,21 @@ mod tests {
             Some("world")
         );
         assert_eq!(RunEvent::EncirclementLost.agent(), None);
+        let uav = RunEvent::Collision(Collision::Uav {
+            agents: vec![s("hunter-0"), s("hunter-3")],
+            distance_m: 0.4,
+        });
+        assert!(uav.crashes("hunter-3") && !uav.crashes("hunter-1"));
+        let obstacle = RunEvent::Collision(Collision::Obstacle {
+            agent: s("hunter-1"),
+            obstacle: 0,
+        });
+        assert!(obstacle.crashes("hunter-1") && !obstacle.crashes("hunter-0"));
+        assert!(
+            !RunEvent::Landed {
+                agent: s("hunter-1")
+            }
+            .crashes("hunter-1")
+        );
     }
 }
