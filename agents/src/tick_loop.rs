@@ -1,6 +1,6 @@
-//! The loop every agent process runs: hello until the first tick, then one computation per new
-//! tick, sleeping on the tick event in between. It ends on the world's stopping tick, on
-//! SIGINT/SIGTERM, or — within a second — when the world's node is gone.
+//! The loop every agent process runs: a hello at its start, repeated until the first tick, then
+//! one computation per new tick, sleeping on the tick event in between. It ends on the world's
+//! stopping tick, on SIGINT/SIGTERM, or — within a second — when the world's node is gone.
 
 use std::time::{Duration, Instant};
 
@@ -51,6 +51,10 @@ pub(crate) fn drive<E: TickSource>(
     let mut gate = TickGate::default();
     let mut quiet_since = Instant::now();
     let mut started = false;
+    // Once at least, even if a tick is already there (in real time the world publishes on, and
+    // a restarted agent may find a tick before it ever waited): the hello tells the world a new
+    // process has taken over, so the one before it is gone.
+    ep.say_hello()?;
     while !stop.stopped() {
         let wait = if started {
             Duration::from_millis(100)

@@ -1,5 +1,6 @@
 //! Fault injection with real processes and real SIGKILL: detection, failsafe, re-formation,
-//! respawn, a coordinator restart, the world's death — and nothing left behind after each.
+//! respawn, a coordinator restart, the world's death, kill storms, a drone that crashed while
+//! its hunter was dead — and nothing left behind after each.
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -285,5 +286,233 @@ fn killing_the_world_fails_the_run_fast_and_cleanly() {
         "the launcher took {after_kill:.2} s after the kill"
     );
     assert_complete_lines(&dir);
+    assert_nothing_left(&dir);
+}
+
+/// The faults of summary.json by agent, each with the time of that agent's next fault.
+fn faults_with_next(s: &Value) -> Vec<(Value, Option<f64>)> {
+    let faults = s["faults"].as_array().expect("faults").clone();
+    faults
+        .iter()
+        .map(|f| {
+            let next = faults
+                .iter()
+                .filter(|g| g["agent"] == f["agent"] && t(g) > t(f) + 1e-9)
+                .map(t)
+                .reduce(f64::min);
+            (f.clone(), next)
+        })
+        .collect()
+}
+
+/// Each fault's detection, failsafe, re-formation, respawn and rejoin lie between its kill and
+/// the next fault of the same agent.
+fn assert_each_fault_keeps_to_its_window(s: &Value) {
+    for (f, next) in faults_with_next(s) {
+        for key in ["detection", "failsafe", "reformation", "respawn", "rejoin"] {
+            let Some(at) = f[key]["t"].as_f64() else {
+                continue;
+            };
+            assert!(
+                at >= t(&f) - 1e-9 && next.is_none_or(|n| at < n - 1e-9),
+                "{}'s fault at {} has a {key} at {at}, after its next fault at {next:?}: {f:#}",
+                f["agent"],
+                t(&f)
+            );
+        }
+    }
+}
+
+/// A lockstep kill storm: a hunter killed again while it is still dead (that kill does
+/// nothing, nor its respawn), another killed twice with a respawn between, the coordinator
+/// killed twice in a row, its first successor before it could resume. Every kill has a record,
+/// each record takes only what followed it up to its agent's next fault, and the kills of the
+/// dead stall nothing (the world used to wait 10 s for each of their respawns).
+#[test]
+fn a_kill_storm_keeps_each_faults_events_to_itself() {
+    let tmp = TempDir::new("kill-storm");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let kills = [
+        "hunter-1@3",
+        "hunter-1@3.5",
+        "hunter-1@4.2",
+        "hunter-2@3",
+        "hunter-2@3.5",
+        "hunter-2@5",
+        "coordinator@6",
+        "coordinator@6.1",
+    ];
+    let mut args = vec!["run", "scenario2", "--duration", "12"];
+    for k in &kills {
+        args.extend(["--kill", k]);
+    }
+    args.extend(["--respawn-after", "1"]);
+    let started = Instant::now();
+    let (out, s) = fly(&args, &dir);
+    let took = started.elapsed();
+    ok(&out);
+    let ev = events(&dir);
+    let kills_done: Vec<(String, f64)> = ev
+        .iter()
+        .filter(|e| e["event"] == "kill")
+        .map(|e| (e["agent"].as_str().expect("agent").to_string(), t(e)))
+        .collect();
+    // hunter-1 and hunter-2 are dead at 3.5 (back at 4): those two kills do nothing.
+    assert_eq!(kills_done.len(), kills.len() - 2, "{kills_done:?}");
+    let faults = s["faults"].as_array().expect("faults");
+    assert_eq!(faults.len(), kills_done.len(), "{faults:#?}");
+    assert_each_fault_keeps_to_its_window(&s);
+    for f in faults {
+        assert!(f["detection"].is_object(), "undetected: {f:#}");
+        if f["agent"] != "coordinator" {
+            assert!(f["failsafe"].is_object(), "no failsafe: {f:#}");
+            assert!(f["respawn"].is_object() && f["rejoin"].is_object(), "{f:#}");
+        }
+    }
+    // The first coordinator died again before it resumed: no re-formation of its own.
+    let coordinator: Vec<&Value> = faults
+        .iter()
+        .filter(|f| f["agent"] == "coordinator")
+        .collect();
+    assert!(
+        coordinator[0]["reformation"].is_null(),
+        "{:#}",
+        coordinator[0]
+    );
+    assert!(
+        coordinator[1]["reformation"].is_object(),
+        "{:#}",
+        coordinator[1]
+    );
+    assert!(
+        took < Duration::from_secs(15),
+        "the storm took {took:?}: something waited for a respawn that never came"
+    );
+    assert_nothing_left(&dir);
+}
+
+/// In real time a killed coordinator is back within a period, before any node-state sweep can
+/// see it dead: the world knows from its successor's hello, and records the loss as in lockstep.
+#[test]
+fn a_coordinator_killed_in_real_time_is_detected() {
+    let tmp = TempDir::new("kill-coordinator-realtime");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let (out, s) = fly(
+        &[
+            "run",
+            "scenario2",
+            "--mode",
+            "realtime",
+            "--duration",
+            "6",
+            "--kill",
+            "coordinator@2",
+            "--kill",
+            "coordinator@4",
+        ],
+        &dir,
+    );
+    ok(&out);
+    let faults = s["faults"].as_array().expect("faults");
+    assert_eq!(faults.len(), 2, "{faults:#?}");
+    for f in faults {
+        let latency = f["detection_latency"]["sim_s"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("a coordinator's death went undetected: {f:#}"));
+        assert!((0.0..=1.5).contains(&latency), "detected after {latency} s");
+    }
+    assert_each_fault_keeps_to_its_window(&s);
+    let ev = events(&dir);
+    let lost = ev
+        .iter()
+        .filter(|e| e["event"] == "lost" && e["agent"] == "coordinator")
+        .count();
+    assert_eq!(lost, 2, "one loss per death");
+    assert_nothing_left(&dir);
+}
+
+/// A hunter killed above a low obstacle: its drone's failsafe descent ends on the obstacle, so
+/// when the hunter is due back there is nothing to fly. The launcher does not restart it, says
+/// so in events.jsonl and in the fault's record, the world does not wait for it, and the others
+/// go on without it.
+#[test]
+fn a_hunter_whose_drone_crashed_is_not_respawned() {
+    let tmp = TempDir::new("crashed-not-respawned");
+    let scenario = tmp.join("crash.toml");
+    std::fs::write(
+        &scenario,
+        r#"
+name = "crash-while-dead"
+seed = 3
+duration_s = 8.0
+[[hunters]]
+start = [6.0, 6.0, 3.0]
+[[hunters]]
+start = [-6.0, 6.0, 5.0]
+[[hunters]]
+start = [6.0, -6.0, 5.0]
+[[hunters]]
+start = [-6.0, -6.0, 5.0]
+[target]
+start = [0.0, 0.0, 5.0]
+behaviour = { kind = "hover" }
+[[obstacles]]
+kind = "cylinder"
+center = [6.0, 6.0]
+radius_m = 1.5
+height_m = 2.0
+[failsafe]
+hover_s = 0.2
+descend_mps = 1.0
+"#,
+    )
+    .expect("scenario");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let started = Instant::now();
+    let (out, s) = fly(
+        &[
+            "run",
+            scenario.to_str().expect("utf-8"),
+            "--kill",
+            "hunter-0@0.3",
+            "--respawn-after",
+            "3",
+        ],
+        &dir,
+    );
+    let took = started.elapsed();
+    ok(&out);
+    let ev = events(&dir);
+    let of = |kind: &str| {
+        ev.iter()
+            .filter(|e| e["event"] == kind && e["agent"] == "hunter-0")
+            .collect::<Vec<_>>()
+    };
+    let crash = ev
+        .iter()
+        .find(|e| e["event"] == "collision" && e["agent"] == "hunter-0")
+        .expect("the drone crashed on the obstacle");
+    assert!(t(crash) < 3.3, "{crash}");
+    assert!(
+        of("respawn").is_empty(),
+        "restarted anyway: {:?}",
+        of("respawn")
+    );
+    let not = of("not_respawned");
+    assert_eq!(not.len(), 1, "{ev:?}");
+    assert_eq!(not[0]["reason"], "drone crashed");
+    let fault = &s["faults"][0];
+    assert_eq!(fault["agent"], "hunter-0");
+    assert!(fault["respawn"].is_null());
+    assert_eq!(fault["not_respawned"]["reason"], "drone crashed");
+    let (live, _) = last_assignment(&ev);
+    assert_eq!(live, ["hunter-1", "hunter-2", "hunter-3"]);
+    assert!(
+        took < Duration::from_secs(9),
+        "the run took {took:?}: the world waited for a hello that never came"
+    );
     assert_nothing_left(&dir);
 }

@@ -15,17 +15,65 @@ use swarmhunt_shared::runfolder::{Recorder, RunEvent};
 
 use crate::task::WorldTask;
 
+/// The process each agent's hellos came from (its pid). A hello from another process means
+/// the one before it is gone, whether or not a sweep caught it: in real time a coordinator (or
+/// a hunter) restarted within a period is never seen dead in its node state, its successor
+/// says hello first.
+#[derive(Debug, Default)]
+pub(crate) struct Processes {
+    hunters: Vec<Option<u32>>,
+    coordinator: Option<u32>,
+}
+
+impl Processes {
+    pub fn new(hunters: usize) -> Self {
+        Self {
+            hunters: vec![None; hunters],
+            coordinator: None,
+        }
+    }
+
+    /// Notes the process behind `h`; returns the agent whose earlier process it replaces.
+    fn note(&mut self, h: &Hello) -> Option<AgentId> {
+        let (slot, agent) = match h.role() {
+            Some(Role::Hunter) => (
+                self.hunters.get_mut(h.id as usize)?,
+                AgentId::Hunter(h.id as usize),
+            ),
+            Some(Role::Coordinator) => (&mut self.coordinator, AgentId::Coordinator),
+            _ => return None,
+        };
+        let before = slot.replace(h.pid);
+        before.is_some_and(|p| p != h.pid).then_some(agent)
+    }
+}
+
 /// Hellos from restarted agents: hand them the tick in progress and expect them again.
-pub(crate) fn welcome_back(ep: &mut WorldEndpoint, task: &mut WorldTask) -> anyhow::Result<()> {
+pub(crate) fn welcome_back(
+    ep: &mut WorldEndpoint,
+    task: &mut WorldTask,
+    procs: &mut Processes,
+    rec: &mut Recorder,
+) -> anyhow::Result<()> {
     let mut hellos = Vec::new();
     ep.receive_hellos(&mut hellos)?;
     for h in hellos {
-        greet(ep, task, &h)?;
+        greet(ep, task, procs, rec, &h)?;
     }
     Ok(())
 }
 
-fn greet(ep: &mut WorldEndpoint, task: &mut WorldTask, h: &Hello) -> anyhow::Result<()> {
+fn greet(
+    ep: &mut WorldEndpoint,
+    task: &mut WorldTask,
+    procs: &mut Processes,
+    rec: &mut Recorder,
+    h: &Hello,
+) -> anyhow::Result<()> {
+    if let Some(replaced) = procs.note(h) {
+        // Its predecessor died unseen: lost now (a no-op if it was known lost already).
+        lose(task, replaced, "hello of a new process", rec)?;
+    }
     match h.role() {
         Some(Role::Hunter) if task.is_lost(h.id as usize) => {
             ep.reconnect(Some(h.id as usize))?;
@@ -41,6 +89,8 @@ fn greet(ep: &mut WorldEndpoint, task: &mut WorldTask, h: &Hello) -> anyhow::Res
 pub(crate) fn await_hello(
     ep: &mut WorldEndpoint,
     task: &mut WorldTask,
+    procs: &mut Processes,
+    rec: &mut Recorder,
     agent: AgentId,
     limit: Duration,
 ) -> anyhow::Result<()> {
@@ -56,7 +106,7 @@ pub(crate) fn await_hello(
         ep.receive_hellos(&mut hellos)?;
         let mut found = false;
         for h in &hellos {
-            greet(ep, task, h)?;
+            greet(ep, task, procs, rec, h)?;
             found |= want(h);
         }
         if found {
@@ -137,6 +187,7 @@ pub(crate) fn sweep(
 /// The start barrier: every hunter and the coordinator have their ports open.
 pub(crate) fn wait_for_hellos(
     ep: &mut WorldEndpoint,
+    procs: &mut Processes,
     hunters: usize,
     timeout: Duration,
     stop: &StopFlag,
@@ -149,6 +200,8 @@ pub(crate) fn wait_for_hellos(
         hellos.clear();
         ep.receive_hellos(&mut hellos)?;
         for h in &hellos {
+            // No one is lost before the start: a second process of an agent is not a death.
+            let _ = procs.note(h);
             match h.role() {
                 Some(Role::Hunter) if (h.id as usize) < hunters => {
                     seen_hunters[h.id as usize] = true;

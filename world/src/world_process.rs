@@ -17,11 +17,13 @@ use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
 use swarmhunt_shared::messages::{Command, RUN_RUNNING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
 use swarmhunt_shared::runfolder::write_stats;
-use swarmhunt_shared::runfolder::{LatencyReport, Recorder, RunEvent, WorldStats};
+use swarmhunt_shared::runfolder::{LatencyReport, Recorder, RunEvent, UavStatus, WorldStats};
 use swarmhunt_shared::scenario::{FaultPlan, Mode, Scenario};
 use swarmhunt_shared::transport::WorldPort;
 
-use crate::liveness::{await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back};
+use crate::liveness::{
+    Processes, await_death, await_hello, lose, sweep, wait_for_hellos, welcome_back,
+};
 use crate::metrics::MetricsSummary;
 use crate::task::{WorldTask, record_tick_latency};
 
@@ -57,6 +59,7 @@ fn run(args: &WorldArgs) -> anyhow::Result<()> {
     let mut w = WorldProcess::open(args, &cfg, stop)?;
     wait_for_hellos(
         &mut w.ep,
+        &mut w.procs,
         cfg.hunters.len(),
         Duration::from_millis(args.start_timeout_ms),
         &w.stop,
@@ -107,6 +110,10 @@ struct WorldProcess {
     missed_in_a_row: Vec<u32>,
     /// The same for the coordinator's assignments.
     coordinator_missed_in_a_row: u32,
+    /// Real time: the coordinator's assignment for the last period came in.
+    assignment_heard: bool,
+    /// The process behind each agent, from its hellos.
+    procs: Processes,
     silent_after: u32,
     round_trip: LatencyHist,
     jitter: LatencyHist,
@@ -147,6 +154,8 @@ impl WorldProcess {
             deadline_misses: 0,
             missed_in_a_row: vec![0; cfg.hunters.len()],
             coordinator_missed_in_a_row: 0,
+            assignment_heard: false,
+            procs: Processes::new(cfg.hunters.len()),
             silent_after: cfg.failsafe.silent_ticks.max(1),
             round_trip: LatencyHist::new(),
             jitter: LatencyHist::new(),
@@ -237,7 +246,16 @@ impl WorldProcess {
     /// simulated time however fast lockstep runs.
     fn hold_for_planned_faults(&mut self) -> anyhow::Result<()> {
         let tick = self.task.world().tick();
-        for victim in self.faults.due(tick).into_iter().map(|k| k.agent) {
+        for kill in self.faults.due(tick) {
+            let victim = kill.agent;
+            // Dead already (killed before, not back yet): the launcher skips this kill, and the
+            // respawn it planned with it; waiting for that hello would stall the run.
+            if let AgentId::Hunter(i) = victim
+                && self.task.is_lost(i)
+            {
+                self.faults.drop_respawn(&kill);
+                continue;
+            }
             await_death(&self.run, victim, &self.ep, Duration::from_secs(3))?;
             lose(&mut self.task, victim, "planned kill", &mut self.rec)?;
             if victim == AgentId::Coordinator {
@@ -245,13 +263,25 @@ impl WorldProcess {
                 await_hello(
                     &mut self.ep,
                     &mut self.task,
+                    &mut self.procs,
+                    &mut self.rec,
                     victim,
                     Duration::from_secs(10),
                 )?;
             }
         }
         for back in self.faults.respawns_due(tick) {
-            await_hello(&mut self.ep, &mut self.task, back, Duration::from_secs(10))?;
+            // A drone that crashed while its hunter was dead is not flown again: the launcher
+            // does not restart that hunter (it reads the same crash in events.jsonl, written
+            // before this tick was published), so there is no hello to wait for.
+            if let AgentId::Hunter(i) = back
+                && self.task.world().uavs()[i].status == UavStatus::Crashed
+            {
+                continue;
+            }
+            let (ep, task) = (&mut self.ep, &mut self.task);
+            let limit = Duration::from_secs(10);
+            await_hello(ep, task, &mut self.procs, &mut self.rec, back, limit)?;
         }
         Ok(())
     }
@@ -262,7 +292,7 @@ impl WorldProcess {
         let mut last_sweep = published;
         loop {
             self.task.collect(&mut self.ep)?;
-            welcome_back(&mut self.ep, &mut self.task)?;
+            welcome_back(&mut self.ep, &mut self.task, &mut self.procs, &mut self.rec)?;
             if self.task.complete() {
                 return Ok(Some(published.elapsed().as_nanos() as u64));
             }
@@ -335,11 +365,19 @@ impl WorldProcess {
         }
         self.book.record(hop::TICK_JITTER, "world", late);
         self.jitter.record_ns(late);
-        // Whoever stayed silent through the last period: is its process still there?
-        welcome_back(&mut self.ep, &mut self.task)?;
+        // Whoever stayed silent through the last period, the coordinator too: is its process
+        // still there? (A restarted one's hello has told already.)
+        welcome_back(&mut self.ep, &mut self.task, &mut self.procs, &mut self.rec)?;
         let silent = self.task.silent_hunters();
-        if k > 0 && !silent.is_empty() {
-            sweep(&self.run, &mut self.task, &mut self.rec, silent, false)?;
+        let coordinator = !self.assignment_heard && !self.task.coordinator_lost();
+        if k > 0 && (!silent.is_empty() || coordinator) {
+            sweep(
+                &self.run,
+                &mut self.task,
+                &mut self.rec,
+                silent,
+                coordinator,
+            )?;
         }
         self.task.begin_tick(&mut self.ep, RUN_RUNNING)?;
         self.task.begin_period_realtime();
@@ -359,6 +397,7 @@ impl WorldProcess {
         }
         let applied = self.task.collect_realtime(&mut self.ep)?;
         record_tick_latency(&mut self.book, &applied, self.task.assignment());
+        self.assignment_heard = self.task.assignment().is_some();
         self.rec.events(self.task.end_period_realtime())?;
         Ok(())
     }

@@ -85,6 +85,8 @@ pub(super) struct Supervisor<'a> {
     crash_loops: CrashLoops,
     /// Deaths the launcher caused, so they are not also reported as unexpected.
     killed_by_plan: Vec<u32>,
+    /// Hunters whose drone crashed while they were dead: never restarted.
+    grounded: Vec<AgentId>,
     /// The newest tick seen, and its simulated time.
     tick: u64,
     sim_t: f64,
@@ -131,6 +133,7 @@ impl<'a> Supervisor<'a> {
             respawns: Vec::new(),
             crash_loops: CrashLoops::default(),
             killed_by_plan: Vec::new(),
+            grounded: Vec::new(),
             tick: 0,
             sim_t: 0.0,
             stopping: false,
@@ -367,6 +370,20 @@ impl<'a> Supervisor<'a> {
             .partition(|r| r.tick <= tick && r.not_before <= now);
         self.respawns = later;
         for Respawn { agent, .. } in due {
+            if self.grounded.contains(&agent) {
+                continue;
+            }
+            if agent.is_hunter() && drone_crashed(self.spawner.run_dir, agent) {
+                // Its drone is wreckage: a new process would have nothing to fly, and the
+                // world, which knows it too, does not wait for it.
+                self.grounded.push(agent);
+                let not = RunEvent::NotRespawned {
+                    agent: agent.to_string(),
+                    reason: "drone crashed".into(),
+                };
+                self.log(not.at(self.sim_t));
+                continue;
+            }
             let r = self.spawner.spawn(agent, agent == AgentId::Coordinator)?;
             let respawn = RunEvent::Respawn {
                 agent: agent.to_string(),
@@ -397,6 +414,16 @@ impl<'a> Supervisor<'a> {
             .collect();
         codes.join(", ")
     }
+}
+
+/// Has the world logged a crash of `agent`'s drone? The world writes each tick's events before
+/// it publishes the next tick, so a respawn due at a tick the launcher has seen sees every
+/// crash before it.
+fn drone_crashed(dir: &std::path::Path, agent: AgentId) -> bool {
+    let name = agent.to_string();
+    swarmhunt_shared::runfolder::read_events(dir)
+        .iter()
+        .any(|e| e.event.crashes(&name))
 }
 
 impl Drop for Supervisor<'_> {
