@@ -69,13 +69,14 @@ fn assert_no_deaths(dir: &Path) {
     );
 }
 
-fn a_pause_is_not_a_death(mode: &str, agent: &str) {
+/// Pauses `agent` three times for 0.5 s; returns the events.
+fn a_pause_is_not_a_death(mode: &str, agent: &str) -> Vec<Value> {
     let tmp = TempDir::new(&format!("pause-{mode}-{agent}"));
     let dir = tmp.join("run");
     let _guard = RunGuard::new(&dir);
     let mut child = start_long(&dir, mode);
     wait_for(&dir.join("pids.json"), Duration::from_secs(20));
-    std::thread::sleep(Duration::from_millis(500));
+    wait_for_trajectory(&dir, 16 * 1024, Duration::from_secs(60));
     for _ in 0..3 {
         pause(&dir, agent, Duration::from_millis(500));
         std::thread::sleep(Duration::from_millis(300));
@@ -85,6 +86,7 @@ fn a_pause_is_not_a_death(mode: &str, agent: &str) {
     assert_no_deaths(&dir);
     assert_complete_lines(&dir);
     assert_nothing_left(&dir);
+    events(&dir)
 }
 
 #[test]
@@ -140,7 +142,13 @@ fn a_paused_hunter_in_real_time_is_hung_then_rejoins() {
 
 #[test]
 fn a_paused_coordinator_in_real_time_is_a_pause_not_a_death() {
-    a_pause_is_not_a_death("realtime", "coordinator");
+    let ev = a_pause_is_not_a_death("realtime", "coordinator");
+    // Silent for more than `failsafe.silent_ticks` periods: noticed, not lost.
+    let hangs = ev
+        .iter()
+        .filter(|e| e["event"] == "hang" && e["agent"] == "coordinator")
+        .count();
+    assert!(hangs >= 1, "the paused coordinator was never noticed");
 }
 
 #[test]

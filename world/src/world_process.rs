@@ -112,6 +112,8 @@ struct WorldProcess {
     coordinator_missed_in_a_row: u32,
     /// Real time: the coordinator's assignment for the last period came in.
     assignment_heard: bool,
+    /// Real time: the coordinator's silence has been logged (until it is heard again).
+    coordinator_hung: bool,
     /// The process behind each agent, from its hellos.
     procs: Processes,
     silent_after: u32,
@@ -161,6 +163,7 @@ impl WorldProcess {
             missed_in_a_row: vec![0; cfg.hunters.len()],
             coordinator_missed_in_a_row: 0,
             assignment_heard: false,
+            coordinator_hung: false,
             procs: Processes::new(cfg.hunters.len()),
             silent_after: cfg.failsafe.silent_ticks.max(1),
             round_trip: LatencyHist::new(),
@@ -400,6 +403,7 @@ impl WorldProcess {
                 coordinator,
             )?;
         }
+        self.note_a_silent_coordinator(k, pace.dt)?;
         self.task.begin_tick(&mut self.ep, RUN_RUNNING)?;
         self.task.begin_period_realtime();
         for s in 0..pace.substeps {
@@ -420,6 +424,28 @@ impl WorldProcess {
         record_tick_latency(&mut self.book, &applied, self.task.assignment());
         self.assignment_heard = self.task.assignment().is_some();
         self.rec.events(self.task.end_period_realtime())?;
+        Ok(())
+    }
+
+    /// Real time: a coordinator alive but silent for `silent_ticks` periods (stopped, hung) is
+    /// logged as a `hang`, once until its assignments come again. It is not lost: the world
+    /// waits for no one in real time, and the hunters fly their last assignment meanwhile.
+    fn note_a_silent_coordinator(&mut self, k: u64, dt: Duration) -> anyhow::Result<()> {
+        if self.assignment_heard || self.task.coordinator_lost() {
+            self.coordinator_missed_in_a_row = 0;
+            self.coordinator_hung = false;
+            return Ok(());
+        }
+        self.coordinator_missed_in_a_row += 1;
+        let silent = self.coordinator_missed_in_a_row;
+        if k > 0 && silent >= self.silent_after && !self.coordinator_hung {
+            self.coordinator_hung = true;
+            let hang = RunEvent::Hang {
+                agent: AgentId::Coordinator.to_string(),
+                silent_s: (dt * silent).as_secs_f64(),
+            };
+            self.rec.event(hang.at(self.task.world().time_s()))?;
+        }
         Ok(())
     }
 

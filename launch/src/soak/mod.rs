@@ -163,7 +163,7 @@ fn run_round(
         dir: dir.to_path_buf(),
         exit_code: status.code(),
         audit,
-        growth: probe::growth(&samples, LONG_LIVED_S),
+        growth: probe::growth(&samples, WARM_UP.as_secs_f64(), LONG_LIVED_S),
         shm_files_max: samples.iter().map(|s| s.shm_files).max().unwrap_or(0),
         shm_left: left.len() + usize::from(root_left),
         first_sample: samples.first().cloned(),

@@ -73,15 +73,21 @@ pub struct Growth {
 }
 
 /// The growth of every process watched for at least `min_watch_s` (the long-lived ones: the
-/// launcher, the world, and agents that were not killed early), in name order.
-pub fn growth(samples: &[Sample], min_watch_s: f64) -> Vec<Growth> {
+/// launcher, the world, and agents that were not killed early), in name order. A process that
+/// appears after the first sample (a respawn) is measured from `warm_up_s` after it appeared:
+/// until then it is still making its connections.
+pub fn growth(samples: &[Sample], warm_up_s: f64, min_watch_s: f64) -> Vec<Growth> {
+    let mut seen: BTreeMap<(&str, u32), f64> = BTreeMap::new();
     let mut first: BTreeMap<(&str, u32), (f64, ProcessSample)> = BTreeMap::new();
     let mut last: BTreeMap<(&str, u32), (f64, ProcessSample)> = BTreeMap::new();
-    for s in samples {
+    for (n, s) in samples.iter().enumerate() {
         for (agent, p) in &s.processes {
             let key = (agent.as_str(), p.pid);
-            first.entry(key).or_insert((s.at_s, *p));
-            last.insert(key, (s.at_s, *p));
+            let since = *seen.entry(key).or_insert(s.at_s);
+            if n == 0 || s.at_s >= since + warm_up_s {
+                first.entry(key).or_insert((s.at_s, *p));
+                last.insert(key, (s.at_s, *p));
+            }
         }
     }
     first
@@ -127,7 +133,11 @@ mod tests {
             at(1.0, 12, &[("world", 1), ("hunter-0", 3)]),
             at(5.0, 13, &[("world", 1), ("hunter-0", 3)]),
         ];
-        let g = growth(&samples, 2.0);
+        // The respawned hunter-0 (pid 3) warms up for 3 s: measured from 5 s, too short.
+        let warm = growth(&samples, 3.0, 2.0);
+        assert_eq!(warm.len(), 1, "{warm:?}");
+        assert_eq!((warm[0].agent.as_str(), warm[0].fds), ("world", 3));
+        let g = growth(&samples, 0.0, 2.0);
         assert_eq!(g.len(), 2, "{g:?}");
         assert_eq!(
             (g[0].agent.as_str(), g[0].pid, g[0].fds),
