@@ -5,6 +5,9 @@
 
 mod events;
 mod records;
+mod whole_lines;
+
+use whole_lines::WholeLines;
 
 pub use events::{Collision, EventRecord, RunEvent, read_events};
 pub use records::{
@@ -13,7 +16,7 @@ pub use records::{
 };
 
 use std::fs::{File, OpenOptions};
-use std::io::{self, BufWriter, Write};
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
@@ -69,14 +72,15 @@ pub struct TrajectoryRow {
 /// trajectory.csv. Numbers are printed with fixed precision so equal runs give equal bytes.
 #[derive(Debug)]
 pub struct TrajectoryWriter {
-    out: BufWriter<File>,
+    /// Whole lines only: a full disk leaves the file at its last whole row.
+    out: WholeLines,
     last_flush_t: f64,
 }
 
 impl TrajectoryWriter {
     pub fn create(dir: &Path) -> io::Result<Self> {
-        let mut out = BufWriter::with_capacity(1 << 16, File::create(dir.join(TRAJECTORY_FILE))?);
-        writeln!(out, "{TRAJECTORY_HEADER}")?;
+        let mut out = WholeLines::new(File::create(dir.join(TRAJECTORY_FILE))?);
+        out.push(format!("{TRAJECTORY_HEADER}\n").as_bytes())?;
         out.flush()?;
         Ok(Self {
             out,
@@ -86,12 +90,11 @@ impl TrajectoryWriter {
 
     /// Writes the rows of one tick; flushes once a simulated second has passed.
     pub fn write_tick(&mut self, rows: &[TrajectoryRow]) -> io::Result<()> {
-        let mut line = String::with_capacity(160);
+        let mut lines = String::with_capacity(160 * rows.len());
         for r in rows {
-            line.clear();
-            format_row(r, &mut line);
-            self.out.write_all(line.as_bytes())?;
+            format_row(r, &mut lines);
         }
+        self.out.push(lines.as_bytes())?;
         if let Some(r) = rows.first()
             && r.t - self.last_flush_t >= 1.0 - 1e-9
         {

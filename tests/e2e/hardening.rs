@@ -561,3 +561,37 @@ fn planned_coordinator_kills_are_deterministic() {
         assert_nothing_left(&dir);
     }
 }
+
+/// A full disk (here a file-size limit, which fails a write the same way: short, then an
+/// error) ends the run with exit 1 and one line, and leaves whole lines and no `.tmp` behind.
+#[test]
+fn a_full_disk_leaves_whole_lines_and_no_tmp_file() {
+    let tmp = TempDir::new("full-disk");
+    let dir = tmp.join("run");
+    // bash's `ulimit -f` counts KiB; SIGXFSZ ignored, an oversized write fails with EFBIG.
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 100; exec '{}' run scenario2 --transport inproc -q --out '{}'",
+        crate::support::swarmhunt().display(),
+        dir.display()
+    );
+    let out = std::process::Command::new("bash")
+        .args(["-c", &script])
+        .output()
+        .expect("bash");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("trajectory.csv"), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    let len = std::fs::metadata(dir.join("trajectory.csv"))
+        .expect("trajectory")
+        .len();
+    assert!(len > 50 * 1024 && len <= 100 * 1024, "{len} bytes");
+    assert_complete_lines(&dir);
+    let strays: Vec<_> = std::fs::read_dir(&dir)
+        .expect("run folder")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(strays.is_empty(), "{strays:?}");
+}
