@@ -78,9 +78,10 @@ impl Coordinator {
         }
     }
 
-    /// A coordinator restarted mid-run: it gathers the hunters' states first (publishing
-    /// assignments marked not valid, so the hunters keep their last one), then re-forms from
-    /// the current positions in the epoch after the hunters' newest.
+    /// A coordinator restarted mid-run: it gathers the hunters' states first (its `step` gives
+    /// no orders meanwhile, and its task publishes a placeholder marked not valid, so the hunters
+    /// keep their last orders), then re-forms from the current positions in the epoch after the
+    /// hunters' newest.
     pub fn resuming(cfg: &Scenario) -> Self {
         Self {
             resuming: true,

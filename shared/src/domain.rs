@@ -53,14 +53,8 @@ impl AttitudeCmd {
 }
 
 impl Command {
-    /// The attitude it commands, if it passes `window`.
-    pub fn parse(&self, window: &Window) -> Result<AttitudeCmd, Reject> {
-        self.validate(window)?;
-        Ok(self.attitude())
-    }
-
-    /// The attitude a command already validated commands (the world keeps validated commands
-    /// with their time stamps until it applies them).
+    /// The attitude a validated command commands (the world validates a command when it
+    /// arrives and keeps it, with its time stamps for the latency report, until it applies it).
     pub fn attitude(&self) -> AttitudeCmd {
         AttitudeCmd {
             roll: self.roll,
@@ -242,18 +236,13 @@ impl HunterState {
     /// The peer state, if it passes `window`.
     pub fn parse(&self, window: &Window) -> Result<PeerState, Reject> {
         self.validate(window)?;
-        Ok(self.peer())
-    }
-
-    /// The peer state of a record already validated (an inbox keeps validated records).
-    pub fn peer(&self) -> PeerState {
-        PeerState {
+        Ok(PeerState {
             id: self.id,
             tick: self.tick,
             epoch: u64::from(self.epoch),
             track: Track::from_wire(self.position, self.velocity),
             next_waypoint: v3(self.next_waypoint),
-        }
+        })
     }
 }
 
@@ -351,7 +340,8 @@ impl Assignment {
         Ok(self.orders().map_or(Parsed::Gathering, Parsed::Orders))
     }
 
-    /// The orders of an assignment already validated; `None` from a coordinator gathering.
+    /// The orders of a validated assignment (the world keeps it, with its time stamps, until the
+    /// tick ends); `None` from a coordinator still gathering.
     pub fn orders(&self) -> Option<Orders> {
         if self.valid == 0 {
             return None;

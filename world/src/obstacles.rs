@@ -1,7 +1,6 @@
 //! Vertical cylinders and spheres, static or moving at constant velocity, bouncing off the bounds.
 
-use swarmhunt_shared::geometry::{Solid, Vec3, arr, v3};
-use swarmhunt_shared::messages::{OBSTACLE_CYLINDER, OBSTACLE_SPHERE, SensedObstacle};
+use swarmhunt_shared::geometry::{Solid, Vec3, v3};
 use swarmhunt_shared::scenario::{Bounds, CylinderSpec, ObstacleSpec, SphereSpec};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,21 +89,6 @@ impl Obstacle {
     /// Distance from `p` to the surface (negative inside) and the outward unit normal there.
     pub fn clearance(&self, p: &Vec3) -> (f64, Vec3) {
         self.solid().clearance(p)
-    }
-
-    pub fn to_sensed(&self) -> SensedObstacle {
-        let (kind, height_m) = match self.shape {
-            Shape::Cylinder { height_m } => (OBSTACLE_CYLINDER, height_m),
-            Shape::Sphere => (OBSTACLE_SPHERE, 0.0),
-        };
-        SensedObstacle {
-            kind,
-            _pad: 0,
-            center: arr(&self.center),
-            radius_m: self.radius_m,
-            height_m,
-            velocity: arr(&self.velocity),
-        }
     }
 }
 

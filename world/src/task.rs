@@ -203,6 +203,11 @@ impl WorldTask {
             .filter(|a| a.tick == self.world.tick())
     }
 
+    /// Has a valid assignment of tick `tick` or later come in?
+    pub fn heard_assignment_since(&self, tick: u64) -> bool {
+        self.assignment.is_some_and(|a| a.tick >= tick)
+    }
+
     /// The commands received so far this tick, by hunter.
     pub fn pending(&self) -> &[Option<Command>] {
         &self.pending

@@ -119,7 +119,7 @@ struct WorldProcess {
     silent_after: u32,
     round_trip: LatencyHist,
     jitter: LatencyHist,
-    /// Real time: ticks that started more than two periods late (three periods or more after
+    /// Real time: ticks that started more than two periods late (more than three periods after
     /// the tick before).
     stalls: u64,
     book: LatencyBook,
@@ -422,7 +422,8 @@ impl WorldProcess {
         }
         let applied = self.task.collect_realtime(&mut self.ep)?;
         record_tick_latency(&mut self.book, &applied, self.task.assignment());
-        self.assignment_heard = self.task.assignment().is_some();
+        // Of this tick or, late, of the tick before (real time accepts both).
+        self.assignment_heard = self.task.heard_assignment_since(k.saturating_sub(1));
         self.rec.events(self.task.end_period_realtime())?;
         Ok(())
     }
@@ -431,14 +432,15 @@ impl WorldProcess {
     /// logged as a `hang`, once until its assignments come again. It is not lost: the world
     /// waits for no one in real time, and the hunters fly their last assignment meanwhile.
     fn note_a_silent_coordinator(&mut self, k: u64, dt: Duration) -> anyhow::Result<()> {
-        if self.assignment_heard || self.task.coordinator_lost() {
+        // Before tick 0 there was no period to be silent in.
+        if k == 0 || self.assignment_heard || self.task.coordinator_lost() {
             self.coordinator_missed_in_a_row = 0;
             self.coordinator_hung = false;
             return Ok(());
         }
         self.coordinator_missed_in_a_row += 1;
         let silent = self.coordinator_missed_in_a_row;
-        if k > 0 && silent >= self.silent_after && !self.coordinator_hung {
+        if silent >= self.silent_after && !self.coordinator_hung {
             self.coordinator_hung = true;
             let hang = RunEvent::Hang {
                 agent: AgentId::Coordinator.to_string(),

@@ -1,5 +1,5 @@
 //! [`HunterTask`]: a [`Hunter`] on a transport. It validates what arrives, keeps the neighbour
-//! states and assignments by tick, and hands the hunter exactly the inputs of SPEC §3.
+//! states and orders by tick, and hands the hunter exactly the inputs of SPEC §3.
 
 use swarmhunt_shared::domain::{Orders, Parsed, PeerState};
 use swarmhunt_shared::geometry::arr;

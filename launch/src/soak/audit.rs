@@ -15,6 +15,12 @@ use super::chaos::{FaultKind, Injected};
 /// moment after the soak spawned it, and its events are written when they are seen.
 const CLOCK_SLACK_S: f64 = 1.0;
 
+/// Faults this close to the world's end (s) are not judged: nothing is left to notice them.
+const JUDGE_BEFORE_END_S: f64 = 1.0;
+
+/// How much earlier than the launcher's reap the world may notice a death (s).
+const REAP_SLACK_S: f64 = 0.2;
+
 /// A pause is noticed within this long after it ends (s): the silent hunter's failsafe or its
 /// rejoin can come a few ticks after SIGCONT.
 const PAUSE_NOTICE_S: f64 = 2.0;
@@ -31,6 +37,9 @@ pub struct Outcome {
     pub detection_ms: Option<f64>,
     /// Kills: the launcher started a new process.
     pub respawned: bool,
+    /// Whether the world ran on long enough after it to notice (a fault in the last second of
+    /// a round, or after its end, is recorded but not judged).
+    pub judged: bool,
 }
 
 /// What one round's folder shows.
@@ -51,13 +60,23 @@ pub fn audit(dir: &Path, hunters: usize, faults: &[Injected]) -> RoundAudit {
     let world: Option<runfolder::WorldStats<MetricsSummary>> =
         runfolder::read_json(&stats_path(dir, "world"));
     let count = |f: fn(&RunEvent) -> bool| events.iter().filter(|e| f(&e.event)).count();
+    let world_end = events
+        .iter()
+        .find(|e| matches!(e.event, RunEvent::WorldEnd { .. }))
+        .map(|e| e.wall_s);
     RoundAudit {
         ticks: world.as_ref().map_or(0, |w| w.ticks),
         stalls: world.as_ref().map_or(0, |w| w.stalls),
         lost_records: lost_records(&dir.join(TRAJECTORY_FILE), hunters + 1),
         captures: count(|e| matches!(e, RunEvent::Capture { .. })),
         recaptures: count(|e| matches!(e, RunEvent::Recapture { .. })),
-        outcomes: faults.iter().map(|f| outcome(f, &events)).collect(),
+        outcomes: faults
+            .iter()
+            .map(|f| Outcome {
+                judged: world_end.is_none_or(|end| f.at_s + JUDGE_BEFORE_END_S <= end),
+                ..outcome(f, &events)
+            })
+            .collect(),
     }
 }
 
@@ -82,7 +101,8 @@ fn outcome(f: &Injected, events: &[EventRecord]) -> Outcome {
                 .iter()
                 .filter(named)
                 .find(|e| matches!(&e.event, RunEvent::Exit { pid, .. } if *pid == f.pid));
-            let since = reaped.map_or(f.at_s - CLOCK_SLACK_S, |e| e.wall_s);
+            // The world may see the death a moment before the launcher reaps it.
+            let since = reaped.map_or(f.at_s - CLOCK_SLACK_S, |e| e.wall_s - REAP_SLACK_S);
             let noticed = events
                 .iter()
                 .filter(named)
@@ -96,8 +116,9 @@ fn outcome(f: &Injected, events: &[EventRecord]) -> Outcome {
                 noticed_by: noticed.map(|e| kind_of(&e.event)),
                 detection_ms: reaped
                     .zip(noticed)
-                    .map(|(r, n)| (n.wall_s - r.wall_s) * 1000.0),
+                    .map(|(r, n)| (n.wall_s - r.wall_s).max(0.0) * 1000.0),
                 respawned,
+                judged: true,
             }
         }
         FaultKind::Pause => {
@@ -112,6 +133,7 @@ fn outcome(f: &Injected, events: &[EventRecord]) -> Outcome {
                 noticed_by: noticed.map(|e| kind_of(&e.event)),
                 detection_ms: None,
                 respawned: false,
+                judged: true,
             }
         }
     }

@@ -36,9 +36,13 @@ const SAMPLE_EVERY: Duration = Duration::from_secs(1);
 const WARM_UP: Duration = Duration::from_secs(5);
 /// A process counts as long-lived when watched this long (s).
 const LONG_LIVED_S: f64 = 10.0;
-/// Open files a long-lived process may gain over a round (a log file, a socket, a lazily opened
-/// shared-memory segment) before it counts as a leak.
-pub const FD_GROWTH_LIMIT: i64 = 8;
+/// Open files a long-lived process may gain over a round before it counts as a leak. They rise
+/// and fall by about 8 per peer as peers die and come back (the world's stayed within 53–104
+/// through 10 minutes of 30 kills a minute); a leak grows past that and keeps growing.
+pub const FD_GROWTH_LIMIT: i64 = 24;
+/// Resident memory a long-lived process may gain over a round (kB): its histograms and
+/// buffers fill in the first minutes; steady growth beyond this is a leak.
+pub const RSS_GROWTH_LIMIT_KB: i64 = 64 * 1024;
 /// How long a round may take to write pids.json and its first tick.
 const START_LIMIT: Duration = Duration::from_secs(60);
 
@@ -231,7 +235,7 @@ fn report(rounds: Vec<Round>, wall_s: f64) -> SoakReport {
     latencies.sort_by(f64::total_cmp);
     let undetected: Vec<Outcome> = outcomes
         .iter()
-        .filter(|o| o.noticed_by.is_none())
+        .filter(|o| o.judged && o.noticed_by.is_none())
         .map(|o| (*o).clone())
         .collect();
     let mut problems = Vec::new();
@@ -278,6 +282,12 @@ fn round_problems(r: &Round) -> Vec<String> {
         p.push(format!(
             "{name}: {} (pid {}) gained {} open files in {:.0} s",
             g.agent, g.pid, g.fds, g.watched_s
+        ));
+    }
+    for g in r.growth.iter().filter(|g| g.rss_kb > RSS_GROWTH_LIMIT_KB) {
+        p.push(format!(
+            "{name}: {} (pid {}) gained {} kB of resident memory in {:.0} s",
+            g.agent, g.pid, g.rss_kb, g.watched_s
         ));
     }
     if r.shm_left > 0 {

@@ -413,4 +413,43 @@ mod tests {
         assert_eq!(o.validate(&window()), Err(Reject::BadCount));
         assert!(o.uavs().len() <= MAX_HUNTERS + 1);
     }
+
+    #[test]
+    fn flags_are_zero_or_one_and_cylinders_have_height() {
+        let good = Observation {
+            tick: 10,
+            target_visible: 1,
+            ..Default::default()
+        };
+        assert_eq!(good.validate(&window()), Ok(()));
+        let mut unclear = good;
+        unclear.target_visible = 2;
+        assert_eq!(unclear.validate(&window()), Err(Reject::OutOfRange));
+        let mut flat = good;
+        flat.n_obstacles = 1;
+        flat.obstacles[0] = SensedObstacle {
+            kind: OBSTACLE_CYLINDER,
+            radius_m: 0.5,
+            height_m: 0.0,
+            ..SensedObstacle::default()
+        };
+        assert_eq!(flat.validate(&window()), Err(Reject::OutOfRange));
+        flat.obstacles[0].height_m = 3.0;
+        assert_eq!(flat.validate(&window()), Ok(()));
+        let a = Assignment {
+            tick: 10,
+            n_hunters: 4,
+            target_valid: 2,
+            ..Assignment::default()
+        };
+        assert_eq!(a.validate(&window()), Err(Reject::OutOfRange));
+        assert_eq!(
+            Assignment {
+                target_valid: 1,
+                ..a
+            }
+            .validate(&window()),
+            Ok(())
+        );
+    }
 }

@@ -2,8 +2,8 @@
 //! the [`Window`] it accepts before anything uses it.
 
 use super::{
-    Assignment, Command, HunterState, OBSTACLE_SPHERE, Observation, RUN_HOLDING, TARGET_ID,
-    TargetMsg, TickMsg, UAV_UNCONTROLLED, V3,
+    Assignment, Command, HunterState, OBSTACLE_CYLINDER, OBSTACLE_SPHERE, Observation, RUN_HOLDING,
+    TARGET_ID, TargetMsg, TickMsg, UAV_UNCONTROLLED, V3,
 };
 
 /// Why a received message was dropped.
@@ -96,6 +96,9 @@ impl Validate for Observation {
         {
             return Err(Reject::BadCount);
         }
+        if self.target_visible > 1 {
+            return Err(Reject::OutOfRange);
+        }
         for u in self.uavs() {
             finite3(&[u.position, u.velocity])?;
             if u.kind > UAV_UNCONTROLLED || (u.id != TARGET_ID && u.id >= e.hunters) {
@@ -105,7 +108,8 @@ impl Validate for Observation {
         for o in self.obstacles() {
             finite3(&[o.center, o.velocity])?;
             finite(&[o.radius_m, o.height_m])?;
-            if o.kind > OBSTACLE_SPHERE || o.radius_m <= 0.0 {
+            let flat_cylinder = o.kind == OBSTACLE_CYLINDER && o.height_m <= 0.0;
+            if o.kind > OBSTACLE_SPHERE || o.radius_m <= 0.0 || flat_cylinder {
                 return Err(Reject::OutOfRange);
             }
         }
@@ -148,7 +152,8 @@ impl Validate for Assignment {
         }
         finite3(&[self.target_position, self.target_velocity])?;
         finite3(&self.offsets[..e.hunters as usize])?;
-        if self.live.iter().chain(&self.hold).any(|f| *f > 1) || self.go > 1 || self.valid > 1 {
+        let flags = [self.go, self.valid, self.target_valid];
+        if self.live.iter().chain(&self.hold).any(|f| *f > 1) || flags.iter().any(|f| *f > 1) {
             return Err(Reject::OutOfRange);
         }
         Ok(())

@@ -150,15 +150,7 @@ impl Randomise {
         file: &str,
     ) -> Result<(), ScenarioError> {
         self.check(file)?;
-        // Each candidate as it can be drawn (with the drawn speed), so that a bad one is named
-        // here rather than as `target.behaviour` of the seeds that happen to draw it.
-        for (i, b) in self.target_behaviours.iter().enumerate() {
-            let mut b = b.clone();
-            if let Some([lo, _]) = self.target_speed_mps {
-                set_speed(&mut b, lo);
-            }
-            super::validate::behaviour(s, &b, &format!("randomise.target_behaviours[{i}]"), file)?;
-        }
+        self.check_candidates(s, file)?;
         let pad = s.vehicle.body_radius_m;
         let (lo, hi) = (s.bounds.min, s.bounds.max);
         let inside = |p: [f64; 3]| -> [f64; 3] {
@@ -198,38 +190,62 @@ impl Randomise {
             }
         }
         if self.hunter_jitter_m > 0.0 || self.hunter_region.is_some() {
-            let originals: Vec<[f64; 3]> = s.hunters.iter().map(|h| h.start).collect();
-            let target = s.target.start;
-            let mut placed: Vec<[f64; 3]> = Vec::with_capacity(originals.len());
-            for original in &originals {
-                let mut candidate = *original;
-                for _attempt in 0..200 {
-                    candidate = match &self.hunter_region {
-                        Some(r) => inside([
-                            uniform(rng, r.min[0], r.max[0]),
-                            uniform(rng, r.min[1], r.max[1]),
-                            uniform(rng, r.min[2], r.max[2]),
-                        ]),
-                        None => {
-                            let d = disc(rng, self.hunter_jitter_m);
-                            inside([original[0] + d[0], original[1] + d[1], original[2]])
-                        }
-                    };
-                    let spaced = placed
-                        .iter()
-                        .chain(std::iter::once(&target))
-                        .all(|p| dist(p, &candidate) >= MIN_START_SPACING_M);
-                    if spaced {
-                        break;
-                    }
-                }
-                placed.push(candidate);
-            }
-            for (h, p) in s.hunters.iter_mut().zip(placed) {
-                h.start = p;
-            }
+            self.place_hunters(s, rng, &inside);
         }
         Ok(())
+    }
+
+    /// Each target behaviour as it can be drawn (with the drawn speed), so that a bad one is
+    /// named as itself rather than as `target.behaviour` of the seeds that happen to draw it.
+    fn check_candidates(&self, s: &Scenario, file: &str) -> Result<(), ScenarioError> {
+        for (i, b) in self.target_behaviours.iter().enumerate() {
+            let mut b = b.clone();
+            if let Some([lo, _]) = self.target_speed_mps {
+                set_speed(&mut b, lo);
+            }
+            super::validate::behaviour(s, &b, &format!("randomise.target_behaviours[{i}]"), file)?;
+        }
+        Ok(())
+    }
+
+    /// New hunter starts, jittered or drawn in the region, each at least `MIN_START_SPACING_M`
+    /// from those before it and the target (200 draws, then the last one drawn).
+    fn place_hunters(
+        &self,
+        s: &mut Scenario,
+        rng: &mut ChaCha8Rng,
+        inside: &dyn Fn([f64; 3]) -> [f64; 3],
+    ) {
+        let originals: Vec<[f64; 3]> = s.hunters.iter().map(|h| h.start).collect();
+        let target = s.target.start;
+        let mut placed: Vec<[f64; 3]> = Vec::with_capacity(originals.len());
+        for original in &originals {
+            let mut candidate = *original;
+            for _attempt in 0..200 {
+                candidate = match &self.hunter_region {
+                    Some(r) => inside([
+                        uniform(rng, r.min[0], r.max[0]),
+                        uniform(rng, r.min[1], r.max[1]),
+                        uniform(rng, r.min[2], r.max[2]),
+                    ]),
+                    None => {
+                        let d = disc(rng, self.hunter_jitter_m);
+                        inside([original[0] + d[0], original[1] + d[1], original[2]])
+                    }
+                };
+                let spaced = placed
+                    .iter()
+                    .chain(std::iter::once(&target))
+                    .all(|p| dist(p, &candidate) >= MIN_START_SPACING_M);
+                if spaced {
+                    break;
+                }
+            }
+            placed.push(candidate);
+        }
+        for (h, p) in s.hunters.iter_mut().zip(placed) {
+            h.start = p;
+        }
     }
 }
 
