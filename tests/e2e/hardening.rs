@@ -262,6 +262,7 @@ fn no_file_of_a_run_is_open_to_others() {
         paths.push(p);
     }
     assert!(paths.len() > 10, "{paths:?}");
+    let reached = reachable_by_nobody(&paths);
     let open: Vec<String> = paths
         .iter()
         .filter_map(|p| {
@@ -272,6 +273,38 @@ fn no_file_of_a_run_is_open_to_others() {
         .collect();
     let _ = finish(&mut child, LIMIT);
     assert!(open.is_empty(), "open to others: {open:?}");
+    assert!(reached.is_empty(), "another user can open: {reached:?}");
+}
+
+/// The paths that user `nobody` can read or write, or, for a folder, create files in, as it
+/// tries for itself (`setpriv` to uid 65534). Empty, with a note, when the tests do not run as
+/// root and so cannot become another user.
+fn reachable_by_nobody(paths: &[std::path::PathBuf]) -> Vec<String> {
+    use std::os::unix::fs::MetadataExt;
+    // /proc/self belongs to this process's effective user.
+    if std::fs::metadata("/proc/self").map_or(true, |m| m.uid() != 0) {
+        eprintln!("not root: another user's access is not tried");
+        return Vec::new();
+    }
+    let script = r#"for f in "$@"; do
+        if [ -r "$f" ] || [ -w "$f" ]; then echo "$f"; fi
+        if [ -d "$f" ] && touch "$f/intruder" 2>/dev/null; then echo "$f (created a file)"; fi
+    done"#;
+    let out = std::process::Command::new("setpriv")
+        .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
+        .args(["sh", "-c", script, "sh"])
+        .args(paths)
+        .output()
+        .expect("setpriv");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(str::to_string)
+        .collect()
 }
 
 /// A coordinator that dies again and again just after it starts (here the test kills every new
