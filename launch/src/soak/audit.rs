@@ -37,8 +37,10 @@ pub struct Outcome {
     pub detection_ms: Option<f64>,
     /// Kills: the launcher started a new process.
     pub respawned: bool,
-    /// Whether the world ran on long enough after it to notice (a fault in the last second of
-    /// a round, or after its end, is recorded but not judged).
+    /// Whether there was something to notice: the world ran on long enough after it (a fault
+    /// in a round's last second is recorded, not judged), and a hunter's drone was flown by it
+    /// (a hunter killed or paused again before it rejoined leaves its drone in the failsafe it
+    /// is in already: nothing changes that anyone could notice).
     pub judged: bool,
 }
 
@@ -73,11 +75,34 @@ pub fn audit(dir: &Path, hunters: usize, faults: &[Injected]) -> RoundAudit {
         outcomes: faults
             .iter()
             .map(|f| Outcome {
-                judged: world_end.is_none_or(|end| f.at_s + JUDGE_BEFORE_END_S <= end),
+                judged: world_end.is_none_or(|end| f.at_s + JUDGE_BEFORE_END_S <= end)
+                    && flying(&events, f),
                 ..outcome(f, &events)
             })
             .collect(),
     }
+}
+
+/// Was the fault's agent flying when it struck: the coordinator always; a hunter unless its
+/// last sign before the fault was a death or a failsafe it has not rejoined from.
+fn flying(events: &[EventRecord], f: &Injected) -> bool {
+    if !f.agent.starts_with("hunter-") {
+        return true;
+    }
+    let last = events
+        .iter()
+        .rev()
+        .filter(|e| e.wall_s < f.at_s && e.event.agent() == Some(f.agent.as_str()))
+        .find(|e| {
+            matches!(
+                e.event,
+                RunEvent::Rejoin { .. }
+                    | RunEvent::Failsafe { .. }
+                    | RunEvent::Lost { .. }
+                    | RunEvent::Exit { .. }
+            )
+        });
+    last.is_none_or(|e| matches!(e.event, RunEvent::Rejoin { .. }))
 }
 
 /// Is `e` a sign that someone noticed `agent` gone or silent?
@@ -249,5 +274,59 @@ mod tests {
             until_s: Some(3.0),
         };
         assert_eq!(outcome(&pause, &events).noticed_by, None);
+    }
+
+    #[test]
+    fn a_hunter_not_back_from_its_failsafe_is_not_flying() {
+        let s = |x: &str| x.to_string();
+        let at = |wall_s: f64, event: RunEvent| EventRecord {
+            t: 0.0,
+            wall_s,
+            event,
+        };
+        let events = [
+            at(
+                1.0,
+                RunEvent::Failsafe {
+                    agent: s("hunter-0"),
+                    reason: s("silent"),
+                },
+            ),
+            at(
+                1.5,
+                RunEvent::Rejoin {
+                    agent: s("hunter-0"),
+                },
+            ),
+            at(
+                3.0,
+                RunEvent::Lost {
+                    agent: s("hunter-0"),
+                    via: s("node state"),
+                },
+            ),
+            at(
+                3.0,
+                RunEvent::Respawn {
+                    agent: s("hunter-0"),
+                    pid: 8,
+                },
+            ),
+        ];
+        let fault = |agent: &str, at_s: f64| Injected {
+            kind: FaultKind::Pause,
+            agent: s(agent),
+            pid: 8,
+            at_s,
+            until_s: Some(at_s + 1.0),
+        };
+        assert!(flying(&events, &fault("hunter-0", 0.5)), "before anything");
+        assert!(!flying(&events, &fault("hunter-0", 1.2)), "in its failsafe");
+        assert!(flying(&events, &fault("hunter-0", 2.0)), "rejoined");
+        assert!(
+            !flying(&events, &fault("hunter-0", 3.5)),
+            "respawned, not rejoined"
+        );
+        assert!(flying(&events, &fault("coordinator", 3.5)));
     }
 }
