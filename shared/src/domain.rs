@@ -95,6 +95,25 @@ pub enum DroneKind {
     Uncontrolled,
 }
 
+impl DroneKind {
+    /// From its wire id (a validated observation has no other).
+    fn from_wire(kind: u32) -> Self {
+        match kind {
+            UAV_HUNTER => DroneKind::Hunter,
+            UAV_TARGET => DroneKind::Target,
+            _ => DroneKind::Uncontrolled,
+        }
+    }
+
+    fn to_wire(self) -> u32 {
+        match self {
+            DroneKind::Hunter => UAV_HUNTER,
+            DroneKind::Target => UAV_TARGET,
+            DroneKind::Uncontrolled => UAV_UNCONTROLLED,
+        }
+    }
+}
+
 /// Another drone in sensing range.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sighting {
@@ -131,17 +150,10 @@ impl Observation {
         let drones = self
             .uavs()
             .iter()
-            .map(|u| {
-                let kind = match u.kind {
-                    UAV_HUNTER => DroneKind::Hunter,
-                    UAV_TARGET => DroneKind::Target,
-                    _ => DroneKind::Uncontrolled,
-                };
-                Sighting {
-                    id: u.id,
-                    kind,
-                    track: Track::from_wire(u.position, u.velocity),
-                }
+            .map(|u| Sighting {
+                id: u.id,
+                kind: DroneKind::from_wire(u.kind),
+                track: Track::from_wire(u.position, u.velocity),
             })
             .collect();
         let obstacles = self
@@ -184,11 +196,7 @@ impl Perception {
         for (slot, d) in obs.uavs.iter_mut().zip(&self.drones) {
             *slot = SensedUav {
                 id: d.id,
-                kind: match d.kind {
-                    DroneKind::Hunter => UAV_HUNTER,
-                    DroneKind::Target => UAV_TARGET,
-                    DroneKind::Uncontrolled => UAV_UNCONTROLLED,
-                },
+                kind: d.kind.to_wire(),
                 position: arr(&d.track.position),
                 velocity: arr(&d.track.velocity),
             };

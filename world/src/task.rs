@@ -86,11 +86,7 @@ impl WorldTask {
     /// Takes in the commands and assignments that have arrived for the current tick.
     pub fn collect(&mut self, port: &mut dyn WorldPort) -> transport::Result<()> {
         let k = self.world.tick();
-        let exact = Window {
-            hunters: self.hunters,
-            min_tick: k,
-            max_tick: k,
-        };
+        let exact = Window::exact(self.hunters, k);
         self.scratch_cmds.clear();
         port.receive_commands(&mut self.scratch_cmds)?;
         for c in self.scratch_cmds.drain(..) {

@@ -113,11 +113,7 @@ impl CoordinatorTask {
 
     fn decide(&mut self, k: u64, port: &mut dyn CoordinatorPort) -> transport::Result<Vec<Event>> {
         if let Some(m) = port.receive_target()? {
-            let exact = Window {
-                hunters: self.hunters,
-                min_tick: k,
-                max_tick: k,
-            };
+            let exact = Window::exact(self.hunters, k);
             match m.parse(&exact) {
                 Ok(track) => self.target = Some((m.tick, track)),
                 Err(_) => self.rejected += 1,

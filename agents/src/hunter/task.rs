@@ -120,11 +120,7 @@ impl HunterTask {
         let Some(obs) = port.receive_observation()? else {
             return Ok(None);
         };
-        let window = Window {
-            hunters: self.hunters,
-            min_tick: k,
-            max_tick: k,
-        };
+        let window = Window::exact(self.hunters, k);
         let Ok(seen) = obs.parse(&window, self.hunter.id()) else {
             self.rejected.observations += 1;
             return Ok(None);

@@ -48,6 +48,15 @@ pub struct Window {
 }
 
 impl Window {
+    /// Exactly tick `k` of a team of `hunters`: what a message of the tick in progress must be.
+    pub fn exact(hunters: u32, k: u64) -> Self {
+        Self {
+            hunters,
+            min_tick: k,
+            max_tick: k,
+        }
+    }
+
     fn tick(&self, t: u64) -> Result<(), Reject> {
         if t >= self.min_tick && t <= self.max_tick {
             Ok(())
