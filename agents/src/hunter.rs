@@ -42,6 +42,9 @@ pub struct Decision {
     /// Whether it holds (gate) or tracks its vertex.
     pub holding: bool,
     pub tangent_rule: bool,
+    /// What it tells the others of the target (the leader–follower's observer; the paper's
+    /// hunters share none).
+    pub target_estimate: Option<Track>,
 }
 
 /// What the hunter knows after sensing (stage 1).
@@ -209,6 +212,7 @@ impl Hunter {
             next_waypoint: waypoint,
             holding: goal.holding,
             tangent_rule,
+            target_estimate: None,
         }
     }
 

@@ -7,6 +7,9 @@
 //!   [`formation`] for the live count, gives each hunter its vertex ([`assignment`]) and opens the
 //!   gate (Algorithm 1).
 //!
+//! [`leader_follower`] is the paper's §7 baseline, flown by the same hunter tasks instead of the
+//! paper's method when `planner.kind = "leader_follower"`.
+//!
 //! [`hunter::HunterTask`] and [`coordinator::CoordinatorTask`] adapt them to a transport: they
 //! validate what arrives, keep the newest neighbour states ([`inbox`]) and time the stages
 //! ([`timing`]). [`hunter_process`] and [`coordinator_process`] are the `swarmhunt-hunter` and
@@ -22,6 +25,7 @@ pub mod gate;
 pub mod hunter;
 pub mod hunter_process;
 pub mod inbox;
+pub mod leader_follower;
 pub mod planner;
 pub mod sensing;
 mod tick_loop;

@@ -238,6 +238,8 @@ pub struct PeerState {
     pub epoch: u64,
     pub track: Track,
     pub next_waypoint: Vec3,
+    /// Its estimate of the target, when it shares one (the leader–follower baseline).
+    pub target_estimate: Option<Track>,
 }
 
 impl HunterState {
@@ -250,6 +252,8 @@ impl HunterState {
             epoch: u64::from(self.epoch),
             track: Track::from_wire(self.position, self.velocity),
             next_waypoint: v3(self.next_waypoint),
+            target_estimate: (self.estimate_valid == 1)
+                .then(|| Track::from_wire(self.estimate_position, self.estimate_velocity)),
         })
     }
 }
@@ -490,9 +494,33 @@ mod tests {
         assert_eq!((p.id, p.tick, p.epoch), (2, 5, 3));
         assert_eq!(p.track.position, Vec3::new(1.0, 2.0, 3.0));
         assert_eq!(p.next_waypoint, Vec3::new(2.0, 2.0, 3.0));
+        assert_eq!(p.target_estimate, None);
         assert_eq!(
             HunterState { id: 3, ..s }.parse(&window()),
             Err(Reject::BadId)
         );
+        let sharing = HunterState {
+            estimate_valid: 1,
+            estimate_position: [0.0, 0.0, 8.0],
+            estimate_velocity: [0.1, 0.0, 0.0],
+            ..s
+        };
+        assert_eq!(
+            sharing.parse(&window()).expect("valid").target_estimate,
+            Some(Track {
+                position: Vec3::new(0.0, 0.0, 8.0),
+                velocity: Vec3::new(0.1, 0.0, 0.0),
+            })
+        );
+        let two = HunterState {
+            estimate_valid: 2,
+            ..sharing
+        };
+        assert_eq!(two.parse(&window()), Err(Reject::OutOfRange));
+        let nan = HunterState {
+            estimate_position: [f64::NAN, 0.0, 0.0],
+            ..sharing
+        };
+        assert_eq!(nan.parse(&window()), Err(Reject::NonFinite));
     }
 }

@@ -85,9 +85,10 @@ fn target_msg_layout_is_pinned() {
 /// hunter/<i>/state: the V2V broadcast.
 #[test]
 fn hunter_state_layout_is_pinned() {
-    pin_layout!(HunterState, size 104, align 8, {
+    pin_layout!(HunterState, size 160, align 8, {
         id @ 0, epoch @ 4, tick @ 8, t_send_ns @ 16, heartbeat @ 24, position @ 32,
-        velocity @ 56, next_waypoint @ 80,
+        velocity @ 56, next_waypoint @ 80, estimate_valid @ 104, _pad @ 108,
+        estimate_position @ 112, estimate_velocity @ 136,
     });
 }
 

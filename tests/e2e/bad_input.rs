@@ -114,6 +114,8 @@ const CASES: &[Case] = &[
     case("planner_at_its_limits", Append("[planner]\nparticles = 1000\niterations = 1000\nsegments = 1000\nn_inter = 32"), "planner", "particles × planner.iterations × planner.segments must be at most 1000000"),
     case("planner_particles_over_limit", Append("[planner]\nparticles = 1001"), "planner.particles", "at most 1000"),
     case("endless_dodge_horizon", Append("[avoidance]\ndodge_horizon_s = 1e300"), "avoidance.dodge_horizon_s", "at most 60 s"),
+    case("observer_alpha_beyond_one", Append("[leader_follower]\nobserver_alpha = 1.5"), "leader_follower.observer_alpha", "within (0, 1)"),
+    case("unknown_leader_follower_key", Append("[leader_follower]\nobserver_gamma = 1.0"), "leader_follower", "unknown field"),
     case("filter_gain_above_one", Append("[sensing]\nfilter_gain = 1.5"), "sensing.filter_gain", "(0, 1]"),
     case("empty_name", Replace("name = \"base\"", "name = \"  \""), "name", "empty"),
     // Bounds.

@@ -2,6 +2,7 @@
 //! One test binary for all of them, to save link time.
 
 mod bad_input;
+mod baseline;
 mod batch;
 mod bench_pso;
 mod clutter;

@@ -1,15 +1,56 @@
 //! [`HunterTask`]: a [`Hunter`] on a transport. It validates what arrives, keeps the neighbour
 //! states and orders by tick, and hands the hunter exactly the inputs of SPEC §3.
 
-use swarmhunt_shared::domain::{Orders, Parsed, PeerState};
-use swarmhunt_shared::geometry::arr;
+use swarmhunt_shared::domain::{Orders, Parsed, PeerState, Perception, Track};
+use swarmhunt_shared::geometry::{Vec3, arr};
 use swarmhunt_shared::messages::{Assignment, Command, HunterState, TickMsg, Window};
-use swarmhunt_shared::scenario::Scenario;
+use swarmhunt_shared::scenario::{PlannerKind, Scenario};
 use swarmhunt_shared::transport::{self, HunterPort};
 
 use super::{Decision, Hunter};
 use crate::inbox::StateInbox;
+use crate::leader_follower::LeaderFollower;
 use crate::timing::StageTimer;
+
+/// Who flies the hunter: the paper's method, or the §7 baseline it is compared with.
+#[derive(Debug)]
+enum Method {
+    Paper(Box<Hunter>),
+    LeaderFollower(Box<LeaderFollower>),
+}
+
+impl Method {
+    fn new(cfg: &Scenario, id: u32) -> Self {
+        match cfg.planner.kind {
+            PlannerKind::LeaderFollower => {
+                Method::LeaderFollower(Box::new(LeaderFollower::new(cfg, id)))
+            }
+            PlannerKind::PsoStar | PlannerKind::Pso => {
+                Method::Paper(Box::new(Hunter::new(cfg, id)))
+            }
+        }
+    }
+
+    fn id(&self) -> u32 {
+        match self {
+            Method::Paper(h) => h.id(),
+            Method::LeaderFollower(h) => h.id(),
+        }
+    }
+
+    fn step(
+        &mut self,
+        seen: &Perception,
+        neighbours: &[PeerState],
+        orders: Option<&Orders>,
+        timer: &mut dyn StageTimer,
+    ) -> Decision {
+        match self {
+            Method::Paper(h) => h.step(seen, neighbours, orders, timer),
+            Method::LeaderFollower(h) => h.step(seen, neighbours, orders, timer),
+        }
+    }
+}
 
 /// Counts of dropped messages, by port.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -38,7 +79,7 @@ pub struct Published {
 /// Hunter i as a task on a transport.
 #[derive(Debug)]
 pub struct HunterTask {
-    hunter: Hunter,
+    hunter: Method,
     hunters: u32,
     states: StateInbox,
     /// The newest orders, a few ticks deep.
@@ -54,7 +95,7 @@ impl HunterTask {
     pub fn new(cfg: &Scenario, id: u32) -> Self {
         let n = cfg.hunters.len();
         Self {
-            hunter: Hunter::new(cfg, id),
+            hunter: Method::new(cfg, id),
             hunters: n as u32,
             states: StateInbox::new(n),
             orders: Vec::new(),
@@ -151,6 +192,10 @@ impl HunterTask {
             stage_ns: timer.stages_ns(),
             ..decision.attitude.to_wire(id, k)
         };
+        let estimate = decision.target_estimate.unwrap_or(Track {
+            position: Vec3::zeros(),
+            velocity: Vec3::zeros(),
+        });
         let state = HunterState {
             id,
             tick: k,
@@ -159,6 +204,9 @@ impl HunterTask {
             position: arr(&decision.own.position),
             velocity: arr(&decision.own.velocity),
             next_waypoint: arr(&decision.next_waypoint),
+            estimate_valid: u32::from(decision.target_estimate.is_some()),
+            estimate_position: arr(&estimate.position),
+            estimate_velocity: arr(&estimate.velocity),
             ..HunterState::default()
         };
         Published {

@@ -96,7 +96,11 @@ pub trait Planner {
 /// `cfg.margin_m`, normally); `max_speed_mps` caps the cruise speed that sets the lookahead.
 pub fn build(cfg: &PlannerCfg, inflate_m: f64, max_speed_mps: f64) -> Box<dyn Planner + Send> {
     match cfg.kind {
-        PlannerKind::PsoStar => Box::new(PsoStar::new(cfg, inflate_m, max_speed_mps)),
+        // A leader–follower hunter flies without a planner (`HunterTask` picks the method);
+        // anything that builds one for it anyway gets PSO*.
+        PlannerKind::PsoStar | PlannerKind::LeaderFollower => {
+            Box::new(PsoStar::new(cfg, inflate_m, max_speed_mps))
+        }
         PlannerKind::Pso => Box::new(Pso::new(cfg, inflate_m, max_speed_mps)),
     }
 }

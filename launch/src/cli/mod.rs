@@ -11,6 +11,7 @@ pub(crate) use say;
 
 mod batch;
 mod bench;
+mod compare;
 mod run;
 mod scenarios;
 mod soak;
@@ -41,6 +42,9 @@ pub enum Command {
     /// Measure: `bench ipc` (raw transport), `bench scale` (4–20 hunters), `bench faults`,
     /// `bench pso` (the paper's Table 1).
     Bench(bench::BenchArgs),
+    /// The paper's method against the leader–follower baseline of its §7 on the same scenario
+    /// and seed, side by side (default `fig21`, the paper's Fig. 21).
+    Compare(compare::CompareArgs),
     /// Run many seeds of a scenario in process, in parallel: success rate with a 95 % interval,
     /// batch.csv and batch.json; a stopped batch resumes with the same command.
     Batch(batch::BatchArgs),
@@ -113,6 +117,7 @@ pub fn main() -> i32 {
         Some(Command::Run(args)) => run::run(args),
         Some(Command::Validate(args)) => validate::validate(&args),
         Some(Command::Scenarios) => scenarios::list(),
+        Some(Command::Compare(args)) => compare::compare(&args),
         Some(Command::Clean) => {
             let removed = swarmhunt_shared::ipc::remove_stale_runs();
             say!(

@@ -1,11 +1,11 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use swarmhunt_shared::scenario::{self, Mode};
+use swarmhunt_shared::scenario::{self, Mode, Scenario};
 
 use super::CliError;
-use crate::run_dir::{claim_run_folder, default_run_dir};
+use crate::run_dir::{RunOutcome, claim_run_folder, default_run_dir};
 use crate::{engine, swarm};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -114,7 +114,33 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         .clone()
         .unwrap_or_else(|| default_run_dir(&cfg.name));
     claim_run_folder(&dir, args.force).map_err(CliError::BadInput)?;
-    let bar = if args.quiet {
+    let opts = swarm::SwarmOptions {
+        deadline_ms: args.deadline_ms,
+        respawn_after_s: args.respawn_after,
+    };
+    let outcome = fly(&cfg, &dir, args.transport, &opts, args.quiet)?;
+    crate::cli::say!("{}", outcome.summary.table());
+    crate::cli::say!("{}", outcome.summary.latency_table().trim_end());
+    crate::cli::say!("run folder        {}", outcome.dir.display());
+    if outcome.summary.interrupted {
+        return Err(CliError::Interrupted(format!(
+            "the run did not finish; {} has what was done until then",
+            outcome.dir.join("summary.json").display()
+        )));
+    }
+    Ok(())
+}
+
+/// Flies `cfg` over `transport` into the claimed run folder `dir`, with a progress bar unless
+/// `quiet`.
+pub(super) fn fly(
+    cfg: &Scenario,
+    dir: &Path,
+    transport: Transport,
+    opts: &swarm::SwarmOptions,
+    quiet: bool,
+) -> Result<RunOutcome, CliError> {
+    let bar = if quiet {
         ProgressBar::hidden()
     } else {
         ProgressBar::new(cfg.ticks())
@@ -130,27 +156,12 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             bar.set_position(k);
         }
     };
-    let outcome = match args.transport {
-        Transport::Inproc => engine::run_inproc(&cfg, &dir, &mut progress)?,
-        Transport::Ipc => {
-            let opts = swarm::SwarmOptions {
-                deadline_ms: args.deadline_ms,
-                respawn_after_s: args.respawn_after,
-            };
-            swarm::run_ipc(&cfg, &dir, &opts, &mut progress)?
-        }
+    let outcome = match transport {
+        Transport::Inproc => engine::run_inproc(cfg, dir, &mut progress)?,
+        Transport::Ipc => swarm::run_ipc(cfg, dir, opts, &mut progress)?,
     };
     bar.finish_and_clear();
-    crate::cli::say!("{}", outcome.summary.table());
-    crate::cli::say!("{}", outcome.summary.latency_table().trim_end());
-    crate::cli::say!("run folder        {}", outcome.dir.display());
-    if outcome.summary.interrupted {
-        return Err(CliError::Interrupted(format!(
-            "the run did not finish; {} has what was done until then",
-            outcome.dir.join("summary.json").display()
-        )));
-    }
-    Ok(())
+    Ok(outcome)
 }
 
 #[cfg(test)]

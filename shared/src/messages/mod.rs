@@ -164,6 +164,12 @@ pub struct HunterState {
     pub position: V3,
     pub velocity: V3,
     pub next_waypoint: V3,
+    /// 1 when the hunter has an estimate of the target to share (the leader–follower's
+    /// distributed observer), else 0 and the estimate is unused.
+    pub estimate_valid: u32,
+    pub _pad: u32,
+    pub estimate_position: V3,
+    pub estimate_velocity: V3,
 }
 
 /// Index of each stage in `Command::stage_ns`.

@@ -136,7 +136,16 @@ impl Validate for TargetMsg {
 impl Validate for HunterState {
     fn validate(&self, e: &Window) -> Result<(), Reject> {
         e.hunter(self.id)?;
-        finite3(&[self.position, self.velocity, self.next_waypoint])?;
+        finite3(&[
+            self.position,
+            self.velocity,
+            self.next_waypoint,
+            self.estimate_position,
+            self.estimate_velocity,
+        ])?;
+        if self.estimate_valid > 1 {
+            return Err(Reject::OutOfRange);
+        }
         e.tick(self.tick)
     }
 }

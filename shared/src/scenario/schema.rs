@@ -3,12 +3,14 @@
 //! Only `name`, `hunters` and `target` are required; everything else has a default chosen to
 //! work with the default vehicle. Where the paper leaves a number open the default says why.
 
+mod leader_follower;
 mod physics;
 mod tuning;
 
 use serde::{Deserialize, Serialize};
 
 pub use super::randomise::{Randomise, Spread};
+pub use leader_follower::LeaderFollowerCfg;
 pub use physics::*;
 pub use tuning::*;
 
@@ -74,6 +76,9 @@ pub struct Scenario {
     pub formation: FormationCfg,
     #[serde(default)]
     pub planner: PlannerCfg,
+    /// The §7 baseline's gains, used with `planner.kind = "leader_follower"`.
+    #[serde(default, skip_serializing_if = "LeaderFollowerCfg::is_default")]
+    pub leader_follower: LeaderFollowerCfg,
     #[serde(default)]
     pub avoidance: AvoidanceCfg,
     #[serde(default)]

@@ -23,6 +23,9 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     c.obstacles(&s.obstacles)?;
     c.formation(&s.formation)?;
     c.planner(&s.planner)?;
+    if let Err((key, reason)) = s.leader_follower.check() {
+        return c.fail(key, reason);
+    }
     c.avoidance(&s.avoidance)?;
     c.control(&s.control)?;
     c.world_model(s)?;

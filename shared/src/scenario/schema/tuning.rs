@@ -67,6 +67,10 @@ pub enum PlannerKind {
     PsoStar,
     /// Standard PSO (eqs 8–12), for comparison.
     Pso,
+    /// Not a planner: the §7.1 baseline (a leader that knows the target, followers with a
+    /// fixed-time observer, a potential field, a sliding-mode controller) flies the hunters
+    /// instead of the paper's method. Its gains are in `[leader_follower]`.
+    LeaderFollower,
 }
 
 /// PSO*/PSO parameters. The paper leaves them open; these values plan a 20 m path around a
