@@ -12,6 +12,9 @@
 //! - A sliding-mode position controller flies there, an artificial potential field keeps it off
 //!   obstacles, the floor and other drones ([`sliding_mode`]). No path planner, no downwash
 //!   cylinder.
+//! - Its reference speed is held to `planner.cruise_speed_mps`, the speed the paper's hunters
+//!   cruise at, so that a comparison compares the methods and not two speeds (the paper sets the
+//!   same limits for both); `vehicle.max_speed_mps` bounds it as ever.
 
 mod observer;
 mod sliding_mode;
@@ -20,7 +23,9 @@ pub use observer::FixedTimeObserver;
 pub use sliding_mode::{PotentialField, SlidingMode};
 
 use swarmhunt_shared::GRAVITY;
-use swarmhunt_shared::clutter::{Flyable, floor_under, formation_shift};
+use swarmhunt_shared::clutter::{
+    Flyable, Moving, floor_under, formation_shift, safe_goal, wake_column,
+};
 use swarmhunt_shared::domain::{AttitudeCmd, Orders, PeerState, Perception, Track};
 use swarmhunt_shared::geometry::{Vec3, attitude_for_accel};
 use swarmhunt_shared::messages::{STAGE_AVOIDANCE, STAGE_CONTROL, STAGE_PLANNING, STAGE_SENSING};
@@ -45,6 +50,12 @@ pub struct LeaderFollower {
     smc: SlidingMode,
     field: PotentialField,
     flyable: Flyable,
+    /// How far a vertex keeps from obstacles (m), how far ahead walking ones are predicted (s),
+    /// and the radius of the target's wake column (m; `None` with avoidance off): what the
+    /// world's capture check holds a vertex to.
+    goal_clearance_m: f64,
+    horizon_s: f64,
+    target_wake_m: Option<f64>,
     floor_z: f64,
     /// Where it waits while it has no place in a formation.
     anchor: Option<Vec3>,
@@ -64,9 +75,14 @@ impl LeaderFollower {
             own: AlphaFilter::new(cfg.sensing.filter_gain),
             target: AlphaFilter::new(cfg.sensing.filter_gain),
             observer: None,
-            smc: SlidingMode::new(&cfg.leader_follower, v),
+            smc: SlidingMode::new(&cfg.leader_follower, v, cfg.planner.cruise_speed_mps),
             field: PotentialField::new(&cfg.leader_follower, v),
             flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
+            goal_clearance_m: v.body_radius_m + cfg.planner.margin_m,
+            horizon_s: cfg.planner.obstacle_horizon_s,
+            target_wake_m: cfg.avoidance.enabled.then(|| {
+                cfg.avoidance.r_sens_m - (v.body_radius_m + cfg.planner.margin_m)
+            }),
             floor_z: cfg.bounds.min[2],
             anchor: None,
             mass_kg: v.mass_kg,
@@ -93,7 +109,7 @@ impl LeaderFollower {
             .update(seen.own.position, seen.own.velocity, self.dt);
         let estimate = self.estimate(seen, neighbours, orders, me.position);
         timer.lap(STAGE_SENSING);
-        let (goal, goal_velocity, holding) = self.place(orders, &estimate, me.position);
+        let (goal, goal_velocity, holding) = self.place(seen, orders, &estimate, me.position);
         timer.lap(STAGE_PLANNING);
         let mut repelling = seen.obstacles.clone();
         repelling.push(floor_under(me.position, self.floor_z));
@@ -174,18 +190,41 @@ impl LeaderFollower {
         observer.estimate()
     }
 
-    /// Its vertex around `estimate` (moving with it) while it has one; else where it is.
-    fn place(&mut self, orders: Option<&Orders>, estimate: &Track, me: Vec3) -> (Vec3, Vec3, bool) {
-        let slot = orders.and_then(|o| o.slot(self.id as usize).filter(|s| s.live).map(|s| (o, s)));
-        match slot {
-            Some((o, s)) => {
-                self.anchor = None;
-                let shift = formation_shift(estimate.position, &o.live_offsets(), &self.flyable);
-                let goal = self.flyable.clamp(estimate.position + s.offset + shift);
-                (goal, estimate.velocity, false)
-            }
-            None => (*self.anchor.get_or_insert(me), Vec3::zeros(), true),
+    /// Its vertex around `estimate` (moving with it) while it has one; else where it is. The
+    /// vertex is made holdable as the world's capture check makes it (`clutter::safe_goal`:
+    /// inside the bounds, clear of walking obstacles and of the target's wake column), so both
+    /// methods are judged against the point they aim for.
+    fn place(
+        &mut self,
+        seen: &Perception,
+        orders: Option<&Orders>,
+        estimate: &Track,
+        me: Vec3,
+    ) -> (Vec3, Vec3, bool) {
+        let id = self.id as usize;
+        let Some((o, s)) = orders.and_then(|o| o.slot(id).filter(|s| s.live).map(|s| (o, s)))
+        else {
+            return (*self.anchor.get_or_insert(me), Vec3::zeros(), true);
+        };
+        self.anchor = None;
+        let shift = formation_shift(estimate.position, &o.live_offsets(), &self.flyable);
+        let mut keep_clear: Vec<Moving> = seen
+            .obstacles
+            .iter()
+            .filter(|o| o.is_moving())
+            .copied()
+            .collect();
+        if let Some(radius) = self.target_wake_m {
+            keep_clear.push(wake_column(estimate.position, radius));
         }
+        let goal = safe_goal(
+            estimate.position + s.offset + shift,
+            &self.flyable,
+            &keep_clear,
+            self.goal_clearance_m,
+            self.horizon_s,
+        );
+        (goal, estimate.velocity, false)
     }
 }
 
@@ -225,7 +264,8 @@ mod tests {
         }
     }
 
-    /// Orders of `tick` with hunters `live` live, each at offset (1, 0, 0), and the target fix.
+    /// Orders of `tick` with hunters `live` live, each at offset (2, 0, 0) (outside the target's
+    /// wake column), and the target fix.
     fn orders(tick: u64, live: &[bool]) -> Orders {
         Orders {
             tick,
@@ -237,7 +277,7 @@ mod tests {
                 .map(|&live| Slot {
                     live,
                     hold: true,
-                    offset: Vec3::new(1.0, 0.0, 0.0),
+                    offset: Vec3::new(2.0, 0.0, 0.0),
                 })
                 .collect(),
         }
@@ -264,7 +304,7 @@ mod tests {
         assert_eq!(d.target_estimate.map(|t| t.position), Some(TARGET));
         // The gate is not this method's: it goes for its vertex although told to hold.
         assert!(!d.holding);
-        assert_eq!(d.next_waypoint, TARGET + Vec3::new(1.0, 0.0, 0.0));
+        assert_eq!(d.next_waypoint, TARGET + Vec3::new(2.0, 0.0, 0.0));
         // A follower sees the target too, but with nobody sharing an estimate it keeps its
         // prior (where it started), and flies to its place around that.
         let mut follower = LeaderFollower::new(&cfg, 1);

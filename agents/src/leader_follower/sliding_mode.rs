@@ -5,18 +5,18 @@
 //! the sliding-mode controller tracks that reference.
 
 use swarmhunt_shared::clutter::Moving;
-use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::geometry::{Vec3, clamp_norm};
 use swarmhunt_shared::scenario::{LeaderFollowerCfg, VehicleCfg};
 
 /// Gaps closer than this (m) repel as if this close: the field is finite at contact.
 const MIN_GAP_M: f64 = 0.02;
 
-/// Sliding-mode position control with a boundary layer, per axis. The reference velocity is
+/// Sliding-mode position control with a boundary layer. The reference velocity is
 /// `v_r = v_d − λ(p − p_d) + v_apf`; on the surface `s = v − v_r` (= (v − v_d) + λ(p − p_d)
 /// without repulsion) the law `a = −λ(v − v_d) − K·sat(s/Φ)` makes `ṡ = −K·sat(s/Φ)` (the
 /// target's acceleration and the field's rate of change are unknown and taken as zero). The
-/// reference is held within ±v_max and the output within ±a_max, per axis as the paper's limits
-/// are written (±5 m/s, ±5 m/s²).
+/// reference's speed is held to v_max; the output to ±a_max per axis, as the paper's limits are
+/// written (±5 m/s²).
 #[derive(Debug, Clone)]
 pub struct SlidingMode {
     lambda: f64,
@@ -27,12 +27,13 @@ pub struct SlidingMode {
 }
 
 impl SlidingMode {
-    pub fn new(cfg: &LeaderFollowerCfg, v: &VehicleCfg) -> Self {
+    /// Its reference is held within `max_speed_mps` (at most the vehicle's).
+    pub fn new(cfg: &LeaderFollowerCfg, v: &VehicleCfg, max_speed_mps: f64) -> Self {
         Self {
             lambda: cfg.smc_lambda,
             gain: cfg.smc_gain,
             boundary_mps: cfg.smc_boundary_mps,
-            max_speed_mps: v.max_speed_mps,
+            max_speed_mps: max_speed_mps.min(v.max_speed_mps),
             max_accel_mps2: v.max_accel_mps2,
         }
     }
@@ -48,20 +49,23 @@ impl SlidingMode {
         repulsion: Vec3,
     ) -> Vec3 {
         let (vmax, amax) = (self.max_speed_mps, self.max_accel_mps2);
-        Vec3::from_fn(|i, _| {
-            let wanted = goal_velocity[i] - self.lambda * (p[i] - goal[i]) + repulsion[i];
-            let reference = wanted.clamp(-vmax, vmax);
-            let s = v[i] - reference;
-            // The equivalent control holds s still while the reference follows the goal; with
-            // the reference at its limit the limit is what is tracked, and it does not move.
-            let equivalent = if wanted == reference && repulsion[i] == 0.0 {
-                -self.lambda * (v[i] - goal_velocity[i])
-            } else {
-                0.0
-            };
-            let switching = -self.gain * (s / self.boundary_mps).clamp(-1.0, 1.0);
-            (equivalent + switching).clamp(-amax, amax)
-        })
+        // The field's 1/ρ² grows without bound at contact; held to twice the speed limit it
+        // still overrules the attraction, and the sum keeps its direction when it is held to
+        // the speed limit (clipped per axis, a strong push off one obstacle would turn
+        // towards the next one).
+        let wanted =
+            goal_velocity - (p - goal) * self.lambda + clamp_norm(repulsion, 2.0 * vmax);
+        let reference = clamp_norm(wanted, vmax);
+        // The equivalent control holds s still while the reference follows the goal; a held
+        // reference, or one the field bends, is tracked as it is.
+        let equivalent = if reference == wanted && repulsion == Vec3::zeros() {
+            -(v - goal_velocity) * self.lambda
+        } else {
+            Vec3::zeros()
+        };
+        let s = v - reference;
+        let switching = (s / self.boundary_mps).map(|x| -self.gain * x.clamp(-1.0, 1.0));
+        (equivalent + switching).map(|a| a.clamp(-amax, amax))
     }
 }
 
@@ -128,7 +132,7 @@ mod tests {
     /// flies at, and not beyond, the speed limit and keeps within the acceleration limit.
     #[test]
     fn the_sliding_mode_brings_a_point_mass_to_its_goal_within_the_limits() {
-        let smc = SlidingMode::new(&LeaderFollowerCfg::default(), &vehicle());
+        let smc = SlidingMode::new(&LeaderFollowerCfg::default(), &vehicle(), 5.0);
         let goal = Vec3::new(30.0, -3.0, 2.0);
         let (mut p, mut v) = (Vec3::zeros(), Vec3::zeros());
         let dt = 0.01;
@@ -149,7 +153,7 @@ mod tests {
     #[test]
     fn on_the_surface_the_reaching_term_is_zero() {
         let cfg = LeaderFollowerCfg::default();
-        let smc = SlidingMode::new(&cfg, &vehicle());
+        let smc = SlidingMode::new(&cfg, &vehicle(), 5.0);
         let lambda = cfg.smc_lambda;
         // e = 1, ė = −λ·e: s = 0, and a = −λ·ė = λ².
         let a = smc.accel(

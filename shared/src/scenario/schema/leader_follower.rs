@@ -36,7 +36,7 @@ impl Default for LeaderFollowerCfg {
             observer_beta: 1.5,
             smc_lambda: 0.5,
             smc_gain: 5.0,
-            smc_boundary_mps: 1.5,
+            smc_boundary_mps: 1.0,
             apf_eta: 1.0,
             apf_range_m: 2.0,
         }
