@@ -1,12 +1,13 @@
 //! Cascade PI position controller (eqs 23–28): e = Kpx·x + v, u = −Kpv·e − Kiv·∫e dt, with
 //! u read as an acceleration in units of g, the avoidance acceleration added (with priority: the
 //! tracking term gets what is left of the acceleration limit), saturated to the vehicle's
-//! acceleration, tilt and thrust limits.
+//! acceleration (by norm, or per axis with `control.accel_limit = "per_axis"`), tilt and thrust
+//! limits.
 
 use swarmhunt_shared::GRAVITY;
 use swarmhunt_shared::domain::AttitudeCmd;
 use swarmhunt_shared::geometry::{Vec3, attitude_for_accel, clamp_norm, v3};
-use swarmhunt_shared::scenario::{ControlCfg, VehicleCfg};
+use swarmhunt_shared::scenario::{AccelLimit, ControlCfg, VehicleCfg};
 
 /// Below this avoidance acceleration (m/s²) the integrator runs.
 const AVOIDANCE_QUIET_MPS2: f64 = 0.2;
@@ -25,6 +26,7 @@ pub struct CascadePi {
     max_tilt: f64,
     max_thrust_n: f64,
     max_accel: f64,
+    accel_limit: AccelLimit,
     catch_up_mps: f64,
 }
 
@@ -40,6 +42,7 @@ impl CascadePi {
             max_tilt: v.max_tilt_deg.to_radians(),
             max_thrust_n: v.max_thrust_ratio * v.mass_kg * GRAVITY,
             max_accel: v.max_accel_mps2,
+            accel_limit: c.accel_limit,
             catch_up_mps: f64::INFINITY,
         }
     }
@@ -118,7 +121,16 @@ impl CascadePi {
             tracking -= along * ((speed - cap) * GOVERNOR_GAIN);
         }
         let tracking = shape(tracking);
-        let accel = clamp_norm(tracking, self.max_accel - avoid.norm()) + avoid;
+        let accel = match self.accel_limit {
+            AccelLimit::Norm => clamp_norm(tracking, self.max_accel - avoid.norm()) + avoid,
+            // Each axis within ±a_max, avoidance first on each.
+            AccelLimit::PerAxis => {
+                let m = self.max_accel;
+                let avoid = extra_accel.map(|a| a.max(-m).min(m));
+                let room = avoid.map(|a| m - a.abs());
+                tracking.zip_map(&room, |t, r| t.max(-r).min(r)) + avoid
+            }
+        };
         let (roll, pitch, thrust_n) =
             attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);
         AttitudeCmd {

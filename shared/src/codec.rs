@@ -42,7 +42,8 @@ struct ScenarioEnvelope {
 }
 
 /// 2: `avoidance.dodge`, `dodge_margin_m` and `dodge_horizon_s` joined the scenario.
-const SCENARIO_WIRE_VERSION: u32 = 2;
+/// 3: `planner.ranking`, `planner.shortcut`, `control.accel_limit` and the top-level `profile`.
+const SCENARIO_WIRE_VERSION: u32 = 3;
 
 pub fn encode_scenario(s: &crate::Scenario) -> Result<Vec<u8>, CodecError> {
     encode(&ScenarioEnvelope {

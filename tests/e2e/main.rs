@@ -10,4 +10,5 @@ mod hardening;
 mod hunt;
 mod ipc;
 mod latency;
+mod profile;
 mod support;

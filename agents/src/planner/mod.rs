@@ -12,7 +12,7 @@ mod spline;
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::{Solid, Vec3};
-use swarmhunt_shared::scenario::{PlannerCfg, PlannerKind};
+use swarmhunt_shared::scenario::{PlannerCfg, PlannerKind, Ranking};
 
 pub use pso::{Pso, SteppedPath};
 pub use pso_star::PsoStar;
@@ -157,6 +157,15 @@ impl Score {
     pub(crate) fn better_than(&self, other: &Score) -> bool {
         let (a, b) = (self.violation == 0.0, other.violation == 0.0);
         if a != b { a } else { self.cost < other.cost }
+    }
+
+    /// Is `self` better than `other` under `ranking`: [`Score::better_than`], or the cost alone
+    /// (the paper's eqs 6 and 11, `planner.ranking = "cost"`).
+    pub(crate) fn beats(&self, other: &Score, ranking: Ranking) -> bool {
+        match ranking {
+            Ranking::FeasibleFirst => self.better_than(other),
+            Ranking::Cost => self.cost < other.cost,
+        }
     }
 }
 

@@ -21,9 +21,9 @@
 //!   segment. Using the segment's distance, not the line's, keeps the penalty growing as a
 //!   particle sinks into an obstacle.
 //! - As in PSO*, pbest and gbest compare by feasibility first (no penalty beats any penalty),
-//!   then by eq 11's cost.
-//! - Straight-line shortcut (not in the paper; on by default, [`Pso::with_shortcut`] turns it
-//!   off, as the reproduction does): a clear straight line is returned without running the
+//!   then by eq 11's cost; `planner.ranking = "cost"` ranks by eq 11 alone.
+//! - Straight-line shortcut (not in the paper; on by default, `planner.shortcut = false` or
+//!   [`Pso::with_shortcut`] turns it off, as the reproduction does): a clear straight line is returned without running the
 //!   swarm, and it stays a candidate after the swarm has run.
 //! - With the goal within one step and the straight segment to it clear, the step is the goal
 //!   (no optimisation): the last step of a stepped path.
@@ -93,7 +93,7 @@ impl Pso {
             pbest: Vec::with_capacity(cfg.particles),
             pbest_cost: Vec::with_capacity(cfg.particles),
             step_m: lookahead,
-            shortcut: true,
+            shortcut: cfg.shortcut,
         }
     }
 
@@ -265,7 +265,7 @@ impl Pso {
         for i in 0..sets {
             let c = self.cost(s, &self.pos[i], g);
             self.pbest_cost.push(c);
-            if c.better_than(&gbest.score) {
+            if c.beats(&gbest.score, self.base.cfg.ranking) {
                 gbest = Best {
                     at: self.pos[i],
                     score: c,
@@ -306,11 +306,11 @@ impl Pso {
                 self.vel[i] = v;
                 self.pos[i] = p;
                 let c = self.cost(s, &p, g);
-                if c.better_than(&self.pbest_cost[i]) {
+                if c.beats(&self.pbest_cost[i], self.base.cfg.ranking) {
                     self.pbest_cost[i] = c;
                     self.pbest[i] = p;
                 }
-                if c.better_than(&gbest.score) {
+                if c.beats(&gbest.score, self.base.cfg.ranking) {
                     *gbest = Best { at: p, score: c };
                 }
             }
@@ -352,7 +352,7 @@ impl Planner for Pso {
         self.iterate(&s, &g, (&lo, &hi), rng, &mut gbest);
         // Every particle of the first swarm and of each iteration, and the straight line.
         let evaluations = 1 + (sets + sets * self.base.cfg.iterations) as u64;
-        if self.shortcut && !gbest.score.better_than(&straight.score) {
+        if self.shortcut && !gbest.score.beats(&straight.score, self.base.cfg.ranking) {
             return self.output(s, straight, g, evaluations);
         }
         self.output(s, gbest, g, evaluations)

@@ -13,12 +13,12 @@
 //!   One scalar per particle lets a set collapse onto a plane more often: on the 5-cylinder
 //!   bench the share of collision-free plans rose from 0.72 to 0.76 with per-axis draws.
 //! - pbest and gbest compare by feasibility first (a collision-free path beats a colliding one),
-//!   then by J (see `Score::better_than`).
+//!   then by J (see `Score::better_than`); `planner.ranking = "cost"` ranks by J alone (eq 6).
 //! - gbest is updated as soon as a set improves on it (asynchronous PSO): fewer iterations to
 //!   converge, and just as deterministic.
 //! - The straight line is scored first; if it violates nothing it is the global optimum of J
-//!   (shortest possible L, C_vio = 0) and the swarm is not run. Otherwise it stays a candidate for
-//!   the output but never attracts the swarm.
+//!   (shortest possible L, C_vio = 0) and the swarm is not run (`planner.shortcut = false` runs
+//!   it anyway). Either way it stays a candidate for the output but never attracts the swarm.
 
 use std::f64::consts::{PI, TAU};
 
@@ -314,7 +314,7 @@ impl PsoStar {
                 self.move_set(i, vmax, (lo, hi), rng);
                 let sc = self.score_set(i, lo, hi);
                 search.evaluations += 1;
-                if sc.better_than(&self.pbest_score[i]) {
+                if sc.beats(&self.pbest_score[i], self.base.cfg.ranking) {
                     self.pbest_score[i] = sc;
                     let n = self.base.cfg.n_inter;
                     let (from, to) = (i * n, (i + 1) * n);
@@ -361,11 +361,12 @@ impl PsoStar {
     /// Set `i`, just scored `sc` (its samples in `samples`), becomes gbest if it beats it, and
     /// then the best trajectory too if it beats that.
     fn offer(&mut self, i: usize, sc: Score, search: &mut Search) {
-        if sc.better_than(&search.gbest) {
+        let ranking = self.base.cfg.ranking;
+        if sc.beats(&search.gbest, ranking) {
             search.gbest = sc;
             let n = self.base.cfg.n_inter;
             self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
-            if sc.better_than(&search.best) {
+            if sc.beats(&search.best, ranking) {
                 search.best = sc;
                 self.best_samples.clone_from(&self.samples);
             }
@@ -391,7 +392,10 @@ impl Planner for PsoStar {
         }
 
         let best = self.straight_line(&s, &g, &lo, &hi);
-        if best.violation == 0.0 || n == 0 || self.base.cfg.particles == 0 {
+        if (self.base.cfg.shortcut && best.violation == 0.0)
+            || n == 0
+            || self.base.cfg.particles == 0
+        {
             return self.output(best, false, 1);
         }
         let mut search = Search {

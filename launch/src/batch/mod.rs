@@ -24,7 +24,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 use swarmhunt_shared::Scenario;
-use swarmhunt_shared::scenario::{self, Mode, ScenarioError};
+use swarmhunt_shared::scenario::{self, Mode, Profile, ScenarioError};
 
 pub use record::{CSV_HEADER, MAX_EXPOSURE_S, SeedMetrics, SeedRecord, csv};
 pub use report::{CollisionTotals, Failure, Percentiles, Report, WallTimes};
@@ -48,6 +48,9 @@ pub struct BatchKey {
     /// FNV-1a of the first seed's resolved scenario: an edited scenario file is another batch,
     /// even under the same path.
     pub scenario_fingerprint: String,
+    /// `--profile`, if given (absent from batch.json otherwise, as before profiles).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<Profile>,
 }
 
 /// The bad-input reasons of a batch (exit 2).
@@ -80,9 +83,10 @@ impl Plan {
         duration_s: Option<f64>,
         jobs: usize,
         keep_runs: bool,
+        profile: Option<Profile>,
     ) -> Result<Self, BatchError> {
         check_counts(first_seed, seeds, duration_s, jobs)?;
-        let cfg = seed_config(scenario, first_seed, duration_s)?;
+        let cfg = seed_config(scenario, first_seed, duration_s, profile)?;
         check_in_process(scenario, &cfg)?;
         Ok(Self {
             key: BatchKey {
@@ -91,6 +95,7 @@ impl Plan {
                 seeds,
                 duration_s,
                 scenario_fingerprint: format!("{:016x}", fnv1a(cfg.to_toml().as_bytes())),
+                profile,
             },
             name: cfg.name,
             jobs,
@@ -112,6 +117,9 @@ impl Plan {
         );
         if let Some(d) = self.key.duration_s {
             s.push_str(&format!(" --duration {d}"));
+        }
+        if let Some(p) = self.key.profile {
+            s.push_str(&format!(" --profile {p}"));
         }
         s
     }
@@ -164,14 +172,15 @@ fn check_in_process(scenario: &str, cfg: &Scenario) -> Result<(), BatchError> {
     Ok(())
 }
 
-/// The configuration of one seed, exactly as `swarmhunt run SCENARIO --seed S [--duration D]`
-/// builds it, so that the replay command of a failure reproduces it.
+/// The configuration of one seed, exactly as `swarmhunt run SCENARIO --seed S [--duration D]
+/// [--profile P]` builds it, so that the replay command of a failure reproduces it.
 pub fn seed_config(
     scenario: &str,
     seed: u64,
     duration_s: Option<f64>,
+    profile: Option<Profile>,
 ) -> Result<Scenario, ScenarioError> {
-    let mut cfg = scenario::load_seeded(scenario, Some(seed))?;
+    let mut cfg = scenario::load_with(scenario, Some(seed), profile)?;
     if let Some(d) = duration_s {
         cfg.duration_s = d;
     }

@@ -15,7 +15,8 @@ fn run_seed(plan: &Plan, dir: &Path, seed: u64) -> SeedRecord {
     let start = Instant::now();
     let rdir = run_dir(dir, seed);
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let cfg = seed_config(&plan.key.scenario, seed, plan.key.duration_s)?;
+        let k = &plan.key;
+        let cfg = seed_config(&k.scenario, seed, k.duration_s, k.profile)?;
         // A folder without a recorded result is a run cut short: start it again from nothing.
         if rdir.exists() {
             std::fs::remove_dir_all(&rdir)?;

@@ -42,6 +42,10 @@ pub struct BatchArgs {
     /// Override the scenario's duration (s).
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
+    /// Lay a profile over every seed's scenario (`paper`, `default`), as `swarmhunt run
+    /// --profile` does.
+    #[arg(long, value_name = "NAME")]
+    pub profile: Option<String>,
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
@@ -77,6 +81,7 @@ pub fn batch(args: BatchArgs) -> Result<(), CliError> {
         args.duration,
         jobs,
         args.keep_runs,
+        super::run::parse_profile(args.profile.as_deref())?,
     )?;
     let dir = args
         .out

@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use swarmhunt_shared::scenario::{self, Mode};
+use swarmhunt_shared::scenario::{self, Mode, Profile};
 
 use super::CliError;
 use crate::run_dir::{claim_run_folder, default_run_dir};
@@ -39,6 +39,10 @@ pub struct RunArgs {
     /// Override the scenario's duration (s).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Lay a profile over the scenario's defaults: `paper` for the paper's literal choices
+    /// (keys the file sets still win), `default` for none. Replaces the file's `profile`.
+    #[arg(long, value_name = "NAME")]
+    pub profile: Option<String>,
     /// Run folder (default: runs/<scenario>-<UTC time>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -73,7 +77,8 @@ impl RunArgs {
 }
 
 pub fn run(args: RunArgs) -> Result<(), CliError> {
-    let mut cfg = scenario::load_seeded(&args.scenario, args.seed)?;
+    let profile = parse_profile(args.profile.as_deref())?;
+    let mut cfg = scenario::load_with(&args.scenario, args.seed, profile)?;
     if let Some(mode) = args.mode {
         cfg.mode = match mode {
             ModeArg::Lockstep => Mode::Lockstep,
@@ -153,6 +158,15 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// `--profile NAME`, refused with one line naming the flag (not clap's usage block).
+pub(crate) fn parse_profile(name: Option<&str>) -> Result<Option<Profile>, CliError> {
+    name.map(|n| {
+        n.parse::<Profile>()
+            .map_err(|e| CliError::BadInput(format!("--profile: {e}")))
+    })
+    .transpose()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,6 +178,7 @@ mod tests {
         assert_eq!(job.transport, Transport::Ipc);
         assert_eq!(job.deadline_ms, swarm::DEFAULT_DEADLINE_MS);
         assert!(job.mode.is_none() && job.seed.is_none() && job.duration.is_none());
+        assert!(job.profile.is_none());
         assert!(job.out.is_none() && job.kills.is_empty() && job.respawn_after.is_none());
         assert!(!job.quiet && !job.force);
     }

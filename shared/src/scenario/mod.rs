@@ -3,6 +3,7 @@
 mod builtin;
 mod faults;
 mod placement;
+mod profile;
 mod randomise;
 mod schema;
 mod validate;
@@ -61,9 +62,19 @@ pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
 /// [`load`] with the seed replaced: everything seeded (random obstacles, `[randomise]`) is drawn
 /// from the new seed, exactly as if the file had said `seed = S`.
 pub fn load_seeded(name_or_path: &str, seed: Option<u64>) -> Result<Scenario, ScenarioError> {
-    let Some(seed) = seed else {
+    load_with(name_or_path, seed, None)
+}
+
+/// [`load`] with the seed and the profile replaced, exactly as if the file had said `seed = S`
+/// and `profile = "P"` (so a key the file sets still wins over the profile, see `profile.rs`).
+pub fn load_with(
+    name_or_path: &str,
+    seed: Option<u64>,
+    profile: Option<Profile>,
+) -> Result<Scenario, ScenarioError> {
+    if seed.is_none() && profile.is_none() {
         return load(name_or_path);
-    };
+    }
     // Load once first: a missing file or a bad key is reported as `load` reports it.
     load(name_or_path)?;
     let text = match builtin(name_or_path) {
@@ -74,11 +85,16 @@ pub fn load_seeded(name_or_path: &str, seed: Option<u64>) -> Result<Scenario, Sc
     let mut raw: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| ScenarioError::new(name_or_path, "syntax", e.message()))?;
-    let seed = i64::try_from(seed)
-        .map_err(|_| ScenarioError::new(name_or_path, "seed", "must be at most 2^63 - 1"))?;
-    raw.insert("seed".into(), toml::Value::Integer(seed));
+    if let Some(seed) = seed {
+        let seed = i64::try_from(seed)
+            .map_err(|_| ScenarioError::new(name_or_path, "seed", "must be at most 2^63 - 1"))?;
+        raw.insert("seed".into(), toml::Value::Integer(seed));
+    }
+    if let Some(profile) = profile {
+        raw.insert("profile".into(), toml::Value::String(profile.name().into()));
+    }
     let text = toml::to_string(&raw)
-        .map_err(|e| ScenarioError::new(name_or_path, "seed", e.to_string()))?;
+        .map_err(|e| ScenarioError::new(name_or_path, "(top level)", e.to_string()))?;
     parse(&text, name_or_path)
 }
 
@@ -101,8 +117,9 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
     if let Some(key) = first_non_finite(&toml::Value::Table(table.clone()), String::new()) {
         return Err(ScenarioError::new(file, key, "must be a finite number"));
     }
-    let scenario: Scenario =
-        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+    let given = table.clone();
+    let mut scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| {
             // `message()`, not `to_string()`: the latter appends "in `key`" without indices.
             let reason = e.inner().message().replace('\n', " ");
             // For a missing key (and an unknown one inside a `kind` table) the path names the
@@ -131,6 +148,8 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
             };
             ScenarioError::new(file, key, reason)
         })?;
+    let profile = scenario.profile;
+    profile.apply(&mut scenario, &given);
     let (randomise, seed) = (scenario.randomise.clone(), scenario.seed);
     let scenario = resolve(scenario, file)?;
     validate(&scenario, file).map_err(|e| match &randomise {

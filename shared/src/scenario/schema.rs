@@ -8,6 +8,7 @@ mod tuning;
 
 use serde::{Deserialize, Serialize};
 
+pub use super::profile::{Profile, UnknownProfile};
 pub use super::randomise::{Randomise, Spread};
 pub use physics::*;
 pub use tuning::*;
@@ -58,6 +59,10 @@ pub struct Scenario {
     pub physics_dt_s: f64,
     #[serde(default)]
     pub mode: Mode,
+    /// Settings laid over the defaults (`profile.rs`): `"paper"` for the paper's literal
+    /// choices. Keys the file sets itself win over it.
+    #[serde(default, skip_serializing_if = "Profile::is_default")]
+    pub profile: Profile,
     #[serde(default)]
     pub bounds: Bounds,
     pub hunters: Vec<HunterSpec>,

@@ -108,6 +108,27 @@ pub struct PlannerCfg {
     /// seconds cover a hunter's braking time at cruise speed several times over and let a
     /// holding hunter step aside before a cylinder walking at 0.8 m/s reaches it.
     pub obstacle_horizon_s: f64,
+    /// How pbest and gbest rank candidates (both planners). `feasible_first`: a collision-free
+    /// path beats any colliding one, then the lower cost wins; `cost`: the cost alone (eq 6 for
+    /// PSO*, eq 11 for standard PSO), the paper's literal rule, under which a path that grazes
+    /// an obstacle by millimetres can win by a shorter length (β·C_vio is tiny at the surface).
+    pub ranking: Ranking,
+    /// A clear straight line start→goal is returned without running the swarm (not in the
+    /// paper; both planners). For PSO* it is the global optimum of J then (shortest L,
+    /// C_vio = 0), so the plan is the same either way; off, the swarm runs anyway and spends its
+    /// time and its random draws (later plans then differ).
+    pub shortcut: bool,
+}
+
+/// How a planner compares two candidate paths (`planner.ranking`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ranking {
+    /// Collision-free first, then by cost.
+    #[default]
+    FeasibleFirst,
+    /// By cost alone (eq 6 / eq 11).
+    Cost,
 }
 
 impl Default for PlannerCfg {
@@ -129,6 +150,8 @@ impl Default for PlannerCfg {
             lookahead_s: 1.0,
             tangent_rule: true,
             obstacle_horizon_s: 2.0,
+            ranking: Ranking::FeasibleFirst,
+            shortcut: true,
         }
     }
 }
@@ -214,8 +237,21 @@ pub struct ControlCfg {
     pub kpx: [f64; 3],
     pub kpv: [f64; 3],
     pub kiv: [f64; 3],
-    /// Anti-windup clamp on ∫e dt (m).
+    /// Anti-windup clamp on ∫e dt (m). The paper has none.
     pub integral_limit: f64,
+    /// How the commanded acceleration is held to `vehicle.max_accel_mps2`: `norm` (the vector's
+    /// length; the default, so a diagonal move is not √2 or √3 times harder than a straight one)
+    /// or `per_axis` (each axis within ±a_max, the paper's §7.2 "a_max = ±5.0 m/s²").
+    pub accel_limit: AccelLimit,
+}
+
+/// How the controller limits its acceleration (`control.accel_limit`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelLimit {
+    #[default]
+    Norm,
+    PerAxis,
 }
 
 impl Default for ControlCfg {
@@ -225,6 +261,7 @@ impl Default for ControlCfg {
             kpv: [0.24, 0.24, 0.3],
             kiv: [0.06, 0.06, 0.02],
             integral_limit: 5.0,
+            accel_limit: AccelLimit::Norm,
         }
     }
 }
