@@ -11,4 +11,5 @@ mod hardening;
 mod hunt;
 mod ipc;
 mod latency;
+mod profile;
 mod support;

@@ -11,7 +11,7 @@ use swarmhunt_shared::scenario::{self, PlannerKind, Scenario};
 use swarmhunt_world::metrics::MetricsSummary;
 
 use super::CliError;
-use super::run::{Transport, fly};
+use super::run::{Transport, fly, parse_profile};
 use crate::run_dir::{claim_run_folder, default_run_dir};
 use crate::swarm;
 use swarmhunt_shared::runfolder::write_json;
@@ -32,6 +32,10 @@ pub struct CompareArgs {
     /// How the agents talk.
     #[arg(long, value_enum, default_value_t = Transport::Ipc)]
     pub transport: Transport,
+    /// Lay a profile over the scenario for both methods (`paper`: the paper's literal choices,
+    /// among them a cruise speed of v_max, which the baseline's reference speed follows too).
+    #[arg(long, value_name = "NAME")]
+    pub profile: Option<String>,
     /// The comparison's folder (default: runs/compare-<scenario>-<UTC time>/); the two run
     /// folders are `paper/` and `leader_follower/` inside it.
     #[arg(long)]
@@ -78,7 +82,8 @@ struct Comparison {
 }
 
 pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
-    let cfg = scenario::load_seeded(&args.scenario, args.seed)?;
+    let profile = parse_profile(args.profile.as_deref())?;
+    let cfg = scenario::load_with(&args.scenario, args.seed, profile)?;
     scenario::validate(&cfg, &args.scenario)?;
     if !cfg.faults.is_empty() {
         return Err(CliError::BadInput(format!(
