@@ -11,6 +11,9 @@ use swarmhunt_shared::scenario::{LeaderFollowerCfg, VehicleCfg};
 /// Gaps closer than this (m) repel as if this close: the field is finite at contact.
 const MIN_GAP_M: f64 = 0.02;
 
+/// The repulsive velocity is held to this many times the speed limit.
+const REPULSION_CAP: f64 = 2.0;
+
 /// Sliding-mode position control with a boundary layer. The reference velocity is
 /// `v_r = v_d − λ(p − p_d) + v_apf`; on the surface `s = v − v_r` (= (v − v_d) + λ(p − p_d)
 /// without repulsion) the law `a = −λ(v − v_d) − K·sat(s/Φ)` makes `ṡ = −K·sat(s/Φ)` (the
@@ -54,7 +57,7 @@ impl SlidingMode {
         // the speed limit (clipped per axis, a strong push off one obstacle would turn
         // towards the next one).
         let wanted =
-            goal_velocity - (p - goal) * self.lambda + clamp_norm(repulsion, 2.0 * vmax);
+            goal_velocity - (p - goal) * self.lambda + clamp_norm(repulsion, REPULSION_CAP * vmax);
         let reference = clamp_norm(wanted, vmax);
         // The equivalent control holds s still while the reference follows the goal; a held
         // reference, or one the field bends, is tracked as it is.
