@@ -228,9 +228,10 @@ impl Default for AvoidanceCfg {
 /// (pitch and roll in radians, thrust per weight), the reading under which the paper's numbers
 /// fly. Kpx and the z gains are the paper's (eqs 26–28). The horizontal Kpv and Kiv are the
 /// paper's ×3 (0.08 → 0.24, 0.02 → 0.06): with the paper's own values the inner velocity loop is
-/// slower than the outer position loop and a 1 m step overshoots by 35 %, settling in 15 s;
-/// ×3 gives 2–6 % and about 2–4 s. Set `kpv = [0.08, 0.08, 0.3]`, `kiv = [0.02, 0.02, 0.02]`
-/// to fly the paper's exact gains.
+/// slower than the outer position loop and a 1 m step overshoots by 35 %, settling into the 5 %
+/// band in 11 s; ×3 gives 2–6 % and 1.7–3 s (1 m, (2, 2, −1) and 5 m steps). `profile =
+/// "paper"` flies the paper's exact gains (or set `kpv = [0.08, 0.08, 0.3]`, `kiv = [0.02, 0.02,
+/// 0.02]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlCfg {
