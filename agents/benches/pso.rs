@@ -5,7 +5,8 @@
 //! Run: `cargo bench -p swarmhunt-agents --bench pso -- --warm-up-time 1 --measurement-time 3`.
 //! Before the criterion runs, summaries are printed: per case the mean path length over 200
 //! seeds, a rough mean time per call, the share of collision-free plans, and for Table 1 the
-//! ratios standard PSO / PSO* (the paper normalises to PSO*).
+//! ratios standard PSO / PSO* (the paper normalises to PSO*); then PSO*'s collision-free share on
+//! the random layouts for n_inter = 1–6. `-- --list` prints the summaries and skips the timing.
 //!
 //! Table 1 geometry: the paper lists x_s = y_s = 0 and a garbled goal (x_t = y_t = 0), with the
 //! obstacles on the diagonal at (1,1), (2,2), (3,3), (6,6), r = 1. We take start (0, 0, 5) and
@@ -163,6 +164,26 @@ fn print_random() {
     }
 }
 
+/// The share of collision-free PSO* plans on the two random layouts by n_inter (eq 1), the
+/// evidence quoted at `PlannerCfg::n_inter`.
+fn print_n_inter() {
+    let (start, goal) = (Vec3::new(-8.0, -8.0, 2.0), Vec3::new(8.0, 8.0, 8.0));
+    println!("PSO* collision-free share by n_inter (random cylinders as above, 200 seeds)");
+    println!("{:<8} {:>6} {:>6}", "n_inter", "5", "20");
+    for n_inter in [1usize, 2, 3, 4, 5, 6] {
+        let cfg = PlannerCfg {
+            n_inter,
+            ..PlannerCfg::default()
+        };
+        let free = [5usize, 20].map(|count| {
+            let obs = random_cylinders(count, &start, &goal, 7 + count as u64);
+            let req = request(start, goal, &obs);
+            summarise(&mut PsoStar::new(&cfg, INFLATE_M, MAX_SPEED_MPS), &req, 200).2
+        });
+        println!("{:<8} {:>6.3} {:>6.3}", n_inter, free[0], free[1]);
+    }
+}
+
 fn bench_random(c: &mut Criterion) {
     let cfg = PlannerCfg::default();
     let (start, goal) = (Vec3::new(-8.0, -8.0, 2.0), Vec3::new(8.0, 8.0, 8.0));
@@ -215,6 +236,7 @@ criterion_group!(benches, bench_random, bench_table1);
 fn main() {
     print_table1();
     print_random();
+    print_n_inter();
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

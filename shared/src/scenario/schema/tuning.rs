@@ -78,12 +78,18 @@ pub struct PlannerCfg {
     /// Particle sets (candidate paths).
     pub particles: usize,
     pub iterations: usize,
-    /// n_inter of eq 1. Four, from measurements: the `pso` bench's collision-free share is
-    /// 0.54 / 0.35 / 0.91 with 2 / 3 / 4 on its 5-cylinder layout and 0.83 / 0.57 / 0.47 on its
-    /// 20-cylinder one (two layouts only, so weak evidence either way); whole hunts decide it:
-    /// over 60 seeds each, 2 → 4 took `clutter-static` from 59 to 60 successes, `clutter-dense`
-    /// from 57 to 59 and `clutter-move05` from 52 to 53 (a hunter trapped in a pocket between
-    /// cylinders and the bounds finds the way out with more waypoints to bend the path).
+    /// n_inter of eq 1 (the paper gives none). Four, though no count measurably beats another
+    /// in a hunt. Single plans point both ways: PSO*'s collision-free share in
+    /// `cargo bench -p swarmhunt-agents --bench pso -- --list` is 0.695 / 0.540 / 0.350 /
+    /// 0.910 / 0.985 for n_inter 1–5 on its 5-cylinder layout and 1.000 / 0.835 / 0.575 /
+    /// 0.465 / 0.250 on its 20-cylinder one (two layouts, 200 seeds). Whole hunts, seeds 1–60 of each family with
+    /// `[planner] n_inter = N` appended to its file (`swarmhunt batch FILE --seeds 60`), n_inter
+    /// 1 / 2 / 4: `clutter-static` 60 / 60 / 60 successes, `clutter-dense` 60 / 60 / 60,
+    /// `clutter-move05` 59 / 59 / 59 (3 and 5 alike on these three, within one seed),
+    /// `clutter-move08` 59 / 57 / 59, `clutter-fence` 60 / 60 / 60. An earlier build's 2 → 4
+    /// gains (59 → 60, 57 → 59, 52 → 53 on the first three) do not reproduce: later fixes made
+    /// those families easier for every count. Four stays: nothing does better, and the other
+    /// defaults were tuned with it.
     pub n_inter: usize,
     /// ω of eq 4 (PSO*); standard PSO ramps from `inertia_start` to `inertia_end` (eq 10).
     pub inertia: f64,
