@@ -80,9 +80,10 @@ impl LeaderFollower {
             flyable: Flyable::new(&cfg.bounds, v.body_radius_m, cfg.formation.ground_margin_m),
             goal_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             horizon_s: cfg.planner.obstacle_horizon_s,
-            target_wake_m: cfg.avoidance.enabled.then(|| {
-                cfg.avoidance.r_sens_m - (v.body_radius_m + cfg.planner.margin_m)
-            }),
+            target_wake_m: cfg
+                .avoidance
+                .enabled
+                .then(|| cfg.avoidance.r_sens_m - (v.body_radius_m + cfg.planner.margin_m)),
             floor_z: cfg.bounds.min[2],
             anchor: None,
             mass_kg: v.mass_kg,
