@@ -83,7 +83,7 @@ impl LeaderFollower {
             target_wake_m: cfg
                 .avoidance
                 .enabled
-                .then(|| cfg.avoidance.r_sens_m - (v.body_radius_m + cfg.planner.margin_m)),
+                .then_some(cfg.avoidance.r_sens_m - (v.body_radius_m + cfg.planner.margin_m)),
             floor_z: cfg.bounds.min[2],
             anchor: None,
             mass_kg: v.mass_kg,
