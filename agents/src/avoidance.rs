@@ -209,6 +209,232 @@ mod tests {
         assert!(sigma_norm(2.0, 0.1) < 2.0 && sigma_norm(2.0, 0.1) > 0.0);
     }
 
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-9
+    }
+
+    fn assert_vec(got: Vec3, want: Vec3, what: &str) {
+        assert!((got - want).norm() < 1e-9, "{what}: {got:?} != {want:?}");
+    }
+
+    #[test]
+    fn eq_21_sigma_norm_by_hand() {
+        // (√(1 + ε z²) − 1) / ε.
+        assert_eq!(sigma_norm(0.0, 0.1), 0.0);
+        assert!(close(sigma_norm(2.0, 0.1), 10.0 * (1.4f64.sqrt() - 1.0)));
+        assert!(close(sigma_norm(2.0, 0.1), 1.832_159_566_199_231_8));
+        assert!(close(sigma_norm(3.0, 0.5), 2.0 * (5.5f64.sqrt() - 1.0)));
+        assert!(close(sigma_norm(-3.0, 0.5), sigma_norm(3.0, 0.5)));
+        // Close to z²/2 for small ε·z², not to z.
+        assert!((sigma_norm(0.01, 0.1) - 0.5e-4).abs() < 1e-9);
+    }
+
+    #[test]
+    fn eq_16_sigma_by_hand() {
+        // z / √(1 + z²): 0.75 / 1.25.
+        assert!(close(sigma1(0.75), 0.6));
+        assert!(close(sigma1(-0.75), -0.6));
+        assert_eq!(sigma1(0.0), 0.0);
+        assert!(close(sigma1(2.0), 2.0 / 5.0f64.sqrt()));
+    }
+
+    #[test]
+    fn eqs_17_18_bump_is_a_raised_cosine() {
+        // Between bet and 1: ½·(1 + cos(π (z − bet)/(1 − bet))). A quarter of the way down the
+        // slope that is ½·(1 + cos(π/4)) ≈ 0.854, where a linear ramp would give 0.75.
+        assert!(close(
+            bump(0.475, 0.3),
+            0.5 * (1.0 + std::f64::consts::FRAC_1_SQRT_2)
+        ));
+        assert!(close(
+            bump(0.7, 0.6),
+            0.5 * (1.0 + (std::f64::consts::PI / 4.0).cos())
+        ));
+        assert!(close(bump(0.3, 0.3), 1.0));
+        assert!(close(bump(1.0, 0.3), 0.0));
+        assert_eq!(bump(0.29, 0.3), 1.0);
+        assert_eq!(bump(-0.1, 0.3), 0.0);
+    }
+
+    #[test]
+    fn eqs_14_15_19_20_by_hand_with_a_moving_neighbour() {
+        let f = Flocking::new(&AvoidanceCfg::default(), 0.25, 0.2);
+        let me = Vec3::new(1.0, 2.0, 5.0);
+        let my_velocity = Vec3::new(0.1, 0.1, 0.0);
+        let n = Neighbour {
+            id: 1,
+            position: me + Vec3::new(0.6, 0.0, 0.7),
+            velocity: Vec3::new(0.5, -0.2, 0.1),
+            consensus: true,
+        };
+        // Cylinder 1.5 m × 3.5 m: h = 0.6/1.5 = 0.4, w = 0.7/3.5 = 0.2.
+        // ρ = ρ(0.4; r_bet 0.3)·ρ(0.2; h_bet 0.6) = ½(1 + cos(π/7))·1 ≈ 0.950484.
+        let rho = 0.5 * (1.0 + (std::f64::consts::PI / 7.0).cos());
+        // Δp = ‖(0.4, 0.2)‖_σ = 10(√1.02 − 1), d_β = ‖1‖_σ = 10(√1.1 − 1) (eq 21, ε = 0.1).
+        let dp = 10.0 * (1.02f64.sqrt() - 1.0);
+        let d_beta = 10.0 * (1.1f64.sqrt() - 1.0);
+        // Eq 15: φ_α = ρ·(σ(Δp − d_β) − 1) ≈ −1.29475.
+        let phi = rho * (sigma1(dp - d_beta) - 1.0);
+        assert!(close(phi, -1.294_748_968_630_459_2), "{phi}");
+        // Eq 14: a1 φ_α n, n the unit gradient of the normalised distance, (0.6/1.5², 0, 0.7/3.5²).
+        let n_ij = Vec3::new(0.6 / 2.25, 0.0, 0.7 / 12.25).normalize();
+        let t = f.terms(0, me, my_velocity, &[n], &[]);
+        assert_vec(t.gradient, n_ij * (3.0 * phi), "f_g");
+        assert_vec(
+            t.gradient,
+            Vec3::new(-3.798_026_001_453_297_6, 0.0, -0.813_862_714_597_135_2),
+            "f_g by number",
+        );
+        // Eqs 19–20: a2 ρ (p_j − p_i) with a2 = 0.4.
+        assert_vec(t.consensus, (n.velocity - my_velocity) * (0.4 * rho), "f_d");
+        assert_vec(
+            t.consensus,
+            Vec3::new(
+                0.152_077_509_432_193_56,
+                -0.114_058_132_074_145_17,
+                0.038_019_377_358_048_39,
+            ),
+            "f_d by number",
+        );
+        // A neighbour that is not a hunter (the target) is avoided, not followed.
+        let target = Neighbour {
+            consensus: false,
+            ..n
+        };
+        let t2 = f.terms(0, me, my_velocity, &[target], &[]);
+        assert_vec(t2.gradient, t.gradient, "target f_g");
+        assert_eq!(t2.consensus, Vec3::zeros());
+        // Two neighbours add up.
+        let both = f.terms(0, me, my_velocity, &[n, target], &[]);
+        assert_vec(both.gradient, t.gradient * 2.0, "two f_g");
+        assert_vec(both.consensus, t.consensus, "one f_d");
+    }
+
+    #[test]
+    fn eq_19_consensus_matches_a_moving_hunter_and_vanishes_when_matched() {
+        let f = Flocking::new(&narrow(), 0.25, 0.2);
+        let me = Vec3::new(0.0, 0.0, 5.0);
+        let mut n = hunter(1, me + Vec3::new(0.2, 0.0, 0.5));
+        n.velocity = Vec3::new(0.0, 1.0, 0.0);
+        // Well inside both flat parts of the bumps (0.22 < 0.3, 0.14 < 0.6): ρ = 1.
+        let t = f.terms(0, me, Vec3::zeros(), &[n], &[]);
+        assert_vec(t.consensus, Vec3::new(0.0, 0.4, 0.0), "a2·(v_j − v_i)");
+        let t = f.terms(0, me, Vec3::new(0.0, 1.0, 0.0), &[n], &[]);
+        assert_vec(t.consensus, Vec3::zeros(), "matched");
+    }
+
+    #[test]
+    fn stacked_hunters_step_aside_by_id() {
+        let f = Flocking::new(&narrow(), 0.25, 0.2);
+        let me = Vec3::new(0.0, 0.0, 5.0);
+        // Straight above, 1.4 m (w = 0.4, ρ = 1): n = unit(1/0.9, 0, 1.4/3.5²) for the lower id.
+        let up = hunter(1, me + Vec3::new(0.0, 0.0, 1.4));
+        let d_beta = sigma_norm(1.0, 0.1);
+        let phi = sigma1(sigma_norm(0.4, 0.1) - d_beta) - 1.0;
+        let n_ij = Vec3::new(1.0 / 0.9, 0.0, 1.4 / 12.25).normalize();
+        let t = f.terms(0, me, Vec3::zeros(), &[up], &[]);
+        assert_vec(t.gradient, n_ij * (3.0 * phi), "id 0 under id 1");
+        assert!(t.gradient.x < 0.0);
+        // The higher id goes the other way.
+        let t = f.terms(2, me, Vec3::zeros(), &[up], &[]);
+        assert!(t.gradient.x > 0.0, "{t:?}");
+        // Exactly at the stacking threshold (5 % of r_sens) the offset is used, not the id.
+        let edge = hunter(1, me + Vec3::new(0.05 * 0.9, 0.0, 1.4));
+        let t = f.terms(0, me, Vec3::zeros(), &[edge], &[]);
+        let n_ij = Vec3::new(0.05 * 0.9 / 0.81, 0.0, 1.4 / 12.25).normalize();
+        assert!((t.gradient.normalize() + n_ij).norm() < 1e-6, "{t:?}");
+    }
+
+    #[test]
+    fn total_adds_the_four_terms() {
+        let t = AvoidanceTerms {
+            gradient: Vec3::new(1.0, 0.0, 0.0),
+            consensus: Vec3::new(0.0, 2.0, 0.0),
+            obstacles: Vec3::new(0.0, 0.0, 3.0),
+            contact: Vec3::new(0.5, 0.5, 0.5),
+        };
+        assert_eq!(t.total(), Vec3::new(1.5, 2.5, 3.5));
+    }
+
+    #[test]
+    fn inside_is_the_open_cylinder() {
+        let f = Flocking::new(&narrow(), 0.25, 0.2);
+        let me = Vec3::new(1.0, -1.0, 5.0);
+        assert!(f.inside(&me, &(me + Vec3::new(0.5, 0.3, -2.0))));
+        assert!(f.inside(&me, &me));
+        // Outside radially, axially, or both; the boundary is outside.
+        for d in [
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 3.6),
+            Vec3::new(0.0, 0.0, -3.6),
+            Vec3::new(0.0, 1.0, 4.0),
+        ] {
+            assert!(!f.inside(&me, &(me + d)), "{d:?}");
+        }
+        let origin = Vec3::zeros();
+        assert!(!f.inside(&origin, &Vec3::new(0.9, 0.0, 0.0)));
+        assert!(!f.inside(&origin, &Vec3::new(0.0, 0.0, 3.5)));
+    }
+
+    #[test]
+    fn yield_to_wakes_drops_the_push_into_a_cylinder() {
+        let f = Flocking::new(&narrow(), 0.25, 0.2);
+        let me = Vec3::new(2.0, 1.0, 5.0);
+        let tracking = Vec3::new(0.5, 2.0, -1.0);
+        // Below and to +y: h = 0.45/0.9 = 0.5, w = 2.8/3.5 = 0.8, ρ = ρ_h·ρ_v ≈ 0.8117·0.5
+        // ≈ 0.4059 < ½, so 2ρ of the push along +y goes: 2 − 2·2ρ ≈ 0.3765.
+        let below = hunter(1, me + Vec3::new(0.0, 0.45, -2.8));
+        assert_vec(
+            f.yield_to_wakes(tracking, me, &[below]),
+            Vec3::new(0.5, 0.376_510_198_141_265_96, -1.0),
+            "partial",
+        );
+        // Level, to +y at h = 0.8: ρ ≈ 0.18826.
+        let side = hunter(1, me + Vec3::new(0.0, 0.72, 0.0));
+        assert_vec(
+            f.yield_to_wakes(tracking, me, &[side]),
+            Vec3::new(0.5, 1.246_979_603_717_467, -1.0),
+            "partial, level",
+        );
+        // Half way in or more (ρ ≥ ½): the whole push along the offset goes.
+        let near = hunter(1, me + Vec3::new(0.3, 0.0, 0.0));
+        assert_vec(
+            f.yield_to_wakes(tracking, me, &[near]),
+            Vec3::new(0.0, 2.0, -1.0),
+            "full",
+        );
+        // Pulling away from it, or outside the cylinder: untouched.
+        let behind = hunter(1, me + Vec3::new(0.0, -0.3, 0.0));
+        assert_eq!(f.yield_to_wakes(tracking, me, &[behind]), tracking);
+        let out = hunter(1, me + Vec3::new(0.0, 1.0, 0.0));
+        assert_eq!(f.yield_to_wakes(tracking, me, &[out]), tracking);
+        // Straight above (no horizontal direction) it is skipped, down to 1e-9 m off the axis.
+        for dx in [0.0, 1e-10] {
+            let up = hunter(1, Vec3::new(dx, 0.0, 1.0));
+            assert_eq!(
+                f.yield_to_wakes(Vec3::x(), Vec3::zeros(), &[up]),
+                Vec3::x(),
+                "{dx}"
+            );
+        }
+        let up = hunter(1, Vec3::new(1e-9, 0.0, 1.0));
+        assert_vec(
+            f.yield_to_wakes(Vec3::x(), Vec3::zeros(), &[up]),
+            Vec3::zeros(),
+            "1e-9 off the axis",
+        );
+        // Disabled: untouched.
+        let off = Flocking::new(
+            &AvoidanceCfg {
+                enabled: false,
+                ..narrow()
+            },
+            0.25,
+            0.2,
+        );
+        assert_eq!(off.yield_to_wakes(tracking, me, &[near]), tracking);
+    }
+
     /// The cylinder these tests are laid out for (0.9 m × ±3.5 m, the hovering-wake bound).
     fn narrow() -> AvoidanceCfg {
         AvoidanceCfg {

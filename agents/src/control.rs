@@ -161,6 +161,224 @@ mod tests {
         trace
     }
 
+    /// The paper's gains, eqs 26–28, with a wide anti-windup clamp.
+    fn paper() -> ControlCfg {
+        ControlCfg {
+            kpx: [0.95, 0.95, 1.0],
+            kpv: [0.08, 0.08, 0.3],
+            kiv: [0.02, 0.02, 0.02],
+            integral_limit: 5.0,
+        }
+    }
+
+    fn controller(c: &ControlCfg) -> CascadePi {
+        CascadePi::new(c, &VehicleCfg::default())
+    }
+
+    /// The acceleration (m/s², gravity removed) a command asks of a drone of `VehicleCfg`'s
+    /// mass: the inverse of `attitude_for_accel` while no tilt or thrust limit binds.
+    fn accel_of(cmd: &AttitudeCmd) -> Vec3 {
+        let mass = VehicleCfg::default().mass_kg;
+        thrust_axis(cmd.roll, cmd.pitch, cmd.yaw) * (cmd.thrust_n / mass)
+            - Vec3::new(0.0, 0.0, GRAVITY)
+    }
+
+    fn assert_close(got: Vec3, want: Vec3, what: &str) {
+        assert!((got - want).norm() < 1e-9, "{what}: {got:?} != {want:?}");
+    }
+
+    /// ∫e dt as the controller holds it: what one more step at zero error (position on the
+    /// reference, no relative velocity) asks for is −K_iv·∫e (eq 24), in g.
+    fn integral_of(pi: &CascadePi, kiv: [f64; 3]) -> Vec3 {
+        let p = Vec3::new(0.0, 0.0, 5.0);
+        let a = accel_of(&pi.clone().next_setpoint(
+            p,
+            Vec3::zeros(),
+            p,
+            Vec3::zeros(),
+            Vec3::zeros(),
+            0.1,
+        )) / GRAVITY;
+        Vec3::new(-a.x / kiv[0], -a.y / kiv[1], -a.z / kiv[2])
+    }
+
+    #[test]
+    fn eqs_23_24_by_hand_with_the_papers_gains() {
+        let mut pi = controller(&paper());
+        let (p, vel) = (Vec3::new(1.0, -2.0, 5.5), Vec3::new(0.1, 0.2, -0.1));
+        let (r, rv) = (Vec3::new(0.0, 0.0, 5.0), Vec3::new(0.3, 0.0, 0.0));
+        // x = (1, −2, 0.5), v = (−0.2, 0.2, −0.1); eq 23: e = Kpx·x + v = (0.75, −1.7, 0.4).
+        // One step of 0.1 s: ∫e = (0.075, −0.17, 0.04). Eq 24: u = −Kpv·e − Kiv·∫e
+        // = (−0.06 − 0.0015, 0.136 + 0.0034, −0.12 − 0.0008), in g.
+        let a = accel_of(&pi.next_setpoint(p, vel, r, rv, Vec3::zeros(), 0.1));
+        assert_close(
+            a,
+            Vec3::new(-0.0615, 0.1394, -0.1208) * GRAVITY,
+            "first step",
+        );
+        // Second step, same error: ∫e doubles, only the integral part changes.
+        let a = accel_of(&pi.next_setpoint(p, vel, r, rv, Vec3::zeros(), 0.1));
+        assert_close(
+            a,
+            Vec3::new(-0.063, 0.1428, -0.1216) * GRAVITY,
+            "second step",
+        );
+        assert_close(
+            integral_of(&pi, paper().kiv),
+            Vec3::new(0.15, -0.34, 0.08),
+            "∫e",
+        );
+        // Reset empties the integrator.
+        pi.reset();
+        assert_close(integral_of(&pi, paper().kiv), Vec3::zeros(), "after reset");
+    }
+
+    #[test]
+    fn eq_24_integral_removes_a_constant_disturbance() {
+        // A point mass with a constant push of 0.5 m/s² along x and −0.3 m/s² along z, the
+        // controller's acceleration applied directly. The proportional terms alone would leave
+        // an offset of 0.5 / (g·Kpv·Kpx) ≈ 0.7 m; the integral of eq 24 takes it to zero.
+        let mut pi = controller(&ControlCfg::default());
+        let disturbance = Vec3::new(0.5, 0.0, -0.3);
+        let goal = Vec3::new(0.0, 0.0, 5.0);
+        let (mut p, mut v) = (goal, Vec3::zeros());
+        let dt = 0.05;
+        for _ in 0..(80.0 / dt) as usize {
+            let a = accel_of(&pi.next_setpoint(p, v, goal, Vec3::zeros(), Vec3::zeros(), dt));
+            v += (a + disturbance) * dt;
+            p += v * dt;
+        }
+        assert!((p - goal).norm() < 0.02, "offset {:?}", p - goal);
+        // The integrator holds the disturbance: −Kiv·∫e·g = −disturbance.
+        let kiv = ControlCfg::default().kiv;
+        let held = integral_of(&pi, kiv);
+        let want = Vec3::new(0.5 / (kiv[0] * GRAVITY), 0.0, -0.3 / (kiv[2] * GRAVITY));
+        assert!(
+            (held - want).norm() < 0.05 * want.norm(),
+            "{held:?} vs {want:?}"
+        );
+    }
+
+    #[test]
+    fn the_integral_is_clamped_both_ways() {
+        let c = ControlCfg {
+            kpx: [1.0; 3],
+            integral_limit: 0.1,
+            ..paper()
+        };
+        let mut pi = controller(&c);
+        let r = Vec3::new(0.0, 0.0, 5.0);
+        // e = (1, −1, 0.05); after 1 s the unclamped ∫e would be e.
+        pi.next_setpoint(
+            r + Vec3::new(1.0, -1.0, 0.05),
+            Vec3::zeros(),
+            r,
+            Vec3::zeros(),
+            Vec3::zeros(),
+            1.0,
+        );
+        assert_close(
+            integral_of(&pi, c.kiv),
+            Vec3::new(0.1, -0.1, 0.05),
+            "clamped",
+        );
+    }
+
+    #[test]
+    fn avoidance_above_the_quiet_level_stops_the_integrator() {
+        let r = Vec3::new(0.0, 0.0, 5.0);
+        let p = r + Vec3::new(1.0, 0.0, 0.0);
+        let kiv = paper().kiv;
+        for (extra, integrates) in [(0.1, true), (0.2, false), (0.3, false)] {
+            let mut pi = controller(&paper());
+            pi.next_setpoint(
+                p,
+                Vec3::zeros(),
+                r,
+                Vec3::zeros(),
+                Vec3::new(0.0, extra, 0.0),
+                0.1,
+            );
+            let want = if integrates { 0.095 } else { 0.0 };
+            assert_close(
+                integral_of(&pi, kiv),
+                Vec3::new(want, 0.0, 0.0),
+                &format!("extra {extra}"),
+            );
+        }
+    }
+
+    #[test]
+    fn avoidance_has_the_right_of_way_in_the_acceleration_budget() {
+        let c = ControlCfg {
+            kiv: [0.0; 3],
+            ..ControlCfg::default()
+        };
+        let r = Vec3::new(0.0, 0.0, 5.0);
+        // Tracking asks for 0.24·9.5·g ≈ 22 m/s² along +y; the budget is 5 m/s².
+        let p = r - Vec3::new(0.0, 10.0, 0.0);
+        let mut pi = controller(&c);
+        let a = pi.next_setpoint(p, Vec3::zeros(), r, Vec3::zeros(), Vec3::x() * 3.0, 0.1);
+        assert_close(accel_of(&a), Vec3::new(3.0, 2.0, 0.0), "3 + what is left");
+        // Avoidance alone beyond the budget: clamped to it, nothing left for tracking.
+        let a = pi.next_setpoint(p, Vec3::zeros(), r, Vec3::zeros(), Vec3::x() * 7.0, 0.1);
+        assert_close(accel_of(&a), Vec3::new(5.0, 0.0, 0.0), "all avoidance");
+        // The shape acts on the tracking only, before the avoidance is added.
+        let a = pi.next_setpoint_shaped(
+            r + Vec3::new(0.0, 0.0, 0.5),
+            Vec3::zeros(),
+            r,
+            Vec3::zeros(),
+            Vec3::x(),
+            0.1,
+            |t| Vec3::new(t.x, t.y, 0.5 * t.z),
+        );
+        assert_close(
+            accel_of(&a),
+            Vec3::new(1.0, 0.0, -0.5 * 0.3 * 0.5 * GRAVITY),
+            "shaped",
+        );
+    }
+
+    #[test]
+    fn the_speed_governor_brakes_above_the_cap() {
+        let c = ControlCfg {
+            kiv: [0.0; 3],
+            ..ControlCfg::default()
+        };
+        let r = Vec3::new(0.0, 0.0, 5.0);
+        let rv = Vec3::new(0.0, 0.5, 0.0);
+        // Cap = |rv| + 1 = 1.5 m/s. Flying at 2 m/s along +x, 5 m behind the reference along x
+        // and 1 m past it along y: e = (−4.75 + 2, 0.95 − 0.5, 0) = (−2.75, 0.45, 0).
+        // Tracking = −0.24·e·g: its push along +x (the velocity) is dropped, and it brakes by
+        // (2 − 1.5)·2 = 1 m/s²; its y part is kept.
+        let mut pi = controller(&c).with_speed_cap(1.0);
+        let p = r + Vec3::new(-5.0, 1.0, 0.0);
+        let a = pi.next_setpoint(p, Vec3::x() * 2.0, r, rv, Vec3::zeros(), 0.1);
+        assert_close(
+            accel_of(&a),
+            Vec3::new(-1.0, -0.24 * 0.45 * GRAVITY, 0.0),
+            "above the cap",
+        );
+        // Exactly at the cap: the tracking is left alone.
+        let a = pi.next_setpoint(p, Vec3::x() * 1.5, r, rv, Vec3::zeros(), 0.1);
+        let want = Vec3::new(0.24 * 3.25, -0.24 * 0.45, 0.0) * GRAVITY;
+        assert_close(accel_of(&a), clamp_norm(want, 5.0), "at the cap");
+        // Above the cap but the tracking already brakes: only the extra braking is added.
+        let p = r + Vec3::new(5.0, 1.0, 0.0);
+        let a = pi.next_setpoint(p, Vec3::x() * 2.0, r, rv, Vec3::zeros(), 0.1);
+        let tracking = Vec3::new(-0.24 * (4.75 + 2.0), -0.24 * 0.45, 0.0) * GRAVITY;
+        assert_close(
+            accel_of(&a),
+            clamp_norm(tracking - Vec3::x(), 5.0),
+            "braking already",
+        );
+        // Without a cap nothing changes.
+        let mut free = controller(&c);
+        let a = free.next_setpoint(p, Vec3::x() * 2.0, r, rv, Vec3::zeros(), 0.1);
+        assert_close(accel_of(&a), clamp_norm(tracking, 5.0), "no cap");
+    }
+
     #[test]
     fn position_steps_settle_without_overshoot_or_offset() {
         for step in [

@@ -216,6 +216,140 @@ mod tests {
         assert!(a <= GRAVITY + 1e-9, "{a}");
     }
 
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-9
+    }
+
+    /// The acceleration on a hovering drone at `upper + offset` from a hovering `upper`.
+    fn at(model: DownwashModel, upper: Rotorcraft, offset: Vec3) -> f64 {
+        let lower = hover(upper.position + offset);
+        downwash_accel(model, &lower, &[upper], &VehicleCfg::default())
+    }
+
+    #[test]
+    fn hover_induced_velocity_by_hand() {
+        // U_H = √(T / (2ρ n π R²)): 2·1.225·4·π·0.127² ≈ 0.496573 m², T = 1.5·9.81 N.
+        let v = VehicleCfg::default();
+        let disc = 2.0 * 1.225 * 4.0 * std::f64::consts::PI * 0.127 * 0.127;
+        assert!(close(disc, 0.496_573_329_515_547_9));
+        let t = 1.5 * GRAVITY;
+        assert!(close(induced_velocity(t, &v), (t / disc).sqrt()));
+        assert!(close(induced_velocity(t, &v), 5.443_627_985_071_227_5));
+        assert_eq!(induced_velocity(-1.0, &v), 0.0);
+        assert_eq!(induced_velocity(0.0, &v), 0.0);
+    }
+
+    /// Jet model by hand, hovering pair, l = 0.32 m: r½ = tan 6°·(s + 5.817 l),
+    /// u_c = min(2U_H, U_H·10.11/(s/l + 5.817)), w = u_c/(1 + 0.4142 (r/r½)²)², and the loss
+    /// K_T·T·w²/U_H² over the mass.
+    #[test]
+    fn jet_model_by_hand() {
+        let upper = hover(Vec3::new(1.0, 2.0, 10.0));
+        let jet = DownwashModel::Jet;
+        // On the axis 1 m below.
+        assert!(close(
+            at(jet, upper, Vec3::new(0.0, 0.0, -1.0)),
+            -3.385_834_700_611_175_8
+        ));
+        // 0.2 m aside of it: r/r½ = 0.2/0.300749.
+        assert!(close(
+            at(jet, upper, Vec3::new(0.2, 0.0, -1.0)),
+            -1.727_720_263_036_542_2
+        ));
+        assert!(close(
+            at(jet, upper, Vec3::new(0.0, -0.2, -1.0)),
+            -1.727_720_263_036_542_2
+        ));
+        // Close under it, 0.1 m: u_c = U_H·10.11/(0.3125 + 5.817) ≈ 1.65 U_H.
+        assert!(close(
+            at(jet, upper, Vec3::new(0.0, 0.0, -0.1)),
+            -7.205_846_126_351_375
+        ));
+        // Beyond 3 r½ (0.902 m at s = 1): nothing; within the 5 cm under the rotors: nothing.
+        assert_eq!(at(jet, upper, Vec3::new(1.0, 0.0, -1.0)), 0.0);
+        assert_eq!(at(jet, upper, Vec3::new(0.0, 0.0, -0.04)), 0.0);
+        // A tilted upper drone: s = 1.5 along its axis, 0.1 m off it.
+        let tilt = 0.3_f64;
+        let axis = Vec3::new(tilt.sin(), 0.0, tilt.cos());
+        let across = Vec3::new(tilt.cos(), 0.0, -tilt.sin());
+        let tilted = Rotorcraft {
+            thrust_axis: axis,
+            ..upper
+        };
+        assert!(close(
+            at(jet, tilted, -axis * 1.5 + across * 0.1),
+            -2.153_152_958_808_529
+        ));
+    }
+
+    /// Empirical model by hand: 4000·(0.0775/(4 dz))²·exp(−½ (r/σ)²) N with
+    /// σ = max(0.65 dz − 0.10, 0.05), over the mass.
+    #[test]
+    fn empirical_model_by_hand() {
+        let upper = hover(Vec3::new(-1.0, 3.0, 8.0));
+        let emp = DownwashModel::Empirical;
+        // dz = 1, r = 0.3: σ = 0.55.
+        let want =
+            -4000.0 * (0.0775f64 / 4.0).powi(2) * (-0.5 * (0.3f64 / 0.55).powi(2)).exp() / 1.5;
+        assert!(close(want, -0.862_673_314_366_549_4));
+        assert!(close(at(emp, upper, Vec3::new(0.0, 0.3, -1.0)), want));
+        // dz = 0.2, r = 0.1: σ clamped to 0.05 (0.65·0.2 − 0.1 = 0.03).
+        assert!(close(
+            at(emp, upper, Vec3::new(0.1, 0.0, -0.2)),
+            -3.386_906_437_249_604
+        ));
+        // Out of range axially (≥ 4 m) or radially (≥ 1.5 m), or above: nothing.
+        for offset in [
+            Vec3::new(0.0, 0.0, -4.5),
+            Vec3::new(0.0, 0.0, -4.0),
+            Vec3::new(1.6, 0.0, -1.0),
+            Vec3::new(0.0, 1.5, -1.0),
+            Vec3::new(0.3, 0.0, 0.0),
+        ] {
+            assert_eq!(at(emp, upper, offset), 0.0, "{offset:?}");
+        }
+        // Capped at the drone's own thrust: at most g.
+        assert!(close(at(emp, upper, Vec3::new(0.0, 0.0, -0.1)), -GRAVITY));
+    }
+
+    #[test]
+    fn wakes_add_and_a_drone_never_pushes_itself() {
+        let v = VehicleCfg::default();
+        let lower = hover(Vec3::new(0.0, 0.0, 5.0));
+        let a = hover(Vec3::new(0.0, 0.0, 6.0));
+        let b = hover(Vec3::new(0.2, 0.0, 6.0));
+        for model in [DownwashModel::Jet, DownwashModel::Empirical] {
+            let one = downwash_accel(model, &lower, &[a], &v);
+            let with_self = downwash_accel(model, &lower, &[a, lower], &v);
+            assert_eq!(one, with_self, "{model:?}");
+            let two = downwash_accel(model, &lower, &[a, b], &v);
+            let b_only = downwash_accel(model, &lower, &[b], &v);
+            // Empirical forces add; jet w² adds and the loss is linear in w², so both add.
+            assert!(close(two, one + b_only), "{model:?}");
+            assert!(two < one && one < 0.0);
+        }
+    }
+
+    #[test]
+    fn translation_invariant() {
+        // The same pair anywhere, also placed symmetrically about the origin.
+        for model in [DownwashModel::Jet, DownwashModel::Empirical] {
+            let reference = at(
+                model,
+                hover(Vec3::new(3.0, -2.0, 7.0)),
+                Vec3::new(0.1, 0.1, -1.0),
+            );
+            assert!(reference < 0.0);
+            for upper in [Vec3::new(-0.05, -0.05, 0.5), Vec3::new(10.0, 10.0, 20.0)] {
+                let got = at(model, hover(upper), Vec3::new(0.1, 0.1, -1.0));
+                assert!(
+                    close(got, reference),
+                    "{model:?} at {upper:?}: {got} vs {reference}"
+                );
+            }
+        }
+    }
+
     /// The avoidance cylinder and the downwash share one geometry: a hovering neighbour anywhere
     /// outside the default cylinder leaves the default tolerance unbroken (SPEC §4).
     #[test]
