@@ -486,6 +486,323 @@ mod tests {
         assert_eq!(point_at_arc_length(&path, 9.0), path[2]);
     }
 
+    fn sc(violation: f64, cost: f64) -> Score {
+        Score {
+            length: cost,
+            violation,
+            cost,
+        }
+    }
+
+    #[test]
+    fn feasible_first_then_cost() {
+        // A clear path beats any colliding one, however long.
+        assert!(sc(0.0, 50.0).better_than(&sc(0.1, 1.0)));
+        assert!(!sc(0.1, 1.0).better_than(&sc(0.0, 50.0)));
+        // Among clear paths and among colliding ones the lower cost wins; a tie is no win.
+        assert!(sc(0.0, 9.0).better_than(&sc(0.0, 10.0)));
+        assert!(!sc(0.0, 10.0).better_than(&sc(0.0, 9.0)));
+        assert!(!sc(0.0, 10.0).better_than(&sc(0.0, 10.0)));
+        assert!(sc(0.5, 9.0).better_than(&sc(0.2, 10.0)));
+        assert!(!sc(0.2, 10.0).better_than(&sc(0.5, 9.0)));
+        assert!(sc(3.0, 1e9).better_than(&Score::WORST));
+        assert!(sc(0.0, 1e9).better_than(&Score::WORST));
+    }
+
+    #[test]
+    fn lookahead_is_cruise_speed_times_time() {
+        let cfg = PlannerCfg::default(); // 1.5 m/s, 1 s
+        assert_eq!(lookahead_m(&cfg, 5.0), 1.5);
+        assert_eq!(lookahead_m(&cfg, 1.0), 1.0);
+        // A max speed that is no limit is ignored.
+        for max in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            assert_eq!(lookahead_m(&cfg, max), 1.5, "{max}");
+        }
+        let c = PlannerCfg {
+            lookahead_s: 2.0,
+            ..cfg.clone()
+        };
+        assert_eq!(lookahead_m(&c, 5.0), 3.0);
+        let c = PlannerCfg {
+            lookahead_s: -1.0,
+            ..cfg.clone()
+        };
+        assert_eq!(lookahead_m(&c, 5.0), 0.0);
+        let c = PlannerCfg {
+            cruise_speed_mps: f64::INFINITY,
+            ..cfg
+        };
+        assert_eq!(lookahead_m(&c, f64::INFINITY), 0.0);
+    }
+
+    #[test]
+    fn inflation_lays_out_the_capsule() {
+        let mut obs = Vec::new();
+        let sphere = PlanObstacle::Sphere {
+            center: Vec3::new(1.0, 2.0, 3.0),
+            radius: 0.5,
+        };
+        inflate_into(&[cyl(4.0, -1.0, 0.5, 3.0), sphere], 0.25, &mut obs);
+        assert_eq!(obs.len(), 2);
+        let c = obs[0];
+        assert_eq!(
+            (c.a, c.b),
+            (Vec3::new(4.0, -1.0, 0.0), Vec3::new(4.0, -1.0, 3.0))
+        );
+        assert_eq!(c.radius, 0.75);
+        assert!((c.inv_radius - 1.0 / 0.75).abs() < 1e-15);
+        assert_eq!(c.top_z, 3.25);
+        assert!(!c.sphere);
+        assert_eq!(c.lo, Vec3::new(3.25, -1.75, -0.75));
+        assert_eq!(c.hi, Vec3::new(4.75, -0.25, 3.75));
+        let s = obs[1];
+        assert_eq!(
+            (s.a, s.b),
+            (Vec3::new(1.0, 2.0, 3.0), Vec3::new(1.0, 2.0, 3.0))
+        );
+        assert_eq!(s.radius, 0.75);
+        assert!(s.sphere && s.top_z == f64::INFINITY);
+        // A negative inflation counts as none; a point obstacle is kept once inflated.
+        inflate_into(&[cyl(0.0, 0.0, 0.5, 2.0)], -1.0, &mut obs);
+        assert_eq!((obs[0].radius, obs[0].top_z), (0.5, 2.0));
+        inflate_into(&[cyl(0.0, 0.0, 0.0, 2.0)], 0.1, &mut obs);
+        assert_eq!(obs.len(), 1);
+        // Non-finite anywhere: dropped.
+        inflate_into(
+            &[
+                cyl(0.0, 0.0, f64::INFINITY, 2.0),
+                PlanObstacle::Sphere {
+                    center: Vec3::new(0.0, f64::NAN, 0.0),
+                    radius: 1.0,
+                },
+            ],
+            0.0,
+            &mut obs,
+        );
+        assert!(obs.is_empty(), "{obs:?}");
+        // A sensed solid: a cylinder stands on the ground whatever its centre's z.
+        let solid = Solid::Cylinder {
+            center: Vec3::new(1.0, 2.0, 7.0),
+            radius_m: 0.4,
+            height_m: 3.0,
+        };
+        assert_eq!(PlanObstacle::from(solid), cyl(1.0, 2.0, 0.4, 3.0));
+        let ball = Solid::Sphere {
+            center: Vec3::new(1.0, 2.0, 7.0),
+            radius_m: 0.4,
+        };
+        assert_eq!(
+            PlanObstacle::from(ball),
+            PlanObstacle::Sphere {
+                center: Vec3::new(1.0, 2.0, 7.0),
+                radius: 0.4
+            }
+        );
+    }
+
+    #[test]
+    fn cylinder_cross_sections() {
+        let mut obs = Vec::new();
+        inflate_into(&[cyl(0.0, 0.0, 0.5, 4.0)], 0.5, &mut obs);
+        let o = obs[0];
+        assert_eq!(o.cross_section(2.0), Some(1.0));
+        assert_eq!(o.cross_section(0.0), Some(1.0));
+        assert_eq!(o.cross_section(4.0), Some(1.0));
+        // 0.6 m beyond either end of the axis: √(1 − 0.36).
+        assert!((o.cross_section(4.6).expect("cuts") - 0.8).abs() < 1e-12);
+        assert!((o.cross_section(-0.6).expect("cuts") - 0.8).abs() < 1e-12);
+        // A whole radius beyond: no longer cut.
+        assert_eq!(o.cross_section(5.0), None);
+        assert_eq!(o.cross_section(-1.0), None);
+        assert_eq!(o.cross_section(7.0), None);
+    }
+
+    #[test]
+    fn eq_7_terms_per_segment() {
+        let mut obs = Vec::new();
+        inflate_into(&[cyl(0.0, 0.0, 0.5, 4.0)], 0.5, &mut obs);
+        let o = obs[0];
+        // max(1 − d/r, 0) at d = 0.5 r, 0.25 r, above the top, and beyond r.
+        let at = |y: f64, z: f64| o.violation(&Vec3::new(-2.0, y, z), &Vec3::new(2.0, y, z));
+        assert!((at(0.5, 2.0) - 0.5).abs() < 1e-12);
+        assert!((at(-0.25, 1.0) - 0.75).abs() < 1e-12);
+        assert!((at(0.0, 4.6) - 0.4).abs() < 1e-12);
+        assert_eq!(at(1.2, 2.0), 0.0);
+        assert_eq!(at(1.0, 2.0), 0.0);
+        // Segments along each axis and in either direction, each crossing the axis.
+        for (p, q) in [
+            (Vec3::new(0.0, -3.0, 1.0), Vec3::new(0.0, 3.0, 1.0)),
+            (Vec3::new(0.0, 3.0, 1.0), Vec3::new(0.0, -3.0, 1.0)),
+            (Vec3::new(3.0, 0.0, 1.0), Vec3::new(-3.0, 0.0, 1.0)),
+            (Vec3::new(0.0, 0.0, 6.0), Vec3::new(0.0, 0.0, 3.0)),
+            (Vec3::new(0.0, 0.0, -2.0), Vec3::new(0.0, 0.0, 0.5)),
+        ] {
+            assert_eq!(o.violation(&p, &q), 1.0, "{p:?}–{q:?}");
+        }
+        // Σ over segments and obstacles, and the length.
+        inflate_into(
+            &[
+                cyl(0.0, 0.0, 0.5, 4.0),
+                PlanObstacle::Sphere {
+                    center: Vec3::new(4.0, 0.5, 2.0),
+                    radius: 1.0,
+                },
+            ],
+            0.0,
+            &mut obs,
+        );
+        let path = [
+            Vec3::new(-2.0, 0.0, 2.0),
+            Vec3::new(2.0, 0.0, 2.0),
+            Vec3::new(2.0, 3.0, 2.0),
+            Vec3::new(6.0, 3.0, 2.0),
+        ];
+        let (len, vio) = measure(&path, &obs);
+        assert!((len - 11.0).abs() < 1e-12);
+        // Segment 1 through the cylinder (1), segment 2 at 1.5 from the sphere's centre (0),
+        // the others clear.
+        assert!((vio - 1.0).abs() < 1e-12, "{vio}");
+        let path = [
+            Vec3::new(-2.0, 0.0, 2.0),
+            Vec3::new(4.0, 0.0, 2.0),
+            Vec3::new(4.0, 4.0, 2.0),
+        ];
+        // Segment 1: cylinder 1 + sphere (d = 0.5) 0.5; segment 2: sphere (d = 0) 1.
+        let (len, vio) = measure(&path, &obs);
+        assert!((len - 10.0).abs() < 1e-12);
+        assert!((vio - 2.5).abs() < 1e-12, "{vio}");
+        assert_eq!(measure(&path[..1], &obs), (0.0, 0.0));
+    }
+
+    #[test]
+    fn min_clearance_is_gap_to_the_inflated_surface() {
+        let obs = [cyl(0.0, 0.0, 0.5, 4.0)];
+        let path = [Vec3::new(-3.0, 2.0, 1.0), Vec3::new(3.0, 2.0, 1.0)];
+        assert!((min_clearance(&path, &obs, 0.25) - 1.25).abs() < 1e-12);
+        let path = [Vec3::new(-3.0, 0.5, 1.0), Vec3::new(3.0, 0.5, 1.0)];
+        assert!((min_clearance(&path, &obs, 0.25) + 0.25).abs() < 1e-12);
+        assert_eq!(min_clearance(&path, &[], 0.25), f64::INFINITY);
+    }
+
+    #[test]
+    fn arc_length_point_skips_empty_segments() {
+        let p = Vec3::new(1.0, 1.0, 1.0);
+        let path = [p, p, Vec3::new(1.0, 3.0, 1.0)];
+        assert_eq!(point_at_arc_length(&path, 0.0), p);
+        assert_eq!(point_at_arc_length(&path, -1.0), p);
+        assert_eq!(point_at_arc_length(&path, 0.5), Vec3::new(1.0, 1.5, 1.0));
+        assert_eq!(point_at_arc_length(&[], 1.0), Vec3::zeros());
+        assert_eq!(point_at_arc_length(&[p], 1.0), p);
+    }
+
+    #[test]
+    fn clamps() {
+        assert_eq!(clampf(5.0, 0.0, 1.0), 1.0);
+        assert_eq!(clampf(-5.0, 0.0, 1.0), 0.0);
+        assert_eq!(clampf(0.25, 0.0, 1.0), 0.25);
+        assert_eq!(clampf(0.25, 2.0, 1.0), 1.0);
+        let (lo, hi) = (Vec3::new(-1.0, 0.0, 2.0), Vec3::new(1.0, 5.0, 3.0));
+        assert_eq!(
+            clamp_box(&Vec3::new(-4.0, 2.5, 9.0), &lo, &hi),
+            Vec3::new(-1.0, 2.5, 3.0)
+        );
+        assert_eq!(
+            clamp_box(&Vec3::new(4.0, -2.5, 2.5), &lo, &hi),
+            Vec3::new(1.0, 0.0, 2.5)
+        );
+    }
+
+    #[test]
+    fn prepare_clamps_and_refuses_degenerate_requests() {
+        let obs = [cyl(0.0, 0.0, 0.5, 4.0)];
+        let mut buf = Vec::new();
+        let req = PlanRequest {
+            start: Vec3::new(-20.0, 1.0, 5.0),
+            goal: Vec3::new(3.0, 30.0, 5.0),
+            obstacles: &obs,
+            bounds_min: Vec3::new(-10.0, -10.0, 0.0),
+            bounds_max: Vec3::new(10.0, 10.0, 12.0),
+        };
+        let (s, g, d) = prepare(&req, 0.5, &mut buf).expect("plans");
+        assert_eq!(s, Vec3::new(-10.0, 1.0, 5.0));
+        assert_eq!(g, Vec3::new(3.0, 10.0, 5.0));
+        assert!((d - (169.0f64 + 81.0).sqrt()).abs() < 1e-12);
+        assert_eq!(buf.len(), 1);
+        assert_eq!(buf[0].radius, 1.0);
+        // A non-finite start holds where it is; a non-finite goal holds at the start.
+        let bad = Vec3::new(f64::NAN, 0.0, 5.0);
+        let held = prepare(&PlanRequest { start: bad, ..req }, 0.5, &mut buf).expect_err("holds");
+        assert!(held.waypoint.x.is_nan());
+        let held = prepare(&PlanRequest { goal: bad, ..req }, 0.5, &mut buf).expect_err("holds");
+        assert_eq!(held, hold_plan(Vec3::new(-10.0, 1.0, 5.0)));
+        assert_eq!(held.path, vec![held.waypoint]);
+        // Nothing to plan below 1e-9 m; from 1e-9 m on, a plan.
+        let at = |d: f64| PlanRequest {
+            start: Vec3::zeros(),
+            goal: Vec3::new(d, 0.0, 0.0),
+            ..req
+        };
+        assert!(prepare(&at(0.5e-9), 0.5, &mut buf).is_err());
+        assert!(prepare(&at(1e-9), 0.5, &mut buf).is_ok());
+    }
+
+    /// Squared distance between segments by brute force: for each s the best t is the
+    /// clamped projection, and the remaining function of s is convex: ternary search.
+    fn brute_dist2(p1: &Vec3, q1: &Vec3, p2: &Vec3, q2: &Vec3) -> f64 {
+        let d2 = q2 - p2;
+        let at = |s: f64| {
+            let x = p1 + (q1 - p1) * s;
+            let e = d2.norm_squared();
+            let t = if e > 0.0 {
+                ((x - p2).dot(&d2) / e).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (x - (p2 + d2 * t)).norm_squared()
+        };
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..200 {
+            let m1 = lo + (hi - lo) / 3.0;
+            let m2 = hi - (hi - lo) / 3.0;
+            if at(m1) <= at(m2) {
+                hi = m2;
+            } else {
+                lo = m1;
+            }
+        }
+        at(0.5 * (lo + hi)).min(at(0.0)).min(at(1.0))
+    }
+
+    fn point() -> impl proptest::strategy::Strategy<Value = Vec3> {
+        use proptest::prelude::*;
+        (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+        #[test]
+        fn segment_distance_equals_brute_force(
+            p1 in point(), q1 in point(), p2 in point(), q2 in point(),
+            k in -2.0..2.0f64, kind in 0u8..5,
+        ) {
+            // 0: general; 1: first a point; 2: second a point; 3: both; 4: parallel.
+            let q1 = if kind == 1 || kind == 3 { p1 } else { q1 };
+            let q2 = match kind {
+                2 | 3 => p2,
+                4 => p2 + (q1 - p1) * k,
+                _ => q2,
+            };
+            let got = segment_segment_dist2(&p1, &q1, &p2, &q2);
+            let want = brute_dist2(&p1, &q1, &p2, &q2);
+            proptest::prop_assert!(
+                (got - want).abs() < 1e-9 * (1.0 + want),
+                "{got} vs {want} for {p1:?}–{q1:?}, {p2:?}–{q2:?}"
+            );
+            let swapped = segment_segment_dist2(&p2, &q2, &p1, &q1);
+            proptest::prop_assert!((swapped - want).abs() < 1e-9 * (1.0 + want));
+        }
+    }
+
     #[test]
     fn parallel_and_degenerate_segments() {
         let d = segment_segment_dist2(

@@ -499,6 +499,328 @@ mod tests {
         assert!(min_clearance(&plan.path[..2], &obs, INFLATE) >= 0.0);
     }
 
+    /// The swarm of eqs 4–5 and 8–10 written out from the paper (3D draw, documented clamps),
+    /// with nothing in the way so that eq 11's cost is the two legs: replayed from the same seed,
+    /// it must give the planner's particles to the last bit of rounding.
+    struct Replay {
+        pos: Vec<Vec3>,
+        vel: Vec<Vec3>,
+        gbest: Vec3,
+        gbest_cost: f64,
+        /// How often the speed limit, the box and the step ball bound.
+        bound: [usize; 3],
+    }
+
+    fn replay(cfg: &PlannerCfg, req: &PlanRequest<'_>, step: f64, seed: u64) -> Replay {
+        let (s, g) = (req.start, req.goal);
+        let (lo, hi) = (req.bounds_min, req.bounds_max);
+        let bound = std::cell::Cell::new([0usize; 3]);
+        let confine = |p: Vec3| {
+            let boxed = Vec3::new(
+                p.x.max(lo.x).min(hi.x),
+                p.y.max(lo.y).min(hi.y),
+                p.z.max(lo.z).min(hi.z),
+            );
+            let mut b = bound.get();
+            b[1] += usize::from(boxed != p);
+            let d = boxed - s;
+            let out = if d.norm() > step {
+                b[2] += 1;
+                s + d.normalize() * step
+            } else {
+                boxed
+            };
+            bound.set(b);
+            out
+        };
+        let cost = |p: &Vec3| (p - s).norm() + (g - p).norm();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = cfg.particles;
+        let mut pos = Vec::new();
+        for _ in 0..n {
+            // R ∈ [0, V_rmax), θ ∈ [0, π), φ ∈ [0, 2π): eqs 8–9 on the sphere (eq 3's form).
+            let rad = step * rng.random::<f64>();
+            let theta = PI * rng.random::<f64>();
+            let phi = 2.0 * PI * rng.random::<f64>();
+            let dir = Vec3::new(
+                phi.cos() * theta.sin(),
+                phi.sin() * theta.sin(),
+                theta.cos(),
+            );
+            pos.push(confine(s + dir * rad));
+        }
+        let mut vel = vec![Vec3::zeros(); n];
+        let mut pbest = pos.clone();
+        let mut pcost: Vec<f64> = pos.iter().map(cost).collect();
+        let mut gbest = pos[0];
+        let mut gbest_cost = f64::INFINITY;
+        for i in 0..n {
+            if pcost[i] < gbest_cost {
+                (gbest, gbest_cost) = (pos[i], pcost[i]);
+            }
+        }
+        let it = cfg.iterations as f64;
+        for t in 0..cfg.iterations {
+            // Eq 10.
+            let w = cfg.inertia_start - (cfg.inertia_start - cfg.inertia_end) * t as f64 / it;
+            for i in 0..n {
+                let (r1, r2) = (rng.random::<f64>(), rng.random::<f64>());
+                // Eq 4, limited to ±V_rmax per axis; eq 5, kept in the box and the step ball.
+                let v = vel[i] * w
+                    + (pbest[i] - pos[i]) * (cfg.c1 * r1)
+                    + (gbest - pos[i]) * (cfg.c2 * r2);
+                let limited = v.map(|c| c.clamp(-step, step));
+                let mut b = bound.get();
+                b[0] += usize::from(limited != v);
+                bound.set(b);
+                let v = limited;
+                let p = confine(pos[i] + v);
+                (vel[i], pos[i]) = (v, p);
+                let c = cost(&p);
+                if c < pcost[i] {
+                    (pbest[i], pcost[i]) = (p, c);
+                }
+                if c < gbest_cost {
+                    (gbest, gbest_cost) = (p, c);
+                }
+            }
+        }
+        Replay {
+            pos,
+            vel,
+            gbest,
+            gbest_cost,
+            bound: bound.get(),
+        }
+    }
+
+    fn near(a: &[Vec3], b: &[Vec3]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).norm() < 1e-9)
+    }
+
+    fn open_request() -> PlanRequest<'static> {
+        PlanRequest {
+            start: Vec3::new(0.0, 0.0, 5.0),
+            goal: Vec3::new(10.0, 3.0, 5.2),
+            obstacles: &[],
+            // Tight in z, so the box clamp binds as well as the step ball.
+            bounds_min: Vec3::new(-10.0, -10.0, 4.7),
+            bounds_max: Vec3::new(10.0, 10.0, 5.3),
+        }
+    }
+
+    #[test]
+    fn eqs_4_5_8_to_10_replayed_from_the_paper() {
+        // Strong pulls, so that particles overshoot: every limit binds on the way.
+        let cfg = PlannerCfg {
+            particles: 5,
+            iterations: 6,
+            c1: 2.0,
+            c2: 2.5,
+            ..PlannerCfg::default()
+        };
+        let req = open_request();
+        let mut bound = [0; 3];
+        for seed in 1..=6 {
+            let mut planner = Pso::new(&cfg, INFLATE, 5.0)
+                .with_step_m(1.0)
+                .with_shortcut(false);
+            let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+            let want = replay(&cfg, &req, 1.0, seed);
+            assert!(near(&planner.pos, &want.pos), "seed {seed}: positions");
+            assert!(near(&planner.vel, &want.vel), "seed {seed}: velocities");
+            assert!(
+                (plan.path[1] - want.gbest).norm() < 1e-9,
+                "seed {seed}: gbest"
+            );
+            assert!((plan.cost - want.gbest_cost).abs() < 1e-9);
+            assert_eq!(plan.path, vec![req.start, plan.path[1], req.goal]);
+            assert_eq!(plan.evaluations, 1 + 5 + 5 * 6);
+            for k in 0..3 {
+                bound[k] += want.bound[k];
+            }
+            assert_eq!(plan.violation, 0.0);
+            assert_eq!(
+                plan.waypoint,
+                point_at_arc_length(&plan.path, planner.base.lookahead_m)
+            );
+        }
+        // The layout makes every limit bind: speed, box, step ball.
+        assert!(bound.iter().all(|&n| n > 0), "{bound:?}");
+        // The seeding alone (no iterations).
+        let cfg = PlannerCfg {
+            particles: 8,
+            iterations: 0,
+            ..PlannerCfg::default()
+        };
+        let mut planner = Pso::new(&cfg, INFLATE, 5.0)
+            .with_step_m(1.0)
+            .with_shortcut(false);
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(5));
+        let want = replay(&cfg, &req, 1.0, 5);
+        assert!(near(&planner.pos, &want.pos));
+        assert!(planner.vel.iter().all(|v| *v == Vec3::zeros()));
+        assert!((plan.path[1] - want.gbest).norm() < 1e-9);
+        assert_eq!(plan.evaluations, 1 + 8);
+    }
+
+    #[test]
+    fn the_step_setting() {
+        let p = Pso::new(&PlannerCfg::default(), INFLATE, 5.0);
+        assert_eq!(p.step_m(), 1.5);
+        assert_eq!(p.clone().with_step_m(0.7).step_m(), 0.7);
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(p.clone().with_step_m(bad).step_m(), 1.5, "{bad}");
+        }
+        // Without a lookahead the step defaults to 1 m.
+        let still = PlannerCfg {
+            cruise_speed_mps: 0.0,
+            ..PlannerCfg::default()
+        };
+        assert_eq!(Pso::new(&still, INFLATE, 5.0).step_m(), 1.0);
+    }
+
+    #[test]
+    fn shortcut_last_step_and_empty_swarm() {
+        let mut planner = Pso::new(&PlannerCfg::default(), INFLATE, 5.0).with_step_m(1.0);
+        let req = open_request();
+        let s = req.start;
+        // Clear: the straight line, its middle point one step (1 m, under the 1.5 m lookahead)
+        // along; the waypoint the lookahead along s → p → g.
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(1));
+        let u = (req.goal - s).normalize();
+        assert_eq!(plan.evaluations, 1);
+        assert!((plan.path[1] - (s + u)).norm() < 1e-12, "{plan:?}");
+        assert!((plan.waypoint - (s + u * 1.5)).norm() < 1e-12);
+        let dist = (req.goal - s).norm();
+        assert!((plan.length - dist).abs() < 1e-12 && (plan.cost - dist).abs() < 1e-12);
+        // The goal within one step (exactly one, here) and clear: the goal itself.
+        let near_goal = PlanRequest {
+            goal: s + Vec3::new(0.6, 0.8, 0.0),
+            ..req
+        };
+        let plan = planner.plan(&near_goal, &mut ChaCha8Rng::seed_from_u64(1));
+        assert_eq!(plan.path, vec![s, near_goal.goal]);
+        assert_eq!(plan.waypoint, near_goal.goal);
+        assert_eq!((plan.length, plan.cost, plan.evaluations), (1.0, 1.0, 1));
+        // No particles, no shortcut: still the straight line.
+        let none = PlannerCfg {
+            particles: 0,
+            ..PlannerCfg::default()
+        };
+        let mut empty = Pso::new(&none, INFLATE, 5.0)
+            .with_step_m(1.0)
+            .with_shortcut(false);
+        let plan = empty.plan(&req, &mut ChaCha8Rng::seed_from_u64(1));
+        assert_eq!(plan.evaluations, 1);
+        assert!((plan.path[1] - (s + u)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn with_the_shortcut_a_better_swarm_answer_replaces_a_blocked_line() {
+        let obs = blocking();
+        let req = request(&obs);
+        let mut planner = Pso::new(&PlannerCfg::default(), INFLATE, 5.0);
+        crate::planner::inflate_into(&obs, INFLATE, &mut planner.base.obs);
+        let s = req.start;
+        let on_line = s + Vec3::new(1.5, 0.0, 0.0);
+        let straight = planner.cost(&s, &on_line, &req.goal);
+        assert!(straight.violation > 0.0);
+        for seed in 0..5 {
+            let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+            assert!(plan.evaluations > 1);
+            assert!(plan.path[1] != on_line, "seed {seed}");
+            assert!(plan.cost < straight.cost, "seed {seed}");
+            assert!(plan.violation < straight.violation, "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn eq_11_cost_and_eq_12_penalty_by_hand() {
+        let sphere = [PlanObstacle::Sphere {
+            center: Vec3::new(0.0, 0.0, 5.0),
+            radius: 1.0,
+        }];
+        let mut planner = Pso::new(&PlannerCfg::default(), 0.0, 5.0);
+        crate::planner::inflate_into(&sphere, 0.0, &mut planner.base.obs);
+        // A sphere is cut on the great circle: at d = ½ R the shorter arc is R·2π/3, in any plane.
+        let p = planner.penalty(&Vec3::new(-3.0, 0.0, 5.5), &Vec3::new(3.0, 0.0, 5.5));
+        assert!((p - 2.0 * PI / 3.0).abs() < 1e-12, "{p}");
+        let p = planner.penalty(&Vec3::new(0.0, 0.5, 2.0), &Vec3::new(0.0, 0.5, 8.0));
+        assert!((p - 2.0 * PI / 3.0).abs() < 1e-12, "{p}");
+        assert_eq!(
+            planner.penalty(&Vec3::new(-3.0, 0.0, 6.5), &Vec3::new(3.0, 0.0, 6.5)),
+            0.0
+        );
+        // Eq 11 on s → p → g, both legs through the centre: √8 + √18 + π + π.
+        let s = Vec3::new(-1.0, -1.0, 5.0);
+        let q = Vec3::new(1.0, 1.0, 5.0);
+        let g = Vec3::new(-1.0, 1.0, 5.0);
+        let c = planner.cost(&s, &q, &Vec3::new(-2.0, -2.0, 5.0));
+        assert!((c.length - 8.0f64.sqrt() - 18.0f64.sqrt()).abs() < 1e-12);
+        assert!((c.violation - 2.0 * PI).abs() < 1e-12);
+        assert!((c.cost - c.length - c.violation).abs() < 1e-12);
+        // One leg through, one clear of it (s → q passes through, q → g at d = 1 = R).
+        let c = planner.cost(&s, &q, &g);
+        assert!((c.length - 8.0f64.sqrt() - 2.0).abs() < 1e-12);
+        assert!((c.violation - PI).abs() < 1e-12);
+        // A cylinder is cut in the plane, whatever the segment's climb, while below its top.
+        let obs = blocking(); // r 0.5, 10 m high
+        crate::planner::inflate_into(&obs, 0.5, &mut planner.base.obs);
+        let p = planner.penalty(&Vec3::new(-3.0, 0.5, 2.0), &Vec3::new(3.0, 0.5, 12.0));
+        assert!((p - 2.0 * PI / 3.0).abs() < 1e-12, "{p}");
+        let p = planner.penalty(&Vec3::new(-3.0, 0.5, 10.5), &Vec3::new(3.0, 0.5, 12.0));
+        assert_eq!(p, 0.0);
+    }
+
+    #[test]
+    fn stepped_in_free_space_is_straight_steps() {
+        let req = PlanRequest {
+            start: Vec3::new(0.0, 0.0, 5.0),
+            goal: Vec3::new(2.2, 0.0, 5.0),
+            obstacles: &[],
+            bounds_min: Vec3::new(-10.0, -10.0, 0.0),
+            bounds_max: Vec3::new(10.0, 10.0, 12.0),
+        };
+        let mut planner = Pso::new(&PlannerCfg::default(), INFLATE, 5.0).with_step_m(0.5);
+        let out = planner.plan_stepped(&req, &mut ChaCha8Rng::seed_from_u64(1), 100);
+        // Four shortcut steps of 0.5 m, then the goal within a step.
+        assert!(out.reached);
+        assert_eq!(out.steps, 5);
+        assert_eq!(out.path.len(), 6);
+        assert_eq!(out.optimisations, 0);
+        assert_eq!(out.evaluations, 5);
+        assert!((out.length - 2.2).abs() < 1e-12);
+        for (k, p) in out.path.iter().take(5).enumerate() {
+            assert!((p.x - 0.5 * k as f64).abs() < 1e-12, "{k}: {p:?}");
+        }
+        // Out of steps: not reached, exactly `max_steps` taken.
+        let out = planner.plan_stepped(&req, &mut ChaCha8Rng::seed_from_u64(1), 3);
+        assert!(!out.reached);
+        assert_eq!((out.steps, out.path.len()), (3, 4));
+        // Degenerate requests: already there is reached, a non-finite start is not.
+        let there = PlanRequest {
+            goal: req.start,
+            ..req
+        };
+        let out = planner.plan_stepped(&there, &mut ChaCha8Rng::seed_from_u64(1), 3);
+        assert!(out.reached && out.steps == 0 && out.path == vec![req.start]);
+        let lost = PlanRequest {
+            start: Vec3::new(f64::NAN, 0.0, 0.0),
+            ..req
+        };
+        let out = planner.plan_stepped(&lost, &mut ChaCha8Rng::seed_from_u64(1), 3);
+        assert!(!out.reached && out.steps == 0);
+        // With obstacles the steps are optimised and their evaluations summed.
+        let obs = blocking();
+        let mut planner = Pso::new(&PlannerCfg::default(), INFLATE, 5.0)
+            .with_step_m(0.5)
+            .with_shortcut(false);
+        let out = planner.plan_stepped(&request(&obs), &mut ChaCha8Rng::seed_from_u64(2), 2);
+        let per_swarm = 1 + 24 + 24 * 25;
+        assert_eq!((out.optimisations, out.evaluations), (2, 2 * per_swarm));
+    }
+
     #[test]
     fn built_by_kind() {
         let cfg = PlannerCfg {

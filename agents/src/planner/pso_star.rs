@@ -628,6 +628,251 @@ mod tests {
     }
 
     #[test]
+    fn eqs_1_6_7_straight_line_by_hand() {
+        // Four waypoints at k/5 of the line (eq 1); the spline through collinear, evenly spaced
+        // points is the line itself, cut into 25 segments of 0.4 m.
+        let cfg = PlannerCfg {
+            n_inter: 4,
+            segments: 25,
+            ..PlannerCfg::default()
+        };
+        let ball = |x: f64, y: f64| PlanObstacle::Sphere {
+            center: Vec3::new(x, y, 5.0),
+            radius: 0.1,
+        };
+        // Inflated to r_k = 0.2: the first two hold a segment's midpoint (d = 0, term 1) and no
+        // neighbour reaches them (d = 0.2 = r_k, term 0); the third is 0.1 off the line
+        // (term 1 − 0.1/0.2 = ½). Σ = 2.5 over 25 segments: C_vio = 0.1 (eq 7's mean).
+        let obs = [ball(5.0, 0.0), ball(2.2, 0.0), ball(7.0, 0.1)];
+        let mut planner = PsoStar::new(&cfg, 0.1, 5.0);
+        crate::planner::inflate_into(&obs, 0.1, &mut planner.base.obs);
+        let (s, g) = (Vec3::new(0.0, 0.0, 5.0), Vec3::new(10.0, 0.0, 5.0));
+        let (lo, hi) = (Vec3::new(-20.0, -20.0, 0.0), Vec3::new(20.0, 20.0, 20.0));
+        let score = planner.straight_line(&s, &g, &lo, &hi);
+        let want_ctrl: Vec<Vec3> = (0..=5)
+            .map(|k| Vec3::new(2.0 * k as f64, 0.0, 5.0))
+            .collect();
+        assert!(
+            planner
+                .ctrl
+                .iter()
+                .zip(&want_ctrl)
+                .all(|(a, b)| (a - b).norm() < 1e-12)
+                && planner.ctrl.len() == 6,
+            "{:?}",
+            planner.ctrl
+        );
+        assert_eq!(planner.samples.len(), 26);
+        for (k, p) in planner.samples.iter().enumerate() {
+            assert!(
+                (p - Vec3::new(0.4 * k as f64, 0.0, 5.0)).norm() < 1e-9,
+                "{k}: {p:?}"
+            );
+        }
+        assert!((score.length - 10.0).abs() < 1e-9);
+        assert!((score.violation - 0.1).abs() < 1e-9, "{score:?}");
+        // Eq 6 with β = 60.
+        assert!((score.cost - 16.0).abs() < 1e-9, "{score:?}");
+        assert_eq!(planner.best_samples, planner.samples);
+        // The whole plan keeps the line as its best candidate until the swarm beats it.
+        let plan = planner.plan(
+            &PlanRequest {
+                start: s,
+                goal: g,
+                obstacles: &obs,
+                bounds_min: lo,
+                bounds_max: hi,
+            },
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert!(plan.cost < 16.0 && plan.evaluations > 1, "{plan:?}");
+    }
+
+    /// PSO* written out from the paper (eqs 1–5 with the documented per-axis r1, r2, limits
+    /// and asynchronous gbest), scored with the same spline and eq 7 helpers: replayed from the
+    /// same seed, it must give the planner's swarm and plan.
+    struct Replay {
+        pos: Vec<Vec3>,
+        vel: Vec<Vec3>,
+        gbest: Vec<Vec3>,
+        best_samples: Vec<Vec3>,
+        best: Score,
+        /// How often the speed limit and the box bound.
+        bound: [usize; 2],
+    }
+
+    fn replay(cfg: &PlannerCfg, req: &PlanRequest<'_>, seed: u64) -> Replay {
+        let (s, g) = (req.start, req.goal);
+        let (lo, hi) = (req.bounds_min, req.bounds_max);
+        let mut obs = Vec::new();
+        crate::planner::inflate_into(req.obstacles, INFLATE, &mut obs);
+        let n = cfg.n_inter;
+        let score = |ctrl: &[Vec3]| {
+            let mut samples = Vec::new();
+            sample_centripetal(ctrl, cfg.segments, &mut samples);
+            let samples: Vec<Vec3> = samples.iter().map(|p| clamp_box(p, &lo, &hi)).collect();
+            let (length, sum) = measure(&samples, &obs);
+            let violation = sum / (samples.len() - 1) as f64;
+            let sc = Score {
+                length,
+                violation,
+                cost: length + cfg.beta * violation,
+            };
+            (sc, samples)
+        };
+        let (mut speeds, mut boxes) = (0, 0);
+        let mut boxed = |p: Vec3| {
+            let q = clamp_box(&p, &lo, &hi);
+            boxes += usize::from(q != p);
+            q
+        };
+        let wp: Vec<Vec3> = (1..=n)
+            .map(|k| s + (g - s) * (k as f64 / (n + 1) as f64))
+            .collect();
+        let ctrl_of = |set: &[Vec3]| {
+            let mut c = vec![s];
+            c.extend_from_slice(set);
+            c.push(g);
+            c
+        };
+        let (mut best, mut best_samples) = score(&ctrl_of(&wp));
+        assert!(best.violation > 0.0, "the layout must block the line");
+        let r = (g - s).norm() / (2.0 * (1 + n) as f64); // eq 2
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut pos = Vec::new();
+        for _ in 0..cfg.particles {
+            for c in &wp {
+                // Eq 3: V_rad ∈ [0, r), θ ∈ [0, π), φ ∈ [0, 2π).
+                let rad = r * rng.random::<f64>();
+                let theta = PI * rng.random::<f64>();
+                let phi = 2.0 * PI * rng.random::<f64>();
+                let dir = Vec3::new(
+                    phi.cos() * theta.sin(),
+                    phi.sin() * theta.sin(),
+                    theta.cos(),
+                );
+                pos.push(boxed(c + dir * rad));
+            }
+        }
+        let mut vel = vec![Vec3::zeros(); pos.len()];
+        let mut pbest = pos.clone();
+        let mut pbest_score = Vec::new();
+        let mut gbest = wp.clone();
+        let mut gbest_score = Score::WORST;
+        let set = |v: &[Vec3], i: usize| v[i * n..(i + 1) * n].to_vec();
+        let mut offer = |sc: Score,
+                         particles: Vec<Vec3>,
+                         samples: Vec<Vec3>,
+                         gbest: &mut Vec<Vec3>,
+                         gbest_score: &mut Score| {
+            if sc.better_than(gbest_score) {
+                (*gbest, *gbest_score) = (particles, sc);
+                if sc.better_than(&best) {
+                    (best, best_samples) = (sc, samples);
+                }
+            }
+        };
+        for i in 0..cfg.particles {
+            let (sc, samples) = score(&ctrl_of(&set(&pos, i)));
+            pbest_score.push(sc);
+            offer(sc, set(&pos, i), samples, &mut gbest, &mut gbest_score);
+        }
+        for _ in 0..cfg.iterations {
+            for i in 0..cfg.particles {
+                for k in 0..n {
+                    let j = i * n + k;
+                    let mut draw = || {
+                        Vec3::new(
+                            rng.random::<f64>(),
+                            rng.random::<f64>(),
+                            rng.random::<f64>(),
+                        )
+                    };
+                    let (r1, r2) = (draw(), draw());
+                    // Eq 4, per-axis r1, r2, limited to ±r per axis; eq 5 in the box.
+                    let v = vel[j] * cfg.inertia
+                        + (pbest[j] - pos[j]).component_mul(&r1) * cfg.c1
+                        + (gbest[k] - pos[j]).component_mul(&r2) * cfg.c2;
+                    let limited = v.map(|c| c.clamp(-r, r));
+                    speeds += usize::from(limited != v);
+                    vel[j] = limited;
+                    pos[j] = boxed(pos[j] + limited);
+                }
+                let (sc, samples) = score(&ctrl_of(&set(&pos, i)));
+                if sc.better_than(&pbest_score[i]) {
+                    pbest_score[i] = sc;
+                    pbest[i * n..(i + 1) * n].copy_from_slice(&pos[i * n..(i + 1) * n]);
+                }
+                offer(sc, set(&pos, i), samples, &mut gbest, &mut gbest_score);
+            }
+        }
+        drop(offer);
+        Replay {
+            pos,
+            vel,
+            gbest,
+            best_samples,
+            best,
+            bound: [speeds, boxes],
+        }
+    }
+
+    #[test]
+    fn eqs_1_to_5_replayed_from_the_paper() {
+        let cfg = PlannerCfg {
+            particles: 4,
+            iterations: 5,
+            n_inter: 2,
+            c1: 2.0,
+            c2: 2.5,
+            tangent_rule: false,
+            ..PlannerCfg::default()
+        };
+        let obs = [cylinder(0.0, 0.0, 0.5)];
+        let mut req = request(&obs);
+        // Tight in z so that the position limits bind.
+        req.bounds_min.z = 4.8;
+        req.bounds_max.z = 5.2;
+        let close = |a: &[Vec3], b: &[Vec3]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).norm() < 1e-9)
+        };
+        let mut bound = [0; 2];
+        for seed in 1..=4 {
+            let mut planner = PsoStar::new(&cfg, INFLATE, 5.0);
+            let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+            let want = replay(&cfg, &req, seed);
+            assert!(close(&planner.pos, &want.pos), "seed {seed}: positions");
+            assert!(close(&planner.vel, &want.vel), "seed {seed}: velocities");
+            assert!(close(&planner.gbest, &want.gbest), "seed {seed}: gbest");
+            assert!(close(&plan.path, &want.best_samples), "seed {seed}: path");
+            assert!((plan.cost - want.best.cost).abs() < 1e-9, "seed {seed}");
+            assert!((plan.length - want.best.length).abs() < 1e-9);
+            assert!((plan.violation - want.best.violation).abs() < 1e-9);
+            assert_eq!(plan.evaluations, 1 + 4 + 4 * 5);
+            assert_eq!(
+                plan.waypoint,
+                point_at_arc_length(&plan.path, planner.base.lookahead_m)
+            );
+            assert!((planner.speed_limit - 10.0 / 6.0).abs() < 1e-12);
+            for k in 0..2 {
+                bound[k] += want.bound[k];
+            }
+        }
+        assert!(bound.iter().all(|&b| b > 0), "{bound:?}");
+        // The seeding alone (eq 3, no iterations): the particles as drawn.
+        let seeded = PlannerCfg {
+            iterations: 0,
+            ..cfg
+        };
+        let mut planner = PsoStar::new(&seeded, INFLATE, 5.0);
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(9));
+        let want = replay(&seeded, &req, 9);
+        assert!(close(&planner.pos, &want.pos));
+        assert!(planner.vel.iter().all(|v| *v == Vec3::zeros()));
+        assert_eq!(plan.evaluations, 1 + 4);
+    }
+
+    #[test]
     fn degenerate_requests_hold() {
         let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
         let mut req = request(&[]);
