@@ -196,6 +196,41 @@ mod tests {
     }
 
     #[test]
+    fn eq_22_total_cos_by_hand() {
+        let target = Vec3::new(1.0, 1.0, 1.0);
+        let verts = [Vec3::x() * 2.0, Vec3::y() * 3.0, -Vec3::x()];
+        let hunters = [
+            target + Vec3::new(1.0, 1.0, 0.0),  // 45° from +x and from +y
+            target + Vec3::new(0.0, 5.0, 0.0),  // along +y
+            target + Vec3::new(-4.0, 0.0, 3.0), // cos 0.8 to −x
+        ];
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let total = total_cos(&hunters, target, &verts, &[0, 1, 2]);
+        assert!((total - (h + 1.0 + 0.8)).abs() < 1e-12, "{total}");
+        let total = total_cos(&hunters, target, &verts, &[2, 0, 1]);
+        assert!((total + h).abs() < 1e-12, "{total}");
+        // Out-of-range indices are skipped; a hunter on the target has no direction (0).
+        assert!((total_cos(&hunters, target, &verts, &[1, 7]) - h).abs() < 1e-12);
+        assert_eq!(total_cos(&[target], target, &verts, &[0]), 0.0);
+        // Down to 1e-12 m off the target a hunter has no direction either; beyond, it has.
+        let o = Vec3::zeros();
+        assert_eq!(total_cos(&[Vec3::x() * 1e-12], o, &verts, &[0]), 0.0);
+        assert_eq!(total_cos(&[Vec3::x() * 2e-12], o, &verts, &[0]), 1.0);
+        assert_eq!(
+            total_cos(&[Vec3::x() * f64::INFINITY], o, &verts, &[0]),
+            0.0
+        );
+        // Cosines as the solver's integers.
+        assert_eq!(scaled_cos(&Vec3::x(), &Vec3::x()), 1_000_000);
+        assert_eq!(scaled_cos(&Vec3::x(), &-Vec3::x()), -1_000_000);
+        assert_eq!(scaled_cos(&Vec3::x(), &Vec3::new(h, h, 0.0)), 707_107);
+        assert_eq!(
+            scaled_cos(&Vec3::x(), &Vec3::new(-0.25, 0.0, 0.0)),
+            -250_000
+        );
+    }
+
+    #[test]
     fn deterministic() {
         let target = Vec3::zeros();
         let verts = formation(12, 2.0, Cylinder::HOVERING_WAKE);
