@@ -636,8 +636,8 @@ mod tests {
             assert!((plan.cost - want.gbest_cost).abs() < 1e-9);
             assert_eq!(plan.path, vec![req.start, plan.path[1], req.goal]);
             assert_eq!(plan.evaluations, 1 + 5 + 5 * 6);
-            for k in 0..3 {
-                bound[k] += want.bound[k];
+            for (b, w) in bound.iter_mut().zip(want.bound) {
+                *b += w;
             }
             assert_eq!(plan.violation, 0.0);
             assert_eq!(

@@ -779,7 +779,7 @@ mod tests {
         }
         for _ in 0..cfg.iterations {
             for i in 0..cfg.particles {
-                for k in 0..n {
+                for (k, gk) in gbest.iter().enumerate() {
                     let j = i * n + k;
                     let mut draw = || {
                         Vec3::new(
@@ -792,7 +792,7 @@ mod tests {
                     // Eq 4, per-axis r1, r2, limited to ±r per axis; eq 5 in the box.
                     let v = vel[j] * cfg.inertia
                         + (pbest[j] - pos[j]).component_mul(&r1) * cfg.c1
-                        + (gbest[k] - pos[j]).component_mul(&r2) * cfg.c2;
+                        + (gk - pos[j]).component_mul(&r2) * cfg.c2;
                     let limited = v.map(|c| c.clamp(-r, r));
                     speeds += usize::from(limited != v);
                     vel[j] = limited;
@@ -806,7 +806,6 @@ mod tests {
                 offer(sc, set(&pos, i), samples, &mut gbest, &mut gbest_score);
             }
         }
-        drop(offer);
         Replay {
             pos,
             vel,
@@ -854,8 +853,8 @@ mod tests {
                 point_at_arc_length(&plan.path, planner.base.lookahead_m)
             );
             assert!((planner.speed_limit - 10.0 / 6.0).abs() < 1e-12);
-            for k in 0..2 {
-                bound[k] += want.bound[k];
+            for (b, w) in bound.iter_mut().zip(want.bound) {
+                *b += w;
             }
         }
         assert!(bound.iter().all(|&b| b > 0), "{bound:?}");
