@@ -111,6 +111,87 @@ mod tests {
         assert_eq!(out[23], ctrl[4]);
     }
 
+    /// The centripetal Catmull–Rom piece P1→P2 in the Barry–Goldman pyramid form, knots spaced
+    /// by |ΔP|^½, at parameter `f` ∈ [0, 1] of the piece: an independent construction of the
+    /// same cubic.
+    fn barry_goldman(p: [Vec3; 4], f: f64) -> Vec3 {
+        let t0 = 0.0;
+        let t1 = t0 + (p[1] - p[0]).norm().sqrt();
+        let t2 = t1 + (p[2] - p[1]).norm().sqrt();
+        let t3 = t2 + (p[3] - p[2]).norm().sqrt();
+        let t = t1 + (t2 - t1) * f;
+        let lerp = |a: Vec3, b: Vec3, ta: f64, tb: f64| {
+            a * ((tb - t) / (tb - ta)) + b * ((t - ta) / (tb - ta))
+        };
+        let a1 = lerp(p[0], p[1], t0, t1);
+        let a2 = lerp(p[1], p[2], t1, t2);
+        let a3 = lerp(p[2], p[3], t2, t3);
+        let b1 = lerp(a1, a2, t0, t2);
+        let b2 = lerp(a2, a3, t1, t3);
+        lerp(b1, b2, t1, t2)
+    }
+
+    fn point() -> impl proptest::strategy::Strategy<Value = Vec3> {
+        use proptest::prelude::*;
+        (-5.0..5.0f64, -5.0..5.0f64, -5.0..5.0f64).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        #[test]
+        fn samples_are_the_barry_goldman_curve(
+            ctrl in proptest::collection::vec(point(), 2..7),
+            segments in 1usize..40,
+        ) {
+            let mut out = Vec::new();
+            sample_centripetal(&ctrl, segments, &mut out);
+            let pieces = ctrl.len() - 1;
+            proptest::prop_assert_eq!(out.len(), segments + 1);
+            for (j, got) in out.iter().enumerate() {
+                // Even in the spline parameter: sample j at u = j·pieces/segments.
+                let u = (j * pieces) as f64 / segments as f64;
+                let i = (u.floor() as usize).min(pieces - 1);
+                // Phantom end points reflected through the ends.
+                let p0 = if i > 0 { ctrl[i - 1] } else { ctrl[0] * 2.0 - ctrl[1] };
+                let p3 = if i + 2 <= pieces {
+                    ctrl[i + 2]
+                } else {
+                    ctrl[pieces] * 2.0 - ctrl[pieces - 1]
+                };
+                let want = barry_goldman([p0, ctrl[i], ctrl[i + 1], p3], u - i as f64);
+                proptest::prop_assert!(
+                    (got - want).norm() < 1e-9,
+                    "sample {} of {}: {:?} vs {:?}", j, segments, got, want
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fewer_segments_than_pieces() {
+        // One segment over three pieces: just the two ends.
+        let ctrl = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 2.0, 0.5),
+            Vec3::new(3.0, -1.0, 1.0),
+            Vec3::new(4.0, 0.0, 2.0),
+        ];
+        let mut out = Vec::new();
+        sample_centripetal(&ctrl, 1, &mut out);
+        assert_eq!(out, vec![ctrl[0], ctrl[3]]);
+        // Zero segments count as one.
+        sample_centripetal(&ctrl, 0, &mut out);
+        assert_eq!(out, vec![ctrl[0], ctrl[3]]);
+        // Two control points: the straight segment, evenly.
+        sample_centripetal(&ctrl[..2], 4, &mut out);
+        for (k, p) in out.iter().enumerate() {
+            assert!(
+                (p - ctrl[1] * (k as f64 / 4.0)).norm() < 1e-12,
+                "{k}: {p:?}"
+            );
+        }
+    }
+
     #[test]
     fn coincident_and_degenerate_inputs_stay_finite() {
         let p = Vec3::new(1.0, 1.0, 1.0);
