@@ -872,6 +872,117 @@ mod tests {
     }
 
     #[test]
+    fn tangent_blocker_by_hand() {
+        // Two waypoints: the first at d1 = 10/3 m, r = 10/6 m (eq 2), so the tangents leave at
+        // ±30° and end at (−5 + d1 cos 30°, ±d1/2) ≈ (−2.113, ±1.667).
+        let two = PlannerCfg {
+            n_inter: 2,
+            ..PlannerCfg::default()
+        };
+        let (s, g) = (Vec3::new(-5.0, 0.0, 5.0), Vec3::new(5.0, 0.0, 5.0));
+        let r = 10.0 / 6.0;
+        let blocker = |obs: &[PlanObstacle]| {
+            let mut planner = PsoStar::new(&two, INFLATE, 5.0);
+            crate::planner::inflate_into(obs, INFLATE, &mut planner.base.obs);
+            planner.tangent_blocker(&s, &g, r)
+        };
+        // A: centre 3 m ahead, inflated radius 1.8; the tangents pass it at 1.5 m: blocked.
+        let a = cylinder(-2.0, 0.0, 1.2);
+        // B: 4 m ahead, inflated 2.6; the tangents end 2.0 m from it: blocked, but further
+        // (gap 1.4 m against A's 1.2 m).
+        let b = cylinder(-1.0, 0.0, 2.0);
+        let want = Some((V2::new(-2.0, 0.0), 1.2 + INFLATE));
+        assert_eq!(blocker(&[a]), want);
+        assert_eq!(blocker(&[b]), Some((V2::new(-1.0, 0.0), 2.0 + INFLATE)));
+        assert_eq!(blocker(&[b, a]), want);
+        assert_eq!(blocker(&[a, b]), want);
+        // C: ahead but off to one side: only one tangent crosses it.
+        assert_eq!(blocker(&[cylinder(-2.5, 1.6, 0.4)]), None);
+        // Obstacles holding the start or the goal are skipped.
+        assert_eq!(blocker(&[cylinder(-5.0, 0.5, 1.0), a]), want);
+        assert_eq!(blocker(&[cylinder(4.5, 0.0, 1.0), a]), want);
+        assert_eq!(blocker(&[cylinder(4.5, 0.0, 1.0)]), None);
+        // Too steep a climb (d1 ≤ r): no tangents at all.
+        let mut planner = PsoStar::new(&two, INFLATE, 5.0);
+        crate::planner::inflate_into(&[a], INFLATE, &mut planner.base.obs);
+        let up = Vec3::new(-4.9, 0.0, 15.0);
+        assert_eq!(planner.tangent_blocker(&s, &up, 10.0 / 6.0), None);
+    }
+
+    #[test]
+    fn detour_geometry_by_hand() {
+        // Around the circle of radius 1.8 at the origin, from (−5, 0, 5) to (5, 0, 7): a tie, so
+        // left (+y), clockwise from the start's tangent point at π − γ to the goal's at γ,
+        // γ = acos(1.8/5), in m = ⌈(π − 2γ)/(π/8)⌉ steps on the circumscribed polygon.
+        let cfg = PlannerCfg::default();
+        let mut planner = PsoStar::new(&cfg, 0.0, 5.0);
+        let (s, g) = (Vec3::new(-5.0, 0.0, 5.0), Vec3::new(5.0, 0.0, 7.0));
+        let (lo, hi) = (Vec3::new(-10.0, -10.0, 0.0), Vec3::new(10.0, 10.0, 12.0));
+        let rho = 1.8;
+        let plan = planner.detour(&s, &g, V2::zeros(), rho, &lo, &hi);
+        let gamma = (rho / 5.0f64).acos();
+        let sweep = PI - 2.0 * gamma;
+        let m = (sweep / (PI / 8.0)).ceil() as usize;
+        let delta = sweep / m as f64;
+        let ring = rho / (0.5 * delta).cos();
+        assert_eq!(plan.path.len(), m + 2, "{:?}", plan.path);
+        assert_eq!(plan.path[0], s);
+        assert_eq!(plan.path[m + 1], g);
+        let mut run = 0.0;
+        let mut total = 0.0;
+        for w in plan.path.windows(2) {
+            total += (w[1] - w[0]).xy().norm();
+        }
+        for j in 1..=m {
+            let ang = PI - gamma - (j as f64 - 0.5) * delta;
+            let p = plan.path[j];
+            assert!((p.x - ring * ang.cos()).abs() < 1e-9, "vertex {j}: {p:?}");
+            assert!((p.y - ring * ang.sin()).abs() < 1e-9, "vertex {j}: {p:?}");
+            // Altitude linear in the horizontal distance flown.
+            run += (plan.path[j] - plan.path[j - 1]).xy().norm();
+            assert!(
+                (p.z - (5.0 + 2.0 * run / total)).abs() < 1e-9,
+                "vertex {j}: {p:?}"
+            );
+        }
+        // The first and last legs lie on the tangents from start and goal.
+        let ts = Vec3::new(rho * (PI - gamma).cos(), rho * (PI - gamma).sin(), 0.0);
+        let tg = Vec3::new(rho * gamma.cos(), rho * gamma.sin(), 0.0);
+        let cross = |a: Vec3, b: Vec3, c: Vec3| {
+            let (u, v) = ((b - a).xy(), (c - a).xy());
+            u.x * v.y - u.y * v.x
+        };
+        assert!(cross(s, ts, plan.path[1]).abs() < 1e-9);
+        assert!(cross(g, tg, plan.path[m]).abs() < 1e-9);
+        // Scored like any trajectory: length, no violation (nothing sensed), the rule flagged.
+        let length: f64 = plan.path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        assert!((plan.length - length).abs() < 1e-9);
+        assert_eq!((plan.violation, plan.cost), (0.0, plan.length));
+        assert!(plan.tangent_rule && plan.evaluations == 1);
+        assert_eq!(plan.waypoint, point_at_arc_length(&plan.path, 1.5));
+        // Goal to the right of the centre line: counter-clockwise, below (−y).
+        let g2 = Vec3::new(5.0, -0.5, 5.0);
+        let plan = planner.detour(&s, &g2, V2::zeros(), rho, &lo, &hi);
+        let inner = &plan.path[1..plan.path.len() - 1];
+        assert!(inner.iter().all(|p| p.y < 0.0), "{:?}", plan.path);
+        assert!(inner.iter().all(|p| (p.xy().norm() - rho) > -1e-9));
+        assert_eq!(plan.path.last(), Some(&g2));
+        // A sensed obstacle in the way is scored: eq 7's mean over the detour's segments.
+        let obs = [PlanObstacle::Sphere {
+            center: Vec3::new(-5.0, 0.0, 5.0),
+            radius: 0.5,
+        }];
+        crate::planner::inflate_into(&obs, 0.0, &mut planner.base.obs);
+        let plan = planner.detour(&s, &g, V2::zeros(), rho, &lo, &hi);
+        // Only the first leg touches it, at d = 0: 1 over m + 1 segments.
+        assert!(
+            (plan.violation - 1.0 / (m + 1) as f64).abs() < 1e-9,
+            "{plan:?}"
+        );
+        assert!((plan.cost - plan.length - cfg.beta * plan.violation).abs() < 1e-9);
+    }
+
+    #[test]
     fn degenerate_requests_hold() {
         let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
         let mut req = request(&[]);
