@@ -311,6 +311,24 @@ mod tests {
     }
 
     #[test]
+    fn eq_14_direction_is_the_normalised_gradient_in_all_three_axes() {
+        let cfg = AvoidanceCfg::default(); // 1.5 m × 3.5 m
+        let f = Flocking::new(&cfg, 0.25, 0.2);
+        let me = Vec3::new(-2.0, 1.0, 4.0);
+        let d = Vec3::new(0.3, -0.4, -0.7);
+        // h = 0.5/1.5, w = 0.2: ρ = ½(1 + cos(π (1/3 − 0.3)/0.7)), both in the falling part or
+        // flat; n = unit(0.3/2.25, −0.4/2.25, −0.7/12.25).
+        let (h, w): (f64, f64) = (0.5 / 1.5, 0.2);
+        let rho = 0.5 * (1.0 + (std::f64::consts::PI * (h - 0.3) / 0.7).cos());
+        let dp = sigma_norm((h * h + w * w).sqrt(), 0.1);
+        let phi = rho * (sigma1(dp - sigma_norm(1.0, 0.1)) - 1.0);
+        let n_ij = Vec3::new(0.3 / 2.25, -0.4 / 2.25, -0.7 / 12.25).normalize();
+        let t = f.terms(3, me, Vec3::zeros(), &[hunter(1, me + d)], &[]);
+        assert_vec(t.gradient, n_ij * (3.0 * phi), "f_g");
+        assert!(t.gradient.x < 0.0 && t.gradient.y > 0.0 && t.gradient.z > 0.0);
+    }
+
+    #[test]
     fn eq_19_consensus_matches_a_moving_hunter_and_vanishes_when_matched() {
         let f = Flocking::new(&narrow(), 0.25, 0.2);
         let me = Vec3::new(0.0, 0.0, 5.0);

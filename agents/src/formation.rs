@@ -702,6 +702,117 @@ mod tests {
     }
 
     #[test]
+    fn cylinders_and_separations_by_hand() {
+        let c = Cylinder::from(&AvoidanceCfg::default());
+        assert_eq!(
+            c,
+            Cylinder {
+                radius_m: 1.5,
+                half_height_m: 3.5
+            }
+        );
+        let g = c.grown(0.25, 0.5);
+        assert_eq!((g.radius_m, g.half_height_m), (1.75, 4.0));
+        let s = c.scaled(2.0);
+        assert_eq!((s.radius_m, s.half_height_m), (3.0, 7.0));
+        // max(|Δxy|/r, |Δz|/h).
+        let cyl = Cylinder {
+            radius_m: 2.0,
+            half_height_m: 4.0,
+        };
+        let a = Vec3::new(1.0, 2.0, 3.0);
+        let b = Vec3::new(-1.0, 1.0, -5.0);
+        assert!((separation(&a, &Vec3::zeros(), cyl) - 5f64.sqrt() / 2.0).abs() < 1e-12);
+        assert!((separation(&a, &b, cyl) - 2.0).abs() < 1e-12);
+        assert!((separation(&b, &Vec3::zeros(), cyl) - 1.25).abs() < 1e-12);
+        // The worst pair, the target included.
+        assert!((worst_separation(&[a, b], cyl) - 5f64.sqrt() / 2.0).abs() < 1e-12);
+        let c2 = Vec3::new(1.2, 2.0, 3.0);
+        assert!((worst_separation(&[a, b, c2], cyl) - 0.1).abs() < 1e-12);
+        assert_eq!(worst_separation(&[], cyl), f64::INFINITY);
+        assert_eq!(ratio(1.0, 0.0), f64::INFINITY);
+        assert_eq!(ratio(1.0, -1.0), f64::INFINITY);
+        assert_eq!(ratio(1.0, 4.0), 0.25);
+    }
+
+    #[test]
+    fn horizontal_min_radius_by_hand() {
+        // One to three hunters level with the target: the target–vertex distance R binds, so
+        // R ≥ r_sens.
+        let cyl = Cylinder::HOVERING_WAKE;
+        for n in 1..=3 {
+            assert!((min_feasible_radius(n, cyl) - 0.9).abs() < 1e-12, "n = {n}");
+        }
+        let three = horizontal_ring(3);
+        assert_eq!(three[0], Vec3::x());
+        assert!((three[1] - Vec3::new(-0.5, 0.75f64.sqrt(), 0.0)).norm() < 1e-12);
+        // A zero cylinder: nothing is ever inside, no radius is needed.
+        let none = Cylinder {
+            radius_m: 0.0,
+            half_height_m: 1.0,
+        };
+        assert_eq!(min_feasible_radius(4, none), 0.0);
+    }
+
+    /// Paper Fig. 12: the tetrahedron for 4 hunters stands on an edge, so no vertex is above
+    /// another or above the target: vertices (±R√(2/3), 0, R/√3) and (0, ±R√(2/3), −R/√3), the
+    /// first at azimuth 0.
+    #[test]
+    fn the_tetrahedron_stands_on_an_edge() {
+        let f = formation(4, R, Cylinder::HOVERING_WAKE);
+        let (a, b) = (R * (2.0f64 / 3.0).sqrt(), R / 3f64.sqrt());
+        let want = [
+            Vec3::new(a, 0.0, b),
+            Vec3::new(-a, 0.0, b),
+            Vec3::new(0.0, a, -b),
+            Vec3::new(0.0, -a, -b),
+        ];
+        assert!((f[0] - want[0]).norm() < 1e-6, "{f:?}");
+        for w in &want {
+            assert!(
+                f.iter().any(|p| (p - w).norm() < 1e-6),
+                "{w:?} not in {f:?}"
+            );
+        }
+        // The frame is a rotation: handedness kept.
+        let triple = |p: &[Vec3]| (p[1] - p[0]).cross(&(p[2] - p[0])).dot(&(p[3] - p[0]));
+        let body = solid(4);
+        assert!(triple(&f) * triple(&body) > 0.0);
+        assert!((triple(&f) - triple(&body) * R.powi(3)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn vertex_zero_at_azimuth_zero_and_rotations_kept() {
+        let cyl = Cylinder::HOVERING_WAKE;
+        for n in [4, 6, 8, 12, 20, 5, 13] {
+            let f = formation(n, R, cyl);
+            assert!(f[0].y.abs() < 1e-9 && f[0].x > 0.0, "n = {n}: {:?}", f[0]);
+            // Pairwise distances are those of the unit solid, scaled: a rigid motion.
+            if matches!(n, 4 | 6 | 8 | 12 | 20) {
+                let unit = solid(n);
+                for i in 0..n {
+                    for j in 0..n {
+                        let d = (f[i] - f[j]).norm();
+                        assert!((d - R * (unit[i] - unit[j]).norm()).abs() < 1e-9, "n = {n}");
+                    }
+                }
+            }
+        }
+        // A vertex on the axis (the frame's fallback): a perpendicular is picked, still a
+        // rotation.
+        let pts = [Vec3::z(), Vec3::x(), -Vec3::z()];
+        for up in [Vec3::z(), Vec3::x(), Vec3::new(0.6, 0.0, 0.8)] {
+            let framed = frame(&pts, up);
+            for (p, q) in pts.iter().zip(&framed) {
+                assert!((q.z - p.dot(&up)).abs() < 1e-12, "{up:?}");
+                assert!((q.norm() - p.norm()).abs() < 1e-12);
+            }
+            let d = (framed[1] - framed[2]).norm();
+            assert!((d - 2f64.sqrt()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
     fn degenerate_inputs() {
         assert!(formation(0, R, Cylinder::HOVERING_WAKE).is_empty());
         assert_eq!(
