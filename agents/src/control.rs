@@ -360,6 +360,13 @@ mod tests {
             Vec3::new(-1.0, -0.24 * 0.45 * GRAVITY, 0.0),
             "above the cap",
         );
+        // Faster still, 3 m/s: (3 − 1.5)·2 = 3 m/s² of braking.
+        let a = pi.next_setpoint(p, Vec3::x() * 3.0, r, rv, Vec3::zeros(), 0.1);
+        assert_close(
+            accel_of(&a),
+            Vec3::new(-3.0, -0.24 * 0.45 * GRAVITY, 0.0),
+            "well above the cap",
+        );
         // Exactly at the cap: the tracking is left alone.
         let a = pi.next_setpoint(p, Vec3::x() * 1.5, r, rv, Vec3::zeros(), 0.1);
         let want = Vec3::new(0.24 * 3.25, -0.24 * 0.45, 0.0) * GRAVITY;
