@@ -632,6 +632,361 @@ mod tests {
     }
 
     #[test]
+    fn eqs_1_6_7_straight_line_by_hand() {
+        // Four waypoints at k/5 of the line (eq 1); the spline through collinear, evenly spaced
+        // points is the line itself, cut into 25 segments of 0.4 m.
+        let cfg = PlannerCfg {
+            n_inter: 4,
+            segments: 25,
+            ..PlannerCfg::default()
+        };
+        let ball = |x: f64, y: f64| PlanObstacle::Sphere {
+            center: Vec3::new(x, y, 5.0),
+            radius: 0.1,
+        };
+        // Inflated to r_k = 0.2: the first two hold a segment's midpoint (d = 0, term 1) and no
+        // neighbour reaches them (d = 0.2 = r_k, term 0); the third is 0.1 off the line
+        // (term 1 − 0.1/0.2 = ½). Σ = 2.5 over 25 segments: C_vio = 0.1 (eq 7's mean).
+        let obs = [ball(5.0, 0.0), ball(2.2, 0.0), ball(7.0, 0.1)];
+        let mut planner = PsoStar::new(&cfg, 0.1, 5.0);
+        crate::planner::inflate_into(&obs, 0.1, &mut planner.base.obs);
+        let (s, g) = (Vec3::new(0.0, 0.0, 5.0), Vec3::new(10.0, 0.0, 5.0));
+        let (lo, hi) = (Vec3::new(-20.0, -20.0, 0.0), Vec3::new(20.0, 20.0, 20.0));
+        let score = planner.straight_line(&s, &g, &lo, &hi);
+        let want_ctrl: Vec<Vec3> = (0..=5)
+            .map(|k| Vec3::new(2.0 * k as f64, 0.0, 5.0))
+            .collect();
+        assert!(
+            planner
+                .ctrl
+                .iter()
+                .zip(&want_ctrl)
+                .all(|(a, b)| (a - b).norm() < 1e-12)
+                && planner.ctrl.len() == 6,
+            "{:?}",
+            planner.ctrl
+        );
+        assert_eq!(planner.samples.len(), 26);
+        for (k, p) in planner.samples.iter().enumerate() {
+            assert!(
+                (p - Vec3::new(0.4 * k as f64, 0.0, 5.0)).norm() < 1e-9,
+                "{k}: {p:?}"
+            );
+        }
+        assert!((score.length - 10.0).abs() < 1e-9);
+        assert!((score.violation - 0.1).abs() < 1e-9, "{score:?}");
+        // Eq 6 with β = 60.
+        assert!((score.cost - 16.0).abs() < 1e-9, "{score:?}");
+        assert_eq!(planner.best_samples, planner.samples);
+        // The whole plan keeps the line as its best candidate until the swarm beats it.
+        let plan = planner.plan(
+            &PlanRequest {
+                start: s,
+                goal: g,
+                obstacles: &obs,
+                bounds_min: lo,
+                bounds_max: hi,
+            },
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert!(plan.cost < 16.0 && plan.evaluations > 1, "{plan:?}");
+    }
+
+    /// PSO* written out from the paper (eqs 1–5 with the documented per-axis r1, r2, limits
+    /// and asynchronous gbest), scored with the same spline and eq 7 helpers: replayed from the
+    /// same seed, it must give the planner's swarm and plan.
+    struct Replay {
+        pos: Vec<Vec3>,
+        vel: Vec<Vec3>,
+        gbest: Vec<Vec3>,
+        best_samples: Vec<Vec3>,
+        best: Score,
+        /// How often the speed limit and the box bound.
+        bound: [usize; 2],
+    }
+
+    fn replay(cfg: &PlannerCfg, req: &PlanRequest<'_>, seed: u64) -> Replay {
+        let (s, g) = (req.start, req.goal);
+        let (lo, hi) = (req.bounds_min, req.bounds_max);
+        let mut obs = Vec::new();
+        crate::planner::inflate_into(req.obstacles, INFLATE, &mut obs);
+        let n = cfg.n_inter;
+        let score = |ctrl: &[Vec3]| {
+            let mut samples = Vec::new();
+            sample_centripetal(ctrl, cfg.segments, &mut samples);
+            let samples: Vec<Vec3> = samples.iter().map(|p| clamp_box(p, &lo, &hi)).collect();
+            let (length, sum) = measure(&samples, &obs);
+            let violation = sum / (samples.len() - 1) as f64;
+            let sc = Score {
+                length,
+                violation,
+                cost: length + cfg.beta * violation,
+            };
+            (sc, samples)
+        };
+        let (mut speeds, mut boxes) = (0, 0);
+        let mut boxed = |p: Vec3| {
+            let q = clamp_box(&p, &lo, &hi);
+            boxes += usize::from(q != p);
+            q
+        };
+        let wp: Vec<Vec3> = (1..=n)
+            .map(|k| s + (g - s) * (k as f64 / (n + 1) as f64))
+            .collect();
+        let ctrl_of = |set: &[Vec3]| {
+            let mut c = vec![s];
+            c.extend_from_slice(set);
+            c.push(g);
+            c
+        };
+        let (mut best, mut best_samples) = score(&ctrl_of(&wp));
+        assert!(best.violation > 0.0, "the layout must block the line");
+        let r = (g - s).norm() / (2.0 * (1 + n) as f64); // eq 2
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut pos = Vec::new();
+        for _ in 0..cfg.particles {
+            for c in &wp {
+                // Eq 3: V_rad ∈ [0, r), θ ∈ [0, π), φ ∈ [0, 2π).
+                let rad = r * rng.random::<f64>();
+                let theta = PI * rng.random::<f64>();
+                let phi = 2.0 * PI * rng.random::<f64>();
+                let dir = Vec3::new(
+                    phi.cos() * theta.sin(),
+                    phi.sin() * theta.sin(),
+                    theta.cos(),
+                );
+                pos.push(boxed(c + dir * rad));
+            }
+        }
+        let mut vel = vec![Vec3::zeros(); pos.len()];
+        let mut pbest = pos.clone();
+        let mut pbest_score = Vec::new();
+        let mut gbest = wp.clone();
+        let mut gbest_score = Score::WORST;
+        let set = |v: &[Vec3], i: usize| v[i * n..(i + 1) * n].to_vec();
+        let mut offer = |sc: Score,
+                         particles: Vec<Vec3>,
+                         samples: Vec<Vec3>,
+                         gbest: &mut Vec<Vec3>,
+                         gbest_score: &mut Score| {
+            if sc.better_than(gbest_score) {
+                (*gbest, *gbest_score) = (particles, sc);
+                if sc.better_than(&best) {
+                    (best, best_samples) = (sc, samples);
+                }
+            }
+        };
+        for i in 0..cfg.particles {
+            let (sc, samples) = score(&ctrl_of(&set(&pos, i)));
+            pbest_score.push(sc);
+            offer(sc, set(&pos, i), samples, &mut gbest, &mut gbest_score);
+        }
+        for _ in 0..cfg.iterations {
+            for i in 0..cfg.particles {
+                for (k, gk) in gbest.iter().enumerate() {
+                    let j = i * n + k;
+                    let mut draw = || {
+                        Vec3::new(
+                            rng.random::<f64>(),
+                            rng.random::<f64>(),
+                            rng.random::<f64>(),
+                        )
+                    };
+                    let (r1, r2) = (draw(), draw());
+                    // Eq 4, per-axis r1, r2, limited to ±r per axis; eq 5 in the box.
+                    let v = vel[j] * cfg.inertia
+                        + (pbest[j] - pos[j]).component_mul(&r1) * cfg.c1
+                        + (gk - pos[j]).component_mul(&r2) * cfg.c2;
+                    let limited = v.map(|c| c.clamp(-r, r));
+                    speeds += usize::from(limited != v);
+                    vel[j] = limited;
+                    pos[j] = boxed(pos[j] + limited);
+                }
+                let (sc, samples) = score(&ctrl_of(&set(&pos, i)));
+                if sc.better_than(&pbest_score[i]) {
+                    pbest_score[i] = sc;
+                    pbest[i * n..(i + 1) * n].copy_from_slice(&pos[i * n..(i + 1) * n]);
+                }
+                offer(sc, set(&pos, i), samples, &mut gbest, &mut gbest_score);
+            }
+        }
+        Replay {
+            pos,
+            vel,
+            gbest,
+            best_samples,
+            best,
+            bound: [speeds, boxes],
+        }
+    }
+
+    #[test]
+    fn eqs_1_to_5_replayed_from_the_paper() {
+        let cfg = PlannerCfg {
+            particles: 4,
+            iterations: 5,
+            n_inter: 2,
+            c1: 2.0,
+            c2: 2.5,
+            tangent_rule: false,
+            ..PlannerCfg::default()
+        };
+        let obs = [cylinder(0.0, 0.0, 0.5)];
+        let mut req = request(&obs);
+        // Tight in z so that the position limits bind.
+        req.bounds_min.z = 4.8;
+        req.bounds_max.z = 5.2;
+        let close = |a: &[Vec3], b: &[Vec3]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).norm() < 1e-9)
+        };
+        let mut bound = [0; 2];
+        for seed in 1..=4 {
+            let mut planner = PsoStar::new(&cfg, INFLATE, 5.0);
+            let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+            let want = replay(&cfg, &req, seed);
+            assert!(close(&planner.pos, &want.pos), "seed {seed}: positions");
+            assert!(close(&planner.vel, &want.vel), "seed {seed}: velocities");
+            assert!(close(&planner.gbest, &want.gbest), "seed {seed}: gbest");
+            assert!(close(&plan.path, &want.best_samples), "seed {seed}: path");
+            assert!((plan.cost - want.best.cost).abs() < 1e-9, "seed {seed}");
+            assert!((plan.length - want.best.length).abs() < 1e-9);
+            assert!((plan.violation - want.best.violation).abs() < 1e-9);
+            assert_eq!(plan.evaluations, 1 + 4 + 4 * 5);
+            assert_eq!(
+                plan.waypoint,
+                point_at_arc_length(&plan.path, planner.base.lookahead_m)
+            );
+            assert!((planner.speed_limit - 10.0 / 6.0).abs() < 1e-12);
+            for (b, w) in bound.iter_mut().zip(want.bound) {
+                *b += w;
+            }
+        }
+        assert!(bound.iter().all(|&b| b > 0), "{bound:?}");
+        // The seeding alone (eq 3, no iterations): the particles as drawn.
+        let seeded = PlannerCfg {
+            iterations: 0,
+            ..cfg
+        };
+        let mut planner = PsoStar::new(&seeded, INFLATE, 5.0);
+        let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(9));
+        let want = replay(&seeded, &req, 9);
+        assert!(close(&planner.pos, &want.pos));
+        assert!(planner.vel.iter().all(|v| *v == Vec3::zeros()));
+        assert_eq!(plan.evaluations, 1 + 4);
+    }
+
+    #[test]
+    fn tangent_blocker_by_hand() {
+        // Two waypoints: the first at d1 = 10/3 m, r = 10/6 m (eq 2), so the tangents leave at
+        // ±30° and end at (−5 + d1 cos 30°, ±d1/2) ≈ (−2.113, ±1.667).
+        let two = PlannerCfg {
+            n_inter: 2,
+            ..PlannerCfg::default()
+        };
+        let (s, g) = (Vec3::new(-5.0, 0.0, 5.0), Vec3::new(5.0, 0.0, 5.0));
+        let r = 10.0 / 6.0;
+        let blocker = |obs: &[PlanObstacle]| {
+            let mut planner = PsoStar::new(&two, INFLATE, 5.0);
+            crate::planner::inflate_into(obs, INFLATE, &mut planner.base.obs);
+            planner.tangent_blocker(&s, &g, r)
+        };
+        // A: centre 3 m ahead, inflated radius 1.8; the tangents pass it at 1.5 m: blocked.
+        let a = cylinder(-2.0, 0.0, 1.2);
+        // B: 4 m ahead, inflated 2.6; the tangents end 2.0 m from it: blocked, but further
+        // (gap 1.4 m against A's 1.2 m).
+        let b = cylinder(-1.0, 0.0, 2.0);
+        let want = Some((V2::new(-2.0, 0.0), 1.2 + INFLATE));
+        assert_eq!(blocker(&[a]), want);
+        assert_eq!(blocker(&[b]), Some((V2::new(-1.0, 0.0), 2.0 + INFLATE)));
+        assert_eq!(blocker(&[b, a]), want);
+        assert_eq!(blocker(&[a, b]), want);
+        // C: ahead but off to one side: only one tangent crosses it.
+        assert_eq!(blocker(&[cylinder(-2.5, 1.6, 0.4)]), None);
+        // Obstacles holding the start or the goal are skipped.
+        assert_eq!(blocker(&[cylinder(-5.0, 0.5, 1.0), a]), want);
+        assert_eq!(blocker(&[cylinder(4.5, 0.0, 1.0), a]), want);
+        assert_eq!(blocker(&[cylinder(4.5, 0.0, 1.0)]), None);
+        // Too steep a climb (d1 ≤ r): no tangents at all.
+        let mut planner = PsoStar::new(&two, INFLATE, 5.0);
+        crate::planner::inflate_into(&[a], INFLATE, &mut planner.base.obs);
+        let up = Vec3::new(-4.9, 0.0, 15.0);
+        assert_eq!(planner.tangent_blocker(&s, &up, 10.0 / 6.0), None);
+    }
+
+    #[test]
+    fn detour_geometry_by_hand() {
+        // Around the circle of radius 1.8 at the origin, from (−5, 0, 5) to (5, 0, 7): a tie, so
+        // left (+y), clockwise from the start's tangent point at π − γ to the goal's at γ,
+        // γ = acos(1.8/5), in m = ⌈(π − 2γ)/(π/8)⌉ steps on the circumscribed polygon.
+        let cfg = PlannerCfg::default();
+        let mut planner = PsoStar::new(&cfg, 0.0, 5.0);
+        let (s, g) = (Vec3::new(-5.0, 0.0, 5.0), Vec3::new(5.0, 0.0, 7.0));
+        let (lo, hi) = (Vec3::new(-10.0, -10.0, 0.0), Vec3::new(10.0, 10.0, 12.0));
+        let rho = 1.8;
+        let plan = planner.detour(&s, &g, V2::zeros(), rho, &lo, &hi);
+        let gamma = (rho / 5.0f64).acos();
+        let sweep = PI - 2.0 * gamma;
+        let m = (sweep / (PI / 8.0)).ceil() as usize;
+        let delta = sweep / m as f64;
+        let ring = rho / (0.5 * delta).cos();
+        assert_eq!(plan.path.len(), m + 2, "{:?}", plan.path);
+        assert_eq!(plan.path[0], s);
+        assert_eq!(plan.path[m + 1], g);
+        let mut run = 0.0;
+        let mut total = 0.0;
+        for w in plan.path.windows(2) {
+            total += (w[1] - w[0]).xy().norm();
+        }
+        for j in 1..=m {
+            let ang = PI - gamma - (j as f64 - 0.5) * delta;
+            let p = plan.path[j];
+            assert!((p.x - ring * ang.cos()).abs() < 1e-9, "vertex {j}: {p:?}");
+            assert!((p.y - ring * ang.sin()).abs() < 1e-9, "vertex {j}: {p:?}");
+            // Altitude linear in the horizontal distance flown.
+            run += (plan.path[j] - plan.path[j - 1]).xy().norm();
+            assert!(
+                (p.z - (5.0 + 2.0 * run / total)).abs() < 1e-9,
+                "vertex {j}: {p:?}"
+            );
+        }
+        // The first and last legs lie on the tangents from start and goal.
+        let ts = Vec3::new(rho * (PI - gamma).cos(), rho * (PI - gamma).sin(), 0.0);
+        let tg = Vec3::new(rho * gamma.cos(), rho * gamma.sin(), 0.0);
+        let cross = |a: Vec3, b: Vec3, c: Vec3| {
+            let (u, v) = ((b - a).xy(), (c - a).xy());
+            u.x * v.y - u.y * v.x
+        };
+        assert!(cross(s, ts, plan.path[1]).abs() < 1e-9);
+        assert!(cross(g, tg, plan.path[m]).abs() < 1e-9);
+        // Scored like any trajectory: length, no violation (nothing sensed), the rule flagged.
+        let length: f64 = plan.path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        assert!((plan.length - length).abs() < 1e-9);
+        assert_eq!((plan.violation, plan.cost), (0.0, plan.length));
+        assert!(plan.tangent_rule && plan.evaluations == 1);
+        assert_eq!(plan.waypoint, point_at_arc_length(&plan.path, 1.5));
+        // Goal to the right of the centre line: counter-clockwise, below (−y).
+        let g2 = Vec3::new(5.0, -0.5, 5.0);
+        let plan = planner.detour(&s, &g2, V2::zeros(), rho, &lo, &hi);
+        let inner = &plan.path[1..plan.path.len() - 1];
+        assert!(inner.iter().all(|p| p.y < 0.0), "{:?}", plan.path);
+        assert!(inner.iter().all(|p| (p.xy().norm() - rho) > -1e-9));
+        assert_eq!(plan.path.last(), Some(&g2));
+        // A sensed obstacle in the way is scored: eq 7's mean over the detour's segments.
+        let obs = [PlanObstacle::Sphere {
+            center: Vec3::new(-5.0, 0.0, 5.0),
+            radius: 0.5,
+        }];
+        crate::planner::inflate_into(&obs, 0.0, &mut planner.base.obs);
+        let plan = planner.detour(&s, &g, V2::zeros(), rho, &lo, &hi);
+        // Only the first leg touches it, at d = 0: 1 over m + 1 segments.
+        assert!(
+            (plan.violation - 1.0 / (m + 1) as f64).abs() < 1e-9,
+            "{plan:?}"
+        );
+        assert!((plan.cost - plan.length - cfg.beta * plan.violation).abs() < 1e-9);
+    }
+
+    #[test]
     fn degenerate_requests_hold() {
         let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
         let mut req = request(&[]);
