@@ -180,6 +180,7 @@ mod tests {
             kpv: [0.08, 0.08, 0.3],
             kiv: [0.02, 0.02, 0.02],
             integral_limit: 5.0,
+            ..ControlCfg::default()
         }
     }
 
