@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use crate::support::{RunGuard, TempDir, assert_nothing_left, events, run_swarmhunt, summary};
+use crate::support::{
+    RunGuard, TempDir, assert_nothing_left, events, run_ok, run_swarmhunt, summary,
+};
 
 const LIMIT: Duration = Duration::from_secs(180);
 
@@ -22,14 +24,7 @@ fn fig21_leader_follower(tmp: &TempDir) -> PathBuf {
 }
 
 fn run(args: &[&str]) {
-    let out = run_swarmhunt(args, LIMIT);
-    assert!(
-        out.status.success(),
-        "swarmhunt {} failed ({:?}):\n{}",
-        args.join(" "),
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(args, LIMIT);
 }
 
 #[test]

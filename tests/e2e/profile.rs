@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use crate::support::{TempDir, run_swarmhunt, summary};
+use crate::support::{TempDir, run_ok, run_swarmhunt, summary};
 
 const LIMIT: Duration = Duration::from_secs(180);
 
@@ -14,14 +14,7 @@ fn path(p: &Path) -> &str {
 }
 
 fn succeed(args: &[&str]) {
-    let out = run_swarmhunt(args, LIMIT);
-    assert!(
-        out.status.success(),
-        "swarmhunt {} failed ({:?}):\n{}",
-        args.join(" "),
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(args, LIMIT);
 }
 
 #[test]

@@ -79,6 +79,19 @@ pub fn run_swarmhunt(args: &[&str], limit: Duration) -> Output {
     child.wait_with_output().expect("collect output")
 }
 
+/// Runs `swarmhunt ARGS` under the watchdog and fails the test, with its stderr, unless it
+/// succeeds.
+pub fn run_ok(args: &[&str], limit: Duration) {
+    let out = run_swarmhunt(args, limit);
+    assert!(
+        out.status.success(),
+        "swarmhunt {} failed ({:?}):\n{}",
+        args.join(" "),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// The parsed summary.json of a run folder.
 pub fn summary(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
