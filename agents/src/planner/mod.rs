@@ -773,6 +773,38 @@ mod tests {
         at(0.5 * (lo + hi)).min(at(0.0)).min(at(1.0))
     }
 
+    #[test]
+    fn short_segments_are_not_taken_for_parallel_ones() {
+        // The parallel test is relative (denominator against 1e-12·a·e): a 10 µm segment at
+        // 6° to a 2 m one is not parallel, and its far end is the closer one.
+        let cases = [
+            (
+                [Vec3::zeros(), Vec3::new(1e-5, 1e-6, 0.0)],
+                [Vec3::new(-1.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0)],
+            ),
+            // The other way round: a 10 µm segment across the end of a 1.5 m one.
+            (
+                [Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.0, 0.5, 0.0)],
+                [Vec3::new(0.0, 1.0, 0.0), Vec3::new(1e-5, 1.0, 0.0)],
+            ),
+        ];
+        for ([p1, q1], [p2, q2]) in cases {
+            let got = segment_segment_dist2(&p1, &q1, &p2, &q2);
+            let want = brute_dist2(&p1, &q1, &p2, &q2);
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        }
+        assert!(
+            (segment_segment_dist2(
+                &Vec3::zeros(),
+                &Vec3::new(1e-5, 1e-6, 0.0),
+                &Vec3::new(-1.0, 1.0, 0.0),
+                &Vec3::new(1.0, 1.0, 0.0)
+            ) - (1.0f64 - 1e-6).powi(2))
+            .abs()
+                < 1e-12
+        );
+    }
+
     fn point() -> impl proptest::strategy::Strategy<Value = Vec3> {
         use proptest::prelude::*;
         (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64).prop_map(|(x, y, z)| Vec3::new(x, y, z))
