@@ -337,9 +337,7 @@ fn a_kill_storm_keeps_each_faults_events_to_itself() {
         args.extend(["--kill", k]);
     }
     args.extend(["--respawn-after", "1"]);
-    let started = Instant::now();
     let (out, s) = fly(&args, &dir);
-    let took = started.elapsed();
     ok(&out);
     let ev = events(&dir);
     let kills_done: Vec<(String, f64)> = ev
@@ -374,9 +372,13 @@ fn a_kill_storm_keeps_each_faults_events_to_itself() {
         "{:#}",
         coordinator[1]
     );
+    let waited: Vec<_> = ev
+        .iter()
+        .filter(|e| e["event"] == "hello_timeout")
+        .collect();
     assert!(
-        took < Duration::from_secs(15),
-        "the storm took {took:?}: something waited for a respawn that never came"
+        waited.is_empty(),
+        "the world waited for a respawn that never came: {waited:?}"
     );
     assert_nothing_left(&dir);
 }
@@ -460,7 +462,6 @@ descend_mps = 1.0
     .expect("scenario");
     let dir = tmp.join("run");
     let _guard = RunGuard::new(&dir);
-    let started = Instant::now();
     let (out, s) = fly(
         &[
             "run",
@@ -472,7 +473,6 @@ descend_mps = 1.0
         ],
         &dir,
     );
-    let took = started.elapsed();
     ok(&out);
     let ev = events(&dir);
     let of = |kind: &str| {
@@ -499,9 +499,13 @@ descend_mps = 1.0
     assert_eq!(fault["not_respawned"]["reason"], "drone crashed");
     let (live, _) = last_assignment(&ev);
     assert_eq!(live, ["hunter-1", "hunter-2", "hunter-3"]);
+    let waited: Vec<_> = ev
+        .iter()
+        .filter(|e| e["event"] == "hello_timeout")
+        .collect();
     assert!(
-        took < Duration::from_secs(9),
-        "the run took {took:?}: the world waited for a hello that never came"
+        waited.is_empty(),
+        "the world waited for a hello that never came: {waited:?}"
     );
     assert_nothing_left(&dir);
 }

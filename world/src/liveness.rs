@@ -15,14 +15,22 @@ use swarmhunt_shared::runfolder::{Recorder, RunEvent};
 
 use crate::task::WorldTask;
 
-/// The process each agent's hellos came from (its pid). A hello from another process means
-/// the one before it is gone, whether or not a sweep caught it: in real time a coordinator (or
-/// a hunter) restarted within a period is never seen dead in its node state, its successor
-/// says hello first.
+/// The process each agent's hellos came from (its pid), and how many of the agent's losses the
+/// world had recorded at that hello. A hello from another process means the one before it is
+/// gone, whether or not a sweep caught it: in real time a coordinator (or a hunter) restarted
+/// within a period is never seen dead in its node state, its successor says hello first. The
+/// loss count tells whether that death is news: a sweep may have caught it already and the
+/// successor's first message (read before its hello) marked the agent found again.
 #[derive(Debug, Default)]
 pub(crate) struct Processes {
-    hunters: Vec<Option<u32>>,
-    coordinator: Option<u32>,
+    hunters: Vec<Option<HelloFrom>>,
+    coordinator: Option<HelloFrom>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct HelloFrom {
+    pid: u32,
+    losses: u32,
 }
 
 impl Processes {
@@ -33,8 +41,10 @@ impl Processes {
         }
     }
 
-    /// Notes the process behind `h`; returns the agent whose earlier process it replaces.
-    fn note(&mut self, h: &Hello) -> Option<AgentId> {
+    /// Notes the process behind `h` (`losses`: the agent's losses recorded so far); returns
+    /// the agent if its earlier process is gone and its death was not recorded since that
+    /// process said hello.
+    fn note(&mut self, h: &Hello, losses: impl Fn(AgentId) -> u32) -> Option<AgentId> {
         let (slot, agent) = match h.role() {
             Some(Role::Hunter) => (
                 self.hunters.get_mut(h.id as usize)?,
@@ -43,8 +53,14 @@ impl Processes {
             Some(Role::Coordinator) => (&mut self.coordinator, AgentId::Coordinator),
             _ => return None,
         };
-        let before = slot.replace(h.pid);
-        before.is_some_and(|p| p != h.pid).then_some(agent)
+        let now = losses(agent);
+        let before = slot.replace(HelloFrom {
+            pid: h.pid,
+            losses: now,
+        });
+        before
+            .is_some_and(|b| b.pid != h.pid && b.losses == now)
+            .then_some(agent)
     }
 }
 
@@ -70,9 +86,11 @@ fn greet(
     rec: &mut Recorder,
     h: &Hello,
 ) -> anyhow::Result<()> {
-    if let Some(replaced) = procs.note(h) {
+    if let Some(replaced) = procs.note(h, |a| task.losses(a)) {
         // Its predecessor died unseen: lost now (a no-op if it was known lost already).
         lose(task, replaced, "hello of a new process", rec)?;
+        // This process's hello counts from after that loss.
+        let _ = procs.note(h, |a| task.losses(a));
     }
     match h.role() {
         Some(Role::Hunter) if task.is_lost(h.id as usize) => {
@@ -202,7 +220,7 @@ pub(crate) fn wait_for_hellos(
         ep.receive_hellos(&mut hellos)?;
         for h in &hellos {
             // No one is lost before the start: a second process of an agent is not a death.
-            let _ = procs.note(h);
+            let _ = procs.note(h, |_| 0);
             match h.role() {
                 Some(Role::Hunter) if (h.id as usize) < hunters => {
                     seen_hunters[h.id as usize] = true;
@@ -225,5 +243,60 @@ pub(crate) fn wait_for_hellos(
             bail!("agents never came up: {}", missing.join(", "));
         }
         ep.wait_inbox(Duration::from_millis(20))?;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hello(role: Role, id: u32, pid: u32) -> Hello {
+        Hello {
+            pid,
+            ..Hello::new(role, id)
+        }
+    }
+
+    #[test]
+    fn a_new_process_reports_its_predecessor_only_if_that_death_is_news() {
+        let mut procs = Processes::new(2);
+        let mut losses = 0;
+        let c = |pid| hello(Role::Coordinator, 0, pid);
+        assert_eq!(procs.note(&c(10), |_| losses), None);
+        assert_eq!(
+            procs.note(&c(10), |_| losses),
+            None,
+            "the same process again"
+        );
+        // A sweep recorded process 10's death; its successor's message came before its hello.
+        losses += 1;
+        assert_eq!(procs.note(&c(11), |_| losses), None, "already recorded");
+        // Process 11 dies unseen: its successor's hello is the news.
+        assert_eq!(procs.note(&c(12), |_| losses), Some(AgentId::Coordinator));
+        losses += 1;
+        assert_eq!(
+            procs.note(&c(12), |_| losses),
+            None,
+            "settled after the loss"
+        );
+        assert_eq!(
+            procs.note(&c(13), |_| losses),
+            Some(AgentId::Coordinator),
+            "a loss recorded for 12's predecessor is not 12's"
+        );
+    }
+
+    #[test]
+    fn hunters_are_counted_apart_and_strangers_ignored() {
+        let mut procs = Processes::new(2);
+        let h = |id, pid| hello(Role::Hunter, id, pid);
+        assert_eq!(procs.note(&h(0, 20), |_| 0), None);
+        assert_eq!(procs.note(&h(1, 21), |_| 0), None);
+        assert_eq!(
+            procs.note(&h(1, 22), |a| u32::from(a == AgentId::Hunter(0))),
+            Some(AgentId::Hunter(1)),
+            "hunter 0's loss is not hunter 1's"
+        );
+        assert_eq!(procs.note(&h(7, 23), |_| 0), None, "no such hunter");
     }
 }

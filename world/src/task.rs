@@ -2,6 +2,7 @@
 //! iceoryx2): publish tick k (tick, observations, target), collect the commands and the
 //! assignment of k (validated: a bad one is dropped and counted), integrate.
 
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::domain::AttitudeCmd;
 use swarmhunt_shared::messages::{Assignment, Command, TickMsg, Validate, Window};
 use swarmhunt_shared::runfolder::Event;
@@ -24,6 +25,9 @@ pub struct WorldTask {
     /// are not signs of life.
     lost_at: Vec<u64>,
     coordinator_lost: bool,
+    /// How many times each agent was found gone (hunters by id, then the coordinator): a hello
+    /// tells from it whether its predecessor's death was already recorded.
+    losses: Vec<u32>,
     scratch_cmds: Vec<Command>,
     scratch_assign: Vec<Assignment>,
 }
@@ -40,6 +44,7 @@ impl WorldTask {
             lost: vec![false; n],
             lost_at: vec![0; n],
             coordinator_lost: false,
+            losses: vec![0; n + 1],
             scratch_cmds: Vec::new(),
             scratch_assign: Vec::new(),
         }
@@ -160,6 +165,7 @@ impl WorldTask {
         if let Some(l) = self.lost.get_mut(i) {
             *l = true;
             self.lost_at[i] = self.world.tick();
+            self.losses[i] += 1;
             // Whatever it sent for this tick before it died is not applied.
             self.pending[i] = None;
             self.world.engage_failsafe(i, "process gone");
@@ -181,6 +187,19 @@ impl WorldTask {
     /// The coordinator's process is gone: stop waiting for assignments until it is back.
     pub fn mark_coordinator_lost(&mut self) {
         self.coordinator_lost = true;
+        if let Some(n) = self.losses.last_mut() {
+            *n += 1;
+        }
+    }
+
+    /// How many times `agent` was found gone so far (the world: never).
+    pub fn losses(&self, agent: AgentId) -> u32 {
+        let slot = match agent {
+            AgentId::Hunter(i) if i + 1 < self.losses.len() => i,
+            AgentId::Coordinator => self.losses.len() - 1,
+            _ => return 0,
+        };
+        self.losses[slot]
     }
 
     /// A restarted coordinator is up: wait for its assignments again, from this tick on.

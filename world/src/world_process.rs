@@ -288,6 +288,8 @@ impl WorldProcess {
                 let limit = PLANNED_FAULT_WAIT;
                 if await_hello(ep, task, &mut self.procs, &mut self.rec, victim, limit)? {
                     self.task.mark_coordinator_found();
+                } else {
+                    self.no_hello(victim, limit)?;
                 }
             }
         }
@@ -302,8 +304,22 @@ impl WorldProcess {
             }
             let (ep, task) = (&mut self.ep, &mut self.task);
             let limit = PLANNED_FAULT_WAIT;
-            await_hello(ep, task, &mut self.procs, &mut self.rec, back, limit)?;
+            if !await_hello(ep, task, &mut self.procs, &mut self.rec, back, limit)? {
+                self.no_hello(back, limit)?;
+            }
         }
+        Ok(())
+    }
+
+    /// An agent due back did not say hello in time: the tick goes on without it, on record.
+    fn no_hello(&mut self, agent: AgentId, waited: Duration) -> anyhow::Result<()> {
+        tracing::warn!(%agent, "no hello from a restarted agent; the run goes on without it");
+        let t = self.task.world().time_s();
+        let timeout = RunEvent::HelloTimeout {
+            agent: agent.to_string(),
+            waited_s: waited.as_secs_f64(),
+        };
+        self.rec.event(timeout.at(t))?;
         Ok(())
     }
 

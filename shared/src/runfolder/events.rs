@@ -70,6 +70,12 @@ pub enum RunEvent {
         agent: String,
         reason: String,
     },
+    /// Lockstep: the world held a tick `waited_s` seconds of wall time for the hello of an agent
+    /// due back, and went on without it.
+    HelloTimeout {
+        agent: String,
+        waited_s: f64,
+    },
     /// The launcher saw a live agent make no progress for `silent_s` seconds of wall time.
     Hang {
         agent: String,
@@ -158,6 +164,7 @@ impl RunEvent {
             | RunEvent::Exit { agent, .. }
             | RunEvent::Respawn { agent, .. }
             | RunEvent::NotRespawned { agent, .. }
+            | RunEvent::HelloTimeout { agent, .. }
             | RunEvent::Hang { agent, .. }
             | RunEvent::Rejoin { agent }
             | RunEvent::Failsafe { agent, .. }
@@ -297,6 +304,15 @@ mod tests {
             Event::new(10.0, "not_respawned")
                 .with("agent", "hunter-2")
                 .with("reason", "drone crashed"),
+        );
+        same(
+            RunEvent::HelloTimeout {
+                agent: s("hunter-2"),
+                waited_s: 10.0,
+            },
+            Event::new(10.0, "hello_timeout")
+                .with("agent", "hunter-2")
+                .with("waited_s", 10.0),
         );
     }
 
