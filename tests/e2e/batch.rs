@@ -7,14 +7,14 @@ use std::time::{Duration, Instant};
 
 use crate::support::{TempDir, finish, run_swarmhunt, summary};
 
-const LIMIT: Duration = Duration::from_secs(180);
+pub(crate) const LIMIT: Duration = Duration::from_secs(180);
 
-fn path(p: &Path) -> &str {
+pub(crate) fn path(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
 
 /// `swarmhunt batch ARGS --out DIR`, expected to succeed.
-fn batch(args: &[&str], dir: &Path) -> Output {
+pub(crate) fn batch(args: &[&str], dir: &Path) -> Output {
     let mut all = vec!["batch"];
     all.extend_from_slice(args);
     all.extend(["--quiet", "--out", path(dir)]);
@@ -41,7 +41,7 @@ fn rows(dir: &Path) -> Vec<Vec<String>> {
         .collect()
 }
 
-fn json(text: &str) -> serde_json::Value {
+pub(crate) fn json(text: &str) -> serde_json::Value {
     serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
 }
 
@@ -106,7 +106,7 @@ fn batch_reports_every_seed_and_keeps_only_failures() {
 }
 
 /// The progress file's complete lines.
-fn progress_lines(dir: &Path) -> Vec<String> {
+pub(crate) fn progress_lines(dir: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(dir.join("progress.jsonl")).unwrap_or_default();
     let complete = text.rfind('\n').map_or("", |i| &text[..i]);
     complete
@@ -117,7 +117,7 @@ fn progress_lines(dir: &Path) -> Vec<String> {
 }
 
 /// batch.csv without the wall-time column (the only one that differs between two batches).
-fn without_wall(dir: &Path) -> String {
+pub(crate) fn without_wall(dir: &Path) -> String {
     let text = std::fs::read_to_string(dir.join("batch.csv")).expect("batch.csv");
     text.lines()
         .map(|l| l.rsplit_once(',').expect("columns").0)
@@ -239,7 +239,7 @@ fn batch_seed_is_its_replay_command() {
 }
 
 /// Exit 2 with exactly one line on stderr.
-fn assert_bad(args: &[&str], needle: &str) {
+pub(crate) fn assert_bad(args: &[&str], needle: &str) {
     let mut all = vec!["batch"];
     all.extend_from_slice(args);
     let out = run_swarmhunt(&all, LIMIT);

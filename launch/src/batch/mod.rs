@@ -12,11 +12,14 @@
 //!
 //! Modules: [`record`] (one seed's result and its batch.csv row), [`stats`] (the Wilson
 //! interval, nearest-rank percentiles), [`report`] (batch.json), [`store`] (the batch folder,
-//! progress.jsonl and the resume) and [`runner`] (the worker threads).
+//! progress.jsonl and the resume), [`runner`] (the worker threads), [`merge`] (shard folders
+//! into one batch) and [`slurm`] (a job array that runs the shards on a cluster).
 
+pub mod merge;
 pub mod record;
 pub mod report;
 pub mod runner;
+pub mod slurm;
 pub mod stats;
 pub mod store;
 
@@ -26,6 +29,7 @@ use serde::{Deserialize, Serialize};
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::scenario::{self, Mode, Profile, ScenarioError};
 
+pub use merge::{MergeError, merge};
 pub use record::{CSV_HEADER, MAX_EXPOSURE_S, SeedMetrics, SeedRecord, csv};
 pub use report::{CollisionTotals, Failure, Percentiles, Report, WallTimes};
 pub use runner::{Ending, run};
@@ -51,6 +55,74 @@ pub struct BatchKey {
     /// `--profile`, if given (absent from batch.json otherwise, as before profiles).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profile: Option<Profile>,
+    /// `--shard I/K`: this folder holds one slice of the seeds (absent for a whole batch).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
+}
+
+impl BatchKey {
+    /// The key of the whole batch this one is a slice of.
+    pub fn whole(&self) -> Self {
+        Self {
+            shard: None,
+            ..self.clone()
+        }
+    }
+
+    /// The seeds of this key: all of `first_seed .. first_seed + seeds`, or its shard's slice.
+    pub fn seed_list(&self) -> std::ops::Range<u64> {
+        let all = self.first_seed..self.first_seed + self.seeds;
+        match self.shard {
+            Some(s) => s.slice(all),
+            None => all,
+        }
+    }
+}
+
+/// Slice `index` (1-based) of `count` of a batch's seeds: contiguous, in seed order, sizes that
+/// differ by one at most, so K shards of any N seeds cover them exactly once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// Parses `I/K` (1 ≤ I ≤ K ≤ seeds).
+    pub fn parse(text: &str, seeds: u64) -> Result<Self, BatchError> {
+        let bad = |why: &str| BatchError::Args(format!("--shard {text}: {why}"));
+        let (i, k) = text
+            .split_once('/')
+            .ok_or_else(|| bad("expected I/K, e.g. 2/8"))?;
+        let parse = |v: &str| {
+            v.trim()
+                .parse::<u64>()
+                .map_err(|_| bad("expected I/K, e.g. 2/8"))
+        };
+        let (index, count) = (parse(i)?, parse(k)?);
+        if index == 0 || index > count {
+            return Err(bad("I must be between 1 and K"));
+        }
+        if count > seeds {
+            return Err(bad(&format!(
+                "{count} shards of {seeds} seeds leave some empty"
+            )));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// This shard's part of `all`.
+    pub fn slice(self, all: std::ops::Range<u64>) -> std::ops::Range<u64> {
+        let n = u128::from(all.end - all.start);
+        let at = |i: u64| all.start + (n * u128::from(i) / u128::from(self.count)) as u64;
+        at(self.index - 1)..at(self.index)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
 }
 
 /// The bad-input reasons of a batch (exit 2).
@@ -96,6 +168,7 @@ impl Plan {
                 duration_s,
                 scenario_fingerprint: format!("{:016x}", fnv1a(cfg.to_toml().as_bytes())),
                 profile,
+                shard: None,
             },
             name: cfg.name,
             jobs,
@@ -103,10 +176,16 @@ impl Plan {
         })
     }
 
-    /// The seeds, `first_seed .. first_seed + seeds` (checked in [`Plan::new`] not to overflow).
+    /// This plan's slice `shard` of the seeds (`None`: all of them).
+    pub fn sharded(mut self, shard: Option<Shard>) -> Self {
+        self.key.shard = shard;
+        self
+    }
+
+    /// The seeds this plan runs: `first_seed .. first_seed + seeds` (checked in [`Plan::new`]
+    /// not to overflow), or its shard's slice of them.
     pub fn seed_list(&self) -> std::ops::Range<u64> {
-        let k = &self.key;
-        k.first_seed..k.first_seed + k.seeds
+        self.key.seed_list()
     }
 
     /// The command that replays one seed exactly.

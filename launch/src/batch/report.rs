@@ -41,6 +41,8 @@ pub struct Failure {
     pub seed: u64,
     pub reasons: Vec<String>,
     pub replay: String,
+    /// The seed's run folder, relative to the batch folder: a batch folder can be moved, or
+    /// merged from shards that ran elsewhere.
     pub run_dir: String,
 }
 
@@ -73,12 +75,7 @@ pub struct Report {
 }
 
 impl Report {
-    pub fn new(
-        plan: &Plan,
-        dir: &Path,
-        records: &BTreeMap<u64, SeedRecord>,
-        elapsed_s: f64,
-    ) -> Self {
+    pub fn new(plan: &Plan, records: &BTreeMap<u64, SeedRecord>, elapsed_s: f64) -> Self {
         let done = records.len() as u64;
         let successes = records.values().filter(|r| r.success).count() as u64;
         let metrics: Vec<&SeedMetrics> = records
@@ -88,11 +85,11 @@ impl Report {
         let (lo, hi) = wilson(successes, done, Z_95);
         Self {
             scenario: plan.key.scenario.clone(),
-            first_seed: plan.key.first_seed,
-            seeds: plan.key.seeds,
+            first_seed: plan.seed_list().start,
+            seeds: plan.seed_list().count() as u64,
             jobs: plan.jobs,
             done,
-            complete: done == plan.key.seeds,
+            complete: done == plan.seed_list().count() as u64,
             successes,
             success_rate: if done > 0 {
                 successes as f64 / done as f64
@@ -121,7 +118,7 @@ impl Report {
                     seed: r.seed,
                     reasons: r.reasons.clone(),
                     replay: plan.replay(r.seed),
-                    run_dir: run_dir(dir, r.seed).display().to_string(),
+                    run_dir: run_dir(Path::new(""), r.seed).display().to_string(),
                 })
                 .collect(),
             args: plan.key.clone(),

@@ -49,7 +49,8 @@ pub struct Ending {
 }
 
 /// Runs the seeds of `plan` that `store` has no result for, on `plan.jobs` threads, and
-/// persists each as it finishes. `on_result` sees each new record (for a progress bar). Stops
+/// persists each as it finishes (`elapsed_before_s`: wall time spent on it elsewhere, added
+/// to batch.json's elapsed). `on_result` sees each new record (for a progress bar). Stops
 /// handing out seeds once `stop` is set; the running ones finish and are recorded.
 ///
 /// Plain scoped threads with an atomic index into the pending seeds, not a rayon pool: the work
@@ -59,6 +60,7 @@ pub fn run(
     plan: &Plan,
     store: &mut Store,
     stop: &AtomicBool,
+    elapsed_before_s: f64,
     on_result: &mut dyn FnMut(&SeedRecord, &Store),
 ) -> anyhow::Result<Ending> {
     let started = Instant::now();
@@ -96,7 +98,7 @@ pub fn run(
                 if rec.success && !plan.keep_runs {
                     let _ = std::fs::remove_dir_all(run_dir(&dir, rec.seed));
                 }
-                store.write_outputs(plan, started.elapsed().as_secs_f64())?;
+                store.write_outputs(plan, elapsed_before_s + started.elapsed().as_secs_f64())?;
                 on_result(&rec, store);
                 Ok(())
             })();
@@ -110,7 +112,7 @@ pub fn run(
     if let Some(e) = failed {
         return Err(e);
     }
-    let report = store.write_outputs(plan, started.elapsed().as_secs_f64())?;
+    let report = store.write_outputs(plan, elapsed_before_s + started.elapsed().as_secs_f64())?;
     let interrupted = !report.complete;
     Ok(Ending {
         report,

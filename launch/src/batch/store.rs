@@ -33,6 +33,17 @@ impl Store {
     /// the same key resumes it; anything else is refused, or with `force` cleared of a batch's
     /// files (`runs/`, progress.jsonl, batch.csv, batch.json) and started afresh.
     pub fn open(dir: &Path, plan: &Plan, force: bool) -> Result<Self, BatchError> {
+        Self::open_with(dir, plan, force, BTreeMap::new())
+    }
+
+    /// [`Store::open`], with `given` records (each with its progress.jsonl line, kept verbatim)
+    /// added to what the folder holds: how shards are merged.
+    pub fn open_with(
+        dir: &Path,
+        plan: &Plan,
+        force: bool,
+        given: BTreeMap<u64, (String, SeedRecord)>,
+    ) -> Result<Self, BatchError> {
         let out = |reason: String| BatchError::Out {
             dir: dir.to_path_buf(),
             reason,
@@ -40,11 +51,17 @@ impl Store {
         let resume = claim(dir, &plan.key, force)?;
         let io = |what: &str, e: std::io::Error| out(format!("cannot {what}: {e}"));
         std::fs::create_dir_all(dir.join(RUNS_DIR)).map_err(|e| io("create runs/", e))?;
-        let kept = if resume {
-            read_progress(dir, plan)
+        let mut kept = if resume {
+            read_progress(dir, plan.seed_list())
         } else {
             BTreeMap::new()
         };
+        let range = plan.seed_list();
+        for (seed, rec) in given {
+            if range.contains(&seed) {
+                kept.entry(seed).or_insert(rec);
+            }
+        }
         // Rewrite the records cleanly (no torn tail) before appending to them.
         let mut text = String::new();
         for (line, _) in kept.values() {
@@ -92,7 +109,7 @@ impl Store {
 
     /// Rewrites batch.csv and batch.json from the records; returns the report.
     pub fn write_outputs(&self, plan: &Plan, elapsed_s: f64) -> anyhow::Result<Report> {
-        let report = Report::new(plan, &self.dir, &self.records, elapsed_s);
+        let report = Report::new(plan, &self.records, elapsed_s);
         write_atomic(&self.dir, CSV_FILE, csv(&self.records).as_bytes())?;
         let json = serde_json::to_string_pretty(&report)?;
         write_atomic(&self.dir, JSON_FILE, format!("{json}\n").as_bytes())?;
@@ -100,15 +117,19 @@ impl Store {
     }
 }
 
+/// The key (batch.json's `args`) of the batch in `dir`; `Err` says why there is none.
+pub fn read_key(dir: &Path) -> Result<BatchKey, String> {
+    let text = std::fs::read_to_string(dir.join(JSON_FILE))
+        .map_err(|e| format!("cannot read {JSON_FILE}: {e}"))?;
+    let doc = serde_json::from_str::<serde_json::Value>(&text)
+        .map_err(|e| format!("{JSON_FILE}: not JSON: {e}"))?;
+    serde_json::from_value::<BatchKey>(doc["args"].clone())
+        .map_err(|e| format!("{JSON_FILE}: args: {e}"))
+}
+
 /// Does `dir` hold a batch of `key` (its batch.json's `args`)?
 fn same_batch(dir: &Path, key: &BatchKey) -> Result<bool, BatchError> {
-    let Ok(text) = std::fs::read_to_string(dir.join(JSON_FILE)) else {
-        return Ok(false);
-    };
-    let Ok(doc) = serde_json::from_str::<serde_json::Value>(&text) else {
-        return Ok(false);
-    };
-    let Ok(stored) = serde_json::from_value::<BatchKey>(doc["args"].clone()) else {
+    let Ok(stored) = read_key(dir) else {
         return Ok(false);
     };
     // Compare through JSON on both sides, as the stored key went.
@@ -149,13 +170,15 @@ fn claim(dir: &Path, key: &BatchKey, force: bool) -> Result<bool, BatchError> {
     Ok(resume)
 }
 
-/// The records of progress.jsonl in `plan`'s seed range, each with its line as it was written:
+/// The records of progress.jsonl in the seed range, each with its line as it was written:
 /// a resume rewrites the lines verbatim, not re-serialised, since serde_json's float parsing
 /// need not round-trip to the last bit. A SIGKILL can tear the last line: whole lines only, the
 /// first record of a seed.
-fn read_progress(dir: &Path, plan: &Plan) -> BTreeMap<u64, (String, SeedRecord)> {
+pub fn read_progress(
+    dir: &Path,
+    range: std::ops::Range<u64>,
+) -> BTreeMap<u64, (String, SeedRecord)> {
     let text = std::fs::read_to_string(dir.join(PROGRESS_FILE)).unwrap_or_default();
-    let range = plan.seed_list();
     let mut kept = BTreeMap::new();
     for line in text.lines() {
         if let Ok(rec) = serde_json::from_str::<SeedRecord>(line)

@@ -5,23 +5,63 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use clap::Args;
+use anyhow::Context as _;
+use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::CliError;
-use crate::batch::{self, BatchError, Plan, Report, Store};
+use crate::batch::slurm::{self, SlurmOptions};
+use crate::batch::{self, BatchError, MergeError, Plan, Report, Shard, Store};
 use crate::run_dir::default_run_dir;
 
+/// `swarmhunt batch SCENARIO --seeds N ...`, or `swarmhunt batch merge DIR...`.
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct BatchArgs {
+    #[command(subcommand)]
+    pub command: Option<BatchCommand>,
+    #[command(flatten)]
+    pub run: RunBatchArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BatchCommand {
+    /// Merge shard folders (`--shard I/K`) into one batch folder, as if one batch had run them
+    /// all; a missing or partial shard is named (exit 2), or with `--resume` run here.
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RunBatchArgs {
     /// A built-in scenario name (see `swarmhunt scenarios`) or a path to a TOML file.
-    pub scenario: String,
+    #[arg(required = true)]
+    pub scenario: Option<String>,
     /// How many seeds to run: `--first-seed` .. `--first-seed + N`.
-    #[arg(long, value_name = "N")]
-    pub seeds: u64,
+    #[arg(long, value_name = "N", required = true)]
+    pub seeds: Option<u64>,
     /// The first seed.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub first_seed: u64,
+    /// Run only slice I of K of the seeds (contiguous, in seed order); `swarmhunt batch merge`
+    /// puts the K folders together.
+    #[arg(long, value_name = "I/K")]
+    pub shard: Option<String>,
+    /// Do not run: write the scripts that run this batch elsewhere (`slurm`: a job array of
+    /// `--shards` tasks and a merge job, into --out).
+    #[arg(long, value_name = "KIND", value_parser = ["slurm"])]
+    pub emit: Option<String>,
+    /// With `--emit`: how many shards (tasks).
+    #[arg(long, value_name = "K", default_value_t = 4, requires = "emit")]
+    pub shards: u64,
+    /// With `--emit slurm`: the partition to submit to.
+    #[arg(long, value_name = "P", requires = "emit")]
+    pub partition: Option<String>,
+    /// With `--emit slurm`: each task's time limit, as Slurm takes it (`30`, `1:00:00`).
+    #[arg(long, value_name = "T", requires = "emit")]
+    pub time: Option<String>,
+    /// With `--emit slurm`: cores per task (the task's `--jobs`).
+    #[arg(long, value_name = "C", default_value_t = 1, requires = "emit")]
+    pub cpus_per_task: usize,
     /// Runs at a time (default: the number of cores).
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
@@ -51,6 +91,31 @@ pub struct BatchArgs {
     pub quiet: bool,
 }
 
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard folders (one per `--shard I/K`).
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// The merged batch folder (a fresh one, or one this merge wrote before).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Run the seeds of missing or partial shards here instead of refusing.
+    #[arg(long)]
+    pub resume: bool,
+    /// Reuse a non-empty --out that is not this batch.
+    #[arg(long)]
+    pub force: bool,
+    /// Runs at a time for `--resume` (default: the number of cores).
+    #[arg(long, value_name = "J")]
+    pub jobs: Option<usize>,
+    /// Print batch.json to stdout (and nothing else).
+    #[arg(long)]
+    pub json: bool,
+    /// Do not print progress.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
 impl From<BatchError> for CliError {
     fn from(e: BatchError) -> Self {
         CliError::BadInput(e.to_string())
@@ -68,46 +133,121 @@ fn install_interrupt() -> Arc<AtomicBool> {
     flag
 }
 
+impl From<MergeError> for CliError {
+    fn from(e: MergeError) -> Self {
+        CliError::BadInput(e.to_string())
+    }
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
 pub fn batch(args: BatchArgs) -> Result<(), CliError> {
-    let jobs = args.jobs.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    match args.command {
+        Some(BatchCommand::Merge(m)) => merge(m),
+        None => run_batch(args.run),
+    }
+}
+
+fn run_batch(args: RunBatchArgs) -> Result<(), CliError> {
+    let (Some(scenario), Some(seeds)) = (args.scenario.as_deref(), args.seeds) else {
+        return Err(CliError::BadInput(
+            "batch: a scenario and --seeds N are required".into(),
+        ));
+    };
+    let shard = match &args.shard {
+        Some(text) => Some(Shard::parse(text, seeds)?),
+        None => None,
+    };
+    if args.emit.is_some() && shard.is_some() {
+        return Err(CliError::BadInput(
+            "--emit: writes the scripts of every shard; leave out --shard".into(),
+        ));
+    }
     let plan = Plan::new(
-        &args.scenario,
+        scenario,
         args.first_seed,
-        args.seeds,
+        seeds,
         args.duration,
-        jobs,
+        args.jobs.unwrap_or_else(cores),
         args.keep_runs,
         super::run::parse_profile(args.profile.as_deref())?,
-    )?;
+    )?
+    .sharded(shard);
+    if args.emit.is_some() {
+        return emit_slurm(&plan, &args);
+    }
     let dir = args
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir(&format!("batch-{}", plan.name)));
     let mut store = Store::open(&dir, &plan, args.force)?;
-    let stop = install_interrupt();
     let quiet = args.quiet || args.json;
-    let bar = progress_bar(&plan, quiet);
-    show(&bar, &store);
     if store.resumed > 0 && !quiet {
         eprintln!(
             "resuming {}: {} of {} seeds already done",
             dir.display(),
             store.resumed,
-            plan.key.seeds
+            plan.seed_list().count()
         );
     }
-    let ending = batch::run(&plan, &mut store, &stop, &mut |_, store| show(&bar, store))?;
+    finish(&plan, &mut store, &dir, quiet, args.json, 0.0)
+}
+
+/// `swarmhunt batch merge`: the shards into one folder, then (with `--resume`) what is missing.
+fn merge(args: MergeArgs) -> Result<(), CliError> {
+    let merged = batch::merge(
+        &args.dirs,
+        &args.out,
+        args.resume,
+        args.force,
+        args.jobs.unwrap_or_else(cores),
+    )?;
+    let quiet = args.quiet || args.json;
+    if !merged.pending.is_empty() && !quiet {
+        eprintln!(
+            "running the {} seeds no shard has, into {}",
+            merged.pending.len(),
+            args.out.display()
+        );
+    }
+    let (plan, mut store) = (merged.plan, merged.store);
+    finish(
+        &plan,
+        &mut store,
+        &args.out,
+        quiet,
+        args.json,
+        merged.elapsed_s,
+    )
+}
+
+/// Runs what `store` lacks of `plan` (nothing, if it is complete), prints the result and says
+/// how the batch ended. `elapsed_before_s`: wall time spent elsewhere (the shards).
+fn finish(
+    plan: &Plan,
+    store: &mut Store,
+    dir: &Path,
+    quiet: bool,
+    json: bool,
+    elapsed_before_s: f64,
+) -> Result<(), CliError> {
+    let stop = install_interrupt();
+    let bar = progress_bar(plan, quiet);
+    show(&bar, store);
+    let ending = batch::run(plan, store, &stop, elapsed_before_s, &mut |_, store| {
+        show(&bar, store)
+    })?;
     bar.finish_and_clear();
     let report = &ending.report;
-    if args.json {
+    if json {
         let doc = serde_json::to_string_pretty(report).map_err(anyhow::Error::from)?;
         say!("{doc}");
     } else {
-        print_report(report, &dir);
+        print_report(report, dir);
     }
     if ending.interrupted {
         return Err(CliError::Failed(anyhow::anyhow!(
@@ -128,12 +268,33 @@ pub fn batch(args: BatchArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// `--emit slurm`: the scripts into --out, and how to submit them.
+fn emit_slurm(plan: &Plan, args: &RunBatchArgs) -> Result<(), CliError> {
+    let opts = SlurmOptions {
+        partition: args.partition.clone(),
+        time: args.time.clone(),
+        cpus_per_task: args.cpus_per_task.max(1),
+        shards: args.shards,
+    };
+    slurm::check(&plan.key, &opts)?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir(&format!("slurm-{}", plan.name)));
+    let exe = std::env::current_exe().context("finding this binary for the scripts")?;
+    let submit = slurm::write(&plan.key, &dir, &exe, &opts)
+        .with_context(|| format!("writing the scripts into {}", dir.display()))?;
+    say!("wrote {}", submit.display());
+    say!("submit with: bash {}", submit.display());
+    Ok(())
+}
+
 /// The batch's progress bar (hidden when `quiet`).
 fn progress_bar(plan: &Plan, quiet: bool) -> ProgressBar {
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new(plan.key.seeds)
+        ProgressBar::new(plan.seed_list().count() as u64)
     };
     bar.set_style(
         ProgressStyle::with_template(
@@ -163,7 +324,7 @@ fn print_report(report: &Report, dir: &Path) {
             f.seed,
             f.reasons.join(", "),
             f.replay,
-            f.run_dir
+            dir.join(&f.run_dir).display()
         );
     }
     say!("batch folder  {}", dir.display());
