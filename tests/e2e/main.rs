@@ -13,4 +13,5 @@ mod ipc;
 mod latency;
 mod profile;
 mod shards;
+mod slurm;
 mod support;
