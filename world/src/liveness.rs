@@ -103,15 +103,15 @@ fn greet(
     Ok(())
 }
 
-/// Holds the current tick until `agent` (restarted) says hello, at most `limit`; returns
-/// whether it did.
+/// Holds the current tick until `agent` (restarted) says hello, at most `limit` or until the
+/// run is stopped (Ctrl-C is not held up); returns whether it did.
 pub(crate) fn await_hello(
     ep: &mut WorldEndpoint,
     task: &mut WorldTask,
     procs: &mut Processes,
     rec: &mut Recorder,
     agent: AgentId,
-    limit: Duration,
+    (limit, stop): (Duration, &StopFlag),
 ) -> anyhow::Result<bool> {
     let want = |h: &Hello| match (agent, h.role()) {
         (AgentId::Coordinator, role) => role == Some(Role::Coordinator),
@@ -120,7 +120,7 @@ pub(crate) fn await_hello(
     };
     let start = Instant::now();
     let mut hellos = Vec::new();
-    while start.elapsed() < limit {
+    while start.elapsed() < limit && !stop.stopped() {
         hellos.clear();
         ep.receive_hellos(&mut hellos)?;
         let mut found = false;
@@ -136,16 +136,16 @@ pub(crate) fn await_hello(
     Ok(false)
 }
 
-/// Waits until `agent`'s node is no longer alive (at most `limit`).
+/// Waits until `agent`'s node is no longer alive (at most `limit`, or until the run is stopped).
 pub(crate) fn await_death(
     run: &RunIpc,
     agent: AgentId,
     ep: &WorldEndpoint,
-    limit: Duration,
+    (limit, stop): (Duration, &StopFlag),
 ) -> anyhow::Result<()> {
     let name = agent.to_string();
     let start = Instant::now();
-    while start.elapsed() < limit {
+    while start.elapsed() < limit && !stop.stopped() {
         if !run.nodes()?.is_alive(&name) {
             return Ok(());
         }

@@ -280,13 +280,19 @@ impl WorldProcess {
                 self.faults.drop_respawn(&kill);
                 continue;
             }
-            await_death(&self.run, victim, &self.ep, PLANNED_FAULT_WAIT)?;
+            await_death(
+                &self.run,
+                victim,
+                &self.ep,
+                (PLANNED_FAULT_WAIT, &self.stop),
+            )?;
             lose(&mut self.task, victim, "planned kill", &mut self.rec)?;
             if victim == AgentId::Coordinator {
                 // The launcher restarts it at once: hold until it is up, and wait for it.
                 let (ep, task) = (&mut self.ep, &mut self.task);
                 let limit = PLANNED_FAULT_WAIT;
-                if await_hello(ep, task, &mut self.procs, &mut self.rec, victim, limit)? {
+                let until = (limit, &self.stop);
+                if await_hello(ep, task, &mut self.procs, &mut self.rec, victim, until)? {
                     self.task.mark_coordinator_found();
                 } else {
                     self.no_hello(victim, limit)?;
@@ -304,7 +310,8 @@ impl WorldProcess {
             }
             let (ep, task) = (&mut self.ep, &mut self.task);
             let limit = PLANNED_FAULT_WAIT;
-            if !await_hello(ep, task, &mut self.procs, &mut self.rec, back, limit)? {
+            let until = (limit, &self.stop);
+            if !await_hello(ep, task, &mut self.procs, &mut self.rec, back, until)? {
                 self.no_hello(back, limit)?;
             }
         }
@@ -313,6 +320,10 @@ impl WorldProcess {
 
     /// An agent due back did not say hello in time: the tick goes on without it, on record.
     fn no_hello(&mut self, agent: AgentId, waited: Duration) -> anyhow::Result<()> {
+        if self.stop.stopped() {
+            // Cut short by Ctrl-C: nothing timed out.
+            return Ok(());
+        }
         tracing::warn!(%agent, "no hello from a restarted agent; the run goes on without it");
         let t = self.task.world().time_s();
         let timeout = RunEvent::HelloTimeout {
