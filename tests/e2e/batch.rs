@@ -348,3 +348,54 @@ fn failing_seeds_keep_their_run_folders_and_replay_commands() {
         assert!(dir.join(format!("runs/seed-{seed}/summary.json")).exists());
     }
 }
+
+/// `--planner` flies every seed with another planner, and the replay command says so.
+#[test]
+fn a_batch_flies_the_planner_it_is_given() {
+    let tmp = TempDir::new("batch-planner");
+    let dir = tmp.join("b");
+    // Too short to capture: both seeds fail and keep their folders.
+    batch(
+        &[
+            "scenario1",
+            "--seeds",
+            "2",
+            "--duration",
+            "2",
+            "--planner",
+            "pso",
+        ],
+        &dir,
+    );
+    let doc = json(&std::fs::read_to_string(dir.join("batch.json")).expect("batch.json"));
+    assert_eq!(doc["args"]["planner"], "pso", "{doc:#}");
+    let f = &doc["failures"][0];
+    assert_eq!(
+        f["replay"],
+        "swarmhunt run scenario1 --transport inproc --seed 1 --duration 2 --planner pso"
+    );
+    assert_eq!(f["run_dir"], "runs/seed-1");
+    let resolved: toml::Value = toml::from_str(
+        &std::fs::read_to_string(dir.join("runs/seed-1/scenario.toml")).expect("scenario.toml"),
+    )
+    .expect("TOML");
+    assert_eq!(resolved["planner"]["kind"].as_str(), Some("pso"));
+    let o = tmp.join("o");
+    assert_bad(
+        &[
+            "scenario1",
+            "--seeds",
+            "2",
+            "--planner",
+            "pso*",
+            "--out",
+            path(&o),
+        ],
+        "--planner: unknown planner \"pso*\" (one of pso_star, pso, leader_follower)",
+    );
+    let out = run_swarmhunt(&["run", "scenario1", "--planner", "rrt"], LIMIT);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--planner: unknown planner \"rrt\""), "{err}");
+}

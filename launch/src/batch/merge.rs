@@ -193,10 +193,9 @@ fn whole_plan(whole: &BatchKey, jobs: usize, will_run: bool) -> Result<Plan, Mer
             &whole.scenario,
             whole.first_seed,
             whole.seeds,
-            whole.duration_s,
+            whole.overrides(),
             jobs,
             false,
-            whole.profile,
         )?;
         if plan.key != *whole {
             return Err(MergeError::ScenarioChanged {

@@ -27,7 +27,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 use swarmhunt_shared::Scenario;
-use swarmhunt_shared::scenario::{self, Mode, Profile, ScenarioError};
+use swarmhunt_shared::scenario::{self, Mode, PlannerKind, Profile, ScenarioError};
 
 pub use merge::{MergeError, merge};
 pub use record::{CSV_HEADER, MAX_EXPOSURE_S, SeedMetrics, SeedRecord, csv};
@@ -55,12 +55,31 @@ pub struct BatchKey {
     /// `--profile`, if given (absent from batch.json otherwise, as before profiles).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profile: Option<Profile>,
+    /// `--planner`, if given: `planner.kind` of every seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner: Option<PlannerKind>,
     /// `--shard I/K`: this folder holds one slice of the seeds (absent for a whole batch).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shard: Option<Shard>,
 }
 
+/// What a batch lays over every seed's scenario, as the same flags of `swarmhunt run` do.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Overrides {
+    pub duration_s: Option<f64>,
+    pub profile: Option<Profile>,
+    pub planner: Option<PlannerKind>,
+}
+
 impl BatchKey {
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            duration_s: self.duration_s,
+            profile: self.profile,
+            planner: self.planner,
+        }
+    }
+
     /// The key of the whole batch this one is a slice of.
     pub fn whole(&self) -> Self {
         Self {
@@ -152,22 +171,22 @@ impl Plan {
         scenario: &str,
         first_seed: u64,
         seeds: u64,
-        duration_s: Option<f64>,
+        overrides: Overrides,
         jobs: usize,
         keep_runs: bool,
-        profile: Option<Profile>,
     ) -> Result<Self, BatchError> {
-        check_counts(first_seed, seeds, duration_s, jobs)?;
-        let cfg = seed_config(scenario, first_seed, duration_s, profile)?;
+        check_counts(first_seed, seeds, overrides.duration_s, jobs)?;
+        let cfg = seed_config(scenario, first_seed, &overrides)?;
         check_in_process(scenario, &cfg)?;
         Ok(Self {
             key: BatchKey {
                 scenario: scenario.to_string(),
                 first_seed,
                 seeds,
-                duration_s,
+                duration_s: overrides.duration_s,
                 scenario_fingerprint: format!("{:016x}", fnv1a(cfg.to_toml().as_bytes())),
-                profile,
+                profile: overrides.profile,
+                planner: overrides.planner,
                 shard: None,
             },
             name: cfg.name,
@@ -199,6 +218,9 @@ impl Plan {
         }
         if let Some(p) = self.key.profile {
             s.push_str(&format!(" --profile {p}"));
+        }
+        if let Some(p) = self.key.planner {
+            s.push_str(&format!(" --planner {p}"));
         }
         s
     }
@@ -252,16 +274,18 @@ fn check_in_process(scenario: &str, cfg: &Scenario) -> Result<(), BatchError> {
 }
 
 /// The configuration of one seed, exactly as `swarmhunt run SCENARIO --seed S [--duration D]
-/// [--profile P]` builds it, so that the replay command of a failure reproduces it.
+/// [--profile P] [--planner K]` builds it, so that the replay command of a failure reproduces it.
 pub fn seed_config(
     scenario: &str,
     seed: u64,
-    duration_s: Option<f64>,
-    profile: Option<Profile>,
+    overrides: &Overrides,
 ) -> Result<Scenario, ScenarioError> {
-    let mut cfg = scenario::load_with(scenario, Some(seed), profile)?;
-    if let Some(d) = duration_s {
+    let mut cfg = scenario::load_with(scenario, Some(seed), overrides.profile)?;
+    if let Some(d) = overrides.duration_s {
         cfg.duration_s = d;
+    }
+    if let Some(k) = overrides.planner {
+        cfg.planner.kind = k;
     }
     scenario::validate(&cfg, scenario)?;
     Ok(cfg)

@@ -16,7 +16,7 @@ fn run_seed(plan: &Plan, dir: &Path, seed: u64) -> SeedRecord {
     let rdir = run_dir(dir, seed);
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let k = &plan.key;
-        let cfg = seed_config(&k.scenario, seed, k.duration_s, k.profile)?;
+        let cfg = seed_config(&k.scenario, seed, &k.overrides())?;
         // A folder without a recorded result is a run cut short: start it again from nothing.
         if rdir.exists() {
             std::fs::remove_dir_all(&rdir)?;

@@ -118,6 +118,9 @@ fn batch_args(key: &BatchKey) -> String {
     if let Some(p) = key.profile {
         let _ = write!(s, " --profile {p}");
     }
+    if let Some(p) = key.planner {
+        let _ = write!(s, " --planner {p}");
+    }
     s
 }
 
@@ -186,6 +189,7 @@ mod tests {
             duration_s: Some(30.0),
             scenario_fingerprint: "0".into(),
             profile: None,
+            planner: None,
             shard: None,
         }
     }

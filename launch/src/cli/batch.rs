@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::CliError;
 use crate::batch::slurm::{self, SlurmOptions};
-use crate::batch::{self, BatchError, MergeError, Plan, Report, Shard, Store};
+use crate::batch::{self, BatchError, MergeError, Overrides, Plan, Report, Shard, Store};
 use crate::run_dir::default_run_dir;
 
 /// `swarmhunt batch SCENARIO --seeds N ...`, or `swarmhunt batch merge DIR...`.
@@ -86,6 +86,10 @@ pub struct RunBatchArgs {
     /// --profile` does.
     #[arg(long, value_name = "NAME")]
     pub profile: Option<String>,
+    /// Fly every seed with this `planner.kind` (`pso_star`, `pso`, `leader_follower`), as
+    /// `swarmhunt run --planner` does.
+    #[arg(long, value_name = "KIND")]
+    pub planner: Option<String>,
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
@@ -167,14 +171,18 @@ fn run_batch(args: RunBatchArgs) -> Result<(), CliError> {
             "--emit: writes the scripts of every shard; leave out --shard".into(),
         ));
     }
+    let overrides = Overrides {
+        duration_s: args.duration,
+        profile: super::run::parse_profile(args.profile.as_deref())?,
+        planner: super::run::parse_planner(args.planner.as_deref())?,
+    };
     let plan = Plan::new(
         scenario,
         args.first_seed,
         seeds,
-        args.duration,
+        overrides,
         args.jobs.unwrap_or_else(cores),
         args.keep_runs,
-        super::run::parse_profile(args.profile.as_deref())?,
     )?
     .sharded(shard);
     if args.emit.is_some() {

@@ -2,7 +2,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use swarmhunt_shared::scenario::{self, Mode, Profile, Scenario};
+use swarmhunt_shared::scenario::{self, Mode, PlannerKind, Profile, Scenario};
 
 use super::CliError;
 use crate::run_dir::{RunOutcome, claim_run_folder, default_run_dir};
@@ -43,6 +43,10 @@ pub struct RunArgs {
     /// (keys the file sets still win), `default` for none. Replaces the file's `profile`.
     #[arg(long, value_name = "NAME")]
     pub profile: Option<String>,
+    /// Override `planner.kind`: `pso_star` (the paper's), `pso` (standard PSO, eqs 8–12) or
+    /// `leader_follower` (the §7.1 baseline).
+    #[arg(long, value_name = "KIND")]
+    pub planner: Option<String>,
     /// Run folder (default: runs/<scenario>-<UTC time>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -79,6 +83,9 @@ impl RunArgs {
 pub fn run(args: RunArgs) -> Result<(), CliError> {
     let profile = parse_profile(args.profile.as_deref())?;
     let mut cfg = scenario::load_with(&args.scenario, args.seed, profile)?;
+    if let Some(kind) = parse_planner(args.planner.as_deref())? {
+        cfg.planner.kind = kind;
+    }
     if let Some(mode) = args.mode {
         cfg.mode = match mode {
             ModeArg::Lockstep => Mode::Lockstep,
@@ -174,6 +181,15 @@ pub(crate) fn parse_profile(name: Option<&str>) -> Result<Option<Profile>, CliEr
     name.map(|n| {
         n.parse::<Profile>()
             .map_err(|e| CliError::BadInput(format!("--profile: {e}")))
+    })
+    .transpose()
+}
+
+/// `--planner KIND`, refused with one line naming the flag and the kinds there are.
+pub(crate) fn parse_planner(name: Option<&str>) -> Result<Option<PlannerKind>, CliError> {
+    name.map(|n| {
+        n.parse::<PlannerKind>()
+            .map_err(|e| CliError::BadInput(format!("--planner: {e}")))
     })
     .transpose()
 }

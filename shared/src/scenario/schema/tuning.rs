@@ -73,6 +73,40 @@ pub enum PlannerKind {
     LeaderFollower,
 }
 
+impl PlannerKind {
+    pub const ALL: [PlannerKind; 3] = [Self::PsoStar, Self::Pso, Self::LeaderFollower];
+
+    /// The name in scenario files and on the command line (`planner.kind`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::PsoStar => "pso_star",
+            Self::Pso => "pso",
+            Self::LeaderFollower => "leader_follower",
+        }
+    }
+}
+
+impl std::fmt::Display for PlannerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PlannerKind {
+    /// The reason, naming the kinds there are.
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|k| k.name()).collect();
+                format!("unknown planner {s:?} (one of {})", names.join(", "))
+            })
+    }
+}
+
 /// PSO*/PSO parameters. The paper leaves them open; these values plan a 20 m path around a
 /// blocking cylinder reliably in well under a millisecond (see the `pso` criterion bench).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -274,5 +308,28 @@ impl Default for ControlCfg {
             integral_limit: 5.0,
             accel_limit: AccelLimit::Norm,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn planner_names_are_the_scenario_files_names() {
+        #[derive(Deserialize)]
+        struct K {
+            kind: PlannerKind,
+        }
+        for k in PlannerKind::ALL {
+            let parsed: K = toml::from_str(&format!("kind = \"{k}\"")).expect("a kind");
+            assert_eq!(parsed.kind, k);
+            assert_eq!(k.name().parse::<PlannerKind>(), Ok(k));
+        }
+        let e = "pso*".parse::<PlannerKind>().expect_err("unknown");
+        assert_eq!(
+            e,
+            "unknown planner \"pso*\" (one of pso_star, pso, leader_follower)"
+        );
     }
 }
