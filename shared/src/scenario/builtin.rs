@@ -77,3 +77,27 @@ pub const BUILTIN: &[(&str, &str)] = &[
 pub fn builtin(name: &str) -> Option<&'static str> {
     BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
 }
+
+#[cfg(test)]
+mod tests {
+    /// The stress families beside the built-in ones (`launch/scenarios/stress/`) stay valid
+    /// scenario files as the schema changes.
+    #[test]
+    fn the_stress_families_are_valid_scenarios() {
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../launch/scenarios/stress");
+        let mut files: Vec<_> = std::fs::read_dir(&dir)
+            .expect("launch/scenarios/stress")
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        assert!(files.len() >= 5, "{files:?}");
+        for f in files {
+            let path = f.to_str().expect("utf-8");
+            let cfg = super::super::load(path).unwrap_or_else(|e| panic!("{e}"));
+            assert!(cfg.name.starts_with("stress-"), "{path}: {}", cfg.name);
+        }
+    }
+}
