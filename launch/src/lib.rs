@@ -16,6 +16,7 @@ pub mod bench_pso;
 pub mod cli;
 pub mod engine;
 pub mod faults;
+pub mod replay;
 pub mod run_dir;
 pub mod soak;
 pub mod summary;

@@ -12,6 +12,7 @@ pub(crate) use say;
 mod batch;
 mod bench;
 mod compare;
+mod replay;
 mod run;
 mod scenarios;
 mod soak;
@@ -51,6 +52,8 @@ pub enum Command {
     /// Fly a swarm for minutes or hours in real time while random hunters and the coordinator
     /// are killed and paused; report stalls, lost records, undetected faults and resource growth.
     Soak(soak::SoakArgs),
+    /// Write `replay.html` into a run folder: a 3D replay of the run that opens offline.
+    Replay(replay::ReplayArgs),
     /// Remove what runs whose launcher died (killed with SIGKILL, say) left in shared memory and
     /// the runtime folder. Every run does this at its start too.
     Clean,
@@ -118,6 +121,7 @@ pub fn main() -> i32 {
         Some(Command::Validate(args)) => validate::validate(&args),
         Some(Command::Scenarios) => scenarios::list(),
         Some(Command::Compare(args)) => compare::compare(&args),
+        Some(Command::Replay(args)) => replay::replay(&args),
         Some(Command::Clean) => {
             let removed = swarmhunt_shared::ipc::remove_stale_runs();
             say!(
