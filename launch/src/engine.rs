@@ -43,7 +43,7 @@ pub fn run_inproc(
     rec.event(start.at(0.0))?;
 
     for _ in 0..ticks {
-        rec.rows(&world.world().rows())
+        rec.rows(&world.world().rows(), &world.world().obstacle_rows())
             .context("cannot write trajectory.csv")?;
         let tick = world.begin_tick(&mut bus.world(), RUN_RUNNING)?;
         let tick_start = monotonic_ns();
@@ -67,7 +67,7 @@ pub fn run_inproc(
         rec.events(world.end_tick())?;
         progress(tick.tick + 1, ticks);
     }
-    rec.rows(&world.world().rows())?;
+    rec.rows(&world.world().rows(), &world.world().obstacle_rows())?;
     let wall = clock.wall_s();
     let rejected = world.rejected
         + coordinator.rejected

@@ -29,9 +29,14 @@ pub const EVENTS_FILE: &str = "events.jsonl";
 pub const SUMMARY_FILE: &str = "summary.json";
 pub const PIDS_FILE: &str = "pids.json";
 pub const LATENCY_FILE: &str = "latency.json";
+/// Where every obstacle is on each tick: moving obstacles make the pictures and the replay need
+/// more than scenario.toml's starting places.
+pub const OBSTACLES_FILE: &str = "obstacles.csv";
 
 pub const TRAJECTORY_HEADER: &str =
     "t,tick,agent,role,x,y,z,vx,vy,vz,roll,pitch,yaw,thrust,downwash_az,status";
+
+pub const OBSTACLES_HEADER: &str = "t,tick,obstacle,kind,x,y,z,radius_m,height_m";
 
 /// Status of a UAV in a trajectory row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -69,22 +74,49 @@ pub struct TrajectoryRow {
     pub status: UavStatus,
 }
 
-/// trajectory.csv. Numbers are printed with fixed precision so equal runs give equal bytes.
+/// A CSV file written a tick at a time, flushed once a simulated second has passed.
 #[derive(Debug)]
-pub struct TrajectoryWriter {
+struct TickFile {
     /// Whole lines only: a full disk leaves the file at its last whole row.
     out: WholeLines,
     last_flush_t: f64,
 }
 
-impl TrajectoryWriter {
-    pub fn create(dir: &Path) -> io::Result<Self> {
-        let mut out = WholeLines::new(File::create(dir.join(TRAJECTORY_FILE))?);
-        out.push(format!("{TRAJECTORY_HEADER}\n").as_bytes())?;
+impl TickFile {
+    fn create(path: &Path, header: &str) -> io::Result<Self> {
+        let mut out = WholeLines::new(File::create(path)?);
+        out.push(format!("{header}\n").as_bytes())?;
         out.flush()?;
         Ok(Self {
             out,
             last_flush_t: 0.0,
+        })
+    }
+
+    fn push_tick(&mut self, t: f64, lines: &str) -> io::Result<()> {
+        self.out.push(lines.as_bytes())?;
+        if t - self.last_flush_t >= 1.0 - 1e-9 {
+            self.last_flush_t = t;
+            self.out.flush()?;
+        }
+        Ok(())
+    }
+
+    fn finish(mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// trajectory.csv. Numbers are printed with fixed precision so equal runs give equal bytes.
+#[derive(Debug)]
+pub struct TrajectoryWriter {
+    file: TickFile,
+}
+
+impl TrajectoryWriter {
+    pub fn create(dir: &Path) -> io::Result<Self> {
+        Ok(Self {
+            file: TickFile::create(&dir.join(TRAJECTORY_FILE), TRAJECTORY_HEADER)?,
         })
     }
 
@@ -94,19 +126,78 @@ impl TrajectoryWriter {
         for r in rows {
             format_row(r, &mut lines);
         }
-        self.out.push(lines.as_bytes())?;
-        if let Some(r) = rows.first()
-            && r.t - self.last_flush_t >= 1.0 - 1e-9
-        {
-            self.last_flush_t = r.t;
-            self.out.flush()?;
+        match rows.first() {
+            Some(r) => self.file.push_tick(r.t, &lines),
+            None => Ok(()),
         }
-        Ok(())
     }
 
-    pub fn finish(mut self) -> io::Result<()> {
-        self.out.flush()
+    pub fn finish(self) -> io::Result<()> {
+        self.file.finish()
     }
+}
+
+/// The shape of an obstacle in obstacles.csv.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ObstacleKind {
+    /// Standing on the ground: the row's x, y are its axis, z is 0.
+    Cylinder { height_m: f64 },
+    /// The row's x, y, z are its centre.
+    Sphere,
+}
+
+/// One row of obstacles.csv: obstacle `index` (its place in scenario.toml) on one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleRow {
+    pub t: f64,
+    pub tick: u64,
+    pub index: usize,
+    pub kind: ObstacleKind,
+    pub position: [f64; 3],
+    pub radius_m: f64,
+}
+
+/// obstacles.csv: every obstacle on the same ticks as trajectory.csv, with its `t` and `tick`
+/// printed the same way, so readers can join the two on `tick`.
+#[derive(Debug)]
+pub struct ObstacleWriter {
+    file: TickFile,
+}
+
+impl ObstacleWriter {
+    pub fn create(dir: &Path) -> io::Result<Self> {
+        Ok(Self {
+            file: TickFile::create(&dir.join(OBSTACLES_FILE), OBSTACLES_HEADER)?,
+        })
+    }
+
+    /// Writes the obstacles of the tick at sim time `t` (there may be none).
+    pub fn write_tick(&mut self, t: f64, rows: &[ObstacleRow]) -> io::Result<()> {
+        let mut lines = String::with_capacity(80 * rows.len());
+        for r in rows {
+            format_obstacle_row(r, &mut lines);
+        }
+        self.file.push_tick(t, &lines)
+    }
+
+    pub fn finish(self) -> io::Result<()> {
+        self.file.finish()
+    }
+}
+
+/// Formats one obstacles.csv line (with its newline); a sphere's height is left empty.
+pub fn format_obstacle_row(r: &ObstacleRow, line: &mut String) {
+    use std::fmt::Write as _;
+    let [x, y, z] = r.position;
+    let (kind, height) = match r.kind {
+        ObstacleKind::Cylinder { height_m } => ("cylinder", format!("{height_m:.6}")),
+        ObstacleKind::Sphere => ("sphere", String::new()),
+    };
+    let _ = writeln!(
+        line,
+        "{:.3},{},{},{},{:.6},{:.6},{:.6},{:.6},{}",
+        r.t, r.tick, r.index, kind, x, y, z, r.radius_m, height
+    );
 }
 
 /// Formats one CSV line (with its newline).
@@ -194,6 +285,7 @@ impl Event {
 #[derive(Debug)]
 pub struct Recorder {
     trajectory: TrajectoryWriter,
+    obstacles: ObstacleWriter,
     events: EventWriter,
     clock: RunClock,
 }
@@ -202,13 +294,20 @@ impl Recorder {
     pub fn create(dir: &Path, clock: RunClock) -> io::Result<Self> {
         Ok(Self {
             trajectory: TrajectoryWriter::create(dir)?,
+            obstacles: ObstacleWriter::create(dir)?,
             events: EventWriter::open(dir)?,
             clock,
         })
     }
 
-    pub fn rows(&mut self, rows: &[TrajectoryRow]) -> io::Result<()> {
-        self.trajectory.write_tick(rows)
+    /// Writes one tick: the UAVs to trajectory.csv and the obstacles to obstacles.csv, together
+    /// so the two files always hold the same ticks.
+    pub fn rows(&mut self, rows: &[TrajectoryRow], obstacles: &[ObstacleRow]) -> io::Result<()> {
+        self.trajectory.write_tick(rows)?;
+        if let Some(r) = rows.first() {
+            self.obstacles.write_tick(r.t, obstacles)?;
+        }
+        Ok(())
     }
 
     pub fn event(&mut self, mut e: Event) -> io::Result<()> {
@@ -221,7 +320,8 @@ impl Recorder {
     }
 
     pub fn finish(self) -> io::Result<()> {
-        self.trajectory.finish()
+        self.trajectory.finish()?;
+        self.obstacles.finish()
     }
 }
 
@@ -303,5 +403,34 @@ mod tests {
              0.000000,0.000000,0.000000,14.715000,-0.500000,alive\n"
         );
         assert_eq!(s.split(',').count(), TRAJECTORY_HEADER.split(',').count());
+    }
+
+    #[test]
+    fn obstacle_rows_leave_a_sphere_height_empty() {
+        let cyl = ObstacleRow {
+            t: 0.1,
+            tick: 1,
+            index: 0,
+            kind: ObstacleKind::Cylinder { height_m: 10.0 },
+            position: [2.5, 2.5, 0.0],
+            radius_m: 0.5,
+        };
+        let sphere = ObstacleRow {
+            index: 1,
+            kind: ObstacleKind::Sphere,
+            position: [1.0, -1.0, 4.0],
+            ..cyl
+        };
+        let mut s = String::new();
+        format_obstacle_row(&cyl, &mut s);
+        format_obstacle_row(&sphere, &mut s);
+        assert_eq!(
+            s,
+            "0.100,1,0,cylinder,2.500000,2.500000,0.000000,0.500000,10.000000\n\
+             0.100,1,1,sphere,1.000000,-1.000000,4.000000,0.500000,\n"
+        );
+        for line in s.lines() {
+            assert_eq!(line.split(',').count(), OBSTACLES_HEADER.split(',').count());
+        }
     }
 }

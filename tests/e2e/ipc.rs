@@ -56,6 +56,13 @@ fn ipc_lockstep_is_byte_identical_to_inproc() {
             ),
             "{scenario}: ipc and inproc trajectories differ"
         );
+        assert!(
+            same_file(
+                &tmp.join("ipc/obstacles.csv"),
+                &tmp.join("inproc/obstacles.csv")
+            ),
+            "{scenario}: ipc and inproc obstacles differ"
+        );
         assert_eq!(ipc["rejected_messages"], 0, "{scenario}");
         assert_nothing_left(&tmp.join("ipc"));
     }

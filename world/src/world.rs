@@ -10,14 +10,16 @@ use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion};
 use swarmhunt_shared::domain::{Orders, Track};
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
-use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, TrajectoryRow, UavStatus};
+use swarmhunt_shared::runfolder::{
+    Collision, Event, ObstacleKind, ObstacleRow, RunEvent, TrajectoryRow, UavStatus,
+};
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::{AgentId, seeding};
 
 use crate::autopilot;
 use crate::downwash::{Rotorcraft, downwash_accel};
 use crate::metrics::{CollisionKind, Metrics, MetricsSummary};
-use crate::obstacles::Obstacle;
+use crate::obstacles::{Obstacle, Shape};
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
 
@@ -209,6 +211,25 @@ impl World {
                 thrust_n: u.state.thrust_n,
                 downwash_az: u.downwash_az,
                 status: u.status,
+            })
+            .collect()
+    }
+
+    /// The obstacles where they are now, for obstacles.csv.
+    pub fn obstacle_rows(&self) -> Vec<ObstacleRow> {
+        self.obstacles
+            .iter()
+            .enumerate()
+            .map(|(index, o)| ObstacleRow {
+                t: self.time_s(),
+                tick: self.tick,
+                index,
+                kind: match o.shape {
+                    Shape::Cylinder { height_m } => ObstacleKind::Cylinder { height_m },
+                    Shape::Sphere => ObstacleKind::Sphere,
+                },
+                position: arr(&o.center),
+                radius_m: o.radius_m,
             })
             .collect()
     }

@@ -182,7 +182,8 @@ impl WorldProcess {
             if self.stop.stopped() {
                 return Ok(true);
             }
-            self.rec.rows(&self.task.world().rows())?;
+            let world = self.task.world();
+            self.rec.rows(&world.rows(), &world.obstacle_rows())?;
             match cfg.mode {
                 Mode::Lockstep => self.lockstep_tick()?,
                 Mode::Realtime => self.realtime_tick(k, pace)?,
@@ -470,7 +471,7 @@ impl WorldProcess {
         start: Instant,
     ) -> anyhow::Result<()> {
         let world = self.task.world();
-        self.rec.rows(&world.rows())?;
+        self.rec.rows(&world.rows(), &world.obstacle_rows())?;
         self.ep.publish_tick(&TickMsg {
             tick: world.tick(),
             sim_time_s: world.time_s(),
