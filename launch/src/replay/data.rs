@@ -5,17 +5,14 @@ use std::path::Path;
 
 use serde_json::{Value, json};
 use swarmhunt_shared::Scenario;
+pub use swarmhunt_shared::runfolder::OBSTACLES_FILE;
 use swarmhunt_shared::runfolder::{
-    Collision, EVENTS_FILE, RunEvent, SCENARIO_FILE, TRAJECTORY_FILE, TRAJECTORY_HEADER,
-    read_events,
+    Collision, EVENTS_FILE, OBSTACLES_HEADER, RunEvent, SCENARIO_FILE, TRAJECTORY_FILE,
+    TRAJECTORY_HEADER, read_events,
 };
 use swarmhunt_shared::scenario::ObstacleSpec;
 
 use super::ReplayError;
-
-/// Moving obstacles per tick, written by the world beside trajectory.csv.
-pub const OBSTACLES_FILE: &str = "obstacles.csv";
-const OBSTACLES_HEADER: &str = "t,tick,obstacle,kind,x,y,z,radius_m,height_m";
 
 /// An obstacle's shape; its position lives in [`ReplayData::obstacle_xyz`].
 #[derive(Debug, Clone, PartialEq)]
