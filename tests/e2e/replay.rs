@@ -207,6 +207,13 @@ fn assert_clean_render(v: &Value) {
         "the canvas is (nearly) one colour, WebGL did not draw: {v}"
     );
     assert!(v["frames"].as_u64().unwrap_or(0) > 100, "{v}");
+    assert!(
+        v["hover"]
+            .as_str()
+            .unwrap_or("")
+            .starts_with("hunter-0 (hunter)"),
+        "pointing at hunter-0 does not name it: {v}"
+    );
 }
 
 #[test]

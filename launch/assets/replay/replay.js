@@ -410,6 +410,13 @@ function selftest() {
     ms.push(performance.now() - start);
   }
   const agents1 = snapshot(bodies), obstacles1 = snapshot(obstacles);
+  // Point at hunter 0 on screen: the hover label must name it.
+  tmp.copy(bodies[0].position).project(camera);
+  Object.assign(ndc, { x: tmp.x, y: tmp.y, inside: true });
+  updateHover();
+  const hovered = hover.style.display === 'block' ? hover.textContent : '';
+  Object.assign(ndc, { inside: false });
+  updateHover();
   const gl = renderer.getContext();
   const info = gl.getExtension('WEBGL_debug_renderer_info');
   // Read the picture back: a rendered scene has many colours, a dead canvas one.
@@ -429,6 +436,7 @@ function selftest() {
     agents: A, hunters, ticks: N, obstacles: obstacles.length, obstacles_per_tick: OT > 1,
     marks: DATA.marks.length, mark_kinds: legend, epochs: DATA.epochs.length,
     agents_moved_m: moved(agents0, agents1), obstacles_moved_m: moved(obstacles0, obstacles1),
+    hover: hovered,
     frames: ms.length, first_frame_ms: firstMs,
     frame_ms: stats(ms), update_ms: stats(updateMs),
     errors: window.replayErrors,
