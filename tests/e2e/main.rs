@@ -12,6 +12,7 @@ mod hunt;
 mod ipc;
 mod latency;
 mod profile;
+mod replay;
 mod shards;
 mod slurm;
 mod support;
