@@ -906,6 +906,17 @@ mod tests {
         assert_eq!(blocker(&[cylinder(-5.0, 0.5, 1.0), a]), want);
         assert_eq!(blocker(&[cylinder(4.5, 0.0, 1.0), a]), want);
         assert_eq!(blocker(&[cylinder(4.5, 0.0, 1.0)]), None);
+        // D: bigger and a little further than A, but its surface is nearer (gap 1.0 m).
+        let d = cylinder(-1.5, 0.0, 1.9);
+        assert_eq!(blocker(&[a, d]), Some((V2::new(-1.5, 0.0), 1.9 + INFLATE)));
+        // E: 4.5 m ahead, inflated 1.8: the tangents stop at d1 = 10/3 m, 2.3 m short of it.
+        assert_eq!(blocker(&[cylinder(-0.5, 0.0, 1.2)]), None);
+        // F: holds the goal (1.33 m from it, inflated 1.73) and would cross both tangents.
+        let mut planner = PsoStar::new(&two, INFLATE, 5.0);
+        let f = cylinder(-5.0 + 8.0 / 3.0, 0.0, 1.3 * 4.0 / 3.0 - INFLATE);
+        crate::planner::inflate_into(&[f], INFLATE, &mut planner.base.obs);
+        let near_goal = Vec3::new(-1.0, 0.0, 5.0);
+        assert_eq!(planner.tangent_blocker(&s, &near_goal, 4.0 / 6.0), None);
         // Too steep a climb (d1 ≤ r): no tangents at all.
         let mut planner = PsoStar::new(&two, INFLATE, 5.0);
         crate::planner::inflate_into(&[a], INFLATE, &mut planner.base.obs);
@@ -913,71 +924,112 @@ mod tests {
         assert_eq!(planner.tangent_blocker(&s, &up, 10.0 / 6.0), None);
     }
 
+    /// Checks a detour around the circle (c, ρ) from the geometry alone: the first leg lies on
+    /// a tangent from the start, the last on a tangent from the goal, the vertices between are a
+    /// circumscribed polygon (equal turns of at most π/8, clockwise when `left`), and the
+    /// altitude is linear in the horizontal distance flown. Returns the number of vertices.
+    fn check_detour(plan: &Plan, s: Vec3, g: Vec3, c: V2, rho: f64, left: bool) -> usize {
+        let p = &plan.path;
+        let m = p.len() - 2;
+        assert!(m >= 1, "{p:?}");
+        assert_eq!((p[0], p[m + 1]), (s, g));
+        let at = |q: &Vec3| V2::new(q.x, q.y) - c;
+        let angle = |q: &Vec3| at(q).y.atan2(at(q).x);
+        // Distance from c to the line through a and b, and where its foot falls (0..1 on a–b).
+        let line = |a: &Vec3, b: &Vec3| {
+            let (a, b) = (at(a), at(b));
+            let ab = b - a;
+            let t = -a.dot(&ab) / ab.norm_squared();
+            ((a + ab * t).norm(), t)
+        };
+        let (d, t) = line(&s, &p[1]);
+        assert!(
+            (d - rho).abs() < 1e-9 && (0.0..=1.0).contains(&t),
+            "first leg: {d} {t}"
+        );
+        let (d, t) = line(&p[m], &g);
+        assert!(
+            (d - rho).abs() < 1e-9 && (0.0..=1.0).contains(&t),
+            "last leg: {d} {t}"
+        );
+        let turn = if m > 1 {
+            (angle(&p[2]) - angle(&p[1]) + 3.0 * PI).rem_euclid(TAU) - PI
+        } else {
+            0.0
+        };
+        let delta = turn.abs();
+        assert!(delta <= PI / 8.0 + 1e-12, "{turn}");
+        let sweep = delta * m as f64;
+        assert_eq!(
+            m,
+            ((sweep / (PI / 8.0) - 1e-9).ceil() as usize).max(1),
+            "{sweep}"
+        );
+        let ring = rho / (0.5 * delta).cos();
+        let mut run = 0.0;
+        let total: f64 = p.windows(2).map(|w| (w[1] - w[0]).xy().norm()).sum();
+        for j in 1..=m {
+            assert!((at(&p[j]).norm() - ring).abs() < 1e-9, "vertex {j}");
+            if j > 1 {
+                let t = (angle(&p[j]) - angle(&p[j - 1]) + 3.0 * PI).rem_euclid(TAU) - PI;
+                assert!((t - turn).abs() < 1e-9, "vertex {j}: {t} vs {turn}");
+            }
+            run += (p[j] - p[j - 1]).xy().norm();
+            assert!((p[j].z - (s.z + (g.z - s.z) * run / total)).abs() < 1e-9);
+        }
+        if m > 1 {
+            assert_eq!(turn < 0.0, left, "clockwise iff left");
+        }
+        let length: f64 = p.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        assert!((plan.length - length).abs() < 1e-9);
+        assert!(plan.tangent_rule && plan.evaluations == 1);
+        assert_eq!(plan.waypoint, point_at_arc_length(p, 1.5));
+        m
+    }
+
     #[test]
     fn detour_geometry_by_hand() {
-        // Around the circle of radius 1.8 at the origin, from (−5, 0, 5) to (5, 0, 7): a tie, so
-        // left (+y), clockwise from the start's tangent point at π − γ to the goal's at γ,
-        // γ = acos(1.8/5), in m = ⌈(π − 2γ)/(π/8)⌉ steps on the circumscribed polygon.
         let cfg = PlannerCfg::default();
         let mut planner = PsoStar::new(&cfg, 0.0, 5.0);
-        let (s, g) = (Vec3::new(-5.0, 0.0, 5.0), Vec3::new(5.0, 0.0, 7.0));
         let (lo, hi) = (Vec3::new(-10.0, -10.0, 0.0), Vec3::new(10.0, 10.0, 12.0));
+        let c = V2::new(1.0, -0.5);
         let rho = 1.8;
-        let plan = planner.detour(&s, &g, V2::zeros(), rho, &lo, &hi);
-        let gamma = (rho / 5.0f64).acos();
-        let sweep = PI - 2.0 * gamma;
-        let m = (sweep / (PI / 8.0)).ceil() as usize;
-        let delta = sweep / m as f64;
-        let ring = rho / (0.5 * delta).cos();
-        assert_eq!(plan.path.len(), m + 2, "{:?}", plan.path);
-        assert_eq!(plan.path[0], s);
-        assert_eq!(plan.path[m + 1], g);
-        let mut run = 0.0;
-        let mut total = 0.0;
-        for w in plan.path.windows(2) {
-            total += (w[1] - w[0]).xy().norm();
-        }
-        for j in 1..=m {
-            let ang = PI - gamma - (j as f64 - 0.5) * delta;
-            let p = plan.path[j];
-            assert!((p.x - ring * ang.cos()).abs() < 1e-9, "vertex {j}: {p:?}");
-            assert!((p.y - ring * ang.sin()).abs() < 1e-9, "vertex {j}: {p:?}");
-            // Altitude linear in the horizontal distance flown.
-            run += (plan.path[j] - plan.path[j - 1]).xy().norm();
-            assert!(
-                (p.z - (5.0 + 2.0 * run / total)).abs() < 1e-9,
-                "vertex {j}: {p:?}"
-            );
-        }
-        // The first and last legs lie on the tangents from start and goal.
-        let ts = Vec3::new(rho * (PI - gamma).cos(), rho * (PI - gamma).sin(), 0.0);
-        let tg = Vec3::new(rho * gamma.cos(), rho * gamma.sin(), 0.0);
-        let cross = |a: Vec3, b: Vec3, c: Vec3| {
-            let (u, v) = ((b - a).xy(), (c - a).xy());
-            u.x * v.y - u.y * v.x
-        };
-        assert!(cross(s, ts, plan.path[1]).abs() < 1e-9);
-        assert!(cross(g, tg, plan.path[m]).abs() < 1e-9);
-        // Scored like any trajectory: length, no violation (nothing sensed), the rule flagged.
-        let length: f64 = plan.path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-        assert!((plan.length - length).abs() < 1e-9);
+        // Symmetric about the centre line: a tie, so left (+y side), clockwise, from the
+        // start's tangent point at π − γ to the goal's at γ (γ = acos(ρ/6)): ⌈(π − 2γ)/(π/8)⌉.
+        let (s, g) = (Vec3::new(-5.0, -0.5, 5.0), Vec3::new(7.0, -0.5, 7.0));
+        let plan = planner.detour(&s, &g, c, rho, &lo, &hi);
+        let gamma = (rho / 6.0f64).acos();
+        let m = check_detour(&plan, s, g, c, rho, true);
+        assert_eq!(m, ((PI - 2.0 * gamma) / (PI / 8.0)).ceil() as usize);
+        assert!(plan.path[1..=m].iter().all(|p| p.y > c.y));
         assert_eq!((plan.violation, plan.cost), (0.0, plan.length));
-        assert!(plan.tangent_rule && plan.evaluations == 1);
-        assert_eq!(plan.waypoint, point_at_arc_length(&plan.path, 1.5));
-        // Goal to the right of the centre line: counter-clockwise, below (−y).
-        let g2 = Vec3::new(5.0, -0.5, 5.0);
-        let plan = planner.detour(&s, &g2, V2::zeros(), rho, &lo, &hi);
-        let inner = &plan.path[1..plan.path.len() - 1];
-        assert!(inner.iter().all(|p| p.y < 0.0), "{:?}", plan.path);
-        assert!(inner.iter().all(|p| (p.xy().norm() - rho) > -1e-9));
-        assert_eq!(plan.path.last(), Some(&g2));
+        // Goal to the right of the centre line: counter-clockwise, below.
+        let g2 = Vec3::new(6.0, -1.5, 5.0);
+        let plan = planner.detour(&s, &g2, c, rho, &lo, &hi);
+        let m = check_detour(&plan, s, g2, c, rho, false);
+        assert!(
+            plan.path[1..=m].iter().all(|p| p.y < c.y),
+            "{:?}",
+            plan.path
+        );
+        // Asymmetric distances: start 3 m out, goal 8 m out, above the centre line.
+        let (s3, g3) = (Vec3::new(-2.0, 0.0, 4.0), Vec3::new(6.0, 5.0, 9.0));
+        let plan = planner.detour(&s3, &g3, c, rho, &lo, &hi);
+        check_detour(&plan, s3, g3, c, rho, true);
+        // The goal on the start's own tangent line: the arc is empty (its sweep rounds to just
+        // under 2π here), one vertex, the tangent point.
+        let (s4, g4) = (Vec3::new(-1.8, -2.0, 5.0), Vec3::new(-1.8, 2.0, 5.0));
+        let plan = planner.detour(&s4, &g4, V2::zeros(), rho, &lo, &hi);
+        assert_eq!(plan.path.len(), 3, "{:?}", plan.path);
+        assert!((plan.path[1] - Vec3::new(-1.8, 0.0, 5.0)).norm() < 1e-9);
         // A sensed obstacle in the way is scored: eq 7's mean over the detour's segments.
         let obs = [PlanObstacle::Sphere {
-            center: Vec3::new(-5.0, 0.0, 5.0),
+            center: s,
             radius: 0.5,
         }];
         crate::planner::inflate_into(&obs, 0.0, &mut planner.base.obs);
-        let plan = planner.detour(&s, &g, V2::zeros(), rho, &lo, &hi);
+        let plan = planner.detour(&s, &g, c, rho, &lo, &hi);
+        let m = plan.path.len() - 2;
         // Only the first leg touches it, at d = 0: 1 over m + 1 segments.
         assert!(
             (plan.violation - 1.0 / (m + 1) as f64).abs() < 1e-9,
