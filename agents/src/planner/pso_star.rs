@@ -1039,6 +1039,48 @@ mod tests {
     }
 
     #[test]
+    fn rotate_and_point_segment_distance_by_hand() {
+        let v = V2::new(1.0, 2.0);
+        assert!((rotate(&v, PI / 2.0) - V2::new(-2.0, 1.0)).norm() < 1e-12);
+        assert!((rotate(&v, -PI / 2.0) - V2::new(2.0, -1.0)).norm() < 1e-12);
+        let (sn, cs) = 0.3f64.sin_cos();
+        let w = V2::new(3.0, -1.0);
+        assert!((rotate(&w, 0.3) - V2::new(3.0 * cs + sn, 3.0 * sn - cs)).norm() < 1e-12);
+        let (a, b) = (V2::new(1.0, 1.0), V2::new(4.0, 5.0));
+        assert!((point_segment_dist(&V2::new(5.0, 1.0), &a, &b) - 3.2).abs() < 1e-12);
+        assert!((point_segment_dist(&V2::new(0.0, -2.0), &a, &b) - 10f64.sqrt()).abs() < 1e-12);
+        assert!((point_segment_dist(&V2::new(8.0, 8.0), &a, &b) - 5.0).abs() < 1e-12);
+        assert!((point_segment_dist(&V2::new(4.0, 5.0), &a, &a) - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn no_waypoints_means_the_straight_line() {
+        // n_inter = 0: nothing to draw particles around, and no first waypoint for the tangent
+        // rule: the straight line, even through an obstacle.
+        let none = PlannerCfg {
+            n_inter: 0,
+            ..PlannerCfg::default()
+        };
+        let mut planner = PsoStar::new(&none, INFLATE, 5.0);
+        let obs = [cylinder(-2.0, 0.0, 1.2)];
+        let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(3));
+        assert!(!plan.tangent_rule);
+        assert_eq!(plan.evaluations, 1);
+        assert!(plan.violation > 0.0);
+        assert!((plan.length - 10.0).abs() < 1e-9);
+        // No particle sets: the same.
+        let empty = PlannerCfg {
+            particles: 0,
+            tangent_rule: false,
+            ..PlannerCfg::default()
+        };
+        let mut planner = PsoStar::new(&empty, INFLATE, 5.0);
+        let plan = planner.plan(&request(&obs), &mut ChaCha8Rng::seed_from_u64(3));
+        assert_eq!(plan.evaluations, 1);
+        assert!((plan.length - 10.0).abs() < 1e-9);
+    }
+
+    #[test]
     fn degenerate_requests_hold() {
         let mut planner = PsoStar::new(&PlannerCfg::default(), INFLATE, 5.0);
         let mut req = request(&[]);
