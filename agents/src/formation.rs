@@ -813,6 +813,28 @@ mod tests {
     }
 
     #[test]
+    fn spreads_are_fibonacci_when_it_fits_else_rings() {
+        // The table in the module doc: the oriented Fibonacci spread fits for 5, 7, 9, 10, 11;
+        // 13…19 take the two-ring layout.
+        let cyl = Cylinder::HOVERING_WAKE;
+        let unit = cyl.scaled(1.0 / R);
+        for n in [5, 7, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19] {
+            let f = formation(n, R, cyl);
+            let (fib, fib_worst) = fibonacci_oriented(n, unit);
+            let (ring, ring_worst) = rings(n, unit).expect("n ≥ 5");
+            let want = if n < 12 {
+                assert!(fib_worst >= 1.0, "n = {n}: {fib_worst}");
+                fib
+            } else {
+                assert!(fib_worst < 1.0 && ring_worst > fib_worst, "n = {n}");
+                ring
+            };
+            let want: Vec<Vec3> = want.iter().map(|p| p * R).collect();
+            assert_eq!(f, want, "n = {n}");
+        }
+    }
+
+    #[test]
     fn degenerate_inputs() {
         assert!(formation(0, R, Cylinder::HOVERING_WAKE).is_empty());
         assert_eq!(
