@@ -354,6 +354,55 @@ mod tests {
     }
 
     #[test]
+    fn per_axis_limit_holds_each_axis_to_a_max_avoidance_first() {
+        // The paper profile's a_max (control.accel_limit = per_axis): each axis within ±5 m/s²
+        // on its own, the avoidance first on each axis and the tracking in what is left there.
+        let c = ControlCfg {
+            kiv: [0.0; 3],
+            accel_limit: AccelLimit::PerAxis,
+            ..ControlCfg::default()
+        };
+        // A wider tilt than the default 35°, so the attitude can carry (5, −5) m/s² (35.8°).
+        let vehicle = VehicleCfg {
+            max_tilt_deg: 45.0,
+            ..VehicleCfg::default()
+        };
+        let mut pi = CascadePi::new(&c, &vehicle);
+        let r = Vec3::new(0.0, 0.0, 5.0);
+        // 10 m off along −x and +y: tracking = −0.24·0.95·(−10, 10, 0)·g ≈ (22, −22, 0) m/s².
+        let p = r + Vec3::new(-10.0, 10.0, 0.0);
+        let a = pi.next_setpoint(p, Vec3::zeros(), r, Vec3::zeros(), Vec3::zeros(), 0.1);
+        // Per axis, not the vector's norm (that would be (3.54, −3.54, 0)).
+        assert_close(
+            accel_of(&a),
+            Vec3::new(5.0, -5.0, 0.0),
+            "each axis at a_max",
+        );
+        // Avoidance (−7, 3, 0): x clamped to −5 and nothing left there for the tracking; y keeps
+        // its 3 and the tracking gets the 2 left, against it.
+        let extra = Vec3::new(-7.0, 3.0, 0.0);
+        let a = pi.next_setpoint(p, Vec3::zeros(), r, Vec3::zeros(), extra, 0.1);
+        assert_close(accel_of(&a), Vec3::new(-5.0, 1.0, 0.0), "avoidance first");
+        // Vertically: 10 m low asks 0.3·10·g up; avoidance −2 leaves it 3 of the 5.
+        let p = r - Vec3::new(0.0, 0.0, 10.0);
+        let extra = Vec3::new(0.0, 0.0, -2.0);
+        let a = pi.next_setpoint(p, Vec3::zeros(), r, Vec3::zeros(), extra, 0.1);
+        assert_close(accel_of(&a), Vec3::new(0.0, 0.0, 1.0), "vertical");
+        // The default (norm) limit on the same first request, for contrast.
+        let mut norm = CascadePi::new(
+            &ControlCfg {
+                accel_limit: AccelLimit::Norm,
+                ..c
+            },
+            &vehicle,
+        );
+        let p = r + Vec3::new(-10.0, 10.0, 0.0);
+        let a = norm.next_setpoint(p, Vec3::zeros(), r, Vec3::zeros(), Vec3::zeros(), 0.1);
+        let h = 5.0 / 2f64.sqrt();
+        assert_close(accel_of(&a), Vec3::new(h, -h, 0.0), "norm");
+    }
+
+    #[test]
     fn the_speed_governor_brakes_above_the_cap() {
         let c = ControlCfg {
             kiv: [0.0; 3],

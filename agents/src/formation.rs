@@ -845,6 +845,17 @@ mod tests {
             formation(2, f64::NAN, Cylinder::HOVERING_WAKE),
             vec![Vec3::zeros(); 2]
         );
+        // Neither a negative nor an infinite radius is a sphere to put the vertices on, for any
+        // kind of shape (ring, solid, spread).
+        for n in [3, 8, 13] {
+            for radius in [-R, f64::INFINITY, f64::NEG_INFINITY, 0.0] {
+                assert_eq!(
+                    formation(n, radius, Cylinder::HOVERING_WAKE),
+                    vec![Vec3::zeros(); n],
+                    "n = {n}, radius {radius}"
+                );
+            }
+        }
         assert_eq!(min_feasible_radius(0, Cylinder::HOVERING_WAKE), 0.0);
         // A cylinder of zero size: nothing can be inside it; the shape is still on the sphere.
         let none = Cylinder {

@@ -523,6 +523,23 @@ mod tests {
     }
 
     #[test]
+    fn ranking_feasible_first_or_the_papers_cost_alone() {
+        let (clear_long, grazing_short) = (sc(0.0, 50.0), sc(0.1, 1.0));
+        // Feasible first (the default): the clear path wins however long.
+        let ff = Ranking::FeasibleFirst;
+        assert!(clear_long.beats(&grazing_short, ff));
+        assert!(!grazing_short.beats(&clear_long, ff));
+        // Eqs 6 and 11 alone (`planner.ranking = "cost"`): the lower J wins, collision or not.
+        let cost = Ranking::Cost;
+        assert!(grazing_short.beats(&clear_long, cost));
+        assert!(!clear_long.beats(&grazing_short, cost));
+        // A tie is no win under either ranking.
+        assert!(!sc(0.2, 7.0).beats(&sc(0.0, 7.0), cost));
+        assert!(!sc(0.0, 7.0).beats(&sc(0.2, 7.0), cost));
+        assert!(!sc(0.0, 7.0).beats(&sc(0.0, 7.0), ff));
+    }
+
+    #[test]
     fn lookahead_is_cruise_speed_times_time() {
         let cfg = PlannerCfg::default(); // 1.5 m/s, 1 s
         assert_eq!(lookahead_m(&cfg, 5.0), 1.5);
