@@ -911,6 +911,12 @@ mod tests {
         assert_eq!(blocker(&[a, d]), Some((V2::new(-1.5, 0.0), 1.9 + INFLATE)));
         // E: 4.5 m ahead, inflated 1.8: the tangents stop at d1 = 10/3 m, 2.3 m short of it.
         assert_eq!(blocker(&[cylinder(-0.5, 0.0, 1.2)]), None);
+        // G: 5 m ahead, inflated 2.6. The tangent lines pass it at 5·sin 30° = 2.5 m, but the
+        // tangents are only d1 long: their ends (−2.113, ±1.667) are 2.69 m from it. Not blocked.
+        assert_eq!(blocker(&[cylinder(0.0, 0.0, 2.0)]), None);
+        // Just wider (inflated 2.75): the ends are inside it, blocked.
+        let wide = cylinder(0.0, 0.0, 2.15);
+        assert_eq!(blocker(&[wide]), Some((V2::new(0.0, 0.0), 2.15 + INFLATE)));
         // F: holds the goal (1.33 m from it, inflated 1.73) and would cross both tangents.
         let mut planner = PsoStar::new(&two, INFLATE, 5.0);
         let f = cylinder(-5.0 + 8.0 / 3.0, 0.0, 1.3 * 4.0 / 3.0 - INFLATE);
