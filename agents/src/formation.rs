@@ -752,6 +752,8 @@ mod tests {
             half_height_m: 1.0,
         };
         assert_eq!(min_feasible_radius(4, none), 0.0);
+        // Not even a vertex straight above the target is inside a cylinder of no width.
+        assert_eq!(worst_separation(&[Vec3::z()], none), f64::INFINITY);
     }
 
     /// Paper Fig. 12: the tetrahedron for 4 hunters stands on an edge, so no vertex is above
