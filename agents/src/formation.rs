@@ -752,6 +752,8 @@ mod tests {
             half_height_m: 1.0,
         };
         assert_eq!(min_feasible_radius(4, none), 0.0);
+        // Not even a vertex straight above the target is inside a cylinder of no width.
+        assert_eq!(worst_separation(&[Vec3::z()], none), f64::INFINITY);
     }
 
     /// Paper Fig. 12: the tetrahedron for 4 hunters stands on an edge, so no vertex is above
@@ -813,6 +815,28 @@ mod tests {
     }
 
     #[test]
+    fn spreads_are_fibonacci_when_it_fits_else_rings() {
+        // The table in the module doc: the oriented Fibonacci spread fits for 5, 7, 9, 10, 11;
+        // 13…19 take the two-ring layout.
+        let cyl = Cylinder::HOVERING_WAKE;
+        let unit = cyl.scaled(1.0 / R);
+        for n in [5, 7, 9, 10, 11, 13, 14, 15, 16, 17, 18, 19] {
+            let f = formation(n, R, cyl);
+            let (fib, fib_worst) = fibonacci_oriented(n, unit);
+            let (ring, ring_worst) = rings(n, unit).expect("n ≥ 5");
+            let want = if n < 12 {
+                assert!(fib_worst >= 1.0, "n = {n}: {fib_worst}");
+                fib
+            } else {
+                assert!(fib_worst < 1.0 && ring_worst > fib_worst, "n = {n}");
+                ring
+            };
+            let want: Vec<Vec3> = want.iter().map(|p| p * R).collect();
+            assert_eq!(f, want, "n = {n}");
+        }
+    }
+
+    #[test]
     fn degenerate_inputs() {
         assert!(formation(0, R, Cylinder::HOVERING_WAKE).is_empty());
         assert_eq!(
@@ -823,6 +847,17 @@ mod tests {
             formation(2, f64::NAN, Cylinder::HOVERING_WAKE),
             vec![Vec3::zeros(); 2]
         );
+        // Neither a negative nor an infinite radius is a sphere to put the vertices on, for any
+        // kind of shape (ring, solid, spread).
+        for n in [3, 8, 13] {
+            for radius in [-R, f64::INFINITY, f64::NEG_INFINITY, 0.0] {
+                assert_eq!(
+                    formation(n, radius, Cylinder::HOVERING_WAKE),
+                    vec![Vec3::zeros(); n],
+                    "n = {n}, radius {radius}"
+                );
+            }
+        }
         assert_eq!(min_feasible_radius(0, Cylinder::HOVERING_WAKE), 0.0);
         // A cylinder of zero size: nothing can be inside it; the shape is still on the sphere.
         let none = Cylinder {
