@@ -7,7 +7,8 @@
 //!   plans); the soak runs `swarmhunt run` as a child process per round and faults it from
 //!   outside;
 //! - [`swarm`] (multi-process) and [`engine`] (in process): one run;
-//! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan.
+//! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan;
+//! - [`report`]: pictures drawn from a run or batch folder after the fact.
 
 pub mod batch;
 pub mod bench;
@@ -16,6 +17,7 @@ pub mod bench_pso;
 pub mod cli;
 pub mod engine;
 pub mod faults;
+pub mod report;
 pub mod run_dir;
 pub mod soak;
 pub mod summary;

@@ -12,4 +12,5 @@ mod hunt;
 mod ipc;
 mod latency;
 mod profile;
+mod report;
 mod support;

@@ -49,6 +49,9 @@ pub struct CompareArgs {
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Do not draw the two runs' reports (pictures and report.md) at the end.
+    #[arg(long)]
+    pub no_report: bool,
 }
 
 /// One method's run.
@@ -121,6 +124,12 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         leader_follower,
     };
     write_json(&dir, "compare.json", &comparison).map_err(|e| CliError::Failed(e.into()))?;
+    if !args.no_report {
+        for run in [&comparison.proposed, &comparison.leader_follower] {
+            // Quiet under --json: stdout holds the one JSON document.
+            super::report::after_run(&run.run_dir, args.json);
+        }
+    }
     let json = dir.join("compare.json");
     if args.json {
         let text =

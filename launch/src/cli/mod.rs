@@ -12,6 +12,7 @@ pub(crate) use say;
 mod batch;
 mod bench;
 mod compare;
+mod report;
 mod run;
 mod scenarios;
 mod soak;
@@ -45,6 +46,9 @@ pub enum Command {
     /// The paper's method against the leader–follower baseline of its §7 on the same scenario
     /// and seed, side by side (default `fig21`, the paper's Fig. 21).
     Compare(compare::CompareArgs),
+    /// Draw the pictures of a run folder or a batch folder into `report/` and `report.md`
+    /// (`run` and `compare` do it at their end unless `--no-report`).
+    Report(report::ReportArgs),
     /// Run many seeds of a scenario in process, in parallel: success rate with a 95 % interval,
     /// batch.csv and batch.json; a stopped batch resumes with the same command.
     Batch(batch::BatchArgs),
@@ -118,6 +122,7 @@ pub fn main() -> i32 {
         Some(Command::Validate(args)) => validate::validate(&args),
         Some(Command::Scenarios) => scenarios::list(),
         Some(Command::Compare(args)) => compare::compare(&args),
+        Some(Command::Report(args)) => report::report(&args),
         Some(Command::Clean) => {
             let removed = swarmhunt_shared::ipc::remove_stale_runs();
             say!(

@@ -64,6 +64,9 @@ pub struct RunArgs {
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Do not draw the report (pictures and report.md) at the end.
+    #[arg(long)]
+    pub no_report: bool,
 }
 
 impl RunArgs {
@@ -132,6 +135,9 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             "the run did not finish; {} has what was done until then",
             outcome.dir.join("summary.json").display()
         )));
+    }
+    if !args.no_report {
+        super::report::after_run(&outcome.dir, false);
     }
     Ok(())
 }

@@ -1,0 +1,33 @@
+//! `swarmhunt report DIR`: the pictures and report.md of a run folder or a batch folder.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use super::CliError;
+use crate::report::{self, ReportError};
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// A run folder (from `swarmhunt run`) or a batch folder (from `swarmhunt batch`).
+    pub dir: PathBuf,
+}
+
+pub fn report(args: &ReportArgs) -> Result<(), CliError> {
+    let written = report::report(&args.dir).map_err(|e| match e {
+        ReportError::BadInput { .. } => CliError::BadInput(e.to_string()),
+        ReportError::Write { .. } => CliError::Failed(anyhow::anyhow!(e)),
+    })?;
+    crate::cli::say!("report            {}", written.page.display());
+    Ok(())
+}
+
+/// The report at the end of `swarmhunt run` and `compare`: a failure to draw is a warning, not
+/// a failed run (the run folder is complete without pictures).
+pub fn after_run(dir: &Path, quiet: bool) {
+    match report::report(dir) {
+        Ok(w) if !quiet => crate::cli::say!("report            {}", w.page.display()),
+        Ok(_) => {}
+        Err(e) => eprintln!("warning: no report: {e}"),
+    }
+}

@@ -1,0 +1,423 @@
+//! A run folder read back for pictures. A world killed mid-write can leave the last line of
+//! trajectory.csv or obstacles.csv cut off: a last line without its newline is dropped, and any
+//! other line that does not parse is skipped and counted, never fatal.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use swarmhunt_shared::runfolder::{
+    self, EventRecord, LatencyReport, OBSTACLES_FILE, OBSTACLES_HEADER, RunEvent, SCENARIO_FILE,
+    SUMMARY_FILE, TRAJECTORY_FILE, TRAJECTORY_HEADER,
+};
+
+use super::ReportError;
+
+/// One UAV's rows, in tick order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Track {
+    pub name: String,
+    pub is_target: bool,
+    pub tick: Vec<u64>,
+    pub t: Vec<f64>,
+    pub p: Vec<[f64; 3]>,
+    pub downwash_az: Vec<f64>,
+}
+
+impl Track {
+    /// The sample at or just before `t` (the first one before the track starts).
+    pub fn at(&self, t: f64) -> Option<[f64; 3]> {
+        let i = self.t.partition_point(|&s| s <= t + 1e-9);
+        self.p.get(i.saturating_sub(1)).copied()
+    }
+}
+
+/// The shape of an obstacle, as obstacles.csv or scenario.toml gives it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    Cylinder { height_m: f64 },
+    Sphere,
+}
+
+/// One obstacle's places over time (one place if it is known only from scenario.toml).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleTrack {
+    pub shape: Shape,
+    pub radius_m: f64,
+    pub t: Vec<f64>,
+    /// Cylinder: axis at the base (z = 0); sphere: centre.
+    pub p: Vec<[f64; 3]>,
+}
+
+impl ObstacleTrack {
+    pub fn at(&self, t: f64) -> [f64; 3] {
+        let i = self.t.partition_point(|&s| s <= t + 1e-9);
+        self.p[i.saturating_sub(1).min(self.p.len() - 1)]
+    }
+}
+
+/// What the pictures are drawn from.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    pub name: String,
+    /// Hunters by index, then the target (if it has rows).
+    pub tracks: Vec<Track>,
+    pub obstacles: Vec<ObstacleTrack>,
+    pub events: Vec<EventRecord>,
+    pub summary: Option<serde_json::Value>,
+    pub latency: Option<LatencyReport>,
+    /// `downwash.tolerance_mps2` of scenario.toml.
+    pub tolerance_mps2: Option<f64>,
+    /// Lines of trajectory.csv and obstacles.csv left out (cut off or unreadable).
+    pub skipped_lines: usize,
+}
+
+impl RunData {
+    pub fn hunters(&self) -> impl Iterator<Item = &Track> {
+        self.tracks.iter().filter(|t| !t.is_target)
+    }
+
+    pub fn target(&self) -> Option<&Track> {
+        self.tracks.iter().find(|t| t.is_target)
+    }
+
+    /// The capture time: the summary's, else the first `capture` event's.
+    pub fn capture_time_s(&self) -> Option<f64> {
+        self.summary
+            .as_ref()
+            .and_then(|s| s.get("capture_time_s"))
+            .and_then(serde_json::Value::as_f64)
+            .or_else(|| {
+                self.events.iter().find_map(|e| match e.event {
+                    RunEvent::Capture { capture_time_s, .. } => Some(capture_time_s),
+                    _ => None,
+                })
+            })
+    }
+
+    /// The last sim time with rows.
+    pub fn end_time_s(&self) -> f64 {
+        self.tracks
+            .iter()
+            .filter_map(|t| t.t.last())
+            .fold(0.0, |a, &b| a.max(b))
+    }
+}
+
+/// Reads the run folder `dir`. Refused (bad input): a folder without trajectory.csv, or one whose
+/// trajectory.csv has no header or no rows.
+pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
+    let traj_path = dir.join(TRAJECTORY_FILE);
+    if !traj_path.is_file() {
+        let reason = if dir.join(SCENARIO_FILE).is_file() {
+            "missing: the run wrote no trajectory"
+        } else {
+            "missing: not a run folder (no trajectory.csv, no scenario.toml) nor a batch folder (no batch.json)"
+        };
+        return Err(ReportError::bad(&traj_path, reason));
+    }
+    let text = read_text(&traj_path)?;
+    let (tracks, mut skipped) =
+        parse_trajectory(&text).map_err(|reason| ReportError::bad(&traj_path, reason))?;
+    let scenario = read_scenario(dir);
+    let obstacles = match read_text(&dir.join(OBSTACLES_FILE)) {
+        Ok(text) => {
+            let (o, s) = parse_obstacles(&text);
+            skipped += s;
+            o
+        }
+        // An older run folder: the obstacles where scenario.toml starts them.
+        Err(_) => scenario
+            .as_ref()
+            .map(obstacles_from_scenario)
+            .unwrap_or_default(),
+    };
+    let tolerance_mps2 = scenario
+        .as_ref()
+        .and_then(|s| s.get("downwash")?.get("tolerance_mps2")?.as_float());
+    let name = scenario
+        .as_ref()
+        .and_then(|s| s.get("name")?.as_str().map(str::to_string))
+        .unwrap_or_else(|| {
+            dir.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+    let summary = std::fs::read_to_string(dir.join(SUMMARY_FILE))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    Ok(RunData {
+        name,
+        tracks,
+        obstacles,
+        events: runfolder::read_events(dir),
+        summary,
+        latency: runfolder::read_latency(dir),
+        tolerance_mps2,
+        skipped_lines: skipped,
+    })
+}
+
+fn read_text(path: &Path) -> Result<String, ReportError> {
+    let bytes = std::fs::read(path).map_err(|e| ReportError::bad(path, e.to_string()))?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+fn read_scenario(dir: &Path) -> Option<toml::Table> {
+    std::fs::read_to_string(dir.join(SCENARIO_FILE))
+        .ok()?
+        .parse()
+        .ok()
+}
+
+/// The whole lines of `text` after its header: a last line without a newline was cut off by a
+/// killed writer and is left out (counted in the second value).
+fn whole_lines(text: &str) -> (Vec<&str>, usize) {
+    let mut lines: Vec<&str> = text.split('\n').collect();
+    // After a final newline the last piece is empty; otherwise it is a cut-off line.
+    let cut = match lines.pop() {
+        Some("") | None => 0,
+        Some(_) => 1,
+    };
+    (lines, cut)
+}
+
+/// The columns of `header` that a reader needs, by name.
+fn columns(header: &str, names: &[&str]) -> Option<Vec<usize>> {
+    let cols: Vec<&str> = header.trim_end_matches('\r').split(',').collect();
+    names
+        .iter()
+        .map(|n| cols.iter().position(|c| c == n))
+        .collect()
+}
+
+/// trajectory.csv into one track per agent (hunters by index, then the target) and the number
+/// of lines left out.
+pub fn parse_trajectory(text: &str) -> Result<(Vec<Track>, usize), String> {
+    let (lines, mut skipped) = whole_lines(text);
+    let Some((header, rows)) = lines.split_first() else {
+        return Err("empty: no header".into());
+    };
+    let want = ["t", "tick", "agent", "role", "x", "y", "z", "downwash_az"];
+    let Some(col) = columns(header, &want) else {
+        return Err(format!(
+            "not a trajectory header (want {TRAJECTORY_HEADER})"
+        ));
+    };
+    let width = header.split(',').count();
+    let mut by_agent: BTreeMap<String, Track> = BTreeMap::new();
+    for line in rows {
+        let f: Vec<&str> = line.split(',').collect();
+        let parsed = (f.len() == width)
+            .then(|| {
+                let num = |i: usize| f[col[i]].parse::<f64>().ok().filter(|v| v.is_finite());
+                Some((
+                    num(0)?,
+                    f[col[1]].parse::<u64>().ok()?,
+                    [num(4)?, num(5)?, num(6)?],
+                    num(7)?,
+                ))
+            })
+            .flatten();
+        let Some((t, tick, p, az)) = parsed else {
+            skipped += 1;
+            continue;
+        };
+        let agent = f[col[2]];
+        let track = by_agent.entry(agent.to_string()).or_insert_with(|| Track {
+            name: agent.to_string(),
+            is_target: f[col[3]] == "target",
+            ..Track::default()
+        });
+        track.tick.push(tick);
+        track.t.push(t);
+        track.p.push(p);
+        track.downwash_az.push(az);
+    }
+    if by_agent.is_empty() {
+        return Err("no rows".into());
+    }
+    let mut tracks: Vec<Track> = by_agent.into_values().collect();
+    tracks.sort_by_key(|t| (t.is_target, hunter_index(&t.name), t.name.clone()));
+    Ok((tracks, skipped))
+}
+
+/// `hunter-12` → 12, so hunters sort by number rather than by text.
+pub fn hunter_index(name: &str) -> usize {
+    name.rsplit('-')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(usize::MAX)
+}
+
+/// obstacles.csv into one track per obstacle (by index) and the number of lines left out.
+pub fn parse_obstacles(text: &str) -> (Vec<ObstacleTrack>, usize) {
+    let (lines, mut skipped) = whole_lines(text);
+    let Some((header, rows)) = lines.split_first() else {
+        return (Vec::new(), skipped);
+    };
+    let names: Vec<&str> = OBSTACLES_HEADER.split(',').collect();
+    let Some(col) = columns(header, &names) else {
+        return (Vec::new(), skipped + rows.len());
+    };
+    let width = header.split(',').count();
+    let mut by_index: BTreeMap<usize, ObstacleTrack> = BTreeMap::new();
+    for line in rows {
+        let f: Vec<&str> = line.split(',').collect();
+        let parsed = (f.len() == width)
+            .then(|| {
+                let num = |i: usize| f[col[i]].parse::<f64>().ok().filter(|v| v.is_finite());
+                let shape = match f[col[3]] {
+                    "cylinder" => Shape::Cylinder { height_m: num(8)? },
+                    "sphere" => Shape::Sphere,
+                    _ => return None,
+                };
+                Some((
+                    num(0)?,
+                    f[col[2]].parse::<usize>().ok()?,
+                    shape,
+                    [num(4)?, num(5)?, num(6)?],
+                    num(7)?,
+                ))
+            })
+            .flatten();
+        let Some((t, index, shape, p, radius_m)) = parsed else {
+            skipped += 1;
+            continue;
+        };
+        let o = by_index.entry(index).or_insert_with(|| ObstacleTrack {
+            shape,
+            radius_m,
+            t: Vec::new(),
+            p: Vec::new(),
+        });
+        o.t.push(t);
+        o.p.push(p);
+    }
+    (by_index.into_values().collect(), skipped)
+}
+
+/// The obstacles of a resolved scenario.toml where they start (run folders from before
+/// obstacles.csv).
+fn obstacles_from_scenario(s: &toml::Table) -> Vec<ObstacleTrack> {
+    let Some(list) = s.get("obstacles").and_then(toml::Value::as_array) else {
+        return Vec::new();
+    };
+    let num = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    list.iter()
+        .filter_map(|o| {
+            let c: Vec<f64> = o
+                .get("center")?
+                .as_array()?
+                .iter()
+                .filter_map(num)
+                .collect();
+            let radius_m = num(o.get("radius_m")?)?;
+            let (shape, p) = match o.get("kind")?.as_str()? {
+                "cylinder" => (
+                    Shape::Cylinder {
+                        height_m: num(o.get("height_m")?)?,
+                    },
+                    [*c.first()?, *c.get(1)?, 0.0],
+                ),
+                "sphere" => (Shape::Sphere, [*c.first()?, *c.get(1)?, *c.get(2)?]),
+                _ => return None,
+            };
+            Some(ObstacleTrack {
+                shape,
+                radius_m,
+                t: vec![0.0],
+                p: vec![p],
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = TRAJECTORY_HEADER;
+
+    fn row(t: f64, tick: u64, agent: &str, role: &str, x: f64) -> String {
+        format!(
+            "{t:.3},{tick},{agent},{role},{x:.6},0.000000,5.000000,0,0,0,0,0,0,14.7,-0.100000,alive\n"
+        )
+    }
+
+    #[test]
+    fn a_cut_off_last_line_is_left_out() {
+        let mut text = format!("{HEAD}\n");
+        for (tick, t) in [(0, 0.0), (1, 0.1)] {
+            text += &row(t, tick, "hunter-0", "hunter", 1.0);
+            text += &row(t, tick, "target", "target", 0.0);
+        }
+        let whole = row(0.2, 2, "hunter-0", "hunter", 2.0);
+        text += &whole[..whole.len() - 12];
+        let (tracks, skipped) = parse_trajectory(&text).expect("parses");
+        assert_eq!(skipped, 1);
+        assert_eq!(tracks.len(), 2);
+        assert_eq!(tracks[0].name, "hunter-0");
+        assert_eq!(tracks[0].t, vec![0.0, 0.1]);
+        assert!(tracks[1].is_target);
+    }
+
+    #[test]
+    fn hunters_sort_by_number_and_the_target_comes_last() {
+        let mut text = format!("{HEAD}\n");
+        for a in ["target", "hunter-10", "hunter-2"] {
+            let role = if a == "target" { "target" } else { "hunter" };
+            text += &row(0.0, 0, a, role, 0.0);
+        }
+        let (tracks, _) = parse_trajectory(&text).expect("parses");
+        let names: Vec<&str> = tracks.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(names, ["hunter-2", "hunter-10", "target"]);
+    }
+
+    #[test]
+    fn a_wrong_header_or_no_rows_is_refused() {
+        assert!(parse_trajectory("a,b,c\n1,2,3\n").is_err());
+        assert!(parse_trajectory(&format!("{HEAD}\n")).is_err());
+        assert!(parse_trajectory("").is_err());
+    }
+
+    #[test]
+    fn obstacles_parse_both_kinds_and_drop_a_cut_line() {
+        let text = format!(
+            "{OBSTACLES_HEADER}\n\
+             0.000,0,0,cylinder,1.000000,2.000000,0.000000,0.500000,10.000000\n\
+             0.000,0,1,sphere,3.000000,4.000000,5.000000,0.400000,\n\
+             0.100,1,0,cylinder,1.030000,2.000000,0.000000,0.500000,10.000000\n\
+             0.100,1,1,sphe"
+        );
+        let (obs, skipped) = parse_obstacles(&text);
+        assert_eq!(skipped, 1);
+        assert_eq!(obs.len(), 2);
+        assert_eq!(obs[0].shape, Shape::Cylinder { height_m: 10.0 });
+        assert_eq!(obs[0].p.len(), 2);
+        assert_eq!(obs[0].at(0.05), [1.0, 2.0, 0.0]);
+        assert_eq!(obs[0].at(9.0), [1.03, 2.0, 0.0]);
+        assert_eq!(obs[1].shape, Shape::Sphere);
+        assert_eq!(obs[1].p, vec![[3.0, 4.0, 5.0]]);
+    }
+
+    #[test]
+    fn scenario_obstacles_are_the_fallback() {
+        let s: toml::Table = r#"
+            [[obstacles]]
+            kind = "cylinder"
+            center = [2.5, 2.5]
+            radius_m = 0.5
+            height_m = 10.0
+            [[obstacles]]
+            kind = "sphere"
+            center = [1, 2, 3]
+            radius_m = 0.3
+        "#
+        .parse()
+        .expect("toml");
+        let obs = obstacles_from_scenario(&s);
+        assert_eq!(obs.len(), 2);
+        assert_eq!(obs[0].p[0], [2.5, 2.5, 0.0]);
+        assert_eq!(obs[1].p[0], [1.0, 2.0, 3.0]);
+    }
+}

@@ -1,0 +1,80 @@
+//! `swarmhunt report`: pictures drawn from a run folder or a batch folder after the fact, so
+//! the simulator itself carries no viewer code. Each picture is written as PNG and SVG into
+//! `report/` beside a `report.md` that shows them all.
+//!
+//! Modules: [`data`] reads a run folder (tolerating a cut-off last line), [`geometry`] the
+//! formation vertices and distances, [`draw`] the plotting helpers and the embedded font,
+//! [`run`] and [`batch`] the two kinds of report.
+
+pub mod batch;
+pub mod data;
+pub mod draw;
+pub mod geometry;
+pub mod run;
+
+use std::path::{Path, PathBuf};
+
+/// The folder (inside the run or batch folder) the pictures go to.
+pub const PICTURES_DIR: &str = "report";
+/// The page that shows them.
+pub const REPORT_FILE: &str = "report.md";
+
+/// Why no report could be made. Each names the file and says why in one line.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// The input is not something a report can be made of (exit 2).
+    #[error("{}: {reason}", path.display())]
+    BadInput { path: PathBuf, reason: String },
+    /// Drawing or writing a picture failed (exit 1).
+    #[error("{}: {reason}", path.display())]
+    Write { path: PathBuf, reason: String },
+}
+
+impl ReportError {
+    pub(crate) fn bad(path: &Path, reason: impl Into<String>) -> Self {
+        ReportError::BadInput {
+            path: path.to_path_buf(),
+            reason: reason.into(),
+        }
+    }
+
+    pub(crate) fn write(path: &Path, reason: impl std::fmt::Display) -> Self {
+        ReportError::Write {
+            path: path.to_path_buf(),
+            reason: reason.to_string(),
+        }
+    }
+}
+
+/// What a report wrote.
+#[derive(Debug, Clone)]
+pub struct Written {
+    /// report.md.
+    pub page: PathBuf,
+    /// Every picture file, PNG and SVG.
+    pub pictures: Vec<PathBuf>,
+}
+
+/// Writes the report of `dir`: a batch folder if it holds batch.json, else a run folder.
+pub fn report(dir: &Path) -> Result<Written, ReportError> {
+    if !dir.is_dir() {
+        return Err(ReportError::bad(dir, "not a folder"));
+    }
+    if dir.join(crate::batch::JSON_FILE).is_file() {
+        batch::report(dir)
+    } else {
+        run::report(dir)
+    }
+}
+
+/// Creates `dir/report/` and returns it.
+pub(crate) fn pictures_dir(dir: &Path) -> Result<PathBuf, ReportError> {
+    let out = dir.join(PICTURES_DIR);
+    std::fs::create_dir_all(&out).map_err(|e| ReportError::write(&out, e))?;
+    Ok(out)
+}
+
+/// A Markdown table cell: no `|` or newline may break the row.
+pub(crate) fn cell(text: &str) -> String {
+    text.replace('|', "\\|").replace('\n', " ")
+}
