@@ -81,7 +81,7 @@ pub const TARGET: RGBColor = RGBColor(220, 30, 30);
 /// Hunter `i` of `n`: hues spread around the wheel, keeping clear of the target's red.
 pub fn hunter_colour(i: usize, n: usize) -> RGBColor {
     let h = 0.08 + 0.80 * (i as f64 + 0.5) / n.max(1) as f64;
-    let l = if i % 2 == 0 { 0.40 } else { 0.52 };
+    let l = if i.is_multiple_of(2) { 0.40 } else { 0.52 };
     hsl(h, 0.75, l)
 }
 

@@ -64,6 +64,12 @@ pub fn report(dir: &Path) -> Result<Written, ReportError> {
     })
 }
 
+/// A formation drawn around the target: vertices, edges (pairs of vertex indices), shape name.
+type Polyhedron = (Vec<[f64; 3]>, Vec<(usize, usize)>, String);
+
+/// One hunter's distance to its vertex over time: (its colour index, its track, (t, m)).
+type DistanceSeries<'a> = (usize, &'a Track, Vec<(f64, f64)>);
+
 /// The run with what every picture needs worked out once.
 struct Scene<'a> {
     run: &'a RunData,
@@ -72,7 +78,7 @@ struct Scene<'a> {
     /// When the obstacles and the formation are drawn: the capture, else the end.
     at: f64,
     /// The formation at `at` around the target: vertices, edges, shape.
-    polyhedron: Option<(Vec<[f64; 3]>, Vec<(usize, usize)>, String)>,
+    polyhedron: Option<Polyhedron>,
     hunters: usize,
 }
 
@@ -151,7 +157,7 @@ fn thin<T: Copy>(points: &[T]) -> Vec<T> {
     let k = points.len().div_ceil(MAX_POINTS).max(1);
     let mut out: Vec<T> = points.iter().step_by(k).copied().collect();
     if let Some(&last) = points.last()
-        && (points.len() - 1) % k != 0
+        && !(points.len() - 1).is_multiple_of(k)
     {
         out.push(last);
     }
@@ -574,7 +580,7 @@ impl Figure for VertexDistance<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let s = self.scene;
-        let series: Vec<(usize, &Track, Vec<(f64, f64)>)> = match s.run.target() {
+        let series: Vec<DistanceSeries<'_>> = match s.run.target() {
             Some(target) => s
                 .run
                 .tracks
