@@ -13,6 +13,7 @@ mod ipc;
 mod latency;
 mod profile;
 mod replay;
+mod report;
 mod shards;
 mod slurm;
 mod support;
