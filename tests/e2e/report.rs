@@ -103,6 +103,10 @@ fn a_run_ends_with_its_report() {
     let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
     assert!(md.contains("| captured |"), "no summary table:\n{md}");
     assert!(dir.join("obstacles.csv").is_file());
+    // The report comes with the run's replay, linked from the page.
+    let replay = std::fs::read_to_string(dir.join("replay.html")).expect("replay.html");
+    assert!(replay.contains("three"), "not the replay page");
+    assert!(md.contains("(replay.html)"), "{md}");
     assert_nothing_left(&dir);
 }
 

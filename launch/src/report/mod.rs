@@ -64,14 +64,15 @@ pub fn report(dir: &Path) -> Result<Written, ReportError> {
     if dir.join(crate::batch::JSON_FILE).is_file() {
         batch::report(dir)
     } else {
-        // The replay first: report.md links to it.
+        // The pictures check the folder first (their errors name what is wrong with it).
+        let written = run::report(dir)?;
         crate::replay::write_replay(dir).map_err(|e| match e {
             crate::replay::ReplayError::BadInput { path, reason } => {
                 ReportError::BadInput { path, reason }
             }
             crate::replay::ReplayError::Write { path, source } => ReportError::write(&path, source),
         })?;
-        run::report(dir)
+        Ok(written)
     }
 }
 

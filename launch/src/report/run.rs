@@ -830,13 +830,12 @@ fn markdown(scene: &Scene<'_>, pictures: &[(String, [PathBuf; 2])], dir: &Path) 
         scene.hunters,
         run.end_time_s()
     );
-    if dir.join(crate::replay::REPLAY_FILE).is_file() {
-        let _ = writeln!(
-            md,
-            "[Replay in 3D]({}) — open it in a browser (offline, one file).\n",
-            crate::replay::REPLAY_FILE
-        );
-    }
+    // `report` writes the replay right after this page.
+    let _ = writeln!(
+        md,
+        "[Replay in 3D]({}) — open it in a browser (offline, one file).\n",
+        crate::replay::REPLAY_FILE
+    );
     if run.skipped_lines > 0 {
         let _ = writeln!(
             md,
