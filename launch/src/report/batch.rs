@@ -295,21 +295,7 @@ fn markdown(
     }
     let _ = writeln!(md, "| errors | {} |", num("errors").unwrap_or(0.0));
     md.push('\n');
-    for (title, [png, svg]) in pictures {
-        let rel = |p: &PathBuf| {
-            format!(
-                "{}/{}",
-                super::PICTURES_DIR,
-                p.file_name().unwrap_or_default().to_string_lossy()
-            )
-        };
-        let _ = writeln!(
-            md,
-            "## {title}\n\n![{title}]({})\n\n[SVG]({})\n",
-            rel(png),
-            rel(svg)
-        );
-    }
+    super::picture_sections(&mut md, pictures);
     if !kinds.is_empty() {
         md.push_str("| kind of failure | seeds |\n|---|---|\n");
         for (k, n) in kinds {

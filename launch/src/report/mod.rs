@@ -83,6 +83,26 @@ pub(crate) fn pictures_dir(dir: &Path) -> Result<PathBuf, ReportError> {
     Ok(out)
 }
 
+/// One section per picture in report.md: the PNG shown, the SVG linked (paths relative to the
+/// page, so a folder can be moved).
+pub(crate) fn picture_sections(md: &mut String, pictures: &[(String, [PathBuf; 2])]) {
+    use std::fmt::Write as _;
+    let rel = |p: &PathBuf| {
+        format!(
+            "{PICTURES_DIR}/{}",
+            p.file_name().unwrap_or_default().to_string_lossy()
+        )
+    };
+    for (title, [png, svg]) in pictures {
+        let _ = writeln!(
+            md,
+            "## {title}\n\n![{title}]({})\n\n[SVG]({})\n",
+            rel(png),
+            rel(svg)
+        );
+    }
+}
+
 /// A Markdown table cell: no `|` or newline may break the row.
 pub(crate) fn cell(text: &str) -> String {
     text.replace('|', "\\|").replace('\n', " ")

@@ -854,21 +854,7 @@ fn markdown(scene: &Scene<'_>, pictures: &[(String, [PathBuf; 2])], dir: &Path) 
         None => md.push_str("No summary.json (the run did not finish writing it).\n"),
     }
     md.push('\n');
-    for (title, [png, svg]) in pictures {
-        let rel = |p: &PathBuf| {
-            format!(
-                "{}/{}",
-                super::PICTURES_DIR,
-                p.file_name().unwrap_or_default().to_string_lossy()
-            )
-        };
-        let _ = writeln!(
-            md,
-            "## {title}\n\n![{title}]({})\n\n[SVG]({})\n",
-            rel(png),
-            rel(svg)
-        );
-    }
+    super::picture_sections(&mut md, pictures);
     if run.latency.is_some() {
         md.push_str(
             "The latency CDF joins the percentiles latency.json keeps (p50, p90, p99, p99.9, max); \
