@@ -11,8 +11,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::record::SeedRecord;
-use super::store::{read_key, read_progress};
-use super::{BatchError, BatchKey, JSON_FILE, Plan, Shard, Store, run_dir};
+use super::store::{read_batch_json, read_progress};
+use super::{BatchError, BatchKey, Plan, Shard, Store, run_dir};
 
 /// Why shard folders cannot be merged (bad input: exit 2).
 #[derive(Debug, thiserror::Error)]
@@ -67,17 +67,13 @@ struct ShardDir {
 
 impl ShardDir {
     fn read(dir: &Path) -> Result<Self, MergeError> {
-        let key = read_key(dir).map_err(|reason| MergeError::NotABatch {
+        let (doc, key) = read_batch_json(dir).map_err(|reason| MergeError::NotABatch {
             dir: dir.to_path_buf(),
             reason,
         })?;
         let shard = key.shard.unwrap_or(Shard { index: 1, count: 1 });
         let records = read_progress(dir, key.seed_list());
-        let elapsed_s = std::fs::read_to_string(dir.join(JSON_FILE))
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .and_then(|d| d["wall_time_s"]["elapsed"].as_f64())
-            .unwrap_or(0.0);
+        let elapsed_s = doc["wall_time_s"]["elapsed"].as_f64().unwrap_or(0.0);
         Ok(Self {
             dir: dir.to_path_buf(),
             shard,

@@ -117,19 +117,20 @@ impl Store {
     }
 }
 
-/// The key (batch.json's `args`) of the batch in `dir`; `Err` says why there is none.
-pub fn read_key(dir: &Path) -> Result<BatchKey, String> {
+/// The batch.json of the batch in `dir`, and its key (`args`); `Err` says why there is none.
+pub fn read_batch_json(dir: &Path) -> Result<(serde_json::Value, BatchKey), String> {
     let text = std::fs::read_to_string(dir.join(JSON_FILE))
         .map_err(|e| format!("cannot read {JSON_FILE}: {e}"))?;
     let doc = serde_json::from_str::<serde_json::Value>(&text)
         .map_err(|e| format!("{JSON_FILE}: not JSON: {e}"))?;
-    serde_json::from_value::<BatchKey>(doc["args"].clone())
-        .map_err(|e| format!("{JSON_FILE}: args: {e}"))
+    let key = serde_json::from_value::<BatchKey>(doc["args"].clone())
+        .map_err(|e| format!("{JSON_FILE}: args: {e}"))?;
+    Ok((doc, key))
 }
 
 /// Does `dir` hold a batch of `key` (its batch.json's `args`)?
 fn same_batch(dir: &Path, key: &BatchKey) -> Result<bool, BatchError> {
-    let Ok(stored) = read_key(dir) else {
+    let Ok((_, stored)) = read_batch_json(dir) else {
         return Ok(false);
     };
     // Compare through JSON on both sides, as the stored key went.
