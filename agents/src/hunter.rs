@@ -304,7 +304,13 @@ impl Hunter {
             _ => {
                 let anchor = *self.hold_anchor.get_or_insert(s.me.position);
                 Goal {
-                    position: self.holdable(anchor, &s.obstacles, s.target, &s.flock),
+                    position: self.holdable(
+                        anchor,
+                        s.me.position,
+                        &s.obstacles,
+                        s.target,
+                        &s.flock,
+                    ),
                     velocity: Vec3::zeros(),
                     holding,
                 }
@@ -324,7 +330,7 @@ impl Hunter {
             let scaled: Vec<Vec3> = offsets.iter().map(|o| o * scale).collect();
             let shift = formation_shift(t.position, &scaled, &self.flyable);
             let g = t.position + o.slots[my].offset * scale + shift;
-            self.holdable(g, &s.obstacles, Some(t), &s.flock)
+            self.holdable(g, s.me.position, &s.obstacles, Some(t), &s.flock)
         };
         match &self.staging {
             Some(f) if !o.go && radius > 1e-9 => {

@@ -81,6 +81,48 @@ impl Moving {
         }
         (gap, normal)
     }
+
+    /// How `p` lies off the path of the obstacle's centre over the next `horizon_s`: the part
+    /// of `p − centre` across the motion (horizontal only, for a cylinder).
+    fn across_path(&self, p: &Vec3, horizon_s: f64) -> Vec3 {
+        let (center, horizontal) = match self.solid {
+            Solid::Cylinder { center, .. } => (center, true),
+            Solid::Sphere { center, .. } => (center, false),
+        };
+        let mut rel = p - center;
+        let mut sweep = self.velocity * horizon_s.max(0.0);
+        if horizontal {
+            rel.z = 0.0;
+            sweep.z = 0.0;
+        }
+        let len2 = sweep.norm_squared();
+        if len2 < 1e-12 {
+            return rel;
+        }
+        rel - sweep * (rel.dot(&sweep) / len2)
+    }
+
+    /// `p` mirrored to the side of the obstacle's path where `holder` is, if it lies on the
+    /// other side (across the plane through the path facing the holder; the mirror image is as
+    /// far from the path, so it is as deep inside). Points on the path are their own images
+    /// (but for 10 µm toward the holder, so that the push out goes sideways, not ahead of the
+    /// obstacle): the point a drone holds moves continuously as the obstacle walks through its
+    /// vertex.
+    pub fn toward_side_of(&self, p: Vec3, holder: &Vec3, horizon_s: f64) -> Vec3 {
+        const OFF_PATH_M: f64 = 1e-5;
+        let mine = self.across_path(holder, horizon_s);
+        let n = mine.norm();
+        if n < 1e-9 {
+            return p;
+        }
+        let side = mine / n;
+        let off = self.across_path(&p, horizon_s).dot(&side);
+        if off < OFF_PATH_M {
+            p + side * (off.abs().max(OFF_PATH_M) - off)
+        } else {
+            p
+        }
+    }
 }
 
 /// The column below a drone at `p` in which its wake is felt, as an obstacle for goals: a
@@ -183,12 +225,25 @@ pub fn formation_shift(target: Vec3, offsets: &[Vec3], flyable: &Flyable) -> Vec
     shift
 }
 
+/// How far outside an obstacle's keep-clear zone a drone still counts as beside it, for
+/// [`safe_goal`]'s choice of side: a hunter holding a pushed-out vertex sits on the zone's edge,
+/// give or take the capture tolerance. A drone farther off keeps the nearest point: mirroring
+/// a point round an obstacle the drone is nowhere near can throw it onto another one.
+const BESIDE_M: f64 = 1.0;
+
 /// `goal` inside the flyable box and `clearance_m` clear of what every obstacle sweeps in the
 /// next `horizon_s` (a few passes settle overlapping obstacles; the box has the last word).
 /// A formation vertex below the ground margin, outside the bounds or inside an obstacle is moved
 /// to the nearest point a drone can hold; the world's capture check uses the same vertex.
+///
+/// The point is pushed out on the side of the obstacle where `holder` (the drone that is to
+/// hold it) is: see [`Moving::toward_side_of`]. Without this, a vertex that an obstacle walks
+/// through is pushed out on one side and then, once it crosses the obstacle's path, on the
+/// other: its hunter, 2 m off, has to fly round the obstacle while the rest of the formation
+/// waits (measured: most of the misses of 16 hunters among walking cylinders).
 pub fn safe_goal(
     goal: Vec3,
+    holder: Vec3,
     flyable: &Flyable,
     obstacles: &[Moving],
     clearance_m: f64,
@@ -207,9 +262,12 @@ pub fn safe_goal(
     for _ in 0..6 {
         let mut moved = false;
         for o in obstacles {
-            let (gap, normal) = o.swept_clearance(&g, horizon_s);
-            if gap < clearance_m {
-                g += normal * (clearance_m - gap);
+            if o.swept_clearance(&g, horizon_s).0 < clearance_m {
+                if o.swept_clearance(&holder, horizon_s).0 < clearance_m + BESIDE_M {
+                    g = o.toward_side_of(g, &holder, horizon_s);
+                }
+                let (gap, normal) = o.swept_clearance(&g, horizon_s);
+                g += normal * (clearance_m - gap).max(0.0);
                 moved = true;
             }
         }
@@ -375,16 +433,92 @@ mod tests {
         assert_eq!(o.swept_clearance(&q, 2.0), o.solid.clearance(&q));
     }
 
+    /// A cylinder walking north at 0.5 m/s through a row of vertices at x = −0.5 … 0.5: the
+    /// hunter beside it on the west holds a point on the west all the way through, and the
+    /// point moves continuously; from the east, the mirror image. (Pushed along the normal
+    /// alone, the point would jump 2.2 m from west to east as the vertex crosses the path.)
+    #[test]
+    fn a_vertex_an_obstacle_walks_through_is_held_on_the_hunters_side() {
+        let f = Flyable::new(&Bounds::default(), 0.25, 1.0);
+        let o = Moving::new(
+            Solid::Cylinder {
+                center: Vec3::zeros(),
+                radius_m: 0.5,
+                height_m: 10.0,
+            },
+            Vec3::new(0.0, 0.5, 0.0),
+        );
+        let (clearance, horizon) = (0.6, 2.0);
+        for (side, holder) in [
+            (-1.0, Vec3::new(-1.2, 0.5, 5.0)),
+            (1.0, Vec3::new(1.2, 0.5, 5.0)),
+        ] {
+            let mut last: Option<Vec3> = None;
+            for k in 0..=20 {
+                let v = Vec3::new(-0.5 + 0.05 * k as f64, 0.5, 5.0);
+                let g = safe_goal(v, holder, &f, &[o], clearance, horizon);
+                assert!(
+                    g.x * side > 1.0,
+                    "vertex {v:?} held at {g:?}, not on side {side}"
+                );
+                let (gap, _) = o.swept_clearance(&g, horizon);
+                assert!(gap >= clearance - 1e-9, "{g:?} only {gap} clear");
+                if let Some(p) = last {
+                    assert!((g - p).norm() < 0.06, "jumped from {p:?} to {g:?}");
+                }
+                last = Some(g);
+            }
+        }
+        // A drone nowhere near the obstacle gets the nearest holdable point, as before.
+        let v = Vec3::new(0.3, 0.5, 5.0);
+        let far_west = Vec3::new(-5.0, 0.5, 5.0);
+        let g = safe_goal(v, far_west, &f, &[o], clearance, horizon);
+        assert!(
+            (g.x - 1.1).abs() < 1e-9 && (g.y - 0.5).abs() < 1e-9,
+            "{g:?}"
+        );
+    }
+
+    #[test]
+    fn mirroring_keeps_the_distance_from_the_path() {
+        let o = walking_cylinder();
+        let holder = Vec3::new(0.5, -1.5, 4.0);
+        let p = Vec3::new(0.7, 0.4, 6.0);
+        let q = o.toward_side_of(p, &holder, 2.0);
+        assert!((q - Vec3::new(0.7, -0.4, 6.0)).norm() < 1e-12, "{q:?}");
+        assert_eq!(o.swept_clearance(&q, 2.0).0, o.swept_clearance(&p, 2.0).0);
+        // Already on the holder's side, or with the holder on the path: unchanged.
+        assert_eq!(o.toward_side_of(q, &holder, 2.0), q);
+        assert_eq!(o.toward_side_of(p, &Vec3::new(3.0, 0.0, 1.0), 2.0), p);
+        // A standing sphere: mirrored across the plane through its centre facing the holder.
+        let s = Moving::new(
+            Solid::Sphere {
+                center: Vec3::new(1.0, 1.0, 1.0),
+                radius_m: 0.5,
+            },
+            Vec3::zeros(),
+        );
+        let q = s.toward_side_of(Vec3::new(1.0, 1.0, 1.3), &Vec3::new(1.0, 1.0, -2.0), 2.0);
+        assert!((q - Vec3::new(1.0, 1.0, 0.7)).norm() < 1e-12, "{q:?}");
+    }
+
     #[test]
     fn goals_stay_in_the_box_and_out_of_the_way() {
         let bounds = Bounds::default();
         let f = Flyable::new(&bounds, 0.25, 1.0);
-        let g = safe_goal(Vec3::new(0.0, 0.0, -1.0), &f, &[], 0.6, 2.0);
+        let g = safe_goal(Vec3::new(0.0, 0.0, -1.0), Vec3::zeros(), &f, &[], 0.6, 2.0);
         assert_eq!(g, Vec3::new(0.0, 0.0, 1.0));
-        let g = safe_goal(Vec3::new(12.0, 0.0, 5.0), &f, &[], 0.6, 2.0);
+        let g = safe_goal(Vec3::new(12.0, 0.0, 5.0), Vec3::zeros(), &f, &[], 0.6, 2.0);
         assert!((g.x - 9.75).abs() < 1e-12);
         let o = walking_cylinder();
-        let g = safe_goal(Vec3::new(1.0, 0.1, 5.0), &f, &[o], 0.6, 2.0);
+        let g = safe_goal(
+            Vec3::new(1.0, 0.1, 5.0),
+            Vec3::new(1.0, 3.0, 5.0),
+            &f,
+            &[o],
+            0.6,
+            2.0,
+        );
         let (gap, _) = o.swept_clearance(&g, 2.0);
         assert!(gap >= 0.6 - 1e-9 && g.y > 1.0, "{g:?}");
     }

@@ -12,16 +12,19 @@ use crate::planner::PlanObstacle;
 use crate::sensing::Estimate;
 
 impl Hunter {
-    /// `goal` made holdable: see [`safe_goal`] and [`Self::goal_obstacles`].
+    /// `goal` made holdable from where the hunter is, `me`: see [`safe_goal`] and
+    /// [`Self::goal_obstacles`].
     pub(super) fn holdable(
         &self,
         goal: Vec3,
+        me: Vec3,
         obstacles: &[Moving],
         target: Option<Estimate>,
         flock: &[Neighbour],
     ) -> Vec3 {
         safe_goal(
             goal,
+            me,
             &self.flyable,
             &self.goal_obstacles(obstacles, target, goal, flock),
             self.planning_clearance_m,

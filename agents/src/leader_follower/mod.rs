@@ -220,6 +220,7 @@ impl LeaderFollower {
         }
         let goal = safe_goal(
             estimate.position + s.offset + shift,
+            me,
             &self.flyable,
             &keep_clear,
             self.goal_clearance_m,

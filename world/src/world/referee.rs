@@ -114,7 +114,11 @@ impl World {
                 .filter(|&i| live(o, i))
                 .map(|i| Slot {
                     position: positions[i],
-                    vertex: self.holdable_vertex(target + o.slots[i].offset + shift, &keep_clear),
+                    vertex: self.holdable_vertex(
+                        target + o.slots[i].offset + shift,
+                        positions[i],
+                        &keep_clear,
+                    ),
                 })
                 .collect(),
             _ => Vec::new(),
@@ -163,12 +167,14 @@ impl World {
         self.cfg.vehicle.body_radius_m + self.cfg.planner.margin_m
     }
 
-    /// Where a hunter can hold the vertex `v`: the same correction the hunters make (inside the
-    /// bounds, above the ground margin, clear of `keep_clear`, see [`Self::vertex_keep_clear`]),
-    /// so the capture check judges them against the point they can reach.
-    pub fn holdable_vertex(&self, v: Vec3, keep_clear: &[Moving]) -> Vec3 {
+    /// Where the hunter at `holder` can hold the vertex `v`: the same correction the hunters
+    /// make (inside the bounds, above the ground margin, clear of `keep_clear` on the hunter's
+    /// side of each obstacle, see [`Self::vertex_keep_clear`]), so the capture check judges
+    /// them against the point they can reach.
+    pub fn holdable_vertex(&self, v: Vec3, holder: Vec3, keep_clear: &[Moving]) -> Vec3 {
         safe_goal(
             v,
+            holder,
             &self.flyable(),
             keep_clear,
             self.goal_clearance_m(),
