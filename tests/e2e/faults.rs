@@ -3,7 +3,7 @@
 //! its hunter was dead — and nothing left behind after each.
 
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
 
@@ -250,9 +250,7 @@ fn killing_the_world_fails_the_run_fast_and_cleanly() {
     let tmp = TempDir::new("kill-world");
     let dir = tmp.join("run");
     let _guard = RunGuard::new(&dir);
-    let start = Instant::now();
     let (out, _) = fly(&["run", "scenario2", "--kill", "world@5"], &dir);
-    let ended = start.elapsed().as_secs_f64();
     assert_eq!(
         out.status.code(),
         Some(1),
@@ -269,11 +267,32 @@ fn killing_the_world_fails_the_run_fast_and_cleanly() {
         .iter()
         .find(|e| e["event"] == "kill" && e["agent"] == "world")
         .expect("kill event");
-    let after_kill = ended - kill["wall_s"].as_f64().expect("wall");
-    assert!(
-        after_kill < 2.0,
-        "the launcher took {after_kill:.2} s after the kill"
+    // Fast without a stopwatch (a loaded machine is slow at everything): the run ends on the
+    // tick the world died on, and every other agent saw the world go and exited by itself
+    // (code 1), none was left for the launcher to kill after its grace (no code).
+    let end = ev.iter().find(|e| e["event"] == "end").expect("end event");
+    let (died, ended) = (
+        kill["t"].as_f64().expect("t"),
+        end["t"].as_f64().expect("t"),
     );
+    assert!(
+        ended <= died + 0.1 + 1e-9,
+        "ticks after the world died: {end}"
+    );
+    assert_eq!(end["interrupted"], false);
+    let codes = stderr
+        .split("(exit codes: ")
+        .nth(1)
+        .expect("exit codes on stderr");
+    let codes = codes
+        .trim_end()
+        .strip_suffix(')')
+        .expect("closing parenthesis");
+    for part in codes.split(", ") {
+        let (agent, code) = part.split_once('=').expect("agent=code");
+        let expected = if agent == "world" { "None" } else { "Some(1)" };
+        assert_eq!(code, expected, "{agent} in {codes}");
+    }
     assert_complete_lines(&dir);
     assert_nothing_left(&dir);
 }
