@@ -871,6 +871,217 @@ mod tests {
         assert_eq!(min_feasible_radius(8, none), 0.0);
     }
 
+    /// The spread is the golden-angle spiral (module doc): heights evenly spaced,
+    /// z_k = 1 − (2k + 1)/n, and each point turned from the one before by the golden angle
+    /// 360°/φ² = 360°·(2 − φ) ≈ 137.508°.
+    #[test]
+    fn fibonacci_spread_turns_by_the_golden_angle() {
+        let phi = (1.0 + 5f64.sqrt()) / 2.0;
+        let golden_deg = 360.0 * (2.0 - phi);
+        assert!((golden_deg - 137.507_764).abs() < 1e-6);
+        for n in [5, 7, 13] {
+            let f = fibonacci_sphere(n);
+            for (k, p) in f.iter().enumerate() {
+                assert!((p.norm() - 1.0).abs() < 1e-12, "n = {n}");
+                assert!((p.z - (1.0 - (2 * k + 1) as f64 / n as f64)).abs() < 1e-12);
+                if k > 0 {
+                    let q = f[k - 1];
+                    let turn = (p.y.atan2(p.x) - q.y.atan2(q.x))
+                        .to_degrees()
+                        .rem_euclid(360.0);
+                    assert!(
+                        (turn - golden_deg).abs() < 1e-9,
+                        "n = {n}, k = {k}: {turn}°"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The two-ring search is at least as good as the staggered layout built by hand (inner
+    /// ring turned by half the equatorial spacing, alternately above and below), for the
+    /// hovering wake at R = 2 m (unit cylinder 0.45 × ±1.75). The binding pairs, by hand:
+    ///
+    /// - 9 = 6 + 3, ρ = 0.58: an inner vertex and its equatorial neighbours, 30° apart in
+    ///   azimuth: |Δxy| = √(1 + ρ² − 2ρ·cos 30°) = 0.5760, s = 1.2801;
+    /// - 14 = 7 + 7, ρ = 0.6: two inner neighbours (7 is odd, so the last and the first are
+    ///   both above): |Δxy| = 2ρ·sin(π/7) = 0.5207, s = 1.1570 (their |Δz| ≤ 1.6 < 1.75);
+    /// - 16 = 12 + 4, ρ = 0.52: inner and equatorial vertex 15° apart:
+    ///   |Δxy| = √(1 + ρ² − 2ρ·cos 15°) = 0.5156, s = 1.1458.
+    ///
+    /// The grid (`RING_RADII`, `RING_OFFSETS`) holds each of these layouts, so the search cannot
+    /// do worse; for 14 and 16 `formation` takes the ring layout (the Fibonacci spread does not
+    /// fit), so that is the separation the coordinator gets.
+    #[test]
+    fn ring_layout_at_least_the_staggered_one_by_hand() {
+        let cyl = Cylinder::HOVERING_WAKE;
+        let unit = cyl.scaled(1.0 / R);
+        let r = unit.radius_m;
+        let deg = |d: f64| d.to_radians();
+        let cases = [
+            (
+                9,
+                6,
+                0.58,
+                (1.0 + 0.58f64.powi(2) - 2.0 * 0.58 * deg(30.0).cos()).sqrt() / r,
+            ),
+            (
+                14,
+                7,
+                0.6,
+                2.0 * 0.6 * (std::f64::consts::PI / 7.0).sin() / r,
+            ),
+            (
+                16,
+                12,
+                0.52,
+                (1.0 + 0.52f64.powi(2) - 2.0 * 0.52 * deg(15.0).cos()).sqrt() / r,
+            ),
+        ];
+        for (n, m, rho, want) in cases {
+            let k = n - m;
+            let z = (1.0f64 - rho * rho).sqrt();
+            let half = std::f64::consts::PI / m as f64;
+            let mut hand: Vec<Vec3> = (0..m)
+                .map(|j| {
+                    let a = std::f64::consts::TAU * j as f64 / m as f64;
+                    Vec3::new(a.cos(), a.sin(), 0.0)
+                })
+                .collect();
+            hand.extend((0..k).map(|j| {
+                let a = half + std::f64::consts::TAU * j as f64 / k as f64;
+                let zj = if j % 2 == 0 { z } else { -z };
+                Vec3::new(rho * a.cos(), rho * a.sin(), zj)
+            }));
+            let hand_worst = worst_separation(&hand, unit);
+            assert!(
+                (hand_worst - want).abs() < 1e-12,
+                "n = {n}: {hand_worst} ≠ {want}"
+            );
+            let (_, found) = rings(n, unit).expect("n ≥ 5");
+            assert!(
+                found >= want - 1e-9,
+                "n = {n}: search {found} < by hand {want}"
+            );
+            if n >= 13 {
+                let f = formation(n, R, cyl);
+                assert!(worst_separation(&f, cyl) >= want - 1e-9, "n = {n}");
+            }
+        }
+    }
+
+    /// The two-ring spreads put the inner ring alternately above and below the equator (see
+    /// `rings`): as many hunters above the target as below it, to one, so that the hull
+    /// around the target is not lopsided.
+    #[test]
+    fn ring_spreads_are_balanced_above_and_below() {
+        for n in 13..=19 {
+            let f = formation(n, R, Cylinder::HOVERING_WAKE);
+            let above = f.iter().filter(|p| p.z > 1e-9).count();
+            let below = f.iter().filter(|p| p.z < -1e-9).count();
+            assert!(above + below > 0, "n = {n}: no inner ring");
+            assert!(
+                above.abs_diff(below) <= 1,
+                "n = {n}: {above} above, {below} below"
+            );
+        }
+    }
+
+    /// The orientation search maximises the quantity `formation` promises: the scorer's value
+    /// for a direction is the squared worst separation (`worst_separation`) of the points turned
+    /// so that direction is up, for tall and for flat cylinders.
+    #[test]
+    fn scorer_scores_the_squared_worst_separation() {
+        let ups = [
+            Vec3::z(),
+            Vec3::x(),
+            Vec3::new(0.6, 0.0, 0.8),
+            Vec3::new(1.0, -2.0, 0.5).normalize(),
+        ];
+        for cyl in [
+            Cylinder::HOVERING_WAKE.scaled(1.0 / R),
+            Cylinder {
+                radius_m: 0.3,
+                half_height_m: 0.2,
+            },
+        ] {
+            for pts in [solid(4), solid(8), fibonacci_sphere(7)] {
+                let scorer = Scorer::new(&pts, cyl);
+                for up in &ups {
+                    let want = worst_separation(&frame(&pts, *up), cyl).powi(2);
+                    let got = scorer.score(up);
+                    assert!((got - want).abs() < 1e-12 * want, "{up:?}: {got} ≠ {want}");
+                }
+            }
+        }
+    }
+
+    /// `frame` is a rotation that puts `up` on z for every `up`, also when vertex 0 lies on the
+    /// axis and the documented fallback picks the x axis (any perpendicular would do), whether
+    /// `up` is a coordinate axis or tilted.
+    #[test]
+    fn frame_with_vertex_zero_on_the_axis_is_a_rotation() {
+        for up in [
+            Vec3::x(),
+            Vec3::y(),
+            -Vec3::y(),
+            Vec3::z(),
+            Vec3::new(0.6, 0.0, 0.8),
+            Vec3::new(0.0, 0.8, 0.6),
+            Vec3::new(1.0, 1.0, 1.0).normalize(),
+        ] {
+            let pts = [up, Vec3::new(0.3, -0.5, 0.2), Vec3::new(-1.0, 0.4, 0.7)];
+            let framed = frame(&pts, up);
+            assert!(
+                (framed[0] - Vec3::z()).norm() < 1e-12,
+                "{up:?}: {:?}",
+                framed[0]
+            );
+            for (i, (p, q)) in pts.iter().zip(&framed).enumerate() {
+                assert!((q.z - p.dot(&up)).abs() < 1e-12, "{up:?}");
+                assert!((q.norm() - p.norm()).abs() < 1e-12, "{up:?}: {i}");
+                for (p2, q2) in pts.iter().zip(&framed).skip(i + 1) {
+                    assert!(((q - q2).norm() - (p - p2).norm()).abs() < 1e-12, "{up:?}");
+                }
+            }
+            let triple = |p: &[Vec3]| (p[1] - p[0]).cross(&(p[2] - p[0])).dot(&p[0]);
+            assert!(
+                (triple(&framed) - triple(&pts)).abs() < 1e-12,
+                "{up:?}: a mirror"
+            );
+        }
+    }
+
+    /// One vertex straight above the target, in a cylinder a little narrower than it is high
+    /// (0.95 × ±1): level with the target it is 1/0.95 radii out, straight above only 1
+    /// half-height. The search must turn it level (paper Fig. 12: no vertex above the target),
+    /// although every direction near the pole is a local optimum (score ≈ 1) and the level
+    /// ones lie on the far side of a valley.
+    #[test]
+    fn the_search_puts_a_lone_vertex_level_not_on_top() {
+        let cyl = Cylinder {
+            radius_m: 0.95,
+            half_height_m: 1.0,
+        };
+        let f = orient(&[Vec3::z()], cyl);
+        assert!(f[0].z.abs() < 1e-3, "{f:?}");
+        let s = worst_separation(&f, cyl);
+        assert!(s > (1.0 - 1e-6) / 0.95, "{s}");
+    }
+
+    /// A level shape is already optimal for a tall cylinder (every xy distance is as large as it
+    /// can be): the search keeps it level, on the unit sphere.
+    #[test]
+    fn the_search_keeps_a_level_triangle_level() {
+        let cyl = Cylinder::HOVERING_WAKE.scaled(1.0 / R);
+        let f = orient(&horizontal_ring(3), cyl);
+        for p in &f {
+            assert!((p.norm() - 1.0).abs() < 1e-12, "{f:?}");
+            assert!(p.z.abs() < 1e-6, "{f:?}");
+        }
+        assert!((f[0] - Vec3::x()).norm() < 1e-6, "{f:?}");
+    }
+
     #[test]
     #[ignore = "prints the feasibility table"]
     fn print_feasibility_table() {
