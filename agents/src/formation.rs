@@ -675,15 +675,30 @@ mod tests {
         }
     }
 
+    /// The grid + polish must be as good as a 60 000-direction scan (to 1e-3): the solids and
+    /// the 6-, 13- and 17-point Fibonacci spreads under the hovering wake (unit cylinder at
+    /// R = 2 m), the 13- and 14-point spreads under a 0.5 × ±1 cylinder. Not every spread: under
+    /// the hovering wake the search ends 0.9e-2 short of the scan for 9 points and 1.5e-2 for
+    /// 12 (local optima of the max–min score; 9 still fits at 2 m, 12 hunters take the
+    /// icosahedron).
     #[test]
     fn orientation_search_matches_a_dense_scan() {
-        // The grid + polish must be as good as a 60 000-direction scan (to 1e-3).
-        let cyl = Cylinder::HOVERING_WAKE.scaled(1.0 / R);
-        for n in [4, 6, 8, 12, 20, 13] {
-            let pts = if n == 13 {
-                fibonacci_sphere(n)
-            } else {
+        let wake = Cylinder::HOVERING_WAKE.scaled(1.0 / R);
+        let other = Cylinder {
+            radius_m: 0.5,
+            half_height_m: 1.0,
+        };
+        let mut cases: Vec<(&str, usize, Cylinder)> = [4, 6, 8, 12, 20]
+            .into_iter()
+            .map(|n| ("solid", n, wake))
+            .collect();
+        cases.extend([6, 13, 17].map(|n| ("spread", n, wake)));
+        cases.extend([13, 14].map(|n| ("spread", n, other)));
+        for (kind, n, cyl) in cases {
+            let pts = if kind == "solid" {
                 solid(n)
+            } else {
+                fibonacci_sphere(n)
             };
             let scorer = Scorer::new(&pts, cyl);
             let found = scorer.score(&scorer.best_up()).sqrt();
@@ -693,10 +708,10 @@ mod tests {
                 let u = spiral_point(k, 1.0 - (k as f64 + 0.5) / m as f64);
                 dense = dense.max(scorer.score(&u).sqrt());
             }
-            println!("n = {n}: search {found:.6}, scan {dense:.6}");
+            println!("{kind} {n}, {cyl:?}: search {found:.6}, scan {dense:.6}");
             assert!(
                 found >= dense - 1e-3,
-                "n = {n}: search {found} < scan {dense}"
+                "{kind} {n}, {cyl:?}: search {found} < scan {dense}"
             );
         }
     }
