@@ -1032,8 +1032,8 @@ mod tests {
     }
 
     /// `frame` is a rotation that puts `up` on z for every `up`, also when vertex 0 lies on the
-    /// axis and the documented fallback picks the x axis (any perpendicular would do), whether
-    /// `up` is a coordinate axis or tilted.
+    /// axis and the documented fallback picks the x or the y axis (any perpendicular would do),
+    /// whether `up` is a coordinate axis or tilted.
     #[test]
     fn frame_with_vertex_zero_on_the_axis_is_a_rotation() {
         for up in [
@@ -1070,8 +1070,8 @@ mod tests {
     /// One vertex straight above the target, in a cylinder a little narrower than it is high
     /// (0.95 × ±1): level with the target it is 1/0.95 radii out, straight above only 1
     /// half-height. The search must turn it level (paper Fig. 12: no vertex above the target),
-    /// although every direction near the pole is a local optimum (score ≈ 1) and the level
-    /// ones lie on the far side of a valley.
+    /// although the pole is a local optimum (score 1) and the level directions lie on the far
+    /// side of a valley.
     #[test]
     fn the_search_puts_a_lone_vertex_level_not_on_top() {
         let cyl = Cylinder {
