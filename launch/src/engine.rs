@@ -34,7 +34,7 @@ pub fn run_inproc(
     let clock = RunClock::start();
     let mut book = LatencyBook::default();
     let mut rec =
-        Recorder::create(dir, clock).context("cannot create trajectory.csv / events.jsonl")?;
+        Recorder::create(dir, clock).context("cannot create the run's CSV files / events.jsonl")?;
     let start = RunEvent::Start {
         transport: "inproc".into(),
         hunters: n,
@@ -43,8 +43,8 @@ pub fn run_inproc(
     rec.event(start.at(0.0))?;
 
     for _ in 0..ticks {
-        rec.rows(&world.world().rows(), &world.world().obstacle_rows())
-            .context("cannot write trajectory.csv")?;
+        rec.rows(&world.world().records())
+            .context("cannot write trajectory.csv / obstacles.csv / vertices.csv")?;
         let tick = world.begin_tick(&mut bus.world(), RUN_RUNNING)?;
         let tick_start = monotonic_ns();
         for h in &mut hunters {
@@ -67,7 +67,7 @@ pub fn run_inproc(
         rec.events(world.end_tick())?;
         progress(tick.tick + 1, ticks);
     }
-    rec.rows(&world.world().rows(), &world.world().obstacle_rows())?;
+    rec.rows(&world.world().records())?;
     let wall = clock.wall_s();
     let rejected = world.rejected
         + coordinator.rejected

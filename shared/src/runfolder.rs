@@ -32,11 +32,17 @@ pub const LATENCY_FILE: &str = "latency.json";
 /// Where every obstacle is on each tick: moving obstacles make the pictures and the replay need
 /// more than scenario.toml's starting places.
 pub const OBSTACLES_FILE: &str = "obstacles.csv";
+/// The vertex the capture check judged each hunter against, and how far it was: near the floor
+/// or an obstacle that vertex is not `target + offset` of the assignment, so the report cannot
+/// work it out from events.jsonl.
+pub const VERTICES_FILE: &str = "vertices.csv";
 
 pub const TRAJECTORY_HEADER: &str =
     "t,tick,agent,role,x,y,z,vx,vy,vz,roll,pitch,yaw,thrust,downwash_az,status";
 
 pub const OBSTACLES_HEADER: &str = "t,tick,obstacle,kind,x,y,z,radius_m,height_m";
+
+pub const VERTICES_HEADER: &str = "t,tick,agent,x,y,z,distance_m";
 
 /// Status of a UAV in a trajectory row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -185,6 +191,57 @@ impl ObstacleWriter {
     }
 }
 
+/// One row of vertices.csv: hunter `agent` (its trajectory.csv name) was judged against
+/// `vertex` on one tick, at `distance_m` from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VertexRow {
+    pub t: f64,
+    pub tick: u64,
+    pub agent: String,
+    pub vertex: [f64; 3],
+    pub distance_m: f64,
+}
+
+/// vertices.csv: written on the same ticks as trajectory.csv, but a tick without a formation in
+/// force (none assigned yet, a hunter out of its process's hands, the target down) has no rows,
+/// as the capture check judged nobody.
+#[derive(Debug)]
+pub struct VertexWriter {
+    file: TickFile,
+}
+
+impl VertexWriter {
+    pub fn create(dir: &Path) -> io::Result<Self> {
+        Ok(Self {
+            file: TickFile::create(&dir.join(VERTICES_FILE), VERTICES_HEADER)?,
+        })
+    }
+
+    /// Writes the judged vertices of the tick at sim time `t` (there may be none).
+    pub fn write_tick(&mut self, t: f64, rows: &[VertexRow]) -> io::Result<()> {
+        let mut lines = String::with_capacity(80 * rows.len());
+        for r in rows {
+            format_vertex_row(r, &mut lines);
+        }
+        self.file.push_tick(t, &lines)
+    }
+
+    pub fn finish(self) -> io::Result<()> {
+        self.file.finish()
+    }
+}
+
+/// Formats one vertices.csv line (with its newline).
+pub fn format_vertex_row(r: &VertexRow, line: &mut String) {
+    use std::fmt::Write as _;
+    let [x, y, z] = r.vertex;
+    let _ = writeln!(
+        line,
+        "{:.3},{},{},{:.6},{:.6},{:.6},{:.6}",
+        r.t, r.tick, r.agent, x, y, z, r.distance_m
+    );
+}
+
 /// Formats one obstacles.csv line (with its newline); a sphere's height is left empty.
 pub fn format_obstacle_row(r: &ObstacleRow, line: &mut String) {
     use std::fmt::Write as _;
@@ -280,12 +337,25 @@ impl Event {
     }
 }
 
+/// Everything recorded of one tick, so the world process and the in-process engine hand the
+/// [`Recorder`] one value and cannot write the files out of step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TickRecords {
+    /// For trajectory.csv: one per UAV. A tick without UAVs is not written at all.
+    pub trajectory: Vec<TrajectoryRow>,
+    /// For obstacles.csv.
+    pub obstacles: Vec<ObstacleRow>,
+    /// For vertices.csv: the hunters the capture check judged (often none).
+    pub vertices: Vec<VertexRow>,
+}
+
 /// What the process that owns the physics writes while a run goes: trajectory rows and events
 /// with their wall time on the run's clock.
 #[derive(Debug)]
 pub struct Recorder {
     trajectory: TrajectoryWriter,
     obstacles: ObstacleWriter,
+    vertices: VertexWriter,
     events: EventWriter,
     clock: RunClock,
 }
@@ -295,17 +365,19 @@ impl Recorder {
         Ok(Self {
             trajectory: TrajectoryWriter::create(dir)?,
             obstacles: ObstacleWriter::create(dir)?,
+            vertices: VertexWriter::create(dir)?,
             events: EventWriter::open(dir)?,
             clock,
         })
     }
 
-    /// Writes one tick: the UAVs to trajectory.csv and the obstacles to obstacles.csv, together
-    /// so the two files always hold the same ticks.
-    pub fn rows(&mut self, rows: &[TrajectoryRow], obstacles: &[ObstacleRow]) -> io::Result<()> {
-        self.trajectory.write_tick(rows)?;
-        if let Some(r) = rows.first() {
-            self.obstacles.write_tick(r.t, obstacles)?;
+    /// Writes one tick: the UAVs to trajectory.csv, the obstacles to obstacles.csv and the
+    /// judged vertices to vertices.csv, together so the files always hold the same ticks.
+    pub fn rows(&mut self, tick: &TickRecords) -> io::Result<()> {
+        self.trajectory.write_tick(&tick.trajectory)?;
+        if let Some(r) = tick.trajectory.first() {
+            self.obstacles.write_tick(r.t, &tick.obstacles)?;
+            self.vertices.write_tick(r.t, &tick.vertices)?;
         }
         Ok(())
     }
@@ -321,7 +393,8 @@ impl Recorder {
 
     pub fn finish(self) -> io::Result<()> {
         self.trajectory.finish()?;
-        self.obstacles.finish()
+        self.obstacles.finish()?;
+        self.vertices.finish()
     }
 }
 
@@ -432,5 +505,69 @@ mod tests {
         for line in s.lines() {
             assert_eq!(line.split(',').count(), OBSTACLES_HEADER.split(',').count());
         }
+    }
+
+    #[test]
+    fn vertex_rows_are_fixed_precision_lines() {
+        let r = VertexRow {
+            t: 0.1,
+            tick: 1,
+            agent: "hunter-2".into(),
+            vertex: [1.0, -2.5, 0.75],
+            distance_m: 0.0123456789,
+        };
+        let mut s = String::new();
+        format_vertex_row(&r, &mut s);
+        assert_eq!(s, "0.100,1,hunter-2,1.000000,-2.500000,0.750000,0.012346\n");
+        assert_eq!(s.split(',').count(), VERTICES_HEADER.split(',').count());
+    }
+
+    #[test]
+    fn the_recorder_writes_vertices_on_the_ticks_of_the_trajectory() {
+        let dir = scratch("recorder-vertices");
+        let mut rec = Recorder::create(&dir, RunClock::start()).expect("create");
+        let uav = |tick: u64| TrajectoryRow {
+            t: tick as f64 * 0.1,
+            tick,
+            agent: "hunter-0".into(),
+            role: "hunter",
+            position: [0.0; 3],
+            velocity: [0.0; 3],
+            attitude: [0.0; 3],
+            thrust_n: 0.0,
+            downwash_az: 0.0,
+            status: UavStatus::Alive,
+        };
+        let vertex = VertexRow {
+            t: 0.1,
+            tick: 1,
+            agent: "hunter-0".into(),
+            vertex: [0.0, 0.0, 1.0],
+            distance_m: 1.0,
+        };
+        // Tick 0: no formation yet; tick 1: one judged; a tick without UAVs writes nothing.
+        rec.rows(&TickRecords {
+            trajectory: vec![uav(0)],
+            ..TickRecords::default()
+        })
+        .expect("tick 0");
+        rec.rows(&TickRecords {
+            trajectory: vec![uav(1)],
+            obstacles: Vec::new(),
+            vertices: vec![vertex.clone()],
+        })
+        .expect("tick 1");
+        rec.rows(&TickRecords {
+            vertices: vec![vertex],
+            ..TickRecords::default()
+        })
+        .expect("no UAVs");
+        rec.finish().expect("finish");
+        let text = std::fs::read_to_string(dir.join(VERTICES_FILE)).expect("read");
+        assert_eq!(
+            text,
+            format!("{VERTICES_HEADER}\n0.100,1,hunter-0,0.000000,0.000000,1.000000,1.000000\n")
+        );
+        std::fs::remove_dir_all(&dir).expect("clean up");
     }
 }

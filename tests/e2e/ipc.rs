@@ -63,6 +63,13 @@ fn ipc_lockstep_is_byte_identical_to_inproc() {
             ),
             "{scenario}: ipc and inproc obstacles differ"
         );
+        assert!(
+            same_file(
+                &tmp.join("ipc/vertices.csv"),
+                &tmp.join("inproc/vertices.csv")
+            ),
+            "{scenario}: ipc and inproc judged vertices differ"
+        );
         assert_eq!(ipc["rejected_messages"], 0, "{scenario}");
         assert_nothing_left(&tmp.join("ipc"));
     }

@@ -14,7 +14,7 @@ pub mod target;
 pub mod vehicle;
 mod world;
 
-pub use world::{Pilot, Uav, World};
+pub use world::{Judged, Pilot, Uav, World};
 mod liveness;
 pub mod task;
 pub mod world_process;

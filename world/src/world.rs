@@ -11,7 +11,8 @@ use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion};
 use swarmhunt_shared::domain::{Orders, Track};
 use swarmhunt_shared::geometry::{Vec3, arr, v3};
 use swarmhunt_shared::runfolder::{
-    Collision, Event, ObstacleKind, ObstacleRow, RunEvent, TrajectoryRow, UavStatus,
+    Collision, Event, ObstacleKind, ObstacleRow, RunEvent, TickRecords, TrajectoryRow, UavStatus,
+    VertexRow,
 };
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::{AgentId, seeding};
@@ -52,6 +53,17 @@ pub struct Uav {
     pub last_cmd_tick: Option<u64>,
 }
 
+/// One hunter as the last capture check saw it: the holdable vertex it was judged against (the
+/// formation shifted into the flyable box, then pushed clear on the hunter's side, see
+/// [`World::holdable_vertex`]) and its distance to it, which the capture tolerance bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Judged {
+    /// The hunter's index.
+    pub agent: usize,
+    pub vertex: Vec3,
+    pub distance_m: f64,
+}
+
 /// The world of one run. Index 0..n are the hunters, index n the target.
 #[derive(Debug)]
 pub struct World {
@@ -66,6 +78,8 @@ pub struct World {
     events: Vec<Event>,
     /// Pairs (i, j) currently in contact, so a collision is counted once.
     contacts: Vec<(usize, usize)>,
+    /// The last capture check's slots, kept for vertices.csv (empty: nobody was judged).
+    judged: Vec<Judged>,
     /// Scratch of every physics step, kept so a step allocates nothing: each drone as the
     /// downwash model sees it, and the downwash each feels (m/s²).
     aero: Vec<Rotorcraft>,
@@ -117,6 +131,7 @@ impl World {
             orders: None,
             events: Vec::new(),
             contacts: Vec::new(),
+            judged: Vec::new(),
             aero: Vec::with_capacity(n + 1),
             downwash: Vec::with_capacity(n + 1),
             uavs,
@@ -232,6 +247,36 @@ impl World {
                 radius_m: o.radius_m,
             })
             .collect()
+    }
+
+    /// The hunters the last capture check judged, in index order: empty before the first
+    /// assignment and whenever no formation is in force (see `judge_encirclement`).
+    pub fn judged(&self) -> &[Judged] {
+        &self.judged
+    }
+
+    /// The last capture check's vertices, for vertices.csv: what the report plots, so its
+    /// distances are the ones the capture tolerance was applied to.
+    pub fn vertex_rows(&self) -> Vec<VertexRow> {
+        self.judged
+            .iter()
+            .map(|j| VertexRow {
+                t: self.time_s(),
+                tick: self.tick,
+                agent: self.uavs[j.agent].name.clone(),
+                vertex: arr(&j.vertex),
+                distance_m: j.distance_m,
+            })
+            .collect()
+    }
+
+    /// Everything the run folder records of the current tick.
+    pub fn records(&self) -> TickRecords {
+        TickRecords {
+            trajectory: self.rows(),
+            obstacles: self.obstacle_rows(),
+            vertices: self.vertex_rows(),
+        }
     }
 
     /// Applies the commands of the current tick (`commands[i]` for hunter i, `None` if it sent
@@ -526,6 +571,73 @@ mod tests {
         let p = w.target().state.position;
         let r = (p - Vec3::new(3.0, 5.0, 5.0)).norm();
         assert!((r - 2.0).abs() < 0.2, "radius {r}");
+    }
+
+    #[test]
+    fn vertex_rows_are_what_the_capture_check_judged() {
+        // The target low over the ground: the raw vertex `target + offset` is under the floor.
+        let mut cfg = scenario::parse(
+            "name = \"t\"\n[[hunters]]\nstart = [7.0, 5.0, 1.5]\n[target]\nstart = [5.0, 5.0, 1.5]\n",
+            "test.toml",
+        )
+        .expect("valid");
+        let offset = Vec3::new(2.0, 0.0, -2.0);
+        let raw = v3(cfg.target.start) + offset;
+        assert!(
+            raw.z < 0.0,
+            "the raw vertex should be below the floor: {raw:?}"
+        );
+        let orders = Orders {
+            tick: 0,
+            epoch: 1,
+            go: true,
+            target: None,
+            slots: vec![swarmhunt_shared::domain::Slot {
+                live: true,
+                hold: false,
+                offset,
+            }],
+        };
+        let hover = Some(AttitudeCmd {
+            thrust_n: cfg.vehicle.mass_kg * 9.81,
+            ..Default::default()
+        });
+        // Nobody is judged before there are orders.
+        let mut probe = World::new(&cfg);
+        assert!(probe.judged().is_empty() && probe.vertex_rows().is_empty());
+        // Where the capture check puts the vertex, found on a first world...
+        probe.set_orders(orders.clone());
+        probe.advance(&[hover]);
+        let vertex = probe.judged()[0].vertex;
+        assert!(vertex.z >= cfg.formation.ground_margin_m, "{vertex:?}");
+        // ...and a hunter started on it, hovering there until it is captured.
+        cfg.hunters[0].start = arr(&vertex);
+        let mut w = World::new(&cfg);
+        w.set_orders(orders);
+        let ticks = (cfg.formation.hold_s / cfg.control_dt_s).ceil() as usize + 5;
+        for _ in 0..ticks {
+            w.advance(&[hover]);
+            let p = w.uavs()[0].state.position;
+            let rows = w.vertex_rows();
+            assert_eq!(rows.len(), 1);
+            let r = &rows[0];
+            assert_eq!(
+                (r.tick, r.t, r.agent.as_str()),
+                (w.tick(), w.time_s(), "hunter-0")
+            );
+            assert_eq!(r.vertex, arr(&w.judged()[0].vertex));
+            assert_eq!(r.distance_m, (p - v3(r.vertex)).norm());
+            assert!(r.distance_m < 0.05, "off its vertex by {}", r.distance_m);
+            let target = w.target().state.position;
+            assert!(
+                (p - (target + offset)).norm() > 1.0,
+                "the raw vertex is far"
+            );
+        }
+        // Captured although the raw vertex is more than the tolerance away: the metric judged
+        // the hunter against the vertex in the rows.
+        assert!(w.captured(), "not captured on the recorded vertex");
+        assert_eq!(w.records().vertices, w.vertex_rows());
     }
 
     #[test]

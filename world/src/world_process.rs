@@ -150,7 +150,7 @@ impl WorldProcess {
         let ep = WorldEndpoint::open(&run).context("opening the world's services")?;
         // Event wall times count from the launcher's start, as in every process of the run.
         let clock = RunClock::from_arg(args.origin_ns);
-        let rec = Recorder::create(&args.run_dir, clock).context("creating trajectory.csv")?;
+        let rec = Recorder::create(&args.run_dir, clock).context("creating the run's CSV files")?;
         Ok(Self {
             stop,
             run,
@@ -183,7 +183,7 @@ impl WorldProcess {
                 return Ok(true);
             }
             let world = self.task.world();
-            self.rec.rows(&world.rows(), &world.obstacle_rows())?;
+            self.rec.rows(&world.records())?;
             match cfg.mode {
                 Mode::Lockstep => self.lockstep_tick()?,
                 Mode::Realtime => self.realtime_tick(k, pace)?,
@@ -498,7 +498,7 @@ impl WorldProcess {
         start: Instant,
     ) -> anyhow::Result<()> {
         let world = self.task.world();
-        self.rec.rows(&world.rows(), &world.obstacle_rows())?;
+        self.rec.rows(&world.records())?;
         self.ep.publish_tick(&TickMsg {
             tick: world.tick(),
             sim_time_s: world.time_s(),

@@ -6,7 +6,7 @@ use swarmhunt_shared::domain::Orders;
 use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, UavStatus};
 
-use super::World;
+use super::{Judged, World};
 use crate::metrics::{CollisionKind, Encirclement, Slot};
 use crate::vehicle::AttitudeCmd;
 
@@ -108,21 +108,34 @@ impl World {
         });
         let keep_clear = self.vertex_keep_clear();
         let live = |o: &Orders, i: usize| o.slot(i).is_some_and(|s| s.live);
-        let slots: Vec<Slot> = match &self.orders {
+        let judged: Vec<Judged> = match &self.orders {
             Some(o) if target_flying && (0..n).all(|i| !live(o, i) || self.is_controlled(i)) => (0
                 ..n)
                 .filter(|&i| live(o, i))
-                .map(|i| Slot {
-                    position: positions[i],
-                    vertex: self.holdable_vertex(
+                .map(|i| {
+                    let vertex = self.holdable_vertex(
                         target + o.slots[i].offset + shift,
                         positions[i],
                         &keep_clear,
-                    ),
+                    );
+                    Judged {
+                        agent: i,
+                        vertex,
+                        distance_m: (positions[i] - vertex).norm(),
+                    }
                 })
                 .collect(),
             _ => Vec::new(),
         };
+        let slots: Vec<Slot> = judged
+            .iter()
+            .map(|j| Slot {
+                position: positions[j.agent],
+                vertex: j.vertex,
+            })
+            .collect();
+        // Kept for vertices.csv: the report plots exactly what was judged here.
+        self.judged = judged;
         let live = slots.len();
         let event = match self.metrics.record_encirclement(t, &target, &slots) {
             Some(Encirclement::Captured { since }) => RunEvent::Capture {
