@@ -103,6 +103,14 @@ fn a_run_ends_with_its_report() {
     let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
     assert!(md.contains("| captured |"), "no summary table:\n{md}");
     assert!(dir.join("obstacles.csv").is_file());
+    assert!(dir.join("vertices.csv").is_file());
+    // The distance plot measures what the capture check judged, under its tolerance line.
+    let svg = std::fs::read_to_string(dir.join("report/vertex_distance.svg")).expect("svg");
+    assert!(
+        svg.contains("the capture check judges"),
+        "not the judged vertex"
+    );
+    assert!(svg.contains("capture tolerance"), "no tolerance line");
     // The report comes with the run's replay, linked from the page.
     let replay = std::fs::read_to_string(dir.join("replay.html")).expect("replay.html");
     assert!(replay.contains("three"), "not the replay page");
@@ -180,10 +188,11 @@ fn a_run_with_a_killed_hunter_and_a_cut_off_trajectory_report_fine() {
         "events.jsonl",
         "trajectory.csv",
         "obstacles.csv",
+        "vertices.csv",
     ] {
         std::fs::copy(dir.join(f), cut.join(f)).expect("copy");
     }
-    for f in ["trajectory.csv", "obstacles.csv"] {
+    for f in ["trajectory.csv", "obstacles.csv", "vertices.csv"] {
         let text = std::fs::read(cut.join(f)).expect("read");
         std::fs::write(cut.join(f), &text[..text.len() - 9]).expect("cut");
     }
@@ -202,6 +211,20 @@ fn a_run_with_a_killed_hunter_and_a_cut_off_trajectory_report_fine() {
         md.contains("cut off"),
         "the cut line is not mentioned:\n{md}"
     );
+
+    // An older run folder, without vertices.csv: the plot says it measures the raw vertex.
+    std::fs::remove_file(cut.join("vertices.csv")).expect("rm");
+    let out = run_swarmhunt(&["report", path(&cut)], LIMIT);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    check_picture(&cut, "vertex_distance");
+    let svg = std::fs::read_to_string(cut.join("report/vertex_distance.svg")).expect("svg");
+    assert!(svg.contains("raw vertex"), "the fallback is not named");
+    let md = std::fs::read_to_string(cut.join("report.md")).expect("report.md");
+    assert!(md.contains("no vertices.csv"), "{md}");
 }
 
 #[test]

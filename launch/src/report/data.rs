@@ -1,13 +1,13 @@
 //! A run folder read back for pictures. A world killed mid-write can leave the last line of
-//! trajectory.csv or obstacles.csv cut off: a last line without its newline is dropped, and any
-//! other line that does not parse is skipped and counted, never fatal.
+//! trajectory.csv, obstacles.csv or vertices.csv cut off: a last line without its newline is
+//! dropped, and any other line that does not parse is skipped and counted, never fatal.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use swarmhunt_shared::runfolder::{
     self, EventRecord, LatencyReport, OBSTACLES_FILE, OBSTACLES_HEADER, RunEvent, SCENARIO_FILE,
-    SUMMARY_FILE, TRAJECTORY_FILE, TRAJECTORY_HEADER,
+    SUMMARY_FILE, TRAJECTORY_FILE, TRAJECTORY_HEADER, VERTICES_FILE, VERTICES_HEADER,
 };
 
 use super::ReportError;
@@ -65,9 +65,14 @@ pub struct RunData {
     pub events: Vec<EventRecord>,
     pub summary: Option<serde_json::Value>,
     pub latency: Option<LatencyReport>,
+    /// Each hunter's distance to the vertex the capture check judged it against, (t, m) in
+    /// tick order, by agent name: vertices.csv, absent in run folders from before it.
+    pub judged: Option<BTreeMap<String, Vec<(f64, f64)>>>,
     /// `downwash.tolerance_mps2` of scenario.toml.
     pub tolerance_mps2: Option<f64>,
-    /// Lines of trajectory.csv and obstacles.csv left out (cut off or unreadable).
+    /// `formation.capture_tolerance_m` of scenario.toml.
+    pub capture_tolerance_m: Option<f64>,
+    /// Lines of trajectory.csv, obstacles.csv and vertices.csv left out (cut off or unreadable).
     pub skipped_lines: usize,
 }
 
@@ -131,9 +136,18 @@ pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
             .map(obstacles_from_scenario)
             .unwrap_or_default(),
     };
+    // Without vertices.csv (an older run) the report falls back to the raw vertices.
+    let judged = read_text(&dir.join(VERTICES_FILE)).ok().map(|text| {
+        let (v, s) = parse_vertices(&text);
+        skipped += s;
+        v
+    });
     let tolerance_mps2 = scenario
         .as_ref()
         .and_then(|s| s.get("downwash")?.get("tolerance_mps2")?.as_float());
+    let capture_tolerance_m = scenario
+        .as_ref()
+        .and_then(|s| s.get("formation")?.get("capture_tolerance_m")?.as_float());
     let name = scenario
         .as_ref()
         .and_then(|s| s.get("name")?.as_str().map(str::to_string))
@@ -152,7 +166,9 @@ pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
         events: runfolder::read_events(dir),
         summary,
         latency: runfolder::read_latency(dir),
+        judged,
         tolerance_mps2,
+        capture_tolerance_m,
         skipped_lines: skipped,
     })
 }
@@ -296,6 +312,43 @@ pub fn parse_obstacles(text: &str) -> (Vec<ObstacleTrack>, usize) {
     (by_index.into_values().collect(), skipped)
 }
 
+/// vertices.csv into each hunter's (t, distance) series, by agent, and the number of lines left
+/// out. A header without the needed columns leaves every row out rather than failing the report.
+pub fn parse_vertices(text: &str) -> (BTreeMap<String, Vec<(f64, f64)>>, usize) {
+    let (lines, mut skipped) = whole_lines(text);
+    let mut by_agent: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    let Some((header, rows)) = lines.split_first() else {
+        return (by_agent, skipped);
+    };
+    let names: Vec<&str> = VERTICES_HEADER.split(',').collect();
+    let Some(col) = columns(header, &names) else {
+        return (by_agent, skipped + rows.len());
+    };
+    let width = header.split(',').count();
+    for line in rows {
+        let f: Vec<&str> = line.split(',').collect();
+        let parsed = (f.len() == width)
+            .then(|| {
+                let num = |i: usize| f[col[i]].parse::<f64>().ok().filter(|v| v.is_finite());
+                // x, y, z must parse too: a mangled line is not half used.
+                num(3)?;
+                num(4)?;
+                num(5)?;
+                f[col[1]].parse::<u64>().ok()?;
+                Some((num(0)?, num(6)?))
+            })
+            .flatten();
+        match parsed {
+            Some(point) => by_agent
+                .entry(f[col[2]].to_string())
+                .or_default()
+                .push(point),
+            None => skipped += 1,
+        }
+    }
+    (by_agent, skipped)
+}
+
 /// The obstacles of a resolved scenario.toml where they start (run folders from before
 /// obstacles.csv).
 fn obstacles_from_scenario(s: &toml::Table) -> Vec<ObstacleTrack> {
@@ -398,6 +451,30 @@ mod tests {
         assert_eq!(obs[0].at(9.0), [1.03, 2.0, 0.0]);
         assert_eq!(obs[1].shape, Shape::Sphere);
         assert_eq!(obs[1].p, vec![[3.0, 4.0, 5.0]]);
+    }
+
+    #[test]
+    fn vertices_parse_by_agent_and_drop_a_cut_line() {
+        let text = format!(
+            "{VERTICES_HEADER}\n\
+             0.100,1,hunter-0,1.000000,2.000000,1.000000,0.250000\n\
+             0.100,1,hunter-1,3.000000,2.000000,1.000000,0.500000\n\
+             0.200,2,hunter-0,1.000000,2.000000,1.000000,0.125000\n\
+             0.200,2,hunter-1,x,2.000000,1.000000,0.400000\n\
+             0.300,3,hunter-0,1.0000"
+        );
+        let (v, skipped) = parse_vertices(&text);
+        assert_eq!(skipped, 2, "the mangled line and the cut one");
+        assert_eq!(v["hunter-0"], vec![(0.1, 0.25), (0.2, 0.125)]);
+        assert_eq!(v["hunter-1"], vec![(0.1, 0.5)]);
+        // A header alone (nothing judged yet) is no series, and no error.
+        assert_eq!(
+            parse_vertices(&format!("{VERTICES_HEADER}\n")),
+            (BTreeMap::new(), 0)
+        );
+        let (v, skipped) = parse_vertices("a,b\n1,2\n");
+        assert!(v.is_empty());
+        assert_eq!(skipped, 1);
     }
 
     #[test]

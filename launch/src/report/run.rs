@@ -564,7 +564,55 @@ fn time_chart<'a, DB: DrawingBackend>(
     Ok(chart)
 }
 
-/// Each hunter's distance to its vertex of the formation in force, with the events.
+/// Which vertex the distance plot measures against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum VertexSource {
+    /// vertices.csv: the holdable vertex the capture check judged, so the plot and the capture
+    /// tolerance speak of the same distance.
+    Judged,
+    /// An older run folder without vertices.csv: `target + offset` of the assignment in force,
+    /// which near the floor or an obstacle is not where the hunter is asked to be.
+    Raw,
+}
+
+impl VertexSource {
+    fn title(self, run: &str) -> String {
+        match self {
+            VertexSource::Judged => {
+                format!("{run}: each hunter's distance to the vertex the capture check judges")
+            }
+            VertexSource::Raw => format!(
+                "{run}: each hunter's distance to its raw vertex (target + offset, no vertices.csv)"
+            ),
+        }
+    }
+}
+
+/// Each hunter's distance to its vertex over time, from vertices.csv if the run has it, else
+/// worked out from the assignments (see [`VertexSource`]).
+fn distance_series<'a>(
+    run: &'a RunData,
+    formations: &[Formation],
+) -> (Vec<DistanceSeries<'a>>, VertexSource) {
+    let hunters = run.tracks.iter().enumerate().filter(|(_, t)| !t.is_target);
+    match (&run.judged, run.target()) {
+        (Some(judged), _) => (
+            hunters
+                .map(|(i, t)| (i, t, judged.get(&t.name).cloned().unwrap_or_default()))
+                .collect(),
+            VertexSource::Judged,
+        ),
+        (None, Some(target)) => (
+            hunters
+                .map(|(i, t)| (i, t, geometry::vertex_distance(t, target, formations)))
+                .collect(),
+            VertexSource::Raw,
+        ),
+        (None, None) => (Vec::new(), VertexSource::Raw),
+    }
+}
+
+/// Each hunter's distance to its vertex, with the capture tolerance and the events.
 struct VertexDistance<'a> {
     scene: &'a Scene<'a>,
 }
@@ -580,23 +628,20 @@ impl Figure for VertexDistance<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let s = self.scene;
-        let series: Vec<DistanceSeries<'_>> = match s.run.target() {
-            Some(target) => s
-                .run
-                .tracks
+        let (series, source) = distance_series(s.run, &s.formations);
+        let tol = s.run.capture_tolerance_m;
+        let (_, hi) = extent(
+            series
                 .iter()
-                .enumerate()
-                .filter(|(_, t)| !t.is_target)
-                .map(|(i, t)| (i, t, geometry::vertex_distance(t, target, &s.formations)))
-                .collect(),
-            None => Vec::new(),
-        };
-        let (_, hi) = extent(series.iter().flat_map(|(_, _, d)| d.iter().map(|p| p.1)));
+                .flat_map(|(_, _, d)| d.iter().map(|p| p.1))
+                .chain(tol.map(|v| 1.2 * v)),
+        );
         let top = if hi.is_finite() { hi * 1.05 } else { 1.0 }.max(0.5);
+        let end = s.run.end_time_s();
         let mut chart = time_chart(
             root,
-            format!("{}: each hunter's distance to its vertex", s.run.name),
-            s.run.end_time_s(),
+            source.title(&s.run.name),
+            end,
             0.0..top,
             "distance (m)",
         )?;
@@ -607,6 +652,14 @@ impl Figure for VertexDistance<'_> {
                 .s()?
                 .label(t.name.clone())
                 .legend(legend_line(c));
+        }
+        if let Some(tol) = tol {
+            let ink = BLACK.stroke_width(2);
+            chart
+                .draw_series(LineSeries::new([(0.0, tol), (end.max(1.0), tol)], ink))
+                .s()?
+                .label(format!("capture tolerance {tol} m"))
+                .legend(legend_line(BLACK));
         }
         draw_marks(&mut chart, &marks(&s.run.events, s.capture), (0.0, top))?;
         chart
@@ -839,7 +892,7 @@ fn markdown(scene: &Scene<'_>, pictures: &[(String, [PathBuf; 2])], dir: &Path) 
     if run.skipped_lines > 0 {
         let _ = writeln!(
             md,
-            "*{} line(s) of trajectory.csv / obstacles.csv were cut off or unreadable (a killed world) and are left out.*\n",
+            "*{} line(s) of trajectory.csv / obstacles.csv / vertices.csv were cut off or unreadable (a killed world) and are left out.*\n",
             run.skipped_lines
         );
     }
@@ -855,6 +908,7 @@ fn markdown(scene: &Scene<'_>, pictures: &[(String, [PathBuf; 2])], dir: &Path) 
     }
     md.push('\n');
     super::picture_sections(&mut md, pictures);
+    md.push_str(distance_note(run.judged.is_some()));
     if run.latency.is_some() {
         md.push_str(
             "The latency CDF joins the percentiles latency.json keeps (p50, p90, p99, p99.9, max); \
@@ -866,8 +920,26 @@ fn markdown(scene: &Scene<'_>, pictures: &[(String, [PathBuf; 2])], dir: &Path) 
     md
 }
 
+/// What report.md says the distance plot measures.
+fn distance_note(judged: bool) -> &'static str {
+    if judged {
+        "The distance to the vertex is measured against the vertex the capture check judged each \
+         hunter against (vertices.csv): the formation moved into the flyable box, then each vertex \
+         pushed clear of the obstacles and the target's wake on its hunter's side. Only ticks \
+         the capture check judged have points: a formation in force, every live hunter flown by \
+         its process and the target flying.\n\n"
+    } else {
+        "This run folder has no vertices.csv (an older run): the distance to the vertex is \
+         measured against the raw vertex, the target plus the offset of the assignment in force, \
+         not the holdable vertex the capture check judges; near the floor or an obstacle a \
+         hunter on its vertex can show a metre or more off.\n\n"
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use std::collections::BTreeMap;
+
     use super::*;
 
     #[test]
@@ -895,6 +967,70 @@ mod tests {
         };
         let m = marks(&[a(0.0), a(3.0)], Some(9.0));
         assert_eq!(m, vec![(9.0, Mark::Capture), (3.0, Mark::Reformation)]);
+    }
+
+    /// A hunter 1 m beside a target at the origin, on two ticks, with the raw vertex 1 m under
+    /// the target.
+    fn beside_the_target(judged: Option<BTreeMap<String, Vec<(f64, f64)>>>) -> RunData {
+        let track = |name: &str, is_target: bool, p: [f64; 3]| Track {
+            name: name.into(),
+            is_target,
+            tick: vec![0, 1],
+            t: vec![0.0, 0.1],
+            p: vec![p, p],
+            downwash_az: vec![0.0, 0.0],
+        };
+        RunData {
+            name: "t".into(),
+            tracks: vec![
+                track("hunter-0", false, [1.0, 0.0, 0.0]),
+                track("target", true, [0.0; 3]),
+            ],
+            obstacles: Vec::new(),
+            events: vec![EventRecord {
+                t: 0.0,
+                wall_s: 0.0,
+                event: RunEvent::Assignment {
+                    epoch: 1,
+                    live: vec!["hunter-0".into()],
+                    shape: "single".into(),
+                    radius_m: 1.0,
+                    offsets: vec![vec![0.0, 0.0, -1.0]],
+                },
+            }],
+            summary: None,
+            latency: None,
+            judged,
+            tolerance_mps2: None,
+            capture_tolerance_m: Some(0.5),
+            skipped_lines: 0,
+        }
+    }
+
+    #[test]
+    fn the_distance_plot_uses_the_judged_vertices_when_the_run_has_them() {
+        let judged = BTreeMap::from([("hunter-0".to_string(), vec![(0.1, 0.02)])]);
+        let run = beside_the_target(Some(judged));
+        let formations = geometry::formations(&run.events);
+        let (series, source) = distance_series(&run, &formations);
+        assert_eq!(source, VertexSource::Judged);
+        assert_eq!(series.len(), 1);
+        assert_eq!(series[0].1.name, "hunter-0");
+        assert_eq!(series[0].2, vec![(0.1, 0.02)]);
+        assert!(source.title("t").contains("the capture check judges"));
+        assert!(distance_note(true).contains("vertices.csv"));
+    }
+
+    #[test]
+    fn without_vertices_csv_the_distance_plot_says_it_measures_the_raw_vertex() {
+        let run = beside_the_target(None);
+        let formations = geometry::formations(&run.events);
+        let (series, source) = distance_series(&run, &formations);
+        assert_eq!(source, VertexSource::Raw);
+        let raw = 2f64.sqrt();
+        assert_eq!(series[0].2, vec![(0.0, raw), (0.1, raw)]);
+        assert!(source.title("t").contains("raw vertex"));
+        assert!(distance_note(false).contains("raw vertex"));
     }
 
     #[test]
