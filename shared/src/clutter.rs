@@ -500,6 +500,62 @@ mod tests {
         );
         let q = s.toward_side_of(Vec3::new(1.0, 1.0, 1.3), &Vec3::new(1.0, 1.0, -2.0), 2.0);
         assert!((q - Vec3::new(1.0, 1.0, 0.7)).norm() < 1e-12, "{q:?}");
+        // With no horizon a walking obstacle has no path yet: mirrored across the plane through
+        // its centre facing the holder, as a standing one.
+        let q = o.toward_side_of(Vec3::new(0.3, 0.4, 6.0), &Vec3::new(-2.0, 0.0, 4.0), 0.0);
+        assert!((q - Vec3::new(-0.3, 0.4, 6.0)).norm() < 1e-12, "{q:?}");
+    }
+
+    fn ball(x: f64, y: f64) -> Moving {
+        Moving::new(
+            Solid::Sphere {
+                center: Vec3::new(x, y, 5.0),
+                radius_m: 0.5,
+            },
+            Vec3::zeros(),
+        )
+    }
+
+    /// Pushed out of one obstacle into another that was already checked, the point goes round
+    /// again until it is clear of both.
+    #[test]
+    fn a_goal_pushed_into_a_second_obstacle_is_pushed_out_of_it_too() {
+        let f = Flyable::new(&Bounds::default(), 0.25, 1.0);
+        let (b, a) = (ball(1.0, 0.6), ball(0.0, 0.0));
+        let g = safe_goal(
+            Vec3::new(0.1, 0.0, 5.0),
+            Vec3::new(3.0, -3.0, 5.0),
+            &f,
+            &[b, a],
+            0.3,
+            2.0,
+        );
+        for o in [a, b] {
+            let gap = o.swept_clearance(&g, 2.0).0;
+            assert!(gap >= 0.3 - 1e-6, "{g:?} only {gap} clear of {o:?}");
+        }
+    }
+
+    /// Where the clearance cannot be had (two balls 0.3 m apart, 0.3 m wanted from each), the
+    /// passes bounce between them: the answer is the roomiest point they found, outside both
+    /// (today on one's surface: the passes along the axis between them do not find the middle).
+    #[test]
+    fn in_a_gap_too_narrow_the_roomiest_point_is_kept() {
+        let f = Flyable::new(&Bounds::default(), 0.25, 1.0);
+        let obstacles = [ball(0.0, 0.0), ball(1.3, 0.0)];
+        let g = safe_goal(
+            Vec3::new(0.05, 0.0, 5.0),
+            Vec3::new(0.65, 3.0, 5.0),
+            &f,
+            &obstacles,
+            0.3,
+            2.0,
+        );
+        let worst = obstacles
+            .iter()
+            .map(|o| o.swept_clearance(&g, 2.0).0)
+            .fold(f64::INFINITY, f64::min);
+        assert!(worst >= -1e-9, "{g:?} is inside an obstacle ({worst})");
     }
 
     #[test]
