@@ -163,34 +163,6 @@ pub struct ObstacleRow {
     pub radius_m: f64,
 }
 
-/// obstacles.csv: every obstacle on the same ticks as trajectory.csv, with its `t` and `tick`
-/// printed the same way, so readers can join the two on `tick`.
-#[derive(Debug)]
-pub struct ObstacleWriter {
-    file: TickFile,
-}
-
-impl ObstacleWriter {
-    pub fn create(dir: &Path) -> io::Result<Self> {
-        Ok(Self {
-            file: TickFile::create(&dir.join(OBSTACLES_FILE), OBSTACLES_HEADER)?,
-        })
-    }
-
-    /// Writes the obstacles of the tick at sim time `t` (there may be none).
-    pub fn write_tick(&mut self, t: f64, rows: &[ObstacleRow]) -> io::Result<()> {
-        let mut lines = String::with_capacity(80 * rows.len());
-        for r in rows {
-            format_obstacle_row(r, &mut lines);
-        }
-        self.file.push_tick(t, &lines)
-    }
-
-    pub fn finish(self) -> io::Result<()> {
-        self.file.finish()
-    }
-}
-
 /// One row of vertices.csv: hunter `agent` (its trajectory.csv name) was judged against
 /// `vertex` on one tick, at `distance_m` from it.
 #[derive(Debug, Clone, PartialEq)]
@@ -202,26 +174,55 @@ pub struct VertexRow {
     pub distance_m: f64,
 }
 
-/// vertices.csv: written on the same ticks as trajectory.csv, but a tick without a formation in
-/// force (none assigned yet, a hunter out of its process's hands, the target down) has no rows,
-/// as the capture check judged nobody.
-#[derive(Debug)]
-pub struct VertexWriter {
-    file: TickFile,
+/// A CSV row that rides on trajectory.csv's ticks (obstacles.csv, vertices.csv).
+pub trait TickRow {
+    /// The file's name in the run folder and its header line.
+    const FILE: &'static str;
+    const HEADER: &'static str;
+    /// Appends the row as one line, with its newline.
+    fn format(&self, line: &mut String);
 }
 
-impl VertexWriter {
+impl TickRow for ObstacleRow {
+    const FILE: &'static str = OBSTACLES_FILE;
+    const HEADER: &'static str = OBSTACLES_HEADER;
+    fn format(&self, line: &mut String) {
+        format_obstacle_row(self, line);
+    }
+}
+
+impl TickRow for VertexRow {
+    const FILE: &'static str = VERTICES_FILE;
+    const HEADER: &'static str = VERTICES_HEADER;
+    fn format(&self, line: &mut String) {
+        format_vertex_row(self, line);
+    }
+}
+
+/// Writes one [`TickRow`] file on the same ticks as trajectory.csv, with `t` and `tick` printed
+/// the same way, so readers can join the files on `tick`. obstacles.csv holds every obstacle
+/// each tick; vertices.csv has no rows on a tick without a formation in force (none assigned
+/// yet, a hunter out of its process's hands, the target down), as the capture check judged
+/// nobody.
+#[derive(Debug)]
+pub struct TickRowWriter<R> {
+    file: TickFile,
+    rows: std::marker::PhantomData<R>,
+}
+
+impl<R: TickRow> TickRowWriter<R> {
     pub fn create(dir: &Path) -> io::Result<Self> {
         Ok(Self {
-            file: TickFile::create(&dir.join(VERTICES_FILE), VERTICES_HEADER)?,
+            file: TickFile::create(&dir.join(R::FILE), R::HEADER)?,
+            rows: std::marker::PhantomData,
         })
     }
 
-    /// Writes the judged vertices of the tick at sim time `t` (there may be none).
-    pub fn write_tick(&mut self, t: f64, rows: &[VertexRow]) -> io::Result<()> {
+    /// Writes the rows of the tick at sim time `t` (there may be none).
+    pub fn write_tick(&mut self, t: f64, rows: &[R]) -> io::Result<()> {
         let mut lines = String::with_capacity(80 * rows.len());
         for r in rows {
-            format_vertex_row(r, &mut lines);
+            r.format(&mut lines);
         }
         self.file.push_tick(t, &lines)
     }
@@ -354,8 +355,8 @@ pub struct TickRecords {
 #[derive(Debug)]
 pub struct Recorder {
     trajectory: TrajectoryWriter,
-    obstacles: ObstacleWriter,
-    vertices: VertexWriter,
+    obstacles: TickRowWriter<ObstacleRow>,
+    vertices: TickRowWriter<VertexRow>,
     events: EventWriter,
     clock: RunClock,
 }
@@ -364,8 +365,8 @@ impl Recorder {
     pub fn create(dir: &Path, clock: RunClock) -> io::Result<Self> {
         Ok(Self {
             trajectory: TrajectoryWriter::create(dir)?,
-            obstacles: ObstacleWriter::create(dir)?,
-            vertices: VertexWriter::create(dir)?,
+            obstacles: TickRowWriter::create(dir)?,
+            vertices: TickRowWriter::create(dir)?,
             events: EventWriter::open(dir)?,
             clock,
         })
