@@ -15,7 +15,7 @@ pub fn swarmhunt() -> PathBuf {
     let bin = dir.join("swarmhunt");
     assert!(
         bin.exists(),
-        "{} is missing: build the binaries first (`cargo build --workspace --bins`), as README's test command does",
+        "{} is missing: build the binaries first (`cargo build --workspace --all-targets`), as README's test command does",
         bin.display()
     );
     bin
