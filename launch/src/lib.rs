@@ -17,6 +17,7 @@ pub mod bench_pso;
 pub mod cli;
 pub mod engine;
 pub mod faults;
+pub mod hosts;
 pub mod replay;
 pub mod report;
 pub mod run_dir;

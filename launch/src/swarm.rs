@@ -7,7 +7,7 @@
 //! - `supervisor`: the [`Supervisor`](supervisor::Supervisor) that owns the children while the
 //!   run goes.
 
-mod child;
+pub(crate) mod child;
 mod crash_loop;
 mod supervisor;
 
@@ -35,6 +35,9 @@ pub struct SwarmOptions {
     /// Restart a hunter this long (simulated s) after it died, killed by plan or by hand,
     /// unless its fault says otherwise.
     pub respawn_after_s: Option<f64>,
+    /// Other machines running `swarmhunt host`, and which hunters each runs (empty: one host).
+    pub hosts: Vec<crate::hosts::HostSpec>,
+    pub placement: crate::hosts::Placement,
 }
 
 impl Default for SwarmOptions {
@@ -42,6 +45,8 @@ impl Default for SwarmOptions {
         Self {
             deadline_ms: DEFAULT_DEADLINE_MS,
             respawn_after_s: None,
+            hosts: Vec::new(),
+            placement: Vec::new(),
         }
     }
 }
@@ -71,6 +76,7 @@ pub fn run_ipc(
     let mut sup = Supervisor::new(cfg, &dir, opts)?;
     sup.spawn_all()?;
     let ending = sup.watch(&stop, progress)?;
+    sup.finish_remote();
     let removed = sup.remove_shared_memory();
     let wall = sup.wall_s();
     let summary = compose_summary(cfg, &dir, wall, ending.interrupted, ending.last_sim_s);

@@ -173,7 +173,7 @@ fn run_method(
 ) -> Result<MethodRun, CliError> {
     let opts = swarm::SwarmOptions {
         deadline_ms: swarm::DEFAULT_DEADLINE_MS,
-        respawn_after_s: None,
+        ..swarm::SwarmOptions::default()
     };
     let outcome = fly(cfg, &dir, transport, &opts, quiet)?;
     if outcome.summary.interrupted {

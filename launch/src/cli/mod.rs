@@ -58,6 +58,9 @@ pub enum Command {
     Soak(soak::SoakArgs),
     /// Write `replay.html` into a run folder: a 3D replay of the run that opens offline.
     Replay(replay::ReplayArgs),
+    /// Serve runs across machines: start and bridge the hunters a launcher's `--hosts` places
+    /// on this machine (Zenoh between hosts, iceoryx2 within).
+    Host(HostArgs),
     /// Remove what runs whose launcher died (killed with SIGKILL, say) left in shared memory and
     /// the runtime folder. Every run does this at its start too.
     Clean,
@@ -74,6 +77,16 @@ pub enum AgentCommand {
     Coordinator(swarmhunt_agents::coordinator_process::CoordinatorArgs),
     /// The peer of `bench ipc`.
     Pong(crate::bench_ipc::PongArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct HostArgs {
+    /// The Zenoh endpoint to listen on, tcp/ADDR:PORT (e.g. tcp/0.0.0.0:7447).
+    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    pub listen: String,
+    /// Serve one run, then exit.
+    #[arg(long)]
+    pub once: bool,
 }
 
 /// A failure with the exit code it should end the process with.
@@ -104,6 +117,13 @@ impl From<swarmhunt_shared::ScenarioError> for CliError {
     fn from(e: swarmhunt_shared::ScenarioError) -> Self {
         CliError::BadInput(e.to_string())
     }
+}
+
+fn host(args: &HostArgs) -> Result<(), CliError> {
+    crate::hosts::parse_host(&format!("listen={}", args.listen))
+        .map_err(|e| CliError::BadInput(e.replace("--hosts", "--listen")))?;
+    crate::hosts::host::serve(&args.listen, args.once)?;
+    Ok(())
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.
@@ -141,6 +161,7 @@ pub fn main() -> i32 {
             );
             Ok(())
         }
+        Some(Command::Host(args)) => host(&args),
         Some(Command::Bench(args)) => bench::bench(args),
         Some(Command::Batch(args)) => batch::batch(args),
         Some(Command::Soak(args)) => soak::soak(args),

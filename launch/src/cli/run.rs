@@ -65,6 +65,14 @@ pub struct RunArgs {
     #[arg(long, default_value_t = swarm::DEFAULT_DEADLINE_MS,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub deadline_ms: u64,
+    /// Other machines running `swarmhunt host`: NAME=tcp/ADDR:PORT, comma-separated. The world
+    /// and the coordinator stay here; hunters are spread evenly unless `--place` says otherwise.
+    #[arg(long, value_name = "NAME=tcp/ADDR:PORT", value_delimiter = ',')]
+    pub hosts: Vec<String>,
+    /// Put hunters on a host of `--hosts`: `hunter-2@b`, `hunter-0..3@b` (inclusive). Repeatable;
+    /// hunters not named stay here.
+    #[arg(long = "place", value_name = "hunter-I[..J]@NAME")]
+    pub places: Vec<String>,
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
@@ -129,9 +137,33 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         .clone()
         .unwrap_or_else(|| default_run_dir(&cfg.name));
     claim_run_folder(&dir, args.force).map_err(CliError::BadInput)?;
+    let hosts = args
+        .hosts
+        .iter()
+        .map(|h| crate::hosts::parse_host(h))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(CliError::BadInput)?;
+    if !args.places.is_empty() && hosts.is_empty() {
+        return Err(CliError::BadInput("--place: needs --hosts".into()));
+    }
+    if !hosts.is_empty() && args.transport == Transport::Inproc {
+        return Err(CliError::BadInput(
+            "--hosts: a run across hosts needs the multi-process swarm (--transport ipc)".into(),
+        ));
+    }
+    let placement = if hosts.is_empty() {
+        Vec::new()
+    } else {
+        let p = crate::hosts::place(cfg.hunters.len(), &hosts, &args.places)
+            .map_err(CliError::BadInput)?;
+        crate::hosts::check_placement(&p, &hosts).map_err(|e| CliError::BadInput(e.to_string()))?;
+        p
+    };
     let opts = swarm::SwarmOptions {
         deadline_ms: args.deadline_ms,
         respawn_after_s: args.respawn_after,
+        hosts,
+        placement,
     };
     let outcome = fly(&cfg, &dir, args.transport, &opts, args.quiet)?;
     crate::cli::say!("{}", outcome.summary.table());

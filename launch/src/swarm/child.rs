@@ -15,7 +15,7 @@ use swarmhunt_shared::{AgentId, runfolder};
 use super::SwarmOptions;
 
 /// How long children get to stop on their own before they are killed.
-pub(super) const STOP_GRACE: Duration = Duration::from_millis(1500);
+pub(crate) const STOP_GRACE: Duration = Duration::from_millis(1500);
 
 /// The binary that runs `agent`.
 fn binary(agent: AgentId) -> &'static str {
@@ -37,7 +37,7 @@ fn subcommand(agent: AgentId) -> &'static str {
 
 /// What every agent of one run is started with.
 #[derive(Debug)]
-pub(super) struct Spawner<'a> {
+pub(crate) struct Spawner<'a> {
     pub run_id: String,
     pub run_dir: &'a Path,
     /// The resolved scenario, encoded: each agent reads it from its stdin.
@@ -109,7 +109,7 @@ impl Spawner<'_> {
         }
         Ok(Running {
             agent,
-            child,
+            child: Proc::Local(child),
             status: None,
             handled: false,
             started: std::time::Instant::now(),
@@ -117,11 +117,18 @@ impl Spawner<'_> {
     }
 }
 
+/// An agent's process: a child of this process, or a hunter's on another host.
+#[derive(Debug)]
+pub(crate) enum Proc {
+    Local(Child),
+    Remote(crate::hosts::remote::RemoteChild),
+}
+
 /// One running agent process.
 #[derive(Debug)]
-pub(super) struct Running {
+pub(crate) struct Running {
     pub agent: AgentId,
-    pub child: Child,
+    pub child: Proc,
     pub status: Option<ExitStatus>,
     /// Its death has been dealt with.
     pub handled: bool,
@@ -130,19 +137,53 @@ pub(super) struct Running {
 }
 
 impl Running {
+    /// A process on another host, started there.
+    pub fn remote(agent: AgentId, child: crate::hosts::remote::RemoteChild) -> Self {
+        Self {
+            agent,
+            child: Proc::Remote(child),
+            status: None,
+            handled: false,
+            started: Instant::now(),
+        }
+    }
+
     pub fn pid(&self) -> u32 {
-        self.child.id()
+        match &self.child {
+            Proc::Local(c) => c.id(),
+            Proc::Remote(c) => c.id(),
+        }
     }
 
     /// SIGKILL now, and wait for it.
     pub fn kill_now(&mut self) {
-        let _ = self.child.kill();
-        self.status = self.child.wait().ok();
+        self.status = match &mut self.child {
+            Proc::Local(c) => {
+                let _ = c.kill();
+                c.wait().ok()
+            }
+            Proc::Remote(c) => Some(c.kill_and_wait()),
+        };
     }
 
-    fn signal(&self, sig: Signal) {
-        if self.status.is_none() {
-            let _ = kill(Pid::from_raw(self.child.id() as i32), sig);
+    pub fn signal(&self, sig: Signal) {
+        if self.status.is_some() {
+            return;
+        }
+        match &self.child {
+            Proc::Local(c) => {
+                let _ = kill(Pid::from_raw(c.id() as i32), sig);
+            }
+            Proc::Remote(c) if sig == Signal::SIGTERM => c.terminate(),
+            Proc::Remote(_) => tracing::warn!("only SIGTERM and SIGKILL reach another host"),
+        }
+    }
+
+    /// Its exit status, if it has ended.
+    fn try_wait(&mut self) -> Option<ExitStatus> {
+        match &mut self.child {
+            Proc::Local(c) => c.try_wait().ok().flatten(),
+            Proc::Remote(c) => c.try_wait(),
         }
     }
 }
@@ -157,16 +198,16 @@ fn relay(name: String, stream: impl std::io::Read + Send + 'static) {
 }
 
 /// Notes the exit status of every child that has ended.
-pub(super) fn reap(children: &mut [Running]) {
+pub(crate) fn reap(children: &mut [Running]) {
     for r in children.iter_mut().filter(|r| r.status.is_none()) {
-        if let Ok(Some(s)) = r.child.try_wait() {
+        if let Some(s) = r.try_wait() {
             r.status = Some(s);
         }
     }
 }
 
 /// Waits up to `limit` for every child to end on its own.
-pub(super) fn wait_all(children: &mut [Running], limit: Duration) {
+pub(crate) fn wait_all(children: &mut [Running], limit: Duration) {
     let start = Instant::now();
     while start.elapsed() < limit {
         reap(children);
@@ -178,7 +219,7 @@ pub(super) fn wait_all(children: &mut [Running], limit: Duration) {
 }
 
 /// Asks every child to stop, waits up to the grace period, then kills what is left.
-pub(super) fn stop_all(children: &mut [Running]) {
+pub(crate) fn stop_all(children: &mut [Running]) {
     children.iter().for_each(|r| r.signal(Signal::SIGTERM));
     wait_all(children, STOP_GRACE);
     for r in children.iter_mut().filter(|r| r.status.is_none()) {
@@ -187,7 +228,7 @@ pub(super) fn stop_all(children: &mut [Running]) {
 }
 
 /// pids.json: the launcher's and every child's process id.
-pub(super) fn write_pids(dir: &Path, children: &[Running]) -> anyhow::Result<()> {
+pub(crate) fn write_pids(dir: &Path, children: &[Running]) -> anyhow::Result<()> {
     let mut pids = serde_json::Map::new();
     pids.insert("launcher".into(), std::process::id().into());
     for r in children {

@@ -19,6 +19,7 @@ use swarmhunt_shared::{AgentId, Scenario, codec};
 use super::child::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
 use super::crash_loop::{CrashLoops, QUICK_DEATH, Verdict};
 use super::{SwarmOptions, new_run_id};
+use crate::hosts::remote::RemoteHosts;
 use crate::run_dir::Progress;
 
 /// How long one pass waits for a tick.
@@ -77,6 +78,8 @@ pub(super) struct Supervisor<'a> {
     events: EventWriter,
     children: Vec<Running>,
     monitor: Option<TickMonitor>,
+    /// The other machines of a run across hosts (dropped before the shared memory goes).
+    remote: Option<RemoteHosts>,
     /// Planned kills still to do.
     faults: FaultPlan,
     /// Agents to restart.
@@ -115,6 +118,16 @@ impl<'a> Supervisor<'a> {
         let _ = run.remove_all();
         let lock = run.lock().context("cannot take the run's lock")?;
         let scenario = codec::encode_scenario(cfg)?;
+        let remote = if opts.hosts.is_empty() {
+            None
+        } else {
+            Some(RemoteHosts::start(
+                &opts.hosts,
+                &opts.placement,
+                &run,
+                &scenario,
+            )?)
+        };
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
         let mut sup = Self {
             cfg,
@@ -129,6 +142,7 @@ impl<'a> Supervisor<'a> {
             events,
             children: Vec::with_capacity(cfg.hunters.len() + 2),
             monitor: None,
+            remote,
             faults: FaultPlan::with_default_respawn(cfg, opts.respawn_after_s),
             respawns: Vec::new(),
             crash_loops: CrashLoops::default(),
@@ -168,12 +182,32 @@ impl<'a> Supervisor<'a> {
             .into_iter()
             .chain((0..self.cfg.hunters.len()).map(AgentId::Hunter));
         for agent in agents {
-            let r = self.spawner.spawn(agent, false)?;
+            let r = self.spawn(agent, false)?;
             self.children.push(r);
         }
         write_pids(self.spawner.run_dir, &self.children)?;
         self.monitor = Some(TickMonitor::open(&self.run)?);
         Ok(())
+    }
+
+    /// Starts `agent` here, or on its host.
+    fn spawn(&self, agent: AgentId, resume: bool) -> anyhow::Result<Running> {
+        match (&self.remote, agent) {
+            (Some(remote), AgentId::Hunter(i)) if remote.is_remote(agent) => {
+                Ok(Running::remote(agent, remote.spawn(i)?))
+            }
+            _ => self.spawner.spawn(agent, resume),
+        }
+    }
+
+    /// Ends the run on the other hosts and gathers their agents' files into the run folder
+    /// (before the summary reads them).
+    pub fn finish_remote(&mut self) {
+        let dir = self.spawner.run_dir;
+        if let Some(remote) = &mut self.remote {
+            let stats = remote.finish(Some(dir));
+            let _ = swarmhunt_shared::runfolder::write_stats(dir, "bridge-launcher", &stats);
+        }
     }
 
     /// Watches the run until the world ends or `stop` is set; every child has ended then.
@@ -384,7 +418,7 @@ impl<'a> Supervisor<'a> {
                 self.log(not.at(self.sim_t));
                 continue;
             }
-            let r = self.spawner.spawn(agent, agent == AgentId::Coordinator)?;
+            let r = self.spawn(agent, agent == AgentId::Coordinator)?;
             let respawn = RunEvent::Respawn {
                 agent: agent.to_string(),
                 pid: r.pid(),
@@ -431,6 +465,7 @@ impl Drop for Supervisor<'_> {
     fn drop(&mut self) {
         self.monitor = None;
         stop_all(&mut self.children);
+        self.remote = None;
         if !self.shm_removed {
             let _ = self.run.remove_all();
         }

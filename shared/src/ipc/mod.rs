@@ -8,6 +8,7 @@
 //! - one endpoint per role, each implementing its port trait of [`crate::transport`]:
 //!   [`WorldEndpoint`], [`HunterEndpoint`], [`CoordinatorEndpoint`], and the launcher's
 //!   [`TickMonitor`];
+//! - `relay`: the bridge's end, for a transport between hosts: [`Relay`];
 //! - `probe`: a test tool, [`Probe`], that writes on a live run's topics.
 //!
 //! Only the process mains and the launcher use this module; the nodes see the port traits.
@@ -17,6 +18,7 @@ mod hunter;
 mod monitor;
 mod port;
 mod probe;
+mod relay;
 mod run;
 mod services;
 mod topic;
@@ -28,6 +30,7 @@ pub use coordinator::CoordinatorEndpoint;
 pub use hunter::HunterEndpoint;
 pub use monitor::TickMonitor;
 pub use probe::Probe;
+pub use relay::{Channel, Relay, RelayError, wire_fingerprint};
 pub use run::{NodeStates, RunIpc, RunLock, claim_runtime_dir, remove_stale_runs, runtime_dir};
 pub use services::names;
 pub use world::WorldEndpoint;

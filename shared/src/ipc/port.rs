@@ -17,7 +17,16 @@ use crate::messages::{Assignment, Command, Hello, HunterState, Observation, Targ
 use crate::transport::{Op, Result, TransportError};
 
 /// A message that travels on a topic; those with a send time have it stamped by [`Tx::send`].
-pub(crate) trait Payload: ZeroCopySend + std::fmt::Debug + Copy + 'static {
+/// Its bytes are what the bridge between hosts sends (`IntoBytes`, `FromBytes`).
+pub(crate) trait Payload:
+    ZeroCopySend
+    + zerocopy::IntoBytes
+    + zerocopy::FromBytes
+    + zerocopy::Immutable
+    + std::fmt::Debug
+    + Copy
+    + 'static
+{
     fn stamp_send(&mut self, _now_ns: u64) {}
 }
 

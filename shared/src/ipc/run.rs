@@ -48,10 +48,11 @@ impl RunIpc {
         Ok(cfg)
     }
 
-    /// Nodes per service: every agent, plus the launcher's monitor and one spare (a respawned
-    /// agent overlapping its dead predecessor, or a diagnostic tool).
+    /// Nodes per service: every agent, plus the launcher's monitor, the bridge between hosts and
+    /// one spare (a respawned agent overlapping its dead predecessor, or a diagnostic tool). The bridge's
+    /// stand-ins for agents on other hosts open no service.
     pub(crate) fn max_nodes(&self) -> usize {
-        self.hunters + 4
+        self.hunters + 5
     }
 
     /// Makes the run's root folder (mode 0700) inside the claimed runtime folder. Never

@@ -1,7 +1,11 @@
 //! The messages of SPEC §3: fixed-size, `#[repr(C)]`, no heap, so the same structs travel
-//! through shared memory and through the in-process bus. Every receiver validates before use.
+//! through shared memory, through the in-process bus and, as their bytes, between hosts. Every
+//! receiver validates before use.
 
 use iceoryx2::prelude::ZeroCopySend;
+// The bridge between hosts sends a message as its bytes: these derives refuse, at compile time, a
+// message with padding or with a field that is not plain data.
+use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 use crate::{MAX_HUNTERS, MAX_SENSED_OBSTACLES};
 
@@ -20,7 +24,18 @@ pub const RUN_HOLDING: u32 = 2;
 
 /// world/tick: the world has published tick `tick`; everyone computes it.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    Default,
+    IntoBytes,
+    FromBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[type_name("swarmhunt::TickMsg")]
 pub struct TickMsg {
     pub tick: u64,
@@ -41,7 +56,18 @@ pub const UAV_UNCONTROLLED: u32 = 2;
 pub const TARGET_ID: u32 = u32::MAX;
 
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    Default,
+    IntoBytes,
+    FromBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[type_name("swarmhunt::SensedUav")]
 pub struct SensedUav {
     pub id: u32,
@@ -54,7 +80,18 @@ pub const OBSTACLE_CYLINDER: u32 = 0;
 pub const OBSTACLE_SPHERE: u32 = 1;
 
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    Default,
+    IntoBytes,
+    FromBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[type_name("swarmhunt::SensedObstacle")]
 pub struct SensedObstacle {
     pub kind: u32,
@@ -87,7 +124,9 @@ impl SensedObstacle {
 
 /// world/obs/<i>: hunter i's onboard view of tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, FromBytes, Immutable, KnownLayout,
+)]
 #[type_name("swarmhunt::Observation")]
 pub struct Observation {
     pub tick: u64,
@@ -140,7 +179,18 @@ impl Observation {
 
 /// world/target: the ground station's view of the target.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    Default,
+    IntoBytes,
+    FromBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[type_name("swarmhunt::TargetMsg")]
 pub struct TargetMsg {
     pub tick: u64,
@@ -151,7 +201,18 @@ pub struct TargetMsg {
 
 /// hunter/<i>/state: the V2V broadcast of hunter i after computing tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    Default,
+    IntoBytes,
+    FromBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[type_name("swarmhunt::HunterState")]
 pub struct HunterState {
     pub id: u32,
@@ -180,7 +241,18 @@ pub const STAGE_CONTROL: usize = 3;
 
 /// hunter/<i>/cmd: the attitude command of hunter i for tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Default)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    ZeroCopySend,
+    Default,
+    IntoBytes,
+    FromBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[type_name("swarmhunt::Command")]
 pub struct Command {
     pub id: u32,
@@ -204,7 +276,9 @@ pub struct Command {
 
 /// coord/assign: the coordinator's decision after tick `tick`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, FromBytes, Immutable, KnownLayout,
+)]
 #[type_name("swarmhunt::Assignment")]
 pub struct Assignment {
     pub tick: u64,
@@ -263,7 +337,18 @@ impl Command {
 /// run/hello: the hello an agent repeats until the first tick arrives, the world's start
 /// barrier (and how a restarted agent tells the world it is back).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    ZeroCopySend,
+    IntoBytes,
+    FromBytes,
+    Immutable,
+    KnownLayout,
+)]
 #[type_name("swarmhunt::Hello")]
 pub struct Hello {
     /// A [`Role`] as its wire id.

@@ -1,0 +1,355 @@
+//! The bridge between one host's iceoryx2 run and its Zenoh peers: the same loop on the
+//! launcher (peers: every host) and on a host (peer: the launcher). See the module above for the
+//! order it keeps and the liveness it mirrors.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use serde::Serialize;
+use swarmhunt_shared::ipc::{Channel, Relay, RunIpc};
+use zenoh::Wait;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::{Sample, SampleKind};
+
+use super::{wire, z};
+
+/// How often the bridge looks at its local agents' node states.
+const LIVENESS_EVERY: Duration = Duration::from_millis(20);
+
+/// How long an idle pass sleeps.
+const IDLE: Duration = Duration::from_micros(100);
+
+/// One peer of this end.
+pub(crate) struct Link {
+    /// The peer's name in keys: a host's name, or [`wire::LAUNCHER`].
+    pub peer: String,
+    pub session: zenoh::Session,
+    /// Which of this end's read channels the peer wants.
+    pub wants: Box<dyn Fn(Channel) -> bool + Send>,
+}
+
+/// What a bridge reads, writes and mirrors.
+pub(crate) struct Plan {
+    /// The local iceoryx2 run (its id may differ from the run's: hosts on one machine).
+    pub local: RunIpc,
+    /// The run's id, as the launcher named it: the Zenoh keys use it.
+    pub run_id: String,
+    /// This end's name in keys.
+    pub me: String,
+    pub reads: Vec<Channel>,
+    pub writes: Vec<Channel>,
+    /// The channels that let the others go on: sent after everything read with them.
+    pub last: fn(Channel) -> bool,
+    /// Local agents whose liveness this end announces.
+    pub local_agents: Vec<String>,
+    pub links: Vec<Link>,
+}
+
+/// What a bridge did, written at the end of a run.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct BridgeStats {
+    pub batches_sent: u64,
+    pub frames_sent: u64,
+    pub batches_received: u64,
+    pub frames_received: u64,
+    /// Batches refused whole because a frame was malformed.
+    pub batches_rejected: u64,
+    /// Messages that arrived and could not be written locally.
+    pub write_errors: u64,
+}
+
+/// A running bridge: its thread, until [`Bridge::stop`].
+pub(crate) struct Bridge {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<BridgeStats>>,
+}
+
+impl std::fmt::Debug for Bridge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bridge").finish_non_exhaustive()
+    }
+}
+
+impl Bridge {
+    /// Starts the bridge; returns once its ports and Zenoh subscriptions are open.
+    pub fn start(plan: Plan) -> anyhow::Result<Self> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
+        let flag = Arc::clone(&stop);
+        let thread = std::thread::Builder::new()
+            .name(format!("bridge-{}", plan.me))
+            .spawn(move || match Ends::open(plan) {
+                Ok(mut ends) => {
+                    let _ = ready_tx.send(Ok(()));
+                    ends.run(&flag);
+                    ends.stats
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(format!("{e:#}")));
+                    BridgeStats::default()
+                }
+            })
+            .context("cannot start the bridge's thread")?;
+        let ready = ready_rx
+            .recv_timeout(Duration::from_secs(10))
+            .map_err(|_| anyhow::anyhow!("the bridge did not come up within 10 s"));
+        let bridge = Self {
+            stop,
+            thread: Some(thread),
+        };
+        ready?.map_err(|e| anyhow::anyhow!("the bridge: {e}"))?;
+        Ok(bridge)
+    }
+
+    /// Stops the bridge (its tokens and stand-ins go with it); what it did.
+    pub fn stop(mut self) -> BridgeStats {
+        self.halt()
+    }
+
+    fn halt(&mut self) -> BridgeStats {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread
+            .take()
+            .and_then(|t| t.join().ok())
+            .unwrap_or_default()
+    }
+}
+
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        let _ = self.halt();
+    }
+}
+
+/// One peer, opened.
+struct Open {
+    link: Link,
+    publisher: Publisher<'static>,
+    frames: Subscriber<FifoChannelHandler<Sample>>,
+    alive: Subscriber<FifoChannelHandler<Sample>>,
+    /// Messages from other peers to pass on to this one, before the next batch's own.
+    forward: Vec<u8>,
+    /// This end's agents' tokens on this peer's session.
+    tokens: BTreeMap<String, LivelinessToken>,
+}
+
+/// The bridge's thread state.
+struct Ends {
+    relay: Relay,
+    local: RunIpc,
+    run_id: String,
+    reads_last: fn(Channel) -> bool,
+    local_agents: Vec<String>,
+    peers: Vec<Open>,
+    stats: BridgeStats,
+}
+
+impl Ends {
+    fn open(plan: Plan) -> anyhow::Result<Self> {
+        let relay = Relay::open(&plan.local, &plan.reads, &plan.writes)
+            .context("opening the run's services")?;
+        let mut peers = Vec::new();
+        for link in plan.links {
+            let s = &link.session;
+            let publisher = z(s
+                .declare_publisher(wire::frames_key(&plan.run_id, &link.peer))
+                .congestion_control(CongestionControl::Block)
+                .express(true)
+                .wait())?;
+            let frames = z(s
+                .declare_subscriber(wire::frames_key(&plan.run_id, &plan.me))
+                .wait())?;
+            let alive = z(s
+                .liveliness()
+                .declare_subscriber(wire::alive_all(&plan.run_id))
+                .history(true)
+                .wait())?;
+            peers.push(Open {
+                link,
+                publisher,
+                frames,
+                alive,
+                forward: Vec::new(),
+                tokens: BTreeMap::new(),
+            });
+        }
+        Ok(Self {
+            relay,
+            local: plan.local,
+            run_id: plan.run_id,
+            reads_last: plan.last,
+            local_agents: plan.local_agents,
+            peers,
+            stats: BridgeStats::default(),
+        })
+    }
+
+    fn run(&mut self, stop: &AtomicBool) {
+        let mut last_liveness = Instant::now() - LIVENESS_EVERY;
+        let (mut first, mut rest) = (Vec::new(), Vec::new());
+        while !stop.load(Ordering::Relaxed) {
+            let mut moved = self.send(&mut first, &mut rest);
+            moved |= self.receive();
+            if last_liveness.elapsed() >= LIVENESS_EVERY {
+                last_liveness = Instant::now();
+                self.announce();
+            }
+            self.follow_remote_liveness();
+            if !moved {
+                std::thread::sleep(IDLE);
+            }
+        }
+    }
+
+    /// Reads the channels sent last first, then the rest, and sends each peer one batch: the
+    /// rest, what other peers passed on, then the last. Returns whether anything went.
+    fn send(
+        &mut self,
+        last: &mut Vec<(Channel, Vec<u8>)>,
+        rest: &mut Vec<(Channel, Vec<u8>)>,
+    ) -> bool {
+        last.clear();
+        rest.clear();
+        let is_last = self.reads_last;
+        let read = self
+            .relay
+            .drain(is_last, last)
+            .and_then(|()| self.relay.drain(|c| !is_last(c), rest));
+        if let Err(e) = read {
+            tracing::warn!("bridge: reading the run's topics: {e}");
+        }
+        let mut moved = false;
+        for p in &mut self.peers {
+            let mut batch = Vec::new();
+            let mut frames = 0;
+            for (ch, bytes) in rest.iter() {
+                if (p.link.wants)(*ch) {
+                    wire::push_frame(&mut batch, *ch, bytes);
+                    frames += 1;
+                }
+            }
+            if !p.forward.is_empty() {
+                frames += wire::read_frames(&p.forward).map_or(0, |f| f.len() as u64);
+                batch.append(&mut p.forward);
+            }
+            for (ch, bytes) in last.iter() {
+                if (p.link.wants)(*ch) {
+                    wire::push_frame(&mut batch, *ch, bytes);
+                    frames += 1;
+                }
+            }
+            if batch.is_empty() {
+                continue;
+            }
+            moved = true;
+            match p.publisher.put(batch).wait() {
+                Ok(()) => {
+                    self.stats.batches_sent += 1;
+                    self.stats.frames_sent += frames;
+                }
+                Err(e) => tracing::warn!("bridge: sending to {}: {e}", p.link.peer),
+            }
+        }
+        moved
+    }
+
+    /// Writes what arrived; neighbour states from one peer are passed on to the others that
+    /// want them. Returns whether anything came.
+    fn receive(&mut self) -> bool {
+        let mut moved = false;
+        for from in 0..self.peers.len() {
+            while let Ok(Some(sample)) = self.peers[from].frames.try_recv() {
+                moved = true;
+                let batch = sample.payload().to_bytes();
+                let frames = match wire::read_frames(&batch) {
+                    Ok(f) => f,
+                    Err(e) => {
+                        self.stats.batches_rejected += 1;
+                        tracing::warn!(
+                            "bridge: a batch from {} refused: {e}",
+                            self.peers[from].link.peer
+                        );
+                        continue;
+                    }
+                };
+                self.stats.batches_received += 1;
+                for (ch, bytes) in frames {
+                    self.stats.frames_received += 1;
+                    if let Err(e) = self.relay.write(ch, bytes) {
+                        self.stats.write_errors += 1;
+                        tracing::warn!("bridge: {e}");
+                    }
+                    if matches!(ch, Channel::State(_)) {
+                        for (to, p) in self.peers.iter_mut().enumerate() {
+                            if to != from && (p.link.wants)(ch) {
+                                wire::push_frame(&mut p.forward, ch, bytes);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        moved
+    }
+
+    /// Holds a token on every peer for each local agent whose node is alive, and only those.
+    fn announce(&mut self) {
+        let Ok(nodes) = self.local.nodes() else {
+            return;
+        };
+        let alive: BTreeSet<&String> = self
+            .local_agents
+            .iter()
+            .filter(|a| nodes.is_alive(a))
+            .collect();
+        for p in &mut self.peers {
+            p.tokens.retain(|agent, _| alive.contains(agent));
+            for agent in &alive {
+                if p.tokens.contains_key(*agent) {
+                    continue;
+                }
+                let token = p
+                    .link
+                    .session
+                    .liveliness()
+                    .declare_token(wire::alive_key(&self.run_id, agent))
+                    .wait();
+                match token {
+                    Ok(t) => {
+                        p.tokens.insert((*agent).clone(), t);
+                    }
+                    Err(e) => tracing::warn!("bridge: announcing {agent}: {e}"),
+                }
+            }
+        }
+    }
+
+    /// Stands in for every remote agent whose token appeared; stands down when it goes.
+    fn follow_remote_liveness(&mut self) {
+        for p in &self.peers {
+            while let Ok(Some(sample)) = p.alive.try_recv() {
+                let Some(agent) = wire::agent_of_alive_key(sample.key_expr().as_str()) else {
+                    continue;
+                };
+                if self.local_agents.iter().any(|a| a == agent) {
+                    continue;
+                }
+                match sample.kind() {
+                    SampleKind::Put => {
+                        if let Err(e) = self.relay.stand_in(agent) {
+                            tracing::warn!("bridge: standing in for {agent}: {e}");
+                        }
+                    }
+                    SampleKind::Delete => self.relay.stand_down(agent),
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,330 @@
+//! `swarmhunt host`: the per-host agent. It listens on a Zenoh endpoint and serves one run at a
+//! time: it checks that the launcher's build can talk to it, opens the run's iceoryx2 namespace
+//! on this machine, starts and supervises the hunters placed here (the same binaries the
+//! launcher uses), bridges their topics, reports every start and exit, and at the end sends the
+//! files its agents wrote back to the launcher and leaves nothing of the run behind.
+//!
+//! The hunters here get their own run id (`<run id>h<slot>`), so hosts that share one machine
+//! (network namespaces in the tests) never share a shared-memory namespace: everything between
+//! them goes through the bridge.
+
+use std::collections::BTreeMap;
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use nix::sys::signal::Signal;
+use swarmhunt_shared::AgentId;
+use swarmhunt_shared::clock::RunClock;
+use swarmhunt_shared::ipc::{Channel, RunIpc, RunLock, wire_fingerprint};
+use swarmhunt_shared::process::StopFlag;
+use zenoh::Wait;
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+
+use super::bridge::{Bridge, Link, Plan};
+use super::wire::{self, Control, Report, Start, StartReply};
+use super::{open_session, z, zenoh_config};
+use crate::swarm::SwarmOptions;
+use crate::swarm::child::{Running, Spawner, reap, stop_all};
+
+/// How long a hosted run outlives a launcher that vanished without saying so: the lease.
+const LAUNCHER_GONE_AFTER: Duration = Duration::from_millis(super::LEASE_MS);
+
+/// Serves runs on `listen` until SIGINT/SIGTERM (or after one run with `once`).
+pub fn serve(listen: &str, once: bool) -> anyhow::Result<()> {
+    let stop = StopFlag::install();
+    let session = open_session(zenoh_config(Some(listen), &[])?)
+        .with_context(|| format!("cannot listen on {listen}"))?;
+    let queryable = z(session.declare_queryable(wire::START_KEY).wait())?;
+    tracing::info!("swarmhunt host: listening on {listen}");
+    eprintln!("swarmhunt host: listening on {listen}");
+    while !stop.stopped() {
+        let Ok(Some(query)) = queryable.recv_timeout(Duration::from_millis(200)) else {
+            continue;
+        };
+        let start: Result<Start, String> = query
+            .payload()
+            .ok_or_else(|| "a start request without a body".to_string())
+            .and_then(|p| serde_json::from_slice(&p.to_bytes()).map_err(|e| e.to_string()));
+        let opened = start
+            .and_then(|s| refusal(&s).map_or(Ok(s), Err))
+            .and_then(|s| Hosted::open(&session, s).map_err(|e| format!("{e:#}")));
+        let reply = match &opened {
+            Ok(_) => StartReply::Ready,
+            Err(reason) => StartReply::Refused {
+                reason: reason.clone(),
+            },
+        };
+        let body = serde_json::to_vec(&reply)?;
+        if let Err(e) = query.reply(query.key_expr().clone(), body).wait() {
+            tracing::warn!("cannot answer a start request: {e}");
+        }
+        // The query ends when it is dropped: only then does the launcher's request complete.
+        drop(query);
+        match opened {
+            Ok(hosted) => {
+                let id = hosted.start.run_id.clone();
+                eprintln!("swarmhunt host: run {id} started");
+                if let Err(e) = hosted.serve(&stop) {
+                    eprintln!("swarmhunt host: run {id}: {e:#}");
+                }
+                eprintln!("swarmhunt host: run {id} finished");
+                if once {
+                    break;
+                }
+            }
+            Err(reason) => eprintln!("swarmhunt host: refused a run: {reason}"),
+        }
+    }
+    let _ = z(session.close().wait());
+    Ok(())
+}
+
+/// Why this host cannot take `s`, if it cannot.
+fn refusal(s: &Start) -> Option<String> {
+    let here = wire_fingerprint();
+    if s.protocol != wire::PROTOCOL {
+        return Some(format!(
+            "protocol {} from the launcher, {} here",
+            s.protocol,
+            wire::PROTOCOL
+        ));
+    }
+    if s.fingerprint != here {
+        return Some(format!(
+            "message layout differs: launcher `{}`, host `{here}` (architecture, byte order or build)",
+            s.fingerprint
+        ));
+    }
+    if s.version != env!("CARGO_PKG_VERSION") {
+        return Some(format!(
+            "swarmhunt {} on the launcher, {} here",
+            s.version,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    let bad = s.placed.iter().find(|&&i| i >= s.hunters);
+    bad.map(|i| format!("hunter {i} placed here, but the run has {}", s.hunters))
+}
+
+/// One run served on this host.
+struct Hosted {
+    start: Start,
+    session: zenoh::Session,
+    local: RunIpc,
+    dir: PathBuf,
+    bridge: Option<Bridge>,
+    _lock: RunLock,
+}
+
+impl Hosted {
+    fn open(session: &zenoh::Session, start: Start) -> anyhow::Result<Self> {
+        let local = RunIpc::new(&format!("{}h{}", start.run_id, start.slot), start.hunters);
+        let _ = local.remove_all();
+        let lock = local.lock().context("cannot take the run's lock")?;
+        let dir = std::env::temp_dir().join(format!("swarmhunt-host-{}", local.run_id));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let placed = start.placed.clone();
+        let here = move |i: usize| placed.contains(&i);
+        let mut reads: Vec<Channel> = Vec::new();
+        let mut writes = vec![Channel::Tick, Channel::Assign];
+        for i in 0..start.hunters {
+            let c = i as u16;
+            if here(i) {
+                reads.extend([Channel::State(c), Channel::Cmd(c)]);
+                writes.push(Channel::Obs(c));
+            } else {
+                writes.push(Channel::State(c));
+            }
+        }
+        reads.push(Channel::Hello);
+        let plan = Plan {
+            local: RunIpc::new(&local.run_id, local.hunters),
+            run_id: start.run_id.clone(),
+            me: start.host.clone(),
+            reads,
+            writes,
+            last: |c| matches!(c, Channel::Cmd(_)),
+            local_agents: start
+                .placed
+                .iter()
+                .map(|&i| AgentId::Hunter(i).to_string())
+                .collect(),
+            links: vec![Link {
+                peer: wire::LAUNCHER.to_string(),
+                session: session.clone(),
+                wants: Box::new(|_| true),
+            }],
+        };
+        let bridge = Bridge::start(plan)?;
+        Ok(Self {
+            start,
+            session: session.clone(),
+            local,
+            dir,
+            bridge: Some(bridge),
+            _lock: lock,
+        })
+    }
+
+    /// Runs the placed hunters as the launcher orders until it says the run is over (or is
+    /// gone); then sends the files back and cleans up.
+    fn serve(mut self, stop: &StopFlag) -> anyhow::Result<()> {
+        let s = &self.session;
+        let run_id = self.start.run_id.clone();
+        let report_pub = z(s
+            .declare_publisher(wire::report_key(&run_id, &self.start.host))
+            .congestion_control(CongestionControl::Block)
+            .wait())?;
+        let report = |r: &Report| {
+            let body = serde_json::to_vec(r).unwrap_or_default();
+            if let Err(e) = report_pub.put(body).wait() {
+                tracing::warn!("cannot report to the launcher: {e}");
+            }
+        };
+        let control = z(s
+            .declare_subscriber(wire::control_key(&run_id, &self.start.host))
+            .wait())?;
+        let launcher = z(s
+            .liveliness()
+            .declare_subscriber(wire::alive_key(&run_id, wire::LAUNCHER))
+            .history(true)
+            .wait())?;
+        let opts = SwarmOptions::default();
+        let spawner = Spawner {
+            run_id: self.local.run_id.clone(),
+            run_dir: &self.dir,
+            scenario: self.start.scenario.clone(),
+            opts: &opts,
+            clock: RunClock::start(),
+        };
+        let mut children: BTreeMap<usize, Running> = BTreeMap::new();
+        let mut launcher_seen = false;
+        let mut launcher_gone: Option<Instant> = None;
+        let opened = Instant::now();
+        loop {
+            if stop.stopped() {
+                break;
+            }
+            while let Ok(Some(sample)) = launcher.try_recv() {
+                match sample.kind() {
+                    SampleKind::Put => (launcher_seen, launcher_gone) = (true, None),
+                    SampleKind::Delete => launcher_gone = Some(Instant::now()),
+                }
+            }
+            let never_came = !launcher_seen && opened.elapsed() > Duration::from_secs(10);
+            if never_came || launcher_gone.is_some_and(|t| t.elapsed() >= LAUNCHER_GONE_AFTER) {
+                eprintln!("swarmhunt host: the launcher of run {run_id} is gone; stopping");
+                break;
+            }
+            let mut finish = false;
+            while let Ok(Some(sample)) = control.try_recv() {
+                let order: Result<Control, _> =
+                    serde_json::from_slice(&sample.payload().to_bytes());
+                match order {
+                    Ok(Control::Finish) => finish = true,
+                    Ok(Control::Spawn { hunter }) if self.start.placed.contains(&hunter) => {
+                        match spawner.spawn(AgentId::Hunter(hunter), false) {
+                            Ok(r) => {
+                                report(&Report::Started {
+                                    hunter,
+                                    pid: r.pid(),
+                                });
+                                children.insert(hunter, r);
+                            }
+                            Err(e) => report(&Report::Failed {
+                                hunter,
+                                reason: format!("{e:#}"),
+                            }),
+                        }
+                    }
+                    Ok(Control::Kill { hunter }) => {
+                        if let Some(r) = children.get_mut(&hunter) {
+                            r.kill_now();
+                        }
+                    }
+                    Ok(Control::Terminate { hunter }) => {
+                        if let Some(r) = children.get(&hunter) {
+                            r.signal(Signal::SIGTERM);
+                        }
+                    }
+                    Ok(other) => tracing::warn!("ignored {other:?}: not a hunter of this host"),
+                    Err(e) => tracing::warn!("ignored a control message: {e}"),
+                }
+            }
+            report_exits(&mut children, &report);
+            if finish {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let mut all: Vec<Running> = std::mem::take(&mut children).into_values().collect();
+        stop_all(&mut all);
+        let mut left: BTreeMap<usize, Running> = all
+            .into_iter()
+            .filter_map(|r| r.agent.hunter().map(|i| (i, r)))
+            .collect();
+        report_exits(&mut left, &report);
+        if let Some(b) = self.bridge.take() {
+            let stats = b.stop();
+            let text = serde_json::to_vec_pretty(&stats).unwrap_or_default();
+            let _ = std::fs::create_dir_all(self.dir.join("agents"));
+            let _ = std::fs::write(
+                self.dir
+                    .join("agents")
+                    .join(format!("bridge-{}.json", self.start.host)),
+                text,
+            );
+        }
+        report(&Report::Files {
+            files: gather(&self.dir),
+        });
+        let _ = self.local.remove_all();
+        let _ = std::fs::remove_dir_all(&self.dir);
+        report(&Report::Finished);
+        Ok(())
+    }
+}
+
+/// Reports each child that has ended and not been reported.
+fn report_exits(children: &mut BTreeMap<usize, Running>, report: &impl Fn(&Report)) {
+    let mut list: Vec<&mut Running> = children.values_mut().collect();
+    for r in list.iter_mut() {
+        reap(std::slice::from_mut(&mut **r));
+        if let (Some(status), false) = (r.status, r.handled) {
+            r.handled = true;
+            if let Some(hunter) = r.agent.hunter() {
+                report(&Report::Exited {
+                    hunter,
+                    pid: r.pid(),
+                    wait_status: status.into_raw(),
+                });
+            }
+        }
+    }
+}
+
+/// Every file under `dir`, as paths relative to it.
+fn gather(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        let mut entries: Vec<_> = entries.flatten().map(|e| e.path()).collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                stack.push(p);
+            } else if let (Ok(rel), Ok(bytes)) = (p.strip_prefix(dir), std::fs::read(&p)) {
+                out.push((rel.to_string_lossy().into_owned(), bytes));
+            }
+        }
+    }
+    out
+}

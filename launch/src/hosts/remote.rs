@@ -1,0 +1,393 @@
+//! The launcher's side of a run across hosts: it connects to every host (a host that cannot be
+//! reached, or refuses, fails the start with a line that names it), asks each to take its
+//! hunters, runs the hub bridge, and gives the supervisor a [`RemoteChild`] per remote hunter
+//! that starts, signals, kills and reaps like a local child. At the end it gathers the files the
+//! hosts' agents wrote into the run folder.
+
+use std::collections::BTreeMap;
+use std::os::unix::process::ExitStatusExt;
+use std::path::Path;
+use std::process::ExitStatus;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, anyhow, bail};
+use swarmhunt_shared::AgentId;
+use swarmhunt_shared::ipc::{Channel, RunIpc, wire_fingerprint};
+use zenoh::Wait;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+
+use super::bridge::{Bridge, BridgeStats, Link, Plan};
+use super::wire::{self, Control, Report, Start, StartReply};
+use super::{HostSpec, Placement, at_host, hunters_on, open_session, z, zenoh_config};
+
+/// How long a host gets to answer an order (start a hunter, finish the run).
+const ANSWER_WITHIN: Duration = Duration::from_secs(10);
+
+/// What a host has reported.
+#[derive(Debug, Default)]
+struct Reports {
+    /// Each hunter's newest process.
+    started: BTreeMap<usize, u32>,
+    /// Raw wait statuses of the processes that ended, by pid.
+    exited: BTreeMap<u32, i32>,
+    failed: BTreeMap<usize, String>,
+    files: Option<Vec<(String, Vec<u8>)>>,
+    finished: bool,
+}
+
+/// One connected host.
+struct HostEnd {
+    spec: HostSpec,
+    session: zenoh::Session,
+    control: Publisher<'static>,
+    reports: Arc<Mutex<Reports>>,
+    _reports_sub: Subscriber<()>,
+    _alive: LivelinessToken,
+}
+
+impl HostEnd {
+    fn order(&self, c: Control) -> anyhow::Result<()> {
+        let body = serde_json::to_vec(&c)?;
+        z(self.control.put(body).wait())
+    }
+
+    fn reports(&self) -> std::sync::MutexGuard<'_, Reports> {
+        self.reports.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Waits up to [`ANSWER_WITHIN`] for `done` to hold of the reports.
+    fn await_report<T>(&self, mut done: impl FnMut(&Reports) -> Option<T>) -> Option<T> {
+        let start = Instant::now();
+        while start.elapsed() < ANSWER_WITHIN {
+            if let Some(v) = done(&self.reports()) {
+                return Some(v);
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        None
+    }
+}
+
+/// Every host of a run, from the launcher.
+pub(crate) struct RemoteHosts {
+    hosts: Vec<Arc<HostEnd>>,
+    placement: Placement,
+    bridge: Option<Bridge>,
+    finished: bool,
+}
+
+impl std::fmt::Debug for RemoteHosts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<&str> = self.hosts.iter().map(|h| h.spec.name.as_str()).collect();
+        f.debug_struct("RemoteHosts")
+            .field("hosts", &names)
+            .finish()
+    }
+}
+
+impl RemoteHosts {
+    /// Connects to every host and has each take its hunters of run `run` (`scenario`: the
+    /// resolved scenario the agents get); then starts the hub bridge on `local`.
+    pub fn start(
+        specs: &[HostSpec],
+        placement: &Placement,
+        local: &RunIpc,
+        scenario: &[u8],
+    ) -> anyhow::Result<Self> {
+        let run_id = local.run_id.clone();
+        let mut hosts = Vec::new();
+        for (slot, spec) in specs.iter().enumerate() {
+            let end = at_host(connect(spec, &run_id), spec)?;
+            let start = Start {
+                protocol: wire::PROTOCOL,
+                fingerprint: wire_fingerprint(),
+                version: env!("CARGO_PKG_VERSION").to_string(),
+                run_id: run_id.clone(),
+                host: spec.name.clone(),
+                slot,
+                hunters: local.hunters,
+                placed: hunters_on(placement, slot),
+                scenario: scenario.to_vec(),
+            };
+            at_host(ask_to_start(&end.session, &start), spec)?;
+            hosts.push(Arc::new(end));
+        }
+        let bridge = Bridge::start(hub_plan(local, placement, &hosts))?;
+        Ok(Self {
+            hosts,
+            placement: placement.clone(),
+            bridge: Some(bridge),
+            finished: false,
+        })
+    }
+
+    /// Is `agent` placed on a host?
+    pub fn is_remote(&self, agent: AgentId) -> bool {
+        agent
+            .hunter()
+            .is_some_and(|i| self.placement.get(i).copied().flatten().is_some())
+    }
+
+    /// Starts remote hunter `hunter` (again) on its host.
+    pub fn spawn(&self, hunter: usize) -> anyhow::Result<RemoteChild> {
+        let h = self
+            .placement
+            .get(hunter)
+            .copied()
+            .flatten()
+            .ok_or_else(|| anyhow!("hunter-{hunter} is not placed on a host"))?;
+        let host = Arc::clone(&self.hosts[h]);
+        let before = {
+            let mut r = host.reports();
+            r.failed.remove(&hunter);
+            r.started.get(&hunter).copied()
+        };
+        host.order(Control::Spawn { hunter })?;
+        let answer = host.await_report(|r| {
+            if let Some(reason) = r.failed.get(&hunter) {
+                return Some(Err(reason.clone()));
+            }
+            r.started
+                .get(&hunter)
+                .copied()
+                .filter(|&pid| Some(pid) != before)
+                .map(Ok)
+        });
+        let name = &host.spec.name;
+        match answer {
+            Some(Ok(pid)) => Ok(RemoteChild { host, hunter, pid }),
+            Some(Err(reason)) => bail!("host `{name}` cannot start hunter-{hunter}: {reason}"),
+            None => bail!("host `{name}` did not start hunter-{hunter} within {ANSWER_WITHIN:?}"),
+        }
+    }
+
+    /// Ends the run on every host (they stop their hunters and clean up) and writes the files
+    /// their agents wrote into `run_dir`; then stops the bridge.
+    pub fn finish(&mut self, run_dir: Option<&Path>) -> BridgeStats {
+        if self.finished {
+            return BridgeStats::default();
+        }
+        self.finished = true;
+        for host in &self.hosts {
+            if let Err(e) = host.order(Control::Finish) {
+                tracing::warn!(
+                    "host `{}`: cannot send the end of the run: {e}",
+                    host.spec.name
+                );
+            }
+        }
+        for host in &self.hosts {
+            if host.await_report(|r| r.finished.then_some(())).is_none() {
+                tracing::warn!(
+                    "host `{}` did not confirm the end of the run within {ANSWER_WITHIN:?}",
+                    host.spec.name
+                );
+            }
+            if let (Some(dir), Some(files)) = (run_dir, host.reports().files.take()) {
+                for (rel, bytes) in files {
+                    if let Err(e) = write_gathered(dir, &rel, &bytes) {
+                        tracing::warn!("host `{}`: {e:#}", host.spec.name);
+                    }
+                }
+            }
+        }
+        let stats = self.bridge.take().map(Bridge::stop).unwrap_or_default();
+        for host in &self.hosts {
+            let _ = host.session.close().wait();
+        }
+        stats
+    }
+}
+
+impl Drop for RemoteHosts {
+    fn drop(&mut self) {
+        let _ = self.finish(None);
+    }
+}
+
+/// Writes a file a host gathered, if it is one of the agents' own (under `agents/`).
+fn write_gathered(dir: &Path, rel: &str, bytes: &[u8]) -> anyhow::Result<()> {
+    let path = Path::new(rel);
+    let safe = path.starts_with("agents")
+        && path
+            .components()
+            .all(|c| matches!(c, std::path::Component::Normal(_)));
+    if !safe {
+        bail!("refused a gathered file outside agents/: {rel}");
+    }
+    let to = dir.join(path);
+    if let Some(parent) = to.parent() {
+        std::fs::create_dir_all(parent)?;
+    }
+    std::fs::write(&to, bytes).with_context(|| format!("cannot write {}", to.display()))
+}
+
+fn connect(spec: &HostSpec, run_id: &str) -> anyhow::Result<HostEnd> {
+    let session = open_session(zenoh_config(None, &[spec.endpoint.as_str()])?)
+        .context("cannot be reached")?;
+    let reports = Arc::new(Mutex::new(Reports::default()));
+    let sink = Arc::clone(&reports);
+    let reports_sub = z(session
+        .declare_subscriber(wire::report_key(run_id, &spec.name))
+        .callback(move |sample| {
+            let Ok(r) = serde_json::from_slice::<Report>(&sample.payload().to_bytes()) else {
+                tracing::warn!("ignored a host report that does not parse");
+                return;
+            };
+            let mut s = sink.lock().unwrap_or_else(|p| p.into_inner());
+            match r {
+                Report::Started { hunter, pid } => {
+                    s.started.insert(hunter, pid);
+                }
+                Report::Exited {
+                    pid, wait_status, ..
+                } => {
+                    s.exited.insert(pid, wait_status);
+                }
+                Report::Failed { hunter, reason } => {
+                    s.failed.insert(hunter, reason);
+                }
+                Report::Files { files } => s.files = Some(files),
+                Report::Finished => s.finished = true,
+            }
+        })
+        .wait())?;
+    let control = z(session
+        .declare_publisher(wire::control_key(run_id, &spec.name))
+        .congestion_control(CongestionControl::Block)
+        .wait())?;
+    let alive = z(session
+        .liveliness()
+        .declare_token(wire::alive_key(run_id, wire::LAUNCHER))
+        .wait())?;
+    Ok(HostEnd {
+        spec: spec.clone(),
+        session,
+        control,
+        reports,
+        _reports_sub: reports_sub,
+        _alive: alive,
+    })
+}
+
+fn ask_to_start(session: &zenoh::Session, start: &Start) -> anyhow::Result<()> {
+    let replies = z(session
+        .get(wire::START_KEY)
+        .payload(serde_json::to_vec(start)?)
+        .timeout(ANSWER_WITHIN)
+        .wait())?;
+    let reply = replies
+        .recv()
+        .map_err(|_| anyhow!("no `swarmhunt host` answers there"))?;
+    let sample = reply
+        .result()
+        .map_err(|e| anyhow!("the start request failed: {:?}", e.payload().to_bytes()))?;
+    let answer: StartReply = serde_json::from_slice(&sample.payload().to_bytes())
+        .context("its answer does not parse")?;
+    match answer {
+        StartReply::Ready => Ok(()),
+        StartReply::Refused { reason } => bail!("refused the run: {reason}"),
+    }
+}
+
+/// The hub's bridge: the tick, the assignment and every local hunter's state go to every host;
+/// a remote hunter's observation to its host; remote states and commands, and hellos, come in.
+fn hub_plan(local: &RunIpc, placement: &Placement, hosts: &[Arc<HostEnd>]) -> Plan {
+    let mut reads = vec![Channel::Tick, Channel::Assign];
+    let mut writes = vec![Channel::Hello];
+    let mut local_agents = vec![AgentId::World.to_string(), AgentId::Coordinator.to_string()];
+    for (i, place) in placement.iter().enumerate() {
+        let c = i as u16;
+        match place {
+            None => {
+                reads.push(Channel::State(c));
+                local_agents.push(AgentId::Hunter(i).to_string());
+            }
+            Some(_) => {
+                reads.push(Channel::Obs(c));
+                writes.extend([Channel::State(c), Channel::Cmd(c)]);
+            }
+        }
+    }
+    let links = hosts
+        .iter()
+        .enumerate()
+        .map(|(h, host)| {
+            let placed = placement.clone();
+            Link {
+                peer: host.spec.name.clone(),
+                session: host.session.clone(),
+                wants: Box::new(move |ch| match ch {
+                    Channel::Tick | Channel::Assign => true,
+                    Channel::Obs(i) => placed.get(i as usize) == Some(&Some(h)),
+                    Channel::State(i) => placed.get(i as usize) != Some(&Some(h)),
+                    _ => false,
+                }),
+            }
+        })
+        .collect();
+    Plan {
+        local: RunIpc::new(&local.run_id, local.hunters),
+        run_id: local.run_id.clone(),
+        me: wire::LAUNCHER.to_string(),
+        reads,
+        writes,
+        last: |c| c == Channel::Tick,
+        local_agents,
+        links,
+    }
+}
+
+/// A hunter's process on another host, as the supervisor sees it.
+pub(crate) struct RemoteChild {
+    host: Arc<HostEnd>,
+    hunter: usize,
+    pid: u32,
+}
+
+impl std::fmt::Debug for RemoteChild {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "hunter-{} (pid {}) on {}",
+            self.hunter, self.pid, self.host.spec.name
+        )
+    }
+}
+
+impl RemoteChild {
+    pub fn id(&self) -> u32 {
+        self.pid
+    }
+
+    /// How it ended, if its host has said so.
+    pub fn try_wait(&self) -> Option<ExitStatus> {
+        let r = self.host.reports();
+        r.exited.get(&self.pid).map(|&ws| ExitStatus::from_raw(ws))
+    }
+
+    /// SIGKILL on its host, and wait for the host's report (a host that does not answer counts
+    /// as the kill done).
+    pub fn kill_and_wait(&self) -> ExitStatus {
+        if let Some(s) = self.try_wait() {
+            return s;
+        }
+        let _ = self.host.order(Control::Kill {
+            hunter: self.hunter,
+        });
+        let pid = self.pid;
+        self.host
+            .await_report(|r| r.exited.get(&pid).copied())
+            .map_or(ExitStatus::from_raw(9), ExitStatus::from_raw)
+    }
+
+    /// SIGTERM on its host.
+    pub fn terminate(&self) {
+        let _ = self.host.order(Control::Terminate {
+            hunter: self.hunter,
+        });
+    }
+}

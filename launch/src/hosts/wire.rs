@@ -1,0 +1,217 @@
+//! What the launcher and a host say to each other over Zenoh: the key expressions, the control
+//! messages (JSON: few and small) and the message frames (the run's messages as their bytes,
+//! batched, in the order the bridge read them).
+
+use serde::{Deserialize, Serialize};
+use swarmhunt_shared::ipc::Channel;
+
+/// Raised when what the two ends say to each other changes.
+pub const PROTOCOL: u32 = 1;
+
+/// The name the launcher's end goes by in keys.
+pub const LAUNCHER: &str = "launcher";
+
+/// The host's queryable that starts a run.
+pub const START_KEY: &str = "swarmhunt/host/start";
+
+/// Frames for `dest` (a host's name, or [`LAUNCHER`]).
+pub fn frames_key(run: &str, dest: &str) -> String {
+    format!("swarmhunt/run/{run}/frames/{dest}")
+}
+
+/// The launcher's orders to host `host`.
+pub fn control_key(run: &str, host: &str) -> String {
+    format!("swarmhunt/run/{run}/control/{host}")
+}
+
+/// Host `host`'s reports to the launcher.
+pub fn report_key(run: &str, host: &str) -> String {
+    format!("swarmhunt/run/{run}/report/{host}")
+}
+
+/// The liveliness token of `agent` while its process is alive (on any host).
+pub fn alive_key(run: &str, agent: &str) -> String {
+    format!("swarmhunt/run/{run}/alive/{agent}")
+}
+
+/// Every liveliness token of a run.
+pub fn alive_all(run: &str) -> String {
+    format!("swarmhunt/run/{run}/alive/*")
+}
+
+/// The agent a liveliness key names.
+pub fn agent_of_alive_key(key: &str) -> Option<&str> {
+    key.rsplit_once("/alive/").map(|(_, agent)| agent)
+}
+
+/// The launcher's request to run some hunters of a run on a host.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Start {
+    pub protocol: u32,
+    /// [`swarmhunt_shared::ipc::wire_fingerprint`] of the launcher's build.
+    pub fingerprint: String,
+    pub version: String,
+    pub run_id: String,
+    /// The host's name in the launcher's `--hosts`: its keys use it.
+    pub host: String,
+    /// Its place in `--hosts` (0, 1, ...): its local run id is `<run id>h<slot>`.
+    pub slot: usize,
+    /// The run's hunter count (the services' sizes).
+    pub hunters: usize,
+    /// The hunters this host runs.
+    pub placed: Vec<usize>,
+    /// The resolved scenario, as the launcher hands it to every agent.
+    pub scenario: Vec<u8>,
+}
+
+/// The host's answer to a [`Start`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum StartReply {
+    Ready,
+    Refused { reason: String },
+}
+
+/// The launcher's orders to a host during a run.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub enum Control {
+    /// Start hunter `hunter`'s process (again).
+    Spawn { hunter: usize },
+    /// SIGKILL hunter `hunter`'s process.
+    Kill { hunter: usize },
+    /// SIGTERM hunter `hunter`'s process.
+    Terminate { hunter: usize },
+    /// The run is over: stop every process, send the files back, clean up.
+    Finish,
+}
+
+/// A host's reports during a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Report {
+    Started {
+        hunter: usize,
+        pid: u32,
+    },
+    /// A process ended; `wait_status` is its raw wait status (as `waitpid` gives it).
+    Exited {
+        hunter: usize,
+        pid: u32,
+        wait_status: i32,
+    },
+    /// A hunter could not be started.
+    Failed {
+        hunter: usize,
+        reason: String,
+    },
+    /// The files the host's agents wrote into their run folder, relative paths and contents.
+    Files {
+        files: Vec<(String, Vec<u8>)>,
+    },
+    /// Nothing of the run is left on the host.
+    Finished,
+}
+
+/// The frame header: channel tag, channel index, payload length.
+const HEADER: usize = 1 + 2 + 4;
+
+/// Appends one message to a batch.
+pub fn push_frame(batch: &mut Vec<u8>, ch: Channel, bytes: &[u8]) {
+    let (tag, index) = ch.code();
+    batch.push(tag);
+    batch.extend_from_slice(&index.to_le_bytes());
+    batch.extend_from_slice(&(bytes.len() as u32).to_le_bytes());
+    batch.extend_from_slice(bytes);
+}
+
+/// A batch that cannot be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FrameError {
+    #[error("a frame is cut off at byte {0}")]
+    CutOff(usize),
+    #[error("unknown channel tag {0}")]
+    UnknownChannel(u8),
+    #[error("{0:?}: {1} bytes, a message has {2}")]
+    Length(Channel, usize, usize),
+}
+
+/// The messages of a batch, in order; the whole batch is refused if any frame is malformed.
+pub fn read_frames(batch: &[u8]) -> Result<Vec<(Channel, &[u8])>, FrameError> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while at < batch.len() {
+        let head = batch.get(at..at + HEADER).ok_or(FrameError::CutOff(at))?;
+        let tag = head[0];
+        let index = u16::from_le_bytes([head[1], head[2]]);
+        let len = u32::from_le_bytes([head[3], head[4], head[5], head[6]]) as usize;
+        let ch = Channel::from_code(tag, index).ok_or(FrameError::UnknownChannel(tag))?;
+        if len != ch.message_len() {
+            return Err(FrameError::Length(ch, len, ch.message_len()));
+        }
+        let body = batch
+            .get(at + HEADER..at + HEADER + len)
+            .ok_or(FrameError::CutOff(at))?;
+        out.push((ch, body));
+        at += HEADER + len;
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn msg(ch: Channel, fill: u8) -> Vec<u8> {
+        vec![fill; ch.message_len()]
+    }
+
+    #[test]
+    fn frames_come_back_in_order() {
+        let sent = [
+            (Channel::State(2), msg(Channel::State(2), 7)),
+            (Channel::Cmd(2), msg(Channel::Cmd(2), 9)),
+            (Channel::Hello, msg(Channel::Hello, 1)),
+        ];
+        let mut batch = Vec::new();
+        for (ch, m) in &sent {
+            push_frame(&mut batch, *ch, m);
+        }
+        let got = read_frames(&batch).unwrap();
+        assert_eq!(got.len(), 3);
+        for ((ch, m), (gch, gm)) in sent.iter().zip(&got) {
+            assert_eq!(ch, gch);
+            assert_eq!(&m[..], *gm);
+        }
+    }
+
+    #[test]
+    fn a_malformed_batch_is_refused() {
+        let mut batch = Vec::new();
+        push_frame(&mut batch, Channel::Tick, &msg(Channel::Tick, 3));
+        let cut = &batch[..batch.len() - 1];
+        assert_eq!(read_frames(cut), Err(FrameError::CutOff(0)));
+        let mut wrong = Vec::new();
+        push_frame(&mut wrong, Channel::Tick, &[0; 5]);
+        assert_eq!(
+            read_frames(&wrong),
+            Err(FrameError::Length(
+                Channel::Tick,
+                5,
+                Channel::Tick.message_len()
+            ))
+        );
+        let mut unknown = batch.clone();
+        unknown[0] = 99;
+        assert_eq!(read_frames(&unknown), Err(FrameError::UnknownChannel(99)));
+    }
+
+    #[test]
+    fn alive_keys_name_their_agent() {
+        assert_eq!(
+            agent_of_alive_key(&alive_key("r1", "hunter-3")),
+            Some("hunter-3")
+        );
+    }
+}
