@@ -8,6 +8,7 @@ mod bench_pso;
 mod clutter;
 mod faults;
 mod hardening;
+mod hosts;
 mod hunt;
 mod ipc;
 mod latency;

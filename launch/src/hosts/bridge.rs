@@ -23,8 +23,10 @@ use super::{wire, z};
 /// How often the bridge looks at its local agents' node states.
 const LIVENESS_EVERY: Duration = Duration::from_millis(20);
 
-/// How long an idle pass sleeps.
-const IDLE: Duration = Duration::from_micros(100);
+/// How long an idle pass sleeps: from the shortest, doubling while nothing moves, up to the
+/// longest (so an idle bridge costs little CPU and a busy one adds at most tens of µs).
+const IDLE_MIN: Duration = Duration::from_micros(20);
+const IDLE_MAX: Duration = Duration::from_micros(500);
 
 /// One peer of this end.
 pub(crate) struct Link {
@@ -194,6 +196,7 @@ impl Ends {
     fn run(&mut self, stop: &AtomicBool) {
         let mut last_liveness = Instant::now() - LIVENESS_EVERY;
         let (mut first, mut rest) = (Vec::new(), Vec::new());
+        let mut idle = IDLE_MIN;
         while !stop.load(Ordering::Relaxed) {
             let mut moved = self.send(&mut first, &mut rest);
             moved |= self.receive();
@@ -202,8 +205,11 @@ impl Ends {
                 self.announce();
             }
             self.follow_remote_liveness();
-            if !moved {
-                std::thread::sleep(IDLE);
+            if moved {
+                idle = IDLE_MIN;
+            } else {
+                std::thread::sleep(idle);
+                idle = (idle * 2).min(IDLE_MAX);
             }
         }
     }
@@ -338,7 +344,9 @@ impl Ends {
                 let Some(agent) = wire::agent_of_alive_key(sample.key_expr().as_str()) else {
                     continue;
                 };
-                if self.local_agents.iter().any(|a| a == agent) {
+                // Agents only (not the launcher's or a host's own token), and not this end's.
+                let is_agent = agent.parse::<swarmhunt_shared::AgentId>().is_ok();
+                if !is_agent || self.local_agents.iter().any(|a| a == agent) {
                     continue;
                 }
                 match sample.kind() {

@@ -116,6 +116,8 @@ struct Hosted {
     local: RunIpc,
     dir: PathBuf,
     bridge: Option<Bridge>,
+    /// This host's token for the run: while it is there, the launcher expects reports.
+    _alive: zenoh::liveliness::LivelinessToken,
     _lock: RunLock,
 }
 
@@ -161,12 +163,20 @@ impl Hosted {
             }],
         };
         let bridge = Bridge::start(plan)?;
+        let alive = z(session
+            .liveliness()
+            .declare_token(wire::alive_key(
+                &start.run_id,
+                &wire::host_agent(&start.host),
+            ))
+            .wait())?;
         Ok(Self {
             start,
             session: session.clone(),
             local,
             dir,
             bridge: Some(bridge),
+            _alive: alive,
             _lock: lock,
         })
     }

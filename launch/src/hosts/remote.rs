@@ -23,6 +23,9 @@ use super::bridge::{Bridge, BridgeStats, Link, Plan};
 use super::wire::{self, Control, Report, Start, StartReply};
 use super::{HostSpec, Placement, at_host, hunters_on, open_session, z, zenoh_config};
 
+/// The wait status of a process killed by SIGKILL.
+const SIGKILLED: i32 = 9;
+
 /// How long a host gets to answer an order (start a hunter, finish the run).
 const ANSWER_WITHIN: Duration = Duration::from_secs(10);
 
@@ -36,6 +39,15 @@ struct Reports {
     failed: BTreeMap<usize, String>,
     files: Option<Vec<(String, Vec<u8>)>>,
     finished: bool,
+    /// The host's own token went: it died, or the link to it is cut.
+    gone: bool,
+}
+
+impl Reports {
+    /// Nothing more will come from the host.
+    fn over(&self) -> bool {
+        self.finished || self.gone
+    }
 }
 
 /// One connected host.
@@ -45,6 +57,7 @@ struct HostEnd {
     control: Publisher<'static>,
     reports: Arc<Mutex<Reports>>,
     _reports_sub: Subscriber<()>,
+    _host_alive: Subscriber<()>,
     _alive: LivelinessToken,
 }
 
@@ -180,7 +193,7 @@ impl RemoteHosts {
             }
         }
         for host in &self.hosts {
-            if host.await_report(|r| r.finished.then_some(())).is_none() {
+            if host.await_report(|r| r.over().then_some(())).is_none() {
                 tracing::warn!(
                     "host `{}` did not confirm the end of the run within {ANSWER_WITHIN:?}",
                     host.spec.name
@@ -255,6 +268,16 @@ fn connect(spec: &HostSpec, run_id: &str) -> anyhow::Result<HostEnd> {
             }
         })
         .wait())?;
+    let sink = Arc::clone(&reports);
+    let host_alive = z(session
+        .liveliness()
+        .declare_subscriber(wire::alive_key(run_id, &wire::host_agent(&spec.name)))
+        .callback(move |sample| {
+            if sample.kind() == zenoh::sample::SampleKind::Delete {
+                sink.lock().unwrap_or_else(|p| p.into_inner()).gone = true;
+            }
+        })
+        .wait())?;
     let control = z(session
         .declare_publisher(wire::control_key(run_id, &spec.name))
         .congestion_control(CongestionControl::Block)
@@ -269,6 +292,7 @@ fn connect(spec: &HostSpec, run_id: &str) -> anyhow::Result<HostEnd> {
         control,
         reports,
         _reports_sub: reports_sub,
+        _host_alive: host_alive,
         _alive: alive,
     })
 }
@@ -363,10 +387,15 @@ impl RemoteChild {
         self.pid
     }
 
-    /// How it ended, if its host has said so.
+    /// How it ended, if its host has said so. Once the host has finished the run, a process
+    /// it did not report has been killed with the rest.
     pub fn try_wait(&self) -> Option<ExitStatus> {
         let r = self.host.reports();
-        r.exited.get(&self.pid).map(|&ws| ExitStatus::from_raw(ws))
+        match r.exited.get(&self.pid) {
+            Some(&ws) => Some(ExitStatus::from_raw(ws)),
+            None if r.over() => Some(ExitStatus::from_raw(SIGKILLED)),
+            None => None,
+        }
     }
 
     /// SIGKILL on its host, and wait for the host's report (a host that does not answer counts
@@ -380,8 +409,11 @@ impl RemoteChild {
         });
         let pid = self.pid;
         self.host
-            .await_report(|r| r.exited.get(&pid).copied())
-            .map_or(ExitStatus::from_raw(9), ExitStatus::from_raw)
+            .await_report(|r| {
+                let gone = r.over().then_some(SIGKILLED);
+                r.exited.get(&pid).copied().or(gone)
+            })
+            .map_or(ExitStatus::from_raw(SIGKILLED), ExitStatus::from_raw)
     }
 
     /// SIGTERM on its host.

@@ -34,6 +34,11 @@ pub fn alive_key(run: &str, agent: &str) -> String {
     format!("swarmhunt/run/{run}/alive/{agent}")
 }
 
+/// The name a host's own liveliness token goes by (it holds it while it serves the run).
+pub fn host_agent(host: &str) -> String {
+    format!("host-{host}")
+}
+
 /// Every liveliness token of a run.
 pub fn alive_all(run: &str) -> String {
     format!("swarmhunt/run/{run}/alive/*")

@@ -1,0 +1,490 @@
+//! One swarm across hosts: `swarmhunt host` runs in network namespaces joined to the test's own
+//! by veth pairs (`ip netns`, as root), so everything between the launcher and a host crosses a
+//! real TCP link through Zenoh. Each host gets its own shared-memory namespace (its own run id),
+//! so nothing goes around the bridge. Every test removes its namespaces, links and processes,
+//! pass or fail. Needs root and iproute2 (`SWARMHUNT_SKIP_NETNS=1` skips, and says so).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+use crate::support::{
+    RunGuard, TempDir, assert_nothing_left, events, pids, run_id, run_swarmhunt, summary, swarmhunt,
+};
+
+const LIMIT: Duration = Duration::from_secs(180);
+
+/// Whether these tests can run here; a skip is said on stderr.
+fn netns_available() -> bool {
+    if std::env::var_os("SWARMHUNT_SKIP_NETNS").is_some_and(|v| v == "1") {
+        eprintln!("SWARMHUNT_SKIP_NETNS=1: the tests across hosts are skipped");
+        return false;
+    }
+    assert!(
+        {
+            use std::os::unix::fs::MetadataExt as _;
+            std::fs::metadata("/proc/self").is_ok_and(|m| m.uid() == 0)
+        },
+        "the tests across hosts make network namespaces: run them as root, or set SWARMHUNT_SKIP_NETNS=1"
+    );
+    let ip = Command::new("ip").arg("-V").output();
+    assert!(
+        ip.is_ok_and(|o| o.status.success()),
+        "`ip` is missing: install Debian's iproute2, or set SWARMHUNT_SKIP_NETNS=1"
+    );
+    true
+}
+
+fn ip(args: &[&str]) -> bool {
+    Command::new("ip")
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// A network namespace with a veth link to this one: its end is `10.<a>.<b>.2`, ours `.1`.
+struct NetHost {
+    name: String,
+    veth: String,
+    addr: String,
+}
+
+impl NetHost {
+    fn new() -> Self {
+        static N: AtomicU32 = AtomicU32::new(0);
+        let n = N.fetch_add(1, Ordering::Relaxed);
+        let pid = std::process::id();
+        let tag = format!("{}{n}", pid % 100_000);
+        let (name, veth, peer) = (format!("sh{tag}"), format!("shv{tag}"), format!("shp{tag}"));
+        // A /24 per namespace from the test's pid and counter; 10.200.0.0/13 is left to tests.
+        let k = (pid * 7 + n) % 2040;
+        let subnet = format!("10.{}.{}", 200 + k / 255, k % 255);
+        let addr = format!("{subnet}.2");
+        let host = Self {
+            name: name.clone(),
+            veth: veth.clone(),
+            addr: addr.clone(),
+        };
+        let steps: [&[&str]; 8] = [
+            &["netns", "add", &name],
+            &["link", "add", &veth, "type", "veth", "peer", "name", &peer],
+            &["link", "set", &peer, "netns", &name],
+            &["addr", "add", &format!("{subnet}.1/24"), "dev", &veth],
+            &["link", "set", &veth, "up"],
+            &[
+                "-n",
+                &name,
+                "addr",
+                "add",
+                &format!("{addr}/24"),
+                "dev",
+                &peer,
+            ],
+            &["-n", &name, "link", "set", &peer, "up"],
+            &["-n", &name, "link", "set", "lo", "up"],
+        ];
+        for step in steps {
+            assert!(ip(step), "ip {} failed", step.join(" "));
+        }
+        host
+    }
+
+    fn endpoint(&self) -> String {
+        format!("tcp/{}:7447", self.addr)
+    }
+
+    /// The processes inside the namespace.
+    fn pids(&self) -> Vec<u32> {
+        let out = Command::new("ip")
+            .args(["netns", "pids", &self.name])
+            .output()
+            .expect("ip netns pids");
+        String::from_utf8_lossy(&out.stdout)
+            .split_whitespace()
+            .filter_map(|p| p.parse().ok())
+            .collect()
+    }
+
+    /// Deletes the link to the namespace: the host is cut off.
+    fn cut(&self) {
+        assert!(
+            ip(&["link", "del", &self.veth]),
+            "ip link del {}",
+            self.veth
+        );
+    }
+
+    /// Starts `swarmhunt host --once` inside; returns once it listens.
+    fn serve(&self, log: &Path) -> HostProcess {
+        let file = std::fs::File::create(log).expect("host log");
+        let child = Command::new("ip")
+            .args(["netns", "exec", &self.name])
+            .arg(swarmhunt())
+            .args(["host", "--once", "--listen", &self.endpoint()])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(file)
+            .spawn()
+            .expect("start swarmhunt host");
+        let proc = HostProcess {
+            child,
+            log: log.to_path_buf(),
+        };
+        let start = Instant::now();
+        while !proc.log_text().contains("listening on") {
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "the host never listened:\n{}",
+                proc.log_text()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        proc
+    }
+}
+
+impl Drop for NetHost {
+    /// Nothing of the namespace is left: its processes are killed, then it and its link go.
+    fn drop(&mut self) {
+        for pid in self.pids() {
+            let _ = nix::sys::signal::kill(
+                nix::unistd::Pid::from_raw(pid as i32),
+                nix::sys::signal::Signal::SIGKILL,
+            );
+        }
+        let _ = ip(&["link", "del", &self.veth]);
+        let _ = ip(&["netns", "del", &self.name]);
+    }
+}
+
+/// A `swarmhunt host` process (killed on drop if it is still there).
+struct HostProcess {
+    child: Child,
+    log: PathBuf,
+}
+
+impl HostProcess {
+    fn log_text(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    /// Waits for it to end by itself (it serves one run).
+    fn ended_within(&mut self, limit: Duration) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < limit {
+            if self.child.try_wait().ok().flatten().is_some() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
+    }
+}
+
+impl Drop for HostProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn fly(args: &[&str], dir: &Path) -> std::process::Output {
+    let mut all = args.to_vec();
+    all.extend_from_slice(&[
+        "--quiet",
+        "--no-report",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    run_swarmhunt(&all, LIMIT)
+}
+
+fn ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "swarmhunt failed ({:?}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Nothing of the run is left on the host: no process in its namespace (but none was left
+/// there by the test itself), no shared memory under its own run id, no files folder.
+fn assert_host_clean(net: &NetHost, dir: &Path, slot: usize) {
+    let start = Instant::now();
+    while !net.pids().is_empty() && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(
+        net.pids(),
+        Vec::<u32>::new(),
+        "processes left in {}",
+        net.name
+    );
+    let id = format!("{}h{slot}", run_id(dir).expect("run id"));
+    let run = swarmhunt_shared::ipc::RunIpc::new(&id, 1);
+    let (files, root) = run.leftovers();
+    assert!(
+        files.is_empty(),
+        "host's shared-memory files left: {files:?}"
+    );
+    assert!(!root, "host's root folder {} left", run.root().display());
+    let folder = std::env::temp_dir().join(format!("swarmhunt-host-{id}"));
+    assert!(!folder.exists(), "{} left", folder.display());
+}
+
+#[test]
+fn two_hunters_on_another_host_fly_byte_identical_to_inproc() {
+    if !netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-identical");
+    let (ipc, inproc) = (tmp.join("across"), tmp.join("inproc"));
+    let net = NetHost::new();
+    let mut host = net.serve(&tmp.join("host.log"));
+    let _guard = RunGuard::new(&ipc);
+    let hosts = format!("b={}", net.endpoint());
+    let out = fly(
+        &[
+            "run",
+            "scenario2",
+            "--mode",
+            "lockstep",
+            "--hosts",
+            &hosts,
+            "--place",
+            "hunter-2..3@b",
+        ],
+        &ipc,
+    );
+    ok(&out);
+    ok(&fly(
+        &["run", "scenario2", "--transport", "inproc"],
+        &inproc,
+    ));
+    for f in ["trajectory.csv", "vertices.csv", "obstacles.csv"] {
+        let a = std::fs::read(ipc.join(f)).expect(f);
+        let b = std::fs::read(inproc.join(f)).expect(f);
+        assert!(
+            a == b,
+            "{f} differs between the run across hosts and in process"
+        );
+    }
+    // The two remote hunters ran on the host: their statistics came back, and the bridge on
+    // each end moved their messages.
+    for agent in ["hunter-2", "hunter-3"] {
+        let stats: Value = serde_json::from_slice(
+            &std::fs::read(ipc.join(format!("agents/{agent}.json"))).expect("gathered stats"),
+        )
+        .expect("json");
+        assert!(
+            stats["ticks"].as_u64().unwrap_or(0) > 500,
+            "{agent}: {stats}"
+        );
+    }
+    let bridge: Value = serde_json::from_slice(
+        &std::fs::read(ipc.join("agents/bridge-b.json")).expect("host bridge stats"),
+    )
+    .expect("json");
+    assert!(
+        bridge["frames_received"].as_u64().unwrap_or(0) > 1000,
+        "{bridge}"
+    );
+    assert_eq!(bridge["batches_rejected"], 0);
+    assert_eq!(bridge["write_errors"], 0);
+    assert!(
+        host.ended_within(Duration::from_secs(10)),
+        "the host did not end"
+    );
+    assert_nothing_left(&ipc);
+    assert_host_clean(&net, &ipc, 0);
+}
+
+#[test]
+fn twelve_hunters_across_three_hosts_capture() {
+    if !netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-twelve");
+    let dir = tmp.join("run");
+    let (b, c) = (NetHost::new(), NetHost::new());
+    let _hb = b.serve(&tmp.join("b.log"));
+    let _hc = c.serve(&tmp.join("c.log"));
+    let _guard = RunGuard::new(&dir);
+    let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
+    let out = fly(
+        &[
+            "run", "team-12", "--seed", "1", "--mode", "lockstep", "--hosts", &hosts,
+        ],
+        &dir,
+    );
+    ok(&out);
+    let s = summary(&dir);
+    assert_eq!(s["captured"], true, "{s:#}");
+    assert_eq!(s["collisions"], 0);
+    // Spread evenly: four here, four on each host.
+    let started: Vec<String> = pids(&dir).into_iter().map(|(n, _)| n).collect();
+    assert_eq!(
+        started.iter().filter(|n| n.starts_with("hunter-")).count(),
+        12
+    );
+    for (net, slot) in [(&b, 0), (&c, 1)] {
+        assert_host_clean(net, &dir, slot);
+    }
+    assert_nothing_left(&dir);
+}
+
+#[test]
+fn a_remote_hunter_killed_is_detected_the_others_reform_and_it_respawns_on_its_host() {
+    if !netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-kill");
+    let dir = tmp.join("run");
+    let net = NetHost::new();
+    let _host = net.serve(&tmp.join("host.log"));
+    let _guard = RunGuard::new(&dir);
+    let hosts = format!("b={}", net.endpoint());
+    let out = fly(
+        &[
+            "run",
+            "scenario2",
+            "--hosts",
+            &hosts,
+            "--place",
+            "hunter-1..2@b",
+            "--kill",
+            "hunter-1@5",
+            "--respawn-after",
+            "3",
+        ],
+        &dir,
+    );
+    ok(&out);
+    let s = summary(&dir);
+    let fault = &s["faults"][0];
+    assert_eq!(fault["agent"], "hunter-1");
+    let latency = fault["detection_latency"]["sim_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("undetected: {fault:#}"));
+    assert!(
+        latency <= 3.0 * 0.1 + 1e-9,
+        "detected {latency} s after the kill"
+    );
+    assert!(fault["reformation"].is_object(), "{fault:#}");
+    assert!(fault["rejoin"].is_object(), "not back: {fault:#}");
+    let ev = events(&dir);
+    let at = |e: &Value| e["t"].as_f64().expect("t");
+    let lost = ev
+        .iter()
+        .find(|e| e["event"] == "lost" && e["agent"] == "hunter-1")
+        .expect("lost");
+    let respawn = ev
+        .iter()
+        .find(|e| e["event"] == "respawn" && e["agent"] == "hunter-1")
+        .expect("respawned");
+    // Between the loss and the respawn the three others form without it; after, all four.
+    let without = ev
+        .iter()
+        .find(|e| e["event"] == "assignment" && at(e) >= at(lost) && at(e) < at(respawn))
+        .expect("an assignment between loss and respawn");
+    assert_eq!(
+        without["live"],
+        serde_json::json!(["hunter-0", "hunter-2", "hunter-3"])
+    );
+    let last = ev
+        .iter()
+        .rev()
+        .find(|e| e["event"] == "assignment")
+        .expect("an assignment");
+    assert_eq!(
+        last["live"],
+        serde_json::json!(["hunter-0", "hunter-1", "hunter-2", "hunter-3"])
+    );
+    assert_eq!(s["collisions"], 0);
+    assert_nothing_left(&dir);
+    assert_host_clean(&net, &dir, 0);
+}
+
+#[test]
+fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
+    if !netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-cut");
+    let dir = tmp.join("run");
+    let net = NetHost::new();
+    let mut host = net.serve(&tmp.join("host.log"));
+    let _guard = RunGuard::new(&dir);
+    let hosts = format!("b={}", net.endpoint());
+    let mut args: Vec<String> = [
+        "run",
+        "scenario2",
+        "--mode",
+        "lockstep",
+        "--duration",
+        "600",
+        "--hosts",
+        &hosts,
+        "--place",
+        "hunter-3@b",
+        "--quiet",
+        "--no-report",
+        "--out",
+    ]
+    .map(String::from)
+    .to_vec();
+    args.push(dir.display().to_string());
+    let mut launcher = Command::new(swarmhunt())
+        .args(&args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the run");
+    // Cut the link once the run is well under way.
+    crate::support::wait_for_trajectory(&dir, 200_000, Duration::from_secs(60));
+    net.cut();
+    let status = crate::support::finish(&mut launcher, LIMIT);
+    let stderr = launcher
+        .stderr
+        .take()
+        .map(|mut e| {
+            let mut s = String::new();
+            let _ = std::io::Read::read_to_string(&mut e, &mut s);
+            s
+        })
+        .unwrap_or_default();
+    assert!(status.success(), "the run failed ({status:?}):\n{stderr}");
+    let ev = events(&dir);
+    let lost = ev
+        .iter()
+        .find(|e| e["event"] == "lost" && e["agent"] == "hunter-3")
+        .unwrap_or_else(|| panic!("hunter-3 was never lost: {ev:#?}"));
+    // In lockstep the world holds the tick it waits on: the loss is noticed within it, and the
+    // three others carry on to the end.
+    let last = ev
+        .iter()
+        .rev()
+        .find(|e| e["event"] == "assignment")
+        .expect("an assignment");
+    assert_eq!(
+        last["live"],
+        serde_json::json!(["hunter-0", "hunter-1", "hunter-2"])
+    );
+    let end = ev.iter().find(|e| e["event"] == "end").expect("end");
+    assert!(end["t"].as_f64() > lost["t"].as_f64(), "{end} {lost}");
+    // The host notices the launcher is gone, stops its hunter and cleans up by itself.
+    assert!(
+        host.ended_within(Duration::from_secs(20)),
+        "the cut-off host did not stop:\n{}",
+        host.log_text()
+    );
+    assert_nothing_left(&dir);
+    assert_host_clean(&net, &dir, 0);
+}
