@@ -222,7 +222,8 @@ impl Summary {
 }
 
 /// Hops in the order of a tick, for the table.
-const HOP_ORDER: [&str; 13] = [
+const HOP_ORDER: [&str; 14] = [
+    hop::BRIDGE_DELIVERY,
     hop::TICK_DELIVERY,
     hop::OBS_DELIVERY,
     hop::SENSING,

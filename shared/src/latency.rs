@@ -45,6 +45,24 @@ impl LatencyHist {
         self.0.len()
     }
 
+    /// Its recorded values as (value ns, count) pairs: what another process needs to merge it
+    /// exactly, at the histogram's precision (a host's bridge sends its own this way).
+    pub fn to_buckets(&self) -> Vec<(u64, u64)> {
+        self.0
+            .iter_recorded()
+            .map(|v| (v.value_iterated_to(), v.count_at_value()))
+            .collect()
+    }
+
+    /// A histogram of (value ns, count) pairs from [`LatencyHist::to_buckets`].
+    pub fn from_buckets(buckets: &[(u64, u64)]) -> Self {
+        let mut h = Self::new();
+        for &(value, count) in buckets {
+            let _ = h.0.record_n(value.max(1), count);
+        }
+        h
+    }
+
     pub fn percentiles_us(&self) -> Percentiles {
         if self.0.is_empty() {
             return Percentiles::default();
@@ -81,6 +99,17 @@ mod tests {
         assert!((p.p50 - 500.0).abs() < 2.0, "{p:?}");
         assert!((p.max - 1000.0).abs() < 2.0, "{p:?}");
     }
+
+    #[test]
+    fn buckets_carry_a_histogram_whole() {
+        let mut h = LatencyHist::new();
+        for k in [5_000u64, 5_000, 70_000, 1_300_000, 9] {
+            h.record_ns(k);
+        }
+        let back = LatencyHist::from_buckets(&h.to_buckets());
+        assert_eq!(back.count(), 5);
+        assert_eq!(back.percentiles_us(), h.percentiles_us());
+    }
 }
 
 /// Hop names in latency.json, in the order of a tick.
@@ -100,6 +129,9 @@ pub mod hop {
     /// scheduling cost per tick.
     pub const TICK_OVERHEAD: &str = "tick_overhead";
     pub const TICK_JITTER: &str = "tick_jitter";
+    /// A message's way from its writer on one host to the bridge on another (runs across hosts;
+    /// per direction, `launcher->b`, `b->launcher`).
+    pub const BRIDGE_DELIVERY: &str = "bridge_delivery";
     pub const STAGES: [&str; 4] = [SENSING, PLANNING, AVOIDANCE, CONTROL];
 }
 
@@ -128,6 +160,21 @@ impl LatencyBook {
 
     pub fn is_empty(&self) -> bool {
         self.hops.is_empty()
+    }
+
+    /// Adds `h` to `agent`'s histogram of `hop`.
+    pub fn add(&mut self, hop: &'static str, agent: &str, h: &LatencyHist) {
+        self.hops
+            .entry(hop)
+            .or_default()
+            .entry(agent.to_string())
+            .or_default()
+            .add(h);
+    }
+
+    /// The aggregate and per-agent percentiles of one hop, as latency.json has them.
+    pub fn hop_json(&self, hop: &str) -> Option<serde_json::Value> {
+        self.to_json()["hops"].get(hop).cloned()
     }
 
     /// latency.json: `{clock, unit, hops: {hop: {aggregate, per_agent: {agent: percentiles}}}}`.

@@ -10,7 +10,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use serde::Serialize;
-use swarmhunt_shared::ipc::{Channel, Relay, RunIpc};
+use swarmhunt_shared::clock::monotonic_ns;
+use swarmhunt_shared::ipc::{Channel, Relay, RunIpc, sent_ns};
+use swarmhunt_shared::latency::{LatencyHist, Percentiles};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
@@ -35,6 +37,11 @@ pub(crate) struct Link {
     pub session: zenoh::Session,
     /// Which of this end's read channels the peer wants.
     pub wants: Box<dyn Fn(Channel) -> bool + Send>,
+    /// The messages from this peer whose delivery is timed: those written on the peer's own
+    /// host (not the ones it passes on), whose send stamps are in its clock.
+    pub timed: fn(Channel) -> bool,
+    /// The peer's CLOCK_MONOTONIC minus this end's (ns), as [`estimate_offset`] found it.
+    pub clock_offset_ns: i64,
 }
 
 /// What a bridge reads, writes and mirrors.
@@ -65,6 +72,10 @@ pub struct BridgeStats {
     pub batches_rejected: u64,
     /// Messages that arrived and could not be written locally.
     pub write_errors: u64,
+    /// From each peer: writer's send → this bridge's receipt, the peer's clock offset applied
+    /// (percentiles, and the histogram as (ns, count) buckets to merge).
+    pub delivery_us: BTreeMap<String, Percentiles>,
+    pub delivery_buckets: BTreeMap<String, Vec<(u64, u64)>>,
 }
 
 /// A running bridge: its thread, until [`Bridge::stop`].
@@ -91,7 +102,7 @@ impl Bridge {
                 Ok(mut ends) => {
                     let _ = ready_tx.send(Ok(()));
                     ends.run(&flag);
-                    ends.stats
+                    ends.finish_stats()
                 }
                 Err(e) => {
                     let _ = ready_tx.send(Err(format!("{e:#}")));
@@ -130,6 +141,27 @@ impl Drop for Bridge {
     }
 }
 
+/// The peer's clock minus this end's (ns) and its uncertainty (half the best round trip), from
+/// `pings` round trips: `ask` sends this end's time and returns the peer's time at the answer.
+/// The sample with the shortest round trip is kept (Cristian's method).
+pub(crate) fn estimate_offset(
+    pings: usize,
+    mut ask: impl FnMut() -> Option<u64>,
+) -> Option<(i64, u64)> {
+    let mut best: Option<(u64, i64)> = None;
+    for _ in 0..pings {
+        let t0 = monotonic_ns();
+        let Some(peer) = ask() else { continue };
+        let t2 = monotonic_ns();
+        let rtt = t2.saturating_sub(t0);
+        let offset = peer as i64 - (t0 / 2 + t2 / 2) as i64;
+        if best.is_none_or(|(r, _)| rtt < r) {
+            best = Some((rtt, offset));
+        }
+    }
+    best.map(|(rtt, offset)| (offset, rtt / 2))
+}
+
 /// One peer, opened.
 struct Open {
     link: Link,
@@ -140,6 +172,7 @@ struct Open {
     forward: Vec<u8>,
     /// This end's agents' tokens on this peer's session.
     tokens: BTreeMap<String, LivelinessToken>,
+    delivery: LatencyHist,
 }
 
 /// The bridge's thread state.
@@ -180,6 +213,7 @@ impl Ends {
                 alive,
                 forward: Vec::new(),
                 tokens: BTreeMap::new(),
+                delivery: LatencyHist::new(),
             });
         }
         Ok(Self {
@@ -191,6 +225,19 @@ impl Ends {
             peers,
             stats: BridgeStats::default(),
         })
+    }
+
+    fn finish_stats(mut self) -> BridgeStats {
+        for p in &self.peers {
+            let name = p.link.peer.clone();
+            self.stats
+                .delivery_us
+                .insert(name.clone(), p.delivery.percentiles_us());
+            self.stats
+                .delivery_buckets
+                .insert(name, p.delivery.to_buckets());
+        }
+        self.stats
     }
 
     fn run(&mut self, stop: &AtomicBool) {
@@ -286,8 +333,18 @@ impl Ends {
                     }
                 };
                 self.stats.batches_received += 1;
+                let now = monotonic_ns();
                 for (ch, bytes) in frames {
                     self.stats.frames_received += 1;
+                    let link = &self.peers[from].link;
+                    if (link.timed)(ch)
+                        && let Some(sent) = sent_ns(ch, bytes)
+                    {
+                        let here = sent as i64 - link.clock_offset_ns;
+                        if sent > 0 && here > 0 && now as i64 >= here {
+                            self.peers[from].delivery.record_ns(now - here as u64);
+                        }
+                    }
                     if let Err(e) = self.relay.write(ch, bytes) {
                         self.stats.write_errors += 1;
                         tracing::warn!("bridge: {e}");

@@ -38,6 +38,13 @@ pub fn serve(listen: &str, once: bool) -> anyhow::Result<()> {
     let session = open_session(zenoh_config(Some(listen), &[])?)
         .with_context(|| format!("cannot listen on {listen}"))?;
     let queryable = z(session.declare_queryable(wire::START_KEY).wait())?;
+    let _clock = z(session
+        .declare_queryable(wire::CLOCK_KEY)
+        .callback(|q| {
+            let now = swarmhunt_shared::clock::monotonic_ns().to_le_bytes();
+            let _ = q.reply(q.key_expr().clone(), now.to_vec()).wait();
+        })
+        .wait())?;
     tracing::info!("swarmhunt host: listening on {listen}");
     eprintln!("swarmhunt host: listening on {listen}");
     while !stop.stopped() {
@@ -160,6 +167,9 @@ impl Hosted {
                 peer: wire::LAUNCHER.to_string(),
                 session: session.clone(),
                 wants: Box::new(|_| true),
+                // The world's and the coordinator's messages carry the launcher's clock.
+                timed: |c| matches!(c, Channel::Tick | Channel::Obs(_) | Channel::Assign),
+                clock_offset_ns: -start.clock_offset_ns,
             }],
         };
         let bridge = Bridge::start(plan)?;

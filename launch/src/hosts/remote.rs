@@ -19,7 +19,7 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 
-use super::bridge::{Bridge, BridgeStats, Link, Plan};
+use super::bridge::{Bridge, BridgeStats, Link, Plan, estimate_offset};
 use super::wire::{self, Control, Report, Start, StartReply};
 use super::{HostSpec, Placement, at_host, hunters_on, open_session, z, zenoh_config};
 
@@ -53,6 +53,9 @@ impl Reports {
 /// One connected host.
 struct HostEnd {
     spec: HostSpec,
+    /// Its clock minus the launcher's (ns), and the estimate's uncertainty.
+    clock_offset_ns: i64,
+    clock_uncertainty_ns: u64,
     session: zenoh::Session,
     control: Publisher<'static>,
     reports: Arc<Mutex<Reports>>,
@@ -124,6 +127,7 @@ impl RemoteHosts {
                 hunters: local.hunters,
                 placed: hunters_on(placement, slot),
                 scenario: scenario.to_vec(),
+                clock_offset_ns: end.clock_offset_ns,
             };
             at_host(ask_to_start(&end.session, &start), spec)?;
             hosts.push(Arc::new(end));
@@ -211,7 +215,66 @@ impl RemoteHosts {
         for host in &self.hosts {
             let _ = host.session.close().wait();
         }
+        if let Some(dir) = run_dir
+            && let Err(e) = self.add_bridge_latency(dir, &stats)
+        {
+            tracing::warn!("cannot add the bridge's latency to latency.json: {e:#}");
+        }
         stats
+    }
+
+    /// Adds `bridge_delivery` (per direction: `launcher->b` from host b's bridge, `b->launcher`
+    /// from this one's) and each host's clock offset to the run's latency.json.
+    fn add_bridge_latency(&self, dir: &Path, launcher: &BridgeStats) -> anyhow::Result<()> {
+        use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
+        let mut book = LatencyBook::default();
+        let mut offsets = serde_json::Map::new();
+        for host in &self.hosts {
+            let name = &host.spec.name;
+            if let Some(b) = launcher.delivery_buckets.get(name) {
+                let h = LatencyHist::from_buckets(b);
+                book.add(
+                    hop::BRIDGE_DELIVERY,
+                    &format!("{name}->{}", wire::LAUNCHER),
+                    &h,
+                );
+            }
+            let theirs = dir.join("agents").join(format!("bridge-{name}.json"));
+            if let Ok(text) = std::fs::read(&theirs) {
+                let v: serde_json::Value = serde_json::from_slice(&text)?;
+                let b: Vec<(u64, u64)> =
+                    serde_json::from_value(v["delivery_buckets"][wire::LAUNCHER].clone())
+                        .unwrap_or_default();
+                let h = LatencyHist::from_buckets(&b);
+                book.add(
+                    hop::BRIDGE_DELIVERY,
+                    &format!("{}->{name}", wire::LAUNCHER),
+                    &h,
+                );
+            }
+            offsets.insert(
+                name.clone(),
+                serde_json::json!({
+                    "offset_us": host.clock_offset_ns as f64 / 1000.0,
+                    "uncertainty_us": host.clock_uncertainty_ns as f64 / 1000.0,
+                }),
+            );
+        }
+        let path = dir.join(swarmhunt_shared::runfolder::LATENCY_FILE);
+        let mut latency: serde_json::Value = match std::fs::read(&path) {
+            Ok(text) => serde_json::from_slice(&text)?,
+            Err(_) => serde_json::json!({ "clock": "CLOCK_MONOTONIC", "unit": "us", "hops": {} }),
+        };
+        if let Some(h) = book.hop_json(hop::BRIDGE_DELIVERY) {
+            latency["hops"][hop::BRIDGE_DELIVERY] = h;
+        }
+        latency["clock_offsets"] = serde_json::Value::Object(offsets);
+        swarmhunt_shared::runfolder::write_json(
+            dir,
+            swarmhunt_shared::runfolder::LATENCY_FILE,
+            &latency,
+        )?;
+        Ok(())
     }
 }
 
@@ -286,8 +349,12 @@ fn connect(spec: &HostSpec, run_id: &str) -> anyhow::Result<HostEnd> {
         .liveliness()
         .declare_token(wire::alive_key(run_id, wire::LAUNCHER))
         .wait())?;
+    let (clock_offset_ns, clock_uncertainty_ns) =
+        estimate_offset(CLOCK_PINGS, || ask_clock(&session)).unwrap_or((0, u64::MAX));
     Ok(HostEnd {
         spec: spec.clone(),
+        clock_offset_ns,
+        clock_uncertainty_ns,
         session,
         control,
         reports,
@@ -295,6 +362,21 @@ fn connect(spec: &HostSpec, run_id: &str) -> anyhow::Result<HostEnd> {
         _host_alive: host_alive,
         _alive: alive,
     })
+}
+
+/// Round trips to each host's clock at the start.
+const CLOCK_PINGS: usize = 16;
+
+/// The host's CLOCK_MONOTONIC, asked once.
+fn ask_clock(session: &zenoh::Session) -> Option<u64> {
+    let replies = session
+        .get(wire::CLOCK_KEY)
+        .timeout(Duration::from_secs(1))
+        .wait()
+        .ok()?;
+    let reply = replies.recv().ok()?;
+    let bytes = reply.result().ok()?.payload().to_bytes();
+    Some(u64::from_le_bytes(bytes.as_ref().try_into().ok()?))
 }
 
 fn ask_to_start(session: &zenoh::Session, start: &Start) -> anyhow::Result<()> {
@@ -344,6 +426,9 @@ fn hub_plan(local: &RunIpc, placement: &Placement, hosts: &[Arc<HostEnd>]) -> Pl
             Link {
                 peer: host.spec.name.clone(),
                 session: host.session.clone(),
+                // A host's hunters write their states and commands in its clock.
+                timed: |c| matches!(c, Channel::State(_) | Channel::Cmd(_)),
+                clock_offset_ns: host.clock_offset_ns,
                 wants: Box::new(move |ch| match ch {
                     Channel::Tick | Channel::Assign => true,
                     Channel::Obs(i) => placed.get(i as usize) == Some(&Some(h)),

@@ -14,6 +14,10 @@ pub const LAUNCHER: &str = "launcher";
 /// The host's queryable that starts a run.
 pub const START_KEY: &str = "swarmhunt/host/start";
 
+/// The host's queryable that answers its CLOCK_MONOTONIC (ns, 8 bytes little-endian): the
+/// launcher estimates each host's clock offset from it before the run.
+pub const CLOCK_KEY: &str = "swarmhunt/host/clock";
+
 /// Frames for `dest` (a host's name, or [`LAUNCHER`]).
 pub fn frames_key(run: &str, dest: &str) -> String {
     format!("swarmhunt/run/{run}/frames/{dest}")
@@ -68,6 +72,8 @@ pub struct Start {
     pub placed: Vec<usize>,
     /// The resolved scenario, as the launcher hands it to every agent.
     pub scenario: Vec<u8>,
+    /// The host's CLOCK_MONOTONIC minus the launcher's (ns), as the launcher estimated it.
+    pub clock_offset_ns: i64,
 }
 
 /// The host's answer to a [`Start`].

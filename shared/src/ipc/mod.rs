@@ -30,7 +30,7 @@ pub use coordinator::CoordinatorEndpoint;
 pub use hunter::HunterEndpoint;
 pub use monitor::TickMonitor;
 pub use probe::Probe;
-pub use relay::{Channel, Relay, RelayError, wire_fingerprint};
+pub use relay::{Channel, Relay, RelayError, sent_ns, wire_fingerprint};
 pub use run::{NodeStates, RunIpc, RunLock, claim_runtime_dir, remove_stale_runs, runtime_dir};
 pub use services::names;
 pub use world::WorldEndpoint;

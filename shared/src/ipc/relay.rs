@@ -73,6 +73,22 @@ impl Channel {
     }
 }
 
+/// The send stamp (`t_send_ns`, the writer's CLOCK_MONOTONIC) of a message in its bytes; `None`
+/// for a hello (it has none) or bytes of the wrong length.
+pub fn sent_ns(ch: Channel, bytes: &[u8]) -> Option<u64> {
+    use zerocopy::FromBytes;
+    let t = match ch {
+        Channel::Tick => TickMsg::read_from_bytes(bytes).ok()?.t_send_ns,
+        Channel::Target => TargetMsg::read_from_bytes(bytes).ok()?.t_send_ns,
+        Channel::Obs(_) => Observation::read_from_bytes(bytes).ok()?.t_send_ns,
+        Channel::State(_) => HunterState::read_from_bytes(bytes).ok()?.t_send_ns,
+        Channel::Cmd(_) => Command::read_from_bytes(bytes).ok()?.t_send_ns,
+        Channel::Assign => Assignment::read_from_bytes(bytes).ok()?.t_send_ns,
+        Channel::Hello => return None,
+    };
+    Some(t)
+}
+
 /// What two hosts must share to exchange messages as bytes: architecture, byte order, pointer
 /// width and every message's size. Equal strings ⇒ the same layout for the same build.
 pub fn wire_fingerprint() -> String {
@@ -267,6 +283,23 @@ mod tests {
             assert_eq!(Channel::from_code(tag, i), Some(ch));
         }
         assert_eq!(Channel::from_code(7, 0), None);
+    }
+
+    #[test]
+    fn the_send_stamp_is_read_from_the_bytes() {
+        use zerocopy::IntoBytes;
+        let c = Command {
+            t_send_ns: 123_456,
+            ..Command::default()
+        };
+        assert_eq!(sent_ns(Channel::Cmd(0), c.as_bytes()), Some(123_456));
+        let t = TickMsg {
+            t_send_ns: 7,
+            ..TickMsg::default()
+        };
+        assert_eq!(sent_ns(Channel::Tick, t.as_bytes()), Some(7));
+        assert_eq!(sent_ns(Channel::Tick, &[0; 3]), None);
+        assert_eq!(sent_ns(Channel::Hello, Hello::default().as_bytes()), None);
     }
 
     #[test]
