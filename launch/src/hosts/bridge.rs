@@ -418,3 +418,28 @@ impl Ends {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_peer_clocks_offset_is_found_within_its_uncertainty() {
+        for true_offset in [5_000_000_i64, -3_000_000, 0] {
+            let (offset, within) = estimate_offset(8, || {
+                std::thread::sleep(Duration::from_micros(50));
+                Some((monotonic_ns() as i64 + true_offset) as u64)
+            })
+            .expect("an estimate");
+            assert!(
+                within >= 25_000,
+                "half a round trip of at least 50 µs: {within}"
+            );
+            assert!(
+                (offset - true_offset).unsigned_abs() <= within + 1,
+                "{offset} vs {true_offset} ± {within}"
+            );
+        }
+        assert_eq!(estimate_offset(4, || None), None, "no answer, no estimate");
+    }
+}

@@ -348,3 +348,72 @@ fn gather(dir: &Path) -> Vec<(String, Vec<u8>)> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn start() -> Start {
+        Start {
+            protocol: wire::PROTOCOL,
+            fingerprint: wire_fingerprint(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            run_id: "r1".into(),
+            host: "b".into(),
+            slot: 0,
+            hunters: 4,
+            placed: vec![2, 3],
+            scenario: Vec::new(),
+            clock_offset_ns: 0,
+        }
+    }
+
+    #[test]
+    fn a_launcher_of_the_same_build_is_taken() {
+        assert_eq!(refusal(&start()), None);
+    }
+
+    #[test]
+    fn a_different_layout_version_protocol_or_placement_is_refused_with_a_reason() {
+        let s = Start {
+            fingerprint: "sparc-be-32bit tick32".into(),
+            ..start()
+        };
+        let why = refusal(&s).expect("refused");
+        assert!(why.contains("layout") && why.contains("sparc-be"), "{why}");
+        let s = Start {
+            version: "0.0.1".into(),
+            ..start()
+        };
+        assert!(refusal(&s).expect("refused").contains("0.0.1"));
+        let s = Start {
+            protocol: wire::PROTOCOL + 1,
+            ..start()
+        };
+        assert!(refusal(&s).expect("refused").contains("protocol"));
+        let s = Start {
+            placed: vec![4],
+            ..start()
+        };
+        assert!(refusal(&s).expect("refused").contains("hunter 4"));
+    }
+
+    #[test]
+    fn gather_finds_every_file_with_its_relative_path() {
+        let dir = std::env::temp_dir().join(format!("swarmhunt-gather-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("agents")).unwrap();
+        std::fs::write(dir.join("agents/hunter-2.json"), b"{}").unwrap();
+        std::fs::write(dir.join("top.txt"), b"x").unwrap();
+        let mut got: Vec<(String, Vec<u8>)> = gather(&dir);
+        got.sort();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(
+            got,
+            vec![
+                ("agents/hunter-2.json".to_string(), b"{}".to_vec()),
+                ("top.txt".to_string(), b"x".to_vec())
+            ]
+        );
+    }
+}

@@ -508,3 +508,27 @@ impl RemoteChild {
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_the_agents_files_are_written_back() {
+        let dir = std::env::temp_dir().join(format!("swarmhunt-gathered-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        write_gathered(&dir, "agents/hunter-1.json", b"{}").unwrap();
+        assert!(dir.join("agents/hunter-1.json").exists());
+        for bad in [
+            "summary.json",
+            "agents/../summary.json",
+            "/etc/x",
+            "events.jsonl",
+        ] {
+            assert!(write_gathered(&dir, bad, b"x").is_err(), "{bad}");
+        }
+        assert!(!dir.join("summary.json").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
