@@ -168,8 +168,10 @@ struct Open {
     publisher: Publisher<'static>,
     frames: Subscriber<FifoChannelHandler<Sample>>,
     alive: Subscriber<FifoChannelHandler<Sample>>,
-    /// Messages from other peers to pass on to this one, before the next batch's own.
+    /// Messages from other peers to pass on to this one, before the next batch's own (frames,
+    /// and how many).
     forward: Vec<u8>,
+    forwarded: u64,
     /// This end's agents' tokens on this peer's session.
     tokens: BTreeMap<String, LivelinessToken>,
     delivery: LatencyHist,
@@ -212,6 +214,7 @@ impl Ends {
                 frames,
                 alive,
                 forward: Vec::new(),
+                forwarded: 0,
                 tokens: BTreeMap::new(),
                 delivery: LatencyHist::new(),
             });
@@ -288,10 +291,8 @@ impl Ends {
                     frames += 1;
                 }
             }
-            if !p.forward.is_empty() {
-                frames += wire::read_frames(&p.forward).map_or(0, |f| f.len() as u64);
-                batch.append(&mut p.forward);
-            }
+            batch.append(&mut p.forward);
+            frames += std::mem::take(&mut p.forwarded);
             for (ch, bytes) in last.iter() {
                 if (p.link.wants)(*ch) {
                     wire::push_frame(&mut batch, *ch, bytes);
@@ -353,6 +354,7 @@ impl Ends {
                         for (to, p) in self.peers.iter_mut().enumerate() {
                             if to != from && (p.link.wants)(ch) {
                                 wire::push_frame(&mut p.forward, ch, bytes);
+                                p.forwarded += 1;
                             }
                         }
                     }

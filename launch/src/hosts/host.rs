@@ -152,7 +152,7 @@ impl Hosted {
         }
         reads.push(Channel::Hello);
         let plan = Plan {
-            local: RunIpc::new(&local.run_id, local.hunters),
+            local: local.clone(),
             run_id: start.run_id.clone(),
             me: start.host.clone(),
             reads,
@@ -312,9 +312,8 @@ impl Hosted {
 
 /// Reports each child that has ended and not been reported.
 fn report_exits(children: &mut BTreeMap<usize, Running>, report: &impl Fn(&Report)) {
-    let mut list: Vec<&mut Running> = children.values_mut().collect();
-    for r in list.iter_mut() {
-        reap(std::slice::from_mut(&mut **r));
+    for r in children.values_mut() {
+        reap(std::slice::from_mut(r));
         if let (Some(status), false) = (r.status, r.handled) {
             r.handled = true;
             if let Some(hunter) = r.agent.hunter() {

@@ -439,7 +439,7 @@ fn hub_plan(local: &RunIpc, placement: &Placement, hosts: &[Arc<HostEnd>]) -> Pl
         })
         .collect();
     Plan {
-        local: RunIpc::new(&local.run_id, local.hunters),
+        local: local.clone(),
         run_id: local.run_id.clone(),
         me: wire::LAUNCHER.to_string(),
         reads,

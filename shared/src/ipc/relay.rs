@@ -205,7 +205,7 @@ impl Relay {
             w.insert(ch, tx);
         }
         Ok(Self {
-            run: RunIpc::new(&run.run_id, run.hunters),
+            run: run.clone(),
             reads: r,
             writes: w,
             stand_ins: BTreeMap::new(),
