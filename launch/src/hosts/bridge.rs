@@ -444,4 +444,30 @@ mod tests {
         }
         assert_eq!(estimate_offset(4, || None), None, "no answer, no estimate");
     }
+
+    #[test]
+    fn the_shortest_round_trip_is_kept_and_its_half_is_the_uncertainty() {
+        // The peer reads its clock at once and the answer is slow to come back: each reading is
+        // early by the whole round trip's delay, so the estimate is off by exactly half of it.
+        // The first round trip is slow; the others are fast.
+        let offset = 1_000_000_000_i64;
+        let mut k = 0;
+        let (est, within) = estimate_offset(6, || {
+            let peer = (monotonic_ns() as i64 + offset) as u64;
+            let delay = if k == 0 { 5_000 } else { 500 };
+            k += 1;
+            std::thread::sleep(Duration::from_micros(delay));
+            Some(peer)
+        })
+        .expect("an estimate");
+        assert!(
+            within < 1_000_000,
+            "a fast round trip is kept: ± {within} ns"
+        );
+        let error = est - offset;
+        assert!(
+            (error + within as i64).abs() < 20_000,
+            "off by half the round trip: {error} vs ± {within}"
+        );
+    }
 }

@@ -215,6 +215,19 @@ mod tests {
             assert!(parse_host(bad).is_err(), "{bad}");
         }
         assert!(parse_host("launcher=tcp/1.2.3.4:5").is_err());
+        for good in ["node-1=tcp/1.2.3.4:5", "rack_2=tcp/1.2.3.4:5"] {
+            assert!(parse_host(good).is_ok(), "{good}");
+        }
+    }
+
+    #[test]
+    fn a_host_without_hunters_is_refused() {
+        let h = hosts(&["b", "c"]);
+        let p = place(4, &h, &["hunter-0..1@b".into()]).unwrap();
+        let e = check_placement(&p, &h).expect_err("c has none");
+        assert!(e.to_string().contains("`c`"), "{e}");
+        let p = place(4, &h, &["hunter-0@b".into(), "hunter-1@c".into()]).unwrap();
+        assert!(check_placement(&p, &h).is_ok());
     }
 
     #[test]

@@ -219,6 +219,57 @@ mod tests {
     }
 
     #[test]
+    fn each_run_and_end_has_keys_of_its_own() {
+        let keys = |run: &str, end: &str| {
+            [
+                frames_key(run, end),
+                control_key(run, end),
+                report_key(run, end),
+                alive_key(run, end),
+            ]
+        };
+        let mut all: Vec<String> = Vec::new();
+        for run in ["r1", "r2"] {
+            for end in ["b", "c", LAUNCHER] {
+                for k in keys(run, end) {
+                    assert!(k.starts_with(&format!("swarmhunt/run/{run}/")), "{k}");
+                    assert!(k.ends_with(&format!("/{end}")), "{k}");
+                    all.push(k);
+                }
+            }
+        }
+        let n = all.len();
+        all.sort();
+        all.dedup();
+        assert_eq!(all.len(), n, "two purposes share a key");
+    }
+
+    #[test]
+    fn every_token_of_a_run_and_only_those_match_its_liveliness_subscription() {
+        use zenoh::key_expr::KeyExpr;
+        let all = KeyExpr::new(alive_all("r1")).expect("key");
+        for agent in ["hunter-3", "world", LAUNCHER, &host_agent("b")] {
+            let mine = KeyExpr::new(alive_key("r1", agent)).expect("key");
+            assert!(all.intersects(&mine), "{mine}");
+            let other = KeyExpr::new(alive_key("r2", agent)).expect("key");
+            assert!(!all.intersects(&other), "{other}");
+        }
+        let frames = KeyExpr::new(frames_key("r1", "b")).expect("key");
+        assert!(!all.intersects(&frames));
+    }
+
+    #[test]
+    fn a_hosts_token_is_no_agents_name() {
+        assert_eq!(host_agent("b"), "host-b");
+        assert!(
+            host_agent("b")
+                .parse::<swarmhunt_shared::AgentId>()
+                .is_err()
+        );
+        assert!(host_agent("b") != host_agent("c"));
+    }
+
+    #[test]
     fn alive_keys_name_their_agent() {
         assert_eq!(
             agent_of_alive_key(&alive_key("r1", "hunter-3")),
