@@ -8,8 +8,8 @@ use std::time::Duration;
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, pids,
-    run_swarmhunt, start, summary, wait_for, wait_for_trajectory,
+    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, last_assignment,
+    pids, run_swarmhunt, start, summary, wait_for, wait_for_trajectory,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -28,31 +28,6 @@ fn fly(args: &[&str], dir: &Path) -> (std::process::Output, Value) {
 
 fn t(e: &Value) -> f64 {
     e["t"].as_f64().expect("t")
-}
-
-/// The last assignment event: (live hunter names, their offsets).
-fn last_assignment(events: &[Value]) -> (Vec<String>, Vec<[f64; 3]>) {
-    let a = events
-        .iter()
-        .rev()
-        .find(|e| e["event"] == "assignment")
-        .expect("an assignment");
-    let live = a["live"]
-        .as_array()
-        .expect("live")
-        .iter()
-        .map(|v| v.as_str().expect("name").to_string())
-        .collect();
-    let offsets = a["offsets"]
-        .as_array()
-        .expect("offsets")
-        .iter()
-        .map(|o| {
-            let o = o.as_array().expect("offset");
-            [0, 1, 2].map(|k| o[k].as_f64().expect("number"))
-        })
-        .collect();
-    (live, offsets)
 }
 
 /// The last row of each agent: (x, y, z, status).

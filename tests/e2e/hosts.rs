@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_nothing_left, events, pids, run_id, run_swarmhunt, summary, swarmhunt,
+    RunGuard, TempDir, assert_nothing_left, events, last_assignment, pids, run_id, run_swarmhunt,
+    summary, swarmhunt,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -397,15 +398,8 @@ fn a_remote_hunter_killed_is_detected_the_others_reform_and_it_respawns_on_its_h
         without["live"],
         serde_json::json!(["hunter-0", "hunter-2", "hunter-3"])
     );
-    let last = ev
-        .iter()
-        .rev()
-        .find(|e| e["event"] == "assignment")
-        .expect("an assignment");
-    assert_eq!(
-        last["live"],
-        serde_json::json!(["hunter-0", "hunter-1", "hunter-2", "hunter-3"])
-    );
+    let (live, _) = last_assignment(&ev);
+    assert_eq!(live, ["hunter-0", "hunter-1", "hunter-2", "hunter-3"]);
     assert_eq!(s["collisions"], 0);
     assert_nothing_left(&dir);
     assert_host_clean(&net, &dir, 0);
@@ -468,15 +462,8 @@ fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
         .unwrap_or_else(|| panic!("hunter-3 was never lost: {ev:#?}"));
     // In lockstep the world holds the tick it waits on: the loss is noticed within it, and the
     // three others carry on to the end.
-    let last = ev
-        .iter()
-        .rev()
-        .find(|e| e["event"] == "assignment")
-        .expect("an assignment");
-    assert_eq!(
-        last["live"],
-        serde_json::json!(["hunter-0", "hunter-1", "hunter-2"])
-    );
+    let (live, _) = last_assignment(&ev);
+    assert_eq!(live, ["hunter-0", "hunter-1", "hunter-2"]);
     let end = ev.iter().find(|e| e["event"] == "end").expect("end");
     assert!(end["t"].as_f64() > lost["t"].as_f64(), "{end} {lost}");
     // The host notices the launcher is gone, stops its hunter and cleans up by itself.

@@ -251,3 +251,28 @@ pub fn finish(child: &mut std::process::Child, limit: Duration) -> std::process:
         std::thread::sleep(Duration::from_millis(10));
     }
 }
+
+/// The last assignment event: (live hunter names, their offsets).
+pub fn last_assignment(events: &[serde_json::Value]) -> (Vec<String>, Vec<[f64; 3]>) {
+    let a = events
+        .iter()
+        .rev()
+        .find(|e| e["event"] == "assignment")
+        .expect("an assignment");
+    let live = a["live"]
+        .as_array()
+        .expect("live")
+        .iter()
+        .map(|v| v.as_str().expect("name").to_string())
+        .collect();
+    let offsets = a["offsets"]
+        .as_array()
+        .expect("offsets")
+        .iter()
+        .map(|o| {
+            let o = o.as_array().expect("offset");
+            [0, 1, 2].map(|k| o[k].as_f64().expect("number"))
+        })
+        .collect();
+    (live, offsets)
+}
