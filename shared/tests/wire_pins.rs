@@ -36,15 +36,15 @@ macro_rules! pin_layout {
 /// The capacities that size the arrays inside the messages.
 #[test]
 fn message_capacities_are_pinned() {
-    assert_eq!(MAX_HUNTERS, 32);
+    assert_eq!(MAX_HUNTERS, 64);
     assert_eq!(MAX_SENSED_OBSTACLES, 64);
 }
 
 /// world/tick: every process reads it.
 #[test]
 fn tick_msg_layout_is_pinned() {
-    pin_layout!(TickMsg, size 32, align 8, {
-        tick @ 0, sim_time_s @ 8, t_send_ns @ 16, run_state @ 24, lost @ 28,
+    pin_layout!(TickMsg, size 40, align 8, {
+        tick @ 0, sim_time_s @ 8, t_send_ns @ 16, run_state @ 24, _pad @ 28, lost @ 32,
     });
 }
 
@@ -67,10 +67,10 @@ fn sensed_obstacle_layout_is_pinned() {
 /// world/obs/<i>: the largest message; its arrays are sized by the capacities above.
 #[test]
 fn observation_layout_is_pinned() {
-    pin_layout!(Observation, size 6616, align 8, {
+    pin_layout!(Observation, size 8408, align 8, {
         tick @ 0, t_send_ns @ 8, hunter_id @ 16, target_visible @ 20, position @ 24,
         velocity @ 48, attitude @ 72, thrust_n @ 96, target_position @ 104,
-        target_velocity @ 128, n_uavs @ 152, n_obstacles @ 156, uavs @ 160, obstacles @ 2008,
+        target_velocity @ 128, n_uavs @ 152, n_obstacles @ 156, uavs @ 160, obstacles @ 3800,
     });
 }
 
@@ -105,10 +105,10 @@ fn command_layout_is_pinned() {
 /// coord/assign: the formation and the gate.
 #[test]
 fn assignment_layout_is_pinned() {
-    pin_layout!(Assignment, size 936, align 8, {
+    pin_layout!(Assignment, size 1768, align 8, {
         tick @ 0, t_send_ns @ 8, epoch @ 16, go @ 24, n_hunters @ 28, target_valid @ 32,
-        valid @ 36, target_position @ 40, target_velocity @ 64, live @ 88, hold @ 120,
-        offsets @ 152, compute_ns @ 920, recv_ns @ 928,
+        valid @ 36, target_position @ 40, target_velocity @ 64, live @ 88, hold @ 152,
+        offsets @ 216, compute_ns @ 1752, recv_ns @ 1760,
     });
 }
 

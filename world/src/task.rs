@@ -70,7 +70,7 @@ impl WorldTask {
             .iter()
             .enumerate()
             .filter(|(_, l)| **l)
-            .fold(0u32, |m, (i, _)| m | (1 << i));
+            .fold(0u64, |m, (i, _)| m | (1 << i));
         let tick = TickMsg {
             tick: self.world.tick(),
             sim_time_s: self.world.time_s(),

@@ -504,7 +504,7 @@ impl WorldProcess {
             sim_time_s: world.time_s(),
             t_send_ns: monotonic_ns(),
             run_state: RUN_STOPPING,
-            lost: 0,
+            ..TickMsg::default()
         })?;
         let end = RunEvent::WorldEnd { interrupted };
         self.rec.event(end.at(world.time_s()))?;

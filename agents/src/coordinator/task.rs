@@ -104,7 +104,7 @@ impl CoordinatorTask {
             if state.is_some_and(|s| s.tick + 1 == k) {
                 self.node_dead[i] = false;
             }
-            let world_lost = i < 32 && tick.lost & (1 << i) != 0;
+            let world_lost = i < u64::BITS as usize && tick.lost & (1 << i) != 0;
             self.coordinator
                 .set_known_dead(i, world_lost || self.node_dead[i]);
         }

@@ -281,6 +281,15 @@ impl Ends {
         if let Err(e) = read {
             tracing::warn!("bridge: reading the run's topics: {e}");
         }
+        // An agent's token goes out before its hello, on the same link: so a peer stands in for
+        // it before the world can count it present (the world sweeps node states at its start).
+        if rest
+            .iter()
+            .chain(last.iter())
+            .any(|(ch, _)| *ch == Channel::Hello)
+        {
+            self.announce();
+        }
         let mut moved = false;
         for p in &mut self.peers {
             let mut batch = Vec::new();
@@ -321,6 +330,9 @@ impl Ends {
         for from in 0..self.peers.len() {
             while let Ok(Some(sample)) = self.peers[from].frames.try_recv() {
                 moved = true;
+                // Tokens that came before this batch are in their queue by now: stand in first,
+                // so nothing written below names an agent that is not there yet.
+                self.follow_remote_liveness();
                 let batch = sample.payload().to_bytes();
                 let frames = match wire::read_frames(&batch) {
                     Ok(f) => f,

@@ -42,9 +42,15 @@ pub struct TickMsg {
     pub sim_time_s: f64,
     pub t_send_ns: u64,
     pub run_state: u32,
-    /// Bit i: the world has seen hunter i's process die and has not heard from it since.
-    pub lost: u32,
+    /// Explicit padding, so the wire bytes have no hole (zerocopy checks it).
+    pub _pad: u32,
+    /// Bit i: the world has seen hunter i's process die and has not heard from it since
+    /// (64 bits: one per hunter up to [`MAX_HUNTERS`]).
+    pub lost: u64,
 }
+
+// `TickMsg::lost` holds one bit per hunter.
+const _: () = assert!(MAX_HUNTERS <= u64::BITS as usize);
 
 /// What a sensed UAV is.
 pub const UAV_HUNTER: u32 = 0;

@@ -84,6 +84,10 @@ impl Validate for TickMsg {
         if self.run_state > RUN_HOLDING {
             return Err(Reject::OutOfRange);
         }
+        // A lost bit names a hunter: none may lie beyond the team.
+        if self.lost.checked_shr(e.hunters).unwrap_or(0) != 0 {
+            return Err(Reject::BadId);
+        }
         e.tick(self.tick)
     }
 }

@@ -16,7 +16,7 @@ pub use physics::*;
 pub use tuning::*;
 
 /// Capacity of every fixed-size message: the most hunters a run can have.
-pub const MAX_HUNTERS: usize = 32;
+pub const MAX_HUNTERS: usize = 64;
 /// Capacity of the sensed-obstacle list in an observation.
 pub const MAX_SENSED_OBSTACLES: usize = 64;
 
