@@ -335,3 +335,45 @@ fn a_target_of_another_tick_is_rejected_by_the_coordinator() {
     assert_eq!(decide(&mut bus, 2, target(3)), (2, 0), "future target");
     assert_eq!(task.rejected, 2);
 }
+
+/// The world's `lost` bits reach the coordinator for every hunter of the largest team: a hunter
+/// beyond the 32nd that the world has lost leaves the live set, its neighbours stay.
+#[test]
+fn a_hunter_the_world_lost_leaves_the_live_set_up_to_the_last_bit() {
+    let n = swarmhunt_shared::MAX_HUNTERS;
+    let hunters: String = (0..n)
+        .map(|i| {
+            let (x, y) = ((i % 8) as f64 * 2.0 - 7.0, (i / 8) as f64 * 2.0 - 7.0);
+            format!("[[hunters]]\nstart = [{x}, {y}, 3.0]\n")
+        })
+        .collect();
+    let cfg = scenario::parse(
+        &format!(
+            "name = \"lost-bits\"\n[bounds]\nmin = [-20.0, -20.0, 0.0]\nmax = [20.0, 20.0, 12.0]\n\
+             {hunters}[target]\nstart = [0.0, 0.0, 6.0]\n"
+        ),
+        "lost-bits.toml",
+    )
+    .expect("valid");
+    let mut bus = InProcBus::new(n);
+    let mut task = CoordinatorTask::new(&cfg);
+    let last = n - 1;
+    let mut live_after = |bus: &mut InProcBus, k: u64, lost: u64| {
+        let target = TargetMsg {
+            tick: k,
+            position: [0.0, 0.0, 6.0],
+            ..TargetMsg::default()
+        };
+        bus.world().publish_target(&target).expect("bus");
+        task.on_tick(&TickMsg { lost, ..tick(k) }, &mut bus.coordinator())
+            .expect("bus");
+        let mut out = Vec::new();
+        bus.world().receive_assignments(&mut out).expect("bus");
+        out.pop().expect("an assignment every tick").live
+    };
+    let before = live_after(&mut bus, 0, 0);
+    assert!(before[..n].iter().all(|&l| l == 1), "all live at first");
+    let after = live_after(&mut bus, 1, (1 << 40) | (1 << last));
+    assert_eq!((after[40], after[last]), (0, 0), "lost bits 40 and {last}");
+    assert_eq!((after[39], after[41]), (1, 1), "the neighbours stay");
+}

@@ -455,6 +455,31 @@ mod tests {
     }
 
     #[test]
+    fn a_tick_may_name_only_hunters_of_the_team_as_lost() {
+        let tick = TickMsg {
+            tick: 10,
+            lost: 0b1001,
+            ..Default::default()
+        };
+        assert_eq!(tick.validate(&window()), Ok(()));
+        let beyond = TickMsg {
+            lost: 1 << 4,
+            ..tick
+        };
+        assert_eq!(beyond.validate(&window()), Err(Reject::BadId));
+        // The full team: every one of the 64 bits names a hunter.
+        let full = Window {
+            hunters: MAX_HUNTERS as u32,
+            ..window()
+        };
+        let all = TickMsg {
+            lost: u64::MAX,
+            ..tick
+        };
+        assert_eq!(all.validate(&full), Ok(()));
+    }
+
+    #[test]
     fn compute_time_is_the_stage_sum_and_saturates() {
         let mut c = Command {
             stage_ns: [1, 2, 3, 4],
