@@ -410,6 +410,52 @@ fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
     if !netns_available() {
         return;
     }
+    let ev = cut_off_hunter_3("lockstep", "600", 200_000);
+    // In lockstep the world holds the tick it waits on: the loss is noticed within it, and the
+    // three others carry on to the end.
+    let lost = ev
+        .iter()
+        .find(|e| e["event"] == "lost" && e["agent"] == "hunter-3")
+        .unwrap_or_else(|| panic!("hunter-3 was never lost: {ev:#?}"));
+    let end = ev.iter().find(|e| e["event"] == "end").expect("end");
+    assert!(end["t"].as_f64() > lost["t"].as_f64(), "{end} {lost}");
+}
+
+/// In real time the world does not wait: the cut hunter's commands stop, and the world's
+/// silence rule (`failsafe.silent_ticks` = 3 control periods) and the coordinator's heartbeat
+/// see it, well before the Zenoh lease (1 s = 10 periods) takes its stand-in away.
+#[test]
+fn a_host_cut_off_in_real_time_is_detected_within_three_control_periods() {
+    if !netns_available() {
+        return;
+    }
+    let ev = cut_off_hunter_3("realtime", "12", 30_000);
+    let failsafe = ev
+        .iter()
+        .find(|e| e["event"] == "failsafe" && e["agent"] == "hunter-3")
+        .unwrap_or_else(|| panic!("hunter-3's drone never went to failsafe: {ev:#?}"));
+    assert_eq!(failsafe["reason"], "silent for 3 ticks", "{failsafe}");
+    let at = failsafe["t"].as_f64().expect("t");
+    let reformed = ev
+        .iter()
+        .find(|e| {
+            e["event"] == "assignment"
+                && e["live"]
+                    .as_array()
+                    .is_some_and(|l| !l.contains(&"hunter-3".into()))
+        })
+        .expect("a formation without hunter-3");
+    let control_dt_s = 0.1;
+    assert!(
+        reformed["t"].as_f64().expect("t") <= at + 3.0 * control_dt_s + 1e-9,
+        "re-formed at {reformed} after the failsafe at {at}"
+    );
+}
+
+/// Runs `scenario2` with hunter-3 on a host in a namespace, deletes the host's link once the
+/// trajectory has `cut_at_bytes`, and checks what every mode must show: the run ends well, the three others
+/// fly the last formation, the host stops by itself and nothing is left. Returns the events.
+fn cut_off_hunter_3(mode: &str, duration_s: &str, cut_at_bytes: u64) -> Vec<Value> {
     let tmp = TempDir::new("hosts-cut");
     let dir = tmp.join("run");
     let net = NetHost::new();
@@ -420,9 +466,9 @@ fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
         "run",
         "scenario2",
         "--mode",
-        "lockstep",
+        mode,
         "--duration",
-        "600",
+        duration_s,
         "--hosts",
         &hosts,
         "--place",
@@ -441,8 +487,7 @@ fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("start the run");
-    // Cut the link once the run is well under way.
-    crate::support::wait_for_trajectory(&dir, 200_000, Duration::from_secs(60));
+    crate::support::wait_for_trajectory(&dir, cut_at_bytes, Duration::from_secs(60));
     net.cut();
     let status = crate::support::finish(&mut launcher, LIMIT);
     let stderr = launcher
@@ -456,16 +501,8 @@ fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
         .unwrap_or_default();
     assert!(status.success(), "the run failed ({status:?}):\n{stderr}");
     let ev = events(&dir);
-    let lost = ev
-        .iter()
-        .find(|e| e["event"] == "lost" && e["agent"] == "hunter-3")
-        .unwrap_or_else(|| panic!("hunter-3 was never lost: {ev:#?}"));
-    // In lockstep the world holds the tick it waits on: the loss is noticed within it, and the
-    // three others carry on to the end.
     let (live, _) = last_assignment(&ev);
     assert_eq!(live, ["hunter-0", "hunter-1", "hunter-2"]);
-    let end = ev.iter().find(|e| e["event"] == "end").expect("end");
-    assert!(end["t"].as_f64() > lost["t"].as_f64(), "{end} {lost}");
     // The host notices the launcher is gone, stops its hunter and cleans up by itself.
     assert!(
         host.ended_within(Duration::from_secs(20)),
@@ -474,4 +511,5 @@ fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
     );
     assert_nothing_left(&dir);
     assert_host_clean(&net, &dir, 0);
+    ev
 }
