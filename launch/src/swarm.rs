@@ -38,6 +38,8 @@ pub struct SwarmOptions {
     /// Other machines running `swarmhunt host`, and which hunters each runs (empty: one host).
     pub hosts: Vec<crate::hosts::HostSpec>,
     pub placement: crate::hosts::Placement,
+    /// The Zenoh settings the links to the hosts start from (`--zenoh-config`).
+    pub zenoh: crate::hosts::ZenohBase,
 }
 
 impl Default for SwarmOptions {
@@ -47,6 +49,7 @@ impl Default for SwarmOptions {
             respawn_after_s: None,
             hosts: Vec::new(),
             placement: Vec::new(),
+            zenoh: crate::hosts::ZenohBase::default(),
         }
     }
 }

@@ -16,6 +16,8 @@ use crate::support::{
     summary, swarmhunt,
 };
 
+mod quic;
+
 const LIMIT: Duration = Duration::from_secs(180);
 
 /// Whether these tests can run here; a skip is said on stderr.
@@ -122,11 +124,17 @@ impl NetHost {
 
     /// Starts `swarmhunt host --once` inside; returns once it listens.
     fn serve(&self, log: &Path) -> HostProcess {
+        self.serve_with(log, &self.endpoint(), &[])
+    }
+
+    /// Starts `swarmhunt host --once --listen ENDPOINT EXTRA…` inside; returns once it listens.
+    fn serve_with(&self, log: &Path, endpoint: &str, extra: &[&str]) -> HostProcess {
         let file = std::fs::File::create(log).expect("host log");
         let child = Command::new("ip")
             .args(["netns", "exec", &self.name])
             .arg(swarmhunt())
-            .args(["host", "--once", "--listen", &self.endpoint()])
+            .args(["host", "--once", "--listen", endpoint])
+            .args(extra)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(file)

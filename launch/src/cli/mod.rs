@@ -81,12 +81,17 @@ pub enum AgentCommand {
 
 #[derive(Debug, clap::Args)]
 pub struct HostArgs {
-    /// The Zenoh endpoint to listen on, tcp/ADDR:PORT (e.g. tcp/0.0.0.0:7447).
-    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    /// The Zenoh endpoint to listen on: tcp/ADDR:PORT (e.g. tcp/0.0.0.0:7447), or
+    /// quic/ADDR:PORT (encrypted, certificates from --zenoh-config).
+    #[arg(long, value_name = "tcp|quic/ADDR:PORT")]
     pub listen: String,
     /// Serve one run, then exit.
     #[arg(long)]
     pub once: bool,
+    /// Zenoh's own configuration (JSON5) to start from: certificates for quic/, authentication.
+    /// Needed for a quic/ endpoint. See README, "One swarm across hosts".
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<std::path::PathBuf>,
 }
 
 /// A failure with the exit code it should end the process with.
@@ -122,7 +127,11 @@ impl From<swarmhunt_shared::ScenarioError> for CliError {
 fn host(args: &HostArgs) -> Result<(), CliError> {
     crate::hosts::parse_host(&format!("listen={}", args.listen))
         .map_err(|e| CliError::BadInput(e.replace("--hosts", "--listen")))?;
-    crate::hosts::host::serve(&args.listen, args.once)?;
+    let zenoh = crate::hosts::ZenohBase::from_flag(args.zenoh_config.as_deref())
+        .map_err(CliError::BadInput)?;
+    crate::hosts::check_certificates(&args.listen, &zenoh, "--listen")
+        .map_err(CliError::BadInput)?;
+    crate::hosts::host::serve(&args.listen, args.once, &zenoh)?;
     Ok(())
 }
 

@@ -65,14 +65,19 @@ pub struct RunArgs {
     #[arg(long, default_value_t = swarm::DEFAULT_DEADLINE_MS,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub deadline_ms: u64,
-    /// Other machines running `swarmhunt host`: NAME=tcp/ADDR:PORT, comma-separated. The world
+    /// Other machines running `swarmhunt host`: NAME=tcp/ADDR:PORT (or quic/ADDR:PORT, with
+    /// --zenoh-config), comma-separated. The world
     /// and the coordinator stay here; hunters are spread evenly unless `--place` says otherwise.
-    #[arg(long, value_name = "NAME=tcp/ADDR:PORT", value_delimiter = ',')]
+    #[arg(long, value_name = "NAME=tcp|quic/ADDR:PORT", value_delimiter = ',')]
     pub hosts: Vec<String>,
     /// Put hunters on a host of `--hosts`: `hunter-2@b`, `hunter-0..3@b` (inclusive). Repeatable;
     /// hunters not named stay here.
     #[arg(long = "place", value_name = "hunter-I[..J]@NAME")]
     pub places: Vec<String>,
+    /// Zenoh's own configuration (JSON5) for the links to `--hosts`: certificates for quic/,
+    /// authentication. Needed for quic/ endpoints. See README, "One swarm across hosts".
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<std::path::PathBuf>,
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
@@ -146,6 +151,15 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     if !args.places.is_empty() && hosts.is_empty() {
         return Err(CliError::BadInput("--place: needs --hosts".into()));
     }
+    if args.zenoh_config.is_some() && hosts.is_empty() {
+        return Err(CliError::BadInput("--zenoh-config: needs --hosts".into()));
+    }
+    let zenoh = crate::hosts::ZenohBase::from_flag(args.zenoh_config.as_deref())
+        .map_err(CliError::BadInput)?;
+    for h in &hosts {
+        crate::hosts::check_certificates(&h.endpoint, &zenoh, "--hosts")
+            .map_err(CliError::BadInput)?;
+    }
     if !hosts.is_empty() && args.transport == Transport::Inproc {
         return Err(CliError::BadInput(
             "--hosts: a run across hosts needs the multi-process swarm (--transport ipc)".into(),
@@ -164,6 +178,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         respawn_after_s: args.respawn_after,
         hosts,
         placement,
+        zenoh,
     };
     let outcome = fly(&cfg, &dir, args.transport, &opts, args.quiet)?;
     crate::cli::say!("{}", outcome.summary.table());

@@ -25,17 +25,20 @@ use zenoh::sample::SampleKind;
 
 use super::bridge::{Bridge, Link, Plan};
 use super::wire::{self, Control, Report, Start, StartReply};
-use super::{open_session, z, zenoh_config};
+use super::{ZenohBase, open_session, z, zenoh_config};
 use crate::swarm::SwarmOptions;
 use crate::swarm::child::{Running, Spawner, reap, stop_all};
+
+/// How long a host waits, after its last report, for the launcher to take it and leave.
+const LAUNCHER_TAKES_FILES_WITHIN: Duration = Duration::from_secs(10);
 
 /// How long a hosted run outlives a launcher that vanished without saying so: the lease.
 const LAUNCHER_GONE_AFTER: Duration = Duration::from_millis(super::LEASE_MS);
 
 /// Serves runs on `listen` until SIGINT/SIGTERM (or after one run with `once`).
-pub fn serve(listen: &str, once: bool) -> anyhow::Result<()> {
+pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> {
     let stop = StopFlag::install();
-    let session = open_session(zenoh_config(Some(listen), &[])?)
+    let session = open_session(zenoh_config(zenoh, Some(listen), &[])?)
         .with_context(|| format!("cannot listen on {listen}"))?;
     let queryable = z(session.declare_queryable(wire::START_KEY).wait())?;
     let _clock = z(session
@@ -306,6 +309,17 @@ impl Hosted {
         let _ = self.local.remove_all();
         let _ = std::fs::remove_dir_all(&self.dir);
         report(&Report::Finished);
+        // Closing the session now could drop what is still queued (the files are large and go
+        // out in fragments, slowly over TLS): stay until the launcher has them and leaves.
+        if launcher_gone.is_none() {
+            let until = Instant::now() + LAUNCHER_TAKES_FILES_WITHIN;
+            while Instant::now() < until && !stop.stopped() {
+                match launcher.recv_timeout(Duration::from_millis(50)) {
+                    Ok(Some(sample)) if sample.kind() == SampleKind::Delete => break,
+                    _ => {}
+                }
+            }
+        }
         Ok(())
     }
 }

@@ -20,6 +20,9 @@
 //! - `host`: `swarmhunt host`, the per-host agent;
 //! - `remote`: the launcher's side (connect, start, supervise remote hunters).
 //!
+//! Links are `tcp/` (trusted networks) or `quic/` (TLS 1.3, certificates from `--zenoh-config`,
+//! [`ZenohBase`]); not `tls/`, whose links drop under the bridge's load in Zenoh 1.10.
+//!
 //! Zenoh lives here only: `shared/`, `world/` and `agents/` know iceoryx2 alone.
 
 pub(crate) mod bridge;
@@ -59,9 +62,18 @@ pub fn parse_host(spec: &str) -> Result<HostSpec, String> {
             "--hosts: host name `{name}` must be letters, digits, `-` or `_` (and not `launcher`)"
         ));
     }
-    if !endpoint.starts_with("tcp/") || !endpoint[4..].contains(':') {
+    if endpoint.starts_with("tls/") {
         return Err(format!(
-            "--hosts: endpoint `{endpoint}` of `{name}` is not tcp/ADDR:PORT"
+            "--hosts: `{endpoint}` of `{name}`: tls/ links drop under load in this Zenoh (1.10); \
+             use quic/ADDR:PORT, TLS 1.3 with the same certificates"
+        ));
+    }
+    let address = endpoint
+        .strip_prefix("tcp/")
+        .or_else(|| endpoint.strip_prefix("quic/"));
+    if !address.is_some_and(|a| a.contains(':')) {
+        return Err(format!(
+            "--hosts: endpoint `{endpoint}` of `{name}` is not tcp/ADDR:PORT or quic/ADDR:PORT"
         ));
     }
     Ok(HostSpec {
@@ -125,14 +137,65 @@ pub fn hunters_on(placement: &Placement, h: usize) -> Vec<usize> {
         .collect()
 }
 
-/// A Zenoh peer that listens on `listen` and/or connects to `connect`: no multicast scouting and
-/// no connection to a peer learned by gossip (the topology is the one given), a short lease so a dead host is noticed, and a
-/// connection that must succeed within [`CONNECT_TIMEOUT_MS`].
+/// Zenoh settings from `--zenoh-config FILE` (Zenoh's own JSON5 format): TLS certificates,
+/// authentication, buffer sizes. Every session of a run starts from them; the settings that
+/// make swarmhunt's topology (mode, scouting, lease, endpoints) are put on top.
+#[derive(Debug, Clone, Default)]
+pub struct ZenohBase(Option<zenoh::Config>);
+
+impl ZenohBase {
+    /// The settings of `--zenoh-config`, or none.
+    pub fn from_flag(path: Option<&std::path::Path>) -> Result<Self, String> {
+        path.map_or(Ok(Self::default()), Self::load)
+    }
+
+    /// Reads `path`; an error is one line naming the file and the reason.
+    pub fn load(path: &std::path::Path) -> Result<Self, String> {
+        if !path.is_file() {
+            return Err(format!("--zenoh-config: {}: no such file", path.display()));
+        }
+        let c = zenoh::Config::from_file(path)
+            .map_err(|e| format!("--zenoh-config: {}: {}", path.display(), one_line(&e)))?;
+        Ok(Self(Some(c)))
+    }
+
+    /// Whether a file was given.
+    pub fn given(&self) -> bool {
+        self.0.is_some()
+    }
+}
+
+/// A Zenoh error as one line: its parser's messages span lines, and every message ends with the
+/// source location inside Zenoh (" at /…/zenoh-config-…/src/lib.rs:1484."), of no use to a user.
+fn one_line(e: &impl std::fmt::Display) -> String {
+    let text = e.to_string();
+    let text = text
+        .rsplit_once(" at /")
+        .map_or(text.as_str(), |(head, _)| head);
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// Refuses a `quic/` endpoint without `--zenoh-config`: QUIC is TLS 1.3 and needs
+/// certificates, and Zenoh's own error for a missing one comes late and says little.
+pub fn check_certificates(endpoint: &str, base: &ZenohBase, flag: &str) -> Result<(), String> {
+    if endpoint.starts_with("quic/") && !base.given() {
+        return Err(format!(
+            "{flag}: `{endpoint}` is QUIC (TLS): give its certificates with --zenoh-config FILE"
+        ));
+    }
+    Ok(())
+}
+
+/// A Zenoh peer that listens on `listen` and/or connects to `connect`, from `base`: no
+/// multicast scouting and no connection to a peer learned by gossip (the topology is the one
+/// given), a short lease so a dead host is noticed, and a connection that must succeed within
+/// [`CONNECT_TIMEOUT_MS`].
 pub(crate) fn zenoh_config(
+    base: &ZenohBase,
     listen: Option<&str>,
     connect: &[&str],
 ) -> anyhow::Result<zenoh::Config> {
-    let mut c = zenoh::Config::default();
+    let mut c = base.0.clone().unwrap_or_default();
     let mut set = |key: &str, value: String| {
         c.insert_json5(key, &value)
             .map_err(|e| anyhow::anyhow!("zenoh config {key}: {e}"))
@@ -142,9 +205,10 @@ pub(crate) fn zenoh_config(
     set("scouting/gossip/autoconnect", "[]".into())?;
     set("transport/link/tx/lease", LEASE_MS.to_string())?;
     set("transport/link/tx/keep_alive", "4".into())?;
-    if let Some(l) = listen {
-        set("listen/endpoints", serde_json::to_string(&[l])?)?;
-    }
+    // A peer listens on tcp/[::]:0 unless told otherwise: the launcher only connects, so it
+    // opens no port at all.
+    let listen: Vec<&str> = listen.into_iter().collect();
+    set("listen/endpoints", serde_json::to_string(&listen)?)?;
     if !connect.is_empty() {
         set("connect/endpoints", serde_json::to_string(connect)?)?;
         set("connect/timeout_ms", CONNECT_TIMEOUT_MS.to_string())?;
@@ -197,7 +261,34 @@ mod tests {
     }
 
     #[test]
-    fn a_host_is_a_name_and_a_tcp_endpoint() {
+    fn a_zenoh_config_error_is_one_line_without_zenohs_source_location() {
+        let dir = std::env::temp_dir().join(format!("swarmhunt-zcfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (typo, broken) = (dir.join("typo.json5"), dir.join("broken.json5"));
+        std::fs::write(&typo, "{ transport: { lnk: {} } }").unwrap();
+        std::fs::write(&broken, "{ transport:\n").unwrap();
+        for (file, says) in [(&typo, "unknown field `lnk`"), (&broken, "expected")] {
+            let e = ZenohBase::load(file).unwrap_err();
+            assert!(
+                e.contains(says) && e.contains(&*file.to_string_lossy()),
+                "{e}"
+            );
+            assert!(!e.contains('\n') && !e.contains(".rs:"), "{e}");
+        }
+        let missing = ZenohBase::load(&dir.join("none.json5")).unwrap_err();
+        assert!(missing.contains("no such file"), "{missing}");
+        assert!(ZenohBase::from_flag(None).is_ok_and(|b| !b.given()));
+        assert_eq!(
+            check_certificates("quic/1.2.3.4:5", &ZenohBase::default(), "--hosts")
+                .map_err(|e| e.contains("--zenoh-config")),
+            Err(true)
+        );
+        assert!(check_certificates("tcp/1.2.3.4:5", &ZenohBase::default(), "--hosts").is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_host_is_a_name_and_a_tcp_or_quic_endpoint() {
         assert_eq!(
             parse_host("b=tcp/10.1.2.3:7447"),
             Ok(HostSpec {
@@ -210,12 +301,18 @@ mod tests {
             "=tcp/1.2.3.4:1",
             "b=udp/1.2.3.4:1",
             "b=tcp/1.2.3.4",
+            "b=quic/1.2.3.4",
+            "b=tls/1.2.3.4:5",
             "a b=tcp/x:1",
         ] {
             assert!(parse_host(bad).is_err(), "{bad}");
         }
         assert!(parse_host("launcher=tcp/1.2.3.4:5").is_err());
-        for good in ["node-1=tcp/1.2.3.4:5", "rack_2=tcp/1.2.3.4:5"] {
+        for good in [
+            "node-1=tcp/1.2.3.4:5",
+            "rack_2=tcp/1.2.3.4:5",
+            "c=quic/10.0.0.7:7447",
+        ] {
             assert!(parse_host(good).is_ok(), "{good}");
         }
     }

@@ -21,7 +21,7 @@ use zenoh::qos::CongestionControl;
 
 use super::bridge::{Bridge, BridgeStats, Link, Plan, estimate_offset};
 use super::wire::{self, Control, Report, Start, StartReply};
-use super::{HostSpec, Placement, at_host, hunters_on, open_session, z, zenoh_config};
+use super::{HostSpec, Placement, ZenohBase, at_host, hunters_on, open_session, z, zenoh_config};
 
 /// The wait status of a process killed by SIGKILL.
 const SIGKILLED: i32 = 9;
@@ -112,11 +112,12 @@ impl RemoteHosts {
         placement: &Placement,
         local: &RunIpc,
         scenario: &[u8],
+        zenoh: &ZenohBase,
     ) -> anyhow::Result<Self> {
         let run_id = local.run_id.clone();
         let mut hosts = Vec::new();
         for (slot, spec) in specs.iter().enumerate() {
-            let end = at_host(connect(spec, &run_id), spec)?;
+            let end = at_host(connect(spec, &run_id, zenoh), spec)?;
             let start = Start {
                 protocol: wire::PROTOCOL,
                 fingerprint: wire_fingerprint(),
@@ -301,8 +302,8 @@ fn write_gathered(dir: &Path, rel: &str, bytes: &[u8]) -> anyhow::Result<()> {
     std::fs::write(&to, bytes).with_context(|| format!("cannot write {}", to.display()))
 }
 
-fn connect(spec: &HostSpec, run_id: &str) -> anyhow::Result<HostEnd> {
-    let session = open_session(zenoh_config(None, &[spec.endpoint.as_str()])?)
+fn connect(spec: &HostSpec, run_id: &str, zenoh: &ZenohBase) -> anyhow::Result<HostEnd> {
+    let session = open_session(zenoh_config(zenoh, None, &[spec.endpoint.as_str()])?)
         .context("cannot be reached")?;
     let reports = Arc::new(Mutex::new(Reports::default()));
     let sink = Arc::clone(&reports);

@@ -126,6 +126,7 @@ impl<'a> Supervisor<'a> {
                 &opts.placement,
                 &run,
                 &scenario,
+                &opts.zenoh,
             )?)
         };
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
