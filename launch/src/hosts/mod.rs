@@ -278,6 +278,16 @@ mod tests {
         let missing = ZenohBase::load(&dir.join("none.json5")).unwrap_err();
         assert!(missing.contains("no such file"), "{missing}");
         assert!(ZenohBase::from_flag(None).is_ok_and(|b| !b.given()));
+        assert!(ZenohBase::from_flag(Some(&typo)).is_err());
+        let good = dir.join("good.json5");
+        std::fs::write(
+            &good,
+            "{ transport: { link: { tls: { enable_mtls: true } } } }",
+        )
+        .unwrap();
+        let given = ZenohBase::from_flag(Some(&good)).unwrap();
+        assert!(given.given());
+        assert!(check_certificates("quic/1.2.3.4:5", &given, "--hosts").is_ok());
         assert_eq!(
             check_certificates("quic/1.2.3.4:5", &ZenohBase::default(), "--hosts")
                 .map_err(|e| e.contains("--zenoh-config")),
