@@ -287,6 +287,11 @@ fn two_hunters_on_another_host_fly_byte_identical_to_inproc() {
     // The two remote hunters ran on the host: their statistics came back, and the bridge on
     // each end moved their messages.
     for agent in ["hunter-2", "hunter-3"] {
+        // Their output, which stayed on the host's stderr, came back as a log.
+        assert!(
+            ipc.join(format!("agents/{agent}.log")).is_file(),
+            "{agent}.log was not gathered"
+        );
         let stats: Value = serde_json::from_slice(
             &std::fs::read(ipc.join(format!("agents/{agent}.json"))).expect("gathered stats"),
         )

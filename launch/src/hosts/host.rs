@@ -218,12 +218,15 @@ impl Hosted {
             .history(true)
             .wait())?;
         let opts = SwarmOptions::default();
+        let logs = self.dir.join("agents");
+        std::fs::create_dir_all(&logs).context("cannot create the run's agents folder")?;
         let spawner = Spawner {
             run_id: self.local.run_id.clone(),
             run_dir: &self.dir,
             scenario: self.start.scenario.clone(),
             opts: &opts,
             clock: RunClock::start(),
+            log_dir: Some(&logs),
         };
         let mut children: BTreeMap<usize, Running> = BTreeMap::new();
         let mut launcher_seen = false;

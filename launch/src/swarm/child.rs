@@ -2,7 +2,7 @@
 //! stopped.
 
 use std::io::{BufRead, BufReader, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
@@ -45,6 +45,9 @@ pub(crate) struct Spawner<'a> {
     pub opts: &'a SwarmOptions,
     /// The run's clock: every agent gets its origin, so event wall times count from it.
     pub clock: RunClock,
+    /// Also keep each agent's output in `<dir>/<agent>.log` (a host does: its files go back to
+    /// the launcher's run folder, while its stderr stays on its own machine).
+    pub log_dir: Option<&'a Path>,
 }
 
 impl Spawner<'_> {
@@ -101,11 +104,12 @@ impl Spawner<'_> {
                 .write_all(&self.scenario)
                 .with_context(|| format!("cannot send the scenario to {agent}"))?;
         }
+        let log = self.log_dir.map(|d| d.join(format!("{agent}.log")));
         if let Some(out) = child.stdout.take() {
-            relay(agent.to_string(), out);
+            relay(agent.to_string(), out, log.clone());
         }
         if let Some(err) = child.stderr.take() {
-            relay(agent.to_string(), err);
+            relay(agent.to_string(), err, log);
         }
         Ok(Running {
             agent,
@@ -188,11 +192,22 @@ impl Running {
     }
 }
 
-/// Relays a child's output, line by line, with its name in front.
-fn relay(name: String, stream: impl std::io::Read + Send + 'static) {
+/// Relays a child's output, line by line, with its name in front; and appends it to `log`.
+fn relay(name: String, stream: impl std::io::Read + Send + 'static, log: Option<PathBuf>) {
+    let mut file = log.and_then(|p| {
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&p)
+            .map_err(|e| tracing::warn!("cannot keep {name}'s output in {}: {e}", p.display()))
+            .ok()
+    });
     std::thread::spawn(move || {
         for line in BufReader::new(stream).lines().map_while(Result::ok) {
             let _ = writeln!(std::io::stderr(), "[{name}] {line}");
+            if let Some(f) = file.as_mut() {
+                let _ = writeln!(f, "{line}");
+            }
         }
     });
 }

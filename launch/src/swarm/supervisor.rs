@@ -139,6 +139,7 @@ impl<'a> Supervisor<'a> {
                 scenario,
                 opts,
                 clock: RunClock::start(),
+                log_dir: None,
             },
             events,
             children: Vec::with_capacity(cfg.hunters.len() + 2),
