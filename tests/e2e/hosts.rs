@@ -222,6 +222,34 @@ fn ok(out: &std::process::Output) {
     );
 }
 
+/// The two runs wrote these files byte for byte alike.
+fn assert_same_files(a: &Path, b: &Path, files: &[&str]) {
+    for f in files {
+        let (x, y) = (std::fs::read(a.join(f)), std::fs::read(b.join(f)));
+        let (x, y) = (x.expect(f), y.expect(f));
+        assert!(
+            x == y,
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+/// Host b's bridge statistics came back, and it moved the run's messages without a fault.
+fn assert_host_bridge_moved_the_run(dir: &Path) {
+    let bridge: Value = serde_json::from_slice(
+        &std::fs::read(dir.join("agents/bridge-b.json")).expect("host bridge stats"),
+    )
+    .expect("json");
+    assert!(
+        bridge["frames_received"].as_u64().unwrap_or(0) > 1000,
+        "{bridge}"
+    );
+    assert_eq!(bridge["batches_rejected"], 0);
+    assert_eq!(bridge["write_errors"], 0);
+}
+
 /// Nothing of the run is left on the host: no process in its namespace (but none was left
 /// there by the test itself), no shared memory under its own run id, no files folder.
 fn assert_host_clean(net: &NetHost, dir: &Path, slot: usize) {
@@ -276,14 +304,11 @@ fn two_hunters_on_another_host_fly_byte_identical_to_inproc() {
         &["run", "scenario2", "--transport", "inproc"],
         &inproc,
     ));
-    for f in ["trajectory.csv", "vertices.csv", "obstacles.csv"] {
-        let a = std::fs::read(ipc.join(f)).expect(f);
-        let b = std::fs::read(inproc.join(f)).expect(f);
-        assert!(
-            a == b,
-            "{f} differs between the run across hosts and in process"
-        );
-    }
+    assert_same_files(
+        &ipc,
+        &inproc,
+        &["trajectory.csv", "vertices.csv", "obstacles.csv"],
+    );
     // The two remote hunters ran on the host: their statistics came back, and the bridge on
     // each end moved their messages.
     for agent in ["hunter-2", "hunter-3"] {
@@ -301,16 +326,7 @@ fn two_hunters_on_another_host_fly_byte_identical_to_inproc() {
             "{agent}: {stats}"
         );
     }
-    let bridge: Value = serde_json::from_slice(
-        &std::fs::read(ipc.join("agents/bridge-b.json")).expect("host bridge stats"),
-    )
-    .expect("json");
-    assert!(
-        bridge["frames_received"].as_u64().unwrap_or(0) > 1000,
-        "{bridge}"
-    );
-    assert_eq!(bridge["batches_rejected"], 0);
-    assert_eq!(bridge["write_errors"], 0);
+    assert_host_bridge_moved_the_run(&ipc);
     assert!(
         host.ended_within(Duration::from_secs(10)),
         "the host did not end"

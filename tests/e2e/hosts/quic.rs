@@ -163,22 +163,8 @@ fn a_quic_host_serves_a_launcher_its_authority_signed_and_refuses_another() {
         &["run", "scenario2", "--transport", "inproc"],
         &inproc,
     ));
-    for f in ["trajectory.csv", "vertices.csv"] {
-        let a = std::fs::read(dir.join(f)).expect(f);
-        let b = std::fs::read(inproc.join(f)).expect(f);
-        assert!(
-            a == b,
-            "{f} differs between the run over QUIC and in process"
-        );
-    }
-    let bridge: Value = serde_json::from_slice(
-        &std::fs::read(dir.join("agents/bridge-b.json")).expect("host bridge stats"),
-    )
-    .expect("json");
-    assert!(
-        bridge["frames_received"].as_u64().unwrap_or(0) > 1000,
-        "{bridge}"
-    );
+    super::assert_same_files(&dir, &inproc, &["trajectory.csv", "vertices.csv"]);
+    super::assert_host_bridge_moved_the_run(&dir);
     assert!(
         host.ended_within(std::time::Duration::from_secs(10)),
         "the host did not end:\n{}",
