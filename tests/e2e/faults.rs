@@ -8,8 +8,8 @@ use std::time::Duration;
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, last_assignment,
-    pids, run_swarmhunt, start, summary, wait_for, wait_for_trajectory,
+    RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, first_event,
+    last_assignment, pids, run_swarmhunt, start, summary, wait_for, wait_for_trajectory,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -127,10 +127,7 @@ fn a_respawned_hunter_rejoins_and_the_formation_grows_back() {
     );
     ok(&out);
     let ev = events(&dir);
-    let rejoin = ev
-        .iter()
-        .find(|e| e["event"] == "rejoin" && e["agent"] == "hunter-1")
-        .expect("rejoined");
+    let rejoin = first_event(&ev, "rejoin", "hunter-1").expect("rejoined");
     assert!(t(rejoin) >= 10.0 - 1e-9);
     let (live, _) = last_assignment(&ev);
     assert_eq!(live.len(), 4, "formation back to four: {live:?}");
@@ -178,14 +175,8 @@ fn a_hunter_killed_by_pid_is_detected_the_same_way() {
     }
     assert!(status.success(), "{status:?}: {stderr}");
     let ev = events(&dir);
-    let died = ev
-        .iter()
-        .find(|e| e["event"] == "exit" && e["agent"] == "hunter-1")
-        .expect("the launcher saw it die");
-    let detection = ev
-        .iter()
-        .find(|e| e["event"] == "detection" && e["agent"] == "hunter-1")
-        .expect("detected");
+    let died = first_event(&ev, "exit", "hunter-1").expect("the launcher saw it die");
+    let detection = first_event(&ev, "detection", "hunter-1").expect("detected");
     assert!(t(detection) >= t(died) - 0.5, "{detection} vs {died}");
     let (live, _) = last_assignment(&ev);
     assert_eq!(live, ["hunter-0", "hunter-2", "hunter-3"]);
@@ -238,10 +229,7 @@ fn killing_the_world_fails_the_run_fast_and_cleanly() {
         "{stderr}"
     );
     let ev = events(&dir);
-    let kill = ev
-        .iter()
-        .find(|e| e["event"] == "kill" && e["agent"] == "world")
-        .expect("kill event");
+    let kill = first_event(&ev, "kill", "world").expect("kill event");
     // Fast without a stopwatch (a loaded machine is slow at everything): the run ends on the
     // tick the world died on, and every other agent saw the world go and exited by itself
     // (code 1), none was left for the launcher to kill after its grace (no code).
@@ -474,10 +462,8 @@ descend_mps = 1.0
             .filter(|e| e["event"] == kind && e["agent"] == "hunter-0")
             .collect::<Vec<_>>()
     };
-    let crash = ev
-        .iter()
-        .find(|e| e["event"] == "collision" && e["agent"] == "hunter-0")
-        .expect("the drone crashed on the obstacle");
+    let crash =
+        first_event(&ev, "collision", "hunter-0").expect("the drone crashed on the obstacle");
     assert!(t(crash) < 3.3, "{crash}");
     assert!(
         of("respawn").is_empty(),

@@ -12,8 +12,8 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_nothing_left, events, last_assignment, pids, run_id, run_swarmhunt,
-    summary, swarmhunt,
+    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, pids, run_id,
+    run_swarmhunt, summary, swarmhunt,
 };
 
 mod quic;
@@ -410,14 +410,8 @@ fn a_remote_hunter_killed_is_detected_the_others_reform_and_it_respawns_on_its_h
     assert!(fault["rejoin"].is_object(), "not back: {fault:#}");
     let ev = events(&dir);
     let at = |e: &Value| e["t"].as_f64().expect("t");
-    let lost = ev
-        .iter()
-        .find(|e| e["event"] == "lost" && e["agent"] == "hunter-1")
-        .expect("lost");
-    let respawn = ev
-        .iter()
-        .find(|e| e["event"] == "respawn" && e["agent"] == "hunter-1")
-        .expect("respawned");
+    let lost = first_event(&ev, "lost", "hunter-1").expect("lost");
+    let respawn = first_event(&ev, "respawn", "hunter-1").expect("respawned");
     // Between the loss and the respawn the three others form without it; after, all four.
     let without = ev
         .iter()
@@ -442,9 +436,7 @@ fn a_host_cut_off_is_detected_like_a_death_and_leaves_nothing() {
     let ev = cut_off_hunter_3("lockstep", "600", 200_000);
     // In lockstep the world holds the tick it waits on: the loss is noticed within it, and the
     // three others carry on to the end.
-    let lost = ev
-        .iter()
-        .find(|e| e["event"] == "lost" && e["agent"] == "hunter-3")
+    let lost = first_event(&ev, "lost", "hunter-3")
         .unwrap_or_else(|| panic!("hunter-3 was never lost: {ev:#?}"));
     let end = ev.iter().find(|e| e["event"] == "end").expect("end");
     assert!(end["t"].as_f64() > lost["t"].as_f64(), "{end} {lost}");
@@ -459,9 +451,7 @@ fn a_host_cut_off_in_real_time_is_detected_within_three_control_periods() {
         return;
     }
     let ev = cut_off_hunter_3("realtime", "12", 30_000);
-    let failsafe = ev
-        .iter()
-        .find(|e| e["event"] == "failsafe" && e["agent"] == "hunter-3")
+    let failsafe = first_event(&ev, "failsafe", "hunter-3")
         .unwrap_or_else(|| panic!("hunter-3's drone never went to failsafe: {ev:#?}"));
     assert_eq!(failsafe["reason"], "silent for 3 ticks", "{failsafe}");
     let at = failsafe["t"].as_f64().expect("t");

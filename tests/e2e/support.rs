@@ -107,6 +107,17 @@ pub fn events(dir: &Path) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// The first event of kind `event` about `agent`.
+pub fn first_event<'a>(
+    events: &'a [serde_json::Value],
+    event: &str,
+    agent: &str,
+) -> Option<&'a serde_json::Value> {
+    events
+        .iter()
+        .find(|e| e["event"] == event && e["agent"] == agent)
+}
+
 /// The run id a multi-process run recorded in its first event.
 pub fn run_id(dir: &Path) -> Option<String> {
     let text = std::fs::read_to_string(dir.join("events.jsonl")).ok()?;
