@@ -35,7 +35,7 @@ pub struct SwarmOptions {
     /// Restart a hunter this long (simulated s) after it died, killed by plan or by hand,
     /// unless its fault says otherwise.
     pub respawn_after_s: Option<f64>,
-    /// Other machines running `swarmhunt host`, and which hunters each runs (empty: one host).
+    /// Other machines running `swarmhunt host`, and which agents each runs (empty: one host).
     pub hosts: Vec<crate::hosts::HostSpec>,
     pub placement: crate::hosts::Placement,
     /// The Zenoh settings the links to the hosts start from (`--zenoh-config`).
@@ -48,7 +48,7 @@ impl Default for SwarmOptions {
             deadline_ms: DEFAULT_DEADLINE_MS,
             respawn_after_s: None,
             hosts: Vec::new(),
-            placement: Vec::new(),
+            placement: crate::hosts::Placement::default(),
             zenoh: crate::hosts::ZenohBase::default(),
         }
     }

@@ -308,6 +308,14 @@ impl EventWriter {
         line.push('\n');
         self.file.write_all(line.as_bytes())
     }
+
+    /// Appends one line another process wrote as it is (the launcher, for an agent on another
+    /// host): the caller has checked it is an event.
+    pub fn write_line(&mut self, line: &str) -> io::Result<()> {
+        let mut line = line.trim_end().to_string();
+        line.push('\n');
+        self.file.write_all(line.as_bytes())
+    }
 }
 
 /// One line of events.jsonl.

@@ -16,6 +16,7 @@ use crate::support::{
     run_swarmhunt, summary, swarmhunt,
 };
 
+mod placed;
 mod quic;
 
 const LIMIT: Duration = Duration::from_secs(180);

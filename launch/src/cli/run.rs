@@ -66,13 +66,14 @@ pub struct RunArgs {
           value_parser = clap::value_parser!(u64).range(1..))]
     pub deadline_ms: u64,
     /// Other machines running `swarmhunt host`: NAME=tcp/ADDR:PORT (or quic/ADDR:PORT, with
-    /// --zenoh-config), comma-separated. The world
-    /// and the coordinator stay here; hunters are spread evenly unless `--place` says otherwise.
+    /// --zenoh-config), comma-separated. The world and the coordinator stay here unless placed;
+    /// hunters are spread evenly unless `--place` names one.
     #[arg(long, value_name = "NAME=tcp|quic/ADDR:PORT", value_delimiter = ',')]
     pub hosts: Vec<String>,
-    /// Put hunters on a host of `--hosts`: `hunter-2@b`, `hunter-0..3@b` (inclusive). Repeatable;
-    /// hunters not named stay here.
-    #[arg(long = "place", value_name = "hunter-I[..J]@NAME")]
+    /// Put an agent on a host of `--hosts`: `world@b`, `coordinator@c`, `hunter-2@b`,
+    /// `hunter-0..3@b` (inclusive). Repeatable; once one names a hunter, the hunters not named
+    /// stay here.
+    #[arg(long = "place", value_name = "AGENT@NAME")]
     pub places: Vec<String>,
     /// Zenoh's own configuration (JSON5) for the links to `--hosts`: certificates for quic/,
     /// authentication. Needed for quic/ endpoints. See README, "One swarm across hosts".
@@ -165,14 +166,9 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             "--hosts: a run across hosts needs the multi-process swarm (--transport ipc)".into(),
         ));
     }
-    let placement = if hosts.is_empty() {
-        Vec::new()
-    } else {
-        let p = crate::hosts::place(cfg.hunters.len(), &hosts, &args.places)
-            .map_err(CliError::BadInput)?;
-        crate::hosts::check_placement(&p, &hosts).map_err(|e| CliError::BadInput(e.to_string()))?;
-        p
-    };
+    let placement =
+        crate::hosts::place(cfg.hunters.len(), &hosts, &args.places).map_err(CliError::BadInput)?;
+    crate::hosts::check_placement(&placement, &hosts).map_err(CliError::BadInput)?;
     let opts = swarm::SwarmOptions {
         deadline_ms: args.deadline_ms,
         respawn_after_s: args.respawn_after,

@@ -35,11 +35,14 @@ pub(crate) struct Link {
     /// The peer's name in keys: a host's name, or [`wire::LAUNCHER`].
     pub peer: String,
     pub session: zenoh::Session,
-    /// Which of this end's read channels the peer wants.
+    /// Which channels the peer wants (of this end's own, and of what it passes on).
     pub wants: Box<dyn Fn(Channel) -> bool + Send>,
     /// The messages from this peer whose delivery is timed: those written on the peer's own
     /// host (not the ones it passes on), whose send stamps are in its clock.
-    pub timed: fn(Channel) -> bool,
+    pub timed: Box<dyn Fn(Channel) -> bool + Send>,
+    /// The agents on the peer's side of this link: its tokens stand in for these alone, and
+    /// this end announces every other agent alive here.
+    pub theirs: BTreeSet<String>,
     /// The peer's CLOCK_MONOTONIC minus this end's (ns), as [`estimate_offset`] found it.
     pub clock_offset_ns: i64,
 }
@@ -56,8 +59,8 @@ pub(crate) struct Plan {
     pub writes: Vec<Channel>,
     /// The channels that let the others go on: sent after everything read with them.
     pub last: fn(Channel) -> bool,
-    /// Local agents whose liveness this end announces.
-    pub local_agents: Vec<String>,
+    /// Every agent of the run.
+    pub agents: Vec<String>,
     pub links: Vec<Link>,
 }
 
@@ -183,8 +186,12 @@ struct Ends {
     local: RunIpc,
     run_id: String,
     reads_last: fn(Channel) -> bool,
-    local_agents: Vec<String>,
+    /// What arrives that is read here (the rest is only passed on).
+    writes: BTreeSet<Channel>,
+    agents: Vec<String>,
     peers: Vec<Open>,
+    /// A hello from one peer waits in another's queue: tokens go out before it does.
+    hello_passed_on: bool,
     stats: BridgeStats,
 }
 
@@ -224,8 +231,10 @@ impl Ends {
             local: plan.local,
             run_id: plan.run_id,
             reads_last: plan.last,
-            local_agents: plan.local_agents,
+            writes: plan.writes.iter().copied().collect(),
+            agents: plan.agents,
             peers,
+            hello_passed_on: false,
             stats: BridgeStats::default(),
         })
     }
@@ -283,11 +292,11 @@ impl Ends {
         }
         // An agent's token goes out before its hello, on the same link: so a peer stands in for
         // it before the world can count it present (the world sweeps node states at its start).
-        if rest
+        let hello = rest
             .iter()
             .chain(last.iter())
-            .any(|(ch, _)| *ch == Channel::Hello)
-        {
+            .any(|(ch, _)| *ch == Channel::Hello);
+        if hello || std::mem::take(&mut self.hello_passed_on) {
             self.announce();
         }
         let mut moved = false;
@@ -323,8 +332,8 @@ impl Ends {
         moved
     }
 
-    /// Writes what arrived; neighbour states from one peer are passed on to the others that
-    /// want them. Returns whether anything came.
+    /// Writes what arrived and is read here; what other peers want is passed on to them, in
+    /// the order it came. Returns whether anything came.
     fn receive(&mut self) -> bool {
         let mut moved = false;
         for from in 0..self.peers.len() {
@@ -358,16 +367,17 @@ impl Ends {
                             self.peers[from].delivery.record_ns(now - here as u64);
                         }
                     }
-                    if let Err(e) = self.relay.write(ch, bytes) {
+                    if self.writes.contains(&ch)
+                        && let Err(e) = self.relay.write(ch, bytes)
+                    {
                         self.stats.write_errors += 1;
                         tracing::warn!("bridge: {e}");
                     }
-                    if matches!(ch, Channel::State(_)) {
-                        for (to, p) in self.peers.iter_mut().enumerate() {
-                            if to != from && (p.link.wants)(ch) {
-                                wire::push_frame(&mut p.forward, ch, bytes);
-                                p.forwarded += 1;
-                            }
+                    for (to, p) in self.peers.iter_mut().enumerate() {
+                        if to != from && (p.link.wants)(ch) {
+                            wire::push_frame(&mut p.forward, ch, bytes);
+                            p.forwarded += 1;
+                            self.hello_passed_on |= ch == Channel::Hello;
                         }
                     }
                 }
@@ -376,20 +386,18 @@ impl Ends {
         moved
     }
 
-    /// Holds a token on every peer for each local agent whose node is alive, and only those.
+    /// Holds a token on every peer for each agent on this side of its link whose node is alive
+    /// here (a stand-in for a third end's agent counts), and only those.
     fn announce(&mut self) {
         let Ok(nodes) = self.local.nodes() else {
             return;
         };
-        let alive: BTreeSet<&String> = self
-            .local_agents
-            .iter()
-            .filter(|a| nodes.is_alive(a))
-            .collect();
+        let alive: BTreeSet<&String> = self.agents.iter().filter(|a| nodes.is_alive(a)).collect();
         for p in &mut self.peers {
-            p.tokens.retain(|agent, _| alive.contains(agent));
+            let ours = |agent: &String| alive.contains(agent) && !p.link.theirs.contains(agent);
+            p.tokens.retain(|agent, _| ours(agent));
             for agent in &alive {
-                if p.tokens.contains_key(*agent) {
+                if p.tokens.contains_key(*agent) || !ours(agent) {
                     continue;
                 }
                 let token = p
@@ -408,16 +416,17 @@ impl Ends {
         }
     }
 
-    /// Stands in for every remote agent whose token appeared; stands down when it goes.
+    /// Stands in for every agent on a peer's side whose token appeared; stands down when it
+    /// goes.
     fn follow_remote_liveness(&mut self) {
         for p in &self.peers {
             while let Ok(Some(sample)) = p.alive.try_recv() {
                 let Some(agent) = wire::agent_of_alive_key(sample.key_expr().as_str()) else {
                     continue;
                 };
-                // Agents only (not the launcher's or a host's own token), and not this end's.
-                let is_agent = agent.parse::<swarmhunt_shared::AgentId>().is_ok();
-                if !is_agent || self.local_agents.iter().any(|a| a == agent) {
+                // The agents on that side only: not the launcher's or a host's own token, not
+                // this end's agents, not a third end's (its own link says those).
+                if !p.link.theirs.contains(agent) {
                     continue;
                 }
                 match sample.kind() {

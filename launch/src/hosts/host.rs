@@ -1,10 +1,11 @@
 //! `swarmhunt host`: the per-host agent. It listens on a Zenoh endpoint and serves one run at a
 //! time: it checks that the launcher's build can talk to it, opens the run's iceoryx2 namespace
-//! on this machine, starts and supervises the hunters placed here (the same binaries the
-//! launcher uses), bridges their topics, reports every start and exit, and at the end sends the
-//! files its agents wrote back to the launcher and leaves nothing of the run behind.
+//! on this machine, starts and supervises the agents placed here (the same binaries the
+//! launcher uses: hunters, and the world or the coordinator if placed here), bridges their
+//! topics, reports every start and exit and every line they add to events.jsonl, and at the end
+//! sends the files its agents wrote back to the launcher and leaves nothing of the run behind.
 //!
-//! The hunters here get their own run id (`<run id>h<slot>`), so hosts that share one machine
+//! The agents here get their own run id (`<run id>h<slot>`), so hosts that share one machine
 //! (network namespaces in the tests) never share a shared-memory namespace: everything between
 //! them goes through the bridge.
 
@@ -17,7 +18,7 @@ use anyhow::Context;
 use nix::sys::signal::Signal;
 use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::RunClock;
-use swarmhunt_shared::ipc::{Channel, RunIpc, RunLock, wire_fingerprint};
+use swarmhunt_shared::ipc::{RunIpc, RunLock, wire_fingerprint};
 use swarmhunt_shared::process::StopFlag;
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
@@ -115,8 +116,17 @@ fn refusal(s: &Start) -> Option<String> {
             env!("CARGO_PKG_VERSION")
         ));
     }
-    let bad = s.placed.iter().find(|&&i| i >= s.hunters);
-    bad.map(|i| format!("hunter {i} placed here, but the run has {}", s.hunters))
+    let p = &s.placement;
+    let n = p.hunters.len();
+    if n == 0 || n > swarmhunt_shared::scenario::MAX_HUNTERS {
+        return Some(format!("a run of {n} hunters"));
+    }
+    p.on(Some(s.slot)).is_empty().then(|| {
+        format!(
+            "no agent of the run is placed on this host (slot {})",
+            s.slot
+        )
+    })
 }
 
 /// One run served on this host.
@@ -133,45 +143,37 @@ struct Hosted {
 
 impl Hosted {
     fn open(session: &zenoh::Session, start: Start) -> anyhow::Result<Self> {
-        let local = RunIpc::new(&format!("{}h{}", start.run_id, start.slot), start.hunters);
+        let hunters = start.placement.hunters.len();
+        let local = RunIpc::new(&format!("{}h{}", start.run_id, start.slot), hunters);
         let _ = local.remove_all();
         let lock = local.lock().context("cannot take the run's lock")?;
         let dir = std::env::temp_dir().join(format!("swarmhunt-host-{}", local.run_id));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
-        let placed = start.placed.clone();
-        let here = move |i: usize| placed.contains(&i);
-        let mut reads: Vec<Channel> = Vec::new();
-        let mut writes = vec![Channel::Tick, Channel::Assign];
-        for i in 0..start.hunters {
-            let c = i as u16;
-            if here(i) {
-                reads.extend([Channel::State(c), Channel::Cmd(c)]);
-                writes.push(Channel::Obs(c));
-            } else {
-                writes.push(Channel::State(c));
-            }
-        }
-        reads.push(Channel::Hello);
+        let (p, here) = (start.placement.clone(), Some(start.slot));
+        let placement = p.clone();
         let plan = Plan {
             local: local.clone(),
             run_id: start.run_id.clone(),
             me: start.host.clone(),
-            reads,
-            writes,
-            last: |c| matches!(c, Channel::Cmd(_)),
-            local_agents: start
-                .placed
-                .iter()
-                .map(|&i| AgentId::Hunter(i).to_string())
-                .collect(),
+            reads: p.reads_at(here),
+            writes: p.writes_at(here),
+            last: p.sends_last(here),
+            agents: p.agents().map(|a| a.to_string()).collect(),
             links: vec![Link {
                 peer: wire::LAUNCHER.to_string(),
                 session: session.clone(),
+                // What this end reads out, the hub takes: it passes on what another host reads.
                 wants: Box::new(|_| true),
-                // The world's and the coordinator's messages carry the launcher's clock.
-                timed: |c| matches!(c, Channel::Tick | Channel::Obs(_) | Channel::Assign),
+                // What the launcher's own processes wrote carries its clock; what it passes on
+                // from another host, that host's.
+                timed: Box::new(move |c| placement.writers(c).contains(&None)),
+                theirs: p
+                    .agents()
+                    .filter(|&a| p.of(a) != here)
+                    .map(|a| a.to_string())
+                    .collect(),
                 clock_offset_ns: -start.clock_offset_ns,
             }],
         };
@@ -194,7 +196,7 @@ impl Hosted {
         })
     }
 
-    /// Runs the placed hunters as the launcher orders until it says the run is over (or is
+    /// Runs the placed agents as the launcher orders until it says the run is over (or is
     /// gone); then sends the files back and cleans up.
     fn serve(mut self, stop: &StopFlag) -> anyhow::Result<()> {
         let s = &self.session;
@@ -217,18 +219,25 @@ impl Hosted {
             .declare_subscriber(wire::alive_key(&run_id, wire::LAUNCHER))
             .history(true)
             .wait())?;
-        let opts = SwarmOptions::default();
+        let opts = SwarmOptions {
+            deadline_ms: self.start.deadline_ms,
+            ..SwarmOptions::default()
+        };
         let logs = self.dir.join("agents");
         std::fs::create_dir_all(&logs).context("cannot create the run's agents folder")?;
+        // The launcher's origin in this host's clock: event wall times count from it.
+        let origin = self.start.origin_ns as i64 + self.start.clock_offset_ns;
         let spawner = Spawner {
             run_id: self.local.run_id.clone(),
             run_dir: &self.dir,
             scenario: self.start.scenario.clone(),
             opts: &opts,
-            clock: RunClock::start(),
+            clock: RunClock::from_origin(origin.max(0) as u64),
             log_dir: Some(&logs),
         };
-        let mut children: BTreeMap<usize, Running> = BTreeMap::new();
+        let placed = self.start.placement.on(Some(self.start.slot));
+        let mut events = EventTail::new(self.dir.join(swarmhunt_shared::runfolder::EVENTS_FILE));
+        let mut children: BTreeMap<AgentId, Running> = BTreeMap::new();
         let mut launcher_seen = false;
         let mut launcher_gone: Option<Instant> = None;
         let opened = Instant::now();
@@ -253,35 +262,36 @@ impl Hosted {
                     serde_json::from_slice(&sample.payload().to_bytes());
                 match order {
                     Ok(Control::Finish) => finish = true,
-                    Ok(Control::Spawn { hunter }) if self.start.placed.contains(&hunter) => {
-                        match spawner.spawn(AgentId::Hunter(hunter), false) {
+                    Ok(Control::Spawn { agent, resume }) if placed.contains(&agent) => {
+                        match spawner.spawn(agent, resume) {
                             Ok(r) => {
                                 report(&Report::Started {
-                                    hunter,
+                                    agent,
                                     pid: r.pid(),
                                 });
-                                children.insert(hunter, r);
+                                children.insert(agent, r);
                             }
                             Err(e) => report(&Report::Failed {
-                                hunter,
+                                agent,
                                 reason: format!("{e:#}"),
                             }),
                         }
                     }
-                    Ok(Control::Kill { hunter }) => {
-                        if let Some(r) = children.get_mut(&hunter) {
+                    Ok(Control::Kill { agent }) => {
+                        if let Some(r) = children.get_mut(&agent) {
                             r.kill_now();
                         }
                     }
-                    Ok(Control::Terminate { hunter }) => {
-                        if let Some(r) = children.get(&hunter) {
+                    Ok(Control::Terminate { agent }) => {
+                        if let Some(r) = children.get(&agent) {
                             r.signal(Signal::SIGTERM);
                         }
                     }
-                    Ok(other) => tracing::warn!("ignored {other:?}: not a hunter of this host"),
+                    Ok(other) => tracing::warn!("ignored {other:?}: not an agent of this host"),
                     Err(e) => tracing::warn!("ignored a control message: {e}"),
                 }
             }
+            events.send_new(&report);
             report_exits(&mut children, &report);
             if finish {
                 break;
@@ -290,10 +300,8 @@ impl Hosted {
         }
         let mut all: Vec<Running> = std::mem::take(&mut children).into_values().collect();
         stop_all(&mut all);
-        let mut left: BTreeMap<usize, Running> = all
-            .into_iter()
-            .filter_map(|r| r.agent.hunter().map(|i| (i, r)))
-            .collect();
+        let mut left: BTreeMap<AgentId, Running> = all.into_iter().map(|r| (r.agent, r)).collect();
+        events.send_new(&report);
         report_exits(&mut left, &report);
         if let Some(b) = self.bridge.take() {
             let stats = b.stop();
@@ -306,9 +314,10 @@ impl Hosted {
                 text,
             );
         }
-        report(&Report::Files {
-            files: gather(&self.dir),
-        });
+        // events.jsonl went line by line.
+        let mut files = gather(&self.dir);
+        files.retain(|(rel, _)| rel != swarmhunt_shared::runfolder::EVENTS_FILE);
+        report(&Report::Files { files });
         let _ = self.local.remove_all();
         let _ = std::fs::remove_dir_all(&self.dir);
         report(&Report::Finished);
@@ -328,18 +337,48 @@ impl Hosted {
 }
 
 /// Reports each child that has ended and not been reported.
-fn report_exits(children: &mut BTreeMap<usize, Running>, report: &impl Fn(&Report)) {
+fn report_exits(children: &mut BTreeMap<AgentId, Running>, report: &impl Fn(&Report)) {
     for r in children.values_mut() {
         reap(std::slice::from_mut(r));
         if let (Some(status), false) = (r.status, r.handled) {
             r.handled = true;
-            if let Some(hunter) = r.agent.hunter() {
-                report(&Report::Exited {
-                    hunter,
-                    pid: r.pid(),
-                    wait_status: status.into_raw(),
-                });
-            }
+            report(&Report::Exited {
+                agent: r.agent,
+                pid: r.pid(),
+                wait_status: status.into_raw(),
+            });
+        }
+    }
+}
+
+/// The lines the agents here append to events.jsonl, read as they come.
+struct EventTail {
+    path: PathBuf,
+    /// Bytes of the file already sent (whole lines only).
+    sent: u64,
+}
+
+impl EventTail {
+    fn new(path: PathBuf) -> Self {
+        Self { path, sent: 0 }
+    }
+
+    /// The whole lines added since the last call; a line still being written waits.
+    fn new_lines(&mut self) -> Option<String> {
+        use std::io::{Read, Seek, SeekFrom};
+        let mut f = std::fs::File::open(&self.path).ok()?;
+        f.seek(SeekFrom::Start(self.sent)).ok()?;
+        let mut bytes = Vec::new();
+        f.read_to_end(&mut bytes).ok()?;
+        let whole = bytes.iter().rposition(|&b| b == b'\n')? + 1;
+        bytes.truncate(whole);
+        self.sent += whole as u64;
+        Some(String::from_utf8_lossy(&bytes).into_owned())
+    }
+
+    fn send_new(&mut self, report: &impl Fn(&Report)) {
+        if let Some(lines) = self.new_lines() {
+            report(&Report::Events { lines });
         }
     }
 }
@@ -368,6 +407,7 @@ fn gather(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hosts::Placement;
 
     fn start() -> Start {
         Start {
@@ -377,8 +417,13 @@ mod tests {
             run_id: "r1".into(),
             host: "b".into(),
             slot: 0,
-            hunters: 4,
-            placed: vec![2, 3],
+            placement: Placement {
+                world: None,
+                coordinator: None,
+                hunters: vec![None, None, Some(0), Some(0)],
+            },
+            deadline_ms: 5000,
+            origin_ns: 0,
             scenario: Vec::new(),
             clock_offset_ns: 0,
         }
@@ -407,11 +452,13 @@ mod tests {
             ..start()
         };
         assert!(refusal(&s).expect("refused").contains("protocol"));
+        let s = Start { slot: 1, ..start() };
+        assert!(refusal(&s).expect("refused").contains("no agent"));
         let s = Start {
-            placed: vec![4],
+            placement: Placement::local(0),
             ..start()
         };
-        assert!(refusal(&s).expect("refused").contains("hunter 4"));
+        assert!(refusal(&s).expect("refused").contains("0 hunters"));
     }
 
     #[test]

@@ -1,24 +1,29 @@
 //! One swarm across machines: iceoryx2 shared memory inside a host, Zenoh between hosts.
 //!
-//! A machine that is to fly hunters runs `swarmhunt host --listen tcp/ADDR:PORT`; the launcher,
+//! A machine that is to run agents runs `swarmhunt host --listen tcp/ADDR:PORT`; the launcher,
 //! given `--hosts NAME=tcp/ADDR:PORT,...`, connects to each (peer to peer, explicit endpoints, no
-//! scouting, no router), asks it to start the hunters placed on it, and runs a bridge:
+//! scouting, no router), asks it to start the agents placed on it (hunters, and the world or the
+//! coordinator when `--place` says so), and runs a bridge:
 //!
 //! - the launcher is the hub: every host talks only to it, so no host needs to reach another;
-//! - each end's bridge reads the topics whose writers are on its side and readers on the other
-//!   and sends them as one batch of frames per pass, in an order that keeps cause before effect
-//!   (the tick last on the way out, the commands last on the way back): what a process published
-//!   before the message that lets the others go on is delivered before it, so lockstep stays
-//!   byte-identical to one host;
-//! - liveness: each bridge holds a Zenoh liveliness token for every local agent whose iceoryx2
-//!   node is alive, and stands in for every remote agent whose token is there with a node of its
-//!   name; a remote death, a dead host or a cut link (after the Zenoh lease, [`LEASE_MS`]) takes the
-//!   stand-in away, and the usual node-state checks see the agent dead.
+//!   what one host sends that another reads, the hub passes on in the order it came;
+//! - each end's bridge reads the topics whose writers are on its side and readers elsewhere
+//!   and sends them as one batch of frames per pass, in an order that keeps cause before effect:
+//!   from the world's end the tick last, from the others the commands and the assignment last
+//!   ([`Placement::sends_last`]). What a process published before the message that lets the
+//!   others go on is delivered before it, so lockstep stays byte-identical to one host;
+//! - liveness: each bridge holds a Zenoh liveliness token, on each link, for every agent alive
+//!   on its side of that link (the hub's stand-ins for other hosts' agents included), and stands
+//!   in for every agent whose token is there with a node of its name; a remote death, a dead
+//!   host or a cut link (after the Zenoh lease, [`LEASE_MS`]) takes the stand-in away, and the
+//!   usual node-state checks see the agent dead.
 //!
 //! - `wire`: keys, control messages, frames;
 //! - `bridge`: the bridge loop, the same on both ends;
 //! - `host`: `swarmhunt host`, the per-host agent;
-//! - `remote`: the launcher's side (connect, start, supervise remote hunters).
+//! - `placement`: where each agent runs, and which channels each end sends, takes and
+//!   passes on;
+//! - `remote`: the launcher's side (connect, start, supervise remote agents).
 //!
 //! Links are `tcp/` (trusted networks) or `quic/` (TLS 1.3, certificates from `--zenoh-config`,
 //! [`ZenohBase`]); not `tls/`, whose links drop under the bridge's load in Zenoh 1.10.
@@ -27,12 +32,13 @@
 
 pub(crate) mod bridge;
 pub mod host;
+mod placement;
 pub(crate) mod remote;
 pub(crate) mod wire;
 
-use std::collections::BTreeMap;
+pub use placement::{End, Placement, check_placement, place};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 
 /// The Zenoh link lease: a host that stops answering is declared gone after this long (ms).
 pub const LEASE_MS: u64 = 1000;
@@ -80,61 +86,6 @@ pub fn parse_host(spec: &str) -> Result<HostSpec, String> {
         name: name.to_string(),
         endpoint: endpoint.to_string(),
     })
-}
-
-/// Where each hunter runs: `None` with the launcher, `Some(h)` on `hosts[h]`.
-pub type Placement = Vec<Option<usize>>;
-
-/// The placement of `hunters` on the launcher and `hosts`: `--place` entries
-/// (`hunter-0..3@NAME`, `hunter-5@NAME`, ranges inclusive) first; without any, the hunters are
-/// spread evenly over the launcher and the hosts in contiguous blocks, the launcher's first.
-pub fn place(hunters: usize, hosts: &[HostSpec], places: &[String]) -> Result<Placement, String> {
-    if places.is_empty() {
-        let ends = hosts.len() + 1;
-        return Ok((0..hunters)
-            .map(|i| match i * ends / hunters.max(1) {
-                0 => None,
-                h => Some(h - 1),
-            })
-            .collect());
-    }
-    let by_name: BTreeMap<&str, usize> = hosts
-        .iter()
-        .enumerate()
-        .map(|(i, h)| (h.name.as_str(), i))
-        .collect();
-    let mut out = vec![None; hunters];
-    for p in places {
-        let bad = || format!("--place: `{p}` is not hunter-I@HOST or hunter-I..J@HOST");
-        let (who, host) = p.split_once('@').ok_or_else(bad)?;
-        let &h = by_name
-            .get(host)
-            .ok_or_else(|| format!("--place: `{p}`: no host `{host}` in --hosts"))?;
-        let range = who.strip_prefix("hunter-").ok_or_else(bad)?;
-        let (a, b) = match range.split_once("..") {
-            Some((a, b)) => (a, b),
-            None => (range, range),
-        };
-        let a: usize = a.parse().map_err(|_| bad())?;
-        let b: usize = b.parse().map_err(|_| bad())?;
-        if a > b || b >= hunters {
-            return Err(format!(
-                "--place: `{p}`: the scenario has hunters 0..{}",
-                hunters.saturating_sub(1)
-            ));
-        }
-        for slot in &mut out[a..=b] {
-            *slot = Some(h);
-        }
-    }
-    Ok(out)
-}
-
-/// The hunters placed on host `h`.
-pub fn hunters_on(placement: &Placement, h: usize) -> Vec<usize> {
-    (0..placement.len())
-        .filter(|&i| placement[i] == Some(h))
-        .collect()
 }
 
 /// Zenoh settings from `--zenoh-config FILE` (Zenoh's own JSON5 format): TLS certificates,
@@ -230,16 +181,6 @@ pub(crate) fn z<T>(r: zenoh::Result<T>) -> anyhow::Result<T> {
     r.map_err(|e| anyhow::anyhow!("{e}"))
 }
 
-/// Checks a placement against the scenario (so a bad `--place` fails before anything starts).
-pub fn check_placement(placement: &Placement, hosts: &[HostSpec]) -> anyhow::Result<()> {
-    for (h, host) in hosts.iter().enumerate() {
-        if hunters_on(placement, h).is_empty() {
-            bail!("--hosts: host `{}` has no hunter placed on it", host.name);
-        }
-    }
-    Ok(())
-}
-
 /// Names the host whose start failed.
 pub(crate) fn at_host<T>(r: anyhow::Result<T>, host: &HostSpec) -> anyhow::Result<T> {
     r.with_context(|| format!("host `{}` ({})", host.name, host.endpoint))
@@ -248,17 +189,6 @@ pub(crate) fn at_host<T>(r: anyhow::Result<T>, host: &HostSpec) -> anyhow::Resul
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn hosts(names: &[&str]) -> Vec<HostSpec> {
-        names
-            .iter()
-            .enumerate()
-            .map(|(i, n)| HostSpec {
-                name: n.to_string(),
-                endpoint: format!("tcp/10.0.0.{i}:7447"),
-            })
-            .collect()
-    }
 
     #[test]
     fn a_zenoh_config_error_is_one_line_without_zenohs_source_location() {
@@ -324,42 +254,6 @@ mod tests {
             "c=quic/10.0.0.7:7447",
         ] {
             assert!(parse_host(good).is_ok(), "{good}");
-        }
-    }
-
-    #[test]
-    fn a_host_without_hunters_is_refused() {
-        let h = hosts(&["b", "c"]);
-        let p = place(4, &h, &["hunter-0..1@b".into()]).unwrap();
-        let e = check_placement(&p, &h).expect_err("c has none");
-        assert!(e.to_string().contains("`c`"), "{e}");
-        let p = place(4, &h, &["hunter-0@b".into(), "hunter-1@c".into()]).unwrap();
-        assert!(check_placement(&p, &h).is_ok());
-    }
-
-    #[test]
-    fn hunters_spread_evenly_with_the_launchers_first() {
-        let p = place(12, &hosts(&["b", "c"]), &[]).unwrap();
-        assert_eq!(hunters_on(&p, 0), (4..8).collect::<Vec<_>>());
-        assert_eq!(hunters_on(&p, 1), (8..12).collect::<Vec<_>>());
-        assert!(p[..4].iter().all(Option::is_none));
-        let p = place(4, &hosts(&["b"]), &[]).unwrap();
-        assert_eq!(p, vec![None, None, Some(0), Some(0)]);
-    }
-
-    #[test]
-    fn place_puts_ranges_on_named_hosts() {
-        let h = hosts(&["b", "c"]);
-        let p = place(6, &h, &["hunter-0..1@c".into(), "hunter-4@b".into()]).unwrap();
-        assert_eq!(p, vec![Some(1), Some(1), None, None, Some(0), None]);
-        for bad in [
-            "hunter-0@x",
-            "hunter-9@b",
-            "h-0@b",
-            "hunter-3..1@b",
-            "hunter-0",
-        ] {
-            assert!(place(6, &h, &[bad.into()]).is_err(), "{bad}");
         }
     }
 }

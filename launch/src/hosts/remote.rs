@@ -1,8 +1,9 @@
 //! The launcher's side of a run across hosts: it connects to every host (a host that cannot be
 //! reached, or refuses, fails the start with a line that names it), asks each to take its
-//! hunters, runs the hub bridge, and gives the supervisor a [`RemoteChild`] per remote hunter
-//! that starts, signals, kills and reaps like a local child. At the end it gathers the files the
-//! hosts' agents wrote into the run folder.
+//! agents, runs the hub bridge, and gives the supervisor a [`RemoteChild`] per remote agent
+//! that starts, signals, kills and reaps like a local child. The events a remote world or
+//! coordinator logs come as they are written ([`RemoteHosts::take_events`]); at the end it
+//! gathers the files the hosts' agents wrote into the run folder.
 
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
@@ -13,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow, bail};
 use swarmhunt_shared::AgentId;
-use swarmhunt_shared::ipc::{Channel, RunIpc, wire_fingerprint};
+use swarmhunt_shared::ipc::{RunIpc, wire_fingerprint};
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -21,7 +22,7 @@ use zenoh::qos::CongestionControl;
 
 use super::bridge::{Bridge, BridgeStats, Link, Plan, estimate_offset};
 use super::wire::{self, Control, Report, Start, StartReply};
-use super::{HostSpec, Placement, ZenohBase, at_host, hunters_on, open_session, z, zenoh_config};
+use super::{HostSpec, Placement, ZenohBase, at_host, open_session, z, zenoh_config};
 
 /// The wait status of a process killed by SIGKILL.
 const SIGKILLED: i32 = 9;
@@ -32,11 +33,13 @@ const ANSWER_WITHIN: Duration = Duration::from_secs(10);
 /// What a host has reported.
 #[derive(Debug, Default)]
 struct Reports {
-    /// Each hunter's newest process.
-    started: BTreeMap<usize, u32>,
+    /// Each agent's newest process.
+    started: BTreeMap<AgentId, u32>,
     /// Raw wait statuses of the processes that ended, by pid.
     exited: BTreeMap<u32, i32>,
-    failed: BTreeMap<usize, String>,
+    failed: BTreeMap<AgentId, String>,
+    /// Lines of events.jsonl not yet taken.
+    events: String,
     files: Option<Vec<(String, Vec<u8>)>>,
     finished: bool,
     /// The host's own token went: it died, or the link to it is cut.
@@ -105,14 +108,16 @@ impl std::fmt::Debug for RemoteHosts {
 }
 
 impl RemoteHosts {
-    /// Connects to every host and has each take its hunters of run `run` (`scenario`: the
-    /// resolved scenario the agents get); then starts the hub bridge on `local`.
+    /// Connects to every host and has each take its agents of the run on `local` (`scenario`:
+    /// the resolved scenario the agents get; `deadline_ms` and `origin_ns` as the local agents
+    /// get them); then starts the hub bridge.
     pub fn start(
         specs: &[HostSpec],
         placement: &Placement,
         local: &RunIpc,
         scenario: &[u8],
         zenoh: &ZenohBase,
+        (deadline_ms, origin_ns): (u64, u64),
     ) -> anyhow::Result<Self> {
         let run_id = local.run_id.clone();
         let mut hosts = Vec::new();
@@ -125,8 +130,9 @@ impl RemoteHosts {
                 run_id: run_id.clone(),
                 host: spec.name.clone(),
                 slot,
-                hunters: local.hunters,
-                placed: hunters_on(placement, slot),
+                placement: placement.clone(),
+                deadline_ms,
+                origin_ns,
                 scenario: scenario.to_vec(),
                 clock_offset_ns: end.clock_offset_ns,
             };
@@ -144,42 +150,47 @@ impl RemoteHosts {
 
     /// Is `agent` placed on a host?
     pub fn is_remote(&self, agent: AgentId) -> bool {
-        agent
-            .hunter()
-            .is_some_and(|i| self.placement.get(i).copied().flatten().is_some())
+        self.placement.of(agent).is_some()
     }
 
-    /// Starts remote hunter `hunter` (again) on its host.
-    pub fn spawn(&self, hunter: usize) -> anyhow::Result<RemoteChild> {
+    /// Starts remote agent `agent` (again) on its host; a coordinator that comes back resumes.
+    pub fn spawn(&self, agent: AgentId, resume: bool) -> anyhow::Result<RemoteChild> {
         let h = self
             .placement
-            .get(hunter)
-            .copied()
-            .flatten()
-            .ok_or_else(|| anyhow!("hunter-{hunter} is not placed on a host"))?;
+            .of(agent)
+            .ok_or_else(|| anyhow!("{agent} is not placed on a host"))?;
         let host = Arc::clone(&self.hosts[h]);
         let before = {
             let mut r = host.reports();
-            r.failed.remove(&hunter);
-            r.started.get(&hunter).copied()
+            r.failed.remove(&agent);
+            r.started.get(&agent).copied()
         };
-        host.order(Control::Spawn { hunter })?;
+        host.order(Control::Spawn { agent, resume })?;
         let answer = host.await_report(|r| {
-            if let Some(reason) = r.failed.get(&hunter) {
+            if let Some(reason) = r.failed.get(&agent) {
                 return Some(Err(reason.clone()));
             }
             r.started
-                .get(&hunter)
+                .get(&agent)
                 .copied()
                 .filter(|&pid| Some(pid) != before)
                 .map(Ok)
         });
         let name = &host.spec.name;
         match answer {
-            Some(Ok(pid)) => Ok(RemoteChild { host, hunter, pid }),
-            Some(Err(reason)) => bail!("host `{name}` cannot start hunter-{hunter}: {reason}"),
-            None => bail!("host `{name}` did not start hunter-{hunter} within {ANSWER_WITHIN:?}"),
+            Some(Ok(pid)) => Ok(RemoteChild { host, agent, pid }),
+            Some(Err(reason)) => bail!("host `{name}` cannot start {agent}: {reason}"),
+            None => bail!("host `{name}` did not start {agent} within {ANSWER_WITHIN:?}"),
         }
+    }
+
+    /// The events.jsonl lines the hosts' agents wrote since the last call, host by host.
+    pub fn take_events(&self) -> String {
+        let mut all = String::new();
+        for host in &self.hosts {
+            all.push_str(&std::mem::take(&mut host.reports().events));
+        }
+        all
     }
 
     /// Ends the run on every host (they stop their hunters and clean up) and writes the files
@@ -285,15 +296,24 @@ impl Drop for RemoteHosts {
     }
 }
 
-/// Writes a file a host gathered, if it is one of the agents' own (under `agents/`).
+/// The files of the run folder a remote world writes.
+const WORLD_FILES: [&str; 4] = [
+    swarmhunt_shared::runfolder::TRAJECTORY_FILE,
+    swarmhunt_shared::runfolder::OBSTACLES_FILE,
+    swarmhunt_shared::runfolder::VERTICES_FILE,
+    swarmhunt_shared::runfolder::LATENCY_FILE,
+];
+
+/// Writes a file a host gathered, if it is one the agents write: under `agents/`, or one of
+/// the world's (the launcher's own — summary, pids, events, scenario — are never replaced).
 fn write_gathered(dir: &Path, rel: &str, bytes: &[u8]) -> anyhow::Result<()> {
     let path = Path::new(rel);
-    let safe = path.starts_with("agents")
-        && path
-            .components()
-            .all(|c| matches!(c, std::path::Component::Normal(_)));
+    let normal = path
+        .components()
+        .all(|c| matches!(c, std::path::Component::Normal(_)));
+    let safe = normal && (path.starts_with("agents") || WORLD_FILES.contains(&rel));
     if !safe {
-        bail!("refused a gathered file outside agents/: {rel}");
+        bail!("refused a gathered file that is not an agent's: {rel}");
     }
     let to = dir.join(path);
     if let Some(parent) = to.parent() {
@@ -316,17 +336,18 @@ fn connect(spec: &HostSpec, run_id: &str, zenoh: &ZenohBase) -> anyhow::Result<H
             };
             let mut s = sink.lock().unwrap_or_else(|p| p.into_inner());
             match r {
-                Report::Started { hunter, pid } => {
-                    s.started.insert(hunter, pid);
+                Report::Started { agent, pid } => {
+                    s.started.insert(agent, pid);
                 }
                 Report::Exited {
                     pid, wait_status, ..
                 } => {
                     s.exited.insert(pid, wait_status);
                 }
-                Report::Failed { hunter, reason } => {
-                    s.failed.insert(hunter, reason);
+                Report::Failed { agent, reason } => {
+                    s.failed.insert(agent, reason);
                 }
+                Report::Events { lines } => s.events.push_str(&lines),
                 Report::Files { files } => s.files = Some(files),
                 Report::Finished => s.finished = true,
             }
@@ -400,42 +421,27 @@ fn ask_to_start(session: &zenoh::Session, start: &Start) -> anyhow::Result<()> {
     }
 }
 
-/// The hub's bridge: the tick, the assignment and every local hunter's state go to every host;
-/// a remote hunter's observation to its host; remote states and commands, and hellos, come in.
+/// The hub's bridge: it reads what the launcher's processes write and others read, writes in
+/// what they read and others write, and passes on between hosts what one writes and another
+/// reads ([`Placement`] says which is which).
 fn hub_plan(local: &RunIpc, placement: &Placement, hosts: &[Arc<HostEnd>]) -> Plan {
-    let mut reads = vec![Channel::Tick, Channel::Assign];
-    let mut writes = vec![Channel::Hello];
-    let mut local_agents = vec![AgentId::World.to_string(), AgentId::Coordinator.to_string()];
-    for (i, place) in placement.iter().enumerate() {
-        let c = i as u16;
-        match place {
-            None => {
-                reads.push(Channel::State(c));
-                local_agents.push(AgentId::Hunter(i).to_string());
-            }
-            Some(_) => {
-                reads.push(Channel::Obs(c));
-                writes.extend([Channel::State(c), Channel::Cmd(c)]);
-            }
-        }
-    }
     let links = hosts
         .iter()
         .enumerate()
         .map(|(h, host)| {
-            let placed = placement.clone();
+            let (wanted, written) = (placement.clone(), placement.clone());
             Link {
                 peer: host.spec.name.clone(),
                 session: host.session.clone(),
-                // A host's hunters write their states and commands in its clock.
-                timed: |c| matches!(c, Channel::State(_) | Channel::Cmd(_)),
+                // Stamped in the host's clock: what its own processes wrote.
+                timed: Box::new(move |c| written.writers(c).contains(&Some(h))),
                 clock_offset_ns: host.clock_offset_ns,
-                wants: Box::new(move |ch| match ch {
-                    Channel::Tick | Channel::Assign => true,
-                    Channel::Obs(i) => placed.get(i as usize) == Some(&Some(h)),
-                    Channel::State(i) => placed.get(i as usize) != Some(&Some(h)),
-                    _ => false,
-                }),
+                wants: Box::new(move |ch| wanted.wants(Some(h), ch)),
+                theirs: placement
+                    .on(Some(h))
+                    .iter()
+                    .map(|a| a.to_string())
+                    .collect(),
             }
         })
         .collect();
@@ -443,18 +449,18 @@ fn hub_plan(local: &RunIpc, placement: &Placement, hosts: &[Arc<HostEnd>]) -> Pl
         local: local.clone(),
         run_id: local.run_id.clone(),
         me: wire::LAUNCHER.to_string(),
-        reads,
-        writes,
-        last: |c| c == Channel::Tick,
-        local_agents,
+        reads: placement.reads_at(None),
+        writes: placement.writes_at(None),
+        last: placement.sends_last(None),
+        agents: placement.agents().map(|a| a.to_string()).collect(),
         links,
     }
 }
 
-/// A hunter's process on another host, as the supervisor sees it.
+/// An agent's process on another host, as the supervisor sees it.
 pub(crate) struct RemoteChild {
     host: Arc<HostEnd>,
-    hunter: usize,
+    agent: AgentId,
     pid: u32,
 }
 
@@ -462,8 +468,8 @@ impl std::fmt::Debug for RemoteChild {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "hunter-{} (pid {}) on {}",
-            self.hunter, self.pid, self.host.spec.name
+            "{} (pid {}) on {}",
+            self.agent, self.pid, self.host.spec.name
         )
     }
 }
@@ -490,9 +496,7 @@ impl RemoteChild {
         if let Some(s) = self.try_wait() {
             return s;
         }
-        let _ = self.host.order(Control::Kill {
-            hunter: self.hunter,
-        });
+        let _ = self.host.order(Control::Kill { agent: self.agent });
         let pid = self.pid;
         self.host
             .await_report(|r| {
@@ -504,9 +508,7 @@ impl RemoteChild {
 
     /// SIGTERM on its host.
     pub fn terminate(&self) {
-        let _ = self.host.order(Control::Terminate {
-            hunter: self.hunter,
-        });
+        let _ = self.host.order(Control::Terminate { agent: self.agent });
     }
 }
 
@@ -521,11 +523,18 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         write_gathered(&dir, "agents/hunter-1.json", b"{}").unwrap();
         assert!(dir.join("agents/hunter-1.json").exists());
+        // A remote world's files.
+        write_gathered(&dir, "trajectory.csv", b"t\n").unwrap();
+        write_gathered(&dir, "latency.json", b"{}").unwrap();
+        assert!(dir.join("trajectory.csv").exists());
         for bad in [
             "summary.json",
             "agents/../summary.json",
             "/etc/x",
             "events.jsonl",
+            "pids.json",
+            "scenario.toml",
+            "x/trajectory.csv",
         ] {
             assert!(write_gathered(&dir, bad, b"x").is_err(), "{bad}");
         }

@@ -3,10 +3,13 @@
 //! batched, in the order the bridge read them).
 
 use serde::{Deserialize, Serialize};
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::ipc::Channel;
 
+use super::Placement;
+
 /// Raised when what the two ends say to each other changes.
-pub const PROTOCOL: u32 = 1;
+pub const PROTOCOL: u32 = 2;
 
 /// The name the launcher's end goes by in keys.
 pub const LAUNCHER: &str = "launcher";
@@ -53,7 +56,7 @@ pub fn agent_of_alive_key(key: &str) -> Option<&str> {
     key.rsplit_once("/alive/").map(|(_, agent)| agent)
 }
 
-/// The launcher's request to run some hunters of a run on a host.
+/// The launcher's request to run some agents of a run on a host.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Start {
@@ -66,10 +69,14 @@ pub struct Start {
     pub host: String,
     /// Its place in `--hosts` (0, 1, ...): its local run id is `<run id>h<slot>`.
     pub slot: usize,
-    /// The run's hunter count (the services' sizes).
-    pub hunters: usize,
-    /// The hunters this host runs.
-    pub placed: Vec<usize>,
+    /// Where every agent runs (its hunter count sizes the services): the host runs those of
+    /// its slot, and its bridge's plan follows from the rest.
+    pub placement: Placement,
+    /// Lockstep: the world's wait for one tick's commands (ms), as the launcher was given it.
+    pub deadline_ms: u64,
+    /// The run's clock origin on the launcher's CLOCK_MONOTONIC (ns): with the offset below,
+    /// the host's agents count event wall times from the launcher's moment.
+    pub origin_ns: u64,
     /// The resolved scenario, as the launcher hands it to every agent.
     pub scenario: Vec<u8>,
     /// The host's CLOCK_MONOTONIC minus the launcher's (ns), as the launcher estimated it.
@@ -88,12 +95,12 @@ pub enum StartReply {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(deny_unknown_fields)]
 pub enum Control {
-    /// Start hunter `hunter`'s process (again).
-    Spawn { hunter: usize },
-    /// SIGKILL hunter `hunter`'s process.
-    Kill { hunter: usize },
-    /// SIGTERM hunter `hunter`'s process.
-    Terminate { hunter: usize },
+    /// Start `agent`'s process (again; a coordinator that comes back resumes).
+    Spawn { agent: AgentId, resume: bool },
+    /// SIGKILL `agent`'s process.
+    Kill { agent: AgentId },
+    /// SIGTERM `agent`'s process.
+    Terminate { agent: AgentId },
     /// The run is over: stop every process, send the files back, clean up.
     Finish,
 }
@@ -103,19 +110,24 @@ pub enum Control {
 #[serde(deny_unknown_fields)]
 pub enum Report {
     Started {
-        hunter: usize,
+        agent: AgentId,
         pid: u32,
     },
     /// A process ended; `wait_status` is its raw wait status (as `waitpid` gives it).
     Exited {
-        hunter: usize,
+        agent: AgentId,
         pid: u32,
         wait_status: i32,
     },
-    /// A hunter could not be started.
+    /// An agent could not be started.
     Failed {
-        hunter: usize,
+        agent: AgentId,
         reason: String,
+    },
+    /// Lines the world or the coordinator here appended to events.jsonl, as they come: the
+    /// launcher's run folder has one events.jsonl, and its supervisor reads it as the run goes.
+    Events {
+        lines: String,
     },
     /// The files the host's agents wrote into their run folder, relative paths and contents.
     Files {

@@ -118,6 +118,7 @@ impl<'a> Supervisor<'a> {
         let _ = run.remove_all();
         let lock = run.lock().context("cannot take the run's lock")?;
         let scenario = codec::encode_scenario(cfg)?;
+        let clock = RunClock::start();
         let remote = if opts.hosts.is_empty() {
             None
         } else {
@@ -127,6 +128,7 @@ impl<'a> Supervisor<'a> {
                 &run,
                 &scenario,
                 &opts.zenoh,
+                (opts.deadline_ms, clock.origin_ns()),
             )?)
         };
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
@@ -138,7 +140,7 @@ impl<'a> Supervisor<'a> {
                 run_dir: dir,
                 scenario,
                 opts,
-                clock: RunClock::start(),
+                clock,
                 log_dir: None,
             },
             events,
@@ -195,20 +197,43 @@ impl<'a> Supervisor<'a> {
     /// Starts `agent` here, or on its host.
     fn spawn(&self, agent: AgentId, resume: bool) -> anyhow::Result<Running> {
         match (&self.remote, agent) {
-            (Some(remote), AgentId::Hunter(i)) if remote.is_remote(agent) => {
-                Ok(Running::remote(agent, remote.spawn(i)?))
+            (Some(remote), _) if remote.is_remote(agent) => {
+                Ok(Running::remote(agent, remote.spawn(agent, resume)?))
             }
             _ => self.spawner.spawn(agent, resume),
         }
     }
 
-    /// Ends the run on the other hosts and gathers their agents' files into the run folder
-    /// (before the summary reads them).
+    /// Ends the run on the other hosts and gathers their agents' files and last events into
+    /// the run folder (before the summary reads them).
     pub fn finish_remote(&mut self) {
         let dir = self.spawner.run_dir;
         if let Some(remote) = &mut self.remote {
             let stats = remote.finish(Some(dir));
             let _ = swarmhunt_shared::runfolder::write_stats(dir, "bridge-launcher", &stats);
+        }
+        self.take_remote_events();
+    }
+
+    /// Appends to events.jsonl the lines a remote world or coordinator wrote since the last
+    /// pass, each checked to be an event first (a line that is not is dropped and said).
+    fn take_remote_events(&mut self) {
+        let Some(lines) = self.remote.as_ref().map(RemoteHosts::take_events) else {
+            return;
+        };
+        for line in lines.lines().filter(|l| !l.trim().is_empty()) {
+            let event = serde_json::from_str::<serde_json::Value>(line).ok();
+            let is_event = event.as_ref().is_some_and(|e| {
+                e.get("event").is_some_and(serde_json::Value::is_string)
+                    && e.get("t").is_some_and(serde_json::Value::is_number)
+            });
+            if !is_event {
+                tracing::warn!("dropped a remote events.jsonl line that is not an event: {line}");
+                continue;
+            }
+            if let Err(e) = self.events.write_line(line) {
+                tracing::warn!("cannot append a remote event to events.jsonl: {e}");
+            }
         }
     }
 
@@ -231,6 +256,7 @@ impl<'a> Supervisor<'a> {
                 self.world_hung(silent);
                 break;
             }
+            self.take_remote_events();
             self.apply_due_kills();
             reap(&mut self.children);
             if stop.stopped() {

@@ -1,0 +1,190 @@
+//! The world and the coordinator placed on hosts (`--place world@b`, `coordinator@c`): the hub
+//! passes on between hosts what one writes and another reads, the launcher watches a world it
+//! does not run, and the run folder is whole.
+
+use serde_json::Value;
+
+use super::{NetHost, assert_host_clean, assert_same_files, fly, ok};
+use crate::support::{
+    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, pids, summary,
+};
+
+#[test]
+fn the_world_on_one_host_and_the_coordinator_on_another_fly_byte_identical_to_inproc() {
+    if !super::netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-placed");
+    let (ipc, inproc) = (tmp.join("across"), tmp.join("inproc"));
+    let (b, c) = (NetHost::new(), NetHost::new());
+    let mut hb = b.serve(&tmp.join("b.log"));
+    let mut hc = c.serve(&tmp.join("c.log"));
+    let _guard = RunGuard::new(&ipc);
+    let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
+    // Every message crosses a link, and the hub passes most on: the tick and the observations
+    // from b to c and here, the commands from c and here to b, c's assignment to b and here.
+    let out = fly(
+        &[
+            "run",
+            "scenario2",
+            "--mode",
+            "lockstep",
+            "--hosts",
+            &hosts,
+            "--place",
+            "world@b",
+            "--place",
+            "coordinator@c",
+            "--place",
+            "hunter-1@b",
+            "--place",
+            "hunter-2..3@c",
+        ],
+        &ipc,
+    );
+    ok(&out);
+    ok(&fly(
+        &["run", "scenario2", "--transport", "inproc"],
+        &inproc,
+    ));
+    // The world's files came back from b.
+    assert_same_files(
+        &ipc,
+        &inproc,
+        &["trajectory.csv", "vertices.csv", "obstacles.csv"],
+    );
+    // Its events and the coordinator's came as they were written: the summary, made from
+    // them here, tells the hunt the in-process run tells.
+    let (across, alone) = (summary(&ipc), summary(&inproc));
+    assert_eq!(across["captured"], true, "{across:#}");
+    for key in ["capture_time_s", "collisions", "min_separation_m"] {
+        assert_eq!(across[key], alone[key], "{key}");
+    }
+    let ev = events(&ipc);
+    let count = |kind: &str| ev.iter().filter(|e| e["event"] == kind).count();
+    let alone_ev = events(&inproc);
+    let alone_count = |kind: &str| alone_ev.iter().filter(|e| e["event"] == kind).count();
+    for kind in ["assignment", "capture"] {
+        assert!(count(kind) > 0, "no `{kind}` event came back");
+        assert_eq!(count(kind), alone_count(kind), "`{kind}` events");
+    }
+    assert_eq!(
+        count("start"),
+        1,
+        "the launcher's own events are there, once"
+    );
+    // pids.json names the remote world and coordinator; their statistics came back.
+    let started: Vec<String> = pids(&ipc).into_iter().map(|(n, _)| n).collect();
+    assert!(started.contains(&"world".to_string()) && started.contains(&"coordinator".to_string()));
+    for agent in ["world", "coordinator", "hunter-1", "hunter-3"] {
+        // Statistics, and the output a host keeps of the agents it ran (the launcher keeps none).
+        for file in [format!("{agent}.json"), format!("{agent}.log")] {
+            assert!(
+                ipc.join("agents").join(&file).is_file(),
+                "agents/{file} was not gathered"
+            );
+        }
+    }
+    assert!(
+        !ipc.join("agents/hunter-0.log").exists(),
+        "hunter-0 ran here"
+    );
+    // latency.json is the world's, with the bridge hop in every direction added.
+    let latency: Value =
+        serde_json::from_slice(&std::fs::read(ipc.join("latency.json")).expect("latency.json"))
+            .expect("json");
+    let hops = &latency["hops"];
+    assert!(hops["tick_round_trip"].is_object(), "{latency:#}");
+    for dir in ["b->launcher", "launcher->b", "c->launcher", "launcher->c"] {
+        let count = &hops["bridge_delivery"]["per_agent"][dir]["count"];
+        assert!(
+            count.as_u64().unwrap_or(0) > 100,
+            "bridge_delivery {dir}: {latency:#}"
+        );
+    }
+    for (h, host) in [(&b, &mut hb), (&c, &mut hc)] {
+        assert!(
+            host.ended_within(std::time::Duration::from_secs(10)),
+            "{} did not end",
+            h.name
+        );
+    }
+    assert_nothing_left(&ipc);
+    assert_host_clean(&b, &ipc, 0);
+    assert_host_clean(&c, &ipc, 1);
+}
+
+/// A death on one host seen by the world on another (its token goes from c through the hub to
+/// b), and a remote coordinator killed and restarted on its host.
+#[test]
+fn with_the_world_remote_a_hunter_and_the_coordinator_killed_on_a_third_host_are_handled() {
+    if !super::netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-placed-kill");
+    let dir = tmp.join("run");
+    let (b, c) = (NetHost::new(), NetHost::new());
+    let _hb = b.serve(&tmp.join("b.log"));
+    let _hc = c.serve(&tmp.join("c.log"));
+    let _guard = RunGuard::new(&dir);
+    let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
+    let out = fly(
+        &[
+            "run",
+            "scenario2",
+            "--hosts",
+            &hosts,
+            "--place",
+            "world@b",
+            "--place",
+            "coordinator@c",
+            "--place",
+            "hunter-2..3@c",
+            "--kill",
+            "hunter-3@5",
+            "--kill",
+            "coordinator@8",
+            "--respawn-after",
+            "3",
+        ],
+        &dir,
+    );
+    ok(&out);
+    let s = summary(&dir);
+    let fault = s["faults"]
+        .as_array()
+        .and_then(|f| f.iter().find(|f| f["agent"] == "hunter-3"))
+        .unwrap_or_else(|| panic!("no fault of hunter-3: {s:#}"));
+    let latency = fault["detection_latency"]["sim_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("undetected: {fault:#}"));
+    assert!(
+        latency <= 3.0 * 0.1 + 1e-9,
+        "detected {latency} s after the kill"
+    );
+    assert!(fault["reformation"].is_object(), "{fault:#}");
+    let ev = events(&dir);
+    let at = |e: &Value| e["t"].as_f64().expect("t");
+    let lost = first_event(&ev, "lost", "hunter-3").expect("lost");
+    let without = ev
+        .iter()
+        .find(|e| e["event"] == "assignment" && at(e) >= at(lost))
+        .expect("an assignment after the loss");
+    assert_eq!(
+        without["live"],
+        serde_json::json!(["hunter-0", "hunter-1", "hunter-2"])
+    );
+    let back = first_event(&ev, "respawn", "coordinator").expect("the coordinator restarted");
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "resume" && at(e) >= at(back)),
+        "the restarted coordinator resumed on c"
+    );
+    let (live, _) = last_assignment(&ev);
+    assert_eq!(live, ["hunter-0", "hunter-1", "hunter-2", "hunter-3"]);
+    assert_eq!(s["captured"], true, "{s:#}");
+    assert_eq!(s["collisions"], 0);
+    assert_nothing_left(&dir);
+    assert_host_clean(&b, &dir, 0);
+    assert_host_clean(&c, &dir, 1);
+}
