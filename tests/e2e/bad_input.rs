@@ -477,6 +477,25 @@ fn impossible_run_flags_are_refused() {
             "before the first control period ends",
         ),
         (&["--deadline-ms", "0"][..], "--deadline-ms"),
+        // Placements across hosts, refused before any host is asked (none answers here).
+        (
+            &["--hosts", "b=tcp/127.0.0.1:9", "--place", "worlds@b"][..],
+            "--place: `worlds@b` is not world@HOST",
+        ),
+        (
+            &["--hosts", "b=tcp/127.0.0.1:9", "--place", "world@c"][..],
+            "no host `c` in --hosts",
+        ),
+        (
+            &[
+                "--hosts",
+                "b=tcp/127.0.0.1:9,c=tcp/127.0.0.1:10",
+                "--place",
+                "hunter-0..3@b",
+            ][..],
+            "host `c` has no agent placed on it",
+        ),
+        (&["--place", "world@b"][..], "--place: needs --hosts"),
     ] {
         let out_dir = tmp.join("run");
         let out_arg = out_dir.to_str().expect("utf-8").to_string();

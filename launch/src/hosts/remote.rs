@@ -184,6 +184,13 @@ impl RemoteHosts {
         }
     }
 
+    /// The name of `agent`'s host if that host is gone (it died, or the link to it is cut).
+    pub fn gone_host(&self, agent: AgentId) -> Option<&str> {
+        let host = &self.hosts[self.placement.of(agent)?];
+        let gone = host.reports().gone;
+        gone.then_some(host.spec.name.as_str())
+    }
+
     /// The events.jsonl lines the hosts' agents wrote since the last call, host by host.
     pub fn take_events(&self) -> String {
         let mut all = String::new();

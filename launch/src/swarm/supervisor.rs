@@ -352,7 +352,17 @@ impl<'a> Supervisor<'a> {
     /// death; then whatever is left is stopped.
     fn drain_after_world_exit(&mut self, status: ExitStatus) {
         if !status.success() && self.failure.is_none() {
-            self.failure = Some(format!("the world process ended with {status}"));
+            let gone_host = self
+                .remote
+                .as_ref()
+                .and_then(|r| r.gone_host(AgentId::World));
+            self.failure = Some(match gone_host {
+                Some(host) => format!(
+                    "host `{host}`, which ran the world, is gone (it died, or the link to it \
+                     is cut)"
+                ),
+                None => format!("the world process ended with {status}"),
+            });
         }
         wait_all(&mut self.children, STOP_GRACE);
         stop_all(&mut self.children);

@@ -2,11 +2,15 @@
 //! passes on between hosts what one writes and another reads, the launcher watches a world it
 //! does not run, and the run folder is whole.
 
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
 use serde_json::Value;
 
 use super::{NetHost, assert_host_clean, assert_same_files, fly, ok};
 use crate::support::{
     RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, pids, summary,
+    swarmhunt,
 };
 
 #[test]
@@ -104,7 +108,7 @@ fn the_world_on_one_host_and_the_coordinator_on_another_fly_byte_identical_to_in
     }
     for (h, host) in [(&b, &mut hb), (&c, &mut hc)] {
         assert!(
-            host.ended_within(std::time::Duration::from_secs(10)),
+            host.ended_within(Duration::from_secs(10)),
             "{} did not end",
             h.name
         );
@@ -187,4 +191,78 @@ fn with_the_world_remote_a_hunter_and_the_coordinator_killed_on_a_third_host_are
     assert_nothing_left(&dir);
     assert_host_clean(&b, &dir, 0);
     assert_host_clean(&c, &dir, 1);
+}
+
+/// The world's host cut off in real time: the run cannot go on without its world, so it ends
+/// at once with a line that names the host; nothing is left here, and the host, which no
+/// longer sees the launcher, stops and cleans up by itself.
+#[test]
+fn the_worlds_host_cut_off_ends_the_run_with_a_line_that_names_it() {
+    if !super::netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-placed-cut");
+    let dir = tmp.join("run");
+    let net = NetHost::new();
+    let mut host = net.serve(&tmp.join("host.log"));
+    let _guard = RunGuard::new(&dir);
+    let hosts = format!("b={}", net.endpoint());
+    let mut launcher = Command::new(swarmhunt())
+        .args([
+            "run",
+            "scenario2",
+            "--mode",
+            "realtime",
+            "--hosts",
+            &hosts,
+            "--place",
+            "world@b",
+            "--quiet",
+            "--no-report",
+            "--out",
+        ])
+        .arg(&dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the run");
+    // The world's events come from b as it writes them: once it has started, fly a while.
+    let start = Instant::now();
+    let world_started = || {
+        std::fs::read_to_string(dir.join("events.jsonl")).is_ok_and(|t| t.contains("world_start"))
+    };
+    while !world_started() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the world never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    net.cut();
+    let cut = Instant::now();
+    let status = crate::support::finish(&mut launcher, super::LIMIT);
+    let ended_after = cut.elapsed();
+    let mut stderr = String::new();
+    if let Some(mut e) = launcher.stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
+    }
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("host `b`, which ran the world, is gone"),
+        "{stderr}"
+    );
+    // Seen within the lease (1 s) and the stopping of the local agents (their grace, 1.5 s).
+    assert!(
+        ended_after < Duration::from_secs(10),
+        "ended {ended_after:?} after the cut"
+    );
+    assert!(
+        host.ended_within(Duration::from_secs(20)),
+        "the cut-off host did not stop:\n{}",
+        host.log_text()
+    );
+    assert_nothing_left(&dir);
+    assert_host_clean(&net, &dir, 0);
 }
