@@ -9,7 +9,7 @@ mod whole_lines;
 
 use whole_lines::WholeLines;
 
-pub use events::{Collision, EventRecord, RunEvent, read_events};
+pub use events::{Collision, EventRecord, RunEvent, is_event_line, read_events};
 pub use records::{
     CoordinatorStats, HopLatency, HunterStats, LatencyReport, RejectedByPort, WorldStats,
     read_json, read_latency, read_stats, stats_path, write_stats,

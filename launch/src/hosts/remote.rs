@@ -215,7 +215,8 @@ impl RemoteHosts {
                 );
             }
         }
-        for host in &self.hosts {
+        for (h, host) in self.hosts.iter().enumerate() {
+            let world_there = self.placement.world == Some(h);
             if host.await_report(|r| r.over().then_some(())).is_none() {
                 tracing::warn!(
                     "host `{}` did not confirm the end of the run within {ANSWER_WITHIN:?}",
@@ -224,7 +225,7 @@ impl RemoteHosts {
             }
             if let (Some(dir), Some(files)) = (run_dir, host.reports().files.take()) {
                 for (rel, bytes) in files {
-                    if let Err(e) = write_gathered(dir, &rel, &bytes) {
+                    if let Err(e) = write_gathered(dir, &rel, &bytes, world_there) {
                         tracing::warn!("host `{}`: {e:#}", host.spec.name);
                     }
                 }
@@ -311,14 +312,15 @@ const WORLD_FILES: [&str; 4] = [
     swarmhunt_shared::runfolder::LATENCY_FILE,
 ];
 
-/// Writes a file a host gathered, if it is one the agents write: under `agents/`, or one of
-/// the world's (the launcher's own — summary, pids, events, scenario — are never replaced).
-fn write_gathered(dir: &Path, rel: &str, bytes: &[u8]) -> anyhow::Result<()> {
+/// Writes a file a host gathered, if it is one its agents write: under `agents/`, or, from the
+/// world's host, one of the world's (the launcher's own — summary, pids, events, scenario —
+/// are never replaced).
+fn write_gathered(dir: &Path, rel: &str, bytes: &[u8], world_there: bool) -> anyhow::Result<()> {
     let path = Path::new(rel);
     let normal = path
         .components()
         .all(|c| matches!(c, std::path::Component::Normal(_)));
-    let safe = normal && (path.starts_with("agents") || WORLD_FILES.contains(&rel));
+    let safe = normal && (path.starts_with("agents") || world_there && WORLD_FILES.contains(&rel));
     if !safe {
         bail!("refused a gathered file that is not an agent's: {rel}");
     }
@@ -528,11 +530,13 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("swarmhunt-gathered-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        write_gathered(&dir, "agents/hunter-1.json", b"{}").unwrap();
+        write_gathered(&dir, "agents/hunter-1.json", b"{}", false).unwrap();
         assert!(dir.join("agents/hunter-1.json").exists());
-        // A remote world's files.
-        write_gathered(&dir, "trajectory.csv", b"t\n").unwrap();
-        write_gathered(&dir, "latency.json", b"{}").unwrap();
+        // A remote world's files, from its host only.
+        assert!(write_gathered(&dir, "trajectory.csv", b"t\n", false).is_err());
+        assert!(!dir.join("trajectory.csv").exists());
+        write_gathered(&dir, "trajectory.csv", b"t\n", true).unwrap();
+        write_gathered(&dir, "latency.json", b"{}", true).unwrap();
         assert!(dir.join("trajectory.csv").exists());
         for bad in [
             "summary.json",
@@ -543,7 +547,7 @@ mod tests {
             "scenario.toml",
             "x/trajectory.csv",
         ] {
-            assert!(write_gathered(&dir, bad, b"x").is_err(), "{bad}");
+            assert!(write_gathered(&dir, bad, b"x", true).is_err(), "{bad}");
         }
         assert!(!dir.join("summary.json").exists());
         let _ = std::fs::remove_dir_all(&dir);

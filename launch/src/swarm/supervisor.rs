@@ -222,12 +222,7 @@ impl<'a> Supervisor<'a> {
             return;
         };
         for line in lines.lines().filter(|l| !l.trim().is_empty()) {
-            let event = serde_json::from_str::<serde_json::Value>(line).ok();
-            let is_event = event.as_ref().is_some_and(|e| {
-                e.get("event").is_some_and(serde_json::Value::is_string)
-                    && e.get("t").is_some_and(serde_json::Value::is_number)
-            });
-            if !is_event {
+            if !swarmhunt_shared::runfolder::is_event_line(line) {
                 tracing::warn!("dropped a remote events.jsonl line that is not an event: {line}");
                 continue;
             }

@@ -203,6 +203,17 @@ pub struct EventRecord {
 
 /// The whole lines of `dir`'s events.jsonl, in file order; a torn or unreadable line is left
 /// out (a killed writer can leave one at the end).
+/// Is `line` an events.jsonl line: one JSON object with a string `event` and a numeric `t`?
+/// (What the launcher checks of the lines an agent on another host wrote before it appends
+/// them; a kind it does not know is kept, as a local agent's would be.)
+pub fn is_event_line(line: &str) -> bool {
+    let v: Option<serde_json::Value> = serde_json::from_str(line).ok();
+    v.is_some_and(|e| {
+        e.get("event").is_some_and(serde_json::Value::is_string)
+            && e.get("t").is_some_and(serde_json::Value::is_number)
+    })
+}
+
 pub fn read_events(dir: &Path) -> Vec<EventRecord> {
     std::fs::read_to_string(dir.join(EVENTS_FILE))
         .unwrap_or_default()
@@ -214,6 +225,26 @@ pub fn read_events(dir: &Path) -> Vec<EventRecord> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_event_line_is_an_object_with_its_kind_and_time() {
+        assert!(is_event_line(
+            r#"{"t":1.5,"wall_s":0.2,"event":"lost","agent":"hunter-1"}"#
+        ));
+        assert!(is_event_line(r#"{"t":0,"event":"a_kind_not_known_here"}"#));
+        for bad in [
+            "",
+            "{",
+            "[]",
+            r#"{"t":1.0}"#,
+            r#"{"event":"lost"}"#,
+            r#"{"t":"1.0","event":"lost"}"#,
+            r#"{"t":1.0,"event":3}"#,
+            r#"{"t":1.0,"event":"lost"} trailing"#,
+        ] {
+            assert!(!is_event_line(bad), "{bad}");
+        }
+    }
 
     /// The typed event and the builder it replaces give the same line, and the line parses back.
     fn same(typed: RunEvent, built: Event) {
