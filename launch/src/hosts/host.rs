@@ -462,6 +462,24 @@ mod tests {
     }
 
     #[test]
+    fn the_event_tail_sends_whole_lines_once_each() {
+        use std::io::Write;
+        let path =
+            std::env::temp_dir().join(format!("swarmhunt-tail-{}.jsonl", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        let mut tail = EventTail::new(path.clone());
+        assert_eq!(tail.new_lines(), None, "no file yet");
+        let mut f = std::fs::File::create(&path).unwrap();
+        f.write_all(b"{\"a\":1}\n{\"b\":").unwrap();
+        assert_eq!(tail.new_lines().as_deref(), Some("{\"a\":1}\n"));
+        assert_eq!(tail.new_lines(), None, "half a line waits");
+        f.write_all(b"2}\n{\"c\":3}\n").unwrap();
+        assert_eq!(tail.new_lines().as_deref(), Some("{\"b\":2}\n{\"c\":3}\n"));
+        assert_eq!(tail.new_lines(), None, "nothing new");
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
     fn gather_finds_every_file_with_its_relative_path() {
         let dir = std::env::temp_dir().join(format!("swarmhunt-gather-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
