@@ -35,11 +35,11 @@ pub(crate) struct Link {
     /// The peer's name in keys: a host's name, or [`wire::LAUNCHER`].
     pub peer: String,
     pub session: zenoh::Session,
-    /// Which channels the peer wants (of this end's own, and of what it passes on).
-    pub wants: Box<dyn Fn(Channel) -> bool + Send>,
+    /// The channels the peer wants (of this end's own, and of what it passes on).
+    pub wants: BTreeSet<Channel>,
     /// The messages from this peer whose delivery is timed: those written on the peer's own
     /// host (not the ones it passes on), whose send stamps are in its clock.
-    pub timed: Box<dyn Fn(Channel) -> bool + Send>,
+    pub timed: BTreeSet<Channel>,
     /// The agents on the peer's side of this link: its tokens stand in for these alone, and
     /// this end announces every other agent alive here.
     pub theirs: BTreeSet<String>,
@@ -304,7 +304,7 @@ impl Ends {
             let mut batch = Vec::new();
             let mut frames = 0;
             for (ch, bytes) in rest.iter() {
-                if (p.link.wants)(*ch) {
+                if p.link.wants.contains(ch) {
                     wire::push_frame(&mut batch, *ch, bytes);
                     frames += 1;
                 }
@@ -312,7 +312,7 @@ impl Ends {
             batch.append(&mut p.forward);
             frames += std::mem::take(&mut p.forwarded);
             for (ch, bytes) in last.iter() {
-                if (p.link.wants)(*ch) {
+                if p.link.wants.contains(ch) {
                     wire::push_frame(&mut batch, *ch, bytes);
                     frames += 1;
                 }
@@ -359,7 +359,7 @@ impl Ends {
                 for (ch, bytes) in frames {
                     self.stats.frames_received += 1;
                     let link = &self.peers[from].link;
-                    if (link.timed)(ch)
+                    if link.timed.contains(&ch)
                         && let Some(sent) = sent_ns(ch, bytes)
                     {
                         let here = sent as i64 - link.clock_offset_ns;
@@ -374,7 +374,7 @@ impl Ends {
                         tracing::warn!("bridge: {e}");
                     }
                     for (to, p) in self.peers.iter_mut().enumerate() {
-                        if to != from && (p.link.wants)(ch) {
+                        if to != from && p.link.wants.contains(&ch) {
                             wire::push_frame(&mut p.forward, ch, bytes);
                             p.forwarded += 1;
                             self.hello_passed_on |= ch == Channel::Hello;

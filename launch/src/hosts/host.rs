@@ -151,8 +151,7 @@ impl Hosted {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
-        let (p, here) = (start.placement.clone(), Some(start.slot));
-        let placement = p.clone();
+        let (p, here) = (&start.placement, Some(start.slot));
         let plan = Plan {
             local: local.clone(),
             run_id: start.run_id.clone(),
@@ -165,10 +164,10 @@ impl Hosted {
                 peer: wire::LAUNCHER.to_string(),
                 session: session.clone(),
                 // What this end reads out, the hub takes: it passes on what another host reads.
-                wants: Box::new(|_| true),
-                // What the launcher's own processes wrote carries its clock; what it passes on
-                // from another host, that host's.
-                timed: Box::new(move |c| placement.writers(c).contains(&None)),
+                wants: p.reads_at(here).into_iter().collect(),
+                // What the launcher's own processes wrote (and it reads out) carries its clock;
+                // what it passes on from another host, that host's.
+                timed: p.reads_at(None).into_iter().collect(),
                 theirs: p
                     .agents()
                     .filter(|&a| p.of(a) != here)

@@ -438,14 +438,13 @@ fn hub_plan(local: &RunIpc, placement: &Placement, hosts: &[Arc<HostEnd>]) -> Pl
         .iter()
         .enumerate()
         .map(|(h, host)| {
-            let (wanted, written) = (placement.clone(), placement.clone());
             Link {
                 peer: host.spec.name.clone(),
                 session: host.session.clone(),
-                // Stamped in the host's clock: what its own processes wrote.
-                timed: Box::new(move |c| written.writers(c).contains(&Some(h))),
+                // A host sends only what its own processes wrote, stamped in its clock.
+                timed: placement.reads_at(Some(h)).into_iter().collect(),
                 clock_offset_ns: host.clock_offset_ns,
-                wants: Box::new(move |ch| wanted.wants(Some(h), ch)),
+                wants: placement.writes_at(Some(h)).into_iter().collect(),
                 theirs: placement
                     .on(Some(h))
                     .iter()
