@@ -25,8 +25,8 @@ fn the_world_on_one_host_and_the_coordinator_on_another_fly_byte_identical_to_in
     let mut hc = c.serve(&tmp.join("c.log"));
     let _guard = RunGuard::new(&ipc);
     let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
-    // Every message crosses a link, and the hub passes most on: the tick and the observations
-    // from b to c and here, the commands from c and here to b, c's assignment to b and here.
+    // Most messages cross a link, and the hub passes many on: the tick from b to c and here,
+    // c's hunters' observations from b to c, their commands from c to b, c's assignment to b.
     let out = fly(
         &[
             "run",
@@ -265,4 +265,41 @@ fn the_worlds_host_cut_off_ends_the_run_with_a_line_that_names_it() {
     );
     assert_nothing_left(&dir);
     assert_host_clean(&net, &dir, 0);
+}
+
+/// Every agent on one host: the launcher runs none and still supervises, from the ticks its
+/// bridge writes into its own shared memory, and writes the whole run folder.
+#[test]
+fn with_every_agent_on_a_host_the_launcher_supervises_a_run_byte_identical_to_inproc() {
+    if !super::netns_available() {
+        return;
+    }
+    let tmp = TempDir::new("hosts-placed-all");
+    let (ipc, inproc) = (tmp.join("across"), tmp.join("inproc"));
+    let net = NetHost::new();
+    let mut host = net.serve(&tmp.join("b.log"));
+    let _guard = RunGuard::new(&ipc);
+    let hosts = format!("b={}", net.endpoint());
+    let places = ["world@b", "coordinator@b", "hunter-0..3@b"];
+    let mut args = vec!["run", "scenario2", "--mode", "lockstep", "--hosts", &hosts];
+    for p in &places {
+        args.extend(["--place", p]);
+    }
+    ok(&fly(&args, &ipc));
+    ok(&fly(
+        &["run", "scenario2", "--transport", "inproc"],
+        &inproc,
+    ));
+    assert_same_files(
+        &ipc,
+        &inproc,
+        &["trajectory.csv", "vertices.csv", "obstacles.csv"],
+    );
+    assert_eq!(summary(&ipc)["captured"], true);
+    assert!(
+        host.ended_within(Duration::from_secs(10)),
+        "the host did not end"
+    );
+    assert_nothing_left(&ipc);
+    assert_host_clean(&net, &ipc, 0);
 }
