@@ -49,6 +49,14 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     let mut ep = HunterEndpoint::open(&run, args.id).context("opening the hunter's services")?;
     let mut task = HunterTask::new(&cfg, args.id as u32);
     let delay = Duration::from_secs_f64(cfg.hunters[args.id].compute_delay_ms / 1000.0);
+    // At `info` (RUST_LOG=info): what a host's gathered log of this hunter says it did.
+    tracing::info!(
+        "hunter-{} joined run {} ({} hunters, {} ticks)",
+        args.id,
+        args.run_id,
+        cfg.hunters.len(),
+        cfg.ticks()
+    );
     let mut computed = 0;
     let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
         let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
@@ -72,6 +80,12 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
             ticks: rejected_ticks,
         },
     };
+    tracing::info!(
+        "hunter-{} leaves: {} ticks computed, {} messages rejected",
+        args.id,
+        stats.ticks,
+        stats.rejected
+    );
     write_stats(&args.run_dir, &AgentId::Hunter(args.id).to_string(), &stats)?;
     Ok(())
 }
