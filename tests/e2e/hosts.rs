@@ -214,6 +214,30 @@ fn fly(args: &[&str], dir: &Path) -> std::process::Output {
     run_swarmhunt(&all, LIMIT)
 }
 
+/// Starts `swarmhunt ARGS --quiet --no-report --out DIR` and goes on, its stderr kept for
+/// [`finish_run`].
+fn start_run(args: &[&str], dir: &Path) -> Child {
+    Command::new(swarmhunt())
+        .args(args)
+        .args(["--quiet", "--no-report", "--out"])
+        .arg(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the run")
+}
+
+/// Waits for a run [`start_run`] started (killed after [`LIMIT`]): how it ended, and its stderr.
+fn finish_run(launcher: &mut Child) -> (std::process::ExitStatus, String) {
+    let status = crate::support::finish(launcher, LIMIT);
+    let mut stderr = String::new();
+    if let Some(mut e) = launcher.stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
+    }
+    (status, stderr)
+}
+
 fn ok(out: &std::process::Output) {
     assert!(
         out.status.success(),
@@ -223,9 +247,15 @@ fn ok(out: &std::process::Output) {
     );
 }
 
-/// The two runs wrote these files byte for byte alike.
-fn assert_same_files(a: &Path, b: &Path, files: &[&str]) {
+/// The files of a run's trajectories: the UAVs', the obstacles', the formation's vertices.
+const TRAJECTORY_FILES: [&str; 3] = ["trajectory.csv", "vertices.csv", "obstacles.csv"];
+
+/// `scenario2` flown in process into `inproc` writes `files` byte for byte as the run in
+/// `across` did.
+fn assert_scenario2_as_in_process(across: &Path, inproc: &Path, files: &[&str]) {
+    ok(&fly(&["run", "scenario2", "--transport", "inproc"], inproc));
     for f in files {
+        let (a, b) = (across, inproc);
         let (x, y) = (std::fs::read(a.join(f)), std::fs::read(b.join(f)));
         let (x, y) = (x.expect(f), y.expect(f));
         assert!(
@@ -301,15 +331,7 @@ fn two_hunters_on_another_host_fly_byte_identical_to_inproc() {
         &ipc,
     );
     ok(&out);
-    ok(&fly(
-        &["run", "scenario2", "--transport", "inproc"],
-        &inproc,
-    ));
-    assert_same_files(
-        &ipc,
-        &inproc,
-        &["trajectory.csv", "vertices.csv", "obstacles.csv"],
-    );
+    assert_scenario2_as_in_process(&ipc, &inproc, &TRAJECTORY_FILES);
     // The two remote hunters ran on the host: their statistics came back, and the bridge on
     // each end moved their messages.
     for agent in ["hunter-2", "hunter-3"] {
@@ -482,7 +504,7 @@ fn cut_off_hunter_3(mode: &str, duration_s: &str, cut_at_bytes: u64) -> Vec<Valu
     let mut host = net.serve(&tmp.join("host.log"));
     let _guard = RunGuard::new(&dir);
     let hosts = format!("b={}", net.endpoint());
-    let mut args: Vec<String> = [
+    let args = [
         "run",
         "scenario2",
         "--mode",
@@ -493,32 +515,11 @@ fn cut_off_hunter_3(mode: &str, duration_s: &str, cut_at_bytes: u64) -> Vec<Valu
         &hosts,
         "--place",
         "hunter-3@b",
-        "--quiet",
-        "--no-report",
-        "--out",
-    ]
-    .map(String::from)
-    .to_vec();
-    args.push(dir.display().to_string());
-    let mut launcher = Command::new(swarmhunt())
-        .args(&args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the run");
+    ];
+    let mut launcher = start_run(&args, &dir);
     crate::support::wait_for_trajectory(&dir, cut_at_bytes, Duration::from_secs(60));
     net.cut();
-    let status = crate::support::finish(&mut launcher, LIMIT);
-    let stderr = launcher
-        .stderr
-        .take()
-        .map(|mut e| {
-            let mut s = String::new();
-            let _ = std::io::Read::read_to_string(&mut e, &mut s);
-            s
-        })
-        .unwrap_or_default();
+    let (status, stderr) = finish_run(&mut launcher);
     assert!(status.success(), "the run failed ({status:?}):\n{stderr}");
     let ev = events(&dir);
     let (live, _) = last_assignment(&ev);

@@ -2,15 +2,16 @@
 //! passes on between hosts what one writes and another reads, the launcher watches a world it
 //! does not run, and the run folder is whole.
 
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use super::{NetHost, assert_host_clean, assert_same_files, fly, ok};
+use super::{
+    NetHost, TRAJECTORY_FILES, assert_host_clean, assert_scenario2_as_in_process, finish_run, fly,
+    ok, start_run,
+};
 use crate::support::{
     RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, pids, summary,
-    swarmhunt,
 };
 
 #[test]
@@ -47,16 +48,8 @@ fn the_world_on_one_host_and_the_coordinator_on_another_fly_byte_identical_to_in
         &ipc,
     );
     ok(&out);
-    ok(&fly(
-        &["run", "scenario2", "--transport", "inproc"],
-        &inproc,
-    ));
     // The world's files came back from b.
-    assert_same_files(
-        &ipc,
-        &inproc,
-        &["trajectory.csv", "vertices.csv", "obstacles.csv"],
-    );
+    assert_scenario2_as_in_process(&ipc, &inproc, &TRAJECTORY_FILES);
     // Its events and the coordinator's came as they were written: the summary, made from
     // them here, tells the hunt the in-process run tells.
     let (across, alone) = (summary(&ipc), summary(&inproc));
@@ -207,26 +200,17 @@ fn the_worlds_host_cut_off_ends_the_run_with_a_line_that_names_it() {
     let mut host = net.serve(&tmp.join("host.log"));
     let _guard = RunGuard::new(&dir);
     let hosts = format!("b={}", net.endpoint());
-    let mut launcher = Command::new(swarmhunt())
-        .args([
-            "run",
-            "scenario2",
-            "--mode",
-            "realtime",
-            "--hosts",
-            &hosts,
-            "--place",
-            "world@b",
-            "--quiet",
-            "--no-report",
-            "--out",
-        ])
-        .arg(&dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the run");
+    let args = [
+        "run",
+        "scenario2",
+        "--mode",
+        "realtime",
+        "--hosts",
+        &hosts,
+        "--place",
+        "world@b",
+    ];
+    let mut launcher = start_run(&args, &dir);
     // The world's events come from b as it writes them: once it has started, fly a while.
     let start = Instant::now();
     let world_started = || {
@@ -242,12 +226,8 @@ fn the_worlds_host_cut_off_ends_the_run_with_a_line_that_names_it() {
     std::thread::sleep(Duration::from_secs(2));
     net.cut();
     let cut = Instant::now();
-    let status = crate::support::finish(&mut launcher, super::LIMIT);
+    let (status, stderr) = finish_run(&mut launcher);
     let ended_after = cut.elapsed();
-    let mut stderr = String::new();
-    if let Some(mut e) = launcher.stderr.take() {
-        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
-    }
     assert_eq!(status.code(), Some(1), "{stderr}");
     assert!(
         stderr.contains("host `b`, which ran the world, is gone"),
@@ -286,15 +266,7 @@ fn with_every_agent_on_a_host_the_launcher_supervises_a_run_byte_identical_to_in
         args.extend(["--place", p]);
     }
     ok(&fly(&args, &ipc));
-    ok(&fly(
-        &["run", "scenario2", "--transport", "inproc"],
-        &inproc,
-    ));
-    assert_same_files(
-        &ipc,
-        &inproc,
-        &["trajectory.csv", "vertices.csv", "obstacles.csv"],
-    );
+    assert_scenario2_as_in_process(&ipc, &inproc, &TRAJECTORY_FILES);
     assert_eq!(summary(&ipc)["captured"], true);
     assert!(
         host.ended_within(Duration::from_secs(10)),

@@ -159,11 +159,7 @@ fn a_quic_host_serves_a_launcher_its_authority_signed_and_refuses_another() {
     assert_eq!(summary(&dir)["captured"], true);
     // Encryption changes nothing of the hunt: byte-identical to in process.
     let inproc = tmp.join("inproc");
-    super::ok(&fly(
-        &["run", "scenario2", "--transport", "inproc"],
-        &inproc,
-    ));
-    super::assert_same_files(&dir, &inproc, &["trajectory.csv", "vertices.csv"]);
+    super::assert_scenario2_as_in_process(&dir, &inproc, &["trajectory.csv", "vertices.csv"]);
     super::assert_host_bridge_moved_the_run(&dir);
     assert!(
         host.ended_within(std::time::Duration::from_secs(10)),
