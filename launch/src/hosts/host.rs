@@ -235,7 +235,12 @@ impl Hosted {
             log_dir: Some(&logs),
         };
         let placed = self.start.placement.on(Some(self.start.slot));
-        let mut events = EventTail::new(self.dir.join(swarmhunt_shared::runfolder::EVENTS_FILE));
+        // Only the world and the coordinator write events.
+        let events_path = self.dir.join(swarmhunt_shared::runfolder::EVENTS_FILE);
+        let mut events = placed
+            .iter()
+            .any(|a| !a.is_hunter())
+            .then(|| EventTail::new(events_path));
         let mut children: BTreeMap<AgentId, Running> = BTreeMap::new();
         let mut launcher_seen = false;
         let mut launcher_gone: Option<Instant> = None;
@@ -290,7 +295,9 @@ impl Hosted {
                     Err(e) => tracing::warn!("ignored a control message: {e}"),
                 }
             }
-            events.send_new(&report);
+            if let Some(tail) = &mut events {
+                tail.send_new(&report);
+            }
             report_exits(&mut children, &report);
             if finish {
                 break;
@@ -300,7 +307,9 @@ impl Hosted {
         let mut all: Vec<Running> = std::mem::take(&mut children).into_values().collect();
         stop_all(&mut all);
         let mut left: BTreeMap<AgentId, Running> = all.into_iter().map(|r| (r.agent, r)).collect();
-        events.send_new(&report);
+        if let Some(tail) = &mut events {
+            tail.send_new(&report);
+        }
         report_exits(&mut left, &report);
         if let Some(b) = self.bridge.take() {
             let stats = b.stop();
