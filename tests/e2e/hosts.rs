@@ -214,18 +214,22 @@ fn fly(args: &[&str], dir: &Path) -> std::process::Output {
     run_swarmhunt(&all, LIMIT)
 }
 
+/// Two hosts, `b` and `c`, each serving one run (their logs in `tmp`), and the `--hosts` value
+/// that names them.
+fn serve_b_and_c(tmp: &TempDir) -> ((NetHost, HostProcess), (NetHost, HostProcess), String) {
+    let (b, c) = (NetHost::new(), NetHost::new());
+    let (hb, hc) = (b.serve(&tmp.join("b.log")), c.serve(&tmp.join("c.log")));
+    let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
+    ((b, hb), (c, hc), hosts)
+}
+
 /// Starts `swarmhunt ARGS --quiet --no-report --out DIR` and goes on, its stderr kept for
 /// [`finish_run`].
 fn start_run(args: &[&str], dir: &Path) -> Child {
-    Command::new(swarmhunt())
-        .args(args)
-        .args(["--quiet", "--no-report", "--out"])
-        .arg(dir)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the run")
+    let dir = dir.to_str().expect("utf-8");
+    let mut all = args.to_vec();
+    all.extend_from_slice(&["--quiet", "--no-report", "--out", dir]);
+    crate::support::start(&all)
 }
 
 /// Waits for a run [`start_run`] started (killed after [`LIMIT`]): how it ended, and its stderr.
@@ -365,11 +369,8 @@ fn twelve_hunters_across_three_hosts_capture() {
     }
     let tmp = TempDir::new("hosts-twelve");
     let dir = tmp.join("run");
-    let (b, c) = (NetHost::new(), NetHost::new());
-    let _hb = b.serve(&tmp.join("b.log"));
-    let _hc = c.serve(&tmp.join("c.log"));
+    let ((b, _hb), (c, _hc), hosts) = serve_b_and_c(&tmp);
     let _guard = RunGuard::new(&dir);
-    let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
     let out = fly(
         &[
             "run", "team-12", "--seed", "1", "--mode", "lockstep", "--hosts", &hosts,

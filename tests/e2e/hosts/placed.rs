@@ -8,7 +8,7 @@ use serde_json::Value;
 
 use super::{
     NetHost, TRAJECTORY_FILES, assert_host_clean, assert_scenario2_as_in_process, finish_run, fly,
-    ok, start_run,
+    ok, serve_b_and_c, start_run,
 };
 use crate::support::{
     RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, pids, summary,
@@ -21,11 +21,8 @@ fn the_world_on_one_host_and_the_coordinator_on_another_fly_byte_identical_to_in
     }
     let tmp = TempDir::new("hosts-placed");
     let (ipc, inproc) = (tmp.join("across"), tmp.join("inproc"));
-    let (b, c) = (NetHost::new(), NetHost::new());
-    let mut hb = b.serve(&tmp.join("b.log"));
-    let mut hc = c.serve(&tmp.join("c.log"));
+    let ((b, mut hb), (c, mut hc), hosts) = serve_b_and_c(&tmp);
     let _guard = RunGuard::new(&ipc);
-    let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
     // Most messages cross a link, and the hub passes many on: the tick from b to c and here,
     // c's hunters' observations from b to c, their commands from c to b, c's assignment to b.
     let out = fly(
@@ -120,11 +117,8 @@ fn with_the_world_remote_a_hunter_and_the_coordinator_killed_on_a_third_host_are
     }
     let tmp = TempDir::new("hosts-placed-kill");
     let dir = tmp.join("run");
-    let (b, c) = (NetHost::new(), NetHost::new());
-    let _hb = b.serve(&tmp.join("b.log"));
-    let _hc = c.serve(&tmp.join("c.log"));
+    let ((b, _hb), (c, _hc), hosts) = serve_b_and_c(&tmp);
     let _guard = RunGuard::new(&dir);
-    let hosts = format!("b={},c={}", b.endpoint(), c.endpoint());
     let out = fly(
         &[
             "run",
