@@ -21,7 +21,7 @@ use crate::tick_loop::drive;
 #[command(name = "swarmhunt-coordinator", version)]
 pub struct CoordinatorArgs {
     #[arg(long)]
-    pub run_id: String,
+    pub run_id: swarmhunt_shared::RunId,
     #[arg(long)]
     pub run_dir: PathBuf,
     /// Restarted mid-run: gather the hunters' states before re-forming.

@@ -23,7 +23,7 @@ use crate::timing::ClockTimer;
 #[command(name = "swarmhunt-hunter", version)]
 pub struct HunterArgs {
     #[arg(long)]
-    pub run_id: String,
+    pub run_id: swarmhunt_shared::RunId,
     #[arg(long)]
     pub run_dir: PathBuf,
     /// Which hunter (0-based).

@@ -38,7 +38,7 @@ pub enum Wire {
 #[derive(Debug, Clone, Args)]
 pub struct PongArgs {
     #[arg(long)]
-    pub run_id: String,
+    pub run_id: swarmhunt_shared::RunId,
     #[arg(long, value_enum)]
     pub wire: Wire,
     #[arg(long)]
@@ -215,7 +215,7 @@ fn spawn_pong(run: &RunIpc, wire: Wire, size: usize, count: usize) -> anyhow::Re
             "agent",
             "pong",
             "--run-id",
-            &run.run_id,
+            run.run_id.as_str(),
             "--wire",
             wire_name,
         ])
@@ -227,7 +227,7 @@ fn spawn_pong(run: &RunIpc, wire: Wire, size: usize, count: usize) -> anyhow::Re
 
 /// One wire at one payload size: `samples` exchanges after a warm-up.
 fn measure(wire: Wire, size: usize, samples: usize) -> anyhow::Result<IpcRow> {
-    let run = RunIpc::new(&format!("b{}", crate::swarm::new_run_id()), 1);
+    let run = RunIpc::new(&crate::swarm::new_run_id().with_suffix("b")?, 1);
     let _ = run.remove_all();
     run.create_root()?;
     let count = samples + WARMUP;

@@ -15,9 +15,9 @@ use std::path::Path;
 use std::sync::atomic::Ordering;
 
 use anyhow::{Context, bail};
-use swarmhunt_shared::Scenario;
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{self, RunEvent};
+use swarmhunt_shared::{RunId, Scenario};
 
 use supervisor::Supervisor;
 
@@ -55,14 +55,17 @@ impl Default for SwarmOptions {
 }
 
 /// A fresh run id: short (it names files and sockets), unique per launcher and moment.
-pub fn new_run_id() -> String {
+pub fn new_run_id() -> RunId {
     static COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.subsec_nanos())
         .unwrap_or(0);
     let c = COUNTER.fetch_add(1, Ordering::Relaxed);
+    // At most 8 + 7 + 8 hex digits: always a run id.
     format!("{:x}{:x}{:x}", std::process::id(), nanos & 0xfff_ffff, c)
+        .parse()
+        .expect("hex digits make a run id")
 }
 
 /// Runs `cfg` as a multi-process swarm and writes the run folder `dir`.

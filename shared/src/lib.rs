@@ -13,6 +13,7 @@ pub mod geometry;
 pub mod ipc;
 pub mod latency;
 pub mod messages;
+pub mod name;
 pub mod process;
 pub mod runfolder;
 pub mod scenario;
@@ -20,6 +21,7 @@ pub mod seeding;
 pub mod transport;
 
 pub use agent::AgentId;
+pub use name::RunId;
 pub use scenario::{MAX_HUNTERS, MAX_SENSED_OBSTACLES, Scenario, ScenarioError};
 
 /// Gravity (m/s²).

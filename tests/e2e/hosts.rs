@@ -135,6 +135,8 @@ impl NetHost {
             .args(["netns", "exec", &self.name])
             .arg(swarmhunt())
             .args(["host", "--once", "--listen", endpoint])
+            // The namespace's address is no loopback one: tcp/ there must be asked for.
+            .args(endpoint.starts_with("tcp/").then_some("--insecure"))
             .args(extra)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -298,7 +300,10 @@ fn assert_host_clean(net: &NetHost, dir: &Path, slot: usize) {
         "processes left in {}",
         net.name
     );
-    let id = format!("{}h{slot}", run_id(dir).expect("run id"));
+    let id = run_id(dir)
+        .expect("run id")
+        .with_suffix(&format!("h{slot}"))
+        .expect("a host's run id");
     let run = swarmhunt_shared::ipc::RunIpc::new(&id, 1);
     let (files, root) = run.leftovers();
     assert!(
@@ -306,7 +311,7 @@ fn assert_host_clean(net: &NetHost, dir: &Path, slot: usize) {
         "host's shared-memory files left: {files:?}"
     );
     assert!(!root, "host's root folder {} left", run.root().display());
-    let folder = std::env::temp_dir().join(format!("swarmhunt-host-{id}"));
+    let folder = run.scratch_dir();
     assert!(!folder.exists(), "{} left", folder.display());
 }
 

@@ -119,12 +119,12 @@ pub fn first_event<'a>(
 }
 
 /// The run id a multi-process run recorded in its first event.
-pub fn run_id(dir: &Path) -> Option<String> {
+pub fn run_id(dir: &Path) -> Option<swarmhunt_shared::RunId> {
     let text = std::fs::read_to_string(dir.join("events.jsonl")).ok()?;
     text.lines()
         .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
         .find(|v| v["event"] == "start")
-        .and_then(|v| v["run_id"].as_str().map(str::to_string))
+        .and_then(|v| v["run_id"].as_str()?.parse().ok())
 }
 
 /// The agents' pids from pids.json.

@@ -33,7 +33,7 @@ use crate::task::{WorldTask, record_tick_latency};
 pub struct WorldArgs {
     /// The run's id: names its iceoryx2 prefix and root.
     #[arg(long)]
-    pub run_id: String,
+    pub run_id: swarmhunt_shared::RunId,
     /// The run folder to write into.
     #[arg(long)]
     pub run_dir: PathBuf,

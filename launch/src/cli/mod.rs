@@ -23,11 +23,42 @@ use clap::{Parser, Subcommand};
 
 pub use run::RunArgs;
 
+/// What `swarmhunt --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # fly the built-in scenario2 as a multi-process swarm (the same as `swarmhunt run`)
+  swarmhunt
+  # list the built-in scenarios, then fly one in this process
+  swarmhunt scenarios
+  swarmhunt run scenario1 --transport inproc
+Each command's --help ends with examples of its own.";
+
+/// What `swarmhunt scenarios --help` ends with.
+const SCENARIOS_EXAMPLES: &str = "\
+Examples:
+  # each built-in scenario with the first line of its description
+  swarmhunt scenarios";
+
+/// What `swarmhunt host --help` ends with.
+const HOST_EXAMPLES: &str = "\
+Examples:
+  # serve runs over QUIC with mutual TLS (certificates in host.json5)
+  swarmhunt host --listen quic/0.0.0.0:7447 --zenoh-config host.json5
+  # serve one run over loopback TCP, then exit: a launcher on this machine uses
+  # `swarmhunt run scenario2 --hosts b=tcp/127.0.0.1:7447`
+  swarmhunt host --listen tcp/127.0.0.1:7447 --once";
+
+/// What `swarmhunt clean --help` ends with.
+const CLEAN_EXAMPLES: &str = "\
+Examples:
+  # after a launcher was killed with SIGKILL
+  swarmhunt clean";
+
 /// Multi-UAV cooperative hunting with downwash-aware formations.
 ///
 /// With no command, runs the built-in `scenario2` and writes a run folder.
 #[derive(Debug, Parser)]
-#[command(name = "swarmhunt", version, about, long_about = None)]
+#[command(name = "swarmhunt", version, about, long_about = None, after_help = EXAMPLES)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -40,6 +71,7 @@ pub enum Command {
     /// Check a scenario file (or built-in name) and print what it resolves to.
     Validate(validate::ValidateArgs),
     /// List the built-in scenarios.
+    #[command(after_help = SCENARIOS_EXAMPLES)]
     Scenarios,
     /// Measure: `bench ipc` (raw transport), `bench scale` (4–20 hunters), `bench faults`,
     /// `bench pso` (the paper's Table 1).
@@ -60,9 +92,11 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Serve runs across machines: start and bridge the hunters a launcher's `--hosts` places
     /// on this machine (Zenoh between hosts, iceoryx2 within).
+    #[command(after_help = HOST_EXAMPLES)]
     Host(HostArgs),
     /// Remove what runs whose launcher died (killed with SIGKILL, say) left in shared memory and
     /// the runtime folder. Every run does this at its start too.
+    #[command(after_help = CLEAN_EXAMPLES)]
     Clean,
     /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
     /// beside it).
@@ -89,9 +123,14 @@ pub struct HostArgs {
     #[arg(long)]
     pub once: bool,
     /// Zenoh's own configuration (JSON5) to start from: certificates for quic/, authentication.
-    /// Needed for a quic/ endpoint. See README, "One swarm across hosts".
+    /// Needed for a quic/ endpoint. See docs/guide/07-hosts.md.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<std::path::PathBuf>,
+    /// Listen with tcp/ on an address other than loopback. tcp/ is neither encrypted nor
+    /// authenticated: anyone who can reach the port can start hunters here and disturb a run.
+    /// Use quic/ with mutual TLS where that matters.
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 /// A failure with the exit code it should end the process with.
@@ -131,6 +170,21 @@ fn host(args: &HostArgs) -> Result<(), CliError> {
         .map_err(CliError::BadInput)?;
     crate::hosts::check_certificates(&args.listen, &zenoh, "--listen")
         .map_err(CliError::BadInput)?;
+    if let Some(address) = crate::hosts::exposed_tcp_address(&args.listen) {
+        if !args.insecure {
+            return Err(CliError::BadInput(format!(
+                "--listen: `{}` is tcp/ on {address}, which is not a loopback address: tcp/ is \
+                 neither encrypted nor authenticated, so anyone who can reach it can start \
+                 hunters here and disturb a run; use quic/ with --zenoh-config (mutual TLS), or \
+                 say --insecure on a network you trust",
+                args.listen
+            )));
+        }
+        eprintln!(
+            "swarmhunt host: WARNING: --insecure: tcp/ on {address} is neither encrypted nor \
+             authenticated; anyone who can reach it can start hunters here and disturb a run"
+        );
+    }
     crate::hosts::host::serve(&args.listen, args.once, &zenoh)?;
     Ok(())
 }
@@ -165,7 +219,8 @@ pub fn main() -> i32 {
                 if removed.is_empty() {
                     String::new()
                 } else {
-                    format!(": {}", removed.join(" "))
+                    let ids: Vec<String> = removed.iter().map(ToString::to_string).collect();
+                    format!(": {}", ids.join(" "))
                 }
             );
             Ok(())

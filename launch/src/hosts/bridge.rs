@@ -20,7 +20,12 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 
-use super::{wire, z};
+use super::{Throttle, wire, z};
+use swarmhunt_shared::RunId;
+
+/// The largest batch one put carries (bytes): a pass with more is sent as several batches, in
+/// order, so that a host can refuse anything larger ([`super::MAX_HOST_MESSAGE_BYTES`]).
+pub(crate) const MAX_BATCH_BYTES: usize = 1 << 20;
 
 /// How often the bridge looks at its local agents' node states.
 const LIVENESS_EVERY: Duration = Duration::from_millis(20);
@@ -52,7 +57,7 @@ pub(crate) struct Plan {
     /// The local iceoryx2 run (its id may differ from the run's: hosts on one machine).
     pub local: RunIpc,
     /// The run's id, as the launcher named it: the Zenoh keys use it.
-    pub run_id: String,
+    pub run_id: RunId,
     /// This end's name in keys.
     pub me: String,
     pub reads: Vec<Channel>,
@@ -184,7 +189,9 @@ struct Open {
 struct Ends {
     relay: Relay,
     local: RunIpc,
-    run_id: String,
+    run_id: RunId,
+    /// The key this end's frames arrive on (what a warning about a bad batch names).
+    inbox: String,
     reads_last: fn(Channel) -> bool,
     /// What arrives that is read here (the rest is only passed on).
     writes: BTreeSet<Channel>,
@@ -193,6 +200,8 @@ struct Ends {
     /// A hello from one peer waits in another's queue: tokens go out before it does.
     hello_passed_on: bool,
     stats: BridgeStats,
+    refused_batches: Throttle,
+    write_failures: Throttle,
 }
 
 impl Ends {
@@ -229,6 +238,7 @@ impl Ends {
         Ok(Self {
             relay,
             local: plan.local,
+            inbox: wire::frames_key(&plan.run_id, &plan.me),
             run_id: plan.run_id,
             reads_last: plan.last,
             writes: plan.writes.iter().copied().collect(),
@@ -236,6 +246,8 @@ impl Ends {
             peers,
             hello_passed_on: false,
             stats: BridgeStats::default(),
+            refused_batches: Throttle::default(),
+            write_failures: Throttle::default(),
         })
     }
 
@@ -321,13 +333,13 @@ impl Ends {
                 continue;
             }
             moved = true;
-            match p.publisher.put(batch).wait() {
-                Ok(()) => {
-                    self.stats.batches_sent += 1;
-                    self.stats.frames_sent += frames;
+            for part in wire::split_batch(&batch, MAX_BATCH_BYTES) {
+                match p.publisher.put(part.to_vec()).wait() {
+                    Ok(()) => self.stats.batches_sent += 1,
+                    Err(e) => tracing::warn!("bridge: sending to {}: {e}", p.link.peer),
                 }
-                Err(e) => tracing::warn!("bridge: sending to {}: {e}", p.link.peer),
             }
+            self.stats.frames_sent += frames;
         }
         moved
     }
@@ -346,11 +358,12 @@ impl Ends {
                 let frames = match wire::read_frames(&batch) {
                     Ok(f) => f,
                     Err(e) => {
+                        // Anyone who can reach this end can publish on its key: the batch is
+                        // named by the key it came on, not blamed on the peer.
                         self.stats.batches_rejected += 1;
-                        tracing::warn!(
-                            "bridge: a batch from {} refused: {e}",
-                            self.peers[from].link.peer
-                        );
+                        let inbox = &self.inbox;
+                        self.refused_batches
+                            .warn(|| format!("bridge: a batch on `{inbox}` refused: {e}"));
                         continue;
                     }
                 };
@@ -371,7 +384,9 @@ impl Ends {
                         && let Err(e) = self.relay.write(ch, bytes)
                     {
                         self.stats.write_errors += 1;
-                        tracing::warn!("bridge: {e}");
+                        let inbox = &self.inbox;
+                        self.write_failures
+                            .warn(|| format!("bridge: a message on `{inbox}`: {e}"));
                     }
                     for (to, p) in self.peers.iter_mut().enumerate() {
                         if to != from && p.link.wants.contains(&ch) {

@@ -12,21 +12,24 @@
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use nix::sys::signal::Signal;
-use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::ipc::{RunIpc, RunLock, wire_fingerprint};
 use swarmhunt_shared::process::StopFlag;
+use swarmhunt_shared::{AgentId, RunId, codec};
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
+use zenoh::query::Query;
 use zenoh::sample::SampleKind;
 
 use super::bridge::{Bridge, Link, Plan};
 use super::wire::{self, Control, Report, Start, StartReply};
-use super::{ZenohBase, open_session, z, zenoh_config};
+use super::{Throttle, ZenohBase, host_config, open_session, z};
 use crate::swarm::SwarmOptions;
 use crate::swarm::child::{Running, Spawner, reap, stop_all};
 
@@ -36,12 +39,35 @@ const LAUNCHER_TAKES_FILES_WITHIN: Duration = Duration::from_secs(10);
 /// How long a hosted run outlives a launcher that vanished without saying so: the lease.
 const LAUNCHER_GONE_AFTER: Duration = Duration::from_millis(super::LEASE_MS);
 
+/// How long a run the host has taken waits for its launcher's token and its first order to
+/// start an agent: a start request that is never followed up does not hold the host.
+const FIRST_ORDER_WITHIN: Duration = Duration::from_secs(20);
+
+/// What the host is doing, as a start request that arrives meanwhile is told.
+#[derive(Debug, Clone)]
+enum Busy {
+    /// A start request is being checked.
+    Starting,
+    Serving {
+        run: RunId,
+        since: Instant,
+    },
+}
+
 /// Serves runs on `listen` until SIGINT/SIGTERM (or after one run with `once`).
 pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> {
     let stop = StopFlag::install();
-    let session = open_session(zenoh_config(zenoh, Some(listen), &[])?)
+    let session = open_session(host_config(zenoh, listen)?)
         .with_context(|| format!("cannot listen on {listen}"))?;
-    let queryable = z(session.declare_queryable(wire::START_KEY).wait())?;
+    let busy: Arc<Mutex<Option<Busy>>> = Arc::new(Mutex::new(None));
+    let (queries, requests) = std::sync::mpsc::sync_channel::<Query>(1);
+    let _start = z(session
+        .declare_queryable(wire::START_KEY)
+        .callback({
+            let busy = Arc::clone(&busy);
+            move |q| take_or_turn_away(q, &busy, &queries)
+        })
+        .wait())?;
     let _clock = z(session
         .declare_queryable(wire::CLOCK_KEY)
         .callback(|q| {
@@ -51,16 +77,12 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
         .wait())?;
     tracing::info!("swarmhunt host: listening on {listen}");
     eprintln!("swarmhunt host: listening on {listen}");
+    let set_busy = |b: Option<Busy>| *busy.lock().unwrap_or_else(|p| p.into_inner()) = b;
     while !stop.stopped() {
-        let Ok(Some(query)) = queryable.recv_timeout(Duration::from_millis(200)) else {
+        let Some(query) = next_request(&requests) else {
             continue;
         };
-        let start: Result<Start, String> = query
-            .payload()
-            .ok_or_else(|| "a start request without a body".to_string())
-            .and_then(|p| serde_json::from_slice(&p.to_bytes()).map_err(|e| e.to_string()));
-        let opened = start
-            .and_then(|s| refusal(&s).map_or(Ok(s), Err))
+        let opened = parse_start(query.payload().map(|p| p.to_bytes().to_vec()).as_deref())
             .and_then(|s| Hosted::open(&session, s).map_err(|e| format!("{e:#}")));
         let reply = match &opened {
             Ok(_) => StartReply::Ready,
@@ -68,29 +90,93 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
                 reason: reason.clone(),
             },
         };
-        let body = serde_json::to_vec(&reply)?;
-        if let Err(e) = query.reply(query.key_expr().clone(), body).wait() {
-            tracing::warn!("cannot answer a start request: {e}");
-        }
-        // The query ends when it is dropped: only then does the launcher's request complete.
-        drop(query);
+        answer(query, &reply);
         match opened {
             Ok(hosted) => {
                 let id = hosted.start.run_id.clone();
+                set_busy(Some(Busy::Serving {
+                    run: id.clone(),
+                    since: Instant::now(),
+                }));
                 eprintln!("swarmhunt host: run {id} started");
                 if let Err(e) = hosted.serve(&stop) {
                     eprintln!("swarmhunt host: run {id}: {e:#}");
                 }
                 eprintln!("swarmhunt host: run {id} finished");
+                set_busy(None);
                 if once {
                     break;
                 }
             }
-            Err(reason) => eprintln!("swarmhunt host: refused a run: {reason}"),
+            Err(reason) => {
+                set_busy(None);
+                eprintln!("swarmhunt host: refused a run: {reason}");
+            }
         }
     }
     let _ = z(session.close().wait());
     Ok(())
+}
+
+/// A start request that arrived while the host was idle, if one came within a moment.
+fn next_request(requests: &Receiver<Query>) -> Option<Query> {
+    requests.recv_timeout(Duration::from_millis(200)).ok()
+}
+
+/// Takes a start request if the host is idle; answers any other at once that the host is busy,
+/// and with what (a host serves one run at a time).
+fn take_or_turn_away(q: Query, busy: &Mutex<Option<Busy>>, queries: &SyncSender<Query>) {
+    let mut state = busy.lock().unwrap_or_else(|p| p.into_inner());
+    let reason = match &*state {
+        Some(Busy::Starting) => "busy: it is checking another start request".to_string(),
+        Some(Busy::Serving { run, since }) => format!(
+            "busy: it is serving run {run} (for {:.0} s)",
+            since.elapsed().as_secs_f64()
+        ),
+        None => match queries.try_send(q) {
+            Ok(()) => {
+                *state = Some(Busy::Starting);
+                return;
+            }
+            Err(TrySendError::Full(q) | TrySendError::Disconnected(q)) => {
+                drop(state);
+                answer(q, &refused("busy: it is checking another start request"));
+                return;
+            }
+        },
+    };
+    drop(state);
+    answer(q, &refused(&reason));
+}
+
+fn refused(reason: &str) -> StartReply {
+    StartReply::Refused {
+        reason: reason.to_string(),
+    }
+}
+
+/// Answers a start request; the query ends when it is dropped, and only then does the
+/// launcher's request complete.
+fn answer(query: Query, reply: &StartReply) {
+    let body = serde_json::to_vec(reply).unwrap_or_default();
+    if let Err(e) = query.reply(query.key_expr().clone(), body).wait() {
+        tracing::warn!("cannot answer a start request: {e}");
+    }
+}
+
+/// A start request as it came: checked whole (its form, the build, the placement and the
+/// scenario) before anything is made of it; the reason, in one line, if it is refused.
+fn parse_start(body: Option<&[u8]>) -> Result<Start, String> {
+    let body = body.ok_or("a start request without a body")?;
+    if body.len() > super::MAX_HOST_MESSAGE_BYTES {
+        return Err(format!("a start request of {} bytes", body.len()));
+    }
+    let start: Start = serde_json::from_slice(body)
+        .map_err(|e| format!("a start request that does not parse: {e}"))?;
+    match refusal(&start) {
+        Some(reason) => Err(reason),
+        None => Ok(start),
+    }
 }
 
 /// Why this host cannot take `s`, if it cannot.
@@ -106,20 +192,41 @@ fn refusal(s: &Start) -> Option<String> {
     if s.fingerprint != here {
         return Some(format!(
             "message layout differs: launcher `{}`, host `{here}` (architecture, byte order or build)",
-            s.fingerprint
+            super::printable(&s.fingerprint, 120)
         ));
     }
     if s.version != env!("CARGO_PKG_VERSION") {
         return Some(format!(
             "swarmhunt {} on the launcher, {} here",
-            s.version,
+            super::printable(&s.version, 40),
             env!("CARGO_PKG_VERSION")
         ));
+    }
+    if let Err(e) = local_run_id(s) {
+        return Some(e.to_string());
     }
     let p = &s.placement;
     let n = p.hunters.len();
     if n == 0 || n > swarmhunt_shared::scenario::MAX_HUNTERS {
         return Some(format!("a run of {n} hunters"));
+    }
+    if s.scenario.len() > super::MAX_SCENARIO_BYTES {
+        return Some(format!("a scenario of {} bytes", s.scenario.len()));
+    }
+    match swarmhunt_shared::scenario::parse(&s.scenario, "<scenario from launcher>") {
+        Err(e) => {
+            return Some(format!(
+                "the scenario: {}",
+                super::printable(&e.to_string(), 300)
+            ));
+        }
+        Ok(cfg) if cfg.hunters.len() != n => {
+            return Some(format!(
+                "the scenario has {} hunters, the placement {n}",
+                cfg.hunters.len()
+            ));
+        }
+        Ok(_) => {}
     }
     p.on(Some(s.slot)).is_empty().then(|| {
         format!(
@@ -129,33 +236,73 @@ fn refusal(s: &Start) -> Option<String> {
     })
 }
 
-/// One run served on this host.
-struct Hosted {
-    start: Start,
-    session: zenoh::Session,
+/// This host's own id for its part of the run: `<run id>h<slot>`, so hosts that share one
+/// machine (network namespaces in the tests) never share a shared-memory namespace.
+fn local_run_id(s: &Start) -> Result<RunId, swarmhunt_shared::name::NameError> {
+    s.run_id.with_suffix(&format!("h{}", s.slot))
+}
+
+/// A run's files on this host, owned: the shared memory, root and scratch folder under its
+/// own run id, and its lock. Taking the lock comes first; whatever the run made goes when this
+/// is dropped, on every path out of a start or a run.
+#[derive(Debug)]
+struct Claim {
     local: RunIpc,
-    dir: PathBuf,
+    _lock: RunLock,
+}
+
+impl Claim {
+    /// Takes the lock of `local` (refused if another process holds it: a live run), then
+    /// clears what a dead run of that id left.
+    fn take(local: RunIpc) -> anyhow::Result<Self> {
+        let lock = local
+            .lock()
+            .context("the run's id is in use on this host by a live run")?;
+        let claim = Self { local, _lock: lock };
+        claim
+            .local
+            .remove_resources()
+            .context("cannot clear a dead run's files")?;
+        Ok(claim)
+    }
+}
+
+impl Drop for Claim {
+    fn drop(&mut self) {
+        // Every process of the run is gone by now: the bridge is stopped, the children reaped.
+        let _ = self.local.remove_all();
+    }
+}
+
+/// One run served on this host. Fields drop in order: the bridge stops before the claim
+/// removes the run's files.
+struct Hosted {
     bridge: Option<Bridge>,
     /// This host's token for the run: while it is there, the launcher expects reports.
     _alive: zenoh::liveliness::LivelinessToken,
-    _lock: RunLock,
+    start: Start,
+    session: zenoh::Session,
+    /// The resolved scenario as the agents take it on their stdin.
+    scenario: Vec<u8>,
+    dir: PathBuf,
+    claim: Claim,
 }
 
 impl Hosted {
     fn open(session: &zenoh::Session, start: Start) -> anyhow::Result<Self> {
         let hunters = start.placement.hunters.len();
-        let local = RunIpc::new(&format!("{}h{}", start.run_id, start.slot), hunters);
-        let _ = local.remove_all();
-        let lock = local.lock().context("cannot take the run's lock")?;
-        let dir = std::env::temp_dir().join(format!("swarmhunt-host-{}", local.run_id));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let claim = Claim::take(RunIpc::new(&local_run_id(&start)?, hunters))?;
+        let dir = claim
+            .local
+            .create_scratch_dir()
+            .context("cannot create the run's folder")?;
+        let cfg = swarmhunt_shared::scenario::parse(&start.scenario, "<scenario from launcher>")?;
+        let scenario = codec::encode_scenario(&cfg)?;
         let (p, here) = (&start.placement, Some(start.slot));
         let plan = Plan {
-            local: local.clone(),
+            local: claim.local.clone(),
             run_id: start.run_id.clone(),
-            me: start.host.clone(),
+            me: start.host.to_string(),
             reads: p.reads_at(here),
             writes: p.writes_at(here),
             last: p.sends_last(here),
@@ -185,13 +332,13 @@ impl Hosted {
             ))
             .wait())?;
         Ok(Self {
-            start,
-            session: session.clone(),
-            local,
-            dir,
             bridge: Some(bridge),
             _alive: alive,
-            _lock: lock,
+            start,
+            session: session.clone(),
+            scenario,
+            dir,
+            claim,
         })
     }
 
@@ -210,9 +357,8 @@ impl Hosted {
                 tracing::warn!("cannot report to the launcher: {e}");
             }
         };
-        let control = z(s
-            .declare_subscriber(wire::control_key(&run_id, &self.start.host))
-            .wait())?;
+        let control_key = wire::control_key(&run_id, &self.start.host);
+        let control = z(s.declare_subscriber(&control_key).wait())?;
         let launcher = z(s
             .liveliness()
             .declare_subscriber(wire::alive_key(&run_id, wire::LAUNCHER))
@@ -227,9 +373,9 @@ impl Hosted {
         // The launcher's origin in this host's clock: event wall times count from it.
         let origin = self.start.origin_ns as i64 + self.start.clock_offset_ns;
         let spawner = Spawner {
-            run_id: self.local.run_id.clone(),
+            run_id: self.claim.local.run_id.clone(),
             run_dir: &self.dir,
-            scenario: self.start.scenario.clone(),
+            scenario: self.scenario.clone(),
             opts: &opts,
             clock: RunClock::from_origin(origin.max(0) as u64),
             log_dir: Some(&logs),
@@ -242,8 +388,9 @@ impl Hosted {
             .any(|a| !a.is_hunter())
             .then(|| EventTail::new(events_path));
         let mut children: BTreeMap<AgentId, Running> = BTreeMap::new();
-        let mut launcher_seen = false;
+        let (mut launcher_seen, mut ordered) = (false, false);
         let mut launcher_gone: Option<Instant> = None;
+        let mut odd_orders = Throttle::default();
         let opened = Instant::now();
         loop {
             if stop.stopped() {
@@ -255,7 +402,7 @@ impl Hosted {
                     SampleKind::Delete => launcher_gone = Some(Instant::now()),
                 }
             }
-            let never_came = !launcher_seen && opened.elapsed() > Duration::from_secs(10);
+            let never_came = !(launcher_seen && ordered) && opened.elapsed() > FIRST_ORDER_WITHIN;
             if never_came || launcher_gone.is_some_and(|t| t.elapsed() >= LAUNCHER_GONE_AFTER) {
                 eprintln!("swarmhunt host: the launcher of run {run_id} is gone; stopping");
                 break;
@@ -267,6 +414,14 @@ impl Hosted {
                 match order {
                     Ok(Control::Finish) => finish = true,
                     Ok(Control::Spawn { agent, resume }) if placed.contains(&agent) => {
+                        ordered = true;
+                        if let Some(pid) = still_running(&mut children, agent, &report) {
+                            report(&Report::Failed {
+                                agent,
+                                reason: format!("{agent} is already running here (pid {pid})"),
+                            });
+                            continue;
+                        }
                         match spawner.spawn(agent, resume) {
                             Ok(r) => {
                                 report(&Report::Started {
@@ -291,8 +446,12 @@ impl Hosted {
                             r.signal(Signal::SIGTERM);
                         }
                     }
-                    Ok(other) => tracing::warn!("ignored {other:?}: not an agent of this host"),
-                    Err(e) => tracing::warn!("ignored a control message: {e}"),
+                    Ok(other) => odd_orders.warn(|| {
+                        format!("ignored {other:?} on `{control_key}`: not an agent of this host")
+                    }),
+                    Err(e) => odd_orders.warn(|| {
+                        format!("ignored an order on `{control_key}` that does not parse: {e}")
+                    }),
                 }
             }
             if let Some(tail) = &mut events {
@@ -326,8 +485,7 @@ impl Hosted {
         let mut files = gather(&self.dir);
         files.retain(|(rel, _)| rel != swarmhunt_shared::runfolder::EVENTS_FILE);
         report(&Report::Files { files });
-        let _ = self.local.remove_all();
-        let _ = std::fs::remove_dir_all(&self.dir);
+        let _ = self.claim.local.remove_resources();
         report(&Report::Finished);
         // Closing the session now could drop what is still queued (the files are large and go
         // out in fragments, slowly over TLS): stay until the launcher has them and leaves.
@@ -344,18 +502,39 @@ impl Hosted {
     }
 }
 
+/// The pid of `agent`'s process if it still runs; a process that has ended is reaped and its
+/// end reported first (so a new one can take its place and the launcher hears of both).
+fn still_running(
+    children: &mut BTreeMap<AgentId, Running>,
+    agent: AgentId,
+    report: &impl Fn(&Report),
+) -> Option<u32> {
+    let r = children.get_mut(&agent)?;
+    reap(std::slice::from_mut(r));
+    if r.status.is_none() {
+        return Some(r.pid());
+    }
+    report_exit(r, report);
+    None
+}
+
 /// Reports each child that has ended and not been reported.
 fn report_exits(children: &mut BTreeMap<AgentId, Running>, report: &impl Fn(&Report)) {
     for r in children.values_mut() {
         reap(std::slice::from_mut(r));
-        if let (Some(status), false) = (r.status, r.handled) {
-            r.handled = true;
-            report(&Report::Exited {
-                agent: r.agent,
-                pid: r.pid(),
-                wait_status: status.into_raw(),
-            });
-        }
+        report_exit(r, report);
+    }
+}
+
+/// Reports how `r` ended, once, if it has.
+fn report_exit(r: &mut Running, report: &impl Fn(&Report)) {
+    if let (Some(status), false) = (r.status, r.handled) {
+        r.handled = true;
+        report(&Report::Exited {
+            agent: r.agent,
+            pid: r.pid(),
+            wait_status: status.into_raw(),
+        });
     }
 }
 
@@ -422,8 +601,8 @@ mod tests {
             protocol: wire::PROTOCOL,
             fingerprint: wire_fingerprint(),
             version: env!("CARGO_PKG_VERSION").into(),
-            run_id: "r1".into(),
-            host: "b".into(),
+            run_id: "r1".parse().unwrap(),
+            host: "b".parse().unwrap(),
             slot: 0,
             placement: Placement {
                 world: None,
@@ -432,9 +611,18 @@ mod tests {
             },
             deadline_ms: 5000,
             origin_ns: 0,
-            scenario: Vec::new(),
+            scenario: swarmhunt_shared::scenario::load("scenario2")
+                .unwrap()
+                .to_toml(),
             clock_offset_ns: 0,
         }
+    }
+
+    /// A valid start request as JSON, with `edit` applied to its fields.
+    fn start_json(edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+        let mut v = serde_json::to_value(start()).unwrap();
+        edit(&mut v);
+        serde_json::to_vec(&v).unwrap()
     }
 
     #[test]
@@ -467,6 +655,107 @@ mod tests {
             ..start()
         };
         assert!(refusal(&s).expect("refused").contains("0 hunters"));
+    }
+
+    #[test]
+    fn names_that_leave_their_folder_or_widen_a_key_are_refused_before_anything_is_made() {
+        for bad in [
+            "/tmp/x/", "../../h", "a/b", "..", "r*", "r$x", "", "a b", "r\u{0}",
+        ] {
+            for field in ["run_id", "host"] {
+                let body = start_json(|v| v[field] = bad.into());
+                let e = parse_start(Some(&body)).expect_err(bad);
+                let kind = if field == "run_id" {
+                    "run id"
+                } else {
+                    "host name"
+                };
+                assert!(e.contains(kind), "{field}={bad:?}: {e}");
+                assert!(!e.contains('\n'), "{e}");
+            }
+        }
+        let e = parse_start(Some(&start_json(|v| v["host"] = "launcher".into()))).unwrap_err();
+        assert!(e.contains("launcher"), "{e}");
+        // A run id that is fine alone but too long once this host's slot is added.
+        let long = "r".repeat(swarmhunt_shared::name::MAX_NAME_LEN);
+        let e = parse_start(Some(&start_json(|v| v["run_id"] = long.into()))).unwrap_err();
+        assert!(e.contains("run id"), "{e}");
+        assert!(parse_start(Some(&start_json(|_| {}))).is_ok());
+    }
+
+    #[test]
+    fn a_start_that_is_not_one_is_refused_in_one_line() {
+        assert!(parse_start(None).unwrap_err().contains("without a body"));
+        for body in [
+            &b"garbage"[..],
+            b"{}",
+            b"[1,2]",
+            b"{\"protocol\":3}",
+            b"\xff\xfe",
+        ] {
+            let e = parse_start(Some(body)).expect_err("refused");
+            assert!(e.contains("does not parse") && !e.contains('\n'), "{e}");
+        }
+        let big = vec![b' '; crate::hosts::MAX_HOST_MESSAGE_BYTES + 1];
+        assert!(parse_start(Some(&big)).unwrap_err().contains("bytes"));
+        let e = parse_start(Some(&start_json(|v| v["scenario"] = "name = 3".into()))).unwrap_err();
+        assert!(e.starts_with("the scenario:") && !e.contains('\n'), "{e}");
+        let e = parse_start(Some(&start_json(|v| {
+            v["placement"]["hunters"] = serde_json::json!([null, null, 0]);
+        })))
+        .unwrap_err();
+        assert!(e.contains("4 hunters, the placement 3"), "{e}");
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+        /// Whatever arrives, a start request and an order are decoded or refused in one line,
+        /// never a panic.
+        #[test]
+        fn any_bytes_as_a_start_or_an_order_are_refused_in_one_line(
+            bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..512),
+        ) {
+            if let Err(e) = parse_start(Some(&bytes)) {
+                proptest::prop_assert!(!e.contains('\n'), "{}", e);
+            }
+            let _ = serde_json::from_slice::<Control>(&bytes);
+        }
+
+        #[test]
+        fn a_valid_start_with_bytes_changed_is_taken_or_refused_in_one_line(
+            flips in proptest::collection::vec((0usize..100_000, proptest::prelude::any::<u8>()), 1..8),
+        ) {
+            let mut body = start_json(|_| {});
+            for (at, byte) in flips {
+                let n = body.len();
+                body[at % n] = byte;
+            }
+            if let Err(e) = parse_start(Some(&body)) {
+                proptest::prop_assert!(!e.contains('\n'), "{}", e);
+            }
+        }
+    }
+
+    #[test]
+    fn a_claim_is_refused_while_a_live_run_holds_its_id_and_leaves_that_run_alone() {
+        let id: RunId = format!("t{}claim", std::process::id()).parse().unwrap();
+        let live = RunIpc::new(&id, 1);
+        let held = live.lock().expect("the live run's lock");
+        live.create_root().expect("root");
+        let scratch = live.create_scratch_dir().expect("scratch");
+        std::fs::write(scratch.join("keep"), b"x").unwrap();
+        let e = Claim::take(live.clone()).expect_err("refused");
+        assert!(format!("{e:#}").contains("in use"), "{e:#}");
+        assert!(live.root().exists() && scratch.join("keep").exists());
+        drop(held);
+        // Its launcher died: the next claim clears it, and dropping that claim leaves nothing.
+        let claim = Claim::take(live.clone()).expect("taken");
+        assert!(!live.root().exists() && !scratch.exists());
+        live.create_scratch_dir().expect("scratch");
+        drop(claim);
+        assert_eq!(live.leftovers(), (Vec::new(), false));
+        assert!(!live.scratch_dir().exists());
     }
 
     #[test]

@@ -46,10 +46,57 @@ pub const LEASE_MS: u64 = 1000;
 /// How long the launcher waits for a host to answer at the start (ms).
 const CONNECT_TIMEOUT_MS: u64 = 3000;
 
+/// A host's name, in `--hosts` and `--place` and in the Zenoh keys of a run: the strict form of
+/// [`swarmhunt_shared::name`] (it arrives over the network in a start request), and not
+/// `launcher`, the hub's own name in keys.
+#[derive(
+    Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(try_from = "String", into = "String")]
+pub struct HostName(String);
+
+impl HostName {
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::str::FromStr for HostName {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        swarmhunt_shared::name::check_name("host name", name).map_err(|e| e.to_string())?;
+        if name == wire::LAUNCHER {
+            return Err(format!("host name `{name}` is the launcher's own"));
+        }
+        Ok(Self(name.to_string()))
+    }
+}
+
+impl TryFrom<String> for HostName {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Self, String> {
+        name.parse()
+    }
+}
+
+impl From<HostName> for String {
+    fn from(name: HostName) -> String {
+        name.0
+    }
+}
+
+impl std::fmt::Display for HostName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
 /// One machine of `--hosts`: its name (used in `--place`) and its Zenoh endpoint.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct HostSpec {
-    pub name: String,
+    pub name: HostName,
     pub endpoint: String,
 }
 
@@ -58,16 +105,7 @@ pub fn parse_host(spec: &str) -> Result<HostSpec, String> {
     let (name, endpoint) = spec
         .split_once('=')
         .ok_or_else(|| format!("--hosts: `{spec}` is not NAME=tcp/ADDR:PORT"))?;
-    let name_ok = !name.is_empty()
-        && name != wire::LAUNCHER
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if !name_ok {
-        return Err(format!(
-            "--hosts: host name `{name}` must be letters, digits, `-` or `_` (and not `launcher`)"
-        ));
-    }
+    let name: HostName = name.parse().map_err(|e| format!("--hosts: {e}"))?;
     if endpoint.starts_with("tls/") {
         return Err(format!(
             "--hosts: `{endpoint}` of `{name}`: tls/ links drop under load in this Zenoh (1.10); \
@@ -83,8 +121,28 @@ pub fn parse_host(spec: &str) -> Result<HostSpec, String> {
         ));
     }
     Ok(HostSpec {
-        name: name.to_string(),
+        name,
         endpoint: endpoint.to_string(),
+    })
+}
+
+/// The address of a `tcp/` endpoint that is not a loopback one (where a host that listens is
+/// reachable from other machines, unencrypted and unauthenticated); `None` for loopback and
+/// for `quic/`. A name is resolved: `localhost` is loopback, a name that resolves to nothing
+/// counts as exposed.
+pub fn exposed_tcp_address(endpoint: &str) -> Option<String> {
+    use std::net::ToSocketAddrs;
+    let address = endpoint.strip_prefix("tcp/")?;
+    let resolved: Vec<std::net::SocketAddr> = address
+        .to_socket_addrs()
+        .map(Iterator::collect)
+        .unwrap_or_default();
+    let loopback = !resolved.is_empty() && resolved.iter().all(|a| a.ip().is_loopback());
+    (!loopback).then(|| {
+        address
+            .rsplit_once(':')
+            .map_or(address, |(h, _)| h)
+            .to_string()
     })
 }
 
@@ -168,6 +226,113 @@ pub(crate) fn zenoh_config(
     Ok(c)
 }
 
+/// The largest message a host takes (bytes): a start request (its scenario is at most
+/// [`MAX_SCENARIO_BYTES`]) or a batch of frames (at most [`bridge::MAX_BATCH_BYTES`]), with room
+/// to spare. Zenoh's own default is 1 GiB, which lets one request take a host's memory.
+pub const MAX_HOST_MESSAGE_BYTES: usize = 4 << 20;
+
+/// The largest resolved scenario (TOML) a launcher sends a host.
+pub const MAX_SCENARIO_BYTES: usize = 1 << 20;
+
+/// How long a host waits for a connection's Zenoh handshake (ms); Zenoh's default is 10 s.
+/// With [`ACCEPT_PENDING`], sockets that connect and say nothing cannot keep a launcher out:
+/// it would take more than a thousand of them, opened anew every two seconds.
+const ACCEPT_TIMEOUT_MS: u64 = 2000;
+const ACCEPT_PENDING: usize = 1024;
+
+/// Sessions a host keeps at once (Zenoh's default is 1000): a launcher needs one.
+const MAX_SESSIONS: usize = 64;
+
+/// What a host's session limits, where `--zenoh-config` does not set its own: the size of a
+/// message, the handshakes that may wait and how long, the sessions.
+fn host_limits(c: &mut zenoh::Config, base: &ZenohBase) -> anyhow::Result<()> {
+    let limits = [
+        (
+            "transport/link/rx/max_message_size",
+            MAX_HOST_MESSAGE_BYTES.to_string(),
+        ),
+        (
+            "transport/unicast/accept_timeout",
+            ACCEPT_TIMEOUT_MS.to_string(),
+        ),
+        (
+            "transport/unicast/accept_pending",
+            ACCEPT_PENDING.to_string(),
+        ),
+        ("transport/unicast/max_sessions", MAX_SESSIONS.to_string()),
+    ];
+    let defaults = zenoh::Config::default();
+    for (key, value) in limits {
+        let given = base.0.as_ref().and_then(|b| b.get_json(key).ok());
+        if given.is_some_and(|g| Some(g) != defaults.get_json(key).ok()) {
+            continue;
+        }
+        c.insert_json5(key, &value)
+            .map_err(|e| anyhow::anyhow!("zenoh config {key}: {e}"))?;
+    }
+    Ok(())
+}
+
+/// The configuration of a host that listens on `listen`: [`zenoh_config`] with the host's
+/// limits.
+pub(crate) fn host_config(base: &ZenohBase, listen: &str) -> anyhow::Result<zenoh::Config> {
+    let mut c = zenoh_config(base, Some(listen), &[])?;
+    host_limits(&mut c, base)?;
+    Ok(c)
+}
+
+/// A warning about what arrives from the network, said at most once per [`Throttle::EVERY`]:
+/// a peer that floods a host with garbage must not flood its log too. The first of a burst is
+/// said at once; the rest are counted and their number said with the next one.
+#[derive(Debug, Default)]
+pub(crate) struct Throttle {
+    last: Option<std::time::Instant>,
+    held: u64,
+}
+
+impl Throttle {
+    const EVERY: std::time::Duration = std::time::Duration::from_secs(1);
+
+    /// The line to log now, if one is due: `what`, and how many were held back before it.
+    pub fn pass(&mut self, what: impl FnOnce() -> String) -> Option<String> {
+        let now = std::time::Instant::now();
+        if self
+            .last
+            .is_some_and(|t| now.duration_since(t) < Self::EVERY)
+        {
+            self.held += 1;
+            return None;
+        }
+        self.last = Some(now);
+        let held = std::mem::take(&mut self.held);
+        Some(match held {
+            0 => what(),
+            n => format!("{} ({n} more like it not shown)", what()),
+        })
+    }
+
+    /// Logs `what` as a warning if one is due.
+    pub fn warn(&mut self, what: impl FnOnce() -> String) {
+        if let Some(line) = self.pass(what) {
+            tracing::warn!("{line}");
+        }
+    }
+}
+
+/// Text that came from another machine (a refusal's reason, say), made safe to print: one line,
+/// no control characters, at most `max` characters.
+pub(crate) fn printable(text: &str, max: usize) -> String {
+    let mut out: String = text
+        .chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .take(max)
+        .collect();
+    if text.chars().count() > max {
+        out.push('…');
+    }
+    out
+}
+
 /// Opens a Zenoh session.
 pub(crate) fn open_session(config: zenoh::Config) -> anyhow::Result<zenoh::Session> {
     use zenoh::Wait;
@@ -232,7 +397,7 @@ mod tests {
         assert_eq!(
             parse_host("b=tcp/10.1.2.3:7447"),
             Ok(HostSpec {
-                name: "b".into(),
+                name: "b".parse().unwrap(),
                 endpoint: "tcp/10.1.2.3:7447".into()
             })
         );

@@ -171,7 +171,7 @@ pub fn place(hunters: usize, hosts: &[HostSpec], places: &[String]) -> Result<Pl
         let (who, host) = p.split_once('@').ok_or_else(bad)?;
         let h = hosts
             .iter()
-            .position(|s| s.name == host)
+            .position(|s| s.name.as_str() == host)
             .ok_or_else(|| format!("--place: `{p}`: no host `{host}` in --hosts"))?;
         match who {
             "world" => out.world = Some(h),
@@ -219,7 +219,7 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(i, n)| HostSpec {
-                name: n.to_string(),
+                name: n.parse().expect("a host name"),
                 endpoint: format!("tcp/10.0.0.{i}:7447"),
             })
             .collect()

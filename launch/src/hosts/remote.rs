@@ -13,8 +13,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow, bail};
-use swarmhunt_shared::AgentId;
 use swarmhunt_shared::ipc::{RunIpc, wire_fingerprint};
+use swarmhunt_shared::{AgentId, RunId};
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -22,7 +22,9 @@ use zenoh::qos::CongestionControl;
 
 use super::bridge::{Bridge, BridgeStats, Link, Plan, estimate_offset};
 use super::wire::{self, Control, Report, Start, StartReply};
-use super::{HostSpec, Placement, ZenohBase, at_host, open_session, z, zenoh_config};
+use super::{
+    HostSpec, Placement, Throttle, ZenohBase, at_host, open_session, printable, z, zenoh_config,
+};
 
 /// The wait status of a process killed by SIGKILL.
 const SIGKILLED: i32 = 9;
@@ -109,16 +111,23 @@ impl std::fmt::Debug for RemoteHosts {
 
 impl RemoteHosts {
     /// Connects to every host and has each take its agents of the run on `local` (`scenario`:
-    /// the resolved scenario the agents get; `deadline_ms` and `origin_ns` as the local agents
-    /// get them); then starts the hub bridge.
+    /// the resolved scenario's TOML, which each host checks and hands its agents;
+    /// `deadline_ms` and `origin_ns` as the local agents get them); then starts the hub bridge.
     pub fn start(
         specs: &[HostSpec],
         placement: &Placement,
         local: &RunIpc,
-        scenario: &[u8],
+        scenario: &str,
         zenoh: &ZenohBase,
         (deadline_ms, origin_ns): (u64, u64),
     ) -> anyhow::Result<Self> {
+        if scenario.len() > super::MAX_SCENARIO_BYTES {
+            bail!(
+                "the scenario is too large to send to a host: {} bytes of TOML, at most {}",
+                scenario.len(),
+                super::MAX_SCENARIO_BYTES
+            );
+        }
         let run_id = local.run_id.clone();
         let mut hosts = Vec::new();
         for (slot, spec) in specs.iter().enumerate() {
@@ -133,7 +142,7 @@ impl RemoteHosts {
                 placement: placement.clone(),
                 deadline_ms,
                 origin_ns,
-                scenario: scenario.to_vec(),
+                scenario: scenario.to_string(),
                 clock_offset_ns: end.clock_offset_ns,
             };
             at_host(ask_to_start(&end.session, &start), spec)?;
@@ -179,7 +188,10 @@ impl RemoteHosts {
         let name = &host.spec.name;
         match answer {
             Some(Ok(pid)) => Ok(RemoteChild { host, agent, pid }),
-            Some(Err(reason)) => bail!("host `{name}` cannot start {agent}: {reason}"),
+            Some(Err(reason)) => bail!(
+                "host `{name}` cannot start {agent}: {}",
+                printable(&reason, 300)
+            ),
             None => bail!("host `{name}` did not start {agent} within {ANSWER_WITHIN:?}"),
         }
     }
@@ -251,7 +263,7 @@ impl RemoteHosts {
         let mut offsets = serde_json::Map::new();
         for host in &self.hosts {
             let name = &host.spec.name;
-            if let Some(b) = launcher.delivery_buckets.get(name) {
+            if let Some(b) = launcher.delivery_buckets.get(name.as_str()) {
                 let h = LatencyHist::from_buckets(b);
                 book.add(
                     hop::BRIDGE_DELIVERY,
@@ -273,7 +285,7 @@ impl RemoteHosts {
                 );
             }
             offsets.insert(
-                name.clone(),
+                name.to_string(),
                 serde_json::json!({
                     "offset_us": host.clock_offset_ns as f64 / 1000.0,
                     "uncertainty_us": host.clock_uncertainty_ns as f64 / 1000.0,
@@ -331,16 +343,20 @@ fn write_gathered(dir: &Path, rel: &str, bytes: &[u8], world_there: bool) -> any
     std::fs::write(&to, bytes).with_context(|| format!("cannot write {}", to.display()))
 }
 
-fn connect(spec: &HostSpec, run_id: &str, zenoh: &ZenohBase) -> anyhow::Result<HostEnd> {
+fn connect(spec: &HostSpec, run_id: &RunId, zenoh: &ZenohBase) -> anyhow::Result<HostEnd> {
     let session = open_session(zenoh_config(zenoh, None, &[spec.endpoint.as_str()])?)
         .context("cannot be reached")?;
     let reports = Arc::new(Mutex::new(Reports::default()));
     let sink = Arc::clone(&reports);
+    let key = wire::report_key(run_id, &spec.name);
+    let odd = Mutex::new(Throttle::default());
     let reports_sub = z(session
-        .declare_subscriber(wire::report_key(run_id, &spec.name))
+        .declare_subscriber(key.clone())
         .callback(move |sample| {
             let Ok(r) = serde_json::from_slice::<Report>(&sample.payload().to_bytes()) else {
-                tracing::warn!("ignored a host report that does not parse");
+                odd.lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .warn(|| format!("ignored a report on `{key}` that does not parse"));
                 return;
             };
             let mut s = sink.lock().unwrap_or_else(|p| p.into_inner());
@@ -419,14 +435,15 @@ fn ask_to_start(session: &zenoh::Session, start: &Start) -> anyhow::Result<()> {
     let reply = replies
         .recv()
         .map_err(|_| anyhow!("no `swarmhunt host` answers there"))?;
-    let sample = reply
-        .result()
-        .map_err(|e| anyhow!("the start request failed: {:?}", e.payload().to_bytes()))?;
+    let sample = reply.result().map_err(|e| {
+        let why = String::from_utf8_lossy(&e.payload().to_bytes()).into_owned();
+        anyhow!("the start request failed: {}", printable(&why, 200))
+    })?;
     let answer: StartReply = serde_json::from_slice(&sample.payload().to_bytes())
         .context("its answer does not parse")?;
     match answer {
         StartReply::Ready => Ok(()),
-        StartReply::Refused { reason } => bail!("refused the run: {reason}"),
+        StartReply::Refused { reason } => bail!("refused the run: {}", printable(&reason, 300)),
     }
 }
 
@@ -439,7 +456,7 @@ fn hub_plan(local: &RunIpc, placement: &Placement, hosts: &[Arc<HostEnd>]) -> Pl
         .enumerate()
         .map(|(h, host)| {
             Link {
-                peer: host.spec.name.clone(),
+                peer: host.spec.name.to_string(),
                 session: host.session.clone(),
                 // A host sends only what its own processes wrote, stamped in its clock.
                 timed: placement.reads_at(Some(h)).into_iter().collect(),

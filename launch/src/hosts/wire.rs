@@ -3,13 +3,14 @@
 //! batched, in the order the bridge read them).
 
 use serde::{Deserialize, Serialize};
-use swarmhunt_shared::AgentId;
 use swarmhunt_shared::ipc::Channel;
+use swarmhunt_shared::{AgentId, RunId};
 
-use super::Placement;
+use super::{HostName, Placement};
 
 /// Raised when what the two ends say to each other changes.
-pub const PROTOCOL: u32 = 2;
+/// 3: the scenario goes as its resolved TOML; run ids and host names have a strict form.
+pub const PROTOCOL: u32 = 3;
 
 /// The name the launcher's end goes by in keys.
 pub const LAUNCHER: &str = "launcher";
@@ -22,32 +23,32 @@ pub const START_KEY: &str = "swarmhunt/host/start";
 pub const CLOCK_KEY: &str = "swarmhunt/host/clock";
 
 /// Frames for `dest` (a host's name, or [`LAUNCHER`]).
-pub fn frames_key(run: &str, dest: &str) -> String {
+pub fn frames_key(run: &RunId, dest: &str) -> String {
     format!("swarmhunt/run/{run}/frames/{dest}")
 }
 
 /// The launcher's orders to host `host`.
-pub fn control_key(run: &str, host: &str) -> String {
+pub fn control_key(run: &RunId, host: &HostName) -> String {
     format!("swarmhunt/run/{run}/control/{host}")
 }
 
 /// Host `host`'s reports to the launcher.
-pub fn report_key(run: &str, host: &str) -> String {
+pub fn report_key(run: &RunId, host: &HostName) -> String {
     format!("swarmhunt/run/{run}/report/{host}")
 }
 
 /// The liveliness token of `agent` while its process is alive (on any host).
-pub fn alive_key(run: &str, agent: &str) -> String {
+pub fn alive_key(run: &RunId, agent: &str) -> String {
     format!("swarmhunt/run/{run}/alive/{agent}")
 }
 
 /// The name a host's own liveliness token goes by (it holds it while it serves the run).
-pub fn host_agent(host: &str) -> String {
+pub fn host_agent(host: &HostName) -> String {
     format!("host-{host}")
 }
 
 /// Every liveliness token of a run.
-pub fn alive_all(run: &str) -> String {
+pub fn alive_all(run: &RunId) -> String {
     format!("swarmhunt/run/{run}/alive/*")
 }
 
@@ -64,9 +65,9 @@ pub struct Start {
     /// [`swarmhunt_shared::ipc::wire_fingerprint`] of the launcher's build.
     pub fingerprint: String,
     pub version: String,
-    pub run_id: String,
+    pub run_id: RunId,
     /// The host's name in the launcher's `--hosts`: its keys use it.
-    pub host: String,
+    pub host: HostName,
     /// Its place in `--hosts` (0, 1, ...): its local run id is `<run id>h<slot>`.
     pub slot: usize,
     /// Where every agent runs (its hunter count sizes the services): the host runs those of
@@ -77,8 +78,8 @@ pub struct Start {
     /// The run's clock origin on the launcher's CLOCK_MONOTONIC (ns): with the offset below,
     /// the host's agents count event wall times from the launcher's moment.
     pub origin_ns: u64,
-    /// The resolved scenario, as the launcher hands it to every agent.
-    pub scenario: Vec<u8>,
+    /// The resolved scenario (TOML), checked here as every agent checks it.
+    pub scenario: String,
     /// The host's CLOCK_MONOTONIC minus the launcher's (ns), as the launcher estimated it.
     pub clock_offset_ns: i64,
 }
@@ -147,6 +148,28 @@ pub fn push_frame(batch: &mut Vec<u8>, ch: Channel, bytes: &[u8]) {
     batch.extend_from_slice(&index.to_le_bytes());
     batch.extend_from_slice(&(bytes.len() as u32).to_le_bytes());
     batch.extend_from_slice(bytes);
+}
+
+/// A batch cut at frame boundaries into parts of at most `max` bytes (a frame longer than `max`
+/// goes alone): the parts, read in order, are the batch's frames in order.
+pub fn split_batch(batch: &[u8], max: usize) -> Vec<&[u8]> {
+    let mut parts = Vec::new();
+    let (mut start, mut at) = (0, 0);
+    while at < batch.len() {
+        let len = batch.get(at + 3..at + HEADER).map_or(batch.len(), |l| {
+            HEADER + u32::from_le_bytes([l[0], l[1], l[2], l[3]]) as usize
+        });
+        let end = (at + len).min(batch.len());
+        if end - start > max && at > start {
+            parts.push(&batch[start..at]);
+            start = at;
+        }
+        at = end;
+    }
+    if start < batch.len() {
+        parts.push(&batch[start..]);
+    }
+    parts
 }
 
 /// A batch that cannot be read.
@@ -231,60 +254,113 @@ mod tests {
     }
 
     #[test]
+    fn a_batch_split_in_parts_is_the_same_frames_in_order() {
+        let mut batch = Vec::new();
+        let mut sent = Vec::new();
+        for i in 0..40u16 {
+            let ch = if i % 3 == 0 {
+                Channel::Obs(i)
+            } else {
+                Channel::State(i)
+            };
+            push_frame(&mut batch, ch, &msg(ch, i as u8));
+            sent.push(ch);
+        }
+        let obs = Channel::Obs(0).message_len() + HEADER;
+        for max in [
+            1,
+            obs,
+            obs + 1,
+            3 * obs,
+            batch.len() / 2,
+            batch.len(),
+            usize::MAX,
+        ] {
+            let parts = split_batch(&batch, max);
+            assert_eq!(parts.concat(), batch, "max {max}");
+            let mut got = Vec::new();
+            for p in &parts {
+                let frames = read_frames(p).expect("each part is a batch");
+                assert!(
+                    p.len() <= max || frames.len() == 1,
+                    "max {max}: {}",
+                    p.len()
+                );
+                got.extend(frames.into_iter().map(|(ch, _)| ch));
+            }
+            assert_eq!(got, sent, "max {max}");
+        }
+        assert!(split_batch(&[], 10).is_empty());
+    }
+
+    fn id(s: &str) -> RunId {
+        s.parse().expect("a run id")
+    }
+
+    fn host(s: &str) -> HostName {
+        s.parse().expect("a host name")
+    }
+
+    #[test]
     fn each_run_and_end_has_keys_of_its_own() {
-        let keys = |run: &str, end: &str| {
-            [
-                frames_key(run, end),
-                control_key(run, end),
-                report_key(run, end),
-                alive_key(run, end),
-            ]
-        };
-        let mut all: Vec<String> = Vec::new();
+        let mut all: Vec<(String, String, String)> = Vec::new();
         for run in ["r1", "r2"] {
-            for end in ["b", "c", LAUNCHER] {
-                for k in keys(run, end) {
-                    assert!(k.starts_with(&format!("swarmhunt/run/{run}/")), "{k}");
-                    assert!(k.ends_with(&format!("/{end}")), "{k}");
-                    all.push(k);
+            let r = id(run);
+            for end in ["b", "c"] {
+                let h = host(end);
+                for k in [
+                    frames_key(&r, end),
+                    control_key(&r, &h),
+                    report_key(&r, &h),
+                    alive_key(&r, end),
+                ] {
+                    all.push((k, run.into(), end.into()));
                 }
             }
+            for k in [frames_key(&r, LAUNCHER), alive_key(&r, LAUNCHER)] {
+                all.push((k, run.into(), LAUNCHER.into()));
+            }
         }
-        let n = all.len();
-        all.sort();
-        all.dedup();
-        assert_eq!(all.len(), n, "two purposes share a key");
+        for (k, run, end) in &all {
+            assert!(k.starts_with(&format!("swarmhunt/run/{run}/")), "{k}");
+            assert!(k.ends_with(&format!("/{end}")), "{k}");
+        }
+        let mut keys: Vec<&String> = all.iter().map(|(k, _, _)| k).collect();
+        let n = keys.len();
+        keys.sort();
+        keys.dedup();
+        assert_eq!(keys.len(), n, "two purposes share a key");
     }
 
     #[test]
     fn every_token_of_a_run_and_only_those_match_its_liveliness_subscription() {
         use zenoh::key_expr::KeyExpr;
-        let all = KeyExpr::new(alive_all("r1")).expect("key");
-        for agent in ["hunter-3", "world", LAUNCHER, &host_agent("b")] {
-            let mine = KeyExpr::new(alive_key("r1", agent)).expect("key");
+        let all = KeyExpr::new(alive_all(&id("r1"))).expect("key");
+        for agent in ["hunter-3", "world", LAUNCHER, &host_agent(&host("b"))] {
+            let mine = KeyExpr::new(alive_key(&id("r1"), agent)).expect("key");
             assert!(all.intersects(&mine), "{mine}");
-            let other = KeyExpr::new(alive_key("r2", agent)).expect("key");
+            let other = KeyExpr::new(alive_key(&id("r2"), agent)).expect("key");
             assert!(!all.intersects(&other), "{other}");
         }
-        let frames = KeyExpr::new(frames_key("r1", "b")).expect("key");
+        let frames = KeyExpr::new(frames_key(&id("r1"), "b")).expect("key");
         assert!(!all.intersects(&frames));
     }
 
     #[test]
     fn a_hosts_token_is_no_agents_name() {
-        assert_eq!(host_agent("b"), "host-b");
+        assert_eq!(host_agent(&host("b")), "host-b");
         assert!(
-            host_agent("b")
+            host_agent(&host("b"))
                 .parse::<swarmhunt_shared::AgentId>()
                 .is_err()
         );
-        assert!(host_agent("b") != host_agent("c"));
+        assert!(host_agent(&host("b")) != host_agent(&host("c")));
     }
 
     #[test]
     fn alive_keys_name_their_agent() {
         assert_eq!(
-            agent_of_alive_key(&alive_key("r1", "hunter-3")),
+            agent_of_alive_key(&alive_key(&id("r1"), "hunter-3")),
             Some("hunter-3")
         );
     }

@@ -216,6 +216,9 @@ fn wait_until_ticking(child: &mut Child, dir: &Path) -> anyhow::Result<RunIpc> {
             _ => None,
         });
         if let (true, Some((id, hunters))) = (ticking, run_id) {
+            let id = id
+                .parse()
+                .with_context(|| format!("the run id in {}'s events.jsonl", dir.display()))?;
             return Ok(RunIpc::new(&id, hunters));
         }
         anyhow::ensure!(

@@ -38,7 +38,7 @@ fn subcommand(agent: AgentId) -> &'static str {
 /// What every agent of one run is started with.
 #[derive(Debug)]
 pub(crate) struct Spawner<'a> {
-    pub run_id: String,
+    pub run_id: swarmhunt_shared::RunId,
     pub run_dir: &'a Path,
     /// The resolved scenario, encoded: each agent reads it from its stdin.
     pub scenario: Vec<u8>,
@@ -66,7 +66,7 @@ impl Spawner<'_> {
             }
         };
         cmd.arg("--run-id")
-            .arg(&self.run_id)
+            .arg(self.run_id.as_str())
             .arg("--run-dir")
             .arg(self.run_dir);
         let origin = self.clock.origin_ns().to_string();

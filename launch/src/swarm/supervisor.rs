@@ -114,9 +114,10 @@ impl<'a> Supervisor<'a> {
         }
         let run_id = new_run_id();
         let run = RunIpc::new(&run_id, cfg.hunters.len());
-        // A dead earlier run with this id would have left files: they go first.
-        let _ = run.remove_all();
+        // The lock first: then a dead earlier run's files with this id can go, and no live
+        // run's can.
         let lock = run.lock().context("cannot take the run's lock")?;
+        let _ = run.remove_resources();
         let scenario = codec::encode_scenario(cfg)?;
         let clock = RunClock::start();
         let remote = if opts.hosts.is_empty() {
@@ -126,7 +127,7 @@ impl<'a> Supervisor<'a> {
                 &opts.hosts,
                 &opts.placement,
                 &run,
-                &scenario,
+                &cfg.to_toml(),
                 &opts.zenoh,
                 (opts.deadline_ms, clock.origin_ns()),
             )?)
@@ -162,7 +163,7 @@ impl<'a> Supervisor<'a> {
         let start = RunEvent::Start {
             transport: "ipc".into(),
             hunters: cfg.hunters.len(),
-            run_id: Some(run_id),
+            run_id: Some(run_id.to_string()),
         };
         sup.log(start.at(0.0));
         Ok(sup)
@@ -393,6 +394,9 @@ impl<'a> Supervisor<'a> {
                     status: status.to_string(),
                 };
                 self.log(exit.at(self.sim_t));
+                if status.success() && self.failure.is_none() {
+                    self.failure = Some(left_early(agent, self.sim_t));
+                }
                 match self.crash_loops.death(agent, lived) {
                     Verdict::Restart { after } => not_before += after,
                     Verdict::GiveUp { quick_deaths } => {
@@ -481,6 +485,18 @@ impl<'a> Supervisor<'a> {
             .collect();
         codes.join(", ")
     }
+}
+
+/// Why a run fails when `agent` ended well before the world said the run was over. An agent
+/// ends well only on the world's stopping tick (or a SIGTERM): one that does it early was told
+/// to stop by a tick the world never sent — forged by a peer that can reach a host — or was
+/// stopped by hand. Either way the run is not what it claims to be.
+fn left_early(agent: AgentId, sim_t: f64) -> String {
+    format!(
+        "{agent} ended at {sim_t:.1} s, before the world ended the run: it was told to stop by a \
+         tick the world did not send (forged by a peer that can reach its host?) or was sent \
+         SIGTERM"
+    )
 }
 
 /// Has the world logged a crash of `agent`'s drone? The world writes each tick's events before

@@ -82,7 +82,7 @@ mod tests {
 
     #[test]
     fn a_topic_stamps_drops_misaddressed_and_keeps_the_newest() {
-        let run = RunIpc::new(&format!("t{}", std::process::id()), 2);
+        let run = RunIpc::new(&format!("t{}", std::process::id()).parse().expect("id"), 2);
         let node = run.node("test").expect("node");
         let topic = Services::new(&run, &node).state(1).expect("open");
         let (tx, rx) = (topic.tx().expect("tx"), topic.rx().expect("rx"));

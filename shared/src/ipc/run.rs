@@ -8,19 +8,22 @@ use std::time::Duration;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
+use crate::name::RunId;
 use crate::transport::TransportError;
 
-/// Where a run's shared memory and files live: `/dev/shm/<prefix>*` and `<root>/`.
+/// Where a run's shared memory and files live: `/dev/shm/<prefix>*`, `<root>/`, and in the
+/// runtime folder its lock and (on a host) its scratch folder. Every path is built from the
+/// strict [`RunId`], so none leaves the runtime folder.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RunIpc {
-    pub run_id: String,
+    pub run_id: RunId,
     pub hunters: usize,
 }
 
 impl RunIpc {
-    pub fn new(run_id: &str, hunters: usize) -> Self {
+    pub fn new(run_id: &RunId, hunters: usize) -> Self {
         Self {
-            run_id: run_id.to_string(),
+            run_id: run_id.clone(),
             hunters,
         }
     }
@@ -33,7 +36,23 @@ impl RunIpc {
 
     /// `<runtime folder>/<run id>`: see [`runtime_dir`].
     pub fn root(&self) -> PathBuf {
-        runtime_dir().join(&self.run_id)
+        runtime_dir().join(self.run_id.as_str())
+    }
+
+    /// `<runtime folder>/<run id>.files`: a folder for the run's own files on a machine that is
+    /// not the launcher's (a host's agents write their part of the run folder there). It goes
+    /// with the rest of the run, so `swarmhunt clean` removes it after a host that died.
+    pub fn scratch_dir(&self) -> PathBuf {
+        runtime_dir().join(format!("{}.files", self.run_id))
+    }
+
+    /// Makes the scratch folder (mode 0700), empty.
+    pub fn create_scratch_dir(&self) -> std::io::Result<PathBuf> {
+        claim_runtime_dir()?;
+        let dir = self.scratch_dir();
+        remove_dir_if_there(&dir)?;
+        std::fs::DirBuilder::new().mode(0o700).create(&dir)?;
+        Ok(dir)
     }
 
     pub fn config(&self) -> Result<Config, TransportError> {
@@ -67,22 +86,26 @@ impl RunIpc {
         }
     }
 
-    /// Removes every shared-memory file and the root folder of this run. Call only when no
-    /// process of the run is alive (a live process would lose its resources).
+    /// Removes every shared-memory file, the root folder and the scratch folder of this run, and
+    /// its lock file. Call only when no process of the run is alive (a live process would lose
+    /// its resources), and hold the run's lock, or know that no one does.
     pub fn remove_all(&self) -> std::io::Result<usize> {
+        let removed = self.remove_resources()?;
+        // A launcher that still holds the lock keeps it (on the inode).
+        let _ = std::fs::remove_file(self.lock_path());
+        Ok(removed)
+    }
+
+    /// [`Self::remove_all`] but the lock file: what a new holder of the lock clears first.
+    pub fn remove_resources(&self) -> std::io::Result<usize> {
         let mut removed = 0;
         for name in self.leftovers().0 {
             if std::fs::remove_file(std::path::Path::new("/dev/shm").join(name)).is_ok() {
                 removed += 1;
             }
         }
-        match std::fs::remove_dir_all(self.root()) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(e),
-        }
-        // The lock file goes too; a launcher that still holds it keeps its lock (on the inode).
-        let _ = std::fs::remove_file(self.lock_path());
+        remove_dir_if_there(&self.root())?;
+        remove_dir_if_there(&self.scratch_dir())?;
         Ok(removed)
     }
 
@@ -168,6 +191,14 @@ impl RunIpc {
     }
 }
 
+/// Removes `dir` and what is in it; a folder that is not there is no error.
+fn remove_dir_if_there(dir: &std::path::Path) -> std::io::Result<()> {
+    match std::fs::remove_dir_all(dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
 /// The run's nodes as one listing saw them: `(name, alive)`.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct NodeStates(pub Vec<(String, bool)>);
@@ -247,15 +278,16 @@ impl RunIpc {
 /// the runtime folder with a lock file that no one holds. Their shared memory, root folder and
 /// lock file are removed; their ids come back. Runs without a lock file (tools and tests that
 /// open a run namespace by hand) are never touched.
-pub fn remove_stale_runs() -> Vec<String> {
+pub fn remove_stale_runs() -> Vec<RunId> {
     let Ok(entries) = std::fs::read_dir(runtime_dir()) else {
         return Vec::new();
     };
-    let mut ids: Vec<String> = entries
+    // A lock file whose name is no run id is not swarmhunt's: it is left alone.
+    let mut ids: Vec<RunId> = entries
         .flatten()
         .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().to_string();
-            name.strip_suffix(".lock").map(str::to_string)
+            let name = e.file_name();
+            name.to_str()?.strip_suffix(".lock")?.parse().ok()
         })
         .collect();
     ids.sort();
@@ -293,7 +325,7 @@ mod tests {
     }
 
     fn fake_run(id: &str) -> FakeRun {
-        let run = RunIpc::new(id, 1);
+        let run = RunIpc::new(&id.parse().expect("a run id"), 1);
         run.create_root().expect("root");
         FakeRun(run)
     }
@@ -308,11 +340,46 @@ mod tests {
         );
         drop(dead.lock().expect("lock")); // its launcher died: the lock file stays, free
         let held = live.lock().expect("lock");
+        // A host's files of each: the dead run's go with it.
+        dead.create_scratch_dir().expect("scratch");
+        live.create_scratch_dir().expect("scratch");
         let removed = remove_stale_runs();
         assert!(removed.contains(&dead.run_id), "{removed:?}");
         assert!(!dead.root().exists() && !dead.lock_path().exists());
+        assert!(
+            !dead.scratch_dir().exists(),
+            "the dead run's scratch folder is left"
+        );
         assert!(live.root().exists() && bare.root().exists(), "{removed:?}");
+        assert!(
+            live.scratch_dir().exists(),
+            "a live run's files were removed"
+        );
         drop(held);
+    }
+
+    #[test]
+    fn a_lock_file_that_names_no_run_is_left_alone() {
+        claim_runtime_dir().expect("runtime folder");
+        let odd = runtime_dir().join(format!("t{} odd.lock", std::process::id()));
+        std::fs::write(&odd, b"").expect("lock file");
+        let removed = remove_stale_runs();
+        assert!(odd.exists(), "{removed:?}");
+        let _ = std::fs::remove_file(&odd);
+    }
+
+    #[test]
+    fn a_scratch_folder_is_made_closed_and_empty() {
+        let run = fake_run(&format!("t{}scr", std::process::id()));
+        let dir = run.create_scratch_dir().expect("scratch");
+        std::fs::write(dir.join("old"), b"x").expect("a file");
+        let dir = run.create_scratch_dir().expect("again");
+        assert_eq!(std::fs::read_dir(&dir).expect("read").count(), 0);
+        let mode = std::fs::metadata(&dir).expect("metadata").mode();
+        assert_eq!(mode & 0o077, 0, "{mode:o}");
+        assert!(dir.starts_with(runtime_dir()));
+        run.remove_all().expect("remove");
+        assert!(!dir.exists());
     }
 
     #[test]
