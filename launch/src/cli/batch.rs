@@ -14,9 +14,30 @@ use crate::batch::slurm::{self, SlurmOptions};
 use crate::batch::{self, BatchError, MergeError, Overrides, Plan, Report, Shard, Store};
 use crate::run_dir::default_run_dir;
 
+/// What `swarmhunt batch --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # 100 seeds of a scenario family, in this process on every core
+  swarmhunt batch clutter-move05 --seeds 100 --out runs/clutter
+  # a Slurm job array of 100 shards and a merge job: writes the scripts, runs nothing
+  swarmhunt batch team-12 --seeds 10000 --emit slurm --shards 100 --out runs/team-12-slurm";
+
+/// What `swarmhunt batch merge --help` ends with.
+const MERGE_EXAMPLES: &str = "\
+Examples:
+  # three shards of one batch, run anywhere, into one batch folder
+  swarmhunt batch team-12 --seeds 30 --shard 1/3 --out shard-1
+  swarmhunt batch merge shard-1 shard-2 shard-3 --out team-12
+  # the same with a shard missing: its seeds are run here
+  swarmhunt batch merge shard-1 shard-3 --out team-12 --resume";
+
 /// `swarmhunt batch SCENARIO --seeds N ...`, or `swarmhunt batch merge DIR...`.
 #[derive(Debug, Args)]
-#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+#[command(
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_help = EXAMPLES
+)]
 pub struct BatchArgs {
     #[command(subcommand)]
     pub command: Option<BatchCommand>,
@@ -96,6 +117,7 @@ pub struct RunBatchArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(after_help = MERGE_EXAMPLES)]
 pub struct MergeArgs {
     /// The shard folders (one per `--shard I/K`).
     #[arg(required = true, value_name = "DIR")]

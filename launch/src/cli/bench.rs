@@ -8,7 +8,48 @@ use super::CliError;
 use crate::bench;
 use crate::run_dir::default_run_dir;
 
+/// What `swarmhunt bench --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # the paper's Table 1 and Fig. 9: PSO* against the standard PSO
+  swarmhunt bench pso
+  # the raw transport, then the swarm's tick overhead, as one JSON document
+  swarmhunt bench ipc --samples 5000 --json";
+
+/// What `swarmhunt bench pso --help` ends with.
+const PSO_EXAMPLES: &str = "\
+Examples:
+  # the tables with 10 seeds per case instead of 30
+  swarmhunt bench pso --seeds 10
+  # the standard PSO stepped 1 m at a time, as one JSON document
+  swarmhunt bench pso --step 1 --json";
+
+/// What `swarmhunt bench ipc --help` ends with.
+const IPC_EXAMPLES: &str = "\
+Examples:
+  # 5000 exchanges per wire and size
+  swarmhunt bench ipc --samples 5000
+  # two payload sizes only, as one JSON document
+  swarmhunt bench ipc --sizes 64,65536 --json";
+
+/// What `swarmhunt bench faults --help` ends with.
+const FAULTS_EXAMPLES: &str = "\
+Examples:
+  # three runs of scenario2, one random kill each, restarted 5 s later
+  swarmhunt bench faults --runs 3 --kills 1
+  # kills that are never restarted, as one JSON document
+  swarmhunt bench faults --respawn-after 0 --json";
+
+/// What `swarmhunt bench scale --help` ends with.
+const SCALE_EXAMPLES: &str = "\
+Examples:
+  # rings of 4 and 8 hunters for 10 simulated seconds, and scenario2
+  swarmhunt bench scale --hunters 4,8 --duration 10
+  # the default sizes, as one JSON document
+  swarmhunt bench scale --json";
+
 #[derive(Debug, Args)]
+#[command(after_help = EXAMPLES)]
 pub struct BenchArgs {
     #[command(subcommand)]
     pub which: BenchKind,
@@ -29,6 +70,7 @@ pub enum BenchKind {
 }
 
 #[derive(Debug, Args)]
+#[command(after_help = PSO_EXAMPLES)]
 pub struct PsoArgs {
     /// Seeds per case (0..seeds), interleaved across the planners.
     #[arg(long, default_value_t = 30)]
@@ -45,6 +87,7 @@ pub struct PsoArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(after_help = IPC_EXAMPLES)]
 pub struct IpcArgs {
     /// Payload sizes (bytes).
     #[arg(long, value_delimiter = ',', default_values_t = [64, 1024, 16384, 65536])]
@@ -59,6 +102,7 @@ pub struct IpcArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(after_help = FAULTS_EXAMPLES)]
 pub struct FaultsArgs {
     /// The scenario the kills are made in.
     #[arg(long, default_value = "scenario2")]
@@ -79,6 +123,7 @@ pub struct FaultsArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(after_help = SCALE_EXAMPLES)]
 pub struct ScaleArgs {
     /// Hunter counts of the ring scenarios.
     #[arg(long, value_delimiter = ',', default_values_t = [4, 8, 12, 20])]

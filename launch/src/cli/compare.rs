@@ -20,7 +20,16 @@ use swarmhunt_shared::runfolder::write_json;
 const PAPER_FIG21_PROPOSED_M: f64 = 53.94;
 const PAPER_FIG21_LEADER_FOLLOWER_M: f64 = 65.51;
 
+/// What `swarmhunt compare --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # the paper's Fig. 21: both methods as multi-process swarms, side by side
+  swarmhunt compare
+  # the paper's literal choices, in this process, as one JSON document
+  swarmhunt compare fig21 --profile paper --transport inproc --json";
+
 #[derive(Debug, Args)]
+#[command(after_help = EXAMPLES)]
 pub struct CompareArgs {
     /// A built-in scenario name (see `swarmhunt scenarios`) or a path to a TOML file. Its
     /// planner flies the paper's method (`pso_star` if the file names `leader_follower`).

@@ -5,7 +5,15 @@ use clap::Args;
 use super::CliError;
 use crate::replay::{ReplayError, write_replay};
 
+/// What `swarmhunt replay --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # a run folder, then its replay: open runs/s1/replay.html in a browser
+  swarmhunt run scenario1 --transport inproc --no-report --out runs/s1
+  swarmhunt replay runs/s1";
+
 #[derive(Debug, Args)]
+#[command(after_help = EXAMPLES)]
 pub struct ReplayArgs {
     /// The run folder (what `swarmhunt run` wrote).
     pub run_dir: PathBuf,

@@ -7,7 +7,16 @@ use clap::Args;
 use super::CliError;
 use crate::report::{self, ReportError};
 
+/// What `swarmhunt report --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # draw the pictures of a run folder again (runs/s1/report.md)
+  swarmhunt report runs/s1
+  # a batch folder: capture times, failing seeds and the success rate
+  swarmhunt report runs/clutter";
+
 #[derive(Debug, Args)]
+#[command(after_help = EXAMPLES)]
 pub struct ReportArgs {
     /// A run folder (from `swarmhunt run`) or a batch folder (from `swarmhunt batch`).
     pub dir: PathBuf,

@@ -22,7 +22,16 @@ pub enum ModeArg {
     Realtime,
 }
 
+/// What `swarmhunt run --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # fly scenario1 with seed 4 in this process, into runs/s1
+  swarmhunt run scenario1 --seed 4 --transport inproc --out runs/s1
+  # kill hunter-1 at 5 s of simulated time and restart it 5 s later
+  swarmhunt run scenario2 --kill hunter-1@5 --respawn-after 5";
+
 #[derive(Debug, Args)]
+#[command(after_help = EXAMPLES)]
 pub struct RunArgs {
     /// A built-in scenario name (see `swarmhunt scenarios`) or a path to a TOML file.
     #[arg(default_value = "scenario2")]
@@ -76,7 +85,7 @@ pub struct RunArgs {
     #[arg(long = "place", value_name = "AGENT@NAME")]
     pub places: Vec<String>,
     /// Zenoh's own configuration (JSON5) for the links to `--hosts`: certificates for quic/,
-    /// authentication. Needed for quic/ endpoints. See README, "One swarm across hosts".
+    /// authentication. Needed for quic/ endpoints. See docs/guide/07-hosts.md.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<std::path::PathBuf>,
     /// Do not print progress.

@@ -12,7 +12,16 @@ use super::CliError;
 use crate::run_dir::default_run_dir;
 use crate::soak::{self, Rates, Round, SoakPlan, SoakReport};
 
+/// What `swarmhunt soak --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # ten minutes of scenario2 with 30 kills and 12 pauses a minute
+  swarmhunt soak scenario2 --minutes 10 --kill-rate 30 --pause-rate 12
+  # one minute in rounds of 20 simulated seconds, the report as JSON
+  swarmhunt soak --minutes 1 --round-s 20 --json";
+
 #[derive(Debug, Args)]
+#[command(after_help = EXAMPLES)]
 pub struct SoakArgs {
     /// A built-in scenario name (see `swarmhunt scenarios`) or a path to a TOML file.
     #[arg(default_value = "scenario2")]

@@ -2,7 +2,16 @@ use clap::Args;
 
 use super::CliError;
 
+/// What `swarmhunt validate --help` ends with.
+const EXAMPLES: &str = "\
+Examples:
+  # a built-in scenario: its hunters, obstacles, length and seed once resolved
+  swarmhunt validate scenario2
+  # a file (this path from the repository's root)
+  swarmhunt validate launch/scenarios/stress/team16-move.toml";
+
 #[derive(Debug, Args)]
+#[command(after_help = EXAMPLES)]
 pub struct ValidateArgs {
     /// A built-in scenario name or a path to a TOML file.
     pub scenario: String,
