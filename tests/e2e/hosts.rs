@@ -2,7 +2,8 @@
 //! by veth pairs (`ip netns`, as root), so everything between the launcher and a host crosses a
 //! real TCP link through Zenoh. Each host gets its own shared-memory namespace (its own run id),
 //! so nothing goes around the bridge. Every test removes its namespaces, links and processes,
-//! pass or fail. Needs root and iproute2 (`SWARMHUNT_SKIP_NETNS=1` skips, and says so).
+//! pass or fail. Needs root and iproute2 (without them these tests are skipped, and said; the
+//! attacks in `attacks` need neither: they use loopback).
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -16,30 +17,16 @@ use crate::support::{
     run_swarmhunt, summary, swarmhunt,
 };
 
+mod attacks;
 mod placed;
 mod quic;
 
 const LIMIT: Duration = Duration::from_secs(180);
 
-/// Whether these tests can run here; a skip is said on stderr.
+/// Whether these tests can run here: root and `ip` (crate::needs: a skip is said, or a
+/// failure with `SWARMHUNT_REQUIRE_ALL=1`).
 fn netns_available() -> bool {
-    if std::env::var_os("SWARMHUNT_SKIP_NETNS").is_some_and(|v| v == "1") {
-        eprintln!("SWARMHUNT_SKIP_NETNS=1: the tests across hosts are skipped");
-        return false;
-    }
-    assert!(
-        {
-            use std::os::unix::fs::MetadataExt as _;
-            std::fs::metadata("/proc/self").is_ok_and(|m| m.uid() == 0)
-        },
-        "the tests across hosts make network namespaces: run them as root, or set SWARMHUNT_SKIP_NETNS=1"
-    );
-    let ip = Command::new("ip").arg("-V").output();
-    assert!(
-        ip.is_ok_and(|o| o.status.success()),
-        "`ip` is missing: install Debian's iproute2, or set SWARMHUNT_SKIP_NETNS=1"
-    );
-    true
+    crate::needs::have(crate::needs::Tool::NetworkNamespaces)
 }
 
 fn ip(args: &[&str]) -> bool {

@@ -12,6 +12,7 @@ mod hosts;
 mod hunt;
 mod ipc;
 mod latency;
+mod needs;
 mod profile;
 mod replay;
 mod report;

@@ -1,7 +1,7 @@
 //! replay.html (issue 12): written from real run folders, opened in headless Chromium, whose
 //! self-test mode (`replay.html#selftest`) steps the timeline and reports from the page whether
 //! WebGL rendered, the agents and the moving obstacles moved, and no script error occurred.
-//! Without Chromium these tests fail, saying how to install it, unless SWARMHUNT_SKIP_BROWSER=1.
+//! Without Chromium the browser half of each test is skipped, and said (crate::needs).
 
 use std::os::unix::process::CommandExt as _;
 use std::path::{Path, PathBuf};
@@ -15,25 +15,11 @@ use crate::support::{RunGuard, TempDir, assert_nothing_left, run_ok, run_swarmhu
 const RUN_LIMIT: Duration = Duration::from_secs(240);
 const BROWSER_LIMIT: Duration = Duration::from_secs(180);
 
-/// Chromium on PATH, or `None` when the user asked to skip the browser checks. Fails the test
-/// when it is missing otherwise: a replay nobody opened is not tested.
+/// Chromium, if it is here (the browser half of a test is skipped, and said, if not).
 fn chromium() -> Option<PathBuf> {
-    let found = std::env::var_os("PATH").and_then(|paths| {
-        std::env::split_paths(&paths)
-            .flat_map(|d| [d.join("chromium"), d.join("chromium-browser")])
-            .find(|p| p.is_file())
-    });
-    match found {
-        Some(p) => Some(p),
-        None if std::env::var("SWARMHUNT_SKIP_BROWSER").as_deref() == Ok("1") => {
-            eprintln!("SWARMHUNT_SKIP_BROWSER=1: replay.html is not opened in a browser");
-            None
-        }
-        None => panic!(
-            "chromium is not installed: the replay test opens replay.html in headless Chromium. \
-             Install it (Debian: `apt-get install -y chromium`) or set SWARMHUNT_SKIP_BROWSER=1"
-        ),
-    }
+    crate::needs::have(crate::needs::Tool::Chromium)
+        .then(crate::needs::chromium)
+        .flatten()
 }
 
 /// The processes of process group `pgid` still alive (Chromium forks a zygote, a GPU and a
@@ -218,6 +204,7 @@ fn assert_clean_render(v: &Value) {
 
 #[test]
 fn replay_of_scenario2_plays_in_headless_chromium() {
+    let browser = chromium();
     let dir = TempDir::new("replay-s2");
     let run = dir.join("run");
     let run_s = run.to_str().expect("utf-8");
@@ -239,7 +226,7 @@ fn replay_of_scenario2_plays_in_headless_chromium() {
         run.join("obstacles.csv").exists(),
         "the run folder has no obstacles.csv: the moving obstacles cannot be replayed"
     );
-    let Some(browser) = chromium() else {
+    let Some(browser) = browser else {
         run_ok(&["replay", run_s], RUN_LIMIT);
         return;
     };
@@ -262,6 +249,7 @@ fn replay_of_scenario2_plays_in_headless_chromium() {
 
 #[test]
 fn replay_of_a_run_with_a_kill_marks_its_events() {
+    let browser = chromium();
     let dir = TempDir::new("replay-kill");
     let run = dir.join("run");
     let run_s = run.to_str().expect("utf-8");
@@ -281,7 +269,7 @@ fn replay_of_a_run_with_a_kill_marks_its_events() {
         RUN_LIMIT,
     );
     assert_nothing_left(&run);
-    let Some(browser) = chromium() else {
+    let Some(browser) = browser else {
         run_ok(&["replay", run_s], RUN_LIMIT);
         return;
     };

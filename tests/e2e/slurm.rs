@@ -2,8 +2,8 @@
 //! job array of four tasks and the dependent merge job, and the merged batch equals the local
 //! one. The test starts its own munged, slurmctld and slurmd (Debian's `munge` and `slurm-wlm`,
 //! as root) with a configuration, key, ports and state of its own in a temporary folder, and
-//! stops them, pass or fail. Without Slurm it fails and says how to get it (or set
-//! `SWARMHUNT_SKIP_SLURM=1`).
+//! stops them, pass or fail. Without Slurm (or root) it is skipped, and says how to get it
+//! (crate::needs).
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -180,32 +180,10 @@ fn wait(what: &str, limit: Duration, mut ready: impl FnMut() -> bool) {
     }
 }
 
-/// Are the Slurm daemons and clients here, and may this test start them? `false` only when
-/// skipping was asked for; otherwise missing pieces fail the test.
+/// Are the Slurm daemons and clients here, and may this test start them? (crate::needs: a
+/// skip is said, or a failure with `SWARMHUNT_REQUIRE_ALL=1`.)
 fn slurm_here() -> bool {
-    if std::env::var_os("SWARMHUNT_SKIP_SLURM").is_some_and(|v| v == "1") {
-        eprintln!("SWARMHUNT_SKIP_SLURM=1: the Slurm test is skipped");
-        return false;
-    }
-    for bin in ["munged", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo"] {
-        let found = Command::new("sh")
-            .args(["-c", &format!("command -v {bin}")])
-            .stdout(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        assert!(
-            found,
-            "{bin} is missing: install Debian's slurm-wlm and munge (`apt-get install -y slurm-wlm munge`, as .ci/run does), or set SWARMHUNT_SKIP_SLURM=1"
-        );
-    }
-    assert!(
-        {
-            use std::os::unix::fs::MetadataExt as _;
-            std::fs::metadata("/proc/self").is_ok_and(|m| m.uid() == 0)
-        },
-        "the Slurm test starts slurmd, which runs as root: run it as root, or set SWARMHUNT_SKIP_SLURM=1"
-    );
-    true
+    crate::needs::have(crate::needs::Tool::Slurm)
 }
 
 #[test]

@@ -126,9 +126,10 @@ pub struct HostArgs {
     /// Needed for a quic/ endpoint. See docs/guide/07-hosts.md.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<std::path::PathBuf>,
-    /// Listen with tcp/ on an address other than loopback. tcp/ is neither encrypted nor
-    /// authenticated: anyone who can reach the port can start hunters here and disturb a run.
-    /// Use quic/ with mutual TLS where that matters.
+    /// Listen with tcp/ on an address other than loopback without asking a password (usrpwd in
+    /// --zenoh-config). tcp/ is then neither encrypted nor authenticated: anyone who can reach
+    /// the port can start hunters here and disturb a run. Use quic/ with mutual TLS, or a
+    /// password, where that matters.
     #[arg(long)]
     pub insecure: bool,
 }
@@ -171,19 +172,26 @@ fn host(args: &HostArgs) -> Result<(), CliError> {
     crate::hosts::check_certificates(&args.listen, &zenoh, "--listen")
         .map_err(CliError::BadInput)?;
     if let Some(address) = crate::hosts::exposed_tcp_address(&args.listen) {
-        if !args.insecure {
+        if zenoh.requires_password() {
+            eprintln!(
+                "swarmhunt host: note: tcp/ on {address} asks a password of whoever connects, \
+                 but what it carries is not encrypted"
+            );
+        } else if args.insecure {
+            eprintln!(
+                "swarmhunt host: WARNING: --insecure: tcp/ on {address} is neither encrypted nor \
+                 authenticated; anyone who can reach it can start hunters here and disturb a run"
+            );
+        } else {
             return Err(CliError::BadInput(format!(
                 "--listen: `{}` is tcp/ on {address}, which is not a loopback address: tcp/ is \
                  neither encrypted nor authenticated, so anyone who can reach it can start \
-                 hunters here and disturb a run; use quic/ with --zenoh-config (mutual TLS), or \
-                 say --insecure on a network you trust",
+                 hunters here and disturb a run; use quic/ with --zenoh-config (mutual TLS), ask \
+                 for a password (usrpwd in --zenoh-config), or say --insecure on a network you \
+                 trust",
                 args.listen
             )));
         }
-        eprintln!(
-            "swarmhunt host: WARNING: --insecure: tcp/ on {address} is neither encrypted nor \
-             authenticated; anyone who can reach it can start hunters here and disturb a run"
-        );
     }
     crate::hosts::host::serve(&args.listen, args.once, &zenoh)?;
     Ok(())

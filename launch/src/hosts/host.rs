@@ -402,8 +402,14 @@ impl Hosted {
                     SampleKind::Delete => launcher_gone = Some(Instant::now()),
                 }
             }
-            let never_came = !(launcher_seen && ordered) && opened.elapsed() > FIRST_ORDER_WITHIN;
-            if never_came || launcher_gone.is_some_and(|t| t.elapsed() >= LAUNCHER_GONE_AFTER) {
+            if !(launcher_seen && ordered) && opened.elapsed() > FIRST_ORDER_WITHIN {
+                eprintln!(
+                    "swarmhunt host: no launcher took up run {run_id} within {} s; stopping",
+                    FIRST_ORDER_WITHIN.as_secs()
+                );
+                break;
+            }
+            if launcher_gone.is_some_and(|t| t.elapsed() >= LAUNCHER_GONE_AFTER) {
                 eprintln!("swarmhunt host: the launcher of run {run_id} is gone; stopping");
                 break;
             }
@@ -416,10 +422,10 @@ impl Hosted {
                     Ok(Control::Spawn { agent, resume }) if placed.contains(&agent) => {
                         ordered = true;
                         if let Some(pid) = still_running(&mut children, agent, &report) {
-                            report(&Report::Failed {
-                                agent,
-                                reason: format!("{agent} is already running here (pid {pid})"),
-                            });
+                            let reason = format!("{agent} is already running here (pid {pid})");
+                            odd_orders
+                                .warn(|| format!("refused an order on `{control_key}`: {reason}"));
+                            report(&Report::Failed { agent, reason });
                             continue;
                         }
                         match spawner.spawn(agent, resume) {

@@ -34,7 +34,7 @@ pub(crate) mod bridge;
 pub mod host;
 mod placement;
 pub(crate) mod remote;
-pub(crate) mod wire;
+pub mod wire;
 
 pub use placement::{End, Placement, check_placement, place};
 
@@ -171,6 +171,15 @@ impl ZenohBase {
     /// Whether a file was given.
     pub fn given(&self) -> bool {
         self.0.is_some()
+    }
+
+    /// Whether whoever connects must give a user name and password (Zenoh's `usrpwd`
+    /// authentication, with a dictionary of them on this end).
+    pub fn requires_password(&self) -> bool {
+        self.0.as_ref().is_some_and(|c| {
+            c.get_json("transport/auth/usrpwd/dictionary_file")
+                .is_ok_and(|v| v != "null" && v != "\"\"")
+        })
     }
 }
 
@@ -393,6 +402,76 @@ mod tests {
     }
 
     #[test]
+    fn tcp_beyond_loopback_is_exposed_and_loopback_or_quic_is_not() {
+        for private in ["tcp/127.0.0.1:7447", "tcp/[::1]:7447", "tcp/localhost:7447"] {
+            assert_eq!(exposed_tcp_address(private), None, "{private}");
+        }
+        for quic in ["quic/10.0.0.7:7447", "quic/0.0.0.0:1"] {
+            assert_eq!(exposed_tcp_address(quic), None, "{quic}");
+        }
+        assert_eq!(
+            exposed_tcp_address("tcp/0.0.0.0:7447").as_deref(),
+            Some("0.0.0.0")
+        );
+        assert_eq!(
+            exposed_tcp_address("tcp/10.1.2.3:7447").as_deref(),
+            Some("10.1.2.3")
+        );
+        assert_eq!(
+            exposed_tcp_address("tcp/[::]:7447").as_deref(),
+            Some("[::]")
+        );
+    }
+
+    #[test]
+    fn a_password_is_required_only_with_a_dictionary() {
+        let dir = std::env::temp_dir().join(format!("swarmhunt-usrpwd-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (host, launcher) = (dir.join("host.json5"), dir.join("launcher.json5"));
+        let dict = dir.join("users.txt");
+        std::fs::write(&dict, "launcher:secret\n").unwrap();
+        std::fs::write(
+            &host,
+            format!(
+                "{{ transport: {{ auth: {{ usrpwd: {{ dictionary_file: \"{}\" }} }} }} }}",
+                dict.display()
+            ),
+        )
+        .unwrap();
+        std::fs::write(
+            &launcher,
+            "{ transport: { auth: { usrpwd: { user: \"launcher\", password: \"secret\" } } } }",
+        )
+        .unwrap();
+        assert!(ZenohBase::load(&host).unwrap().requires_password());
+        assert!(!ZenohBase::load(&launcher).unwrap().requires_password());
+        assert!(!ZenohBase::default().requires_password());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_throttle_says_the_first_and_counts_the_rest() {
+        let mut t = Throttle::default();
+        assert_eq!(t.pass(|| "bad".into()).as_deref(), Some("bad"));
+        for _ in 0..1000 {
+            assert_eq!(t.pass(|| "bad".into()), None);
+        }
+        t.last = t.last.map(|l| l - Throttle::EVERY);
+        assert_eq!(
+            t.pass(|| "bad".into()).as_deref(),
+            Some("bad (1000 more like it not shown)")
+        );
+        assert_eq!(t.pass(|| "bad".into()), None);
+    }
+
+    #[test]
+    fn text_from_another_machine_is_printed_on_one_line_and_short() {
+        assert_eq!(printable("a\nb\u{1b}[31m", 100), "a b [31m");
+        assert_eq!(printable("abcdef", 3), "abc…");
+        assert_eq!(printable("abc", 3), "abc");
+    }
+
+    #[test]
     fn a_host_is_a_name_and_a_tcp_or_quic_endpoint() {
         assert_eq!(
             parse_host("b=tcp/10.1.2.3:7447"),
@@ -409,6 +488,9 @@ mod tests {
             "b=quic/1.2.3.4",
             "b=tls/1.2.3.4:5",
             "a b=tcp/x:1",
+            "../b=tcp/1.2.3.4:5",
+            "b*=tcp/1.2.3.4:5",
+            "b/c=tcp/1.2.3.4:5",
         ] {
             assert!(parse_host(bad).is_err(), "{bad}");
         }
