@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
+use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -21,7 +21,7 @@ use nix::sys::signal::Signal;
 use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::ipc::{RunIpc, RunLock, wire_fingerprint};
 use swarmhunt_shared::process::StopFlag;
-use swarmhunt_shared::{AgentId, RunId, codec};
+use swarmhunt_shared::{AgentId, RunId, Scenario, codec};
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
 use zenoh::query::Query;
@@ -79,11 +79,12 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
     eprintln!("swarmhunt host: listening on {listen}");
     let set_busy = |b: Option<Busy>| *busy.lock().unwrap_or_else(|p| p.into_inner()) = b;
     while !stop.stopped() {
-        let Some(query) = next_request(&requests) else {
+        let Ok(query) = requests.recv_timeout(Duration::from_millis(200)) else {
             continue;
         };
-        let opened = parse_start(query.payload().map(|p| p.to_bytes().to_vec()).as_deref())
-            .and_then(|s| Hosted::open(&session, s).map_err(|e| format!("{e:#}")));
+        let body = query.payload().map(|p| p.to_bytes().into_owned());
+        let opened = parse_start(body.as_deref())
+            .and_then(|(s, cfg)| Hosted::open(&session, s, &cfg).map_err(|e| format!("{e:#}")));
         let reply = match &opened {
             Ok(_) => StartReply::Ready,
             Err(reason) => StartReply::Refused {
@@ -118,13 +119,9 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
     Ok(())
 }
 
-/// A start request that arrived while the host was idle, if one came within a moment.
-fn next_request(requests: &Receiver<Query>) -> Option<Query> {
-    requests.recv_timeout(Duration::from_millis(200)).ok()
-}
-
-/// Takes a start request if the host is idle; answers any other at once that the host is busy,
-/// and with what (a host serves one run at a time).
+/// Takes a start request if the host is idle (the serve loop then has it, and the host is
+/// busy until the loop says otherwise); answers any other at once that the host is busy, and
+/// with what: a host serves one run at a time.
 fn take_or_turn_away(q: Query, busy: &Mutex<Option<Busy>>, queries: &SyncSender<Query>) {
     let mut state = busy.lock().unwrap_or_else(|p| p.into_inner());
     let reason = match &*state {
@@ -133,6 +130,7 @@ fn take_or_turn_away(q: Query, busy: &Mutex<Option<Busy>>, queries: &SyncSender<
             "busy: it is serving run {run} (for {:.0} s)",
             since.elapsed().as_secs_f64()
         ),
+        // Idle, the channel is empty: a send fails only once the loop has stopped.
         None => match queries.try_send(q) {
             Ok(()) => {
                 *state = Some(Busy::Starting);
@@ -140,7 +138,7 @@ fn take_or_turn_away(q: Query, busy: &Mutex<Option<Busy>>, queries: &SyncSender<
             }
             Err(TrySendError::Full(q) | TrySendError::Disconnected(q)) => {
                 drop(state);
-                answer(q, &refused("busy: it is checking another start request"));
+                answer(q, &refused("the host is stopping"));
                 return;
             }
         },
@@ -164,19 +162,32 @@ fn answer(query: Query, reply: &StartReply) {
     }
 }
 
-/// A start request as it came: checked whole (its form, the build, the placement and the
-/// scenario) before anything is made of it; the reason, in one line, if it is refused.
-fn parse_start(body: Option<&[u8]>) -> Result<Start, String> {
+/// A start request as it came, and its scenario: checked whole (its form, the build, the
+/// placement and the scenario) before anything is made of it; the reason, in one line, if it
+/// is refused.
+fn parse_start(body: Option<&[u8]>) -> Result<(Start, Scenario), String> {
     let body = body.ok_or("a start request without a body")?;
     if body.len() > super::MAX_HOST_MESSAGE_BYTES {
         return Err(format!("a start request of {} bytes", body.len()));
     }
     let start: Start = serde_json::from_slice(body)
         .map_err(|e| format!("a start request that does not parse: {e}"))?;
-    match refusal(&start) {
-        Some(reason) => Err(reason),
-        None => Ok(start),
+    if let Some(reason) = refusal(&start) {
+        return Err(reason);
     }
+    if start.scenario.len() > super::MAX_SCENARIO_BYTES {
+        return Err(format!("a scenario of {} bytes", start.scenario.len()));
+    }
+    let cfg = swarmhunt_shared::scenario::parse(&start.scenario, "<scenario from launcher>")
+        .map_err(|e| format!("the scenario: {}", super::printable(&e.to_string(), 300)))?;
+    let placed = start.placement.hunters.len();
+    if cfg.hunters.len() != placed {
+        return Err(format!(
+            "the scenario has {} hunters, the placement {placed}",
+            cfg.hunters.len()
+        ));
+    }
+    Ok((start, cfg))
 }
 
 /// Why this host cannot take `s`, if it cannot.
@@ -209,24 +220,6 @@ fn refusal(s: &Start) -> Option<String> {
     let n = p.hunters.len();
     if n == 0 || n > swarmhunt_shared::scenario::MAX_HUNTERS {
         return Some(format!("a run of {n} hunters"));
-    }
-    if s.scenario.len() > super::MAX_SCENARIO_BYTES {
-        return Some(format!("a scenario of {} bytes", s.scenario.len()));
-    }
-    match swarmhunt_shared::scenario::parse(&s.scenario, "<scenario from launcher>") {
-        Err(e) => {
-            return Some(format!(
-                "the scenario: {}",
-                super::printable(&e.to_string(), 300)
-            ));
-        }
-        Ok(cfg) if cfg.hunters.len() != n => {
-            return Some(format!(
-                "the scenario has {} hunters, the placement {n}",
-                cfg.hunters.len()
-            ));
-        }
-        Ok(_) => {}
     }
     p.on(Some(s.slot)).is_empty().then(|| {
         format!(
@@ -289,15 +282,14 @@ struct Hosted {
 }
 
 impl Hosted {
-    fn open(session: &zenoh::Session, start: Start) -> anyhow::Result<Self> {
+    fn open(session: &zenoh::Session, start: Start, cfg: &Scenario) -> anyhow::Result<Self> {
         let hunters = start.placement.hunters.len();
         let claim = Claim::take(RunIpc::new(&local_run_id(&start)?, hunters))?;
         let dir = claim
             .local
             .create_scratch_dir()
             .context("cannot create the run's folder")?;
-        let cfg = swarmhunt_shared::scenario::parse(&start.scenario, "<scenario from launcher>")?;
-        let scenario = codec::encode_scenario(&cfg)?;
+        let scenario = codec::encode_scenario(cfg)?;
         let (p, here) = (&start.placement, Some(start.slot));
         let plan = Plan {
             local: claim.local.clone(),
