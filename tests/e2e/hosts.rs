@@ -117,33 +117,15 @@ impl NetHost {
 
     /// Starts `swarmhunt host --once --listen ENDPOINT EXTRA…` inside; returns once it listens.
     fn serve_with(&self, log: &Path, endpoint: &str, extra: &[&str]) -> HostProcess {
-        let file = std::fs::File::create(log).expect("host log");
-        let child = Command::new("ip")
+        let mut command = Command::new("ip");
+        command
             .args(["netns", "exec", &self.name])
             .arg(swarmhunt())
             .args(["host", "--once", "--listen", endpoint])
             // The namespace's address is no loopback one: tcp/ there must be asked for.
             .args(endpoint.starts_with("tcp/").then_some("--insecure"))
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(file)
-            .spawn()
-            .expect("start swarmhunt host");
-        let proc = HostProcess {
-            child,
-            log: log.to_path_buf(),
-        };
-        let start = Instant::now();
-        while !proc.log_text().contains("listening on") {
-            assert!(
-                start.elapsed() < Duration::from_secs(20),
-                "the host never listened:\n{}",
-                proc.log_text()
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        proc
+            .args(extra);
+        HostProcess::start(command, log)
     }
 }
 
@@ -168,6 +150,31 @@ struct HostProcess {
 }
 
 impl HostProcess {
+    /// Starts `command` (a `swarmhunt host`), its stderr into `log`; returns once it listens.
+    fn start(mut command: Command, log: &Path) -> Self {
+        let file = std::fs::File::create(log).expect("host log");
+        let child = command
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(file)
+            .spawn()
+            .expect("start swarmhunt host");
+        let proc = HostProcess {
+            child,
+            log: log.to_path_buf(),
+        };
+        let start = Instant::now();
+        while !proc.log_text().contains("listening on") {
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "the host never listened:\n{}",
+                proc.log_text()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        proc
+    }
+
     fn log_text(&self) -> String {
         std::fs::read_to_string(&self.log).unwrap_or_default()
     }

@@ -3,7 +3,7 @@
 //! run. Each attack here once worked (issue 27); each test shows the host or the launcher holds.
 //! No root needed: the host listens on 127.0.0.1, on a port of its own.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -13,7 +13,7 @@ use swarmhunt_shared::RunId;
 use swarmhunt_shared::ipc::{Channel, RunIpc};
 use zenoh::Wait;
 
-use super::{finish_run, start_run};
+use super::{HostProcess, finish_run, start_run};
 use crate::support::{
     RunGuard, TempDir, assert_nothing_left, events, first_event, run_id, summary, swarmhunt,
     wait_for_trajectory,
@@ -21,8 +21,7 @@ use crate::support::{
 
 /// A `swarmhunt host` on loopback (serving run after run), killed when dropped.
 struct LoopbackHost {
-    child: Child,
-    log: PathBuf,
+    proc: HostProcess,
     endpoint: String,
 }
 
@@ -42,47 +41,25 @@ impl LoopbackHost {
     /// Starts `swarmhunt host --listen tcp/127.0.0.1:PORT EXTRA…`; returns once it listens.
     fn start_with(log: &Path, extra: &[&str]) -> Self {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-        let file = std::fs::File::create(log).expect("host log");
-        let child = Command::new(swarmhunt())
-            .args(["host", "--listen", &endpoint])
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(file)
-            .spawn()
-            .expect("start swarmhunt host");
-        let host = Self {
-            child,
-            log: log.to_path_buf(),
+        let mut command = Command::new(swarmhunt());
+        command.args(["host", "--listen", &endpoint]).args(extra);
+        Self {
+            proc: HostProcess::start(command, log),
             endpoint,
-        };
-        let start = Instant::now();
-        while !host.log_text().contains("listening on") {
-            assert!(
-                start.elapsed() < Duration::from_secs(20),
-                "the host never listened:\n{}",
-                host.log_text()
-            );
-            std::thread::sleep(Duration::from_millis(20));
         }
-        host
     }
 
     fn log_text(&self) -> String {
-        std::fs::read_to_string(&self.log).unwrap_or_default()
+        self.proc.log_text()
     }
 
     fn hosts_flag(&self) -> String {
         format!("b={}", self.endpoint)
     }
 
-    fn pid(&self) -> u32 {
-        self.child.id()
-    }
-
     /// The host's peak resident memory (VmHWM, bytes).
     fn peak_memory(&self) -> u64 {
-        let status = std::fs::read_to_string(format!("/proc/{}/status", self.pid()))
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.proc.child.id()))
             .expect("the host's /proc status");
         let kb: u64 = status
             .lines()
@@ -103,12 +80,22 @@ impl LoopbackHost {
         }
         false
     }
-}
 
-impl Drop for LoopbackHost {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+    /// Flies `scenario2` with hunter 3 on this host (`extra`: more flags) into `dir`: how the
+    /// launcher ended, and its stderr.
+    fn fly_hunter_3(&self, dir: &Path, extra: &[&str]) -> (std::process::ExitStatus, String) {
+        let flag = self.hosts_flag();
+        let mut args = vec![
+            "run",
+            "scenario2",
+            "--hosts",
+            &flag,
+            "--place",
+            "hunter-3@b",
+        ];
+        args.extend_from_slice(extra);
+        let mut launcher = start_run(&args, dir);
+        finish_run(&mut launcher)
     }
 }
 
@@ -163,12 +150,41 @@ impl Rogue {
             .to_string()
     }
 
-    fn put(&self, key: &str, body: Vec<u8>) {
-        self.session
-            .put(key, body)
+    /// A publisher on `key`, once the host's subscriber there is known to this session: a put
+    /// from a session that has only just connected would otherwise go nowhere.
+    fn publisher(&self, key: &str) -> zenoh::pubsub::Publisher<'_> {
+        let publisher = self
+            .session
+            .declare_publisher(key.to_string())
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .wait()
+            .expect("the rogue's publisher");
+        let start = Instant::now();
+        while !publisher
+            .matching_status()
+            .wait()
+            .is_ok_and(|m| m.matching())
+        {
+            assert!(
+                start.elapsed() < Duration::from_secs(10),
+                "nothing subscribes to {key}"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        publisher
+    }
+
+    /// Puts `body` on `key`, where the host subscribes.
+    fn put(&self, key: &str, body: Vec<u8>) {
+        self.publisher(key)
+            .put(body)
+            .wait()
             .expect("the rogue puts");
+    }
+
+    /// Puts `body` on `key`, whether or not anyone it can reach subscribes there.
+    fn put_blind(&self, key: &str, body: Vec<u8>) {
+        self.session.put(key, body).wait().expect("the rogue puts");
     }
 }
 
@@ -346,17 +362,7 @@ fn an_oversized_request_is_dropped_and_the_host_stays_small_and_serves() {
     // And it still serves a launcher.
     let dir = tmp.join("run");
     let _guard = RunGuard::new(&dir);
-    let flag = host.hosts_flag();
-    let args = [
-        "run",
-        "scenario2",
-        "--hosts",
-        &flag,
-        "--place",
-        "hunter-3@b",
-    ];
-    let mut launcher = start_run(&args, &dir);
-    let (status, stderr) = finish_run(&mut launcher);
+    let (status, stderr) = host.fly_hunter_3(&dir, &[]);
     assert!(status.success(), "{status:?}:\n{stderr}");
     assert_nothing_left(&dir);
 }
@@ -372,17 +378,7 @@ fn idle_connections_do_not_lock_the_launcher_out() {
         .collect();
     let dir = tmp.join("run");
     let _guard = RunGuard::new(&dir);
-    let flag = host.hosts_flag();
-    let args = [
-        "run",
-        "scenario2",
-        "--hosts",
-        &flag,
-        "--place",
-        "hunter-3@b",
-    ];
-    let mut launcher = start_run(&args, &dir);
-    let (status, stderr) = finish_run(&mut launcher);
+    let (status, stderr) = host.fly_hunter_3(&dir, &[]);
     assert!(status.success(), "{status:?}:\n{stderr}");
     assert_eq!(summary(&dir)["captured"], true);
     drop(idle);
@@ -508,15 +504,17 @@ fn repeated_spawns_start_no_second_hunter_and_garbage_is_counted_and_logged_a_fe
     let forged = wire::Report::Files {
         files: vec![("agents/forged.txt".into(), b"x".to_vec())],
     };
-    rogue.put(
+    rogue.put_blind(
         &wire::report_key(&id, &b),
         serde_json::to_vec(&forged).expect("json"),
     );
-    rogue.put(&wire::frames_key(&id, wire::LAUNCHER), vec![99; 7]);
+    rogue.put_blind(&wire::frames_key(&id, wire::LAUNCHER), vec![99; 7]);
     // Batches that are no batches, on the host's frames key.
     let frames = wire::frames_key(&id, "b");
+    let garbage = rogue.publisher(&frames);
     for i in 0..2000u32 {
-        rogue.put(&frames, vec![99, (i % 251) as u8, 0, 0, 0, 0, 0]);
+        let bad = vec![99, (i % 251) as u8, 0, 0, 0, 0, 0];
+        garbage.put(bad).wait().expect("the rogue puts");
     }
     let (status, stderr) = finish_run(&mut launcher);
     assert!(status.success(), "{status:?}:\n{stderr}");
@@ -658,22 +656,9 @@ fn a_host_that_asks_a_password_serves_a_launcher_that_knows_it_and_no_one_else()
             .is_err()
     );
     drop(rogue);
-    let flag = host.hosts_flag();
     let fly_with = |password: &str, dir: &Path| {
-        let cfg = launcher_cfg(password);
-        let cfg = cfg.display().to_string();
-        let args = [
-            "run",
-            "scenario2",
-            "--hosts",
-            &flag,
-            "--place",
-            "hunter-3@b",
-            "--zenoh-config",
-            &cfg,
-        ];
-        let mut launcher = start_run(&args, dir);
-        finish_run(&mut launcher)
+        let cfg = launcher_cfg(password).display().to_string();
+        host.fly_hunter_3(dir, &["--zenoh-config", &cfg])
     };
     let wrong = tmp.join("wrong");
     let (status, stderr) = fly_with("wrong-horse", &wrong);
