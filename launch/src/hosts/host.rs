@@ -85,13 +85,8 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
         let body = query.payload().map(|p| p.to_bytes().into_owned());
         let opened = parse_start(body.as_deref())
             .and_then(|(s, cfg)| Hosted::open(&session, s, &cfg).map_err(|e| format!("{e:#}")));
-        let reply = match &opened {
-            Ok(_) => StartReply::Ready,
-            Err(reason) => StartReply::Refused {
-                reason: reason.clone(),
-            },
-        };
-        answer(query, &reply);
+        // The host's state first, then the answer: a launcher that asks again at once must
+        // find the host as the answer left it.
         match opened {
             Ok(hosted) => {
                 let id = hosted.start.run_id.clone();
@@ -99,6 +94,7 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
                     run: id.clone(),
                     since: Instant::now(),
                 }));
+                answer(query, &StartReply::Ready);
                 eprintln!("swarmhunt host: run {id} started");
                 if let Err(e) = hosted.serve(&stop) {
                     eprintln!("swarmhunt host: run {id}: {e:#}");
@@ -111,6 +107,7 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
             }
             Err(reason) => {
                 set_busy(None);
+                answer(query, &refused(&reason));
                 eprintln!("swarmhunt host: refused a run: {reason}");
             }
         }

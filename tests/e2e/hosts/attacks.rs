@@ -573,7 +573,13 @@ fn a_forged_stopping_tick_fails_the_run() {
     };
     let mut batch = Vec::new();
     wire::push_frame(&mut batch, Channel::Tick, stop.as_bytes());
-    rogue.put(&wire::frames_key(&id, "b"), batch);
+    // A hunter reads the newest tick: one forged tick overtaken by a real one before the hunter
+    // woke is never seen. A few, a moment apart.
+    let forger = rogue.publisher(&wire::frames_key(&id, "b"));
+    for _ in 0..20 {
+        forger.put(batch.clone()).wait().expect("the rogue puts");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let (status, stderr) = finish_run(&mut launcher);
     assert_eq!(status.code(), Some(1), "{stderr}");
     assert!(
