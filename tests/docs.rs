@@ -16,9 +16,9 @@ use serde::de::DeserializeOwned;
 use swarmhunt_launch::cli::Cli;
 use swarmhunt_shared::scenario::{
     AvoidanceCfg, BUILTIN, Bounds, CircleSpec, ControlCfg, CylinderSpec, DownwashCfg, EvadeSpec,
-    FailsafeCfg, FaultSpec, FormationCfg, HunterSpec, LeaderFollowerCfg, PlannerCfg,
+    FailsafeCfg, FaultSpec, FormationCfg, HunterSpec, LeaderFollowerCfg, LinksCfg, PlannerCfg,
     RandomObstacles, Randomise, Scenario, SensingCfg, SphereSpec, TargetSpec, VehicleCfg,
-    WaypointsSpec,
+    WaypointsSpec, WindCfg,
 };
 
 fn root() -> PathBuf {
@@ -381,6 +381,8 @@ fn schema_tables() -> Vec<(&'static str, &'static [&'static str])> {
         ("control", fields_of::<ControlCfg>()),
         ("downwash", fields_of::<DownwashCfg>()),
         ("sensing", fields_of::<SensingCfg>()),
+        ("links", fields_of::<LinksCfg>()),
+        ("wind", fields_of::<WindCfg>()),
         ("vehicle", fields_of::<VehicleCfg>()),
         ("failsafe", fields_of::<FailsafeCfg>()),
         ("faults[]", fields_of::<FaultSpec>()),

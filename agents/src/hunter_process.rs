@@ -12,7 +12,7 @@ use swarmhunt_shared::ipc::{HunterEndpoint, RunIpc};
 use swarmhunt_shared::messages::STAGE_PLANNING;
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
 use swarmhunt_shared::runfolder::write_stats;
-use swarmhunt_shared::runfolder::{HunterStats, RejectedByPort};
+use swarmhunt_shared::runfolder::{HunterStats, LostByLink, RejectedByPort};
 
 use crate::hunter::{HunterTask, Rejected};
 use crate::tick_loop::drive;
@@ -78,6 +78,10 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
             states: states + ep.rejected(),
             assignments,
             ticks: rejected_ticks,
+        },
+        lost_by_link: LostByLink {
+            states: task.lost.states,
+            assignments: task.lost.assignments,
         },
     };
     tracing::info!(

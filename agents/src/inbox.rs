@@ -1,54 +1,85 @@
-//! What a node keeps of the V2V states it receives: the two newest per hunter, so that "the
-//! newest state before tick k" is available whether or not some states of k have arrived yet.
-//! That is what makes a node's inputs independent of message timing (SPEC §3). One hunter's
-//! states arrive in tick order (one publisher, one queue), so anything not newer is rejected.
+//! What a node keeps of the V2V states it receives: the newest few per hunter, each with the
+//! tick from which it may be used, so that "the newest state usable before tick k" is the same
+//! whether or not some states of k have arrived yet, and whatever the link delayed. That is what
+//! makes a node's inputs independent of message timing (SPEC §3). One hunter's states arrive in
+//! tick order (one publisher, one queue), so anything not newer is rejected.
 
 use swarmhunt_shared::domain::PeerState;
 use swarmhunt_shared::messages::{HunterState, Window};
 
+use crate::links::Link;
+
+/// What became of an offered state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Offer {
+    Kept,
+    /// The link lost it.
+    Lost,
+    /// Invalid, or not newer than what is kept.
+    Rejected,
+}
+
 #[derive(Debug, Clone)]
 pub struct StateInbox {
-    slots: Vec<[Option<PeerState>; 2]>,
+    /// Per hunter: (state, first tick it may be used), oldest first.
+    slots: Vec<Vec<(PeerState, u64)>>,
+    /// States kept per hunter: enough that the newest usable one is among them whatever the
+    /// delays were (two without any).
+    keep: usize,
 }
 
 impl StateInbox {
+    /// An inbox for states that arrive at once (the next tick).
     pub fn new(hunters: usize) -> Self {
+        Self::with_delays_up_to(hunters, 0)
+    }
+
+    /// An inbox for states delayed by up to `max_delay_ticks`.
+    pub fn with_delays_up_to(hunters: usize, max_delay_ticks: u64) -> Self {
         Self {
-            slots: vec![[None, None]; hunters],
+            slots: vec![Vec::new(); hunters],
+            keep: 2 + max_delay_ticks as usize,
         }
     }
 
-    /// Parses `s` against `window` and keeps it as its hunter's newest. Returns false if it
-    /// was rejected (invalid, or not newer than what is kept).
+    /// Parses `s` against `window` and keeps it as its hunter's newest, usable from the next
+    /// tick. Returns false if it was rejected (invalid, or not newer than what is kept).
     pub fn offer(&mut self, s: HunterState, window: &Window) -> bool {
+        self.offer_through(s, window, &Link::ideal()) == Offer::Kept
+    }
+
+    /// As [`Self::offer`], for a state that came through `link`: it may be lost, or usable
+    /// only some ticks later.
+    pub fn offer_through(&mut self, s: HunterState, window: &Window, link: &Link) -> Offer {
         let Ok(s) = s.parse(window) else {
-            return false;
+            return Offer::Rejected;
         };
         let Some(slot) = self.slots.get_mut(s.id as usize) else {
-            return false;
+            return Offer::Rejected;
         };
         // Each hunter's ticks only move forward: a repeated or older one is stale (or forged).
-        if slot.iter().flatten().any(|x| x.tick >= s.tick) {
-            return false;
+        if slot.iter().any(|(x, _)| x.tick >= s.tick) {
+            return Offer::Rejected;
         }
-        let age = |x: &Option<PeerState>| x.map_or(0, |x| x.tick + 1);
-        let oldest = if age(&slot[0]) <= age(&slot[1]) { 0 } else { 1 };
-        if slot[oldest].is_none_or(|o| o.tick < s.tick) {
-            slot[oldest] = Some(s);
+        let Some(usable_from) = link.usable_from(s.id, s.tick) else {
+            return Offer::Lost;
+        };
+        slot.push((s, usable_from));
+        if slot.len() > self.keep {
+            slot.remove(0);
         }
-        true
+        Offer::Kept
     }
 
-    /// Per hunter, its newest state from before tick `k`.
+    /// Per hunter, its newest state from before tick `k` that may be used at `k`.
     pub fn newest_before(&self, k: u64) -> Vec<Option<PeerState>> {
         self.slots
             .iter()
-            .map(|pair| {
-                pair.iter()
-                    .flatten()
-                    .filter(|s| s.tick < k)
+            .map(|kept| {
+                kept.iter()
+                    .filter(|(s, usable_from)| s.tick < k && *usable_from <= k)
+                    .map(|(s, _)| *s)
                     .max_by_key(|s| s.tick)
-                    .copied()
             })
             .collect()
     }
@@ -66,13 +97,15 @@ mod tests {
         }
     }
 
+    const WINDOW: Window = Window {
+        hunters: 2,
+        min_tick: 0,
+        max_tick: 100,
+    };
+
     #[test]
     fn newest_before_ignores_arrival_order() {
-        let window = Window {
-            hunters: 2,
-            min_tick: 0,
-            max_tick: 100,
-        };
+        let window = WINDOW;
         let mut a = StateInbox::new(2);
         let mut b = StateInbox::new(2);
         for t in [3, 4, 5] {
@@ -89,5 +122,33 @@ mod tests {
         assert_eq!(a.newest_before(6)[1].map(|s| s.tick), Some(5));
         assert!(a.newest_before(5)[0].is_none());
         assert!(!a.offer(state(7, 4), &window), "unknown id");
+    }
+
+    #[test]
+    fn a_delayed_state_is_used_only_once_it_is_due_and_a_lost_one_never() {
+        let link = Link::new(4, 0, 0.3, 0.3, 0.1);
+        let mut inbox = StateInbox::with_delays_up_to(2, link.max_delay_ticks());
+        let mut fates = Vec::new();
+        for t in 0..60 {
+            fates.push((t, inbox.offer_through(state(1, t), &WINDOW, &link)));
+            // What the inbox gives at t + 1 is the newest state already due.
+            let due = (0..=t)
+                .filter(|&j| link.usable_from(1, j).is_some_and(|u| u <= t + 1))
+                .max();
+            assert_eq!(
+                inbox.newest_before(t + 1)[1].map(|s| s.tick),
+                due,
+                "at {}",
+                t + 1
+            );
+        }
+        assert!(fates.iter().any(|(_, f)| *f == Offer::Lost), "{fates:?}");
+        assert!(
+            fates
+                .iter()
+                .filter(|(t, f)| *f == Offer::Lost && link.usable_from(1, *t).is_some())
+                .count()
+                == 0
+        );
     }
 }

@@ -26,6 +26,7 @@ pub mod hunter;
 pub mod hunter_process;
 pub mod inbox;
 pub mod leader_follower;
+pub mod links;
 pub mod planner;
 pub mod sensing;
 mod tick_loop;

@@ -44,7 +44,8 @@ struct ScenarioEnvelope {
 /// 2: `avoidance.dodge`, `dodge_margin_m` and `dodge_horizon_s` joined the scenario.
 /// 3: `planner.ranking`, `planner.shortcut`, `control.accel_limit` and the top-level `profile`.
 /// 4: `planner.kind = "leader_follower"` and the `[leader_follower]` section.
-const SCENARIO_WIRE_VERSION: u32 = 4;
+/// 5: the uncertainty keys: `sensing.dropout`, `delay_s`, `own_*`, `[links]`, `[wind]`.
+const SCENARIO_WIRE_VERSION: u32 = 5;
 
 pub fn encode_scenario(s: &crate::Scenario) -> Result<Vec<u8>, CodecError> {
     encode(&ScenarioEnvelope {

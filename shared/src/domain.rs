@@ -176,6 +176,26 @@ impl Observation {
 }
 
 impl Perception {
+    /// What was sensed of the others `ahead_s` ago moved on to now at constant velocity: a
+    /// hunter that knows its sensor's latency predicts through it. Its own state is its
+    /// estimator's of now, and stays. With `ahead_s` = 0 it is unchanged.
+    pub fn predicted(mut self, ahead_s: f64) -> Self {
+        if ahead_s <= 0.0 {
+            return self;
+        }
+        let on = |t: &mut Track| t.position += t.velocity * ahead_s;
+        if let Some(t) = self.target.as_mut() {
+            on(t);
+        }
+        for d in &mut self.drones {
+            on(&mut d.track);
+        }
+        for o in &mut self.obstacles {
+            o.solid = o.at(ahead_s);
+        }
+        self
+    }
+
     /// The wire observation; drones and obstacles beyond its capacity are left out (the world
     /// senses no more than fit).
     pub fn to_wire(&self) -> Observation {

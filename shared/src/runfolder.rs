@@ -11,8 +11,8 @@ use whole_lines::WholeLines;
 
 pub use events::{Collision, EventRecord, RunEvent, is_event_line, read_events};
 pub use records::{
-    CoordinatorStats, HopLatency, HunterStats, LatencyReport, RejectedByPort, WorldStats,
-    read_json, read_latency, read_stats, stats_path, write_stats,
+    CoordinatorStats, HopLatency, HunterStats, LatencyReport, LostByLink, RejectedByPort,
+    WorldStats, read_json, read_latency, read_stats, stats_path, write_stats,
 };
 
 use std::fs::{File, OpenOptions};

@@ -19,3 +19,4 @@ mod report;
 mod shards;
 mod slurm;
 mod support;
+mod uncertainty;

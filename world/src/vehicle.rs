@@ -54,13 +54,15 @@ pub fn max_thrust_n(v: &VehicleCfg) -> f64 {
     v.max_thrust_ratio * v.mass_kg * GRAVITY
 }
 
-/// Advances `s` by `dt` under `cmd` and the downwash acceleration `downwash_az` (m/s² along
-/// the thrust axis, negative = down). Semi-implicit Euler; the attitude follows its command
-/// through a first-order lag of time constant `attitude_tau_s`, limited to the max tilt.
+/// Advances `s` by `dt` under `cmd`, the downwash acceleration `downwash_az` (m/s² along the
+/// thrust axis, negative = down) and the air's velocity `wind` (m/s: drag acts on the velocity
+/// relative to the air). Semi-implicit Euler; the attitude follows its command through a
+/// first-order lag of time constant `attitude_tau_s`, limited to the max tilt.
 pub fn step(
     s: &mut VehicleState,
     cmd: &AttitudeCmd,
     downwash_az: f64,
+    wind: Vec3,
     dt: f64,
     v: &VehicleCfg,
 ) -> StepReport {
@@ -77,7 +79,7 @@ pub fn step(
     let axis = s.thrust_axis();
     let accel = axis * (s.thrust_n / v.mass_kg + downwash_az)
         - Vec3::new(0.0, 0.0, GRAVITY)
-        - s.velocity * (v.drag_coeff / v.mass_kg);
+        - (s.velocity - wind) * (v.drag_coeff / v.mass_kg);
     s.velocity += accel * dt;
     s.position += s.velocity * dt;
 
@@ -110,9 +112,28 @@ mod tests {
             ..Default::default()
         };
         for _ in 0..1000 {
-            step(&mut s, &cmd, 0.0, 0.002, &v);
+            step(&mut s, &cmd, 0.0, Vec3::zeros(), 0.002, &v);
         }
         assert!((s.position.z - 5.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_drone_left_to_itself_in_a_wind_drifts_up_to_the_winds_speed() {
+        let v = VehicleCfg::default();
+        let mut s = VehicleState::at_rest(Vec3::new(0.0, 0.0, 5.0), &v);
+        let cmd = AttitudeCmd {
+            thrust_n: v.mass_kg * GRAVITY,
+            ..Default::default()
+        };
+        let wind = Vec3::new(2.0, -1.0, 0.0);
+        // Drag's time constant is m / c = 15 s: after 10 of them the drift is the wind.
+        for _ in 0..75_000 {
+            step(&mut s, &cmd, 0.0, wind, 0.002, &v);
+        }
+        assert!((s.velocity - wind).norm() < 1e-3, "{:?}", s.velocity);
+        let mut calm = VehicleState::at_rest(Vec3::new(0.0, 0.0, 5.0), &v);
+        step(&mut calm, &cmd, 0.0, Vec3::zeros(), 0.002, &v);
+        assert_eq!(calm.velocity, Vec3::zeros());
     }
 
     #[test]
@@ -124,10 +145,10 @@ mod tests {
             thrust_n: v.mass_kg * GRAVITY,
             ..Default::default()
         };
-        step(&mut s, &cmd, 0.0, 0.002, &v);
+        step(&mut s, &cmd, 0.0, Vec3::zeros(), 0.002, &v);
         assert!(s.attitude.y < 0.05, "lagged: {}", s.attitude.y);
         for _ in 0..500 {
-            step(&mut s, &cmd, 0.0, 0.002, &v);
+            step(&mut s, &cmd, 0.0, Vec3::zeros(), 0.002, &v);
         }
         assert!(
             (s.attitude.y - v.max_tilt_deg.to_radians()).abs() < 1e-4,
@@ -144,7 +165,7 @@ mod tests {
         let cmd = AttitudeCmd::default();
         let mut touchdown = None;
         for _ in 0..2000 {
-            if let Some(speed) = step(&mut s, &cmd, 0.0, 0.002, &v).touchdown_speed {
+            if let Some(speed) = step(&mut s, &cmd, 0.0, Vec3::zeros(), 0.002, &v).touchdown_speed {
                 touchdown = Some(speed);
             }
         }

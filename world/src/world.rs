@@ -3,8 +3,12 @@
 //! The state, the pilots and the physics step are here; the sensor model is in `sensing.rs`,
 //! and the referee (collisions, metrics, capture) in `referee.rs`.
 
+mod air;
 mod referee;
 mod sensing;
+
+use air::Air;
+use sensing::Sensor;
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion};
@@ -84,6 +88,10 @@ pub struct World {
     /// downwash model sees it, and the downwash each feels (m/s²).
     aero: Vec<Rotorcraft>,
     downwash: Vec<f64>,
+    /// The wind, drawn once per control period.
+    air: Air,
+    /// Each hunter's sensor: what it misses, how late it is, how its own estimate wanders.
+    sensors: Vec<Sensor>,
 }
 
 impl World {
@@ -134,6 +142,8 @@ impl World {
             judged: Vec::new(),
             aero: Vec::with_capacity(n + 1),
             downwash: Vec::with_capacity(n + 1),
+            air: Air::new(cfg),
+            sensors: (0..n).map(|i| Sensor::new(cfg, i)).collect(),
             uavs,
             cfg: cfg.clone(),
         }
@@ -292,8 +302,14 @@ impl World {
     /// Starts the control period of the current tick with the commands that are in.
     pub fn begin_period(&mut self, commands: &[Option<AttitudeCmd>]) {
         let t = self.time_s();
+        self.air.blow(self.cfg.control_dt_s);
         self.take_commands(commands, t);
         self.fly_autopilots(t, self.cfg.control_dt_s);
+    }
+
+    /// The air's velocity this control period (m/s).
+    pub fn wind(&self) -> Vec3 {
+        self.air.now()
     }
 
     /// Hunter `i`'s command that arrived during the period (real-time mode): it acts from the
@@ -363,7 +379,15 @@ impl World {
                 downwash_accel(self.cfg.downwash.model, &aero[i], &aero, &self.cfg.vehicle);
             let u = &mut self.uavs[i];
             u.downwash_az = downwash[i];
-            let report = vehicle::step(&mut u.state, &u.cmd, downwash[i], h, &self.cfg.vehicle);
+            let wind = self.air.now();
+            let report = vehicle::step(
+                &mut u.state,
+                &u.cmd,
+                downwash[i],
+                wind,
+                h,
+                &self.cfg.vehicle,
+            );
             if let Some(speed) = report.touchdown_speed
                 && speed > 0.5
                 && u.status != UavStatus::Crashed

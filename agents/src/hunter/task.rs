@@ -8,8 +8,10 @@ use swarmhunt_shared::scenario::{PlannerKind, Scenario};
 use swarmhunt_shared::transport::{self, HunterPort};
 
 use super::{Decision, Hunter};
-use crate::inbox::StateInbox;
+use crate::inbox::{Offer, StateInbox};
 use crate::leader_follower::LeaderFollower;
+use crate::links::{self, Link};
+use crate::sensing::Recall;
 use crate::timing::StageTimer;
 
 /// Who flies the hunter: the paper's method, or the §7 baseline it is compared with.
@@ -66,6 +68,13 @@ impl Rejected {
     }
 }
 
+/// Counts of valid messages the links lost (`[links]`), by kind.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Lost {
+    pub states: u64,
+    pub assignments: u64,
+}
+
 /// What a hunter task published for one tick, and how it decided.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Published {
@@ -82,11 +91,21 @@ pub struct HunterTask {
     hunter: Method,
     hunters: u32,
     states: StateInbox,
-    /// The newest orders, a few ticks deep.
-    orders: Vec<Orders>,
+    /// The newest orders, a few ticks deep, each with the tick from which it may be used.
+    orders: Vec<(Orders, u64)>,
+    /// How many orders are kept: enough for the longest assignment delay.
+    orders_kept: usize,
+    /// The links neighbour states and assignments reach this hunter through.
+    state_link: Link,
+    assign_link: Link,
+    /// The sensing delay (s): what it senses of the others is that old, and it predicts it on.
+    sensing_delay_s: f64,
+    /// With missed detections (`sensing.dropout`): what it sensed lately and missed since.
+    recall: Option<Recall>,
     /// How many states it has published.
     heartbeat: u64,
     pub rejected: Rejected,
+    pub lost: Lost,
     scratch_states: Vec<HunterState>,
     scratch_assign: Vec<Assignment>,
 }
@@ -94,13 +113,23 @@ pub struct HunterTask {
 impl HunterTask {
     pub fn new(cfg: &Scenario, id: u32) -> Self {
         let n = cfg.hunters.len();
+        let (l, dt) = (&cfg.links, cfg.control_dt_s);
+        let state_link = Link::new(cfg.seed, id, l.state_loss, l.state_delay_s, dt);
+        let assign_link = Link::new(cfg.seed, id, l.assign_loss, l.assign_delay_s, dt);
+        let delay_ticks = cfg.sensing.delay_ticks(dt);
         Self {
             hunter: Method::new(cfg, id),
             hunters: n as u32,
-            states: StateInbox::new(n),
+            states: StateInbox::with_delays_up_to(n, state_link.max_delay_ticks()),
             orders: Vec::new(),
+            orders_kept: 4 + assign_link.max_delay_ticks() as usize,
+            state_link,
+            assign_link,
+            sensing_delay_s: delay_ticks as f64 * dt,
+            recall: (cfg.sensing.dropout > 0.0).then(|| Recall::new(dt)),
             heartbeat: 0,
             rejected: Rejected::default(),
+            lost: Lost::default(),
             scratch_states: Vec::new(),
             scratch_assign: Vec::new(),
         }
@@ -124,21 +153,33 @@ impl HunterTask {
         self.scratch_states.clear();
         port.receive_states(&mut self.scratch_states)?;
         for s in self.scratch_states.drain(..) {
-            if s.id == self.hunter.id() || !self.states.offer(s, &window) {
+            if s.id == self.hunter.id() {
                 self.rejected.states += 1;
+                continue;
+            }
+            match self.states.offer_through(s, &window, &self.state_link) {
+                Offer::Kept => {}
+                Offer::Lost => self.lost.states += 1,
+                Offer::Rejected => self.rejected.states += 1,
             }
         }
         self.scratch_assign.clear();
         port.receive_assignments(&mut self.scratch_assign)?;
         for a in self.scratch_assign.drain(..) {
             // Ticks only move forward: a repeated or older tick is stale (or forged).
-            let old = self.orders.last().is_some_and(|x| a.tick <= x.tick);
+            let old = self.orders.last().is_some_and(|(x, _)| a.tick <= x.tick);
             match a.parse(&window) {
                 // A restarted coordinator still gathering states: keep flying the last orders.
                 Ok(Parsed::Gathering) => {}
                 Ok(Parsed::Orders(o)) if !old => {
-                    self.orders.push(o);
-                    if self.orders.len() > 4 {
+                    let Some(usable_from) =
+                        self.assign_link.usable_from(links::COORDINATOR, o.tick)
+                    else {
+                        self.lost.assignments += 1;
+                        continue;
+                    };
+                    self.orders.push((o, usable_from));
+                    if self.orders.len() > self.orders_kept {
                         self.orders.remove(0);
                     }
                 }
@@ -166,10 +207,20 @@ impl HunterTask {
             self.rejected.observations += 1;
             return Ok(None);
         };
+        // What it senses of the others is as old as its sensor's latency: on to now.
+        let mut seen = seen.predicted(self.sensing_delay_s);
+        if let Some(recall) = self.recall.as_mut() {
+            seen = recall.fill_in(seen);
+        }
         // Neighbour states strictly before k; the newest of them.
         let neighbours: Vec<PeerState> =
             self.states.newest_before(k).into_iter().flatten().collect();
-        let orders = self.orders.iter().rev().find(|o| o.tick < k);
+        let orders = self
+            .orders
+            .iter()
+            .rev()
+            .find(|(o, usable_from)| o.tick < k && *usable_from <= k)
+            .map(|(o, _)| o);
         let decision = self.hunter.step(&seen, &neighbours, orders, timer);
         let epoch = orders.map_or(0, |o| o.epoch);
         let published = self.publish(k, &decision, epoch, timer);

@@ -691,8 +691,14 @@ mod tests {
             let e = parse_start(Some(body)).expect_err("refused");
             assert!(e.contains("does not parse") && !e.contains('\n'), "{e}");
         }
-        let big = vec![b' '; crate::hosts::MAX_HOST_MESSAGE_BYTES + 1];
-        assert!(parse_start(Some(&big)).unwrap_err().contains("bytes"));
+        let limit = crate::hosts::MAX_HOST_MESSAGE_BYTES;
+        assert!(
+            parse_start(Some(&vec![b' '; limit + 1]))
+                .unwrap_err()
+                .contains("bytes")
+        );
+        let at_limit = parse_start(Some(&vec![b' '; limit])).unwrap_err();
+        assert!(at_limit.contains("does not parse"), "{at_limit}");
         let e = parse_start(Some(&start_json(|v| v["scenario"] = "name = 3".into()))).unwrap_err();
         assert!(e.starts_with("the scenario:") && !e.contains('\n'), "{e}");
         let e = parse_start(Some(&start_json(|v| {

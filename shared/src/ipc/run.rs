@@ -146,7 +146,9 @@ impl RunIpc {
     fn restrict_shared_memory(&self) {
         for name in self.leftovers().0 {
             let path = std::path::Path::new("/dev/shm").join(name);
-            if let Ok(meta) = std::fs::metadata(&path)
+            // Files only: never the folder itself, whatever a name turns out to be.
+            if let Ok(meta) = std::fs::symlink_metadata(&path)
+                && meta.is_file()
                 && meta.permissions().mode() & 0o077 != 0
             {
                 let _ = std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600));
@@ -366,6 +368,13 @@ mod tests {
         let removed = remove_stale_runs();
         assert!(odd.exists(), "{removed:?}");
         let _ = std::fs::remove_file(&odd);
+    }
+
+    #[test]
+    fn removing_a_run_that_left_nothing_is_no_error() {
+        let run = RunIpc::new(&format!("t{}none", std::process::id()).parse().unwrap(), 1);
+        assert_eq!(run.remove_all().expect("nothing to remove"), 0);
+        assert_eq!(run.remove_resources().expect("nothing to remove"), 0);
     }
 
     #[test]

@@ -36,6 +36,22 @@ pub struct HunterStats {
     pub ticks: u64,
     pub rejected: u64,
     pub rejected_by_port: RejectedByPort,
+    /// Valid messages the links lost on their way to it (`[links]`); absent when none were.
+    #[serde(default, skip_serializing_if = "LostByLink::is_none")]
+    pub lost_by_link: LostByLink,
+}
+
+/// The neighbour states and assignments a hunter's links lost.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LostByLink {
+    pub states: u64,
+    pub assignments: u64,
+}
+
+impl LostByLink {
+    pub fn is_none(&self) -> bool {
+        self.states == 0 && self.assignments == 0
+    }
 }
 
 /// A hunter's rejected messages, by the port they came in on.
@@ -186,10 +202,23 @@ mod tests {
                 assignments: 0,
                 ticks: 1,
             },
+            lost_by_link: LostByLink::default(),
         };
         assert_eq!(
             serde_json::to_string(&h).expect("json"),
             r#"{"ticks":10,"rejected":3,"rejected_by_port":{"observations":1,"states":1,"assignments":0,"ticks":1}}"#
+        );
+        let lossy = HunterStats {
+            lost_by_link: LostByLink {
+                states: 4,
+                assignments: 1,
+            },
+            ..h
+        };
+        assert!(
+            serde_json::to_string(&lossy)
+                .expect("json")
+                .ends_with(r#","lost_by_link":{"states":4,"assignments":1}}"#)
         );
         let c = CoordinatorStats {
             ticks: 10,

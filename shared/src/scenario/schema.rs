@@ -43,6 +43,10 @@ pub const MAX_PHYSICS_STEPS: f64 = 100_000_000.0;
 /// default 24 × 25 × 24) still fits a 0.1 s control period; the former limits, 1000 of each,
 /// made a single plan take minutes.
 pub const MAX_PLAN_COST: usize = 1_000_000;
+/// The longest delay of `sensing.delay_s`, `links.state_delay_s` and `links.assign_delay_s` (s):
+/// a hunter keeps what it receives that long. Real links and sensors are late by milliseconds to
+/// a few tenths of a second.
+pub const MAX_DELAY_S: f64 = 5.0;
 /// The longest look-ahead of `planner.obstacle_horizon_s` and `avoidance.dodge_horizon_s` (s): the
 /// dodge samples its horizon every 0.1 s for every candidate velocity, each control period.
 pub const MAX_HORIZON_S: f64 = 60.0;
@@ -92,6 +96,10 @@ pub struct Scenario {
     pub downwash: DownwashCfg,
     #[serde(default)]
     pub sensing: SensingCfg,
+    #[serde(default, skip_serializing_if = "LinksCfg::is_default")]
+    pub links: LinksCfg,
+    #[serde(default, skip_serializing_if = "WindCfg::is_default")]
+    pub wind: WindCfg,
     #[serde(default)]
     pub vehicle: VehicleCfg,
     #[serde(default)]
