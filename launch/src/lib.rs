@@ -3,12 +3,12 @@
 //!
 //! Layers, each using only the ones below it:
 //! - [`cli`]: the command line;
-//! - [`bench`], [`bench_ipc`], [`bench_pso`], [`batch`], [`soak`]: what runs many runs (or many
-//!   plans); the soak runs `swarmhunt run` as a child process per round and faults it from
-//!   outside;
+//! - [`bench`], [`bench_ipc`], [`bench_pso`], [`batch`], [`sweep`], [`soak`]: what runs many
+//!   runs (or many plans); a sweep is one batch per value of a key; the soak runs `swarmhunt
+//!   run` as a child process per round and faults it from outside;
 //! - [`swarm`] (multi-process) and [`engine`] (in process): one run;
 //! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan;
-//! - [`report`]: pictures drawn from a run or batch folder after the fact.
+//! - [`report`]: pictures drawn from a run, batch or sweep folder after the fact.
 
 pub mod batch;
 pub mod bench;
@@ -24,6 +24,7 @@ pub mod run_dir;
 pub mod soak;
 pub mod summary;
 pub mod swarm;
+pub mod sweep;
 
 /// Exit code for bad input (scenario or arguments).
 pub const EXIT_BAD_INPUT: i32 = 2;

@@ -19,4 +19,5 @@ mod report;
 mod shards;
 mod slurm;
 mod support;
+mod sweep;
 mod uncertainty;

@@ -27,7 +27,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 use swarmhunt_shared::Scenario;
-use swarmhunt_shared::scenario::{self, Mode, PlannerKind, Profile, ScenarioError};
+use swarmhunt_shared::scenario::{self, Mode, Override, PlannerKind, Profile, ScenarioError};
 
 pub use merge::{MergeError, merge};
 pub use record::{CSV_HEADER, MAX_EXPOSURE_S, SeedMetrics, SeedRecord, csv};
@@ -61,14 +61,20 @@ pub struct BatchKey {
     /// `--shard I/K`: this folder holds one slice of the seeds (absent for a whole batch).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shard: Option<Shard>,
+    /// `--set KEY=VALUE`, sorted by key (no two touch, so their order does not matter): a batch
+    /// resumed with other values is another batch. Absent when none was given, as before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set: Vec<Override>,
 }
 
 /// What a batch lays over every seed's scenario, as the same flags of `swarmhunt run` do.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Overrides {
     pub duration_s: Option<f64>,
     pub profile: Option<Profile>,
     pub planner: Option<PlannerKind>,
+    /// `--set`, checked by [`check_set`].
+    pub set: Vec<Override>,
 }
 
 impl BatchKey {
@@ -77,6 +83,7 @@ impl BatchKey {
             duration_s: self.duration_s,
             profile: self.profile,
             planner: self.planner,
+            set: self.set.clone(),
         }
     }
 
@@ -176,6 +183,8 @@ impl Plan {
         keep_runs: bool,
     ) -> Result<Self, BatchError> {
         check_counts(first_seed, seeds, overrides.duration_s, jobs)?;
+        let mut set = check_set(&overrides)?;
+        set.sort_by(|a, b| a.key().cmp(b.key()));
         let cfg = seed_config(scenario, first_seed, &overrides)?;
         check_in_process(scenario, &cfg)?;
         Ok(Self {
@@ -188,6 +197,7 @@ impl Plan {
                 profile: overrides.profile,
                 planner: overrides.planner,
                 shard: None,
+                set,
             },
             name: cfg.name,
             jobs,
@@ -221,6 +231,9 @@ impl Plan {
         }
         if let Some(p) = self.key.planner {
             s.push_str(&format!(" --planner {p}"));
+        }
+        for o in &self.key.set {
+            s.push_str(&format!(" --set {}", shell_quote(&o.to_string())));
         }
         s
     }
@@ -258,6 +271,32 @@ fn check_counts(
     Ok(())
 }
 
+/// `--set` of a batch: no key twice (nor one inside another, whose order would matter), none
+/// that a flag of the batch sets too, and not `seed`, which the batch sets for each run.
+pub fn check_set(overrides: &Overrides) -> Result<Vec<Override>, BatchError> {
+    let mut taken = given_flags(&[
+        ("duration_s", "--duration", overrides.duration_s.is_some()),
+        ("profile", "--profile", overrides.profile.is_some()),
+        ("planner.kind", "--planner", overrides.planner.is_some()),
+    ]);
+    taken.push((
+        "seed",
+        "a batch sets each run's seed (--first-seed, --seeds)".into(),
+    ));
+    scenario::check_set(&overrides.set, &taken)?;
+    Ok(overrides.set.clone())
+}
+
+/// The keys that the flags given (`(key, flag, given)`) set, each with the reason a `--set` of
+/// it too is refused: a key is set once.
+pub(crate) fn given_flags<'a>(flags: &[(&'a str, &str, bool)]) -> Vec<(&'a str, String)> {
+    flags
+        .iter()
+        .filter(|f| f.2)
+        .map(|&(key, flag, _)| (key, format!("also given as {flag}; say it once")))
+        .collect()
+}
+
 /// A batch runs in process: no faults, no real time.
 fn check_in_process(scenario: &str, cfg: &Scenario) -> Result<(), BatchError> {
     if !cfg.faults.is_empty() {
@@ -274,13 +313,14 @@ fn check_in_process(scenario: &str, cfg: &Scenario) -> Result<(), BatchError> {
 }
 
 /// The configuration of one seed, exactly as `swarmhunt run SCENARIO --seed S [--duration D]
-/// [--profile P] [--planner K]` builds it, so that the replay command of a failure reproduces it.
+/// [--profile P] [--planner K] [--set KEY=VALUE]...` builds it, so that the replay command of a
+/// failure reproduces it.
 pub fn seed_config(
     scenario: &str,
     seed: u64,
     overrides: &Overrides,
 ) -> Result<Scenario, ScenarioError> {
-    let mut cfg = scenario::load_with(scenario, Some(seed), overrides.profile)?;
+    let mut cfg = scenario::load_set(scenario, Some(seed), overrides.profile, &overrides.set)?;
     if let Some(d) = overrides.duration_s {
         cfg.duration_s = d;
     }
@@ -289,6 +329,18 @@ pub fn seed_config(
     }
     scenario::validate(&cfg, scenario)?;
     Ok(cfg)
+}
+
+/// `s` as one shell word (for the commands batch.json and the Slurm scripts print).
+pub(crate) fn shell_quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:+@%".contains(c))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', r"'\''"))
+    }
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {

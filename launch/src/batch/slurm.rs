@@ -12,7 +12,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::{BatchKey, Shard};
+use super::{BatchKey, Shard, shell_quote};
 
 /// The cluster's side of a job array.
 #[derive(Debug, Clone, Default)]
@@ -121,6 +121,9 @@ fn batch_args(key: &BatchKey) -> String {
     if let Some(p) = key.planner {
         let _ = write!(s, " --planner {p}");
     }
+    for o in &key.set {
+        let _ = write!(s, " --set {}", shell_quote(&o.to_string()));
+    }
     s
 }
 
@@ -160,18 +163,6 @@ fn job_name(scenario: &str) -> String {
     format!("swarmhunt-{clean}")
 }
 
-/// `s` as one shell word.
-fn shell_quote(s: &str) -> String {
-    if !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./=:+@%".contains(c))
-    {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', r"'\''"))
-    }
-}
-
 /// Checks the emit options: a shard count that leaves no shard empty.
 pub fn check(key: &BatchKey, opts: &SlurmOptions) -> Result<(), super::BatchError> {
     Shard::parse(&format!("1/{}", opts.shards), key.seeds).map(|_| ())
@@ -191,6 +182,7 @@ mod tests {
             profile: None,
             planner: None,
             shard: None,
+            set: vec![],
         }
     }
 

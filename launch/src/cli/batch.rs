@@ -19,6 +19,8 @@ const EXAMPLES: &str = "\
 Examples:
   # 100 seeds of a scenario family, in this process on every core
   swarmhunt batch clutter-move05 --seeds 100 --out runs/clutter
+  # the same with noisier sensing (any scenario key; recorded in batch.json)
+  swarmhunt batch clutter-move05 --seeds 100 --set sensing.noise_m=0.1 --out runs/clutter-noisy
   # a Slurm job array of 100 shards and a merge job: writes the scripts, runs nothing
   swarmhunt batch team-12 --seeds 10000 --emit slurm --shards 100 --out runs/team-12-slurm";
 
@@ -111,6 +113,11 @@ pub struct RunBatchArgs {
     /// `swarmhunt run --planner` does.
     #[arg(long, value_name = "KIND")]
     pub planner: Option<String>,
+    /// Set a scenario key of every seed by its dotted path, as `swarmhunt run --set` does
+    /// (not `seed`: the batch sets it). Part of the batch's identity: a folder of other values
+    /// is not resumed. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
@@ -150,7 +157,7 @@ impl From<BatchError> for CliError {
 
 /// Ctrl-C / SIGTERM: the first stops handing out seeds (the running ones finish and are
 /// recorded); a second one ends the process at once — the batch resumes from what was recorded.
-fn install_interrupt() -> Arc<AtomicBool> {
+pub(super) fn install_interrupt() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&flag));
@@ -165,7 +172,7 @@ impl From<MergeError> for CliError {
     }
 }
 
-fn cores() -> usize {
+pub(super) fn cores() -> usize {
     std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
@@ -197,6 +204,7 @@ fn run_batch(args: RunBatchArgs) -> Result<(), CliError> {
         duration_s: args.duration,
         profile: super::run::parse_profile(args.profile.as_deref())?,
         planner: super::run::parse_planner(args.planner.as_deref())?,
+        set: super::run::parse_set(&args.set)?,
     };
     let plan = Plan::new(
         scenario,
@@ -320,7 +328,7 @@ fn emit_slurm(plan: &Plan, args: &RunBatchArgs) -> Result<(), CliError> {
 }
 
 /// The batch's progress bar (hidden when `quiet`).
-fn progress_bar(plan: &Plan, quiet: bool) -> ProgressBar {
+pub(super) fn progress_bar(plan: &Plan, quiet: bool) -> ProgressBar {
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -338,7 +346,7 @@ fn progress_bar(plan: &Plan, quiet: bool) -> ProgressBar {
 }
 
 /// Seeds done and how many of them succeeded, on the bar.
-fn show(bar: &ProgressBar, store: &Store) {
+pub(super) fn show(bar: &ProgressBar, store: &Store) {
     let done = store.records.len() as u64;
     let ok = store.records.values().filter(|r| r.success).count();
     bar.set_position(done);

@@ -11,7 +11,7 @@ use swarmhunt_shared::scenario::{self, PlannerKind, Scenario};
 use swarmhunt_world::metrics::MetricsSummary;
 
 use super::CliError;
-use super::run::{Transport, fly, parse_profile};
+use super::run::{Transport, fly, parse_profile, parse_set};
 use crate::run_dir::{claim_run_folder, default_run_dir};
 use crate::swarm;
 use swarmhunt_shared::runfolder::write_json;
@@ -45,6 +45,10 @@ pub struct CompareArgs {
     /// among them a cruise speed of v_max, which the baseline's reference speed follows too).
     #[arg(long, value_name = "NAME")]
     pub profile: Option<String>,
+    /// Set a scenario key for both methods by its dotted path, as `swarmhunt run --set` does
+    /// (`planner.kind` picks the method compared with the baseline). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// The comparison's folder (default: runs/compare-<scenario>-<UTC time>/); the two run
     /// folders are `paper/` and `leader_follower/` inside it.
     #[arg(long)]
@@ -85,6 +89,9 @@ struct Comparison {
     scenario: String,
     seed: u64,
     transport: String,
+    /// `--set`, as given to both methods (absent when none was).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    set: Vec<scenario::Override>,
     proposed: MethodRun,
     leader_follower: MethodRun,
     /// Proposed total path length over the leader–follower's.
@@ -95,7 +102,13 @@ struct Comparison {
 
 pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
     let profile = parse_profile(args.profile.as_deref())?;
-    let cfg = scenario::load_with(&args.scenario, args.seed, profile)?;
+    let set = parse_set(&args.set)?;
+    let taken = crate::batch::given_flags(&[
+        ("seed", "--seed", args.seed.is_some()),
+        ("profile", "--profile", profile.is_some()),
+    ]);
+    scenario::check_set(&set, &taken)?;
+    let cfg = scenario::load_set(&args.scenario, args.seed, profile, &set)?;
     scenario::validate(&cfg, &args.scenario)?;
     if !cfg.faults.is_empty() {
         return Err(CliError::BadInput(format!(
@@ -122,6 +135,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         scenario: cfg.name.clone(),
         seed: cfg.seed,
         transport: args.transport_name().to_string(),
+        set,
         path_ratio: proposed.metrics.path_length_m.total
             / leader_follower.metrics.path_length_m.total,
         paper: (cfg.name == "fig21").then(|| PaperFigures {

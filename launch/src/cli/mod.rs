@@ -17,6 +17,7 @@ mod report;
 mod run;
 mod scenarios;
 mod soak;
+mod sweep;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -79,12 +80,15 @@ pub enum Command {
     /// The paper's method against the leader–follower baseline of its §7 on the same scenario
     /// and seed, side by side (default `fig21`, the paper's Fig. 21).
     Compare(compare::CompareArgs),
-    /// Draw the pictures of a run folder or a batch folder into `report/` and `report.md`
+    /// Draw the pictures of a run, batch or sweep folder into `report/` and `report.md`
     /// (`run` and `compare` do it at their end unless `--no-report`).
     Report(report::ReportArgs),
     /// Run many seeds of a scenario in process, in parallel: success rate with a 95 % interval,
     /// batch.csv and batch.json; a stopped batch resumes with the same command.
     Batch(batch::BatchArgs),
+    /// One batch per value of a scenario key (`--param KEY=V1,V2,...`): sweep.csv and a plot of
+    /// the success rate against the value; a stopped sweep resumes with the same command.
+    Sweep(sweep::SweepArgs),
     /// Fly a swarm for minutes or hours in real time while random hunters and the coordinator
     /// are killed and paused; report stalls, lost records, undetected faults and resource growth.
     Soak(soak::SoakArgs),
@@ -236,6 +240,7 @@ pub fn main() -> i32 {
         Some(Command::Host(args)) => host(&args),
         Some(Command::Bench(args)) => bench::bench(args),
         Some(Command::Batch(args)) => batch::batch(args),
+        Some(Command::Sweep(args)) => sweep::sweep(args),
         Some(Command::Soak(args)) => soak::soak(args),
         Some(Command::Agent(agent)) => {
             return match agent {

@@ -1,4 +1,4 @@
-//! `swarmhunt report DIR`: the pictures and report.md of a run folder or a batch folder.
+//! `swarmhunt report DIR`: the pictures and report.md of a run, batch or sweep folder.
 
 use std::path::{Path, PathBuf};
 
@@ -13,12 +13,15 @@ Examples:
   # draw the pictures of a run folder again (runs/s1/report.md)
   swarmhunt report runs/s1
   # a batch folder: capture times, failing seeds and the success rate
-  swarmhunt report runs/clutter";
+  swarmhunt report runs/clutter
+  # a sweep folder: the success rate against the swept value (sweep.csv refreshed too)
+  swarmhunt report runs/noise";
 
 #[derive(Debug, Args)]
 #[command(after_help = EXAMPLES)]
 pub struct ReportArgs {
-    /// A run folder (from `swarmhunt run`) or a batch folder (from `swarmhunt batch`).
+    /// A run folder (from `swarmhunt run`), a batch folder (from `swarmhunt batch`) or a sweep
+    /// folder (from `swarmhunt sweep`).
     pub dir: PathBuf,
 }
 

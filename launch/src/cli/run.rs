@@ -2,7 +2,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use swarmhunt_shared::scenario::{self, Mode, PlannerKind, Profile, Scenario};
+use swarmhunt_shared::scenario::{self, Mode, Override, PlannerKind, Profile, Scenario};
 
 use super::CliError;
 use crate::run_dir::{RunOutcome, claim_run_folder, default_run_dir};
@@ -28,7 +28,9 @@ Examples:
   # fly scenario1 with seed 4 in this process, into runs/s1
   swarmhunt run scenario1 --seed 4 --transport inproc --out runs/s1
   # kill hunter-1 at 5 s of simulated time and restart it 5 s later
-  swarmhunt run scenario2 --kill hunter-1@5 --respawn-after 5";
+  swarmhunt run scenario2 --kill hunter-1@5 --respawn-after 5
+  # any scenario key by its dotted path: noisier sensing and a wider formation
+  swarmhunt run scenario2 --transport inproc --set sensing.noise_m=0.1 --set formation.radius_m=3";
 
 #[derive(Debug, Args)]
 #[command(after_help = EXAMPLES)]
@@ -56,6 +58,11 @@ pub struct RunArgs {
     /// `leader_follower` (the §7.1 baseline).
     #[arg(long, value_name = "KIND")]
     pub planner: Option<String>,
+    /// Set a scenario key by its dotted path, as if the file said it (`sensing.noise_m=0.1`,
+    /// `hunters[0].start=[1,2,0]`); VALUE is TOML, a bare word a string. Checked as the file's
+    /// keys are; wins over the file and the profile. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Run folder (default: runs/<scenario>-<UTC time>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -108,7 +115,16 @@ impl RunArgs {
 
 pub fn run(args: RunArgs) -> Result<(), CliError> {
     let profile = parse_profile(args.profile.as_deref())?;
-    let mut cfg = scenario::load_with(&args.scenario, args.seed, profile)?;
+    let set = parse_set(&args.set)?;
+    let taken = crate::batch::given_flags(&[
+        ("seed", "--seed", args.seed.is_some()),
+        ("profile", "--profile", profile.is_some()),
+        ("planner.kind", "--planner", args.planner.is_some()),
+        ("mode", "--mode", args.mode.is_some()),
+        ("duration_s", "--duration", args.duration.is_some()),
+    ]);
+    scenario::check_set(&set, &taken)?;
+    let mut cfg = scenario::load_set(&args.scenario, args.seed, profile, &set)?;
     if let Some(kind) = parse_planner(args.planner.as_deref())? {
         cfg.planner.kind = kind;
     }
@@ -243,6 +259,14 @@ pub(crate) fn parse_profile(name: Option<&str>) -> Result<Option<Profile>, CliEr
     .transpose()
 }
 
+/// `--set KEY=VALUE`..., each refused with one line naming the key.
+pub(crate) fn parse_set(texts: &[String]) -> Result<Vec<Override>, CliError> {
+    texts
+        .iter()
+        .map(|t| Override::parse(t).map_err(CliError::from))
+        .collect()
+}
+
 /// `--planner KIND`, refused with one line naming the flag and the kinds there are.
 pub(crate) fn parse_planner(name: Option<&str>) -> Result<Option<PlannerKind>, CliError> {
     name.map(|n| {
@@ -263,7 +287,7 @@ mod tests {
         assert_eq!(job.transport, Transport::Ipc);
         assert_eq!(job.deadline_ms, swarm::DEFAULT_DEADLINE_MS);
         assert!(job.mode.is_none() && job.seed.is_none() && job.duration.is_none());
-        assert!(job.profile.is_none());
+        assert!(job.profile.is_none() && job.set.is_empty());
         assert!(job.out.is_none() && job.kills.is_empty() && job.respawn_after.is_none());
         assert!(!job.quiet && !job.force);
     }

@@ -47,6 +47,10 @@ pub struct SoakArgs {
     /// Seed of the faults' moments and victims.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Set a scenario key of every round by its dotted path, as `swarmhunt run --set` does (not
+    /// `mode`: a soak flies in real time). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Soak folder, one run folder per round (default: runs/soak-<scenario>-<UTC time>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -70,7 +74,12 @@ fn rate(s: &str) -> Result<f64, String> {
 }
 
 pub fn soak(args: SoakArgs) -> Result<(), CliError> {
-    let cfg = scenario::load(&args.scenario)?;
+    let set = super::run::parse_set(&args.set)?;
+    let mut taken =
+        crate::batch::given_flags(&[("duration_s", "--round-s", args.round_s.is_some())]);
+    taken.push(("mode", "a soak flies in real time".into()));
+    scenario::check_set(&set, &taken)?;
+    let cfg = scenario::load_set(&args.scenario, None, None, &set)?;
     let plan = SoakPlan {
         scenario: args.scenario.clone(),
         total: Duration::from_secs_f64(args.minutes * 60.0),
@@ -82,6 +91,7 @@ pub fn soak(args: SoakArgs) -> Result<(), CliError> {
         },
         respawn_after_s: args.respawn_after,
         seed: args.seed,
+        set,
         out: args
             .out
             .clone()

@@ -1,16 +1,17 @@
-//! `swarmhunt report`: pictures drawn from a run folder or a batch folder after the fact, so
+//! `swarmhunt report`: pictures drawn from a run, batch or sweep folder after the fact, so
 //! the simulator itself carries no viewer code. Each picture is written as PNG and SVG into
 //! `report/` beside a `report.md` that shows them all.
 //!
 //! Modules: [`data`] reads a run folder (tolerating a cut-off last line), [`geometry`] the
 //! formation vertices and distances, [`draw`] the plotting helpers and the embedded font,
-//! [`run`] and [`batch`] the two kinds of report.
+//! [`run`], [`batch`] and [`sweep`] the three kinds of report.
 
 pub mod batch;
 pub mod data;
 pub mod draw;
 pub mod geometry;
 pub mod run;
+pub mod sweep;
 
 use std::path::{Path, PathBuf};
 
@@ -55,13 +56,16 @@ pub struct Written {
     pub pictures: Vec<PathBuf>,
 }
 
-/// Writes the report of `dir`: a batch folder if it holds batch.json, else a run folder (whose
-/// report comes with its replay.html, see [`crate::replay`]).
+/// Writes the report of `dir`: a sweep folder if it holds sweep.json, a batch folder if it holds
+/// batch.json, else a run folder (whose report comes with its replay.html, see
+/// [`crate::replay`]).
 pub fn report(dir: &Path) -> Result<Written, ReportError> {
     if !dir.is_dir() {
         return Err(ReportError::bad(dir, "not a folder"));
     }
-    if dir.join(crate::batch::JSON_FILE).is_file() {
+    if dir.join(crate::sweep::JSON_FILE).is_file() {
+        sweep::report(dir)
+    } else if dir.join(crate::batch::JSON_FILE).is_file() {
         batch::report(dir)
     } else {
         // The pictures check the folder first (their errors name what is wrong with it).

@@ -56,6 +56,8 @@ pub struct SoakPlan {
     pub rates: Rates,
     pub respawn_after_s: f64,
     pub seed: u64,
+    /// `--set` of every round's `swarmhunt run`.
+    pub set: Vec<swarmhunt_shared::scenario::Override>,
     pub out: PathBuf,
 }
 
@@ -186,6 +188,9 @@ fn launch(plan: &SoakPlan, exe: &Path, dir: &Path) -> anyhow::Result<Child> {
         .arg(dir);
     if let Some(s) = plan.round_s {
         cmd.arg("--duration").arg(s.to_string());
+    }
+    for o in &plan.set {
+        cmd.arg("--set").arg(o.to_string());
     }
     let log = std::fs::File::create(dir.with_extension("log"))
         .with_context(|| format!("cannot create {}.log", dir.display()))?;

@@ -2,6 +2,7 @@
 
 mod builtin;
 mod faults;
+mod overrides;
 mod placement;
 mod profile;
 mod randomise;
@@ -11,6 +12,7 @@ mod validate;
 pub use builtin::{BUILTIN, builtin};
 use faults::round_faults;
 pub use faults::{FaultPlan, PlannedKill, round_fault, to_ticks};
+pub use overrides::{Override, SET_SOURCE, check_set};
 pub use schema::*;
 pub use validate::validate;
 
@@ -42,11 +44,15 @@ pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
     if let Some(text) = builtin(name_or_path) {
         return parse(text, &format!("<builtin {name_or_path}>"));
     }
-    let path = Path::new(name_or_path);
-    if !path.exists() {
+    parse(&read_file(name_or_path)?, name_or_path)
+}
+
+/// The text of the scenario file at `path`; a missing one is named with the built-ins there are.
+fn read_file(path: &str) -> Result<String, ScenarioError> {
+    if !Path::new(path).exists() {
         let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
         return Err(ScenarioError::new(
-            name_or_path,
+            path,
             "scenario",
             format!(
                 "no such file and not a built-in scenario ({})",
@@ -54,9 +60,8 @@ pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
             ),
         ));
     }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ScenarioError::new(name_or_path, "file", format!("cannot read: {e}")))?;
-    parse(&text, name_or_path)
+    std::fs::read_to_string(path)
+        .map_err(|e| ScenarioError::new(path, "file", format!("cannot read: {e}")))
 }
 
 /// [`load`] with the seed replaced: everything seeded (random obstacles, `[randomise]`) is drawn
@@ -72,19 +77,30 @@ pub fn load_with(
     seed: Option<u64>,
     profile: Option<Profile>,
 ) -> Result<Scenario, ScenarioError> {
-    if seed.is_none() && profile.is_none() {
+    load_set(name_or_path, seed, profile, &[])
+}
+
+/// [`load_with`], and `set` laid over the file's keys in order, as if the file said them
+/// (`overrides.rs`): they win over the seed and the profile given here and over the file, and an
+/// error at a key of `set` names `--set` as its source.
+pub fn load_set(
+    name_or_path: &str,
+    seed: Option<u64>,
+    profile: Option<Profile>,
+    set: &[Override],
+) -> Result<Scenario, ScenarioError> {
+    if seed.is_none() && profile.is_none() && set.is_empty() {
         return load(name_or_path);
     }
-    // Load once first: a missing file or a bad key is reported as `load` reports it.
-    load(name_or_path)?;
+    if set.is_empty() {
+        // Load once first: a missing file or a bad key is reported as `load` reports it.
+        load(name_or_path)?;
+    }
     let text = match builtin(name_or_path) {
         Some(t) => t.to_string(),
-        None => std::fs::read_to_string(name_or_path)
-            .map_err(|e| ScenarioError::new(name_or_path, "file", format!("cannot read: {e}")))?,
+        None => read_file(name_or_path)?,
     };
-    let mut raw: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| ScenarioError::new(name_or_path, "syntax", e.message()))?;
+    let mut raw = table_of(&text, name_or_path)?;
     if let Some(seed) = seed {
         let seed = i64::try_from(seed)
             .map_err(|_| ScenarioError::new(name_or_path, "seed", "must be at most 2^63 - 1"))?;
@@ -93,14 +109,18 @@ pub fn load_with(
     if let Some(profile) = profile {
         raw.insert("profile".into(), toml::Value::String(profile.name().into()));
     }
-    let text = toml::to_string(&raw)
-        .map_err(|e| ScenarioError::new(name_or_path, "(top level)", e.to_string()))?;
-    parse(&text, name_or_path)
+    overrides::apply_all(&mut raw, set)?;
+    parse_table(raw, name_or_path).map_err(|e| overrides::blame(e, set))
 }
 
 /// Parses, validates and resolves scenario text; `file` only names the source in errors.
 pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+    parse_table(table_of(text, file)?, file)
+}
+
+/// The TOML table of scenario text; a syntax error names its line.
+fn table_of(text: &str, file: &str) -> Result<toml::Table, ScenarioError> {
+    text.parse().map_err(|e: toml::de::Error| {
         let line = e
             .span()
             .map(|s| {
@@ -113,7 +133,11 @@ pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
             })
             .unwrap_or_else(|| "syntax".to_string());
         ScenarioError::new(file, line, e.message().replace('\n', " "))
-    })?;
+    })
+}
+
+/// [`parse`] of a table already read.
+fn parse_table(table: toml::Table, file: &str) -> Result<Scenario, ScenarioError> {
     if let Some(key) = first_non_finite(&toml::Value::Table(table.clone()), String::new()) {
         return Err(ScenarioError::new(file, key, "must be a finite number"));
     }
