@@ -8,7 +8,7 @@
 mod keep_clear;
 mod task;
 
-pub use task::{HunterTask, Published, Rejected};
+pub use task::{HunterTask, Lost, Published, Rejected};
 
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::clutter::{Flyable, Moving, floor_under, formation_shift, slide_along};
@@ -22,7 +22,7 @@ use swarmhunt_shared::seeding;
 use crate::avoidance::{Flocking, Neighbour};
 use crate::control::CascadePi;
 use crate::planner::{self, PlanRequest, Planner};
-use crate::sensing::{AlphaFilter, Estimate};
+use crate::sensing::{AlphaFilter, Estimate, OwnEstimator};
 use crate::timing::StageTimer;
 use keep_clear::segment_clear;
 
@@ -80,7 +80,7 @@ pub struct Hunter {
     flocking: Flocking,
     pi: CascadePi,
     rng: ChaCha8Rng,
-    own: AlphaFilter,
+    own: OwnEstimator,
     target: AlphaFilter,
     /// Where a holding hunter stays (Algorithm 1), set when the hold begins.
     hold_anchor: Option<Vec3>,
@@ -163,7 +163,7 @@ impl Hunter {
             planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             pi: CascadePi::new(&cfg.control, v).with_speed_cap(cfg.planner.cruise_speed_mps),
             rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
-            own: AlphaFilter::new(cfg.sensing.filter_gain),
+            own: OwnEstimator::new(cfg),
             target: AlphaFilter::new(cfg.sensing.filter_gain),
             hold_anchor: None,
             lookahead_m: planner::lookahead_m(&cfg.planner, v.max_speed_mps),
@@ -224,9 +224,7 @@ impl Hunter {
         neighbours: &[PeerState],
         orders: Option<&Orders>,
     ) -> Sensed {
-        let me = self
-            .own
-            .update(seen.own.position, seen.own.velocity, self.dt);
+        let me = self.own.update(seen, self.dt);
         let target = seen
             .target
             .or_else(|| orders.and_then(|o| o.target))

@@ -49,6 +49,151 @@ impl AlphaFilter {
     }
 }
 
+/// The hunter's estimate of its own state. With an exact own state (no own noise) the alpha
+/// filter above, as always; with a noisy one (`sensing.own_noise_m`, `own_velocity_noise_mps`) a
+/// Kalman filter that knows the noise and predicts with the acceleration its attitude and thrust
+/// give, as a drone's autopilot fuses its IMU with GNSS or odometry.
+#[derive(Debug, Clone)]
+pub enum OwnEstimator {
+    Alpha(AlphaFilter),
+    Kalman(OwnKalman),
+}
+
+impl OwnEstimator {
+    pub fn new(cfg: &swarmhunt_shared::Scenario) -> Self {
+        let s = &cfg.sensing;
+        let (p, v) = (s.own_noise_m(), s.own_velocity_noise_mps());
+        if p > 0.0 || v > 0.0 {
+            OwnEstimator::Kalman(OwnKalman::new(p, v, &cfg.vehicle))
+        } else {
+            OwnEstimator::Alpha(AlphaFilter::new(s.filter_gain))
+        }
+    }
+
+    /// The estimate after this tick's measurement (`seen`'s own state, attitude and thrust),
+    /// `dt` after the last.
+    pub fn update(&mut self, seen: &Perception, dt: f64) -> Estimate {
+        match self {
+            OwnEstimator::Alpha(a) => a.update(seen.own.position, seen.own.velocity, dt),
+            OwnEstimator::Kalman(k) => k.update(seen, dt),
+        }
+    }
+}
+
+/// Unmodelled acceleration the own-state filter allows for (m/s², per axis): the attitude's lag
+/// within a period, downwash, wind.
+const OWN_PROCESS_ACCEL_MPS2: f64 = 4.0;
+
+/// A constant-acceleration Kalman filter per axis on (position, velocity): it predicts with the
+/// mean of the accelerations the attitude and thrust of the last two measurements give (less
+/// drag on the estimated velocity), then takes in the measured position and velocity, each with
+/// its known noise.
+#[derive(Debug, Clone)]
+pub struct OwnKalman {
+    position_var: f64,
+    velocity_var: f64,
+    mass_kg: f64,
+    drag_coeff: f64,
+    state: Option<OwnTrack>,
+}
+
+/// The own-state filter's belief after a measurement.
+#[derive(Debug, Clone, Copy)]
+struct OwnTrack {
+    /// Per axis: position, velocity, and their covariance [pp, pv, vv].
+    position: [f64; 3],
+    velocity: [f64; 3],
+    covariance: [[f64; 3]; 3],
+    /// The acceleration at the measurement.
+    accel: Vec3,
+}
+
+impl OwnKalman {
+    pub fn new(
+        position_noise_m: f64,
+        velocity_noise_mps: f64,
+        v: &swarmhunt_shared::scenario::VehicleCfg,
+    ) -> Self {
+        // An exact measurement is taken as one good to a millimetre: a vanishing variance
+        // would make the filter's arithmetic ill-conditioned.
+        let var = |s: f64| (s * s).max(1e-6);
+        Self {
+            position_var: var(position_noise_m),
+            velocity_var: var(velocity_noise_mps),
+            mass_kg: v.mass_kg,
+            drag_coeff: v.drag_coeff,
+            state: None,
+        }
+    }
+
+    /// The acceleration the attitude and thrust of `seen` give at velocity `v`.
+    fn accel(&self, seen: &Perception, v: Vec3) -> Vec3 {
+        let a = seen.attitude;
+        swarmhunt_shared::geometry::thrust_axis(a.x, a.y, a.z) * (seen.thrust_n / self.mass_kg)
+            - Vec3::new(0.0, 0.0, swarmhunt_shared::GRAVITY)
+            - v * (self.drag_coeff / self.mass_kg)
+    }
+
+    pub fn update(&mut self, seen: &Perception, dt: f64) -> Estimate {
+        let (zp, zv) = (seen.own.position, seen.own.velocity);
+        let Some(OwnTrack {
+            position: mut p,
+            velocity: mut v,
+            covariance: mut cov,
+            accel: last_accel,
+        }) = self.state
+        else {
+            self.state = Some(OwnTrack {
+                position: [zp.x, zp.y, zp.z],
+                velocity: [zv.x, zv.y, zv.z],
+                covariance: [[self.position_var, 0.0, self.velocity_var]; 3],
+                accel: self.accel(seen, zv),
+            });
+            return Estimate {
+                position: zp,
+                velocity: zv,
+            };
+        };
+        let accel_now = self.accel(seen, Vec3::new(v[0], v[1], v[2]));
+        let a = (last_accel + accel_now) * 0.5;
+        let q = OWN_PROCESS_ACCEL_MPS2 * OWN_PROCESS_ACCEL_MPS2;
+        for i in 0..3 {
+            // Predict.
+            p[i] += v[i] * dt + 0.5 * a[i] * dt * dt;
+            v[i] += a[i] * dt;
+            let [pp, pv, vv] = cov[i];
+            let (pp, pv, vv) = (
+                pp + 2.0 * dt * pv + dt * dt * vv + q * dt.powi(4) / 4.0,
+                pv + dt * vv + q * dt.powi(3) / 2.0,
+                vv + q * dt * dt,
+            );
+            // Take in the position, then the velocity.
+            let s = pp + self.position_var;
+            let (kp, kv) = (pp / s, pv / s);
+            let y = zp[i] - p[i];
+            p[i] += kp * y;
+            v[i] += kv * y;
+            let (pp, pv, vv) = ((1.0 - kp) * pp, (1.0 - kp) * pv, vv - kv * pv);
+            let s = vv + self.velocity_var;
+            let (kp, kv) = (pv / s, vv / s);
+            let y = zv[i] - v[i];
+            p[i] += kp * y;
+            v[i] += kv * y;
+            cov[i] = [pp - kp * pv, (1.0 - kv) * pv, (1.0 - kv) * vv];
+        }
+        self.state = Some(OwnTrack {
+            position: p,
+            velocity: v,
+            covariance: cov,
+            accel: accel_now,
+        });
+        Estimate {
+            position: Vec3::new(p[0], p[1], p[2]),
+            velocity: Vec3::new(v[0], v[1], v[2]),
+        }
+    }
+}
+
 /// How long a thing sensed and then missed is still believed, predicted on at its last velocity
 /// (s): a few missed detections in a row are bridged, a thing truly gone is forgotten soon.
 pub const RECALL_S: f64 = 1.0;
@@ -248,5 +393,73 @@ mod tests {
         // A different cylinder far off is seen; the walker was missed: both are there.
         let seen = recall.fill_in(perception(1, vec![], vec![walker(5.0)]));
         assert_eq!(seen.obstacles.len(), 2);
+    }
+
+    /// A drone flying a weave (its attitude and thrust as the world reports them), its own state
+    /// measured with `noise` m and m/s: the Kalman filter's error against the truth, and the
+    /// measurement's (RMS, m).
+    fn own_estimate_errors(noise: f64) -> (f64, f64) {
+        use rand::SeedableRng;
+        let v = swarmhunt_shared::scenario::VehicleCfg::default();
+        let mut kf = OwnKalman::new(noise, noise, &v);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let (dt, sub) = (0.1, 50);
+        let (mut p, mut vel) = (Vec3::new(0.0, 0.0, 5.0), Vec3::zeros());
+        let (mut err, mut meas) = (0.0, 0.0);
+        let steps = 600;
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            let roll = 0.3 * (0.7 * t).sin();
+            let pitch = 0.25 * (0.45 * t).cos();
+            let axis = swarmhunt_shared::geometry::thrust_axis(roll, pitch, 0.0);
+            let thrust = v.mass_kg * swarmhunt_shared::GRAVITY / axis.z;
+            let noisy = |rng: &mut rand_chacha::ChaCha8Rng| {
+                Vec3::new(
+                    swarmhunt_shared::seeding::gaussian(rng),
+                    swarmhunt_shared::seeding::gaussian(rng),
+                    swarmhunt_shared::seeding::gaussian(rng),
+                ) * noise
+            };
+            let seen = Perception {
+                tick: k,
+                hunter: 0,
+                own: Track {
+                    position: p + noisy(&mut rng),
+                    velocity: vel + noisy(&mut rng),
+                },
+                attitude: Vec3::new(roll, pitch, 0.0),
+                thrust_n: thrust,
+                target: None,
+                drones: Vec::new(),
+                obstacles: Vec::new(),
+            };
+            let e = kf.update(&seen, dt);
+            if k > 20 {
+                err += (e.position - p).norm_squared();
+                meas += (seen.own.position - p).norm_squared();
+            }
+            for _ in 0..sub {
+                let a = axis * (thrust / v.mass_kg)
+                    - Vec3::new(0.0, 0.0, swarmhunt_shared::GRAVITY)
+                    - vel * (v.drag_coeff / v.mass_kg);
+                let h = dt / sub as f64;
+                vel += a * h;
+                p += vel * h;
+            }
+        }
+        let n = (steps - 21) as f64;
+        ((err / n).sqrt(), (meas / n).sqrt())
+    }
+
+    #[test]
+    fn the_own_state_filter_knows_the_noise_and_beats_the_measurement() {
+        let (kf, measured) = own_estimate_errors(0.08);
+        assert!(
+            kf < 0.5 * measured,
+            "filtered {kf} m against measured {measured} m"
+        );
+        // Exact measurements go through (nearly) as they are.
+        let (kf, measured) = own_estimate_errors(0.0);
+        assert!(kf < 0.005 && measured == 0.0, "{kf}");
     }
 }

@@ -4,7 +4,8 @@
 //! `examples/rust-dataflow/node/src/tests.rs`).
 
 use swarmhunt_agents::coordinator::CoordinatorTask;
-use swarmhunt_agents::hunter::{HunterTask, Rejected};
+use swarmhunt_agents::hunter::{HunterTask, Lost, Rejected};
+use swarmhunt_agents::links::Link;
 use swarmhunt_agents::timing::NoTimer;
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::messages::{Assignment, HunterState, Observation, TargetMsg, TickMsg};
@@ -97,11 +98,12 @@ enum Arrival {
     Never,
 }
 
-/// What a scripted run of hunter 0 decided, as bits, and what it rejected.
+/// What a scripted run of hunter 0 decided, as bits, and what it rejected and lost.
 #[derive(Debug, PartialEq)]
 struct Run {
     decisions: Vec<Vec<u64>>,
     rejected: Rejected,
+    lost: Lost,
 }
 
 /// Hunter 0 computes ticks 0..`ticks` over the bus; neighbour states and assignments of
@@ -111,11 +113,30 @@ fn run_hunter(
     ticks: u64,
     states: Arrival,
     assignments: Arrival,
+    inject: impl FnMut(u64, &mut InProcBus),
+) -> Run {
+    run_hunter_in(
+        &four_hunters(),
+        ticks,
+        states,
+        assignments,
+        |_, _| true,
+        inject,
+    )
+}
+
+/// [`run_hunter`] in `cfg`, where only the neighbour states `(sender, tick)` that `sent` lets
+/// through are published.
+fn run_hunter_in(
+    cfg: &Scenario,
+    ticks: u64,
+    states: Arrival,
+    assignments: Arrival,
+    sent: impl Fn(u32, u64) -> bool,
     mut inject: impl FnMut(u64, &mut InProcBus),
 ) -> Run {
-    let cfg = four_hunters();
     let mut bus = InProcBus::new(4);
-    let mut task = HunterTask::new(&cfg, 0);
+    let mut task = HunterTask::new(cfg, 0);
     let mut decisions = Vec::new();
     let due = |arrival: Arrival, k: u64| match arrival {
         Arrival::OnTime => k.checked_sub(1),
@@ -124,7 +145,7 @@ fn run_hunter(
     };
     for k in 0..ticks {
         if let Some(j) = due(states, k) {
-            for i in 1..4 {
+            for i in (1..4).filter(|&i| sent(i, j)) {
                 bus.hunter(i as usize)
                     .publish_state(&neighbour(i, j))
                     .expect("bus");
@@ -155,6 +176,7 @@ fn run_hunter(
     Run {
         decisions,
         rejected: task.rejected,
+        lost: task.lost,
     }
 }
 
@@ -376,4 +398,46 @@ fn a_hunter_the_world_lost_leaves_the_live_set_up_to_the_last_bit() {
     let after = live_after(&mut bus, 1, (1 << 40) | (1 << last));
     assert_eq!((after[40], after[last]), (0, 0), "lost bits 40 and {last}");
     assert_eq!((after[39], after[41]), (1, 1), "the neighbours stay");
+}
+
+/// `[links]`: a neighbour state the link loses is counted, and hunter 0 flies on exactly as if
+/// that state had never been sent — on the older states it has, moved on to now — deciding every
+/// tick. The same fate for the same message, so arrival order cannot matter.
+#[test]
+fn a_state_the_link_loses_is_counted_and_flown_on_as_if_never_sent() {
+    let mut lossy = four_hunters();
+    lossy.links.state_loss = 0.4;
+    let link = Link::new(lossy.seed, 0, 0.4, 0.0, lossy.control_dt_s);
+    let through_link = run_hunter_in(
+        &lossy,
+        30,
+        Arrival::OnTime,
+        Arrival::OnTime,
+        |_, _| true,
+        |_, _| {},
+    );
+    let kept = |i: u32, j: u64| link.usable_from(i, j).is_some();
+    let never_sent = run_hunter_in(
+        &four_hunters(),
+        30,
+        Arrival::OnTime,
+        Arrival::OnTime,
+        kept,
+        |_, _| {},
+    );
+    assert_eq!(through_link.decisions, never_sent.decisions);
+    let dropped = (0..29u64)
+        .flat_map(|j| (1..4u32).map(move |i| (i, j)))
+        .filter(|&(i, j)| !kept(i, j))
+        .count() as u64;
+    assert!(dropped > 10, "{dropped}");
+    assert_eq!(through_link.lost.states, dropped);
+    assert_eq!(
+        through_link.rejected,
+        Rejected::default(),
+        "a loss is no rejection"
+    );
+    // And the losses matter: with every state it decides otherwise.
+    let ideal = run_hunter(30, Arrival::OnTime, Arrival::OnTime, |_, _| {});
+    assert_ne!(ideal.decisions, through_link.decisions);
 }

@@ -71,6 +71,23 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "team-20",
         include_str!("../../../launch/scenarios/team-20.toml"),
     ),
+    // Families under uncertainty: onboard sensing, a poor radio, wind, an evader among walkers.
+    (
+        "noisy-clutter",
+        include_str!("../../../launch/scenarios/noisy-clutter.toml"),
+    ),
+    (
+        "lossy-team",
+        include_str!("../../../launch/scenarios/lossy-team.toml"),
+    ),
+    (
+        "windy-clutter",
+        include_str!("../../../launch/scenarios/windy-clutter.toml"),
+    ),
+    (
+        "evader-walkers",
+        include_str!("../../../launch/scenarios/evader-walkers.toml"),
+    ),
 ];
 
 /// The TOML text of a built-in scenario.

@@ -201,6 +201,30 @@ mod tests {
     }
 
     #[test]
+    fn the_papers_scenarios_under_the_paper_profile_fly_an_ideal_world() {
+        for name in ["scenario1", "scenario2", "fig21"] {
+            let s = scenario::load_with(name, None, Some(Profile::Paper)).expect(name);
+            let sense = &s.sensing;
+            assert_eq!(
+                (
+                    sense.noise_m,
+                    sense.velocity_noise_mps,
+                    sense.dropout,
+                    sense.delay_s
+                ),
+                (0.0, 0.0, 0.0, 0.0),
+                "{name}"
+            );
+            assert_eq!(
+                (sense.own_noise_m(), sense.own_bias_m),
+                (0.0, 0.0),
+                "{name}"
+            );
+            assert!(s.links.is_default() && s.wind.is_calm(), "{name}");
+        }
+    }
+
+    #[test]
     fn the_paper_profile_sets_the_papers_values() {
         let s = parse("profile = \"paper\"\n", "");
         assert_eq!(s.profile, Profile::Paper);
@@ -216,6 +240,12 @@ mod tests {
         assert!(!s.formation.staging);
         assert!(!s.avoidance.dodge);
         assert_eq!(s.sensing.filter_gain, 1.0);
+        // The paper's world is ideal: the profile turns no uncertainty on.
+        let ideal = SensingCfg {
+            filter_gain: 1.0,
+            ..SensingCfg::default()
+        };
+        assert_eq!(s.sensing, ideal);
         // Nothing else moves.
         let d = parse("", "");
         let untouched = Scenario {
