@@ -16,15 +16,32 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use swarmhunt_shared::scenario::{Override, PlannerKind, Profile, SET_SOURCE, ScenarioError};
+use swarmhunt_shared::scenario::{self, Override, PlannerKind, Profile, SET_SOURCE, ScenarioError};
 
-use crate::batch::store::read_progress;
-use crate::batch::{BatchError, BatchKey, Overrides, Percentiles, Plan, Report, SeedRecord, Store};
+use crate::batch::store::{is_empty_out, read_json_args, read_progress};
+use crate::batch::{
+    BatchError, BatchKey, Overrides, Percentiles, Plan, Report, SeedRecord, Store, by_key, fnv1a,
+    taken_keys,
+};
 
 pub const JSON_FILE: &str = "sweep.json";
 pub const CSV_FILE: &str = "sweep.csv";
 /// What errors about the swept key name in place of a file.
 pub const PARAM_SOURCE: &str = "--param";
+
+/// `--param KEY=V1,V2,...`: one override per value ([`Override::parse_list`]), an error named as
+/// the param's.
+pub fn parse_param(text: &str) -> Result<Vec<Override>, BatchError> {
+    Ok(Override::parse_list(text).map_err(as_param)?)
+}
+
+/// `e` named as an error of `--param`.
+fn as_param(e: ScenarioError) -> ScenarioError {
+    ScenarioError {
+        file: PARAM_SOURCE.to_string(),
+        ..e
+    }
+}
 
 /// The columns of sweep.csv.
 pub const CSV_HEADER: &str = "value,runs,successes,success_rate,wilson_95_lo,wilson_95_hi,\
@@ -78,8 +95,8 @@ pub struct SweepPlan {
 
 impl SweepPlan {
     /// Checks everything before anything runs: the values (one per `--param` value, all of one
-    /// key, parsed by [`Override::parse_list`]), the flags, and the scenario with each value
-    /// (loaded once with the first seed, as a batch checks it).
+    /// key, parsed by [`parse_param`]), the flags, and the scenario with each value (loaded once
+    /// with the first seed, as a batch checks it).
     pub fn new(
         scenario: &str,
         values: Vec<Override>,
@@ -93,22 +110,9 @@ impl SweepPlan {
             return Err(BatchError::Args(format!("{PARAM_SOURCE}: no values")));
         };
         let param = first.key().to_string();
-        let as_param = |e: ScenarioError| ScenarioError {
-            file: PARAM_SOURCE.to_string(),
-            ..e
-        };
-        let mut taken = crate::batch::given_flags(&[
-            ("duration_s", "--duration", base.duration_s.is_some()),
-            ("profile", "--profile", base.profile.is_some()),
-            ("planner.kind", "--planner", base.planner.is_some()),
-        ]);
-        taken.push((
-            "seed",
-            "a sweep sets each run's seed (--first-seed, --seeds)".into(),
-        ));
-        if let Some((_, why)) = taken.iter().find(|(key, _)| first.touches(key)) {
-            return Err(ScenarioError::new(PARAM_SOURCE, &param, why.as_str()).into());
-        }
+        // The swept key, as a `--set` of every run, is not one the flags set.
+        scenario::check_set(std::slice::from_ref(first), &taken_keys(&base, "a sweep"))
+            .map_err(as_param)?;
         if let Some(o) = base.set.iter().find(|o| o.touches(&param)) {
             return Err(ScenarioError::new(
                 PARAM_SOURCE,
@@ -138,8 +142,6 @@ impl SweepPlan {
                 plan,
             });
         }
-        let mut set = base.set;
-        set.sort_by(|a, b| a.key().cmp(b.key()));
         Ok(Self {
             key: SweepKey {
                 scenario: scenario.to_string(),
@@ -149,7 +151,7 @@ impl SweepPlan {
                 duration_s: base.duration_s,
                 profile: base.profile,
                 planner: base.planner,
-                set,
+                set: by_key(base.set),
             },
             name: planned[0].plan.name.clone(),
             values: planned,
@@ -159,13 +161,7 @@ impl SweepPlan {
     /// The plan of the sweep recorded in `dir`'s sweep.json, without loading the scenario (so a
     /// sweep folder copied from elsewhere can be reported on): its key and its values.
     pub fn recorded(dir: &Path) -> Result<Self, String> {
-        let path = dir.join(JSON_FILE);
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| format!("cannot read {JSON_FILE}: {e}"))?;
-        let doc: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| format!("{JSON_FILE}: not JSON: {e}"))?;
-        let key: SweepKey = serde_json::from_value(doc["args"].clone())
-            .map_err(|e| format!("{JSON_FILE}: args: {e}"))?;
+        let (doc, key): (_, SweepKey) = read_json_args(dir, JSON_FILE)?;
         let texts: Vec<String> = serde_json::from_value(doc["values"].clone())
             .map_err(|e| format!("{JSON_FILE}: values: {e}"))?;
         let mut values = Vec::with_capacity(texts.len());
@@ -174,7 +170,6 @@ impl SweepPlan {
                 .map_err(|e| format!("{JSON_FILE}: values: {e}"))?;
             let mut set = key.set.clone();
             set.push(setting.clone());
-            set.sort_by(|a, b| a.key().cmp(b.key()));
             let batch = BatchKey {
                 scenario: key.scenario.clone(),
                 first_seed: key.first_seed,
@@ -185,7 +180,7 @@ impl SweepPlan {
                 profile: key.profile,
                 planner: key.planner,
                 shard: None,
-                set,
+                set: by_key(set),
             };
             values.push(Value {
                 folder: folder_name(&setting),
@@ -205,14 +200,27 @@ impl SweepPlan {
         Ok(Self { key, values, name })
     }
 
-    /// Are all values numbers (the plot's x axis is then numeric, else one slot per value)?
+    /// Every value as a number, when every value is one (the plot's x axis is then numeric, else
+    /// one slot per value).
+    pub fn numbers(&self) -> Option<Vec<f64>> {
+        self.values
+            .iter()
+            .map(|v| match v.setting.value() {
+                toml::Value::Integer(i) => Some(*i as f64),
+                toml::Value::Float(f) => Some(*f),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Are all values numbers ([`SweepPlan::numbers`])?
     pub fn numeric(&self) -> bool {
-        self.values.iter().all(|v| {
-            matches!(
-                v.setting.value(),
-                toml::Value::Integer(_) | toml::Value::Float(_)
-            )
-        })
+        self.numbers().is_some()
+    }
+
+    /// How many runs the sweep has: every seed of every value.
+    pub fn runs(&self) -> u64 {
+        self.values.len() as u64 * self.key.seeds
     }
 }
 
@@ -233,10 +241,8 @@ pub fn folder_name(setting: &Override) -> String {
     if safe == text && !safe.starts_with('.') {
         safe
     } else {
-        let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-        });
-        format!("{}-{:08x}", safe.trim_start_matches('.'), hash as u32)
+        let hash = fnv1a(text.as_bytes()) as u32;
+        format!("{}-{hash:08x}", safe.trim_start_matches('.'))
     }
 }
 
@@ -276,9 +282,8 @@ impl Row {
 
     /// The row of `value` from what its batch folder in `dir` holds (nothing: no runs).
     pub fn read(dir: &Path, value: &Value) -> Self {
-        let folder = dir.join(&value.folder);
         let records: std::collections::BTreeMap<u64, SeedRecord> =
-            read_progress(&folder, value.plan.seed_list())
+            read_progress(&batch_dir(dir, value), value.plan.seed_list())
                 .into_iter()
                 .map(|(seed, (_, rec))| (seed, rec))
                 .collect();
@@ -379,14 +384,7 @@ pub fn claim(dir: &Path, plan: &SweepPlan, force: bool) -> Result<bool, BatchErr
         dir: dir.to_path_buf(),
         reason,
     };
-    if dir.exists() && !dir.is_dir() {
-        return Err(out("exists and is not a folder".into()));
-    }
-    let empty = match std::fs::read_dir(dir) {
-        Ok(mut entries) => entries.next().is_none(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
-        Err(e) => return Err(out(format!("cannot read: {e}"))),
-    };
+    let empty = is_empty_out(dir)?;
     let resume = !empty && SweepPlan::recorded(dir).is_ok_and(|r| r.key == plan.key);
     if !empty && !resume && !force {
         return Err(out(
@@ -444,40 +442,36 @@ mod tests {
         assert_eq!(csv_field("say \"hi\", then"), "\"say \"\"hi\"\", then\"");
     }
 
+    /// Why a sweep of `param` over `base` is refused.
+    fn refused(param: &str, base: Overrides) -> String {
+        let values = parse_param(param).expect("list");
+        SweepPlan::new("scenario2", values, 1, 2, base, 1, false)
+            .expect_err(param)
+            .to_string()
+    }
+
     #[test]
     fn a_bad_value_is_named_as_the_param() {
-        let values = Override::parse_list("formation.radius_m=2,-1").expect("list");
-        let e = SweepPlan::new("scenario2", values, 1, 2, Overrides::default(), 1, false)
-            .expect_err("negative radius")
-            .to_string();
+        let e = refused("formation.radius_m=2,-1", Overrides::default());
         assert!(
             e.starts_with("--param: formation.radius_m: value -1: "),
             "{e}"
         );
-        let values = Override::parse_list("sensing.nois_m=0.1").expect("list");
-        let e = SweepPlan::new("scenario2", values, 1, 2, Overrides::default(), 1, false)
-            .expect_err("unknown key")
-            .to_string();
+        let e = refused("sensing.nois_m=0.1", Overrides::default());
         assert!(
             e.starts_with("--param: sensing.nois_m: value 0.1: unknown field"),
             "{e}"
         );
-        let values = Override::parse_list("seed=1,2").expect("list");
-        let e = SweepPlan::new("scenario2", values, 1, 2, Overrides::default(), 1, false)
-            .expect_err("seed")
-            .to_string();
+        let e = refused("seed=1,2", Overrides::default());
         assert!(
             e.starts_with("--param: seed: a sweep sets each run's seed"),
             "{e}"
         );
-        let values = Override::parse_list("sensing.noise_m=0,0.1").expect("list");
         let base = Overrides {
             set: vec![set("sensing={ noise_m = 0.2 }")],
             ..Overrides::default()
         };
-        let e = SweepPlan::new("scenario2", values, 1, 2, base, 1, false)
-            .expect_err("twice")
-            .to_string();
+        let e = refused("sensing.noise_m=0,0.1", base);
         assert!(e.contains("also given as --set sensing="), "{e}");
     }
 

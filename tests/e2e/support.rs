@@ -80,8 +80,8 @@ pub fn run_swarmhunt(args: &[&str], limit: Duration) -> Output {
 }
 
 /// Runs `swarmhunt ARGS` under the watchdog and fails the test, with its stderr, unless it
-/// succeeds.
-pub fn run_ok(args: &[&str], limit: Duration) {
+/// succeeds; returns what it printed.
+pub fn run_ok(args: &[&str], limit: Duration) -> Output {
     let out = run_swarmhunt(args, limit);
     assert!(
         out.status.success(),
@@ -90,6 +90,7 @@ pub fn run_ok(args: &[&str], limit: Duration) {
         out.status,
         String::from_utf8_lossy(&out.stderr)
     );
+    out
 }
 
 /// The parsed summary.json of a run folder.

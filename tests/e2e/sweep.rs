@@ -4,33 +4,16 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::Output;
 use std::time::Duration;
 
-use crate::support::{TempDir, run_swarmhunt};
+use crate::batch::{json, path};
+use crate::support::{TempDir, run_ok, run_swarmhunt};
 
 /// Far above what these short in-process runs need: the limit only turns a hang into a failure.
 const LIMIT: Duration = Duration::from_secs(240);
 
 /// Long enough for scenario2 to capture on most seeds (about 11 s), short enough to take seconds.
 const DURATION: &str = "14";
-
-fn path(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-/// `swarmhunt ARGS`, expected to succeed.
-fn ok(args: &[&str]) -> Output {
-    let out = run_swarmhunt(args, LIMIT);
-    assert!(
-        out.status.success(),
-        "swarmhunt {} failed ({:?}):\n{}",
-        args.join(" "),
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 /// `swarmhunt ARGS`, expected to exit 2 with one line on stderr naming `want`; returns the line.
 fn refused(args: &[&str], want: &str) -> String {
@@ -63,10 +46,6 @@ fn records(dir: &Path) -> BTreeMap<u64, String> {
         );
     }
     by_seed
-}
-
-fn json(text: &str) -> serde_json::Value {
-    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
 }
 
 /// sweep.csv as (header, rows of fields); a field in quotes may hold commas.
@@ -134,7 +113,7 @@ fn a_sweep_writes_a_row_per_value_and_the_plot_and_resumes_without_redoing_a_run
     ];
     let mut first = args.to_vec();
     first.push("--json");
-    let out = ok(&first);
+    let out = run_ok(&first, LIMIT);
     let doc = json(&String::from_utf8_lossy(&out.stdout));
     assert_eq!(
         doc,
@@ -210,7 +189,7 @@ fn a_sweep_writes_a_row_per_value_and_the_plot_and_resumes_without_redoing_a_run
         .map(|r| dir.join(&r[col("batch_dir")]))
         .collect();
     let before: Vec<_> = batches.iter().map(|b| records(b)).collect();
-    let out = ok(&args);
+    let out = run_ok(&args, LIMIT);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("12 of 12 runs already done"), "{err}");
     let after: Vec<_> = batches.iter().map(|b| records(b)).collect();
@@ -224,7 +203,7 @@ fn a_sweep_writes_a_row_per_value_and_the_plot_and_resumes_without_redoing_a_run
     )
     .expect("cut progress.jsonl");
     std::fs::remove_file(dir.join("sweep.csv")).expect("rm sweep.csv");
-    let out = ok(&args);
+    let out = run_ok(&args, LIMIT);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("10 of 12 runs already done"), "{err}");
     let resumed: Vec<_> = batches.iter().map(|b| records(b)).collect();
@@ -247,21 +226,24 @@ fn a_sweep_writes_a_row_per_value_and_the_plot_and_resumes_without_redoing_a_run
 fn a_sweep_of_kinds_names_them_on_its_axis_and_report_redraws_it() {
     let tmp = TempDir::new("sweep-kinds");
     let dir = tmp.join("planners");
-    ok(&[
-        "sweep",
-        "scenario2",
-        "--param",
-        "planner.kind=pso_star,pso",
-        "--seeds",
-        "2",
-        "--duration",
-        DURATION,
-        "--set",
-        "sensing.noise_m=0.05",
-        "--quiet",
-        "--out",
-        path(&dir),
-    ]);
+    run_ok(
+        &[
+            "sweep",
+            "scenario2",
+            "--param",
+            "planner.kind=pso_star,pso",
+            "--seeds",
+            "2",
+            "--duration",
+            DURATION,
+            "--set",
+            "sensing.noise_m=0.05",
+            "--quiet",
+            "--out",
+            path(&dir),
+        ],
+        LIMIT,
+    );
     // The axis is one slot per kind, each named (the SVG writes a text on its own line).
     let svg = picture(&dir, "success_rate");
     for kind in ["pso_star", "pso"] {
@@ -281,7 +263,7 @@ fn a_sweep_of_kinds_names_them_on_its_axis_and_report_redraws_it() {
     );
     std::fs::remove_dir_all(dir.join("report")).expect("rm report/");
     std::fs::remove_file(dir.join("sweep.csv")).expect("rm sweep.csv");
-    let out = ok(&["report", path(&dir)]);
+    let out = run_ok(&["report", path(&dir)], LIMIT);
     assert!(String::from_utf8_lossy(&out.stdout).contains("report.md"));
     picture(&dir, "success_rate");
     assert_eq!(csv(&dir).1.len(), 2, "report did not write sweep.csv again");
@@ -353,26 +335,29 @@ fn a_bad_sweep_is_one_line_and_exit_2_before_anything_runs() {
 fn set_on_run_is_in_the_resolved_scenario() {
     let tmp = TempDir::new("set-run");
     let dir = tmp.join("r");
-    ok(&[
-        "run",
-        "scenario2",
-        "--transport",
-        "inproc",
-        "--duration",
-        "2",
-        "--set",
-        "sensing.noise_m=0.07",
-        "--set",
-        "formation.radius_m=3",
-        "--set",
-        "planner.kind=pso",
-        "--set",
-        "target.behaviour.speed_mps=0.4",
-        "--quiet",
-        "--no-report",
-        "--out",
-        path(&dir),
-    ]);
+    run_ok(
+        &[
+            "run",
+            "scenario2",
+            "--transport",
+            "inproc",
+            "--duration",
+            "2",
+            "--set",
+            "sensing.noise_m=0.07",
+            "--set",
+            "formation.radius_m=3",
+            "--set",
+            "planner.kind=pso",
+            "--set",
+            "target.behaviour.speed_mps=0.4",
+            "--quiet",
+            "--no-report",
+            "--out",
+            path(&dir),
+        ],
+        LIMIT,
+    );
     let text = std::fs::read_to_string(dir.join("scenario.toml")).expect("scenario.toml");
     let s: toml::Table = text.parse().expect("scenario.toml is TOML");
     assert_eq!(s["sensing"]["noise_m"].as_float(), Some(0.07), "{text}");
@@ -477,7 +462,7 @@ fn a_batch_keeps_its_set_in_its_key_and_refuses_other_values_on_resume() {
         a.extend(["--set", value]);
         a
     };
-    ok(&with("sensing.noise_m=0.1"));
+    run_ok(&with("sensing.noise_m=0.1"), LIMIT);
     let doc = json(&std::fs::read_to_string(dir.join("batch.json")).expect("batch.json"));
     assert_eq!(
         doc["args"]["set"],
@@ -502,6 +487,6 @@ fn a_batch_keeps_its_set_in_its_key_and_refuses_other_values_on_resume() {
         "not a batch of these arguments",
     );
     refused(&base, "not a batch of these arguments");
-    ok(&with("sensing.noise_m=0.1"));
+    run_ok(&with("sensing.noise_m=0.1"), LIMIT);
     assert_eq!(records(&dir), before, "a resumed batch ran a seed again");
 }

@@ -183,8 +183,7 @@ impl Plan {
         keep_runs: bool,
     ) -> Result<Self, BatchError> {
         check_counts(first_seed, seeds, overrides.duration_s, jobs)?;
-        let mut set = check_set(&overrides)?;
-        set.sort_by(|a, b| a.key().cmp(b.key()));
+        let set = by_key(check_set(&overrides)?);
         let cfg = seed_config(scenario, first_seed, &overrides)?;
         check_in_process(scenario, &cfg)?;
         Ok(Self {
@@ -274,6 +273,13 @@ fn check_counts(
 /// `--set` of a batch: no key twice (nor one inside another, whose order would matter), none
 /// that a flag of the batch sets too, and not `seed`, which the batch sets for each run.
 pub fn check_set(overrides: &Overrides) -> Result<Vec<Override>, BatchError> {
+    scenario::check_set(&overrides.set, &taken_keys(overrides, "a batch"))?;
+    Ok(overrides.set.clone())
+}
+
+/// The keys the flags of `overrides` set and `seed`, which `who` (`a batch`, `a sweep`) sets for
+/// each run: each with the reason a `--set` of it is refused.
+pub(crate) fn taken_keys(overrides: &Overrides, who: &str) -> Vec<(&'static str, String)> {
     let mut taken = given_flags(&[
         ("duration_s", "--duration", overrides.duration_s.is_some()),
         ("profile", "--profile", overrides.profile.is_some()),
@@ -281,10 +287,16 @@ pub fn check_set(overrides: &Overrides) -> Result<Vec<Override>, BatchError> {
     ]);
     taken.push((
         "seed",
-        "a batch sets each run's seed (--first-seed, --seeds)".into(),
+        format!("{who} sets each run's seed (--first-seed, --seeds)"),
     ));
-    scenario::check_set(&overrides.set, &taken)?;
-    Ok(overrides.set.clone())
+    taken
+}
+
+/// `set` sorted by key, as a batch's and a sweep's key hold it (no two touch, so the order
+/// they were given in does not matter).
+pub(crate) fn by_key(mut set: Vec<Override>) -> Vec<Override> {
+    set.sort_by(|a, b| a.key().cmp(b.key()));
+    set
 }
 
 /// The keys that the flags given (`(key, flag, given)`) set, each with the reason a `--set` of
@@ -343,7 +355,8 @@ pub(crate) fn shell_quote(s: &str) -> String {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
+/// FNV-1a of `bytes` (the scenario fingerprint, a sweep's folder names).
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     })

@@ -4,6 +4,8 @@ use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use serde::de::DeserializeOwned;
+
 use super::record::{SeedRecord, csv, through_line};
 use super::report::Report;
 use super::{BatchError, BatchKey, CSV_FILE, JSON_FILE, PROGRESS_FILE, Plan, RUNS_DIR};
@@ -119,12 +121,21 @@ impl Store {
 
 /// The batch.json of the batch in `dir`, and its key (`args`); `Err` says why there is none.
 pub fn read_batch_json(dir: &Path) -> Result<(serde_json::Value, BatchKey), String> {
-    let text = std::fs::read_to_string(dir.join(JSON_FILE))
-        .map_err(|e| format!("cannot read {JSON_FILE}: {e}"))?;
+    read_json_args(dir, JSON_FILE)
+}
+
+/// The JSON file `name` in `dir` (batch.json, sweep.json) and its `args`, the key a resume
+/// checks; `Err` says why there is none.
+pub fn read_json_args<K: DeserializeOwned>(
+    dir: &Path,
+    name: &str,
+) -> Result<(serde_json::Value, K), String> {
+    let text =
+        std::fs::read_to_string(dir.join(name)).map_err(|e| format!("cannot read {name}: {e}"))?;
     let doc = serde_json::from_str::<serde_json::Value>(&text)
-        .map_err(|e| format!("{JSON_FILE}: not JSON: {e}"))?;
-    let key = serde_json::from_value::<BatchKey>(doc["args"].clone())
-        .map_err(|e| format!("{JSON_FILE}: args: {e}"))?;
+        .map_err(|e| format!("{name}: not JSON: {e}"))?;
+    let key = serde_json::from_value::<K>(doc["args"].clone())
+        .map_err(|e| format!("{name}: args: {e}"))?;
     Ok((doc, key))
 }
 
@@ -143,25 +154,15 @@ fn same_batch(dir: &Path, key: &BatchKey) -> Result<bool, BatchError> {
 /// Makes `dir` the folder of a batch of `key`: returns whether it already holds one (a resume).
 /// A folder holding anything else is refused, or with `force` cleared of a batch's files.
 fn claim(dir: &Path, key: &BatchKey, force: bool) -> Result<bool, BatchError> {
-    let out = |reason: String| BatchError::Out {
-        dir: dir.to_path_buf(),
-        reason,
-    };
-    if dir.exists() && !dir.is_dir() {
-        return Err(out("exists and is not a folder".into()));
-    }
-    let empty = match std::fs::read_dir(dir) {
-        Ok(mut entries) => entries.next().is_none(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
-        Err(e) => return Err(out(format!("cannot read: {e}"))),
-    };
+    let empty = is_empty_out(dir)?;
     let resume = !empty && same_batch(dir, key)?;
     if !empty && !resume {
         if !force {
-            return Err(out(
-                "not empty and not a batch of these arguments (use another folder, or --force to start afresh)"
+            return Err(BatchError::Out {
+                dir: dir.to_path_buf(),
+                reason: "not empty and not a batch of these arguments (use another folder, or --force to start afresh)"
                     .into(),
-            ));
+            });
         }
         for name in [PROGRESS_FILE, CSV_FILE, JSON_FILE] {
             let _ = std::fs::remove_file(dir.join(name));
@@ -169,6 +170,23 @@ fn claim(dir: &Path, key: &BatchKey, force: bool) -> Result<bool, BatchError> {
         let _ = std::fs::remove_dir_all(dir.join(RUNS_DIR));
     }
     Ok(resume)
+}
+
+/// Is the `--out` folder `dir` empty (a missing one is)? A file in its place, or a folder that
+/// cannot be read, is refused.
+pub fn is_empty_out(dir: &Path) -> Result<bool, BatchError> {
+    let out = |reason: String| BatchError::Out {
+        dir: dir.to_path_buf(),
+        reason,
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(out("exists and is not a folder".into()));
+    }
+    match std::fs::read_dir(dir) {
+        Ok(mut entries) => Ok(entries.next().is_none()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(true),
+        Err(e) => Err(out(format!("cannot read: {e}"))),
+    }
 }
 
 /// The records of progress.jsonl in the seed range, each with its line as it was written:

@@ -11,7 +11,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::CliError;
 use crate::batch::slurm::{self, SlurmOptions};
-use crate::batch::{self, BatchError, MergeError, Overrides, Plan, Report, Shard, Store};
+use crate::batch::{
+    self, BatchError, MergeError, Overrides, Percentiles, Plan, Report, Shard, Store,
+};
 use crate::run_dir::default_run_dir;
 
 /// What `swarmhunt batch --help` ends with.
@@ -102,6 +104,17 @@ pub struct RunBatchArgs {
     /// Keep the run folders of successful seeds too (failing ones are always kept).
     #[arg(long)]
     pub keep_runs: bool,
+    #[command(flatten)]
+    pub overrides: OverrideArgs,
+    /// Do not print progress.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// What a batch lays over every seed's scenario ([`Overrides`]): the flags of `swarmhunt batch`
+/// and `swarmhunt sweep`.
+#[derive(Debug, Args)]
+pub struct OverrideArgs {
     /// Override the scenario's duration (s).
     #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
@@ -114,13 +127,22 @@ pub struct RunBatchArgs {
     #[arg(long, value_name = "KIND")]
     pub planner: Option<String>,
     /// Set a scenario key of every seed by its dotted path, as `swarmhunt run --set` does
-    /// (not `seed`: the batch sets it). Part of the batch's identity: a folder of other values
-    /// is not resumed. Repeatable.
+    /// (not `seed`: the batch sets it; in a sweep, not the swept key either). Part of the
+    /// batch's identity: a folder of other values is not resumed. Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Do not print progress.
-    #[arg(long, short)]
-    pub quiet: bool,
+}
+
+impl OverrideArgs {
+    /// The flags parsed, each refused with one line naming it.
+    pub(super) fn parse(&self) -> Result<Overrides, CliError> {
+        Ok(Overrides {
+            duration_s: self.duration,
+            profile: super::run::parse_profile(self.profile.as_deref())?,
+            planner: super::run::parse_planner(self.planner.as_deref())?,
+            set: super::run::parse_set(&self.set)?,
+        })
+    }
 }
 
 #[derive(Debug, Args)]
@@ -200,17 +222,11 @@ fn run_batch(args: RunBatchArgs) -> Result<(), CliError> {
             "--emit: writes the scripts of every shard; leave out --shard".into(),
         ));
     }
-    let overrides = Overrides {
-        duration_s: args.duration,
-        profile: super::run::parse_profile(args.profile.as_deref())?,
-        planner: super::run::parse_planner(args.planner.as_deref())?,
-        set: super::run::parse_set(&args.set)?,
-    };
     let plan = Plan::new(
         scenario,
         args.first_seed,
         seeds,
-        overrides,
+        args.overrides.parse()?,
         args.jobs.unwrap_or_else(cores),
         args.keep_runs,
     )?
@@ -371,15 +387,8 @@ fn print_report(report: &Report, dir: &Path) {
 /// The one-line result: `seeds 100  success 97/100 = 97.0 % (95 % CI 91.5–99.0)  ...`.
 fn table(r: &Report) -> String {
     let c = &r.collisions;
-    let capture = r
-        .capture_time_s
-        .as_ref()
-        .map_or("capture -".to_string(), |p| {
-            format!("capture p50 {:.1} s p90 {:.1} s", p.p50, p.p90)
-        });
-    let exposure = r
-        .exposure_s_max
-        .map_or("-".to_string(), |e| format!("{e:.2} s"));
+    let capture = capture_text(r.capture_time_s.as_ref());
+    let exposure = exposure_text(r.exposure_s_max);
     let seeds = if r.complete {
         r.seeds.to_string()
     } else {
@@ -399,4 +408,16 @@ fn table(r: &Report) -> String {
         c.target,
         r.wall_time_s.elapsed,
     )
+}
+
+/// The capture times of a one-line result: `capture p50 9.8 s p90 12.1 s`, or `capture -`.
+pub(super) fn capture_text(p: Option<&Percentiles>) -> String {
+    p.map_or("capture -".to_string(), |p| {
+        format!("capture p50 {:.1} s p90 {:.1} s", p.p50, p.p90)
+    })
+}
+
+/// The largest downwash exposure: `0.25 s`, or `-` when there is none.
+pub(super) fn exposure_text(exposure_s_max: Option<f64>) -> String {
+    exposure_s_max.map_or("-".to_string(), |e| format!("{e:.2} s"))
 }

@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::CliError;
-use super::batch::{cores, install_interrupt, progress_bar, show};
-use crate::batch::{self, Overrides};
+use super::batch::{
+    OverrideArgs, capture_text, cores, exposure_text, install_interrupt, progress_bar, show,
+};
+use crate::batch;
 use crate::run_dir::default_run_dir;
 use crate::sweep::{self, Row, SweepPlan, SweepReport};
-use swarmhunt_shared::scenario::Override;
 
 /// What `swarmhunt sweep --help` ends with.
 const EXAMPLES: &str = "\
@@ -38,19 +39,9 @@ pub struct SweepArgs {
     /// Runs at a time (default: the number of cores).
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
-    /// Set another scenario key of every run, as `swarmhunt batch --set` does. Repeatable.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
-    /// Override the scenario's duration (s).
-    #[arg(long, value_name = "SECONDS")]
-    pub duration: Option<f64>,
-    /// Lay a profile over every run's scenario (`paper`, `default`), as `swarmhunt run
-    /// --profile` does.
-    #[arg(long, value_name = "NAME")]
-    pub profile: Option<String>,
-    /// Fly every run with this `planner.kind`, as `swarmhunt run --planner` does.
-    #[arg(long, value_name = "KIND")]
-    pub planner: Option<String>,
+    // --duration, --profile, --planner, --set: as `swarmhunt batch` takes them.
+    #[command(flatten)]
+    pub overrides: OverrideArgs,
     /// Sweep folder (default: runs/sweep-<scenario>-<UTC time>/). A folder holding a sweep of
     /// the same arguments is resumed: finished runs are kept, values added to the list run.
     #[arg(long)]
@@ -71,27 +62,12 @@ pub struct SweepArgs {
 }
 
 pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
-    let values = Override::parse_list(&args.param).map_err(|e| {
-        CliError::BadInput(
-            swarmhunt_shared::ScenarioError {
-                file: sweep::PARAM_SOURCE.into(),
-                ..e
-            }
-            .to_string(),
-        )
-    })?;
-    let base = Overrides {
-        duration_s: args.duration,
-        profile: super::run::parse_profile(args.profile.as_deref())?,
-        planner: super::run::parse_planner(args.planner.as_deref())?,
-        set: super::run::parse_set(&args.set)?,
-    };
     let plan = SweepPlan::new(
         &args.scenario,
-        values,
+        sweep::parse_param(&args.param)?,
         args.first_seed,
         args.seeds,
-        base,
+        args.overrides.parse()?,
         args.jobs.unwrap_or_else(cores),
         args.keep_runs,
     )?;
@@ -111,7 +87,7 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
         eprintln!(
             "resuming {}: {done} of {} runs already done",
             dir.display(),
-            plan.values.len() as u64 * plan.key.seeds
+            plan.runs()
         );
     }
     let stop = install_interrupt();
@@ -158,7 +134,7 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
     if interrupted {
         return Err(CliError::Failed(anyhow::anyhow!(
             "interrupted: {runs} of {} runs done; the same command resumes the sweep in {}",
-            plan.values.len() as u64 * plan.key.seeds,
+            plan.runs(),
             dir.display()
         )));
     }
@@ -173,15 +149,8 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
 
 /// One value's result in a line: `sensing.noise_m=0.1  success 97/100 = 97.0 % (95 % CI ...)`.
 fn line(r: &Row, label: &str) -> String {
-    let capture = r
-        .capture_time_s
-        .as_ref()
-        .map_or("capture -".to_string(), |p| {
-            format!("capture p50 {:.1} s p90 {:.1} s", p.p50, p.p90)
-        });
-    let exposure = r
-        .exposure_s_max
-        .map_or("-".to_string(), |e| format!("{e:.2} s"));
+    let capture = capture_text(r.capture_time_s.as_ref());
+    let exposure = exposure_text(r.exposure_s_max);
     format!(
         "{label}  success {}/{} = {:.1} % (95 % CI {:.1}–{:.1})  {capture}  hunter collisions {}  exposure max {exposure}",
         r.successes,
@@ -223,7 +192,7 @@ fn table(report: &SweepReport) -> String {
             r.capture_time_s
                 .as_ref()
                 .map_or("-".into(), |p| format!("{:.1} s", p.p50)),
-            r.exposure_s_max.map_or("-".into(), |e| format!("{e:.2} s")),
+            exposure_text(r.exposure_s_max),
         ));
     }
     text

@@ -24,18 +24,6 @@ pub fn report(dir: &Path) -> Result<Written, ReportError> {
     let doc = SweepReport::new(&plan, rows);
     doc.write(dir).map_err(|e| ReportError::write(&json, e))?;
     let out = pictures_dir(dir)?;
-    let values: Vec<Option<f64>> = plan
-        .values
-        .iter()
-        .map(|v| match v.setting.value() {
-            toml::Value::Integer(i) => Some(*i as f64),
-            toml::Value::Float(f) => Some(*f),
-            _ => None,
-        })
-        .collect();
-    let numeric = plan
-        .numeric()
-        .then(|| values.iter().flatten().copied().collect());
     let pictures = vec![(
         format!("Success rate against {}", plan.key.param),
         render(
@@ -44,7 +32,7 @@ pub fn report(dir: &Path) -> Result<Written, ReportError> {
                 name: &doc.scenario,
                 param: &doc.param,
                 rows: &doc.rows,
-                numeric,
+                numeric: plan.numbers(),
             },
         )?,
     )];
@@ -138,6 +126,12 @@ impl Figure for SuccessRate<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let caption = format!("{}: success rate against {}", self.name, self.param);
         let y = 0.0..105.0;
+        let mut builder = ChartBuilder::on(root);
+        builder
+            .caption(caption, (SANS, 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(55);
         match &self.numeric {
             Some(xs) => {
                 let (lo, hi) = extent(xs.iter().copied());
@@ -147,13 +141,7 @@ impl Figure for SuccessRate<'_> {
                 } else {
                     padded(lo, hi, 0.0, lo.abs().max(1.0))
                 };
-                let mut chart = ChartBuilder::on(root)
-                    .caption(caption, (SANS, 20))
-                    .margin(15)
-                    .x_label_area_size(45)
-                    .y_label_area_size(55)
-                    .build_cartesian_2d(range.clone(), y)
-                    .s()?;
+                let mut chart = builder.build_cartesian_2d(range.clone(), y).s()?;
                 chart
                     .configure_mesh()
                     .x_desc(self.param)
@@ -175,11 +163,7 @@ impl Figure for SuccessRate<'_> {
                 // A discrete range holds its end: 0..n-1 is n slots.
                 let last = self.rows.len().max(1) as i32 - 1;
                 let names: Vec<String> = self.rows.iter().map(|r| r.value.clone()).collect();
-                let mut chart = ChartBuilder::on(root)
-                    .caption(caption, (SANS, 20))
-                    .margin(15)
-                    .x_label_area_size(45)
-                    .y_label_area_size(55)
+                let mut chart = builder
                     .build_cartesian_2d((0..last).into_segmented(), y)
                     .s()?;
                 chart

@@ -36,14 +36,7 @@ pub struct Override {
 impl Override {
     /// Parses `KEY=VALUE`; a bad key or value is a [`ScenarioError`] from [`SET_SOURCE`].
     pub fn parse(text: &str) -> Result<Self, ScenarioError> {
-        let (key, value) = text.split_once('=').ok_or_else(|| {
-            ScenarioError::new(
-                SET_SOURCE,
-                text,
-                "expected KEY=VALUE, e.g. sensing.noise_m=0.1",
-            )
-        })?;
-        let (key, steps) = parse_key(key.trim())?;
+        let (key, steps, value) = split_key(text, "expected KEY=VALUE, e.g. sensing.noise_m=0.1")?;
         let value =
             parse_value(value).map_err(|reason| ScenarioError::new(SET_SOURCE, &key, reason))?;
         Ok(Self { key, steps, value })
@@ -52,14 +45,10 @@ impl Override {
     /// `KEY=V1,V2,...` (a sweep's `--param`): one override per value, in order. Commas inside
     /// brackets, braces or quotes belong to their value (`k=[1,2],[3,4]` is two arrays).
     pub fn parse_list(text: &str) -> Result<Vec<Self>, ScenarioError> {
-        let (key, values) = text.split_once('=').ok_or_else(|| {
-            ScenarioError::new(
-                SET_SOURCE,
-                text,
-                "expected KEY=V1,V2,..., e.g. sensing.noise_m=0,0.1,0.2",
-            )
-        })?;
-        let (key, steps) = parse_key(key.trim())?;
+        let (key, steps, values) = split_key(
+            text,
+            "expected KEY=V1,V2,..., e.g. sensing.noise_m=0,0.1,0.2",
+        )?;
         if values.trim().is_empty() {
             return Err(ScenarioError::new(SET_SOURCE, &key, "no values after ="));
         }
@@ -252,6 +241,19 @@ pub(super) fn blame(mut e: ScenarioError, set: &[Override]) -> ScenarioError {
         e.reason = format!("{} (with --set {})", e.reason, given.join(" --set "));
     }
     e
+}
+
+/// `KEY=REST` cut at its first `=`: the key parsed ([`parse_key`]) and the rest; a text without
+/// `=` is told `expected`.
+fn split_key<'t>(
+    text: &'t str,
+    expected: &str,
+) -> Result<(String, Vec<Step>, &'t str), ScenarioError> {
+    let (key, rest) = text
+        .split_once('=')
+        .ok_or_else(|| ScenarioError::new(SET_SOURCE, text, expected))?;
+    let (key, steps) = parse_key(key.trim())?;
+    Ok((key, steps, rest))
 }
 
 /// A dotted key into its steps, and written back in the form errors use.
