@@ -240,6 +240,9 @@ pub fn faults(
             respawn_after_s,
         )
         .map_err(anyhow::Error::msg)?;
+        if let Some(r) = respawn_after_s {
+            scenario::default_respawns(&mut cfg, r);
+        }
         scenario::validate(&cfg, base)?;
         let dir = out.join(format!("{}-seed{seed}", cfg.name));
         let outcome = swarm::run_ipc(

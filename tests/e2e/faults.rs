@@ -489,3 +489,51 @@ descend_mps = 1.0
     );
     assert_nothing_left(&dir);
 }
+
+/// A `[[faults]]` entry without its own respawn delay, run with `--respawn-after`, is one plan
+/// for the world and the launcher: the run is the same, byte for byte, as `--kill` with the same
+/// `--respawn-after`, and the resolved scenario.toml says when the hunter came back. (Before,
+/// only the launcher knew the respawn, the world did not hold its tick, and it landed on wall
+/// time.)
+#[test]
+fn a_scenario_fault_takes_the_default_respawn_into_the_one_plan() {
+    let tmp = TempDir::new("fault-default-respawn");
+    let file = tmp.join("with-fault.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "{}\n[[faults]]\nagent = \"hunter-1\"\nat_s = 5.0\n",
+            include_str!("../../launch/scenarios/scenario2.toml")
+        ),
+    )
+    .expect("write the scenario");
+    let (from_file, by_flag) = (tmp.join("from-file"), tmp.join("by-flag"));
+    let _guards = (RunGuard::new(&from_file), RunGuard::new(&by_flag));
+    let common = ["--duration", "16", "--respawn-after", "3"];
+    let mut a = vec!["run", file.to_str().expect("utf-8")];
+    a.extend(common);
+    let (out, _) = fly(&a, &from_file);
+    ok(&out);
+    let mut b = vec!["run", "scenario2", "--kill", "hunter-1@5"];
+    b.extend(common);
+    let (out, _) = fly(&b, &by_flag);
+    ok(&out);
+    let resolved: toml::Table = std::fs::read_to_string(from_file.join("scenario.toml"))
+        .expect("scenario.toml")
+        .parse()
+        .expect("TOML");
+    assert_eq!(
+        resolved["faults"][0]["respawn_after_s"].as_float(),
+        Some(3.0),
+        "{resolved}"
+    );
+    let rejoin = |dir: &Path| t(first_event(&events(dir), "rejoin", "hunter-1").expect("rejoin"));
+    assert_eq!(rejoin(&from_file), rejoin(&by_flag));
+    let trajectory = |dir: &Path| std::fs::read(dir.join("trajectory.csv")).expect("trajectory");
+    assert!(
+        trajectory(&from_file) == trajectory(&by_flag),
+        "a fault from the file and one from --kill flew differently"
+    );
+    assert_nothing_left(&from_file);
+    assert_nothing_left(&by_flag);
+}

@@ -73,7 +73,9 @@ pub struct RunArgs {
     /// or `random:K` for K hunters at seeded random times. Repeatable.
     #[arg(long = "kill", value_name = "AGENT@SECONDS|random:K")]
     pub kills: Vec<String>,
-    /// Restart a killed hunter this many simulated seconds after its death.
+    /// Restart a killed hunter this many simulated seconds after its death (also the hunters
+    /// of the scenario's `[[faults]]` without a `respawn_after_s`; the resolved scenario.toml
+    /// records it).
     #[arg(long, value_name = "SECONDS")]
     pub respawn_after: Option<f64>,
     /// Lockstep: how long the world waits for one tick's commands before going on without them (ms).
@@ -151,6 +153,9 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     }
     for spec in &args.kills {
         crate::faults::add_kills(&mut cfg, spec, args.respawn_after).map_err(CliError::BadInput)?;
+    }
+    if let Some(r) = args.respawn_after {
+        scenario::default_respawns(&mut cfg, r);
     }
     scenario::validate(&cfg, &args.scenario)?;
     if args.transport == Transport::Inproc && !cfg.faults.is_empty() {

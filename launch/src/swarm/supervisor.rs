@@ -148,7 +148,7 @@ impl<'a> Supervisor<'a> {
             children: Vec::with_capacity(cfg.hunters.len() + 2),
             monitor: None,
             remote,
-            faults: FaultPlan::with_default_respawn(cfg, opts.respawn_after_s),
+            faults: FaultPlan::new(cfg),
             respawns: Vec::new(),
             crash_loops: CrashLoops::default(),
             killed_by_plan: Vec::new(),

@@ -28,6 +28,21 @@ pub fn round_fault(f: &mut FaultSpec, dt: f64) {
         .map(|r| if r > 0.0 { to_tick(r).max(dt) } else { r });
 }
 
+/// Gives every hunter's fault of `s` that has no respawn delay of its own the run's default
+/// (`--respawn-after`), rounded to ticks: the one fault plan that every process reads, and the
+/// resolved scenario.toml, then hold it (the world holds the respawn's tick; a default known
+/// only to the launcher would land on wall time).
+pub fn default_respawns(s: &mut Scenario, respawn_after_s: f64) {
+    let (n, dt) = (s.hunters.len(), s.control_dt_s);
+    for f in &mut s.faults {
+        let hunter = AgentId::in_swarm(&f.agent, n).is_some_and(|a| a.is_hunter());
+        if hunter && f.respawn_after_s.is_none() {
+            f.respawn_after_s = Some(respawn_after_s);
+            round_fault(f, dt);
+        }
+    }
+}
+
 /// The whole number of control periods of `dt` nearest to `s` seconds.
 pub fn to_ticks(s: f64, dt: f64) -> u64 {
     (s / dt).round() as u64
@@ -50,14 +65,9 @@ pub struct FaultPlan {
 }
 
 impl FaultPlan {
-    /// The plan of `cfg`'s faults (their times are whole ticks after loading).
+    /// The plan of `cfg`'s faults (their times are whole ticks after loading; a run's default
+    /// respawn delay is in them, see [`default_respawns`]).
     pub fn new(cfg: &Scenario) -> Self {
-        Self::with_default_respawn(cfg, None)
-    }
-
-    /// The plan of `cfg`'s faults, a hunter without its own respawn delay coming back after
-    /// `respawn_after_s` if that is given.
-    pub fn with_default_respawn(cfg: &Scenario, respawn_after_s: Option<f64>) -> Self {
         let dt = cfg.control_dt_s;
         let n = cfg.hunters.len();
         let mut kills: Vec<PlannedKill> = cfg
@@ -68,7 +78,6 @@ impl FaultPlan {
                 let at_tick = to_ticks(f.at_s, dt);
                 let respawn_tick = f
                     .respawn_after_s
-                    .or(respawn_after_s)
                     .filter(|_| agent.is_hunter())
                     .map(|r| at_tick + to_ticks(r, dt));
                 Some(PlannedKill {
@@ -161,11 +170,25 @@ mod tests {
         cfg.faults = vec![
             fault("hunter-0", 1.0, None),
             fault("coordinator", 2.0, None),
+            fault("hunter-1", 3.0, Some(1.0)),
         ];
-        let mut plan = FaultPlan::with_default_respawn(&cfg, Some(0.3));
+        default_respawns(&mut cfg, 0.32);
+        // Into the scenario itself, rounded to ticks: the world and the launcher read one plan.
+        assert_eq!(cfg.faults[0].respawn_after_s, Some(0.30000000000000004));
+        assert_eq!(
+            cfg.faults[1].respawn_after_s, None,
+            "the coordinator is not respawned"
+        );
+        assert_eq!(
+            cfg.faults[2].respawn_after_s,
+            Some(1.0),
+            "its own delay wins"
+        );
+        let mut plan = FaultPlan::new(&cfg);
         let kills = plan.due(100);
         assert_eq!(kills[0].respawn_tick, Some(13));
         assert_eq!(kills[1].respawn_tick, None);
+        assert_eq!(kills[2].respawn_tick, Some(40));
     }
 
     #[test]

@@ -11,7 +11,7 @@ mod validate;
 
 pub use builtin::{BUILTIN, builtin};
 use faults::round_faults;
-pub use faults::{FaultPlan, PlannedKill, round_fault, to_ticks};
+pub use faults::{FaultPlan, PlannedKill, default_respawns, round_fault, to_ticks};
 pub use overrides::{Override, SET_SOURCE, check_set};
 pub use schema::*;
 pub use validate::validate;
