@@ -537,3 +537,93 @@ fn a_scenario_fault_takes_the_default_respawn_into_the_one_plan() {
     assert_nothing_left(&from_file);
     assert_nothing_left(&by_flag);
 }
+
+/// The launcher and the agents' binaries in `dir`, with a `swarmhunt-hunter` that starts the
+/// real hunter, except hunter-1 started a second time: that one never says hello (it sleeps),
+/// so the world holds its planned respawn until its wait runs out.
+fn stage_a_hunter_that_never_comes_back(dir: &Path) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let built = crate::support::swarmhunt();
+    let built = built.parent().expect("target folder");
+    for bin in ["swarmhunt", "swarmhunt-world", "swarmhunt-coordinator"] {
+        std::fs::copy(built.join(bin), dir.join(bin)).expect("copy a binary");
+    }
+    std::fs::copy(built.join("swarmhunt-hunter"), dir.join("real-hunter")).expect("copy");
+    let script = dir.join("swarmhunt-hunter");
+    std::fs::write(
+        &script,
+        "#!/bin/sh\ndir=$(dirname \"$0\")\ncase \" $* \" in\n  *\" --id 1 \"*) \
+         if [ -e \"$dir/started-1\" ]; then exec sleep 120; fi; touch \"$dir/started-1\";;\nesac\n\
+         exec \"$dir/real-hunter\" \"$@\"\n",
+    )
+    .expect("write the hunter script");
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+    dir.join("swarmhunt")
+}
+
+/// Ctrl-C while the world holds a tick for a respawned hunter's hello ends the run at once, as
+/// interrupted (exit 130), and the summary is honest: no hello timed out, no deadline was missed
+/// (before, the tick after the hold was flown with every hunter gone, and the run recorded a
+/// deadline miss of hunter-0, hunter-2 and hunter-3).
+#[test]
+fn ctrl_c_during_a_hold_ends_the_run_at_once_with_an_honest_summary() {
+    let tmp = TempDir::new("ctrl-c-hold");
+    let launcher = stage_a_hunter_that_never_comes_back(tmp.path());
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let mut child = std::process::Command::new(&launcher)
+        .args([
+            "run",
+            "scenario2",
+            "--kill",
+            "hunter-1@3",
+            "--respawn-after",
+            "1",
+        ])
+        .args(["--duration", "30", "--quiet", "--no-report", "--out"])
+        .arg(&dir)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start the staged launcher");
+    // The respawn is started; the world now holds its tick for a hello that never comes.
+    let start = std::time::Instant::now();
+    while first_event(
+        &std::fs::read_to_string(dir.join("events.jsonl"))
+            .unwrap_or_default()
+            .lines()
+            .filter_map(|l| serde_json::from_str(l).ok())
+            .collect::<Vec<Value>>(),
+        "respawn",
+        "hunter-1",
+    )
+    .is_none()
+    {
+        assert!(
+            start.elapsed() < LIMIT,
+            "watchdog: hunter-1 was never respawned"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(child.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .expect("SIGINT");
+    let status = finish(&mut child, LIMIT);
+    assert_eq!(status.code(), Some(130), "{status:?}");
+    let ev = events(&dir);
+    for kind in ["hello_timeout", "deadline_miss"] {
+        assert!(
+            ev.iter().all(|e| e["event"] != kind),
+            "a {kind} on record though Ctrl-C cut the hold short: {ev:?}"
+        );
+    }
+    assert!(first_event(&ev, "rejoin", "hunter-1").is_none());
+    let s = summary(&dir);
+    assert_eq!(s["interrupted"], true);
+    assert_eq!(s["latency_us"]["deadline_misses"], 0, "{s}");
+    assert_nothing_left(&dir);
+}

@@ -214,11 +214,20 @@ impl WorldProcess {
 
     /// Lockstep: publish tick k, wait for every command and the assignment of k (or the
     /// deadline), integrate.
+    /// A tick that Ctrl-C (SIGINT/SIGTERM) cuts short is not flown: nobody missed it, and
+    /// the run ends where it was.
     fn lockstep_tick(&mut self) -> anyhow::Result<()> {
         self.hold_for_planned_faults()?;
+        if self.stop.stopped() {
+            return Ok(());
+        }
         self.task.begin_tick(&mut self.ep, RUN_RUNNING)?;
         let published = Instant::now();
-        if let Some(rtt) = self.collect_tick(published)? {
+        let rtt = self.collect_tick(published)?;
+        if self.stop.stopped() {
+            return Ok(());
+        }
+        if let Some(rtt) = rtt {
             self.record_round_trip(rtt);
         }
         self.give_up_on_the_silent()?;
@@ -336,7 +345,7 @@ impl WorldProcess {
     }
 
     /// Takes in the messages of the tick until they are all in — returns the round trip (ns)
-    /// — or the deadline passes. Whoever is late is checked on every `SWEEP_AFTER`.
+    /// — or the deadline passes (a miss), or Ctrl-C comes (not a miss). Whoever is late is checked on every `SWEEP_AFTER`.
     fn collect_tick(&mut self, published: Instant) -> anyhow::Result<Option<u64>> {
         let mut last_sweep = published;
         loop {
@@ -359,7 +368,10 @@ impl WorldProcess {
                 last_sweep = Instant::now();
                 continue;
             }
-            if waited >= self.deadline || self.stop.stopped() {
+            if self.stop.stopped() {
+                return Ok(None);
+            }
+            if waited >= self.deadline {
                 self.deadline_misses += 1;
                 let missing: Vec<String> = self
                     .task
