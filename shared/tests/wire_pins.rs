@@ -96,7 +96,7 @@ fn hunter_state_layout_is_pinned() {
 #[test]
 fn command_layout_is_pinned() {
     pin_layout!(Command, size 120, align 8, {
-        id @ 0, _pad @ 4, tick @ 8, t_send_ns @ 16, roll @ 24, pitch @ 32, yaw @ 40,
+        id @ 0, pid @ 4, tick @ 8, t_send_ns @ 16, roll @ 24, pitch @ 32, yaw @ 40,
         thrust_n @ 48, stage_ns @ 56, tick_delivery_ns @ 88, obs_delivery_ns @ 96,
         assign_delivery_ns @ 104, recv_ns @ 112,
     });

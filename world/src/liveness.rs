@@ -44,6 +44,11 @@ impl Processes {
     /// Notes the process behind `h` (`losses`: the agent's losses recorded so far); returns
     /// the agent if its earlier process is gone and its death was not recorded since that
     /// process said hello.
+    /// The process hunter `i`'s hellos came from last.
+    fn hunter_pid(&self, i: usize) -> Option<u32> {
+        self.hunters.get(i).copied().flatten().map(|b| b.pid)
+    }
+
     fn note(&mut self, h: &Hello, losses: impl Fn(AgentId) -> u32) -> Option<AgentId> {
         let (slot, agent) = match h.role() {
             Some(Role::Hunter) => (
@@ -86,6 +91,12 @@ fn greet(
     rec: &mut Recorder,
     h: &Hello,
 ) -> anyhow::Result<()> {
+    if h.role() == Some(Role::Hunter)
+        && let Some(before) = procs.hunter_pid(h.id as usize)
+        && before != h.pid
+    {
+        task.process_replaced(h.id as usize, before);
+    }
     if let Some(replaced) = procs.note(h, |a| task.losses(a)) {
         // Its predecessor died unseen: lost now (a no-op if it was known lost already).
         lose(task, replaced, "hello of a new process", rec)?;

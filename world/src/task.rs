@@ -28,9 +28,16 @@ pub struct WorldTask {
     /// How many times each agent was found gone (hunters by id, then the coordinator): a hello
     /// tells from it whether its predecessor's death was already recorded.
     losses: Vec<u32>,
+    /// The processes each hunter was flown by and is no longer (a successor said hello), the
+    /// newest few: what they still had queued is not applied.
+    replaced: Vec<Vec<u32>>,
     scratch_cmds: Vec<Command>,
     scratch_assign: Vec<Assignment>,
 }
+
+/// How many replaced processes of one hunter are remembered: more than a crash loop leaves
+/// queued at once.
+const REPLACED_KEPT: usize = 8;
 
 impl WorldTask {
     pub fn new(cfg: &Scenario) -> Self {
@@ -45,6 +52,7 @@ impl WorldTask {
             lost_at: vec![0; n],
             coordinator_lost: false,
             losses: vec![0; n + 1],
+            replaced: vec![Vec::new(); n],
             scratch_cmds: Vec::new(),
             scratch_assign: Vec::new(),
         }
@@ -92,15 +100,16 @@ impl WorldTask {
     pub fn collect(&mut self, port: &mut dyn WorldPort) -> transport::Result<()> {
         let k = self.world.tick();
         let exact = Window::exact(self.hunters, k);
-        self.scratch_cmds.clear();
-        port.receive_commands(&mut self.scratch_cmds)?;
-        for c in self.scratch_cmds.drain(..) {
+        let mut cmds = std::mem::take(&mut self.scratch_cmds);
+        cmds.clear();
+        port.receive_commands(&mut cmds)?;
+        for c in cmds.drain(..) {
             if c.validate(&exact).is_err() {
                 self.rejected += 1;
                 continue;
             }
             let i = c.id as usize;
-            if self.lost[i] && c.tick <= self.lost_at[i] {
+            if self.lost[i] && c.tick <= self.lost_at[i] || self.sent_by_a_replaced_process(&c) {
                 continue; // sent by the process that died, before it died
             }
             // Heard from again: expected again (a respawned hunter).
@@ -110,6 +119,7 @@ impl WorldTask {
                 *slot = Some(c);
             }
         }
+        self.scratch_cmds = cmds;
         self.scratch_assign.clear();
         port.receive_assignments(&mut self.scratch_assign)?;
         for a in self.scratch_assign.drain(..) {
@@ -178,6 +188,28 @@ impl WorldTask {
         if let Some(l) = self.lost.get_mut(i) {
             *l = false;
         }
+    }
+
+    /// Hunter `i`'s process `pid` is replaced: another process said hello as hunter `i`.
+    /// Whatever `pid` still had queued is not applied, even when the hunter is lost and found
+    /// again within one look at the inbox.
+    pub fn process_replaced(&mut self, i: usize, pid: u32) {
+        let Some(gone) = self.replaced.get_mut(i) else {
+            return;
+        };
+        if !gone.contains(&pid) {
+            if gone.len() == REPLACED_KEPT {
+                gone.remove(0);
+            }
+            gone.push(pid);
+        }
+    }
+
+    /// Was `c` sent by a process that its hunter's successor has replaced?
+    fn sent_by_a_replaced_process(&self, c: &Command) -> bool {
+        self.replaced
+            .get(c.id as usize)
+            .is_some_and(|gone| gone.contains(&c.pid))
     }
 
     pub fn is_lost(&self, i: usize) -> bool {
@@ -270,7 +302,7 @@ impl WorldTask {
                 continue;
             }
             let i = c.id as usize;
-            if self.lost[i] && c.tick <= self.lost_at[i] {
+            if self.lost[i] && c.tick <= self.lost_at[i] || self.sent_by_a_replaced_process(&c) {
                 continue;
             }
             self.world.apply_late_command(i, &c.attitude());

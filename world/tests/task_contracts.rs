@@ -163,3 +163,49 @@ fn a_lost_hunter_goes_to_the_failsafe_and_rejoins_on_its_next_command() {
         [r#"{"t":0.30000000000000004,"wall_s":0.0,"event":"rejoin","agent":"hunter-1"}"#]
     );
 }
+
+/// A hunter whose successor said hello from another process, lost and found again in one look
+/// at the inbox: what the predecessor still had queued — its command for this tick — is not
+/// flown; the successor's is. Before, the predecessor's queued command was taken once the hunter
+/// was found again.
+#[test]
+fn a_replaced_processs_queued_command_is_not_flown() {
+    let cfg = four_hunters();
+    let mut task = WorldTask::new(&cfg);
+    let mut bus = InProcBus::new(4);
+    for _ in 0..2 {
+        tick(&mut task, &mut bus, &[]);
+    }
+    let from = |pid: u32, roll: f64| Command {
+        pid,
+        roll,
+        ..command(1, 2)
+    };
+    task.begin_tick(&mut bus.world(), RUNNING).expect("bus");
+    for i in [0, 2, 3] {
+        bus.hunter(i)
+            .publish_command(&command(i as u32, 2))
+            .expect("bus");
+    }
+    // The predecessor (pid 100) queued its command for tick 2 and died; its successor (pid
+    // 200) said hello: the world loses and finds hunter 1 in one call, as its greeting does.
+    bus.hunter(1).publish_command(&from(100, 0.3)).expect("bus");
+    task.process_replaced(1, 100);
+    task.mark_lost(1);
+    task.mark_found(1);
+    task.collect(&mut bus.world()).expect("bus");
+    assert!(
+        task.pending()[1].is_none(),
+        "the replaced process's command was taken: {:?}",
+        task.pending()[1]
+    );
+    bus.hunter(1)
+        .publish_command(&from(200, -0.1))
+        .expect("bus");
+    task.collect(&mut bus.world()).expect("bus");
+    assert_eq!(
+        task.pending()[1].map(|c| (c.pid, c.roll)),
+        Some((200, -0.1))
+    );
+    assert_eq!(task.rejected, 0, "not malformed: not counted");
+}

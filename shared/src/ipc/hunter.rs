@@ -134,6 +134,7 @@ impl HunterPort for HunterEndpoint {
     }
     fn publish_command(&mut self, m: &Command) -> transport::Result<()> {
         self.cmd.send(Command {
+            pid: std::process::id(),
             tick_delivery_ns: self.tick_delivery_ns,
             obs_delivery_ns: self.obs_delivery_ns,
             assign_delivery_ns: std::mem::take(&mut self.assign_delivery_ns),

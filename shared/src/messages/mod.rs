@@ -262,7 +262,10 @@ pub const STAGE_CONTROL: usize = 3;
 #[type_name("swarmhunt::Command")]
 pub struct Command {
     pub id: u32,
-    pub _pad: u32,
+    /// The sending process (its id, as in its hello), stamped by its transport: once a hunter's
+    /// successor has said hello, what its predecessor still had queued is not applied. 0 in
+    /// process, where there are no processes.
+    pub pid: u32,
     pub tick: u64,
     pub t_send_ns: u64,
     pub roll: f64,
