@@ -49,11 +49,15 @@ impl StopFlag {
     }
 }
 
-/// One tracing subscriber per process, on stderr; `RUST_LOG` wins over the default (`warn`).
-/// Every binary of the project calls this once.
+/// What is logged unless `RUST_LOG` says otherwise: warnings, but none of Zenoh's own (its
+/// failures reach the user once, as our error line; `RUST_LOG=zenoh=debug` shows them).
+pub const DEFAULT_LOG_FILTER: &str = "warn,zenoh=off";
+
+/// One tracing subscriber per process, on stderr; `RUST_LOG` wins over the default
+/// ([`DEFAULT_LOG_FILTER`]). Every binary of the project calls this once.
 pub fn init_tracing() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_LOG_FILTER));
     // Colours only on a terminal: an agent's stderr is a pipe to the launcher (or a host),
     // which keeps its lines in logs.
     let _ = tracing_subscriber::fmt()

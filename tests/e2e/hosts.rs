@@ -534,3 +534,75 @@ fn cut_off_hunter_3(mode: &str, duration_s: &str, cut_at_bytes: u64) -> Vec<Valu
     assert_host_clean(&net, &dir, 0);
     ev
 }
+
+/// What a user reads when a host cannot be reached, or cannot listen: one line, in our words,
+/// without a source path inside Zenoh or a Zenoh log line (before: a `WARN zenoh::net::…` line,
+/// then the error ending `at /root/.cargo/registry/…/orchestrator.rs:388.`).
+#[test]
+fn an_unreachable_host_or_a_bad_listen_address_is_one_line_in_our_words() {
+    let tmp = TempDir::new("zenoh-words");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let lines = |out: &std::process::Output| -> Vec<String> {
+        String::from_utf8_lossy(&out.stderr)
+            .lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(str::to_string)
+            .collect()
+    };
+    let clean = |lines: &[String]| {
+        for l in lines {
+            assert!(!l.contains(".rs:") && !l.contains("zenoh::"), "{l}");
+        }
+    };
+    let out = run_swarmhunt(
+        &[
+            "run",
+            "scenario2",
+            "--hosts",
+            "b=tcp/127.0.0.1:1",
+            "--place",
+            "hunter-1@b",
+            "--quiet",
+            "--out",
+            dir.to_str().expect("utf-8"),
+        ],
+        LIMIT,
+    );
+    let said = lines(&out);
+    assert_eq!(out.status.code(), Some(1), "{said:?}");
+    clean(&said);
+    assert_eq!(said.len(), 1, "{said:?}");
+    assert!(
+        said[0]
+            .starts_with("error: host `b` (tcp/127.0.0.1:1): cannot be reached: nothing answered"),
+        "{said:?}"
+    );
+    // A port that is no port is bad input, named, before anything listens.
+    let out = run_swarmhunt(&["host", "--listen", "tcp/127.0.0.1:99999"], LIMIT);
+    let said = lines(&out);
+    assert_eq!(out.status.code(), Some(2), "{said:?}");
+    assert_eq!(
+        said,
+        [
+            "error: --listen: endpoint `tcp/127.0.0.1:99999` of `listen`: `99999` is not a port (0 to 65535)"
+        ]
+    );
+    // An address that does not resolve: the reason, and only it.
+    let out = run_swarmhunt(
+        &["host", "--listen", "tcp/999.1.1.1:7447", "--insecure"],
+        LIMIT,
+    );
+    let said = lines(&out);
+    assert_eq!(out.status.code(), Some(1), "{said:?}");
+    clean(&said);
+    assert_eq!(
+        said.len(),
+        2,
+        "the --insecure warning and the error: {said:?}"
+    );
+    assert!(
+        said[1].starts_with("error: cannot listen on tcp/999.1.1.1:7447: "),
+        "{said:?}"
+    );
+}

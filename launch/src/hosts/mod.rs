@@ -115,9 +115,15 @@ pub fn parse_host(spec: &str) -> Result<HostSpec, String> {
     let address = endpoint
         .strip_prefix("tcp/")
         .or_else(|| endpoint.strip_prefix("quic/"));
-    if !address.is_some_and(|a| a.contains(':')) {
+    let Some((_, port)) = address.and_then(|a| a.rsplit_once(':')) else {
         return Err(format!(
             "--hosts: endpoint `{endpoint}` of `{name}` is not tcp/ADDR:PORT or quic/ADDR:PORT"
+        ));
+    };
+    let port = port.split(['#', '?']).next().unwrap_or(port);
+    if port.parse::<u16>().is_err() {
+        return Err(format!(
+            "--hosts: endpoint `{endpoint}` of `{name}`: `{port}` is not a port (0 to 65535)"
         ));
     }
     Ok(HostSpec {
@@ -133,17 +139,22 @@ pub fn parse_host(spec: &str) -> Result<HostSpec, String> {
 pub fn exposed_tcp_address(endpoint: &str) -> Option<String> {
     use std::net::ToSocketAddrs;
     let address = endpoint.strip_prefix("tcp/")?;
-    let resolved: Vec<std::net::SocketAddr> = address
-        .to_socket_addrs()
-        .map(Iterator::collect)
-        .unwrap_or_default();
-    let loopback = !resolved.is_empty() && resolved.iter().all(|a| a.ip().is_loopback());
-    (!loopback).then(|| {
-        address
-            .rsplit_once(':')
-            .map_or(address, |(h, _)| h)
-            .to_string()
-    })
+    // Zenoh's endpoint may carry metadata (`#...`) or a config (`?...`) after the address.
+    let address = address.split(['#', '?']).next().unwrap_or(address);
+    // The host alone: a bad port is Zenoh's to refuse, it does not make loopback public.
+    let host = address.rsplit_once(':').map_or(address, |(h, _)| h);
+    let bare = host.trim_start_matches('[').trim_end_matches(']');
+    let loopback = match bare.parse::<std::net::IpAddr>() {
+        Ok(ip) => ip.is_loopback(),
+        Err(_) => {
+            let resolved: Vec<std::net::SocketAddr> = (bare, 0)
+                .to_socket_addrs()
+                .map(Iterator::collect)
+                .unwrap_or_default();
+            !resolved.is_empty() && resolved.iter().all(|a| a.ip().is_loopback())
+        }
+    };
+    (!loopback).then(|| host.to_string())
 }
 
 /// Zenoh settings from `--zenoh-config FILE` (Zenoh's own JSON5 format): TLS certificates,
@@ -191,6 +202,27 @@ fn one_line(e: &impl std::fmt::Display) -> String {
         .rsplit_once(" at /")
         .map_or(text.as_str(), |(head, _)| head);
     text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// A Zenoh error in our words, on one line: what a connection or a listener that failed means
+/// to a user, the rest as Zenoh says it without its source location.
+fn in_our_words(e: &impl std::fmt::Display) -> String {
+    let text = one_line(e);
+    if text.starts_with("Unable to connect to any of") {
+        return format!(
+            "nothing answered within {} s (is `swarmhunt host` listening there, and can this \
+             machine reach it?)",
+            CONNECT_TIMEOUT_MS / 1000
+        );
+    }
+    match text.strip_prefix("Unable to open listener ") {
+        Some(rest) => rest
+            .split_once(": ")
+            .map_or(rest, |(_, why)| why)
+            .trim_end_matches('.')
+            .to_string(),
+        None => text.trim_end_matches('.').to_string(),
+    }
 }
 
 /// Refuses a `quic/` endpoint without `--zenoh-config`: QUIC is TLS 1.3 and needs
@@ -347,12 +379,12 @@ pub(crate) fn open_session(config: zenoh::Config) -> anyhow::Result<zenoh::Sessi
     use zenoh::Wait;
     zenoh::open(config)
         .wait()
-        .map_err(|e| anyhow::anyhow!("{e}"))
+        .map_err(|e| anyhow::anyhow!(in_our_words(&e)))
 }
 
-/// A Zenoh result as an anyhow one.
+/// A Zenoh result as an anyhow one, its error in our words.
 pub(crate) fn z<T>(r: zenoh::Result<T>) -> anyhow::Result<T> {
-    r.map_err(|e| anyhow::anyhow!("{e}"))
+    r.map_err(|e| anyhow::anyhow!(in_our_words(&e)))
 }
 
 /// Names the host whose start failed.
@@ -402,7 +434,29 @@ mod tests {
     }
 
     #[test]
+    fn zenohs_errors_are_said_in_our_words_without_source_paths() {
+        let connect = "Unable to connect to any of [Single(tcp/127.0.0.1:1)]. Timeout! at \
+                       /root/.cargo/registry/src/x/zenoh-1.10.2/src/net/runtime/orchestrator.rs:388.";
+        let said = in_our_words(&connect);
+        assert!(said.starts_with("nothing answered within 3 s"), "{said}");
+        let listen = "Unable to open listener tcp/999.1.1.1:7447: failed to lookup address \
+                      information: Name or service not known at /root/.cargo/registry/src/x/\
+                      zenoh-link-commons-1.10.2/src/lib.rs:62.";
+        assert_eq!(
+            in_our_words(&listen),
+            "failed to lookup address information: Name or service not known"
+        );
+        assert_eq!(
+            in_our_words(&"Other trouble at /a/b.rs:1."),
+            "Other trouble"
+        );
+    }
+
+    #[test]
     fn tcp_beyond_loopback_is_exposed_and_loopback_or_quic_is_not() {
+        // A bad port does not make loopback public: Zenoh refuses the port.
+        assert_eq!(exposed_tcp_address("tcp/127.0.0.1:99999"), None);
+        assert_eq!(exposed_tcp_address("tcp/127.0.0.1:7447#iface=lo"), None);
         for private in ["tcp/127.0.0.1:7447", "tcp/[::1]:7447", "tcp/localhost:7447"] {
             assert_eq!(exposed_tcp_address(private), None, "{private}");
         }
@@ -491,14 +545,22 @@ mod tests {
             "../b=tcp/1.2.3.4:5",
             "b*=tcp/1.2.3.4:5",
             "b/c=tcp/1.2.3.4:5",
+            "b=tcp/127.0.0.1:99999",
+            "b=tcp/127.0.0.1:port",
         ] {
             assert!(parse_host(bad).is_err(), "{bad}");
         }
+        assert_eq!(
+            parse_host("b=tcp/127.0.0.1:99999").map(|h| h.endpoint),
+            Err("--hosts: endpoint `tcp/127.0.0.1:99999` of `b`: `99999` is not a port (0 to 65535)".into())
+        );
         assert!(parse_host("launcher=tcp/1.2.3.4:5").is_err());
         for good in [
             "node-1=tcp/1.2.3.4:5",
             "rack_2=tcp/1.2.3.4:5",
             "c=quic/10.0.0.7:7447",
+            "d=tcp/[::1]:7447",
+            "e=tcp/127.0.0.1:7447#iface=lo",
         ] {
             assert!(parse_host(good).is_ok(), "{good}");
         }
