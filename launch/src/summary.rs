@@ -186,7 +186,14 @@ impl Summary {
             ),
             format!("captured          {capture}"),
             format!("encirclement err  {error}"),
-            format!("collisions        {}", m.collisions),
+            format!(
+                "collisions        {}{}",
+                m.collisions,
+                match m.collisions_by_kind.downed_obstacle {
+                    0 => String::new(),
+                    n => format!(" (and {n} drone(s) already down struck by an obstacle)"),
+                }
+            ),
             format!("min separation    {:.2} m", m.min_separation_m),
             format!("min clearance     {clearance}"),
             format!(

@@ -30,6 +30,15 @@ pub struct CollisionCounts {
     pub hunter_ground: u64,
     pub target_obstacle: u64,
     pub target_ground: u64,
+    /// A walking obstacle ran into a hunter's drone that was already down (landed, or on the
+    /// ground with its process dead): reported, but no collision of the team that flies, and so
+    /// not a failure. Written only when there is one (older records have none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub downed_obstacle: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// What a collision was between, for [`CollisionCounts::record`].
@@ -42,6 +51,8 @@ pub enum CollisionKind {
     Obstacle {
         target: bool,
     },
+    /// An obstacle into a hunter's drone that was down already.
+    DownedObstacle,
     Ground {
         target: bool,
     },
@@ -54,6 +65,7 @@ impl CollisionCounts {
             CollisionKind::Uav { with_target: true } => &mut self.hunter_target,
             CollisionKind::Obstacle { target: false } => &mut self.hunter_obstacle,
             CollisionKind::Obstacle { target: true } => &mut self.target_obstacle,
+            CollisionKind::DownedObstacle => &mut self.downed_obstacle,
             CollisionKind::Ground { target: false } => &mut self.hunter_ground,
             CollisionKind::Ground { target: true } => &mut self.target_ground,
         };
@@ -70,8 +82,21 @@ impl CollisionCounts {
         self.target_obstacle + self.target_ground
     }
 
+    /// The collisions of drones that fly: a downed drone struck is not one.
     pub fn total(&self) -> u64 {
         self.hunter() + self.target()
+    }
+}
+
+impl std::ops::AddAssign for CollisionCounts {
+    fn add_assign(&mut self, o: Self) {
+        self.hunter_hunter += o.hunter_hunter;
+        self.hunter_target += o.hunter_target;
+        self.hunter_obstacle += o.hunter_obstacle;
+        self.hunter_ground += o.hunter_ground;
+        self.target_obstacle += o.target_obstacle;
+        self.target_ground += o.target_ground;
+        self.downed_obstacle += o.downed_obstacle;
     }
 }
 

@@ -580,6 +580,40 @@ mod tests {
         assert_eq!(kinds, ["failsafe", "landed"]);
     }
 
+    /// A walking obstacle into a drone that had landed (its process silent): reported as its
+    /// own kind, no collision of the team that flies (issue 31, item 6).
+    #[test]
+    fn a_walker_into_a_landed_drone_is_a_downed_collision_not_the_teams() {
+        let cfg = one_hunter(
+            "[[obstacles]]\nkind = \"cylinder\"\ncenter = [-9.5, 0.0]\nradius_m = 0.4\n\
+             height_m = 8.0\nvelocity = [0.3, 0.0, 0.0]\n",
+        );
+        let mut w = World::new(&cfg);
+        let mut events = Vec::new();
+        let mut landed_before_hit = false;
+        for _ in 0..400 {
+            let was = w.uavs()[0].status;
+            w.advance(&[None]);
+            events.extend(w.take_events());
+            if w.uavs()[0].status == UavStatus::Crashed {
+                landed_before_hit = was == UavStatus::Landed;
+                break;
+            }
+        }
+        assert!(
+            landed_before_hit,
+            "the walker must reach the drone on the ground"
+        );
+        let c = w.metrics().collisions_by_kind;
+        assert_eq!((c.downed_obstacle, c.hunter(), c.total()), (1, 0, 0));
+        let hit = events
+            .iter()
+            .find(|e| e.event == "collision")
+            .expect("logged");
+        let line = serde_json::to_string(hit).expect("json");
+        assert!(line.contains(r#""downed":true"#), "{line}");
+    }
+
     #[test]
     fn the_target_flies_its_circle() {
         let cfg = one_hunter(

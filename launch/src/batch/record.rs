@@ -14,7 +14,7 @@ pub const MAX_EXPOSURE_S: f64 = 0.5;
 /// so a comparison can cut it off.
 pub const CSV_HEADER: &str = "seed,success,captured,capture_time_s,collisions_hunter_hunter,\
 collisions_hunter_target,collisions_hunter_obstacle,collisions_hunter_ground,collisions_target,\
-min_separation_m,min_obstacle_clearance_m,exposure_s,path_length_m,wall_time_s";
+collisions_downed_obstacle,min_separation_m,min_obstacle_clearance_m,exposure_s,path_length_m,wall_time_s";
 
 /// The figures of one finished run that the batch keeps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -103,6 +103,7 @@ impl SeedRecord {
                     c.hunter_obstacle.to_string(),
                     c.hunter_ground.to_string(),
                     c.target().to_string(),
+                    c.downed_obstacle.to_string(),
                     o3(m.min_separation_m),
                     o3(m.min_obstacle_clearance_m),
                     f3(m.exposure_s),
@@ -111,7 +112,7 @@ impl SeedRecord {
             }
             None => {
                 cols.push("false".into());
-                cols.extend(std::iter::repeat_n(String::new(), 10));
+                cols.extend(std::iter::repeat_n(String::new(), 11));
             }
         }
         cols.push(f3(self.wall_time_s));
@@ -186,12 +187,12 @@ mod tests {
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(
             lines[1],
-            "1,false,false,,1,0,0,0,0,0.800,,0.730,40.000,1.500"
+            "1,false,false,,1,0,0,0,0,0,0.800,,0.730,40.000,1.500"
         );
-        assert_eq!(lines[2], "2,false,false,,,,,,,,,,,0.250");
+        assert_eq!(lines[2], "2,false,false,,,,,,,,,,,,0.250");
         assert_eq!(
             lines[3],
-            "3,true,true,12.250,0,0,0,0,0,0.800,,0.100,40.000,1.500"
+            "3,true,true,12.250,0,0,0,0,0,0,0.800,,0.100,40.000,1.500"
         );
         let cols = CSV_HEADER.split(',').count();
         assert!(lines.iter().all(|l| l.split(',').count() == cols));

@@ -151,12 +151,7 @@ impl CollisionTotals {
         let mut by_kind = CollisionCounts::default();
         for m in metrics {
             let c = &m.collisions;
-            by_kind.hunter_hunter += c.hunter_hunter;
-            by_kind.hunter_target += c.hunter_target;
-            by_kind.hunter_obstacle += c.hunter_obstacle;
-            by_kind.hunter_ground += c.hunter_ground;
-            by_kind.target_obstacle += c.target_obstacle;
-            by_kind.target_ground += c.target_ground;
+            by_kind += *c;
         }
         Self {
             hunter: by_kind.hunter(),

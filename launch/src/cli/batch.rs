@@ -395,7 +395,7 @@ fn table(r: &Report) -> String {
         format!("{} of {} (interrupted)", r.done, r.seeds)
     };
     format!(
-        "seeds {seeds}  success {}/{} = {:.1} % (95 % CI {:.1}–{:.1})  {capture}  collisions hh {} ht {} ho {} hg {} target {}  exposure max {exposure}  wall {:.1} s",
+        "seeds {seeds}  success {}/{} = {:.1} % (95 % CI {:.1}–{:.1})  {capture}  collisions hh {} ht {} ho {} hg {} target {}{}  exposure max {exposure}  wall {:.1} s",
         r.successes,
         r.done,
         100.0 * r.success_rate,
@@ -406,6 +406,10 @@ fn table(r: &Report) -> String {
         c.by_kind.hunter_obstacle,
         c.by_kind.hunter_ground,
         c.target,
+        match c.by_kind.downed_obstacle {
+            0 => String::new(),
+            n => format!(" downed {n}"),
+        },
         r.wall_time_s.elapsed,
     )
 }

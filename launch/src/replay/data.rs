@@ -473,10 +473,18 @@ fn timeline(run_dir: &Path, index: &HashMap<&str, usize>) -> (Vec<Epoch>, Vec<Ma
                     Some(&agent),
                     format!("{agent} hit the ground at {speed_mps:.2} m/s"),
                 ),
-                Collision::Obstacle { agent, obstacle } => mark(
+                Collision::Obstacle {
+                    agent,
+                    obstacle,
+                    downed,
+                } => mark(
                     "collision",
                     Some(&agent),
-                    format!("{agent} hit obstacle {obstacle}"),
+                    if downed {
+                        format!("obstacle {obstacle} hit {agent}, down on the ground")
+                    } else {
+                        format!("{agent} hit obstacle {obstacle}")
+                    },
                 ),
                 Collision::Uav {
                     agents, distance_m, ..

@@ -459,6 +459,7 @@ mod tests {
                 RunEvent::Collision(runfolder::Collision::Obstacle {
                     agent: h.into(),
                     obstacle: 0,
+                    downed: true,
                 }),
             ),
             at(

@@ -138,6 +138,10 @@ pub enum Collision {
     Obstacle {
         agent: String,
         obstacle: usize,
+        /// The drone was down already (landed, or on the ground with its process dead): the
+        /// obstacle walked into it. Not a collision of the team that flies.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        downed: bool,
     },
 }
 
@@ -445,11 +449,24 @@ mod tests {
             RunEvent::Collision(Collision::Obstacle {
                 agent: s("hunter-2"),
                 obstacle: 3,
+                downed: false,
             }),
             Event::new(2.0, "collision")
                 .with("kind", "obstacle")
                 .with("agent", "hunter-2")
                 .with("obstacle", 3),
+        );
+        same(
+            RunEvent::Collision(Collision::Obstacle {
+                agent: s("hunter-2"),
+                obstacle: 3,
+                downed: true,
+            }),
+            Event::new(2.0, "collision")
+                .with("kind", "obstacle")
+                .with("agent", "hunter-2")
+                .with("obstacle", 3)
+                .with("downed", true),
         );
     }
 
@@ -514,6 +531,7 @@ mod tests {
         let obstacle = RunEvent::Collision(Collision::Obstacle {
             agent: s("hunter-1"),
             obstacle: 0,
+            downed: false,
         });
         assert!(obstacle.crashes("hunter-1") && !obstacle.crashes("hunter-0"));
         assert!(

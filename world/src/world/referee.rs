@@ -63,12 +63,22 @@ impl World {
             }
             let p = u.state.position;
             if let Some(k) = self.obstacles.iter().position(|o| o.clearance(&p).0 < body) {
+                // Down already: it did not fly into anything, something walked into it.
+                let downed = i < m - 1
+                    && (u.status == UavStatus::Landed
+                        || u.status == UavStatus::Failsafe && u.state.on_ground());
                 let event = RunEvent::Collision(Collision::Obstacle {
                     agent: u.name.clone(),
                     obstacle: k,
+                    downed,
                 })
                 .at(t);
-                self.crash(&[i], CollisionKind::Obstacle { target: i == m - 1 }, event);
+                let kind = if downed {
+                    CollisionKind::DownedObstacle
+                } else {
+                    CollisionKind::Obstacle { target: i == m - 1 }
+                };
+                self.crash(&[i], kind, event);
             }
         }
     }
