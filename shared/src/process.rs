@@ -31,17 +31,57 @@ pub fn die_with_parent() {
     let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL);
 }
 
-/// A flag set by SIGINT or SIGTERM.
+/// The process's flag for SIGINT and SIGTERM. Its handlers are registered once, by whoever
+/// asks first (a run, a batch, a soak, a host, an agent): a command that flies many runs
+/// (`compare`, `bench faults`) does not pile them up, and a Ctrl-C stops all of them, not only
+/// the run it came in.
 #[derive(Debug, Clone)]
 pub struct StopFlag(Arc<AtomicBool>);
 
+/// The one flag, and whether a second signal ends the process.
+static STOP: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+static SECOND_SIGNAL_EXITS: std::sync::Once = std::sync::Once::new();
+
+/// What [`StopFlag::exit_on_second_signal`] exits with: 128 + SIGINT, as a shell reports it.
+pub const EXIT_ON_SECOND_SIGNAL: i32 = 130;
+
 impl StopFlag {
+    /// The process's flag, its handlers registered on first use.
     pub fn install() -> Self {
-        let flag = Arc::new(AtomicBool::new(false));
-        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
-        }
-        Self(flag)
+        let flag = STOP.get_or_init(|| {
+            let flag = Arc::new(AtomicBool::new(false));
+            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
+            }
+            flag
+        });
+        Self(Arc::clone(flag))
+    }
+
+    /// The process's flag, and from now on a second signal after the first ends the process at
+    /// once with [`EXIT_ON_SECOND_SIGNAL`] (a user who presses Ctrl-C twice means it): for the
+    /// commands whose work is recorded as it goes (a batch, a sweep, a soak), not for agents.
+    pub fn exit_on_second_signal() -> Self {
+        let stop = Self::install();
+        SECOND_SIGNAL_EXITS.call_once(|| {
+            // Signals seen since this call: the shutdown is checked before this signal is
+            // counted (handlers run in the order registered), so only a second one exits.
+            let seen = Arc::new(AtomicBool::new(false));
+            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                let _ = signal_hook::flag::register_conditional_shutdown(
+                    sig,
+                    EXIT_ON_SECOND_SIGNAL,
+                    Arc::clone(&seen),
+                );
+                let _ = signal_hook::flag::register(sig, Arc::clone(&seen));
+            }
+        });
+        stop
+    }
+
+    /// The flag itself, for code that takes an `AtomicBool` (the batch runner).
+    pub fn shared(&self) -> Arc<AtomicBool> {
+        Arc::clone(&self.0)
     }
 
     pub fn stopped(&self) -> bool {
@@ -78,5 +118,19 @@ pub fn run_process<E: std::fmt::Display>(who: &str, body: impl FnOnce() -> Resul
             eprintln!("{who}: {e:#}");
             1
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One flag per process, whoever asks: before, every run of `compare` or `bench faults`
+    /// registered two more handlers that were never removed.
+    #[test]
+    fn the_stop_flag_is_one_per_process() {
+        let (a, b) = (StopFlag::install(), StopFlag::install());
+        assert!(Arc::ptr_eq(&a.0, &b.0));
+        assert!(Arc::ptr_eq(&a.0, &StopFlag::exit_on_second_signal().0));
     }
 }

@@ -180,12 +180,7 @@ impl From<BatchError> for CliError {
 /// Ctrl-C / SIGTERM: the first stops handing out seeds (the running ones finish and are
 /// recorded); a second one ends the process at once — the batch resumes from what was recorded.
 pub(super) fn install_interrupt() -> Arc<AtomicBool> {
-    let flag = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&flag));
-        let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
-    }
-    flag
+    swarmhunt_shared::process::StopFlag::exit_on_second_signal().shared()
 }
 
 impl From<MergeError> for CliError {

@@ -1,8 +1,6 @@
 //! `swarmhunt soak`: the arguments and the report. The soak itself is [`crate::soak`].
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use clap::Args;
@@ -98,10 +96,7 @@ pub fn soak(args: SoakArgs) -> Result<(), CliError> {
             .unwrap_or_else(|| default_run_dir(&format!("soak-{}", cfg.name))),
     };
     let exe = std::env::current_exe().map_err(anyhow::Error::from)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        let _ = signal_hook::flag::register(sig, Arc::clone(&stop));
-    }
+    let stop = swarmhunt_shared::process::StopFlag::install().shared();
     let quiet = args.json;
     let mut progress = |r: &Round| {
         if !quiet {
