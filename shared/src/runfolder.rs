@@ -4,12 +4,17 @@
 //! complete lines.
 
 mod events;
+mod read;
 mod records;
 mod whole_lines;
 
 use whole_lines::WholeLines;
 
 pub use events::{Collision, EventRecord, RunEvent, is_event_line, read_events};
+pub use read::{
+    ReadError, Rows, TrajectoryRecord, Unreadable, parse_obstacles, parse_trajectory, read_bytes,
+    read_obstacles, read_trajectory,
+};
 pub use records::{
     CoordinatorStats, HopLatency, HunterStats, LatencyReport, LostByLink, RejectedByPort,
     WorldStats, read_json, read_latency, read_stats, stats_path, write_stats,

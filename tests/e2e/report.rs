@@ -250,6 +250,92 @@ fn bad_input_is_one_line_and_exit_2() {
     }
 }
 
+/// An empty trajectory.csv and one of random bytes: `report` and `replay` refuse each with the
+/// same one line (they share one reader), naming the file and why, exit 2.
+#[test]
+fn report_and_replay_refuse_an_empty_or_random_trajectory_in_the_same_words() {
+    let tmp = TempDir::new("report-same-words");
+    let scenario = swarmhunt_shared::scenario::load("scenario1")
+        .expect("scenario1")
+        .to_toml();
+    let junk: Vec<u8> = (0..4096u32)
+        .map(|i| (i * 7919 % 251) as u8 | 0x80)
+        .collect();
+    for (tag, bytes, want) in [
+        ("empty", Vec::new(), "trajectory.csv: empty (no header)"),
+        ("junk", junk, "trajectory.csv: not a trajectory.csv"),
+    ] {
+        let dir = tmp.join(tag);
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        std::fs::write(dir.join("scenario.toml"), &scenario).expect("write");
+        std::fs::write(dir.join("trajectory.csv"), &bytes).expect("write");
+        let mut lines = Vec::new();
+        for command in ["report", "replay"] {
+            let out = run_swarmhunt(&[command, path(&dir)], LIMIT);
+            let err = String::from_utf8_lossy(&out.stderr).into_owned();
+            assert_eq!(out.status.code(), Some(2), "{command} {tag}: {err}");
+            assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+            assert!(err.contains(want), "{command} {tag}: {err}");
+            lines.push(err);
+        }
+        assert_eq!(lines[0], lines[1], "report and replay differ on {tag}");
+        assert!(!dir.join("replay.html").exists());
+    }
+}
+
+/// One malformed row in the middle of trajectory.csv: left out by the pictures and the replay
+/// alike, said in one warning line, and `report` writes report.md and the replay.html it links.
+#[test]
+fn a_malformed_middle_row_is_left_out_and_the_report_still_writes_its_replay() {
+    let tmp = TempDir::new("report-malformed");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    run_ok(
+        &[
+            "run",
+            "scenario2",
+            "--transport",
+            "inproc",
+            "--duration",
+            "5",
+            "--no-report",
+            "-q",
+            "--out",
+            path(&dir),
+        ],
+        LIMIT,
+    );
+    let trajectory = dir.join("trajectory.csv");
+    let text = std::fs::read_to_string(&trajectory).expect("trajectory.csv");
+    let mut lines: Vec<&str> = text.lines().collect();
+    assert!(lines.len() > 100, "a short run: {} lines", lines.len());
+    lines[49] = "garbage,not,a,row";
+    std::fs::write(&trajectory, lines.join("\n") + "\n").expect("write");
+
+    let out = run_swarmhunt(&["report", path(&dir)], LIMIT);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning:")).collect();
+    assert_eq!(warnings.len(), 1, "one warning line: {err}");
+    assert!(
+        warnings[0].contains("trajectory.csv") && warnings[0].contains("line 50"),
+        "{err}"
+    );
+    let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    assert!(md.contains("](replay.html)"), "{md}");
+    assert!(
+        dir.join("replay.html").is_file(),
+        "report.md links a replay it did not write"
+    );
+
+    std::fs::remove_file(dir.join("replay.html")).expect("rm");
+    let out = run_swarmhunt(&["replay", path(&dir)], LIMIT);
+    let replay_err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{replay_err}");
+    assert_eq!(replay_err.lines().next(), Some(warnings[0]), "{replay_err}");
+    assert!(dir.join("replay.html").is_file());
+}
+
 #[test]
 fn a_batch_folder_gets_a_batch_report() {
     let tmp = TempDir::new("report-batch");

@@ -21,10 +21,14 @@ pub struct ReplayArgs {
 
 pub fn replay(args: &ReplayArgs) -> Result<(), CliError> {
     let started = std::time::Instant::now();
-    let path = write_replay(&args.run_dir).map_err(|e| match e {
+    let replayed = write_replay(&args.run_dir).map_err(|e| match e {
         ReplayError::BadInput { .. } => CliError::BadInput(e.to_string()),
         ReplayError::Write { .. } => CliError::Failed(anyhow::Error::new(e)),
     })?;
+    for w in &replayed.warnings {
+        eprintln!("warning: {w}");
+    }
+    let path = replayed.path;
     let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
     crate::cli::say!(
         "wrote {} ({:.1} MB in {:.2} s); open it in a browser, no network needed",

@@ -30,6 +30,9 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
         ReportError::BadInput { .. } => CliError::BadInput(e.to_string()),
         ReportError::Write { .. } => CliError::Failed(anyhow::anyhow!(e)),
     })?;
+    for w in &written.warnings {
+        eprintln!("warning: {w}");
+    }
     crate::cli::say!("report            {}", written.page.display());
     Ok(())
 }
@@ -38,8 +41,14 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
 /// a failed run (the run folder is complete without pictures).
 pub fn after_run(dir: &Path, quiet: bool) {
     match report::report(dir) {
-        Ok(w) if !quiet => crate::cli::say!("report            {}", w.page.display()),
-        Ok(_) => {}
+        Ok(w) => {
+            for line in &w.warnings {
+                eprintln!("warning: {line}");
+            }
+            if !quiet {
+                crate::cli::say!("report            {}", w.page.display());
+            }
+        }
         Err(e) => eprintln!("warning: no report: {e}"),
     }
 }

@@ -7,12 +7,12 @@ use serde_json::{Value, json};
 use swarmhunt_shared::Scenario;
 pub use swarmhunt_shared::runfolder::OBSTACLES_FILE;
 use swarmhunt_shared::runfolder::{
-    Collision, EVENTS_FILE, OBSTACLES_HEADER, RunEvent, SCENARIO_FILE, TRAJECTORY_FILE,
-    TRAJECTORY_HEADER, read_events,
+    self, ObstacleKind, ObstacleRow, SCENARIO_FILE, TRAJECTORY_FILE, TrajectoryRecord, UavStatus,
 };
 use swarmhunt_shared::scenario::ObstacleSpec;
 
 use super::ReplayError;
+use super::timeline::{Epoch, Mark, timeline};
 
 /// An obstacle's shape; its position lives in [`ReplayData::obstacle_xyz`].
 #[derive(Debug, Clone, PartialEq)]
@@ -21,28 +21,6 @@ pub struct ObstacleShape {
     pub radius_m: f64,
     /// Cylinders only (they stand on z = 0).
     pub height_m: f64,
-}
-
-/// A new formation: its vertices are the target's position plus `offsets[k]` for `live[k]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Epoch {
-    pub t: f64,
-    pub epoch: u64,
-    pub shape: String,
-    /// Indices into [`ReplayData::agents`].
-    pub live: Vec<usize>,
-    pub offsets: Vec<[f64; 3]>,
-}
-
-/// A mark on the timeline.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mark {
-    pub t: f64,
-    /// kill, lost, respawn, collision, capture, failsafe, gate, ...
-    pub kind: &'static str,
-    /// Index into [`ReplayData::agents`], if the event is about one.
-    pub agent: Option<usize>,
-    pub label: String,
 }
 
 /// A run folder as the page needs it. Per-tick arrays are agent-major (`[agent][tick]`) and
@@ -66,6 +44,9 @@ pub struct ReplayData {
     pub obstacles_per_tick: bool,
     pub epochs: Vec<Epoch>,
     pub marks: Vec<Mark>,
+    /// One line per file with malformed lines left out (the report's pictures leave out the
+    /// same ones).
+    pub warnings: Vec<String>,
 }
 
 /// Reads `run_dir`'s trajectory.csv, scenario.toml, events.jsonl and, when the run wrote one,
@@ -80,14 +61,20 @@ pub fn read_run(run_dir: &Path) -> Result<ReplayData, ReplayError> {
     let scenario = swarmhunt_shared::scenario::parse(&text, &scenario_path.display().to_string())
         .map_err(|e| ReplayError::bad(&scenario_path, e.to_string()))?;
 
-    let trajectory_path = run_dir.join(TRAJECTORY_FILE);
-    let text = read_text(&trajectory_path, "no trajectory")?;
-    let trajectory = parse_trajectory(&text).map_err(|r| ReplayError::bad(&trajectory_path, r))?;
+    let bytes = runfolder::read_bytes(run_dir, TRAJECTORY_FILE, "trajectory")?;
+    let rows = runfolder::read_trajectory(run_dir, &bytes)?;
+    let mut warnings: Vec<String> = rows
+        .warning(&run_dir.join(TRAJECTORY_FILE))
+        .into_iter()
+        .collect();
+    let trajectory = parse_trajectory(&rows.rows);
 
     let obstacles_path = run_dir.join(OBSTACLES_FILE);
     let (obstacles, obstacle_xyz, obstacles_per_tick) = if obstacles_path.exists() {
-        let text = read_text(&obstacles_path, "unreadable")?;
-        let (shapes, xyz) = parse_obstacles(&text, &trajectory.tick_index)
+        let bytes = runfolder::read_bytes(run_dir, OBSTACLES_FILE, "obstacles")?;
+        let rows = runfolder::read_obstacles(run_dir, &bytes)?;
+        warnings.extend(rows.warning(&obstacles_path));
+        let (shapes, xyz) = parse_obstacles(&rows.rows, &trajectory.tick_index)
             .map_err(|r| ReplayError::bad(&obstacles_path, r))?;
         (shapes, xyz, true)
     } else {
@@ -114,6 +101,7 @@ pub fn read_run(run_dir: &Path) -> Result<ReplayData, ReplayError> {
         obstacles_per_tick,
         epochs,
         marks,
+        warnings,
     })
 }
 
@@ -136,67 +124,6 @@ struct Trajectory {
     downwash_az: Vec<f32>,
 }
 
-struct Row<'a> {
-    t: f64,
-    tick: u64,
-    agent: &'a str,
-    role: &'a str,
-    xyz: [f32; 3],
-    downwash_az: f32,
-    status: u8,
-}
-
-fn parse_row(line: &str) -> Option<Row<'_>> {
-    let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 16 {
-        return None;
-    }
-    let num = |i: usize| f[i].parse::<f64>().ok().filter(|v| v.is_finite());
-    let status = match f[15] {
-        "alive" => 0,
-        "failsafe" => 1,
-        "landed" => 2,
-        "crashed" => 3,
-        _ => return None,
-    };
-    Some(Row {
-        t: num(0)?,
-        tick: f[1].parse().ok()?,
-        agent: f[2],
-        role: f[3],
-        xyz: [num(4)? as f32, num(5)? as f32, num(6)? as f32],
-        downwash_az: num(14)? as f32,
-        status,
-    })
-}
-
-/// The data lines of a CSV after checking its header; a malformed last line is dropped (a
-/// killed writer can leave one), a malformed line before it is an error naming its number.
-fn data_lines<'a, T>(
-    text: &'a str,
-    header: &str,
-    parse: impl Fn(&'a str) -> Option<T>,
-) -> Result<Vec<T>, String> {
-    let mut lines = text.lines();
-    match lines.next() {
-        Some(h) if h.trim_end() == header => {}
-        Some(h) => return Err(format!("header is {h:?}, expected {header:?}")),
-        None => return Err("empty (no header)".to_string()),
-    }
-    let lines: Vec<&str> = lines.collect();
-    let last = lines.len().saturating_sub(1);
-    let cut_off = !text.ends_with('\n');
-    let mut rows = Vec::with_capacity(lines.len());
-    for (i, line) in lines.iter().enumerate() {
-        match parse(line) {
-            Some(r) => rows.push(r),
-            None if i == last && (cut_off || line.is_empty()) => {}
-            None => return Err(format!("line {}: malformed row {line:?}", i + 2)),
-        }
-    }
-    Ok(rows)
-}
-
 /// Sort key: hunters by their number, then everyone else in first-seen order.
 fn agent_key(id: &str, first_seen: usize) -> (u8, usize) {
     match id.strip_prefix("hunter-").and_then(|n| n.parse().ok()) {
@@ -205,15 +132,12 @@ fn agent_key(id: &str, first_seen: usize) -> (u8, usize) {
     }
 }
 
-fn parse_trajectory(text: &str) -> Result<Trajectory, String> {
-    let rows = data_lines(text, TRAJECTORY_HEADER, parse_row)?;
-    if rows.is_empty() {
-        return Err("no rows".to_string());
-    }
+/// The rows (at least one, as [`runfolder::read_trajectory`] gives them) on one time axis.
+fn parse_trajectory(rows: &[TrajectoryRecord<'_>]) -> Trajectory {
     let mut seen: Vec<(&str, &str)> = Vec::new();
     let mut times = Vec::new();
     let mut tick_index = HashMap::new();
-    for r in &rows {
+    for r in rows {
         if !seen.iter().any(|(id, _)| *id == r.agent) {
             seen.push((r.agent, r.role));
         }
@@ -239,11 +163,16 @@ fn parse_trajectory(text: &str) -> Result<Trajectory, String> {
     let mut status = vec![0u8; n_agents * n_ticks];
     let mut downwash_az = vec![0f32; n_agents * n_ticks];
     let mut filled = vec![false; n_agents * n_ticks];
-    for r in &rows {
+    for r in rows {
         let k = slot[r.agent] * n_ticks + tick_index[&r.tick];
-        xyz[3 * k..3 * k + 3].copy_from_slice(&r.xyz);
-        status[k] = r.status;
-        downwash_az[k] = r.downwash_az;
+        xyz[3 * k..3 * k + 3].copy_from_slice(&r.position.map(|v| v as f32));
+        status[k] = match r.status {
+            UavStatus::Alive => 0,
+            UavStatus::Failsafe => 1,
+            UavStatus::Landed => 2,
+            UavStatus::Crashed => 3,
+        };
+        downwash_az[k] = r.downwash_az as f32;
         filled[k] = true;
     }
     for a in 0..n_agents {
@@ -255,14 +184,14 @@ fn parse_trajectory(text: &str) -> Result<Trajectory, String> {
             downwash_az[t] = downwash_az[f];
         });
     }
-    Ok(Trajectory {
+    Trajectory {
         agents,
         times,
         tick_index,
         xyz,
         status,
         downwash_az,
-    })
+    }
 }
 
 /// Calls `copy(from, to)` for each unfilled slot: from the last filled one before it, or for a
@@ -284,46 +213,11 @@ fn fill_gaps(filled: &[bool], mut copy: impl FnMut(usize, usize)) {
     }
 }
 
-struct ObstacleRow {
-    tick: u64,
-    index: usize,
-    shape: ObstacleShape,
-    xyz: [f32; 3],
-}
-
-fn parse_obstacle_row(line: &str) -> Option<ObstacleRow> {
-    let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 9 {
-        return None;
-    }
-    let num = |i: usize| f[i].parse::<f64>().ok().filter(|v| v.is_finite());
-    let sphere = match f[3] {
-        "sphere" => true,
-        "cylinder" => false,
-        _ => return None,
-    };
-    Some(ObstacleRow {
-        tick: f[1].parse().ok()?,
-        index: f[2].parse().ok()?,
-        shape: ObstacleShape {
-            sphere,
-            radius_m: num(7)?,
-            height_m: if sphere { 0.0 } else { num(8)? },
-        },
-        xyz: [
-            num(4)? as f32,
-            num(5)? as f32,
-            if sphere { num(6)? as f32 } else { 0.0 },
-        ],
-    })
-}
-
 /// obstacles.csv on the trajectory's ticks (rows of other ticks are left out).
 fn parse_obstacles(
-    text: &str,
+    rows: &[ObstacleRow],
     tick_index: &HashMap<u64, usize>,
 ) -> Result<(Vec<ObstacleShape>, Vec<f32>), String> {
-    let rows = data_lines(text, OBSTACLES_HEADER, parse_obstacle_row)?;
     let count = rows.iter().map(|r| r.index + 1).max().unwrap_or(0);
     if count > 10_000 {
         return Err(format!(
@@ -334,11 +228,30 @@ fn parse_obstacles(
     let n_ticks = tick_index.len();
     let mut xyz = vec![0f32; count * n_ticks * 3];
     let mut filled = vec![false; count * n_ticks];
-    for r in &rows {
-        shapes[r.index].get_or_insert_with(|| r.shape.clone());
+    for r in rows {
+        let (shape, z) = match r.kind {
+            ObstacleKind::Sphere => (
+                ObstacleShape {
+                    sphere: true,
+                    radius_m: r.radius_m,
+                    height_m: 0.0,
+                },
+                r.position[2],
+            ),
+            ObstacleKind::Cylinder { height_m } => (
+                ObstacleShape {
+                    sphere: false,
+                    radius_m: r.radius_m,
+                    height_m,
+                },
+                0.0,
+            ),
+        };
+        shapes[r.index].get_or_insert(shape);
         if let Some(&k) = tick_index.get(&r.tick) {
             let k = r.index * n_ticks + k;
-            xyz[3 * k..3 * k + 3].copy_from_slice(&r.xyz);
+            let [x, y, _] = r.position;
+            xyz[3 * k..3 * k + 3].copy_from_slice(&[x as f32, y as f32, z as f32]);
             filled[k] = true;
         }
     }
@@ -382,128 +295,6 @@ fn static_obstacles(scenario: &Scenario) -> (Vec<ObstacleShape>, Vec<f32>) {
         }
     }
     (shapes, xyz)
-}
-
-/// The formations and the marks of events.jsonl (whose torn lines `read_events` leaves out).
-fn timeline(run_dir: &Path, index: &HashMap<&str, usize>) -> (Vec<Epoch>, Vec<Mark>) {
-    let mut epochs = Vec::new();
-    let mut marks = Vec::new();
-    if !run_dir.join(EVENTS_FILE).exists() {
-        return (epochs, marks);
-    }
-    let who = |a: &str| index.get(a).copied();
-    for rec in read_events(run_dir) {
-        let t = rec.t;
-        let mut mark = |kind: &'static str, agent: Option<&str>, label: String| {
-            marks.push(Mark {
-                t,
-                kind,
-                agent: agent.and_then(who),
-                label,
-            });
-        };
-        match rec.event {
-            RunEvent::Assignment {
-                epoch,
-                live,
-                shape,
-                offsets,
-                ..
-            } => {
-                // `offsets[k]` is the vertex of `live[k]`.
-                let (live, offsets) = live
-                    .iter()
-                    .zip(&offsets)
-                    .filter_map(|(a, o)| match (who(a), o.as_slice()) {
-                        (Some(i), &[x, y, z]) => Some((i, [x, y, z])),
-                        _ => None,
-                    })
-                    .unzip();
-                mark("assignment", None, format!("epoch {epoch}: {shape}"));
-                epochs.push(Epoch {
-                    t,
-                    epoch,
-                    shape,
-                    live,
-                    offsets,
-                });
-            }
-            RunEvent::Gate { go, epoch } => mark(
-                "gate",
-                None,
-                format!("gate {} (epoch {epoch})", if go { "go" } else { "hold" }),
-            ),
-            RunEvent::Kill { agent, signal, .. } => {
-                mark("kill", Some(&agent), format!("{agent} killed ({signal})"))
-            }
-            RunEvent::Lost { agent, via } => {
-                mark("lost", Some(&agent), format!("{agent} lost ({via})"))
-            }
-            RunEvent::Detection { agent, via } => mark(
-                "lost",
-                Some(&agent),
-                format!("coordinator saw {agent} gone ({via})"),
-            ),
-            RunEvent::Respawn { agent, .. } => {
-                mark("respawn", Some(&agent), format!("{agent} respawned"))
-            }
-            RunEvent::NotRespawned { agent, reason } => mark(
-                "respawn",
-                Some(&agent),
-                format!("{agent} not respawned: {reason}"),
-            ),
-            RunEvent::Hang { agent, silent_s } => mark(
-                "hang",
-                Some(&agent),
-                format!("{agent} hung ({silent_s:.1} s silent)"),
-            ),
-            RunEvent::Exit { agent, status, .. } => {
-                mark("exit", Some(&agent), format!("{agent} exited ({status})"))
-            }
-            RunEvent::Failsafe { agent, reason } => mark(
-                "failsafe",
-                Some(&agent),
-                format!("{agent} failsafe: {reason}"),
-            ),
-            RunEvent::Rejoin { agent } => mark("rejoin", Some(&agent), format!("{agent} rejoined")),
-            RunEvent::Landed { agent } => mark("landed", Some(&agent), format!("{agent} landed")),
-            RunEvent::Collision(c) => match c {
-                Collision::Ground { agent, speed_mps } => mark(
-                    "collision",
-                    Some(&agent),
-                    format!("{agent} hit the ground at {speed_mps:.2} m/s"),
-                ),
-                Collision::Obstacle { agent, obstacle } => mark(
-                    "collision",
-                    Some(&agent),
-                    format!("{agent} hit obstacle {obstacle}"),
-                ),
-                Collision::Uav {
-                    agents, distance_m, ..
-                } => mark(
-                    "collision",
-                    agents.first().map(String::as_str),
-                    format!("{} collided ({distance_m:.2} m)", agents.join(" and ")),
-                ),
-            },
-            RunEvent::Capture {
-                capture_time_s,
-                hunters,
-            } => mark(
-                "capture",
-                None,
-                format!("captured by {hunters} at {capture_time_s:.1} s"),
-            ),
-            RunEvent::Recapture { since_s, hunters } => mark(
-                "capture",
-                None,
-                format!("recaptured by {hunters} ({since_s:.1} s after the loss)"),
-            ),
-            RunEvent::EncirclementLost => mark("lost", None, "encirclement lost".to_string()),
-            _ => {}
-        }
-    }
-    (epochs, marks)
 }
 
 /// Little-endian bytes of `values` in base64 (the page reads them as typed arrays).
@@ -592,6 +383,7 @@ impl ReplayData {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarmhunt_shared::runfolder::{OBSTACLES_HEADER, TRAJECTORY_HEADER};
 
     fn row(t: f64, agent: &str, role: &str, x: f64) -> String {
         format!(
@@ -647,13 +439,30 @@ mod tests {
     }
 
     #[test]
-    fn a_malformed_line_inside_the_file_is_an_error_naming_it() {
+    fn a_malformed_line_inside_the_file_is_left_out_with_one_warning() {
         let mut text = trajectory(2);
         text.insert_str(TRAJECTORY_HEADER.len() + 1, "garbage\n");
         let dir = run_folder("bad", &text, None);
-        let e = read_run(&dir).unwrap_err().to_string();
-        assert!(e.contains("trajectory.csv") && e.contains("line 2"), "{e}");
+        let data = read_run(&dir).expect("the other rows are replayed");
+        assert_eq!(data.times.len(), 2);
+        assert_eq!(data.warnings.len(), 1, "{:?}", data.warnings);
+        let w = &data.warnings[0];
+        assert!(w.contains("trajectory.csv") && w.contains("line 2"), "{w}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_empty_or_random_trajectory_is_refused_as_the_report_refuses_it() {
+        let junk: Vec<u8> = (0..2048u32).map(|i| (i * 31 % 253) as u8 | 0x80).collect();
+        for (tag, bytes) in [("empty", Vec::new()), ("junk", junk)] {
+            let dir = run_folder(tag, "", None);
+            std::fs::write(dir.join(TRAJECTORY_FILE), &bytes).unwrap();
+            let replay = read_run(&dir).unwrap_err().to_string();
+            let report = crate::report::data::read_run(&dir).unwrap_err().to_string();
+            assert_eq!(replay, report);
+            assert!(replay.starts_with(&dir.join(TRAJECTORY_FILE).display().to_string()));
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
     }
 
     #[test]

@@ -9,6 +9,7 @@
 //! stays a few megabytes and the page allocates nothing per frame.
 
 mod data;
+mod timeline;
 
 use std::path::{Path, PathBuf};
 
@@ -37,6 +38,15 @@ pub enum ReplayError {
     },
 }
 
+impl From<swarmhunt_shared::runfolder::ReadError> for ReplayError {
+    fn from(e: swarmhunt_shared::runfolder::ReadError) -> Self {
+        ReplayError::BadInput {
+            path: e.path,
+            reason: e.reason.to_string(),
+        }
+    }
+}
+
 impl ReplayError {
     pub(crate) fn bad(path: &Path, reason: impl Into<String>) -> Self {
         ReplayError::BadInput {
@@ -46,8 +56,17 @@ impl ReplayError {
     }
 }
 
-/// Reads the run folder `run_dir` and writes `run_dir/replay.html`; returns its path.
-pub fn write_replay(run_dir: &Path) -> Result<PathBuf, ReplayError> {
+/// What a replay wrote.
+#[derive(Debug, Clone)]
+pub struct Replayed {
+    /// replay.html.
+    pub path: PathBuf,
+    /// One line per run-folder file with malformed lines left out of the page.
+    pub warnings: Vec<String>,
+}
+
+/// Reads the run folder `run_dir` and writes `run_dir/replay.html`.
+pub fn write_replay(run_dir: &Path) -> Result<Replayed, ReplayError> {
     let data = read_run(run_dir)?;
     let html = render(&data);
     let path = run_dir.join(REPLAY_FILE);
@@ -62,7 +81,10 @@ pub fn write_replay(run_dir: &Path) -> Result<PathBuf, ReplayError> {
                 source,
             }
         })?;
-    Ok(path)
+    Ok(Replayed {
+        path,
+        warnings: data.warnings,
+    })
 }
 
 /// The page for `data`: the template with the scripts and the data inlined.

@@ -1,13 +1,14 @@
-//! A run folder read back for pictures. A world killed mid-write can leave the last line of
-//! trajectory.csv, obstacles.csv or vertices.csv cut off: a last line without its newline is
-//! dropped, and any other line that does not parse is skipped and counted, never fatal.
+//! A run folder read back for pictures. trajectory.csv and obstacles.csv are read by
+//! [`runfolder::read_trajectory`] and [`runfolder::read_obstacles`], the replay's readers too, so
+//! both follow one rule: a cut-off last line is dropped, a malformed line is left out and
+//! counted. vertices.csv (the report's alone) follows the same rule.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use swarmhunt_shared::runfolder::{
-    self, EventRecord, LatencyReport, OBSTACLES_FILE, OBSTACLES_HEADER, RunEvent, SCENARIO_FILE,
-    SUMMARY_FILE, TRAJECTORY_FILE, TRAJECTORY_HEADER, VERTICES_FILE, VERTICES_HEADER,
+    self, EventRecord, LatencyReport, OBSTACLES_FILE, ObstacleKind, ObstacleRow, RunEvent,
+    SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE, TrajectoryRecord, VERTICES_FILE, VERTICES_HEADER,
 };
 
 use super::ReportError;
@@ -74,6 +75,9 @@ pub struct RunData {
     pub capture_tolerance_m: Option<f64>,
     /// Lines of trajectory.csv, obstacles.csv and vertices.csv left out (cut off or unreadable).
     pub skipped_lines: usize,
+    /// One line per file with malformed lines left out (trajectory.csv, obstacles.csv): the
+    /// replay leaves out the same lines, so `report` says it once for both.
+    pub warnings: Vec<String>,
 }
 
 impl RunData {
@@ -109,26 +113,27 @@ impl RunData {
 }
 
 /// Reads the run folder `dir`. Refused (bad input): a folder without trajectory.csv, or one whose
-/// trajectory.csv has no header or no rows.
+/// trajectory.csv or obstacles.csv [`runfolder::read_trajectory`] cannot read.
 pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
     let traj_path = dir.join(TRAJECTORY_FILE);
-    if !traj_path.is_file() {
-        let reason = if dir.join(SCENARIO_FILE).is_file() {
-            "missing: the run wrote no trajectory"
-        } else {
-            "missing: not a run folder (no trajectory.csv, no scenario.toml) nor a batch folder (no batch.json)"
-        };
-        return Err(ReportError::bad(&traj_path, reason));
+    if !traj_path.exists() && !dir.join(SCENARIO_FILE).is_file() {
+        return Err(ReportError::bad(
+            &traj_path,
+            "missing (not a run folder: no trajectory.csv, no scenario.toml; nor a batch folder: no batch.json)",
+        ));
     }
-    let text = read_text(&traj_path)?;
-    let (tracks, mut skipped) =
-        parse_trajectory(&text).map_err(|reason| ReportError::bad(&traj_path, reason))?;
+    let bytes = runfolder::read_bytes(dir, TRAJECTORY_FILE, "trajectory")?;
+    let rows = runfolder::read_trajectory(dir, &bytes)?;
+    let mut warnings: Vec<String> = rows.warning(&traj_path).into_iter().collect();
+    let mut skipped = rows.left_out();
+    let tracks = tracks(&rows.rows);
     let scenario = read_scenario(dir);
-    let obstacles = match read_text(&dir.join(OBSTACLES_FILE)) {
-        Ok(text) => {
-            let (o, s) = parse_obstacles(&text);
-            skipped += s;
-            o
+    let obstacles = match runfolder::read_bytes(dir, OBSTACLES_FILE, "obstacles") {
+        Ok(bytes) => {
+            let rows = runfolder::read_obstacles(dir, &bytes)?;
+            skipped += rows.left_out();
+            warnings.extend(rows.warning(&dir.join(OBSTACLES_FILE)));
+            obstacle_tracks(&rows.rows)
         }
         // An older run folder: the obstacles where scenario.toml starts them.
         Err(_) => scenario
@@ -170,6 +175,7 @@ pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
         tolerance_mps2,
         capture_tolerance_m,
         skipped_lines: skipped,
+        warnings,
     })
 }
 
@@ -206,55 +212,23 @@ fn columns(header: &str, names: &[&str]) -> Option<Vec<usize>> {
         .collect()
 }
 
-/// trajectory.csv into one track per agent (hunters by index, then the target) and the number
-/// of lines left out.
-pub fn parse_trajectory(text: &str) -> Result<(Vec<Track>, usize), String> {
-    let (lines, mut skipped) = whole_lines(text);
-    let Some((header, rows)) = lines.split_first() else {
-        return Err("empty: no header".into());
-    };
-    let want = ["t", "tick", "agent", "role", "x", "y", "z", "downwash_az"];
-    let Some(col) = columns(header, &want) else {
-        return Err(format!(
-            "not a trajectory header (want {TRAJECTORY_HEADER})"
-        ));
-    };
-    let width = header.split(',').count();
-    let mut by_agent: BTreeMap<String, Track> = BTreeMap::new();
-    for line in rows {
-        let f: Vec<&str> = line.split(',').collect();
-        let parsed = (f.len() == width)
-            .then(|| {
-                let num = |i: usize| f[col[i]].parse::<f64>().ok().filter(|v| v.is_finite());
-                Some((
-                    num(0)?,
-                    f[col[1]].parse::<u64>().ok()?,
-                    [num(4)?, num(5)?, num(6)?],
-                    num(7)?,
-                ))
-            })
-            .flatten();
-        let Some((t, tick, p, az)) = parsed else {
-            skipped += 1;
-            continue;
-        };
-        let agent = f[col[2]];
-        let track = by_agent.entry(agent.to_string()).or_insert_with(|| Track {
-            name: agent.to_string(),
-            is_target: f[col[3]] == "target",
+/// One track per agent (hunters by index, then the target).
+fn tracks(rows: &[TrajectoryRecord<'_>]) -> Vec<Track> {
+    let mut by_agent: BTreeMap<&str, Track> = BTreeMap::new();
+    for r in rows {
+        let track = by_agent.entry(r.agent).or_insert_with(|| Track {
+            name: r.agent.to_string(),
+            is_target: r.role == "target",
             ..Track::default()
         });
-        track.tick.push(tick);
-        track.t.push(t);
-        track.p.push(p);
-        track.downwash_az.push(az);
-    }
-    if by_agent.is_empty() {
-        return Err("no rows".into());
+        track.tick.push(r.tick);
+        track.t.push(r.t);
+        track.p.push(r.position);
+        track.downwash_az.push(r.downwash_az);
     }
     let mut tracks: Vec<Track> = by_agent.into_values().collect();
     tracks.sort_by_key(|t| (t.is_target, hunter_index(&t.name), t.name.clone()));
-    Ok((tracks, skipped))
+    tracks
 }
 
 /// `hunter-12` → 12, so hunters sort by number rather than by text.
@@ -265,51 +239,23 @@ pub fn hunter_index(name: &str) -> usize {
         .unwrap_or(usize::MAX)
 }
 
-/// obstacles.csv into one track per obstacle (by index) and the number of lines left out.
-pub fn parse_obstacles(text: &str) -> (Vec<ObstacleTrack>, usize) {
-    let (lines, mut skipped) = whole_lines(text);
-    let Some((header, rows)) = lines.split_first() else {
-        return (Vec::new(), skipped);
-    };
-    let names: Vec<&str> = OBSTACLES_HEADER.split(',').collect();
-    let Some(col) = columns(header, &names) else {
-        return (Vec::new(), skipped + rows.len());
-    };
-    let width = header.split(',').count();
+/// One track per obstacle (by index).
+fn obstacle_tracks(rows: &[ObstacleRow]) -> Vec<ObstacleTrack> {
     let mut by_index: BTreeMap<usize, ObstacleTrack> = BTreeMap::new();
-    for line in rows {
-        let f: Vec<&str> = line.split(',').collect();
-        let parsed = (f.len() == width)
-            .then(|| {
-                let num = |i: usize| f[col[i]].parse::<f64>().ok().filter(|v| v.is_finite());
-                let shape = match f[col[3]] {
-                    "cylinder" => Shape::Cylinder { height_m: num(8)? },
-                    "sphere" => Shape::Sphere,
-                    _ => return None,
-                };
-                Some((
-                    num(0)?,
-                    f[col[2]].parse::<usize>().ok()?,
-                    shape,
-                    [num(4)?, num(5)?, num(6)?],
-                    num(7)?,
-                ))
-            })
-            .flatten();
-        let Some((t, index, shape, p, radius_m)) = parsed else {
-            skipped += 1;
-            continue;
-        };
-        let o = by_index.entry(index).or_insert_with(|| ObstacleTrack {
-            shape,
-            radius_m,
+    for r in rows {
+        let o = by_index.entry(r.index).or_insert_with(|| ObstacleTrack {
+            shape: match r.kind {
+                ObstacleKind::Cylinder { height_m } => Shape::Cylinder { height_m },
+                ObstacleKind::Sphere => Shape::Sphere,
+            },
+            radius_m: r.radius_m,
             t: Vec::new(),
             p: Vec::new(),
         });
-        o.t.push(t);
-        o.p.push(p);
+        o.t.push(r.t);
+        o.p.push(r.position);
     }
-    (by_index.into_values().collect(), skipped)
+    by_index.into_values().collect()
 }
 
 /// vertices.csv into each hunter's (t, distance) series, by agent, and the number of lines left
@@ -388,6 +334,7 @@ fn obstacles_from_scenario(s: &toml::Table) -> Vec<ObstacleTrack> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarmhunt_shared::runfolder::{OBSTACLES_HEADER, TRAJECTORY_HEADER};
 
     const HEAD: &str = TRAJECTORY_HEADER;
 
@@ -395,6 +342,12 @@ mod tests {
         format!(
             "{t:.3},{tick},{agent},{role},{x:.6},0.000000,5.000000,0,0,0,0,0,0,14.7,-0.100000,alive\n"
         )
+    }
+
+    /// The tracks of `text`, and the lines left out.
+    fn parse(text: &str) -> (Vec<Track>, usize) {
+        let rows = runfolder::parse_trajectory(text.as_bytes()).expect("parses");
+        (tracks(&rows.rows), rows.left_out())
     }
 
     #[test]
@@ -406,7 +359,7 @@ mod tests {
         }
         let whole = row(0.2, 2, "hunter-0", "hunter", 2.0);
         text += &whole[..whole.len() - 12];
-        let (tracks, skipped) = parse_trajectory(&text).expect("parses");
+        let (tracks, skipped) = parse(&text);
         assert_eq!(skipped, 1);
         assert_eq!(tracks.len(), 2);
         assert_eq!(tracks[0].name, "hunter-0");
@@ -421,29 +374,21 @@ mod tests {
             let role = if a == "target" { "target" } else { "hunter" };
             text += &row(0.0, 0, a, role, 0.0);
         }
-        let (tracks, _) = parse_trajectory(&text).expect("parses");
+        let (tracks, _) = parse(&text);
         let names: Vec<&str> = tracks.iter().map(|t| t.name.as_str()).collect();
         assert_eq!(names, ["hunter-2", "hunter-10", "target"]);
     }
 
     #[test]
-    fn a_wrong_header_or_no_rows_is_refused() {
-        assert!(parse_trajectory("a,b,c\n1,2,3\n").is_err());
-        assert!(parse_trajectory(&format!("{HEAD}\n")).is_err());
-        assert!(parse_trajectory("").is_err());
-    }
-
-    #[test]
-    fn obstacles_parse_both_kinds_and_drop_a_cut_line() {
+    fn obstacles_become_one_track_each() {
         let text = format!(
             "{OBSTACLES_HEADER}\n\
              0.000,0,0,cylinder,1.000000,2.000000,0.000000,0.500000,10.000000\n\
              0.000,0,1,sphere,3.000000,4.000000,5.000000,0.400000,\n\
-             0.100,1,0,cylinder,1.030000,2.000000,0.000000,0.500000,10.000000\n\
-             0.100,1,1,sphe"
+             0.100,1,0,cylinder,1.030000,2.000000,0.000000,0.500000,10.000000\n"
         );
-        let (obs, skipped) = parse_obstacles(&text);
-        assert_eq!(skipped, 1);
+        let rows = runfolder::parse_obstacles(text.as_bytes()).expect("parses");
+        let obs = obstacle_tracks(&rows.rows);
         assert_eq!(obs.len(), 2);
         assert_eq!(obs[0].shape, Shape::Cylinder { height_m: 10.0 });
         assert_eq!(obs[0].p.len(), 2);

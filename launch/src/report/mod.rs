@@ -31,6 +31,15 @@ pub enum ReportError {
     Write { path: PathBuf, reason: String },
 }
 
+impl From<swarmhunt_shared::runfolder::ReadError> for ReportError {
+    fn from(e: swarmhunt_shared::runfolder::ReadError) -> Self {
+        ReportError::BadInput {
+            path: e.path,
+            reason: e.reason.to_string(),
+        }
+    }
+}
+
 impl ReportError {
     pub(crate) fn bad(path: &Path, reason: impl Into<String>) -> Self {
         ReportError::BadInput {
@@ -54,6 +63,9 @@ pub struct Written {
     pub page: PathBuf,
     /// Every picture file, PNG and SVG.
     pub pictures: Vec<PathBuf>,
+    /// One line per run-folder file with malformed lines left out (of the pictures and of the
+    /// replay alike): the command prints them, the report is still written.
+    pub warnings: Vec<String>,
 }
 
 /// Writes the report of `dir`: a sweep folder if it holds sweep.json, a batch folder if it holds
@@ -70,6 +82,8 @@ pub fn report(dir: &Path) -> Result<Written, ReportError> {
     } else {
         // The pictures check the folder first (their errors name what is wrong with it).
         let written = run::report(dir)?;
+        // The replay reads trajectory.csv and obstacles.csv as the pictures did: its warnings are
+        // those already in `written`.
         crate::replay::write_replay(dir).map_err(|e| match e {
             crate::replay::ReplayError::BadInput { path, reason } => {
                 ReportError::BadInput { path, reason }

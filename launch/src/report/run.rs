@@ -61,6 +61,7 @@ pub fn report(dir: &Path) -> Result<Written, ReportError> {
     Ok(Written {
         page,
         pictures: pictures.into_iter().flat_map(|(_, f)| f).collect(),
+        warnings: run.warnings.clone(),
     })
 }
 
@@ -1004,6 +1005,7 @@ mod tests {
             tolerance_mps2: None,
             capture_tolerance_m: Some(0.5),
             skipped_lines: 0,
+            warnings: Vec::new(),
         }
     }
 

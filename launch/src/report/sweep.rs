@@ -42,6 +42,7 @@ pub fn report(dir: &Path) -> Result<Written, ReportError> {
     Ok(Written {
         page,
         pictures: pictures.into_iter().flat_map(|(_, f)| f).collect(),
+        warnings: Vec::new(),
     })
 }
 
