@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::draw::{DrawResult, Figure, OrText, SANS, render};
+use super::draw::{DrawResult, Figure, OrText, SANS, count_label, count_labels, render};
 use super::{REPORT_FILE, ReportError, Written, cell, pictures_dir};
 use crate::batch::{JSON_FILE, PROGRESS_FILE, SeedRecord, run_dir};
 
@@ -160,6 +160,8 @@ impl Figure for Histogram<'_> {
             .configure_mesh()
             .x_desc("capture time (s)")
             .y_desc("seeds")
+            .y_labels(count_labels(top))
+            .y_label_formatter(&count_label)
             .label_style((SANS, 13))
             .draw()
             .s()?;
@@ -211,6 +213,8 @@ impl Figure for Failures<'_> {
             .disable_x_mesh()
             .disable_x_axis()
             .y_desc("seeds")
+            .y_labels(count_labels(top))
+            .y_label_formatter(&count_label)
             .label_style((SANS, 13))
             .draw()
             .s()?;

@@ -29,6 +29,22 @@ pub fn register_font() {
     });
 }
 
+/// An axis label for a count of seeds: whole numbers as integers (`5`, not `5.0`), and no label
+/// between them, since half a seed means nothing.
+pub fn count_label(v: &f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{}", v.round() as i64)
+    } else {
+        String::new()
+    }
+}
+
+/// How many labels a count axis up to `top` asks plotters for: one per whole number up to ten,
+/// so the ticks it picks fall on whole numbers.
+pub fn count_labels(top: usize) -> usize {
+    (top + 1).min(11)
+}
+
 /// A drawing error as text (plotters' errors carry the backend type).
 pub type DrawResult = Result<(), String>;
 
@@ -128,6 +144,16 @@ pub fn extent(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_are_labelled_as_whole_numbers() {
+        assert_eq!(count_label(&5.0), "5");
+        assert_eq!(count_label(&20.0), "20");
+        assert_eq!(count_label(&0.0), "0");
+        assert_eq!(count_label(&(0.1 + 0.2 + 0.7)), "1");
+        assert_eq!(count_label(&2.5), "");
+        assert_eq!((count_labels(3), count_labels(400)), (4, 11));
+    }
 
     #[test]
     fn hunter_colours_differ_and_avoid_red() {
