@@ -37,7 +37,7 @@ Each command's --help ends with examples of its own.";
 /// What `swarmhunt scenarios --help` ends with.
 const SCENARIOS_EXAMPLES: &str = "\
 Examples:
-  # each built-in scenario with the first line of its description
+  # each built-in scenario with the first sentence of its description
   swarmhunt scenarios";
 
 /// What `swarmhunt host --help` ends with.
