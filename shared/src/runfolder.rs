@@ -292,7 +292,8 @@ pub fn format_row(r: &TrajectoryRow, line: &mut String) {
 }
 
 /// events.jsonl, opened for appending so that several processes can share it: each event is
-/// one `write` of one whole line.
+/// one `write` of one whole line, under the file's lock, and a write cut short (a full disk, a
+/// file-size limit) is cut back to the line before it, so the file holds whole lines only.
 #[derive(Debug)]
 pub struct EventWriter {
     file: File,
@@ -311,7 +312,7 @@ impl EventWriter {
     pub fn write(&mut self, event: &Event) -> io::Result<()> {
         let mut line = serde_json::to_string(event).map_err(io::Error::other)?;
         line.push('\n');
-        self.file.write_all(line.as_bytes())
+        self.append(line.as_bytes())
     }
 
     /// Appends one line another process wrote as it is (the launcher, for an agent on another
@@ -319,7 +320,21 @@ impl EventWriter {
     pub fn write_line(&mut self, line: &str) -> io::Result<()> {
         let mut line = line.trim_end().to_string();
         line.push('\n');
-        self.file.write_all(line.as_bytes())
+        self.append(line.as_bytes())
+    }
+
+    /// One whole line at the end, or none. The lock (advisory, taken by every writer) keeps
+    /// another process's line from landing after a short write and being cut back with it.
+    fn append(&mut self, line: &[u8]) -> io::Result<()> {
+        self.file.lock()?;
+        let written = self.file.metadata().and_then(|m| {
+            let end = m.len();
+            self.file.write_all(line).inspect_err(|_| {
+                let _ = self.file.set_len(end);
+            })
+        });
+        let _ = self.file.unlock();
+        written
     }
 }
 

@@ -210,3 +210,63 @@ fn every_event_kind_writes_its_golden_line() {
         assert_eq!(line, golden, "{producer}");
     }
 }
+
+/// Where [`a_full_disk_leaves_events_jsonl_at_its_last_whole_line`] has its child write.
+const CHILD_DIR: &str = "SWARMHUNT_EVENTS_CHILD_DIR";
+
+/// The child of the test below (it does nothing in a normal run): writes events under a 4 KiB
+/// file-size limit until a write fails.
+#[test]
+fn child_writes_events_until_the_disk_is_full() {
+    let Some(dir) = std::env::var_os(CHILD_DIR) else {
+        return;
+    };
+    let mut w = EventWriter::open(std::path::Path::new(&dir)).expect("events.jsonl");
+    for i in 0..10_000 {
+        let e = Event::new(f64::from(i) * 0.1, "detection")
+            .with("agent", "hunter-3")
+            .with("via", "node state, written until the disk is full");
+        if w.write(&e).is_err() {
+            // What comes after a cut-back starts a line of its own.
+            let _ = w.write(&Event::new(0.0, "x"));
+            return;
+        }
+    }
+    panic!("the file-size limit never stopped a write");
+}
+
+/// A full disk (a file-size limit fails a write the same way: short, then an error) leaves
+/// events.jsonl at its last whole line. Before, the cut-off line stayed in the file.
+#[test]
+fn a_full_disk_leaves_events_jsonl_at_its_last_whole_line() {
+    let dir = std::env::temp_dir().join(format!("swarmhunt-events-full-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let me = std::env::current_exe().expect("test binary");
+    // bash's `ulimit -f` counts KiB; SIGXFSZ ignored, a write past the limit fails (EFBIG).
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 4; exec '{}' --exact child_writes_events_until_the_disk_is_full",
+        me.display()
+    );
+    let out = std::process::Command::new("bash")
+        .args(["-c", &script])
+        .env(CHILD_DIR, &dir)
+        .output()
+        .expect("bash");
+    let text = std::fs::read(dir.join(EVENTS_FILE)).expect("events.jsonl");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(
+        text.len() > 3000 && text.len() <= 4096,
+        "{} bytes",
+        text.len()
+    );
+    assert_eq!(text.last(), Some(&b'\n'), "a cut-off line at the end");
+    for line in String::from_utf8(text).expect("UTF-8").lines() {
+        serde_json::from_str::<serde_json::Value>(line).unwrap_or_else(|e| panic!("{e}: {line}"));
+    }
+}
