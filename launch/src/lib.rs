@@ -6,10 +6,15 @@
 //! - [`bench`], [`bench_ipc`], [`bench_pso`], [`batch`], [`sweep`], [`soak`]: what runs many
 //!   runs (or many plans); a sweep is one batch per value of a key; the soak runs `swarmhunt
 //!   run` as a child process per round and faults it from outside;
+//! - [`report`], [`replay`]: pictures and the 3D replay drawn from a run, batch or sweep folder
+//!   after the fact (a batch's report reads the batch's records);
 //! - [`swarm`] (multi-process) and [`engine`] (in process): one run;
-//! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan;
-//! - [`report`]: pictures drawn from a run, batch or sweep folder after the fact.
+//! - [`hosts`]: agents on other machines, for the swarm, and the `swarmhunt host` daemon;
+//! - `agent_process`: an agent's process, local or (through the seam `RemoteProcess`, which
+//!   [`hosts`] implements) on another host, for both the swarm and a host;
+//! - [`summary`], [`run_dir`], [`faults`]: the run folder's records and the fault plan.
 
+pub(crate) mod agent_process;
 pub mod batch;
 pub mod bench;
 pub mod bench_ipc;

@@ -7,7 +7,6 @@
 //! - `supervisor`: the [`Supervisor`](supervisor::Supervisor) that owns the children while the
 //!   run goes.
 
-pub(crate) mod child;
 mod crash_loop;
 mod supervisor;
 

@@ -30,8 +30,7 @@ use zenoh::sample::SampleKind;
 use super::bridge::{Bridge, Link, Plan};
 use super::wire::{self, Control, Report, Start, StartReply};
 use super::{Throttle, ZenohBase, host_config, open_session, z};
-use crate::swarm::SwarmOptions;
-use crate::swarm::child::{Running, Spawner, reap, stop_all};
+use crate::agent_process::{Running, Spawner, reap, stop_all};
 
 /// How long a host waits, after its last report, for the launcher to take it and leave.
 const LAUNCHER_TAKES_FILES_WITHIN: Duration = Duration::from_secs(10);
@@ -353,10 +352,6 @@ impl Hosted {
             .declare_subscriber(wire::alive_key(&run_id, wire::LAUNCHER))
             .history(true)
             .wait())?;
-        let opts = SwarmOptions {
-            deadline_ms: self.start.deadline_ms,
-            ..SwarmOptions::default()
-        };
         let logs = self.dir.join("agents");
         std::fs::create_dir_all(&logs).context("cannot create the run's agents folder")?;
         // The launcher's origin in this host's clock: event wall times count from it.
@@ -365,7 +360,7 @@ impl Hosted {
             run_id: self.claim.local.run_id.clone(),
             run_dir: &self.dir,
             scenario: self.scenario.clone(),
-            opts: &opts,
+            deadline_ms: self.start.deadline_ms,
             clock: RunClock::from_origin(origin.max(0) as u64),
             log_dir: Some(&logs),
         };

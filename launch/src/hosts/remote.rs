@@ -25,6 +25,7 @@ use super::wire::{self, Control, Report, Start, StartReply};
 use super::{
     HostSpec, Placement, Throttle, ZenohBase, at_host, open_session, printable, z, zenoh_config,
 };
+use crate::agent_process::RemoteProcess;
 
 /// The wait status of a process killed by SIGKILL.
 const SIGKILLED: i32 = 9;
@@ -500,13 +501,9 @@ impl std::fmt::Debug for RemoteChild {
 }
 
 impl RemoteChild {
-    pub fn id(&self) -> u32 {
-        self.pid
-    }
-
     /// How it ended, if its host has said so. Once the host has finished the run, a process
     /// it did not report has been killed with the rest.
-    pub fn try_wait(&self) -> Option<ExitStatus> {
+    fn status(&self) -> Option<ExitStatus> {
         let r = self.host.reports();
         match r.exited.get(&self.pid) {
             Some(&ws) => Some(ExitStatus::from_raw(ws)),
@@ -514,11 +511,21 @@ impl RemoteChild {
             None => None,
         }
     }
+}
+
+impl RemoteProcess for RemoteChild {
+    fn id(&self) -> u32 {
+        self.pid
+    }
+
+    fn try_wait(&mut self) -> Option<ExitStatus> {
+        self.status()
+    }
 
     /// SIGKILL on its host, and wait for the host's report (a host that does not answer counts
     /// as the kill done).
-    pub fn kill_and_wait(&self) -> ExitStatus {
-        if let Some(s) = self.try_wait() {
+    fn kill_and_wait(&mut self) -> ExitStatus {
+        if let Some(s) = self.status() {
             return s;
         }
         let _ = self.host.order(Control::Kill { agent: self.agent });
@@ -532,7 +539,7 @@ impl RemoteChild {
     }
 
     /// SIGTERM on its host.
-    pub fn terminate(&self) {
+    fn terminate(&self) {
         let _ = self.host.order(Control::Terminate { agent: self.agent });
     }
 }

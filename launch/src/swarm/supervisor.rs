@@ -16,9 +16,9 @@ use swarmhunt_shared::runfolder::{Event, EventWriter, RunEvent};
 use swarmhunt_shared::scenario::{FaultPlan, to_ticks};
 use swarmhunt_shared::{AgentId, Scenario, codec};
 
-use super::child::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
 use super::crash_loop::{CrashLoops, QUICK_DEATH, Verdict};
 use super::{SwarmOptions, new_run_id};
+use crate::agent_process::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
 use crate::hosts::remote::RemoteHosts;
 use crate::run_dir::Progress;
 
@@ -97,6 +97,8 @@ pub(super) struct Supervisor<'a> {
     stopping: bool,
     failure: Option<String>,
     shm_removed: bool,
+    /// `--respawn-after`: when a hunter that died unplanned is started again.
+    respawn_after_s: Option<f64>,
     /// Held for the launcher's life: a later run sees this run as live (dropped last).
     _lock: RunLock,
 }
@@ -140,7 +142,7 @@ impl<'a> Supervisor<'a> {
                 run_id: run_id.clone(),
                 run_dir: dir,
                 scenario,
-                opts,
+                deadline_ms: opts.deadline_ms,
                 clock,
                 log_dir: None,
             },
@@ -156,6 +158,7 @@ impl<'a> Supervisor<'a> {
             tick: 0,
             sim_t: 0.0,
             stopping: false,
+            respawn_after_s: opts.respawn_after_s,
             failure: None,
             shm_removed: false,
             _lock: lock,
@@ -198,9 +201,10 @@ impl<'a> Supervisor<'a> {
     /// Starts `agent` here, or on its host.
     fn spawn(&self, agent: AgentId, resume: bool) -> anyhow::Result<Running> {
         match (&self.remote, agent) {
-            (Some(remote), _) if remote.is_remote(agent) => {
-                Ok(Running::remote(agent, remote.spawn(agent, resume)?))
-            }
+            (Some(remote), _) if remote.is_remote(agent) => Ok(Running::remote(
+                agent,
+                Box::new(remote.spawn(agent, resume)?),
+            )),
             _ => self.spawner.spawn(agent, resume),
         }
     }
@@ -247,7 +251,7 @@ impl<'a> Supervisor<'a> {
             }
             let silent = last_progress.elapsed();
             if !self.stopping
-                && silent > world_hang_limit(newest.is_some(), self.spawner.opts.deadline_ms)
+                && silent > world_hang_limit(newest.is_some(), self.spawner.deadline_ms)
             {
                 self.world_hung(silent);
                 break;
@@ -408,9 +412,7 @@ impl<'a> Supervisor<'a> {
                         return Caught::InARestartLoop;
                     }
                 }
-                if let (AgentId::Hunter(_), Some(after)) =
-                    (agent, self.spawner.opts.respawn_after_s)
-                {
+                if let (AgentId::Hunter(_), Some(after)) = (agent, self.respawn_after_s) {
                     let after = to_ticks(after, self.cfg.control_dt_s);
                     self.respawns.push(Respawn {
                         agent,

@@ -1,5 +1,7 @@
 //! The agent processes of a swarm: which binary each one is, how it is started, and how it is
-//! stopped.
+//! stopped. Below both the swarm (which supervises them) and the hosts (which start them on
+//! another machine): a process on another host comes in through [`RemoteProcess`], the seam the
+//! hosts implement, so neither module needs the other's insides.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -11,8 +13,6 @@ use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::{AgentId, runfolder};
-
-use super::SwarmOptions;
 
 /// How long children get to stop on their own before they are killed.
 pub(crate) const STOP_GRACE: Duration = Duration::from_millis(1500);
@@ -42,7 +42,8 @@ pub(crate) struct Spawner<'a> {
     pub run_dir: &'a Path,
     /// The resolved scenario, encoded: each agent reads it from its stdin.
     pub scenario: Vec<u8>,
-    pub opts: &'a SwarmOptions,
+    /// The world's lockstep deadline (ms).
+    pub deadline_ms: u64,
     /// The run's clock: every agent gets its origin, so event wall times count from it.
     pub clock: RunClock,
     /// Also keep each agent's output in `<dir>/<agent>.log` (a host does: its files go back to
@@ -72,8 +73,7 @@ impl Spawner<'_> {
         let origin = self.clock.origin_ns().to_string();
         match agent {
             AgentId::World => {
-                cmd.arg("--deadline-ms")
-                    .arg(self.opts.deadline_ms.to_string());
+                cmd.arg("--deadline-ms").arg(self.deadline_ms.to_string());
                 cmd.arg("--origin-ns").arg(origin);
             }
             AgentId::Coordinator => {
@@ -125,7 +125,20 @@ impl Spawner<'_> {
 #[derive(Debug)]
 pub(crate) enum Proc {
     Local(Child),
-    Remote(crate::hosts::remote::RemoteChild),
+    Remote(Box<dyn RemoteProcess>),
+}
+
+/// An agent process that another host started and watches for the launcher (`hosts::remote`
+/// implements it over Zenoh): what the supervisor does with any of its children.
+pub(crate) trait RemoteProcess: std::fmt::Debug + Send {
+    /// Its process id on its host.
+    fn id(&self) -> u32;
+    /// SIGKILL, and its status once its host has seen it end.
+    fn kill_and_wait(&mut self) -> ExitStatus;
+    /// SIGTERM (the only other signal that reaches another host).
+    fn terminate(&self);
+    /// Its exit status, if it has ended.
+    fn try_wait(&mut self) -> Option<ExitStatus>;
 }
 
 /// One running agent process.
@@ -142,7 +155,7 @@ pub(crate) struct Running {
 
 impl Running {
     /// A process on another host, started there.
-    pub fn remote(agent: AgentId, child: crate::hosts::remote::RemoteChild) -> Self {
+    pub fn remote(agent: AgentId, child: Box<dyn RemoteProcess>) -> Self {
         Self {
             agent,
             child: Proc::Remote(child),
