@@ -140,6 +140,23 @@ pub fn wake_column(p: Vec3, radius_m: f64) -> Moving {
     )
 }
 
+/// The wake columns of the drones at `neighbours` that a goal at `goal` keeps clear of: each
+/// within the avoidance cylinder's half-height of the goal (a column stands on the ground and
+/// reaches `half_height` above its drone), `radius_m` wide. One rule for the hunters, which
+/// keep their goals out of their neighbours' wakes, and the capture check, which judges them
+/// against the point they can hold.
+pub fn neighbour_wakes(
+    goal: Vec3,
+    neighbours: impl IntoIterator<Item = Vec3>,
+    radius_m: f64,
+    half_height_m: f64,
+) -> impl Iterator<Item = Moving> {
+    neighbours
+        .into_iter()
+        .filter(move |p| (p.z - goal.z).abs() < half_height_m)
+        .map(move |p| wake_column(p + Vec3::new(0.0, 0.0, half_height_m), radius_m))
+}
+
 /// The floor under a drone at `p`, as an obstacle the repulsion understands: a sphere so large
 /// (1 km) that under the drone it is the plane `z = floor_z` to well under a millimetre.
 pub fn floor_under(p: Vec3, floor_z: f64) -> Moving {

@@ -631,6 +631,52 @@ mod tests {
         assert!((r - 2.0).abs() < 0.2, "radius {r}");
     }
 
+    /// A vertex inside another live hunter's wake column is judged where the hunter holds it,
+    /// out of that column, as its goal keeps out of it (issue 31, item 7); before, the capture
+    /// check judged the point in the wake, which the hunter never flies to.
+    #[test]
+    fn a_vertex_in_a_neighbours_wake_is_judged_out_of_it() {
+        let cfg = scenario::parse(
+            "name = \"t\"\n[[hunters]]\nstart = [7.5, 5.3, 3.5]\n[[hunters]]\nstart = [7.5, 5.0, 6.0]\n\
+             [target]\nstart = [5.0, 5.0, 5.0]\n",
+            "test.toml",
+        )
+        .expect("valid");
+        let slot = |offset: Vec3| swarmhunt_shared::domain::Slot {
+            live: true,
+            hold: false,
+            offset,
+        };
+        let (under, above) = (Vec3::new(2.5, 0.3, -1.5), Vec3::new(2.5, 0.0, 1.0));
+        let mut w = World::new(&cfg);
+        w.set_orders(Orders {
+            tick: 0,
+            epoch: 1,
+            go: true,
+            target: None,
+            slots: vec![slot(under), slot(above)],
+        });
+        let hover = Some(AttitudeCmd {
+            thrust_n: cfg.vehicle.mass_kg * 9.81,
+            ..Default::default()
+        });
+        w.advance(&[hover, hover]);
+        let upper = w.uavs()[1].state.position;
+        let judged = w.judged()[0].vertex;
+        let raw = w.target().state.position + under;
+        let from_axis = |p: Vec3| (p - upper).xy().norm();
+        assert!(
+            from_axis(raw) < 0.4,
+            "the raw vertex is in the wake: {raw:?}"
+        );
+        let column = cfg.avoidance.r_sens_m - cfg.vehicle.body_radius_m - cfg.planner.margin_m;
+        assert!(
+            from_axis(judged) >= column - 1e-6,
+            "judged {judged:?}, {} m from the upper hunter's axis",
+            from_axis(judged)
+        );
+    }
+
     #[test]
     fn vertex_rows_are_what_the_capture_check_judged() {
         // The target low over the ground: the raw vertex `target + offset` is under the floor.

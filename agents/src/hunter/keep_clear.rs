@@ -2,7 +2,7 @@
 //! target, drones nobody flies, and the other drones' downwash cylinders; and the dodge out of
 //! the way of walking obstacles.
 
-use swarmhunt_shared::clutter::{Moving, safe_goal, wake_column};
+use swarmhunt_shared::clutter::{Moving, neighbour_wakes, safe_goal, wake_column};
 use swarmhunt_shared::dodge::{Drone, Surroundings};
 use swarmhunt_shared::geometry::{Vec3, clamp_norm};
 
@@ -53,14 +53,8 @@ impl Hunter {
         if let Some(t) = target {
             all.push(wake_column(t.position, column));
         }
-        for n in flock.iter().filter(|n| n.consensus) {
-            // Only neighbours within the cylinder's height of the goal: a column stands on the
-            // ground and reaches `half_height` above the neighbour.
-            if (n.position.z - goal.z).abs() < half_height {
-                let top = n.position + Vec3::new(0.0, 0.0, half_height);
-                all.push(wake_column(top, column));
-            }
-        }
+        let neighbours = flock.iter().filter(|n| n.consensus).map(|n| n.position);
+        all.extend(neighbour_wakes(goal, neighbours, column, half_height));
         all
     }
 

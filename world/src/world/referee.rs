@@ -1,7 +1,9 @@
 //! The referee: collisions (counted once per contact, the drones crashed), the metrics fed at
 //! the end of every control period, and the capture events.
 
-use swarmhunt_shared::clutter::{Flyable, Moving, formation_shift, safe_goal, wake_column};
+use swarmhunt_shared::clutter::{
+    Flyable, Moving, formation_shift, neighbour_wakes, safe_goal, wake_column,
+};
 use swarmhunt_shared::domain::Orders;
 use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, UavStatus};
@@ -123,11 +125,16 @@ impl World {
                 ..n)
                 .filter(|&i| live(o, i))
                 .map(|i| {
-                    let vertex = self.holdable_vertex(
-                        target + o.slots[i].offset + shift,
-                        positions[i],
-                        &keep_clear,
-                    );
+                    let raw = target + o.slots[i].offset + shift;
+                    // Out of the other live hunters' wakes too, as the hunter keeps its goal.
+                    let others = (0..n)
+                        .filter(|&j| j != i && live(o, j))
+                        .map(|j| positions[j]);
+                    let mut keep_clear = keep_clear.clone();
+                    if let Some((radius, half_height)) = self.neighbour_wake() {
+                        keep_clear.extend(neighbour_wakes(raw, others, radius, half_height));
+                    }
+                    let vertex = self.holdable_vertex(raw, positions[i], &keep_clear);
                     Judged {
                         agent: i,
                         vertex,
@@ -183,6 +190,14 @@ impl World {
             ));
         }
         keep_clear
+    }
+
+    /// The radius and half-height (m) of the wake column a vertex keeps out of around each
+    /// other live hunter, as the hunters keep their goals (`None` without avoidance).
+    fn neighbour_wake(&self) -> Option<(f64, f64)> {
+        let a = &self.cfg.avoidance;
+        a.enabled
+            .then(|| (a.r_sens_m - self.goal_clearance_m(), a.h_sens_m))
     }
 
     /// How far a goal keeps from an obstacle's surface (m): body radius and planner margin.
