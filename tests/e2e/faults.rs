@@ -627,3 +627,65 @@ fn ctrl_c_during_a_hold_ends_the_run_at_once_with_an_honest_summary() {
     assert_eq!(s["latency_us"]["deadline_misses"], 0, "{s}");
     assert_nothing_left(&dir);
 }
+
+/// A planned kill of a hunter that the world gave up as silent (stopped, alive): the plan is
+/// the one truth for both sides, so the launcher kills it and brings it back at the planned
+/// tick, and the world holds that tick for its hello. Before, the world dropped the respawn it
+/// took for a kill of the dead while the launcher respawned it anyway: the hunter rejoined
+/// whenever its hello happened to come (12 s and more in place of 32 s).
+#[test]
+fn a_planned_kill_of_a_hunter_given_up_as_silent_follows_the_plan() {
+    // ring6: its obstacles stand, so no walker strikes the drone while it is down.
+    let tmp = TempDir::new("kill-the-silent");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let mut child = start(&[
+        "run",
+        "ring6",
+        "--kill",
+        "hunter-1@30",
+        "--respawn-after",
+        "2",
+        "--duration",
+        "45",
+        "--deadline-ms",
+        "200",
+        "-q",
+        "--no-report",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
+    wait_for_trajectory(&dir, 32 * 1024, Duration::from_secs(60));
+    let stopped = pids(&dir)
+        .into_iter()
+        .find(|(n, _)| n == "hunter-1")
+        .expect("hunter-1")
+        .1;
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(stopped as i32),
+        nix::sys::signal::Signal::SIGSTOP,
+    )
+    .expect("SIGSTOP");
+    let status = finish(&mut child, LIMIT);
+    let mut stderr = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
+    }
+    assert!(status.success(), "{status:?}: {stderr}");
+    let ev = events(&dir);
+    let lost = first_event(&ev, "lost", "hunter-1").expect("given up");
+    assert_eq!(lost["via"], "silent", "{lost}");
+    assert!(t(lost) < 30.0, "given up before the kill: {lost}");
+    let kill = first_event(&ev, "kill", "hunter-1").expect("killed by the plan");
+    assert_eq!(kill["pid"], stopped);
+    let rejoin =
+        first_event(&ev, "rejoin", "hunter-1").unwrap_or_else(|| panic!("never back: {ev:?}"));
+    assert!(
+        t(rejoin) >= 32.0 - 1e-9 && t(rejoin) <= 32.1 + 1e-9,
+        "rejoined at {} s, not at the planned 32 s",
+        t(rejoin)
+    );
+    assert!(ev.iter().all(|e| e["event"] != "hello_timeout"), "{ev:?}");
+    assert_nothing_left(&dir);
+}

@@ -282,14 +282,9 @@ impl WorldProcess {
         })?;
         for kill in self.faults.due(tick) {
             let victim = kill.agent;
-            // Dead already (killed before, not back yet): the launcher skips this kill, and the
-            // respawn it planned with it; waiting for that hello would stall the run.
-            if let AgentId::Hunter(i) = victim
-                && self.task.is_lost(i)
-            {
-                self.faults.drop_respawn(&kill);
-                continue;
-            }
+            // The plan is the one truth, whatever either side saw before: the launcher kills
+            // the victim if its process runs (alive, if given up as silent) and brings it back
+            // at the respawn's tick in any case. A victim dead already is dead at once here.
             await_death(
                 &self.run,
                 victim,
@@ -315,6 +310,13 @@ impl WorldProcess {
             // before this tick was published), so there is no hello to wait for.
             if let AgentId::Hunter(i) = back
                 && self.task.world().uavs()[i].status == UavStatus::Crashed
+            {
+                continue;
+            }
+            // Back already (a respawn of an earlier kill, or of a death before this one's
+            // kill): there is no new hello to wait for.
+            if let AgentId::Hunter(i) = back
+                && !self.task.is_lost(i)
             {
                 continue;
             }

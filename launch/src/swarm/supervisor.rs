@@ -42,16 +42,8 @@ struct Respawn {
     agent: AgentId,
     tick: u64,
     not_before: Instant,
-}
-
-impl Respawn {
-    fn at(agent: AgentId, tick: u64) -> Self {
-        Self {
-            agent,
-            tick,
-            not_before: Instant::now(),
-        }
-    }
+    /// Of the fault plan (the world waits for it), not of a death the launcher saw.
+    planned: bool,
 }
 
 /// Whether the deaths of a pass caught an agent in a restart loop.
@@ -308,7 +300,9 @@ impl<'a> Supervisor<'a> {
     }
 
     /// The planned kills due at the current simulated time (the world holds the tick until they
-    /// are done).
+    /// are done). The plan is the one truth the world shares: a victim whose process runs is
+    /// killed (alive though the world gave it up as silent), one dead already is not, and
+    /// either way it comes back at the planned respawn's tick, where the world waits for it.
     fn apply_due_kills(&mut self) {
         if self.stopping {
             return;
@@ -318,24 +312,40 @@ impl<'a> Supervisor<'a> {
             let Some(r) = self.children.iter_mut().find(|r| r.agent == agent) else {
                 continue;
             };
-            if r.status.is_some() {
-                continue;
+            if r.status.is_none() {
+                let pid = r.pid();
+                r.kill_now();
+                self.killed_by_plan.push(pid);
+                let kill = RunEvent::Kill {
+                    agent: agent.to_string(),
+                    pid,
+                    signal: "SIGKILL".into(),
+                };
+                self.log(kill.at(self.sim_t));
+                if agent == AgentId::World {
+                    self.failure = Some("the world process was killed".into());
+                }
             }
-            let pid = r.pid();
-            r.kill_now();
-            self.killed_by_plan.push(pid);
-            let kill = RunEvent::Kill {
-                agent: agent.to_string(),
-                pid,
-                signal: "SIGKILL".into(),
-            };
-            self.log(kill.at(self.sim_t));
-            if agent == AgentId::World {
-                self.failure = Some("the world process was killed".into());
-            }
-            // The planned tick, as the world computes it, not the tick it was seen at.
+            // The planned tick, as the world computes it, not the tick it was seen at; in
+            // place of a respawn that a death before the kill asked for (the plan's own
+            // respawns all stay: the world waits for each that finds the agent dead).
             if let Some(at) = k.respawn_tick {
-                self.respawns.push(Respawn::at(agent, at));
+                let unplanned = |r: &Respawn| r.agent == agent && !r.planned;
+                // A crash loop's back-off still holds.
+                let not_before = self
+                    .respawns
+                    .iter()
+                    .filter(|r| unplanned(r))
+                    .map(|r| r.not_before)
+                    .max()
+                    .unwrap_or_else(Instant::now);
+                self.respawns.retain(|r| !unplanned(r));
+                self.respawns.push(Respawn {
+                    agent,
+                    tick: at,
+                    not_before,
+                    planned: true,
+                });
             }
         }
     }
@@ -418,6 +428,7 @@ impl<'a> Supervisor<'a> {
                         agent,
                         tick: self.tick + after,
                         not_before,
+                        planned: false,
                     });
                 }
             }
@@ -428,6 +439,7 @@ impl<'a> Supervisor<'a> {
                     agent,
                     tick: self.tick,
                     not_before,
+                    planned: false,
                 });
             }
         }
@@ -444,6 +456,14 @@ impl<'a> Supervisor<'a> {
         self.respawns = later;
         for Respawn { agent, .. } in due {
             if self.grounded.contains(&agent) {
+                continue;
+            }
+            // Running already (back by an earlier respawn): one process per agent.
+            if self
+                .children
+                .iter()
+                .any(|c| c.agent == agent && c.status.is_none())
+            {
                 continue;
             }
             if agent.is_hunter() && drone_crashed(self.spawner.run_dir, agent) {

@@ -108,21 +108,6 @@ impl FaultPlan {
         self.kills.drain(..n).collect()
     }
 
-    /// `kill` found its agent dead already (killed before and not back yet): the launcher does
-    /// nothing then, so the respawn that kill planned does not happen either.
-    pub fn drop_respawn(&mut self, kill: &PlannedKill) {
-        let Some(tick) = kill.respawn_tick else {
-            return;
-        };
-        if let Some(k) = self
-            .respawns
-            .iter()
-            .position(|&(t, a)| t == tick && a == kill.agent)
-        {
-            self.respawns.remove(k);
-        }
-    }
-
     /// The hunters due back at `tick` that were not handed out yet.
     pub fn respawns_due(&mut self, tick: u64) -> Vec<AgentId> {
         let n = self.respawns.iter().take_while(|r| r.0 <= tick).count();
@@ -191,8 +176,10 @@ mod tests {
         assert_eq!(kills[2].respawn_tick, Some(40));
     }
 
+    /// A kill of the dead keeps its respawn: every process reads the same plan, whatever it
+    /// saw of the agent before (the respawn of an agent that is back already does nothing).
     #[test]
-    fn a_kill_of_the_dead_plans_no_respawn() {
+    fn a_kill_of_the_dead_keeps_its_respawn() {
         let mut cfg = crate::scenario::load("scenario1").unwrap();
         cfg.control_dt_s = 0.1;
         cfg.faults = vec![
@@ -201,10 +188,9 @@ mod tests {
         ];
         let mut plan = FaultPlan::new(&cfg);
         assert_eq!(plan.due(10).len(), 1);
-        let again = plan.due(20);
-        plan.drop_respawn(&again[0]);
+        assert_eq!(plan.due(20).len(), 1);
         assert_eq!(plan.respawns_due(30), [AgentId::Hunter(1)]);
-        assert!(plan.respawns_due(40).is_empty());
+        assert_eq!(plan.respawns_due(40), [AgentId::Hunter(1)]);
     }
 
     #[test]
