@@ -1,9 +1,13 @@
 //! [`World`]: the ground truth of a run, advanced one control period at a time.
 //!
-//! The state, the pilots and the physics step are here; the sensor model is in `sensing.rs`,
-//! and the referee (collisions, metrics, capture) in `referee.rs`.
+//! The state and the physics step are here; the sensor model is in `sensing.rs`, the wind in
+//! `air.rs`, the referee (collisions, metrics, capture) in `referee.rs`, the drones the world
+//! flies itself (the target, the failsafes) in `pilots.rs`, and what the run folder records of
+//! a tick in `records.rs`.
 
 mod air;
+mod pilots;
+mod records;
 mod referee;
 mod sensing;
 
@@ -11,20 +15,16 @@ use air::Air;
 use sensing::Sensor;
 
 use rand_chacha::ChaCha8Rng;
-use swarmhunt_shared::clutter::{Flyable, Moving, Repulsion};
+use swarmhunt_shared::clutter::Moving;
 use swarmhunt_shared::domain::{Orders, Track};
-use swarmhunt_shared::geometry::{Vec3, arr, v3};
-use swarmhunt_shared::runfolder::{
-    Collision, Event, ObstacleKind, ObstacleRow, RunEvent, TickRecords, TrajectoryRow, UavStatus,
-    VertexRow,
-};
+use swarmhunt_shared::geometry::{Vec3, v3};
+use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, UavStatus};
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::{AgentId, seeding};
 
-use crate::autopilot;
 use crate::downwash::{Rotorcraft, downwash_accel};
 use crate::metrics::{CollisionKind, Metrics, MetricsSummary};
-use crate::obstacles::{Obstacle, Shape};
+use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
 use crate::vehicle::{self, AttitudeCmd, VehicleState};
 
@@ -219,74 +219,10 @@ impl World {
         self.orders = Some(o);
     }
 
-    /// One trajectory row per UAV for the current state.
-    pub fn rows(&self) -> Vec<TrajectoryRow> {
-        let n = self.hunters();
-        self.uavs
-            .iter()
-            .enumerate()
-            .map(|(i, u)| TrajectoryRow {
-                t: self.time_s(),
-                tick: self.tick,
-                agent: u.name.clone(),
-                role: if i == n { "target" } else { "hunter" },
-                position: arr(&u.state.position),
-                velocity: arr(&u.state.velocity),
-                attitude: arr(&u.state.attitude),
-                thrust_n: u.state.thrust_n,
-                downwash_az: u.downwash_az,
-                status: u.status,
-            })
-            .collect()
-    }
-
-    /// The obstacles where they are now, for obstacles.csv.
-    pub fn obstacle_rows(&self) -> Vec<ObstacleRow> {
-        self.obstacles
-            .iter()
-            .enumerate()
-            .map(|(index, o)| ObstacleRow {
-                t: self.time_s(),
-                tick: self.tick,
-                index,
-                kind: match o.shape {
-                    Shape::Cylinder { height_m } => ObstacleKind::Cylinder { height_m },
-                    Shape::Sphere => ObstacleKind::Sphere,
-                },
-                position: arr(&o.center),
-                radius_m: o.radius_m,
-            })
-            .collect()
-    }
-
     /// The hunters the last capture check judged, in index order: empty before the first
     /// assignment and whenever no formation is in force (see `judge_encirclement`).
     pub fn judged(&self) -> &[Judged] {
         &self.judged
-    }
-
-    /// The last capture check's vertices, for vertices.csv: what the report plots, so its
-    /// distances are the ones the capture tolerance was applied to.
-    pub fn vertex_rows(&self) -> Vec<VertexRow> {
-        self.judged
-            .iter()
-            .map(|j| VertexRow {
-                t: self.time_s(),
-                tick: self.tick,
-                agent: self.uavs[j.agent].name.clone(),
-                vertex: arr(&j.vertex),
-                distance_m: j.distance_m,
-            })
-            .collect()
-    }
-
-    /// Everything the run folder records of the current tick.
-    pub fn records(&self) -> TickRecords {
-        TickRecords {
-            trajectory: self.rows(),
-            obstacles: self.obstacle_rows(),
-            vertices: self.vertex_rows(),
-        }
     }
 
     /// Applies the commands of the current tick (`commands[i]` for hunter i, `None` if it sent
@@ -437,112 +373,12 @@ impl World {
             }
         }
     }
-
-    /// The target's behaviour and every failsafe drone, flown by the world's autopilot.
-    fn fly_autopilots(&mut self, t: f64, dt: f64) {
-        self.fly_target(t, dt);
-        self.fly_failsafes(t, dt);
-    }
-
-    /// The target's behaviour sets its reference; the autopilot tracks it unless it crashed.
-    fn fly_target(&mut self, t: f64, dt: f64) {
-        let n = self.hunters();
-        let hunters: Vec<Vec3> = self.uavs[..n].iter().map(|u| u.state.position).collect();
-        let me = self.uavs[n].state;
-        let r = self.brain.reference(
-            t,
-            dt,
-            me.position,
-            &hunters,
-            &self.obstacles,
-            &self.cfg.bounds,
-            &mut self.rng,
-        );
-        if self.uavs[n].status == UavStatus::Crashed {
-            return;
-        }
-        // The target is a drone too: it keeps inside the flyable box and clear of obstacles
-        // with the same law as the hunters, sliding along a surface rather than into it.
-        let v = &self.cfg.vehicle;
-        let flyable = Flyable::new(&self.cfg.bounds, v.body_radius_m, v.body_radius_m + 0.5);
-        let obstacles = self.moving_obstacles();
-        let a = &self.cfg.avoidance;
-        let repulsion = Repulsion::new(a, v.body_radius_m, dt + v.attitude_tau_s);
-        let avoid = repulsion.accel(me.position, me.velocity, &obstacles);
-        self.uavs[n].cmd = autopilot::track_avoiding(
-            &me,
-            flyable.clamp(r.position),
-            r.velocity,
-            autopilot::Avoiding {
-                accel: avoid,
-                obstacles: &obstacles,
-                range_m: a.obstacle_range_m,
-            },
-            v,
-            self.cfg
-                .target
-                .behaviour
-                .speed_mps()
-                .map_or(1.0, |s| 1.5 * s + 0.3),
-        );
-    }
-
-    /// Every drone in failsafe hovers at its anchor for `failsafe.hover_s`, then descends and
-    /// lands; once landed or crashed its motors stay off.
-    fn fly_failsafes(&mut self, t: f64, dt: f64) {
-        let n = self.hunters();
-        let fs = &self.cfg.failsafe;
-        for u in &mut self.uavs[..n] {
-            let Pilot::Failsafe {
-                since_s,
-                anchor,
-                z_ref,
-            } = u.pilot
-            else {
-                continue;
-            };
-            if u.status == UavStatus::Crashed || u.status == UavStatus::Landed {
-                u.cmd = AttitudeCmd::default();
-                continue;
-            }
-            let descending = t - since_s >= fs.hover_s;
-            // Below 1 m the descent slows to a flare so the touchdown stays gentle.
-            let rate = if z_ref < 1.0 {
-                fs.descend_mps.min(0.25)
-            } else {
-                fs.descend_mps
-            };
-            let (z_ref, v_ref) = if descending {
-                ((z_ref - rate * dt).max(-0.1), Vec3::new(0.0, 0.0, -rate))
-            } else {
-                (z_ref, Vec3::zeros())
-            };
-            u.pilot = Pilot::Failsafe {
-                since_s,
-                anchor,
-                z_ref,
-            };
-            u.cmd = autopilot::track(
-                &u.state,
-                Vec3::new(anchor.x, anchor.y, z_ref),
-                v_ref,
-                &self.cfg.vehicle,
-            );
-            if u.state.on_ground() && descending {
-                u.status = UavStatus::Landed;
-                u.cmd = AttitudeCmd::default();
-                let landed = RunEvent::Landed {
-                    agent: u.name.clone(),
-                };
-                self.events.push(landed.at(t));
-            }
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarmhunt_shared::geometry::arr;
     use swarmhunt_shared::scenario;
 
     fn one_hunter(extra: &str) -> Scenario {
