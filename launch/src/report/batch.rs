@@ -249,6 +249,7 @@ impl Figure for Failures<'_> {
     }
 }
 
+/// report.md for the batch: the totals, the pictures, the failures by kind, the failing seeds.
 fn markdown(
     dir: &Path,
     summary: &serde_json::Value,
@@ -256,7 +257,6 @@ fn markdown(
     kinds: &[(String, usize)],
     pictures: &[(String, [PathBuf; 2])],
 ) -> String {
-    let num = |k: &str| summary.get(k).and_then(serde_json::Value::as_f64);
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -268,6 +268,17 @@ fn markdown(
         "Drawn by `swarmhunt report` from the batch folder `{}`.\n",
         dir.display()
     );
+    totals_table(&mut md, summary, records);
+    super::picture_sections(&mut md, pictures);
+    kinds_table(&mut md, kinds);
+    md.push_str("## Failing seeds\n\n");
+    failing_seeds_table(&mut md, dir, summary, records);
+    md
+}
+
+/// The batch's totals from batch.json: seeds done, successes and rate, captures, errors.
+fn totals_table(md: &mut String, summary: &serde_json::Value, records: &[SeedRecord]) {
+    let num = |k: &str| summary.get(k).and_then(serde_json::Value::as_f64);
     md.push_str("| | |\n|---|---|\n");
     let done = num("done").unwrap_or(records.len() as f64);
     let _ = writeln!(
@@ -300,19 +311,32 @@ fn markdown(
     }
     let _ = writeln!(md, "| errors | {} |", num("errors").unwrap_or(0.0));
     md.push('\n');
-    super::picture_sections(&mut md, pictures);
-    if !kinds.is_empty() {
-        md.push_str("| kind of failure | seeds |\n|---|---|\n");
-        for (k, n) in kinds {
-            let _ = writeln!(md, "| {} | {n} |", cell(k));
-        }
-        md.push('\n');
+}
+
+/// How many failing seeds had each kind of failure; nothing when none failed.
+fn kinds_table(md: &mut String, kinds: &[(String, usize)]) {
+    if kinds.is_empty() {
+        return;
     }
-    md.push_str("## Failing seeds\n\n");
+    md.push_str("| kind of failure | seeds |\n|---|---|\n");
+    for (k, n) in kinds {
+        let _ = writeln!(md, "| {} | {n} |", cell(k));
+    }
+    md.push('\n');
+}
+
+/// One row per failing seed: why, a link to its run folder if the batch kept it, and the
+/// command that replays it (from batch.json's failures).
+fn failing_seeds_table(
+    md: &mut String,
+    dir: &Path,
+    summary: &serde_json::Value,
+    records: &[SeedRecord],
+) {
     let failing: Vec<&SeedRecord> = records.iter().filter(|r| !r.success).collect();
     if failing.is_empty() {
         md.push_str("None.\n");
-        return md;
+        return;
     }
     let replay: BTreeMap<u64, String> = summary["failures"]
         .as_array()
@@ -324,22 +348,12 @@ fn markdown(
         .unwrap_or_default();
     md.push_str("| seed | why | run folder | replay |\n|---|---|---|---|\n");
     for r in failing {
-        let folder = run_dir(dir, r.seed);
-        let rel = format!("{}/seed-{}", crate::batch::RUNS_DIR, r.seed);
-        let link = if folder.is_dir() {
-            if folder.join(REPORT_FILE).is_file() {
-                format!("[{rel}/]({rel}/) ([report]({rel}/{REPORT_FILE}))")
-            } else {
-                format!("[{rel}/]({rel}/)")
-            }
-        } else {
-            "not kept".into()
-        };
         let _ = writeln!(
             md,
-            "| {} | {} | {link} | {} |",
+            "| {} | {} | {} | {} |",
             r.seed,
             cell(&r.reasons.join("; ")),
+            run_folder_link(dir, r.seed),
             replay
                 .get(&r.seed)
                 .map_or(String::new(), |c| format!("`{}`", cell(c)))
@@ -348,7 +362,20 @@ fn markdown(
     md.push_str(
         "\nA failing seed's run folder is drawn too with `swarmhunt report <batch>/runs/seed-<S>`.\n",
     );
-    md
+}
+
+/// A link to a seed's run folder (and to its report if it has one), or `not kept`.
+fn run_folder_link(dir: &Path, seed: u64) -> String {
+    let folder = run_dir(dir, seed);
+    let rel = format!("{}/seed-{seed}", crate::batch::RUNS_DIR);
+    if !folder.is_dir() {
+        return "not kept".into();
+    }
+    if folder.join(REPORT_FILE).is_file() {
+        format!("[{rel}/]({rel}/) ([report]({rel}/{REPORT_FILE}))")
+    } else {
+        format!("[{rel}/]({rel}/)")
+    }
 }
 
 #[cfg(test)]
