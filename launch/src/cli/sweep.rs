@@ -1,7 +1,9 @@
 //! `swarmhunt sweep`: the arguments, the progress and the table printed at the end. The sweep
 //! itself is [`crate::sweep`]; each value's batch runs as `swarmhunt batch` runs one.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use clap::Args;
 
@@ -9,7 +11,7 @@ use super::CliError;
 use super::batch::{
     OverrideArgs, capture_text, cores, exposure_text, install_interrupt, progress_bar, show,
 };
-use crate::batch;
+use crate::batch::{self, Store};
 use crate::run_dir::default_run_dir;
 use crate::sweep::{self, Row, SweepPlan, SweepReport};
 
@@ -91,10 +93,34 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
         );
     }
     let stop = install_interrupt();
-    let mut rows = sweep::read_rows(&dir, &plan);
+    let ran = run_values(&plan, &dir, &mut stores, &stop, quiet)?;
+    let report = SweepReport::new(&plan, ran.rows);
+    report.write(&dir).map_err(CliError::Failed)?;
+    super::report::after_run(&dir, true);
+    print_report(&report, &dir, args.json)?;
+    outcome(&plan, &report, &dir, ran.errors, ran.interrupted)
+}
+
+/// What running the values' batches left: a row per value, errored runs, whether stopped.
+struct Ran {
+    rows: Vec<Row>,
+    errors: u64,
+    interrupted: bool,
+}
+
+/// Runs each value's batch in turn, rewriting the sweep files after every run so that a
+/// stopped sweep leaves them up to date; stops at the first interrupt.
+fn run_values(
+    plan: &SweepPlan,
+    dir: &Path,
+    stores: &mut [Store],
+    stop: &Arc<AtomicBool>,
+    quiet: bool,
+) -> Result<Ran, CliError> {
+    let mut rows = sweep::read_rows(dir, plan);
     let mut errors = 0;
     let mut interrupted = false;
-    for (i, (value, store)) in plan.values.iter().zip(&mut stores).enumerate() {
+    for (i, (value, store)) in plan.values.iter().zip(stores).enumerate() {
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             interrupted = true;
             break;
@@ -102,10 +128,10 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
         let bar = progress_bar(&value.plan, quiet);
         bar.set_prefix(value.setting.to_string());
         show(&bar, store);
-        let ending = batch::run(&value.plan, store, &stop, 0.0, &mut |_, store| {
+        let ending = batch::run(&value.plan, store, stop, 0.0, &mut |_, store| {
             show(&bar, store);
             rows[i] = Row::new(value, &batch::Report::new(&value.plan, &store.records, 0.0));
-            if let Err(e) = SweepReport::new(&plan, rows.clone()).write(&dir) {
+            if let Err(e) = SweepReport::new(plan, rows.clone()).write(dir) {
                 tracing::warn!(error = %e, "could not rewrite the sweep files");
             }
         })?;
@@ -120,16 +146,34 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
             break;
         }
     }
-    let report = SweepReport::new(&plan, rows);
-    report.write(&dir).map_err(CliError::Failed)?;
-    super::report::after_run(&dir, true);
-    if args.json {
-        let doc = serde_json::to_string_pretty(&report).map_err(anyhow::Error::from)?;
+    Ok(Ran {
+        rows,
+        errors,
+        interrupted,
+    })
+}
+
+/// sweep.json on stdout with `--json`, else the table and where the sweep folder is.
+fn print_report(report: &SweepReport, dir: &Path, json: bool) -> Result<(), CliError> {
+    if json {
+        let doc = serde_json::to_string_pretty(report).map_err(anyhow::Error::from)?;
         say!("{doc}");
     } else {
-        say!("{}", table(&report));
+        say!("{}", table(report));
         say!("sweep folder  {}", dir.display());
     }
+    Ok(())
+}
+
+/// The command's result: an error if the sweep was interrupted (it can be resumed) or any
+/// run errored.
+fn outcome(
+    plan: &SweepPlan,
+    report: &SweepReport,
+    dir: &Path,
+    errors: u64,
+    interrupted: bool,
+) -> Result<(), CliError> {
     let runs: u64 = report.rows.iter().map(|r| r.runs).sum();
     if interrupted {
         return Err(CliError::Failed(anyhow::anyhow!(
