@@ -5,6 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
+use nix::sys::signal::Signal;
 use serde_json::Value;
 
 use crate::support::{
@@ -40,6 +41,32 @@ fn final_rows(dir: &Path) -> std::collections::BTreeMap<String, ([f64; 3], Strin
         last.insert(c[2].to_string(), (p, c[15].to_string()));
     }
     last
+}
+
+/// Sends `signal` to `agent` of the run in `dir` once it is under way (its trajectory holds
+/// `bytes`); returns the pid it went to.
+fn signal_once_under_way(dir: &Path, agent: &str, bytes: u64, signal: Signal) -> u32 {
+    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
+    wait_for_trajectory(dir, bytes, Duration::from_secs(60));
+    let pid = pids(dir)
+        .into_iter()
+        .find(|(n, _)| n == agent)
+        .unwrap_or_else(|| panic!("no {agent} in pids.json"))
+        .1;
+    nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), signal)
+        .unwrap_or_else(|e| panic!("{signal} to {agent}: {e}"));
+    pid
+}
+
+/// Waits for the launcher started with `start` and fails the test, with its stderr, unless it
+/// succeeded.
+fn finish_ok(child: &mut std::process::Child) {
+    let status = finish(child, LIMIT);
+    let mut stderr = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
+    }
+    assert!(status.success(), "{status:?}: {stderr}");
 }
 
 fn ok(out: &std::process::Output) {
@@ -154,26 +181,10 @@ fn a_hunter_killed_by_pid_is_detected_the_same_way() {
         "--out",
         dir.to_str().expect("utf-8"),
     ]);
-    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
     // Killed only once the hunt is under way: a hunter killed before the coordinator has seen
     // it (a slow start on a loaded machine) is never "detected", it was never there.
-    wait_for_trajectory(&dir, 64 * 1024, Duration::from_secs(60));
-    let victim = pids(&dir)
-        .into_iter()
-        .find(|(n, _)| n == "hunter-1")
-        .expect("hunter-1")
-        .1;
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(victim as i32),
-        nix::sys::signal::Signal::SIGKILL,
-    )
-    .expect("kill -9");
-    let status = finish(&mut child, LIMIT);
-    let mut stderr = String::new();
-    if let Some(mut e) = child.stderr.take() {
-        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
-    }
-    assert!(status.success(), "{status:?}: {stderr}");
+    signal_once_under_way(&dir, "hunter-1", 64 * 1024, Signal::SIGKILL);
+    finish_ok(&mut child);
     let ev = events(&dir);
     let died = first_event(&ev, "exit", "hunter-1").expect("the launcher saw it die");
     let detection = first_event(&ev, "detection", "hunter-1").expect("detected");
@@ -655,24 +666,8 @@ fn a_planned_kill_of_a_hunter_given_up_as_silent_follows_the_plan() {
         "--out",
         dir.to_str().expect("utf-8"),
     ]);
-    wait_for(&dir.join("pids.json"), Duration::from_secs(20));
-    wait_for_trajectory(&dir, 32 * 1024, Duration::from_secs(60));
-    let stopped = pids(&dir)
-        .into_iter()
-        .find(|(n, _)| n == "hunter-1")
-        .expect("hunter-1")
-        .1;
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(stopped as i32),
-        nix::sys::signal::Signal::SIGSTOP,
-    )
-    .expect("SIGSTOP");
-    let status = finish(&mut child, LIMIT);
-    let mut stderr = String::new();
-    if let Some(mut e) = child.stderr.take() {
-        let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
-    }
-    assert!(status.success(), "{status:?}: {stderr}");
+    let stopped = signal_once_under_way(&dir, "hunter-1", 32 * 1024, Signal::SIGSTOP);
+    finish_ok(&mut child);
     let ev = events(&dir);
     let lost = first_event(&ev, "lost", "hunter-1").expect("given up");
     assert_eq!(lost["via"], "silent", "{lost}");
