@@ -106,7 +106,6 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
-    /// What `swarmhunt` with no arguments runs.
     /// What `swarmhunt` with no arguments runs: `swarmhunt run` with clap's defaults.
     pub fn default_job() -> Self {
         use clap::FromArgMatches;
@@ -115,7 +114,46 @@ impl RunArgs {
     }
 }
 
+/// A run as its flags ask for it, every flag checked and combined: what is left is to fly it.
+struct RunRequest {
+    cfg: Scenario,
+    /// The run folder, claimed.
+    dir: PathBuf,
+    transport: Transport,
+    opts: swarm::SwarmOptions,
+    quiet: bool,
+    /// Draw the report at the end.
+    report: bool,
+}
+
 pub fn run(args: RunArgs) -> Result<(), CliError> {
+    let req = resolve(&args)?;
+    fly_and_tell(&req)
+}
+
+/// Checks the flags and builds the run they ask for: bad input is refused here, before any
+/// agent starts.
+fn resolve(args: &RunArgs) -> Result<RunRequest, CliError> {
+    let cfg = scenario_from_flags(args)?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir(&cfg.name));
+    claim_run_folder(&dir, args.force).map_err(CliError::BadInput)?;
+    let opts = swarm_options(args, &cfg)?;
+    Ok(RunRequest {
+        cfg,
+        dir,
+        transport: args.transport,
+        opts,
+        quiet: args.quiet,
+        report: !args.no_report,
+    })
+}
+
+/// The scenario the flags make of the file: `--profile`, `--set` and the flags that set one key,
+/// then the faults of `--kill` and `--respawn-after`; checked whole, and against the transport.
+fn scenario_from_flags(args: &RunArgs) -> Result<Scenario, CliError> {
     let profile = parse_profile(args.profile.as_deref())?;
     let set = parse_set(&args.set)?;
     let taken = crate::batch::given_flags(&[
@@ -168,11 +206,12 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             "--mode realtime: real time needs the multi-process swarm (--transport ipc)".into(),
         ));
     }
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| default_run_dir(&cfg.name));
-    claim_run_folder(&dir, args.force).map_err(CliError::BadInput)?;
+    Ok(cfg)
+}
+
+/// How the swarm runs: the lockstep deadline, respawns, and the hosts of `--hosts` with
+/// where `--place` puts each agent.
+fn swarm_options(args: &RunArgs, cfg: &Scenario) -> Result<swarm::SwarmOptions, CliError> {
     let hosts = args
         .hosts
         .iter()
@@ -199,14 +238,18 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     let placement =
         crate::hosts::place(cfg.hunters.len(), &hosts, &args.places).map_err(CliError::BadInput)?;
     crate::hosts::check_placement(&placement, &hosts).map_err(CliError::BadInput)?;
-    let opts = swarm::SwarmOptions {
+    Ok(swarm::SwarmOptions {
         deadline_ms: args.deadline_ms,
         respawn_after_s: args.respawn_after,
         hosts,
         placement,
         zenoh,
-    };
-    let outcome = fly(&cfg, &dir, args.transport, &opts, args.quiet)?;
+    })
+}
+
+/// Flies the resolved run, prints its summary and, unless `--no-report`, draws its report.
+fn fly_and_tell(req: &RunRequest) -> Result<(), CliError> {
+    let outcome = fly(&req.cfg, &req.dir, req.transport, &req.opts, req.quiet)?;
     crate::cli::say!("{}", outcome.summary.table());
     crate::cli::say!("{}", outcome.summary.latency_table().trim_end());
     crate::cli::say!("run folder        {}", outcome.dir.display());
@@ -216,7 +259,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             outcome.dir.join("summary.json").display()
         )));
     }
-    if !args.no_report {
+    if req.report {
         super::report::after_run(&outcome.dir, false);
     }
     Ok(())
