@@ -175,17 +175,18 @@ fn kind_of(e: &RunEvent) -> String {
 /// Ticks of the trajectory that are missing (a gap between two written ticks) or short of
 /// `rows_per_tick` rows. The last tick may be cut off by an interrupt: it does not count.
 fn lost_records(path: &Path, rows_per_tick: usize) -> u64 {
-    let Ok(text) = std::fs::read_to_string(path) else {
+    // The run folder's one reader: a malformed row is left out, and its tick comes up short.
+    let Ok(bytes) = std::fs::read(path) else {
+        return 0;
+    };
+    let Ok(read) = swarmhunt_shared::runfolder::parse_trajectory(&bytes) else {
         return 0;
     };
     let mut per_tick: Vec<(u64, usize)> = Vec::new();
-    for line in text.lines().skip(1) {
-        let Some(tick) = line.split(',').nth(1).and_then(|t| t.parse::<u64>().ok()) else {
-            continue;
-        };
+    for row in &read.rows {
         match per_tick.last_mut() {
-            Some((t, n)) if *t == tick => *n += 1,
-            _ => per_tick.push((tick, 1)),
+            Some((t, n)) if *t == row.tick => *n += 1,
+            _ => per_tick.push((row.tick, 1)),
         }
     }
     per_tick.pop();
@@ -205,11 +206,13 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("soak-audit-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("dir");
         let path = dir.join("t.csv");
-        let row = |t: u64| format!("0.0,{t},a,hunter,0\n");
-        let mut text = String::from("header\n");
+        let row = |t: u64| format!("0.0,{t},a,hunter,0,0,0,0,0,0,0,0,0,0,0,alive\n");
+        let mut text = format!("{}\n", swarmhunt_shared::runfolder::TRAJECTORY_HEADER);
         for t in [0, 0, 1, 1, 3, 3, 4, 5, 5, 6] {
             text.push_str(&row(t));
         }
+        // A malformed row: left out, as the report and the replay leave it out.
+        text.insert_str(text.find("0.0,5,").expect("tick 5"), "0.0,5,a,garbage\n");
         std::fs::write(&path, text).expect("write");
         // Tick 2 is missing, tick 4 has one row of two; tick 6, the last, may be cut off.
         assert_eq!(lost_records(&path, 2), 2);
