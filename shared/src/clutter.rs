@@ -422,6 +422,27 @@ pub fn slide_along(
 mod tests {
     use super::*;
 
+    /// A neighbour within the cylinder's half-height of the goal casts a column from the
+    /// ground to `half_height` above it; one farther above or below casts none.
+    #[test]
+    fn a_neighbours_wake_is_a_column_to_half_height_above_it() {
+        let goal = Vec3::new(0.0, 0.0, 5.0);
+        let near = Vec3::new(1.0, 2.0, 7.0);
+        let (far_above, far_below) = (Vec3::new(0.0, 0.0, 8.5), Vec3::new(0.0, 0.0, 1.5));
+        let columns: Vec<Moving> =
+            neighbour_wakes(goal, [near, far_above, far_below], 0.9, 3.5).collect();
+        assert_eq!(columns.len(), 1);
+        assert_eq!(
+            columns[0].solid,
+            Solid::Cylinder {
+                center: Vec3::new(1.0, 2.0, 0.0),
+                radius_m: 0.9,
+                height_m: 10.5,
+            }
+        );
+        assert_eq!(columns[0].velocity, Vec3::zeros());
+    }
+
     fn walking_cylinder() -> Moving {
         Moving::new(
             Solid::Cylinder {
