@@ -6,6 +6,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use swarmhunt_shared::Scenario;
+use swarmhunt_shared::scenario::ObstacleSpec;
+
 use swarmhunt_shared::runfolder::{
     self, EventRecord, LatencyReport, OBSTACLES_FILE, ObstacleKind, ObstacleRow, RunEvent,
     SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE, TrajectoryRecord, VERTICES_FILE, VERTICES_HEADER,
@@ -127,7 +130,7 @@ pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
     let mut warnings: Vec<String> = rows.warning(&traj_path).into_iter().collect();
     let mut skipped = rows.left_out();
     let tracks = tracks(&rows.rows);
-    let scenario = read_scenario(dir);
+    let scenario = read_scenario(dir, &mut warnings);
     let obstacles = match runfolder::read_bytes(dir, OBSTACLES_FILE, "obstacles") {
         Ok(bytes) => {
             let rows = runfolder::read_obstacles(dir, &bytes)?;
@@ -138,7 +141,7 @@ pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
         // An older run folder: the obstacles where scenario.toml starts them.
         Err(_) => scenario
             .as_ref()
-            .map(obstacles_from_scenario)
+            .map(|s| obstacles_from_scenario(&s.obstacles))
             .unwrap_or_default(),
     };
     // Without vertices.csv (an older run) the report falls back to the raw vertices.
@@ -147,15 +150,11 @@ pub fn read_run(dir: &Path) -> Result<RunData, ReportError> {
         skipped += s;
         v
     });
-    let tolerance_mps2 = scenario
-        .as_ref()
-        .and_then(|s| s.get("downwash")?.get("tolerance_mps2")?.as_float());
-    let capture_tolerance_m = scenario
-        .as_ref()
-        .and_then(|s| s.get("formation")?.get("capture_tolerance_m")?.as_float());
+    let tolerance_mps2 = scenario.as_ref().map(|s| s.downwash.tolerance_mps2);
+    let capture_tolerance_m = scenario.as_ref().map(|s| s.formation.capture_tolerance_m);
     let name = scenario
         .as_ref()
-        .and_then(|s| s.get("name")?.as_str().map(str::to_string))
+        .map(|s| s.name.clone())
         .unwrap_or_else(|| {
             dir.file_name()
                 .map(|n| n.to_string_lossy().into_owned())
@@ -184,10 +183,14 @@ fn read_text(path: &Path) -> Result<String, ReportError> {
     Ok(String::from_utf8_lossy(&bytes).into_owned())
 }
 
-fn read_scenario(dir: &Path) -> Option<toml::Table> {
-    std::fs::read_to_string(dir.join(SCENARIO_FILE))
-        .ok()?
-        .parse()
+/// The run's resolved scenario.toml, parsed as the replay and every run parse it; without one
+/// (a folder of trajectories alone) the report goes on without its name and tolerances, and
+/// with one it cannot read it says so in a warning line.
+fn read_scenario(dir: &Path, warnings: &mut Vec<String>) -> Option<Scenario> {
+    let path = dir.join(SCENARIO_FILE);
+    let text = std::fs::read_to_string(&path).ok()?;
+    swarmhunt_shared::scenario::parse(&text, &path.display().to_string())
+        .map_err(|e| warnings.push(format!("{e}; the report goes on without it")))
         .ok()
 }
 
@@ -295,38 +298,28 @@ pub fn parse_vertices(text: &str) -> (BTreeMap<String, Vec<(f64, f64)>>, usize) 
     (by_agent, skipped)
 }
 
-/// The obstacles of a resolved scenario.toml where they start (run folders from before
+/// The obstacles of a resolved scenario where they start (run folders from before
 /// obstacles.csv).
-fn obstacles_from_scenario(s: &toml::Table) -> Vec<ObstacleTrack> {
-    let Some(list) = s.get("obstacles").and_then(toml::Value::as_array) else {
-        return Vec::new();
-    };
-    let num = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
-    list.iter()
-        .filter_map(|o| {
-            let c: Vec<f64> = o
-                .get("center")?
-                .as_array()?
-                .iter()
-                .filter_map(num)
-                .collect();
-            let radius_m = num(o.get("radius_m")?)?;
-            let (shape, p) = match o.get("kind")?.as_str()? {
-                "cylinder" => (
+fn obstacles_from_scenario(specs: &[ObstacleSpec]) -> Vec<ObstacleTrack> {
+    specs
+        .iter()
+        .map(|o| {
+            let (shape, radius_m, p) = match o {
+                ObstacleSpec::Cylinder(c) => (
                     Shape::Cylinder {
-                        height_m: num(o.get("height_m")?)?,
+                        height_m: c.height_m,
                     },
-                    [*c.first()?, *c.get(1)?, 0.0],
+                    c.radius_m,
+                    [c.center[0], c.center[1], 0.0],
                 ),
-                "sphere" => (Shape::Sphere, [*c.first()?, *c.get(1)?, *c.get(2)?]),
-                _ => return None,
+                ObstacleSpec::Sphere(s) => (Shape::Sphere, s.radius_m, s.center),
             };
-            Some(ObstacleTrack {
+            ObstacleTrack {
                 shape,
                 radius_m,
                 t: vec![0.0],
                 p: vec![p],
-            })
+            }
         })
         .collect()
 }
@@ -424,7 +417,13 @@ mod tests {
 
     #[test]
     fn scenario_obstacles_are_the_fallback() {
-        let s: toml::Table = r#"
+        let s = swarmhunt_shared::scenario::parse(
+            r#"
+            name = "t"
+            [[hunters]]
+            start = [0.0, 0.0, 0.0]
+            [target]
+            start = [5.0, 5.0, 5.0]
             [[obstacles]]
             kind = "cylinder"
             center = [2.5, 2.5]
@@ -434,10 +433,11 @@ mod tests {
             kind = "sphere"
             center = [1, 2, 3]
             radius_m = 0.3
-        "#
-        .parse()
-        .expect("toml");
-        let obs = obstacles_from_scenario(&s);
+        "#,
+            "t.toml",
+        )
+        .expect("scenario");
+        let obs = obstacles_from_scenario(&s.obstacles);
         assert_eq!(obs.len(), 2);
         assert_eq!(obs[0].p[0], [2.5, 2.5, 0.0]);
         assert_eq!(obs[1].p[0], [1.0, 2.0, 3.0]);
