@@ -60,7 +60,7 @@ impl StopFlag {
 
     /// The process's flag, and from now on a second signal after the first ends the process at
     /// once with [`EXIT_ON_SECOND_SIGNAL`] (a user who presses Ctrl-C twice means it): for the
-    /// commands whose work is recorded as it goes (a batch, a sweep, a soak), not for agents.
+    /// commands whose work is recorded as it goes (a batch, a sweep), not for agents.
     pub fn exit_on_second_signal() -> Self {
         let stop = Self::install();
         SECOND_SIGNAL_EXITS.call_once(|| {
