@@ -130,11 +130,17 @@ impl World {
                     let others = (0..n)
                         .filter(|&j| j != i && live(o, j))
                         .map(|j| positions[j]);
-                    let mut keep_clear = keep_clear.clone();
-                    if let Some((radius, half_height)) = self.neighbour_wake() {
-                        keep_clear.extend(neighbour_wakes(raw, others, radius, half_height));
-                    }
-                    let vertex = self.holdable_vertex(raw, positions[i], &keep_clear);
+                    let wakes: Vec<Moving> = self
+                        .neighbour_wake()
+                        .map(|(radius, half)| neighbour_wakes(raw, others, radius, half).collect())
+                        .unwrap_or_default();
+                    // A copy of the shared list only for a vertex that has wakes to add.
+                    let vertex = if wakes.is_empty() {
+                        self.holdable_vertex(raw, positions[i], &keep_clear)
+                    } else {
+                        let all: Vec<Moving> = keep_clear.iter().copied().chain(wakes).collect();
+                        self.holdable_vertex(raw, positions[i], &all)
+                    };
                     Judged {
                         agent: i,
                         vertex,
