@@ -150,17 +150,28 @@ mod tests {
     /// Flies the controller against the same first-order attitude lag and point-mass dynamics
     /// as the world (without drag), `seconds` long; returns the position trace per tick.
     fn fly(step: Vec3, seconds: f64) -> Vec<Vec3> {
+        let goal = Vec3::new(0.0, 0.0, 5.0) + step;
+        fly_after(&ControlCfg::default(), seconds, |_| (goal, Vec3::zeros()))
+    }
+
+    /// Flies gains `c` from rest at (0, 0, 5) after a moving reference (`reference(t)`: its
+    /// position and velocity), `seconds` long; returns the tracking error per tick.
+    fn fly_after(
+        c: &ControlCfg,
+        seconds: f64,
+        reference: impl Fn(f64) -> (Vec3, Vec3),
+    ) -> Vec<Vec3> {
         let v = VehicleCfg {
             drag_coeff: 0.0,
             ..Default::default()
         };
-        let mut pi = CascadePi::new(&ControlCfg::default(), &v);
+        let mut pi = CascadePi::new(c, &v);
         let (dt, h) = (0.1, 0.002);
         let (mut p, mut vel, mut att) = (Vec3::new(0.0, 0.0, 5.0), Vec3::zeros(), Vec3::zeros());
-        let goal = p + step;
         let mut trace = Vec::new();
-        for _ in 0..(seconds / dt) as usize {
-            let sp = pi.next_setpoint(p, vel, goal, Vec3::zeros(), Vec3::zeros(), dt);
+        for k in 0..(seconds / dt) as usize {
+            let (r, rv) = reference(k as f64 * dt);
+            let sp = pi.next_setpoint(p, vel, r, rv, Vec3::zeros(), dt);
             for _ in 0..(dt / h) as usize {
                 att += (Vec3::new(sp.roll, sp.pitch, sp.yaw) - att) * (h / v.attitude_tau_s);
                 let a = thrust_axis(att.x, att.y, att.z) * (sp.thrust_n / v.mass_kg)
@@ -168,7 +179,7 @@ mod tests {
                 vel += a * h;
                 p += vel * h;
             }
-            trace.push(p - goal);
+            trace.push(p - reference((k + 1) as f64 * dt).0);
         }
         trace
     }
@@ -325,6 +336,8 @@ mod tests {
     fn avoidance_has_the_right_of_way_in_the_acceleration_budget() {
         let c = ControlCfg {
             kiv: [0.0; 3],
+            // The arithmetic below is worked with these gains, not the defaults'.
+            kpv: [0.24, 0.24, 0.3],
             ..ControlCfg::default()
         };
         let r = Vec3::new(0.0, 0.0, 5.0);
@@ -406,6 +419,8 @@ mod tests {
     fn the_speed_governor_brakes_above_the_cap() {
         let c = ControlCfg {
             kiv: [0.0; 3],
+            // The arithmetic below is worked with these gains, not the defaults'.
+            kpv: [0.24, 0.24, 0.3],
             ..ControlCfg::default()
         };
         let r = Vec3::new(0.0, 0.0, 5.0);
@@ -467,5 +482,21 @@ mod tests {
             let last = trace.last().expect("trace").norm();
             assert!(last < 0.01, "{step:?}: steady-state error {last}");
         }
+    }
+
+    /// A vertex that turns (a target circling at 1 m/s on a 1 m radius, 1 m/s² towards the
+    /// centre, as an evader swerves) is held well inside the capture tolerance once the circle
+    /// is flown: the velocity loop is stiff enough to follow a turn the velocity feedforward does
+    /// not foresee. With the earlier Kpv of 0.24 the hunter trailed it by 0.40 m; now 0.28 m.
+    #[test]
+    fn a_turning_vertex_is_followed_well_inside_the_capture_tolerance() {
+        let circle = |t: f64| {
+            let (s, c) = t.sin_cos();
+            let centre = Vec3::new(-1.0, 0.0, 5.0);
+            (centre + Vec3::new(c, s, 0.0), Vec3::new(-s, c, 0.0))
+        };
+        let trace = fly_after(&ControlCfg::default(), 40.0, circle);
+        let worst = trace[200..].iter().map(|e| e.norm()).fold(0.0, f64::max);
+        assert!(worst < 0.32, "trails the turning vertex by {worst:.3} m");
     }
 }
