@@ -485,18 +485,29 @@ mod tests {
     }
 
     /// A vertex that turns (a target circling at 1 m/s on a 1 m radius, 1 m/s² towards the
-    /// centre, as an evader swerves) is held well inside the capture tolerance once the circle
-    /// is flown: the velocity loop is stiff enough to follow a turn the velocity feedforward does
-    /// not foresee. With the earlier Kpv of 0.24 the hunter trailed it by 0.40 m; now 0.28 m.
+    /// centre, as an evader swerves): the velocity feedforward does not foresee the turn, and the
+    /// default velocity loop trails it by 0.40 m, most of the capture tolerance; the stiffer one
+    /// `evader-walkers` flies (Kpv 0.32, its file) by 0.28 m.
     #[test]
-    fn a_turning_vertex_is_followed_well_inside_the_capture_tolerance() {
+    fn a_stiffer_velocity_loop_follows_a_turning_vertex_closer() {
         let circle = |t: f64| {
             let (s, c) = t.sin_cos();
             let centre = Vec3::new(-1.0, 0.0, 5.0);
             (centre + Vec3::new(c, s, 0.0), Vec3::new(-s, c, 0.0))
         };
-        let trace = fly_after(&ControlCfg::default(), 40.0, circle);
-        let worst = trace[200..].iter().map(|e| e.norm()).fold(0.0, f64::max);
-        assert!(worst < 0.32, "trails the turning vertex by {worst:.3} m");
+        let trails = |c: &ControlCfg| {
+            let trace = fly_after(c, 40.0, circle);
+            trace[200..].iter().map(|e| e.norm()).fold(0.0, f64::max)
+        };
+        let default = trails(&ControlCfg::default());
+        let stiffer = trails(&ControlCfg {
+            kpv: [0.32; 3],
+            ..ControlCfg::default()
+        });
+        assert!(
+            (0.38..0.42).contains(&default),
+            "the default trails by {default:.3} m"
+        );
+        assert!(stiffer < 0.3, "Kpv 0.32 trails by {stiffer:.3} m");
     }
 }

@@ -270,14 +270,12 @@ impl Default for AvoidanceCfg {
 
 /// Cascade PI gains (eqs 23–28). The outputs of eq 24 are read as accelerations in units of g
 /// (pitch and roll in radians, thrust per weight), the reading under which the paper's numbers
-/// fly. Kpx and the vertical Kiv are the paper's (eqs 26–28). Kpv is 0.32 on every axis (the
-/// paper's 0.08 horizontal ×4, 0.3 vertical) and the horizontal Kiv the paper's ×3 (0.06): with
-/// the paper's own values the inner velocity loop is slower than the outer position loop and a
-/// 1 m step overshoots by 35 %, settling into the 5 % band in 11 s; these give 0–2.4 % and
-/// 2.0–2.1 s (1 m, (2, 2, −1), 5 m and 1 m vertical steps), and follow a vertex turning at
-/// 1 m/s² within 0.28 m where Kpv = 0.24 trailed it by 0.40 m — the lag that kept an evader
-/// among walking clutter from being captured. `profile = "paper"` flies the paper's exact gains
-/// (or set `kpv = [0.08, 0.08, 0.3]`, `kiv = [0.02, 0.02, 0.02]`).
+/// fly. Kpx and the z gains are the paper's (eqs 26–28). The horizontal Kpv and Kiv are the
+/// paper's ×3 (0.08 → 0.24, 0.02 → 0.06): with the paper's own values the inner velocity loop is
+/// slower than the outer position loop and a 1 m step overshoots by 35 %, settling into the 5 %
+/// band in 11 s; ×3 gives 2–6 % and 1.7–3 s (1 m, (2, 2, −1) and 5 m steps). `profile =
+/// "paper"` flies the paper's exact gains (or set `kpv = [0.08, 0.08, 0.3]`, `kiv = [0.02, 0.02,
+/// 0.02]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlCfg {
@@ -305,7 +303,7 @@ impl Default for ControlCfg {
     fn default() -> Self {
         Self {
             kpx: [0.95, 0.95, 1.0],
-            kpv: [0.32, 0.32, 0.32],
+            kpv: [0.24, 0.24, 0.3],
             kiv: [0.06, 0.06, 0.02],
             integral_limit: 5.0,
             accel_limit: AccelLimit::Norm,
