@@ -49,6 +49,28 @@ pub(crate) struct Spawner<'a> {
     /// Also keep each agent's output in `<dir>/<agent>.log` (a host does: its files go back to
     /// the launcher's run folder, while its stderr stays on its own machine).
     pub log_dir: Option<&'a Path>,
+    /// Agents run by a program of the user's own (`--agent`, `[agents]`): its words, and the
+    /// join file it finds the run through.
+    pub foreign: Foreign,
+}
+
+/// The programs of the user's own that run in agents' slots, and what they are handed.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Foreign {
+    /// Each such agent's command, split into words.
+    pub commands: std::collections::BTreeMap<AgentId, Vec<String>>,
+    /// The run's join file (`join.json`): where its shared memory is, the scenario, the wire.
+    pub join_file: PathBuf,
+}
+
+/// The environment variables a program of the user's own is started with.
+pub mod env {
+    /// The path of the run's join file (JSON: run id, iceoryx2 prefix and root, scenario, wire).
+    pub const JOIN: &str = "SWARMHUNT_JOIN";
+    /// Which agent it is: `hunter-<i>` or `coordinator`.
+    pub const AGENT: &str = "SWARMHUNT_AGENT";
+    /// `1` when a coordinator is restarted: it resumes from the hunters' states.
+    pub const RESUME: &str = "SWARMHUNT_RESUME";
 }
 
 impl Spawner<'_> {
@@ -56,6 +78,9 @@ impl Spawner<'_> {
     /// `swarmhunt` was built, as `cargo run` does — this binary's hidden `agent` subcommand,
     /// which runs the same library code.
     fn command(&self, agent: AgentId, resume: bool) -> anyhow::Result<Command> {
+        if let Some(words) = self.foreign.commands.get(&agent) {
+            return Ok(self.foreign_command(agent, words, resume));
+        }
         let me = std::env::current_exe().context("cannot find the launcher's own executable")?;
         let beside = me.parent().map(|d| d.join(binary(agent)));
         let mut cmd = match beside {
@@ -92,6 +117,37 @@ impl Spawner<'_> {
         Ok(cmd)
     }
 
+    /// A program of the user's own as `agent`: its words, run without a shell, told where the
+    /// run is through the environment; its stdin is closed.
+    fn foreign_command(&self, agent: AgentId, words: &[String], resume: bool) -> Command {
+        let mut cmd = Command::new(&words[0]);
+        cmd.args(&words[1..])
+            .env(env::JOIN, &self.foreign.join_file)
+            .env(env::AGENT, agent.to_string());
+        if resume {
+            cmd.env(env::RESUME, "1");
+        }
+        cmd.stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        cmd
+    }
+
+    /// Where `agent`'s output is kept besides the launcher's stderr: a host keeps every
+    /// agent's, the launcher a program of the user's own's (`agents/<agent>.log`), whose
+    /// output is the one record of what it did.
+    fn log_of(&self, agent: AgentId) -> Option<PathBuf> {
+        match self.log_dir {
+            Some(d) => Some(d.join(format!("{agent}.log"))),
+            None if self.foreign.commands.contains_key(&agent) => {
+                let dir = self.run_dir.join(runfolder::AGENTS_DIR);
+                let _ = std::fs::create_dir_all(&dir);
+                Some(dir.join(format!("{agent}.log")))
+            }
+            None => None,
+        }
+    }
+
     /// Starts `agent`, hands it the scenario and relays its output.
     pub fn spawn(&self, agent: AgentId, resume: bool) -> anyhow::Result<Running> {
         let mut child = self
@@ -104,7 +160,7 @@ impl Spawner<'_> {
                 .write_all(&self.scenario)
                 .with_context(|| format!("cannot send the scenario to {agent}"))?;
         }
-        let log = self.log_dir.map(|d| d.join(format!("{agent}.log")));
+        let log = self.log_of(agent);
         if let Some(out) = child.stdout.take() {
             relay(agent.to_string(), out, log.clone());
         }
@@ -119,6 +175,28 @@ impl Spawner<'_> {
             started: std::time::Instant::now(),
         })
     }
+}
+
+/// The file `program` names as a command would find it: a path (with a `/`) as it is, a bare
+/// name on `PATH`; it must be an executable file.
+pub(crate) fn find_program(program: &str) -> Result<PathBuf, String> {
+    use std::os::unix::fs::PermissionsExt as _;
+    let runnable = |p: &Path| {
+        std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+    };
+    if program.contains('/') {
+        let path = PathBuf::from(program);
+        return match std::fs::metadata(&path) {
+            Err(e) => Err(format!("{e}")),
+            Ok(_) if !runnable(&path) => Err("not an executable file".into()),
+            Ok(_) => Ok(path),
+        };
+    }
+    let paths = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&paths)
+        .map(|d| d.join(program))
+        .find(|p| runnable(p))
+        .ok_or_else(|| "not found on PATH".to_string())
 }
 
 /// An agent's process: a child of this process, or a hunter's on another host.

@@ -4,10 +4,12 @@
 //! file of the run behind, whatever the ending.
 //!
 //! - `child`: the agents' commands, starting and stopping them;
+//! - `join`: the join file a program of the user's own finds the run through;
 //! - `supervisor`: the [`Supervisor`](supervisor::Supervisor) that owns the children while the
 //!   run goes.
 
 mod crash_loop;
+mod join;
 mod supervisor;
 
 use std::path::Path;

@@ -33,6 +33,10 @@ pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 pub const EVENTS_FILE: &str = "events.jsonl";
 pub const SUMMARY_FILE: &str = "summary.json";
 pub const PIDS_FILE: &str = "pids.json";
+/// Where a program of the user's own running as an agent finds the run (`swarmhunt run --agent`).
+pub const JOIN_FILE: &str = "join.json";
+/// Each process's statistics, and the output of the programs of the user's own.
+pub const AGENTS_DIR: &str = "agents";
 pub const LATENCY_FILE: &str = "latency.json";
 /// Where every obstacle is on each tick: moving obstacles make the pictures and the replay need
 /// more than scenario.toml's starting places.

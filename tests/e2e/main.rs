@@ -14,6 +14,7 @@ mod ipc;
 mod latency;
 mod needs;
 mod profile;
+mod python_agents;
 mod replay;
 mod report;
 mod shards;

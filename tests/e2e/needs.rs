@@ -1,4 +1,4 @@
-//! System tools some tests need beyond Rust: Chromium, Slurm, network namespaces. Where one is
+//! System tools some tests need beyond Rust: Chromium, Slurm, network namespaces, Python. Where one is
 //! missing the test is skipped with a one-line notice that names the tool and how to get it,
 //! and the run's last line lists every skip — unless `SWARMHUNT_REQUIRE_ALL=1` (as `.ci/run`
 //! sets), where a missing tool fails the test instead, so CI runs every test.
@@ -20,6 +20,9 @@ pub enum Tool {
     Slurm,
     /// Network namespaces (iproute2's `ip`, and root): the tests across hosts.
     NetworkNamespaces,
+    /// Python 3.11 or later with venv and pip: the tests of agents in Python make a venv and
+    /// install the real `iceoryx2` from PyPI into it.
+    Python,
 }
 
 impl Tool {
@@ -28,6 +31,7 @@ impl Tool {
             Tool::Chromium => "Chromium",
             Tool::Slurm => "Slurm",
             Tool::NetworkNamespaces => "network namespaces",
+            Tool::Python => "Python 3.11+ with venv and pip",
         }
     }
 
@@ -36,6 +40,7 @@ impl Tool {
             Tool::Chromium => "apt-get install -y chromium",
             Tool::Slurm => "apt-get install -y slurm-wlm munge, and run the tests as root",
             Tool::NetworkNamespaces => "apt-get install -y iproute2, and run the tests as root",
+            Tool::Python => "apt-get install -y python3 python3-venv python3-pip",
         }
     }
 
@@ -52,6 +57,7 @@ impl Tool {
                     .or_else(not_root)
             }
             Tool::NetworkNamespaces => missing_commands(&["ip"]).or_else(not_root),
+            Tool::Python => missing_commands(&["python3"]).or_else(python_lacks),
         }
     }
 }
@@ -71,6 +77,19 @@ fn on_path(command: &str) -> bool {
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success())
+}
+
+/// What the `python3` on PATH lacks of what the Python tests need: 3.11 (tomllib), venv with
+/// ensurepip (Debian splits it into python3-venv).
+fn python_lacks() -> Option<String> {
+    let probe = "import sys, venv, ensurepip, tomllib; assert sys.version_info >= (3, 11)";
+    let ok = Command::new("python3")
+        .args(["-c", probe])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    (!ok).then(|| "python3 is older than 3.11 or has no venv/ensurepip".to_string())
 }
 
 fn not_root() -> Option<String> {

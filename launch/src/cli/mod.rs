@@ -19,6 +19,7 @@ mod scenarios;
 mod soak;
 mod sweep;
 mod validate;
+mod wire;
 
 use clap::{Parser, Subcommand};
 
@@ -102,6 +103,9 @@ pub enum Command {
     /// the runtime folder. Every run does this at its start too.
     #[command(after_help = CLEAN_EXAMPLES)]
     Clean,
+    /// Print the wire contract: every service, message layout and number an agent in another
+    /// language must match (`--json` for a program).
+    Wire(wire::WireArgs),
     /// Run one agent of a swarm (what `swarmhunt run` starts when the agent binaries are not
     /// beside it).
     #[command(hide = true, subcommand)]
@@ -242,6 +246,7 @@ pub fn main() -> i32 {
         Some(Command::Batch(args)) => batch::batch(args),
         Some(Command::Sweep(args)) => sweep::sweep(args),
         Some(Command::Soak(args)) => soak::soak(args),
+        Some(Command::Wire(args)) => wire::wire(&args),
         Some(Command::Agent(agent)) => {
             return match agent {
                 AgentCommand::World(a) => swarmhunt_world::world_process::run_main(a),

@@ -2,6 +2,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::scenario::{self, Mode, Override, PlannerKind, Profile, Scenario};
 
 use super::CliError;
@@ -30,7 +31,9 @@ Examples:
   # kill hunter-1 at 5 s of simulated time and restart it 5 s later
   swarmhunt run scenario2 --kill hunter-1@5 --respawn-after 5
   # any scenario key by its dotted path: noisier sensing and a wider formation
-  swarmhunt run scenario2 --transport inproc --set sensing.noise_m=0.1 --set formation.radius_m=3";
+  swarmhunt run scenario2 --transport inproc --set sensing.noise_m=0.1 --set formation.radius_m=3
+  # hunter-1 flown by a program of your own, here the Python example (quote a command with spaces)
+  swarmhunt run scenario2 --agent hunter-1=agents/python/examples/vertex_hunter.py";
 
 #[derive(Debug, Args)]
 #[command(after_help = EXAMPLES)]
@@ -97,6 +100,13 @@ pub struct RunArgs {
     /// authentication. Needed for quic/ endpoints. See docs/guide/07-hosts.md.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<std::path::PathBuf>,
+    /// Run a program of your own, in any language, as an agent: `hunter-1=python3 my_hunter.py`
+    /// (or `coordinator=...`). COMMAND is split into words as a shell would and run without
+    /// one, in this folder; it finds the run through $SWARMHUNT_JOIN. Supervised as the
+    /// launcher's own agents are (pids.json, --kill, --respawn-after); its output is kept in
+    /// agents/<agent>.log. Wins over the scenario's `[agents]`. Repeatable.
+    #[arg(long = "agent", value_name = "AGENT=COMMAND")]
+    pub agents: Vec<String>,
     /// Do not print progress.
     #[arg(long, short)]
     pub quiet: bool,
@@ -195,7 +205,14 @@ fn scenario_from_flags(args: &RunArgs) -> Result<Scenario, CliError> {
     if let Some(r) = args.respawn_after {
         scenario::default_respawns(&mut cfg, r);
     }
+    for spec in &args.agents {
+        let (agent, command) = parse_agent(spec, cfg.hunters.len())?;
+        cfg.agents.insert(agent, command);
+    }
     scenario::validate(&cfg, &args.scenario)?;
+    if !cfg.agents.is_empty() {
+        check_agents(args, &cfg)?;
+    }
     if args.transport == Transport::Inproc && !cfg.faults.is_empty() {
         return Err(CliError::BadInput(
             "faults: killing agents needs the multi-process swarm (--transport ipc)".into(),
@@ -296,6 +313,68 @@ pub(super) fn fly(
     };
     bar.finish_and_clear();
     Ok(outcome)
+}
+
+/// `--agent AGENT=COMMAND`, refused with one line naming the flag: an agent the scenario has,
+/// not the world, and a command with words in it.
+fn parse_agent(spec: &str, hunters: usize) -> Result<(AgentId, String), CliError> {
+    let bad = |why: String| CliError::BadInput(format!("--agent {spec}: {why}"));
+    let (name, command) = spec.split_once('=').ok_or_else(|| {
+        bad("expected AGENT=COMMAND, e.g. hunter-1=\"python3 my_hunter.py\"".into())
+    })?;
+    let agent: AgentId = name.trim().parse().map_err(|e| bad(format!("{e}")))?;
+    match agent {
+        AgentId::World => {
+            return Err(bad(
+                "the world is the simulator, not an agent: only the coordinator and the \
+                 hunters can be programs of your own"
+                    .into(),
+            ));
+        }
+        AgentId::Hunter(i) if i >= hunters => {
+            return Err(bad(format!(
+                "the scenario has {hunters} hunters (hunter-0..hunter-{})",
+                hunters.saturating_sub(1)
+            )));
+        }
+        _ => {}
+    }
+    scenario::command_words(command).map_err(bad)?;
+    Ok((agent, command.to_string()))
+}
+
+/// Programs of the user's own run only in the multi-process swarm, on this machine, and must
+/// be there to start: each is checked before the run folder is made.
+fn check_agents(args: &RunArgs, cfg: &Scenario) -> Result<(), CliError> {
+    let from_flag = |agent: &AgentId| {
+        let prefix = format!("{agent}=");
+        args.agents
+            .iter()
+            .any(|a| a.trim_start().starts_with(&prefix))
+    };
+    for (agent, command) in &cfg.agents {
+        let what = if from_flag(agent) {
+            format!("--agent {agent}")
+        } else {
+            format!("{}: agents.{agent}", args.scenario)
+        };
+        if args.transport == Transport::Inproc {
+            return Err(CliError::BadInput(format!(
+                "{what}: a program of your own needs the multi-process swarm (--transport ipc)"
+            )));
+        }
+        if !args.hosts.is_empty() {
+            return Err(CliError::BadInput(format!(
+                "{what}: a program of your own runs on the launcher's machine; runs across \
+                 --hosts do not take one yet"
+            )));
+        }
+        let words = scenario::command_words(command)
+            .map_err(|e| CliError::BadInput(format!("{what}: {e}")))?;
+        crate::agent_process::find_program(&words[0])
+            .map_err(|e| CliError::BadInput(format!("{what}: cannot start `{}`: {e}", words[0])))?;
+    }
+    Ok(())
 }
 
 /// `--profile NAME`, refused with one line naming the flag (not clap's usage block).

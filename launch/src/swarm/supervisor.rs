@@ -23,7 +23,9 @@ use swarmhunt_shared::{AgentId, Scenario, codec};
 
 use super::crash_loop::CrashLoops;
 use super::{SwarmOptions, new_run_id};
-use crate::agent_process::{Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids};
+use crate::agent_process::{
+    Foreign, Running, STOP_GRACE, Spawner, reap, stop_all, wait_all, write_pids,
+};
 use crate::hosts::remote::RemoteHosts;
 use crate::run_dir::Progress;
 
@@ -115,6 +117,7 @@ impl<'a> Supervisor<'a> {
             )?)
         };
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
+        let foreign = foreign_agents(cfg, dir, &run, (clock.origin_ns(), opts.deadline_ms))?;
         let mut sup = Self {
             cfg,
             run,
@@ -125,6 +128,7 @@ impl<'a> Supervisor<'a> {
                 deadline_ms: opts.deadline_ms,
                 clock,
                 log_dir: None,
+                foreign,
             },
             events,
             children: Vec::with_capacity(cfg.hunters.len() + 2),
@@ -331,6 +335,31 @@ impl<'a> Supervisor<'a> {
             .collect();
         codes.join(", ")
     }
+}
+
+/// The agents of `cfg` run by programs of the user's own, and — if there is one — the join
+/// file that tells them where the run is.
+fn foreign_agents(
+    cfg: &Scenario,
+    dir: &std::path::Path,
+    run: &RunIpc,
+    clock: (u64, u64),
+) -> anyhow::Result<Foreign> {
+    let mut commands = std::collections::BTreeMap::new();
+    for (agent, command) in &cfg.agents {
+        let words = swarmhunt_shared::scenario::command_words(command)
+            .map_err(|e| anyhow::anyhow!("agents.{agent}: {e}"))?;
+        commands.insert(*agent, words);
+    }
+    let join_file = if commands.is_empty() {
+        std::path::PathBuf::new()
+    } else {
+        super::join::write_join_file(dir, cfg, run, clock)?
+    };
+    Ok(Foreign {
+        commands,
+        join_file,
+    })
 }
 
 impl Drop for Supervisor<'_> {

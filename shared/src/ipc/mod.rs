@@ -9,10 +9,13 @@
 //!   [`WorldEndpoint`], [`HunterEndpoint`], [`CoordinatorEndpoint`], and the launcher's
 //!   [`TickMonitor`];
 //! - `relay`: the bridge's end, for a transport between hosts: [`Relay`];
-//! - `probe`: a test tool, [`Probe`], that writes on a live run's topics.
+//! - `probe`: a test tool, [`Probe`], that writes on a live run's topics;
+//! - `contract`: the services, numbers and message layouts as data, for agents in other
+//!   languages and the docs: [`Contract`].
 //!
 //! Only the process mains and the launcher use this module; the nodes see the port traits.
 
+mod contract;
 mod coordinator;
 mod hunter;
 mod monitor;
@@ -26,6 +29,7 @@ mod world;
 
 use std::time::Duration;
 
+pub use contract::{Contract, ServiceDoc};
 pub use coordinator::CoordinatorEndpoint;
 pub use hunter::HunterEndpoint;
 pub use monitor::TickMonitor;

@@ -9,6 +9,7 @@ use zerocopy::{FromBytes, Immutable, IntoBytes, KnownLayout};
 
 use crate::{MAX_HUNTERS, MAX_SENSED_OBSTACLES};
 
+pub mod layout;
 mod validate;
 
 pub use validate::{Reject, Validate, Window};

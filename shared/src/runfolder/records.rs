@@ -124,7 +124,9 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Option<T> {
 
 /// `<run>/agents/<name>.json`: where an agent leaves its statistics when it ends.
 pub fn stats_path(run_dir: &Path, agent: &str) -> PathBuf {
-    run_dir.join("agents").join(format!("{agent}.json"))
+    run_dir
+        .join(super::AGENTS_DIR)
+        .join(format!("{agent}.json"))
 }
 
 /// Writes an agent's statistics (whole file or nothing).

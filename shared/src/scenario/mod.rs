@@ -1,5 +1,6 @@
 //! Scenario files: schema, loading with one-line errors, validation, built-ins, resolution.
 
+mod agents;
 mod builtin;
 mod faults;
 mod overrides;
@@ -9,6 +10,7 @@ mod randomise;
 mod schema;
 mod validate;
 
+pub use agents::command_words;
 pub use builtin::{BUILTIN, builtin};
 use faults::round_faults;
 pub use faults::{FaultPlan, PlannedKill, default_respawns, round_fault, to_ticks};

@@ -106,6 +106,11 @@ pub struct Scenario {
     pub failsafe: FailsafeCfg,
     #[serde(default)]
     pub faults: Vec<FaultSpec>,
+    /// Processes of the user's own, in any language, that run in an agent's slot:
+    /// `"hunter-1" = "python3 my_hunter.py"`. The launcher starts the command (split as a
+    /// shell would, run without one) in place of its own agent; `--agent` adds to it.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub agents: std::collections::BTreeMap<crate::AgentId, String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

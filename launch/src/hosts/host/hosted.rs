@@ -179,6 +179,8 @@ impl Hosted {
             deadline_ms: self.start.deadline_ms,
             clock: RunClock::from_origin(origin.max(0) as u64),
             log_dir: Some(logs),
+            // A host runs only its own binaries: it never runs a command it is sent.
+            foreign: Default::default(),
         };
         let placed = self.start.placement.on(Some(self.start.slot));
         // Only the world and the coordinator write events.

@@ -36,7 +36,8 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     c.avoidance(&s.avoidance)?;
     c.control(&s.control)?;
     c.world_model(s)?;
-    c.faults(s)
+    c.faults(s)?;
+    c.agents(s)
 }
 
 /// Checks one behaviour of the target at `key` (a candidate of `randomise.target_behaviours`).

@@ -105,4 +105,36 @@ impl Check<'_> {
         }
         Ok(())
     }
+
+    /// `[agents]`: each a coordinator or a hunter of the team, with a command that splits into
+    /// words. Whether the program is there is the launcher's check: it depends on the machine.
+    pub(super) fn agents(&self, s: &Scenario) -> Checked {
+        for (agent, command) in &s.agents {
+            let key = format!("agents.{agent}");
+            match agent {
+                AgentId::World => {
+                    return self.fail(
+                        key,
+                        "the world is the simulator, not an agent: only the coordinator and \
+                         the hunters can be processes of your own",
+                    );
+                }
+                AgentId::Hunter(i) if *i >= s.hunters.len() => {
+                    return self.fail(
+                        key,
+                        format!(
+                            "the scenario has {} hunters (hunter-0..hunter-{})",
+                            s.hunters.len(),
+                            s.hunters.len() - 1
+                        ),
+                    );
+                }
+                _ => {}
+            }
+            if let Err(reason) = crate::scenario::command_words(command) {
+                return self.fail(key, reason);
+            }
+        }
+        Ok(())
+    }
 }
