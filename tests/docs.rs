@@ -3,6 +3,7 @@
 //! - every relative link resolves to a file, and a `#anchor` to a heading of it (GitHub's slugs);
 //! - README.md stays a front page (at most 250 lines) and keeps its two commands;
 //! - docs/reference/scenario-keys.md lists exactly the keys of the scenario schema;
+//! - chapter 11's wire contract is what `swarmhunt wire` prints from the structs;
 //! - every command's `--help` ends with examples, every example parses, and
 //!   docs/reference/cli.md has a section per command naming each of its flags.
 //!
@@ -662,4 +663,26 @@ fn the_cli_reference_has_every_command_and_flag_and_its_examples_parse() {
         "only {examples} examples in docs/reference/cli.md"
     );
     assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The wire contract in the guide.
+
+/// Chapter 11's wire contract is what `swarmhunt wire` prints: the services, the message
+/// layouts and the numbers, from the Rust structs.
+#[test]
+fn the_wire_contract_in_the_guide_is_the_codes() {
+    let page = read(&root().join("docs/guide/11-agents-in-any-language.md"));
+    let (begin, end) = (
+        "<!-- swarmhunt wire: begin -->\n",
+        "\n<!-- swarmhunt wire: end -->",
+    );
+    let start = page.find(begin).expect("the begin marker") + begin.len();
+    let stop = page[start..].find(end).expect("the end marker") + start;
+    let code = swarmhunt_shared::ipc::Contract::of_this_build().markdown();
+    assert!(
+        page[start..stop] == *code.trim_end(),
+        "docs/guide/11-agents-in-any-language.md's wire contract is not the code's: paste the \
+         output of `swarmhunt wire` between its markers"
+    );
 }
