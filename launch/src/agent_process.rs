@@ -9,7 +9,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use nix::sys::signal::{Signal, kill};
+use nix::sys::signal::{Signal, kill, killpg};
 use nix::unistd::Pid;
 use swarmhunt_shared::clock::RunClock;
 use swarmhunt_shared::{AgentId, runfolder};
@@ -130,6 +130,9 @@ impl Spawner<'_> {
         cmd.stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
+        // Its own process group, signalled whole: a command that is a wrapper (`uv run`, a
+        // shell script) does not leave the program it started flying when it is killed.
+        std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
         cmd
     }
 
@@ -167,9 +170,14 @@ impl Spawner<'_> {
         if let Some(err) = child.stderr.take() {
             relay(agent.to_string(), err, log);
         }
+        let child = if self.foreign.commands.contains_key(&agent) {
+            Proc::Group(child)
+        } else {
+            Proc::Local(child)
+        };
         Ok(Running {
             agent,
-            child: Proc::Local(child),
+            child,
             status: None,
             handled: false,
             started: std::time::Instant::now(),
@@ -203,6 +211,9 @@ pub(crate) fn find_program(program: &str) -> Result<PathBuf, String> {
 #[derive(Debug)]
 pub(crate) enum Proc {
     Local(Child),
+    /// A child that leads its own process group (a program of the user's own): signals go to
+    /// the whole group.
+    Group(Child),
     Remote(Box<dyn RemoteProcess>),
 }
 
@@ -245,7 +256,7 @@ impl Running {
 
     pub fn pid(&self) -> u32 {
         match &self.child {
-            Proc::Local(c) => c.id(),
+            Proc::Local(c) | Proc::Group(c) => c.id(),
             Proc::Remote(c) => c.id(),
         }
     }
@@ -255,6 +266,10 @@ impl Running {
         self.status = match &mut self.child {
             Proc::Local(c) => {
                 let _ = c.kill();
+                c.wait().ok()
+            }
+            Proc::Group(c) => {
+                let _ = killpg(Pid::from_raw(c.id() as i32), Signal::SIGKILL);
                 c.wait().ok()
             }
             Proc::Remote(c) => Some(c.kill_and_wait()),
@@ -269,6 +284,9 @@ impl Running {
             Proc::Local(c) => {
                 let _ = kill(Pid::from_raw(c.id() as i32), sig);
             }
+            Proc::Group(c) => {
+                let _ = killpg(Pid::from_raw(c.id() as i32), sig);
+            }
             Proc::Remote(c) if sig == Signal::SIGTERM => c.terminate(),
             Proc::Remote(_) => tracing::warn!("only SIGTERM and SIGKILL reach another host"),
         }
@@ -277,7 +295,7 @@ impl Running {
     /// Its exit status, if it has ended.
     fn try_wait(&mut self) -> Option<ExitStatus> {
         match &mut self.child {
-            Proc::Local(c) => c.try_wait().ok().flatten(),
+            Proc::Local(c) | Proc::Group(c) => c.try_wait().ok().flatten(),
             Proc::Remote(c) => c.try_wait(),
         }
     }

@@ -24,6 +24,14 @@ pub fn run_inproc(
     dir: &Path,
     progress: Progress<'_>,
 ) -> anyhow::Result<RunOutcome> {
+    // In process there are no processes: a program of the user's own has no slot to run in,
+    // and flying the built-in hunter in its place would be a silent lie.
+    if let Some(agent) = cfg.agents.keys().next() {
+        anyhow::bail!(
+            "agents.{agent}: a program of your own needs the multi-process swarm \
+             (`swarmhunt run --transport ipc`); in-process runs fly only the built-in agents"
+        );
+    }
     prepare_run_folder(cfg, dir)?;
     let n = cfg.hunters.len();
     let mut bus = InProcBus::new(n);

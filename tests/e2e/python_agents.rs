@@ -332,7 +332,11 @@ fn python_hunters_that_crash_hang_or_send_nan_are_handled_as_rust_ones() {
         .iter()
         .find(|f| f["agent"] == "hunter-1")
         .unwrap_or_else(|| panic!("no fault of hunter-1: {s:#}"));
-    assert!(fault["failsafe"].is_object(), "{fault:#}");
+    assert_eq!(fault["kind"], "died", "{fault:#}");
+    assert!(fault["reformation"].is_object(), "{fault:#}");
+    // The world may see the node dead before the launcher reaps the process: the failsafe can
+    // come before the `exit` the fault record starts from, so it is looked for in the events.
+    assert!(first_event(&ev, "failsafe", "hunter-1").is_some(), "{ev:?}");
     for agent in ["hunter-2", "hunter-3"] {
         let lost = first_event(&ev, "lost", agent).unwrap_or_else(|| panic!("{agent} not lost"));
         assert_eq!(lost["via"], "silent", "{lost}");

@@ -62,6 +62,18 @@ class Stats:
         }
 
 
+def _die_with_parent():
+    """Asks Linux to kill this process when its parent (the launcher) dies, as the launcher's
+    own agents do: a killed launcher leaves no hunter flying."""
+    try:
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
 def _finite(*values):
     return all(math.isfinite(v) for v in values)
 
@@ -108,6 +120,7 @@ class Hunter:
 
     def run(self):
         """Joins the run, flies until it ends, leaves the statistics; returns the exit code."""
+        _die_with_parent()
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, self._on_signal)
         try:
