@@ -9,7 +9,7 @@
 //!   run goes.
 
 mod crash_loop;
-mod join;
+pub(crate) mod join;
 mod supervisor;
 
 use std::path::Path;

@@ -18,6 +18,7 @@ use crate::support::{
 };
 
 mod attacks;
+mod foreign;
 mod placed;
 mod quic;
 

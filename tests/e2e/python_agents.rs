@@ -25,7 +25,7 @@ fn repo() -> PathBuf {
 /// The venv's python, once per test run: made under target/tmp (kept between runs), with
 /// iceoryx2 0.10 from PyPI and this repository's package installed fresh. `None` (the test is
 /// skipped, said) without Python.
-fn python() -> Option<PathBuf> {
+pub(crate) fn python() -> Option<PathBuf> {
     if !have(Tool::Python) {
         return None;
     }
@@ -82,7 +82,7 @@ fn make_venv() -> Result<PathBuf, String> {
 }
 
 /// The example hunter, run by the venv's python.
-fn example(py: &Path) -> String {
+pub(crate) fn example(py: &Path) -> String {
     format!(
         "{} {}",
         py.display(),

@@ -48,7 +48,9 @@ Examples:
   swarmhunt host --listen quic/0.0.0.0:7447 --zenoh-config host.json5
   # serve one run over loopback TCP, then exit: a launcher on this machine uses
   # `swarmhunt run scenario2 --hosts b=tcp/127.0.0.1:7447`
-  swarmhunt host --listen tcp/127.0.0.1:7447 --once";
+  swarmhunt host --listen tcp/127.0.0.1:7447 --once
+  # fly hunter-3 with a program of your own when a launcher places it here (--place hunter-3@b)
+  swarmhunt host --listen tcp/127.0.0.1:7447 --agent hunter-3=agents/python/examples/vertex_hunter.py";
 
 /// What `swarmhunt clean --help` ends with.
 const CLEAN_EXAMPLES: &str = "\
@@ -140,6 +142,12 @@ pub struct HostArgs {
     /// password, where that matters.
     #[arg(long)]
     pub insecure: bool,
+    /// Let a program of your own run an agent that a launcher places on this host:
+    /// `hunter-2=python3 my_hunter.py` (split as a shell would, run without one, in this
+    /// folder). The launcher can only place the agent here; it never sends a command this host
+    /// would run. Repeatable.
+    #[arg(long = "agent", value_name = "AGENT=COMMAND")]
+    pub agents: Vec<String>,
 }
 
 /// A failure with the exit code it should end the process with.
@@ -201,8 +209,26 @@ fn host(args: &HostArgs) -> Result<(), CliError> {
             )));
         }
     }
-    crate::hosts::host::serve(&args.listen, args.once, &zenoh)?;
+    let allowed = allowed_agents(&args.agents)?;
+    crate::hosts::host::serve(&args.listen, args.once, &zenoh, &allowed)?;
     Ok(())
+}
+
+/// `swarmhunt host --agent AGENT=COMMAND`...: each a coordinator or a hunter, with a program
+/// that is there to start (the team's size is the launcher's, so a hunter's index is checked
+/// when a run places it).
+fn allowed_agents(specs: &[String]) -> Result<crate::hosts::host::Allowed, CliError> {
+    let mut allowed = crate::hosts::host::Allowed::new();
+    for spec in specs {
+        let (agent, command) = run::parse_agent(spec, swarmhunt_shared::MAX_HUNTERS)?;
+        let words = swarmhunt_shared::scenario::command_words(&command)
+            .map_err(|e| CliError::BadInput(format!("--agent {spec}: {e}")))?;
+        crate::agent_process::find_program(&words[0]).map_err(|e| {
+            CliError::BadInput(format!("--agent {spec}: cannot start `{}`: {e}", words[0]))
+        })?;
+        allowed.insert(agent, words);
+    }
+    Ok(allowed)
 }
 
 /// Parses the arguments, runs the command and returns the process exit code.

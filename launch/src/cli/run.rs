@@ -317,7 +317,7 @@ pub(super) fn fly(
 
 /// `--agent AGENT=COMMAND`, refused with one line naming the flag: an agent the scenario has,
 /// not the world, and a command with words in it.
-fn parse_agent(spec: &str, hunters: usize) -> Result<(AgentId, String), CliError> {
+pub(super) fn parse_agent(spec: &str, hunters: usize) -> Result<(AgentId, String), CliError> {
     let bad = |why: String| CliError::BadInput(format!("--agent {spec}: {why}"));
     let (name, command) = spec.split_once('=').ok_or_else(|| {
         bad("expected AGENT=COMMAND, e.g. hunter-1=\"python3 my_hunter.py\"".into())

@@ -42,13 +42,25 @@ pub(crate) fn write_join_file(
     dir: &Path,
     cfg: &Scenario,
     run: &RunIpc,
+    clock: (u64, u64),
+) -> anyhow::Result<PathBuf> {
+    write_join_file_at(dir, dir, cfg, run, clock)
+}
+
+/// Writes `join.json` into `at`, beside the resolved scenario there, for agents whose files go
+/// into `run_dir` (on a host: its scratch folder, sent back at the end); returns its path.
+pub(crate) fn write_join_file_at(
+    at: &Path,
+    run_dir: &Path,
+    cfg: &Scenario,
+    run: &RunIpc,
     (origin_ns, deadline_ms): (u64, u64),
 ) -> anyhow::Result<PathBuf> {
     let join = Join {
         version: JOIN_VERSION,
         run_id: run.run_id.as_str(),
-        run_dir: dir,
-        scenario: dir.join(runfolder::SCENARIO_FILE),
+        run_dir,
+        scenario: at.join(runfolder::SCENARIO_FILE),
         hunters: cfg.hunters.len(),
         mode: format!("{:?}", cfg.mode).to_lowercase(),
         ticks: cfg.ticks(),
@@ -61,6 +73,6 @@ pub(crate) fn write_join_file(
         deadline_ms,
         wire: Contract::of_this_build(),
     };
-    runfolder::write_json(dir, runfolder::JOIN_FILE, &join).context("cannot write join.json")?;
-    Ok(dir.join(runfolder::JOIN_FILE))
+    runfolder::write_json(at, runfolder::JOIN_FILE, &join).context("cannot write join.json")?;
+    Ok(at.join(runfolder::JOIN_FILE))
 }

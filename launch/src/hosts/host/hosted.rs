@@ -49,9 +49,16 @@ pub(super) struct Hosted {
     session: zenoh::Session,
     /// The resolved scenario as the agents take it on their stdin.
     scenario: Vec<u8>,
+    cfg: Scenario,
+    /// Programs this host's operator allowed to run as agents (`swarmhunt host --agent`).
+    allowed: Allowed,
     dir: PathBuf,
     claim: Claim,
 }
+
+/// The programs a host's operator allows to run as agents placed on it: each agent's command,
+/// in words. Never anything the launcher sends: it can only place the agent here.
+pub(crate) type Allowed = BTreeMap<AgentId, Vec<String>>;
 
 impl Hosted {
     /// Takes the run: claims its files on this host (removed again if a later step fails),
@@ -60,6 +67,7 @@ impl Hosted {
         session: &zenoh::Session,
         start: Start,
         cfg: &Scenario,
+        allowed: &Allowed,
     ) -> anyhow::Result<Self> {
         let hunters = start.placement.hunters.len();
         let claim = Claim::take(RunIpc::new(&local_run_id(&start)?, hunters))?;
@@ -107,6 +115,8 @@ impl Hosted {
             start,
             session: session.clone(),
             scenario,
+            cfg: cfg.clone(),
+            allowed: allowed.clone(),
             dir,
             claim,
         })
@@ -179,8 +189,7 @@ impl Hosted {
             deadline_ms: self.start.deadline_ms,
             clock: RunClock::from_origin(origin.max(0) as u64),
             log_dir: Some(logs),
-            // A host runs only its own binaries: it never runs a command it is sent.
-            foreign: Default::default(),
+            foreign: self.foreign(origin.max(0) as u64),
         };
         let placed = self.start.placement.on(Some(self.start.slot));
         // Only the world and the coordinator write events.
@@ -198,6 +207,45 @@ impl Hosted {
             odd_orders: Throttle::default(),
             control_key,
         }
+    }
+
+    /// The programs of the operator's own among the agents placed here, and their join file
+    /// (beside the run's folder, so it is not sent back). A host never runs a command it is
+    /// sent: the launcher only places an agent here, and this host's `--agent` says what runs it.
+    fn foreign(&self, origin_ns: u64) -> crate::agent_process::Foreign {
+        let placed = self.start.placement.on(Some(self.start.slot));
+        let commands: Allowed = self
+            .allowed
+            .iter()
+            .filter(|(a, _)| placed.contains(a))
+            .map(|(a, w)| (*a, w.clone()))
+            .collect();
+        let mut foreign = crate::agent_process::Foreign {
+            commands,
+            join_file: PathBuf::new(),
+        };
+        if foreign.commands.is_empty() {
+            return foreign;
+        }
+        let hand_over = self.claim.local.scratch_dir().with_extension("join");
+        let written = std::fs::create_dir_all(&hand_over)
+            .map_err(anyhow::Error::from)
+            .and_then(|()| {
+                let scenario = hand_over.join(swarmhunt_shared::runfolder::SCENARIO_FILE);
+                std::fs::write(&scenario, self.cfg.to_toml())?;
+                crate::swarm::join::write_join_file_at(
+                    &hand_over,
+                    &self.dir,
+                    &self.cfg,
+                    &self.claim.local,
+                    (origin_ns, self.start.deadline_ms),
+                )
+            });
+        match written {
+            Ok(path) => foreign.join_file = path,
+            Err(e) => tracing::warn!("cannot write the join file of this host's programs: {e:#}"),
+        }
+        foreign
     }
 
     /// The end of the run, once every agent here is stopped: the bridge's statistics and the
@@ -219,6 +267,7 @@ impl Hosted {
         files.retain(|(rel, _)| rel != swarmhunt_shared::runfolder::EVENTS_FILE);
         report(&Report::Files { files });
         let _ = self.claim.local.remove_resources();
+        let _ = std::fs::remove_dir_all(self.claim.local.scratch_dir().with_extension("join"));
         report(&Report::Finished);
     }
 }

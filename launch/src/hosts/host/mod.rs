@@ -33,6 +33,7 @@ use zenoh::query::Query;
 
 use super::wire::{self, StartReply};
 use super::{ZenohBase, host_config, open_session, z};
+pub(crate) use hosted::Allowed;
 use hosted::Hosted;
 use start::parse_start;
 
@@ -48,7 +49,13 @@ enum Busy {
 }
 
 /// Serves runs on `listen` until SIGINT/SIGTERM (or after one run with `once`).
-pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> {
+/// `allowed`: the programs the operator lets run as agents placed here (`--agent`).
+pub fn serve(
+    listen: &str,
+    once: bool,
+    zenoh: &ZenohBase,
+    allowed: &hosted::Allowed,
+) -> anyhow::Result<()> {
     let stop = StopFlag::install();
     let session = open_session(host_config(zenoh, listen)?)
         .with_context(|| format!("cannot listen on {listen}"))?;
@@ -76,8 +83,9 @@ pub fn serve(listen: &str, once: bool, zenoh: &ZenohBase) -> anyhow::Result<()> 
             continue;
         };
         let body = query.payload().map(|p| p.to_bytes().into_owned());
-        let opened = parse_start(body.as_deref())
-            .and_then(|(s, cfg)| Hosted::open(&session, s, &cfg).map_err(|e| format!("{e:#}")));
+        let opened = parse_start(body.as_deref()).and_then(|(s, cfg)| {
+            Hosted::open(&session, s, &cfg, allowed).map_err(|e| format!("{e:#}"))
+        });
         // The host's state first, then the answer: a launcher that asks again at once must
         // find the host as the answer left it.
         match opened {
