@@ -353,6 +353,44 @@ fn python_hunters_that_crash_hang_or_send_nan_are_handled_as_rust_ones() {
     assert_nothing_left(&dir);
 }
 
+/// A Python hunter that dies each time just after it starts (real time, restarted half a
+/// second after each death) is restarted later each time, and the run fails after 8 such
+/// deaths with one line: the crash-loop brake of the launcher's own agents.
+#[test]
+fn a_python_hunter_in_a_crash_loop_is_restarted_later_each_time_then_the_run_fails() {
+    let Some(py) = python() else { return };
+    let tmp = TempDir::new("py-crash-loop");
+    let dir = tmp.join("run");
+    let _guard = RunGuard::new(&dir);
+    let agent = format!("hunter-1={}", faulty(&py, "crash", 10));
+    let (out, _) = fly(
+        &[
+            "run",
+            "scenario2",
+            "--mode",
+            "realtime",
+            "--respawn-after",
+            "0.5",
+            "--agent",
+            &agent,
+        ],
+        &dir,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("hunter-1 died 8 times in a row within 2 s of starting"),
+        "{err}"
+    );
+    let ev = events(&dir);
+    let respawns = ev
+        .iter()
+        .filter(|e| e["event"] == "respawn" && e["agent"] == "hunter-1")
+        .count();
+    assert_eq!(respawns, 7, "{ev:#?}");
+    assert_nothing_left(&dir);
+}
+
 /// Two Rust and two Python hunters capture scenario2 together.
 #[test]
 fn a_team_of_two_rust_and_two_python_hunters_captures() {
