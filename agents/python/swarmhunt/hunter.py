@@ -99,6 +99,7 @@ class Hunter:
             raise JoinError(f"{agent}: the run has {self.join.hunters} hunters")
         self.scenario = self.join.scenario()
         self.limits = Limits.of(self.scenario)
+        self._say_what_is_left_out()
         self.stats = Stats()
         self._stop = False
         self._heartbeat = 0
@@ -106,6 +107,20 @@ class Hunter:
         self._orders = []  # Assignments, oldest first
         self._assign_delivery_ns = 0
         self._warned_non_finite = False
+
+    def _say_what_is_left_out(self):
+        """The scenario's keys a Rust hunter applies on its own side and this base class does
+        not: said once, on stderr (agents/<agent>.log)."""
+        links = self.scenario.get("links", {})
+        if any(links.get(k, 0) for k in ("state_loss", "state_delay_s", "assign_loss", "assign_delay_s")):
+            print(
+                f"warning: {self.join.agent}: [links] loss and delay are applied by a Rust hunter "
+                "as it receives; this hunter hears every state and assignment at once",
+                file=sys.stderr,
+            )
+        me = self.scenario["hunters"][self.id]
+        if me.get("compute_delay_ms", 0):
+            print(f"warning: {self.join.agent}: hunters[{self.id}].compute_delay_ms is not applied", file=sys.stderr)
 
     # -- what a user writes ------------------------------------------------------------------
 
