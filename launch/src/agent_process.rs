@@ -127,6 +127,9 @@ impl Spawner<'_> {
         if resume {
             cmd.env(env::RESUME, "1");
         }
+        // Its output goes to a pipe, which Python would buffer by the block: unbuffered, what
+        // it prints is in agents/<agent>.log as it happens, and not lost when it is killed.
+        cmd.env("PYTHONUNBUFFERED", "1");
         cmd.stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());

@@ -365,8 +365,8 @@ fn check_agents(args: &RunArgs, cfg: &Scenario) -> Result<(), CliError> {
         }
         if !args.hosts.is_empty() {
             return Err(CliError::BadInput(format!(
-                "{what}: a program of your own runs on the launcher's machine; runs across \
-                 --hosts do not take one yet"
+                "{what}: with --hosts, a program of your own runs on a host whose operator \
+                 allows it (`swarmhunt host --agent`) and is placed there with --place"
             )));
         }
         let words = scenario::command_words(command)
