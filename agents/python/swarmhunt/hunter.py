@@ -6,13 +6,16 @@ state and its command for k and wakes the world. In lockstep the world waits for
 (up to its deadline), so the run is deterministic when ``step`` is.
 """
 
+import ctypes
 import json
 import math
 import os
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+
+import iceoryx2 as iox2
 
 from . import messages as m
 from .run import Join, JoinError, Ports, monotonic_ns
@@ -46,7 +49,6 @@ class Stats:
     states: int = 0
     assignments: int = 0
     rejected_ticks: int = 0
-    extra: dict = field(default_factory=dict)
 
     def as_json(self):
         rejected = self.observations + self.states + self.assignments + self.rejected_ticks
@@ -66,8 +68,6 @@ def _die_with_parent():
     """Asks Linux to kill this process when its parent (the launcher) dies, as the launcher's
     own agents do: a killed launcher leaves no hunter flying."""
     try:
-        import ctypes
-
         pr_set_pdeathsig = 1
         ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGKILL), 0, 0, 0)
     except (OSError, AttributeError):
@@ -177,8 +177,6 @@ class Hunter:
         )
 
     def _wake_world(self, event_id):
-        import iceoryx2 as iox2
-
         self._inbox.notify_with_custom_event_id(iox2.EventId.new(event_id))
 
     def _say_hello(self):
@@ -195,8 +193,6 @@ class Hunter:
             out.append(payload.from_buffer_copy(sample.payload().contents))
 
     def _newest_tick(self, wait_s):
-        import iceoryx2 as iox2
-
         ticks = self._drain(self._tick, m.TickMsg)
         if not ticks:
             self._tick_wake.timed_wait(iox2.Duration.from_secs_f64(wait_s))
