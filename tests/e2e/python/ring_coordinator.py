@@ -6,7 +6,6 @@ the wire with the package's ports and messages."""
 import math
 import os
 import sys
-import time
 
 import iceoryx2 as iox2
 
