@@ -372,4 +372,29 @@ fn a_bad_agent_is_refused_with_one_line_and_no_run_folder() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("agents.hunter-7"), "{err}");
     assert!(!dir.exists());
+    // A batch runs in process, where a program of your own has no slot: refused, not flown
+    // with the built-in hunter in its place.
+    std::fs::write(
+        &file,
+        format!("{text}\n[agents]\n\"hunter-1\" = \"python3 x.py\"\n"),
+    )
+    .expect("write");
+    let out = run_swarmhunt(
+        &[
+            "batch",
+            file.to_str().expect("utf-8"),
+            "--seeds",
+            "1",
+            "--out",
+            dir.to_str().expect("utf-8"),
+        ],
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("agents.hunter-1") && err.contains("in process"),
+        "{err}"
+    );
+    assert!(!dir.exists());
 }

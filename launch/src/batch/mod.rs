@@ -321,6 +321,12 @@ fn check_in_process(scenario: &str, cfg: &Scenario) -> Result<(), BatchError> {
             "{scenario}: mode: real time needs the multi-process swarm; a batch runs in process"
         )));
     }
+    if let Some(agent) = cfg.agents.keys().next() {
+        return Err(BatchError::Args(format!(
+            "{scenario}: agents.{agent}: a program of your own needs the multi-process swarm; \
+             a batch runs in process"
+        )));
+    }
     Ok(())
 }
 
