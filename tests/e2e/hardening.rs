@@ -329,6 +329,11 @@ fn a_restart_loop_backs_off_then_fails_the_run() {
     wait_for(&dir.join("pids.json"), Duration::from_secs(20));
     let started = Instant::now();
     let mut killed = Vec::new();
+    // Each new coordinator is killed 0.3 s after it appears: well within the 2 s that make a
+    // quick death, and after it has opened the run's services. Killed at once, it could die
+    // while creating one of them, which iceoryx2 then keeps "in creation" for good: every later
+    // open fails (`HangsInCreation`). That is a gap of its own, not what this test is about.
+    let mut appeared: Option<(u32, Instant)> = None;
     let status = loop {
         if let Some(status) = child.try_wait().expect("wait") {
             break status;
@@ -338,8 +343,14 @@ fn a_restart_loop_backs_off_then_fails_the_run() {
         if let Some((_, pid)) = coordinator
             && !killed.contains(&pid)
         {
-            let _ = kill(Pid::from_raw(pid as i32), Signal::SIGKILL);
-            killed.push(pid);
+            match appeared {
+                Some((seen, at)) if seen == pid && at.elapsed() >= Duration::from_millis(300) => {
+                    let _ = kill(Pid::from_raw(pid as i32), Signal::SIGKILL);
+                    killed.push(pid);
+                }
+                Some((seen, _)) if seen == pid => {}
+                _ => appeared = Some((pid, Instant::now())),
+            }
         }
         std::thread::sleep(Duration::from_millis(5));
     };
