@@ -10,21 +10,13 @@ use serde_json::Value;
 
 use crate::support::{
     RunGuard, TempDir, assert_complete_lines, assert_nothing_left, events, finish, first_event,
-    last_assignment, pids, run_swarmhunt, start, summary, wait_for, wait_for_trajectory,
+    last_assignment, ok, pids, run_with_summary, start, summary, wait_for, wait_for_trajectory,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
 
 fn fly(args: &[&str], dir: &Path) -> (std::process::Output, Value) {
-    let mut all = args.to_vec();
-    all.extend_from_slice(&["--quiet", "--out", dir.to_str().expect("utf-8")]);
-    let out = run_swarmhunt(&all, LIMIT);
-    let s = if dir.join("summary.json").exists() {
-        summary(dir)
-    } else {
-        Value::Null
-    };
-    (out, s)
+    run_with_summary(args, &["--quiet"], dir, LIMIT)
 }
 
 fn t(e: &Value) -> f64 {
@@ -67,15 +59,6 @@ fn finish_ok(child: &mut std::process::Child) {
         let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
     }
     assert!(status.success(), "{status:?}: {stderr}");
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "swarmhunt failed ({:?}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 #[test]

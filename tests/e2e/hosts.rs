@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use serde_json::Value;
 
 use crate::support::{
-    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, pids, run_id,
+    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, ok, pids, run_id,
     run_swarmhunt, summary, swarmhunt,
 };
 
@@ -237,15 +237,6 @@ fn finish_run(launcher: &mut Child) -> (std::process::ExitStatus, String) {
         let _ = std::io::Read::read_to_string(&mut e, &mut stderr);
     }
     (status, stderr)
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "swarmhunt failed ({:?}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 /// The files of a run's trajectories: the UAVs', the obstacles', the formation's vertices.

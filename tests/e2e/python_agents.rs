@@ -14,8 +14,8 @@ use crate::needs::{Tool, have};
 
 mod faults;
 use crate::support::{
-    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, pids,
-    run_swarmhunt, summary, swarmhunt,
+    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, ok, pids,
+    run_swarmhunt, run_with_summary, swarmhunt,
 };
 
 const LIMIT: Duration = Duration::from_secs(240);
@@ -105,24 +105,7 @@ fn faulty(py: &Path, mode: &str, at: u64) -> String {
 
 /// `swarmhunt run ARGS --out DIR -q --no-report` under the watchdog: its output and summary.
 fn fly(args: &[&str], dir: &Path) -> (std::process::Output, Value) {
-    let mut all = args.to_vec();
-    all.extend_from_slice(&["-q", "--no-report", "--out", dir.to_str().expect("utf-8")]);
-    let out = run_swarmhunt(&all, LIMIT);
-    let s = if dir.join("summary.json").exists() {
-        summary(dir)
-    } else {
-        Value::Null
-    };
-    (out, s)
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "swarmhunt failed ({:?}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_with_summary(args, &["-q", "--no-report"], dir, LIMIT)
 }
 
 fn pid_of(dir: &Path, agent: &str) -> u32 {

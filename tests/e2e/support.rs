@@ -51,6 +51,36 @@ impl Drop for TempDir {
     }
 }
 
+/// Fails the test, with swarmhunt's stderr, unless `out` is a success.
+pub fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "swarmhunt failed ({:?}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// `swarmhunt ARGS FLAGS --out DIR` under the watchdog `limit`: its output, and its summary
+/// (`null` when it wrote none).
+pub fn run_with_summary(
+    args: &[&str],
+    flags: &[&str],
+    dir: &Path,
+    limit: Duration,
+) -> (Output, serde_json::Value) {
+    let mut all = args.to_vec();
+    all.extend_from_slice(flags);
+    all.extend_from_slice(&["--out", dir.to_str().expect("utf-8")]);
+    let out = run_swarmhunt(&all, limit);
+    let s = if dir.join("summary.json").exists() {
+        summary(dir)
+    } else {
+        serde_json::Value::Null
+    };
+    (out, s)
+}
+
 /// Runs `swarmhunt ARGS`, killing it if it outlives `limit` (then the test fails).
 pub fn run_swarmhunt(args: &[&str], limit: Duration) -> Output {
     let mut child = Command::new(swarmhunt())
