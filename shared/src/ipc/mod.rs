@@ -116,4 +116,34 @@ mod tests {
         drop((tx, rx, topic, node));
         run.remove_all().expect("cleanup");
     }
+
+    /// A service whose creator was killed before it finished (iceoryx2 marks a service being
+    /// made by its static file's owner-only permissions) can never be opened in this run: the
+    /// opener says so in a few seconds, in words, rather than after twenty tries with iceoryx2's
+    /// bare `HangsInCreation` (an agent killed as it started left `world/tick` so once).
+    #[test]
+    fn a_service_left_half_made_is_named_as_such() {
+        use std::os::unix::fs::PermissionsExt as _;
+        let run = RunIpc::new(&format!("h{}", std::process::id()).parse().expect("id"), 2);
+        let node = run.node("test").expect("node");
+        let first = Services::new(&run, &node).state(1).expect("open");
+        // As if its creator had died half way: its static file back to "in creation".
+        let services = run.root().join("services");
+        let mut marked = 0;
+        for e in std::fs::read_dir(&services).expect("services").flatten() {
+            if e.path().to_string_lossy().ends_with(".service") {
+                std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600))
+                    .expect("chmod");
+                marked += 1;
+            }
+        }
+        assert_eq!(marked, 1, "the service's static file under {services:?}");
+        let again = Services::new(&run, &node).state(1);
+        let e = again.err().expect("a half-made service does not open");
+        let e = format!("{e}: {}", std::error::Error::source(&e).expect("a cause"));
+        assert!(e.contains("killed while it created this service"), "{e}");
+        assert!(e.contains("hunter/1/state"), "{e}");
+        drop((first, node));
+        run.remove_all().expect("cleanup");
+    }
 }

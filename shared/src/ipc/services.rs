@@ -7,6 +7,10 @@
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 
 use super::RunIpc;
 use super::port::Payload;
@@ -66,17 +70,38 @@ impl Limits {
 }
 
 /// Opens a service, retrying briefly while another process is creating it at the same moment
-/// (or iceoryx2 is cleaning up after a dead one).
-fn retry_open<S, E>(service: &str, mut open: impl FnMut() -> std::result::Result<S, E>) -> Result<S>
+/// (or iceoryx2 is cleaning up after a dead one). `half_made` tells a service whose creation
+/// never finished: its creator was killed while it created it (an agent killed as it started),
+/// iceoryx2 keeps it so, and nobody can open it in this run; the error says so in our words.
+fn retry_open<S, E>(
+    service: &str,
+    half_made: impl Fn(&E) -> bool,
+    mut open: impl FnMut() -> std::result::Result<S, E>,
+) -> Result<S>
 where
     E: std::error::Error + Send + Sync + 'static,
 {
     const ATTEMPTS: u64 = 20;
-    let mut attempt = 1;
+    // Each such open already waits for the creation to finish (iceoryx2's creation timeout, about
+    // a second): three in a row is a creator that is gone, not one that is slow.
+    const HALF_MADE_ATTEMPTS: u64 = 3;
+    let (mut attempt, mut half_made_in_a_row) = (1, 0);
     loop {
         match open() {
             Ok(s) => return Ok(s),
             Err(e) => {
+                half_made_in_a_row = if half_made(&e) {
+                    half_made_in_a_row + 1
+                } else {
+                    0
+                };
+                if half_made_in_a_row == HALF_MADE_ATTEMPTS {
+                    return Err(TransportError::on(
+                        Op::Open,
+                        service,
+                        HalfMade(e.to_string()),
+                    ));
+                }
                 std::thread::sleep(Duration::from_millis(5 * attempt));
                 if attempt == ATTEMPTS {
                     return Err(TransportError::on(Op::Open, service, e));
@@ -86,6 +111,14 @@ where
         }
     }
 }
+
+/// A service its creator never finished making (iceoryx2's `HangsInCreation`).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "a process was killed while it created this service, and it can never be opened in this \
+     run (iceoryx2: {0}); start the run again"
+)]
+struct HalfMade(String);
 
 /// One opener per service of the run, for the process whose node is `node`.
 pub(crate) struct Services<'a> {
@@ -151,7 +184,15 @@ impl<'a> Services<'a> {
 
     fn pubsub<T: Payload>(&self, name: &str, l: Limits) -> Result<Topic<T>> {
         let service = service_name(name)?;
-        let pubsub = retry_open(name, || {
+        let half_made = |e: &PublishSubscribeOpenOrCreateError| {
+            matches!(
+                e,
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    PublishSubscribeOpenError::HangsInCreation
+                )
+            )
+        };
+        let pubsub = retry_open(name, half_made, || {
             self.node
                 .service_builder(&service)
                 .publish_subscribe::<T>()
@@ -170,7 +211,13 @@ impl<'a> Services<'a> {
     /// is cleaned up.
     fn event(&self, name: &str, notifiers: usize, listeners: usize) -> Result<EventService> {
         let service = service_name(name)?;
-        retry_open(name, || {
+        let half_made = |e: &EventOpenOrCreateError| {
+            matches!(
+                e,
+                EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation)
+            )
+        };
+        retry_open(name, half_made, || {
             self.node
                 .service_builder(&service)
                 .event()
