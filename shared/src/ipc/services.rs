@@ -82,25 +82,27 @@ where
     E: std::error::Error + Send + Sync + 'static,
 {
     const ATTEMPTS: u64 = 20;
-    // Each such open already waits for the creation to finish (iceoryx2's creation timeout, about
-    // a second): three in a row is a creator that is gone, not one that is slow.
-    const HALF_MADE_ATTEMPTS: u64 = 3;
-    let (mut attempt, mut half_made_in_a_row) = (1, 0);
+    // A creation takes microseconds, and iceoryx2's own open waits for one in progress (its
+    // creation timeout): still "in creation" two seconds after the first sight of it, the
+    // creator is gone, not slow.
+    const HALF_MADE_FOR: Duration = Duration::from_secs(2);
+    let mut attempt = 1;
+    let mut half_made_since: Option<std::time::Instant> = None;
     loop {
         match open() {
             Ok(s) => return Ok(s),
             Err(e) => {
-                half_made_in_a_row = if half_made(&e) {
-                    half_made_in_a_row + 1
+                if half_made(&e) {
+                    let since = *half_made_since.get_or_insert_with(std::time::Instant::now);
+                    if since.elapsed() >= HALF_MADE_FOR {
+                        return Err(TransportError::on(
+                            Op::Open,
+                            service,
+                            HalfMade(e.to_string()),
+                        ));
+                    }
                 } else {
-                    0
-                };
-                if half_made_in_a_row == HALF_MADE_ATTEMPTS {
-                    return Err(TransportError::on(
-                        Op::Open,
-                        service,
-                        HalfMade(e.to_string()),
-                    ));
+                    half_made_since = None;
                 }
                 std::thread::sleep(Duration::from_millis(5 * attempt));
                 if attempt == ATTEMPTS {
