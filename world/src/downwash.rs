@@ -108,6 +108,161 @@ pub fn downwash_accel(
     }
 }
 
+/// The downwash on every drone of `drones` from all the others: `out[i]` is
+/// `downwash_accel(model, &drones[i], drones, v)`, bit for bit. Each drone's induced velocity is
+/// worked out once, and a pair is skipped as soon as the wake is known to be exactly 0: by
+/// [`JetReach`] before any vector work, or by the model's own cut-offs (below the jet's start,
+/// outside its 3·r½ cone, out of the empirical model's reach). A skipped pair still adds the
+/// +0.0 the reference sum adds for it, so the sums round the same, sign of zero included.
+pub fn downwash_all(
+    model: DownwashModel,
+    drones: &[Rotorcraft],
+    v: &VehicleCfg,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    match model {
+        DownwashModel::Off => out.resize(drones.len(), 0.0),
+        DownwashModel::Jet => {
+            let u_h: Vec<f64> = drones
+                .iter()
+                .map(|d| induced_velocity(d.thrust_n, v))
+                .collect();
+            let reach = JetReach::new(drones, v);
+            out.extend((0..drones.len()).map(|i| jet_on(i, drones, &u_h, &reach, v)));
+        }
+        DownwashModel::Empirical => {
+            out.extend(drones.iter().map(|d| downwash_accel(model, d, drones, v)));
+        }
+    }
+}
+
+/// Where a jet can reach, from the tilts of all the drones this physics step.
+///
+/// The wake of an upper drone U (unit thrust axis a, tilted by θ: |a_xy| = sin θ ≤ σ,
+/// a_z = cos θ ≥ γ) on a lower one L is nonzero only if s = −(L − U)·a > `JET_MIN_S` and the
+/// distance r from L to the axis is < k(s + c), with k = 3·tan 6° and c = `JET_S0`·l. Then, with
+/// h the horizontal distance and dz = U.z − L.z:
+/// - h ≤ |L − U| = √(s² + r²) < (1 + k)s + kc, and s ≤ hσ + dz·a_z, so
+///   s·(1 − σ(1 + k)) < σkc + dz·a_z;
+/// - for dz ≤ 0 (dz·a_z ≤ dz·γ) and s > `JET_MIN_S` that needs
+///   dz > (`JET_MIN_S`·(1 − σ(1 + k)) − σkc)/γ: below that the wake is exactly 0;
+/// - otherwise (dz·a_z ≤ max(dz, 0)) s < S = (σkc + max(dz, 0))/(1 − σ(1 + k)), so the wake is
+///   exactly 0 where h ≥ (1 + k)S + kc.
+///
+/// Both bounds are widened by far more than rounding (1e-6 m, 1e-9 relative). When the tilts
+/// are too steep for them (σ(1 + k) ≥ 0.9, γ ≤ 0.1), an axis is not unit length, or anything is
+/// not finite, nothing is skipped.
+#[derive(Debug, Clone, Copy)]
+struct JetReach {
+    /// Pairs with dz at or below this (m, < −1e-6) feel nothing.
+    dz_floor: f64,
+    /// S = (`s_offset` + max(dz, 0))·`s_scale`.
+    s_offset: f64,
+    s_scale: f64,
+    /// k·c (m).
+    kc: f64,
+}
+
+impl JetReach {
+    const NONE: JetReach = JetReach {
+        dz_floor: f64::NEG_INFINITY,
+        s_offset: f64::INFINITY,
+        s_scale: 1.0,
+        kc: f64::INFINITY,
+    };
+
+    fn new(drones: &[Rotorcraft], v: &VehicleCfg) -> Self {
+        let (mut sigma, mut gamma) = (0.0f64, 1.0f64);
+        for d in drones {
+            let a = d.thrust_axis;
+            let finite = a.iter().chain(d.position.iter()).all(|c| c.is_finite());
+            if !finite || (a.norm() - 1.0).abs() > 1e-12 {
+                return Self::NONE;
+            }
+            sigma = sigma.max(a.xy().norm());
+            gamma = gamma.min(a.z);
+        }
+        let k = 3.0 * JET_SPREAD_TAN;
+        let kc = k * JET_S0 * v.motor_distance_m;
+        let spare = 1.0 - sigma * (1.0 + k);
+        if !(spare >= 0.1 && gamma > 0.1 && kc.is_finite() && kc >= 0.0) {
+            return Self::NONE;
+        }
+        let dz_min = (JET_MIN_S * spare - sigma * kc) / gamma;
+        JetReach {
+            dz_floor: dz_min.min(0.0) - 2e-6,
+            s_offset: sigma * kc,
+            s_scale: 1.0 / spare,
+            kc,
+        }
+    }
+
+    /// Can the upper drone's wake be nonzero at a lower one `dz` below it and `h2` apart
+    /// horizontally (squared)?
+    #[inline]
+    fn horizontal_reach2(&self, dz: f64) -> f64 {
+        let k = 3.0 * JET_SPREAD_TAN;
+        let s = (self.s_offset + dz.max(0.0)) * self.s_scale;
+        let h = ((1.0 + k) * s + self.kc) * (1.0 + 1e-9) + 1e-6;
+        h * h
+    }
+}
+
+/// The reference's test of which drones count: more than 1e-6 m apart (false for NaN).
+fn apart(distance2: f64) -> bool {
+    distance2 > 1e-12
+}
+
+/// [`downwash_accel`]'s jet branch for `drones[i]`, with `u_h[j]` the induced velocity of `j`.
+fn jet_on(i: usize, drones: &[Rotorcraft], u_h: &[f64], reach: &JetReach, v: &VehicleCfg) -> f64 {
+    let lower = &drones[i];
+    let u_h_lower = u_h[i];
+    if u_h_lower <= 0.0 {
+        return 0.0;
+    }
+    let l = v.motor_distance_m;
+    // The reference's empty sum, whatever the sign of zero the standard library starts from.
+    let mut w2: f64 = std::iter::empty::<f64>().sum();
+    for (j, upper) in drones.iter().enumerate() {
+        if j == i {
+            continue;
+        }
+        let dz = upper.position.z - lower.position.z;
+        if dz <= reach.dz_floor {
+            // Out of reach, and more than 1e-6 m apart: a term of the reference's sum, 0.
+            w2 += 0.0;
+            continue;
+        }
+        if !apart((upper.position - lower.position).norm_squared()) {
+            continue; // not in the reference's sum
+        }
+        let h2 = (upper.position.xy() - lower.position.xy()).norm_squared();
+        if h2 >= reach.horizontal_reach2(dz) {
+            w2 += 0.0;
+            continue;
+        }
+        // `jet_wake_speed`, step by step, leaving as it does where the wake is exactly 0.
+        let rel = lower.position - upper.position;
+        let s = -rel.dot(&upper.thrust_axis);
+        if s <= JET_MIN_S {
+            w2 += 0.0;
+            continue;
+        }
+        let r = (rel + upper.thrust_axis * s).norm();
+        let r_half = JET_SPREAD_TAN * (s + JET_S0 * l);
+        if r >= 3.0 * r_half {
+            w2 += 0.0;
+            continue;
+        }
+        let u_c = (2.0 * u_h[j]).min(u_h[j] * JET_B / (s / l + JET_S0));
+        let xi2 = (r / r_half).powi(2);
+        w2 += (u_c / (1.0 + JET_PROFILE * xi2).powi(2)).powi(2);
+    }
+    let loss = (JET_K_T * lower.thrust_n * w2 / u_h_lower.powi(2)).min(lower.thrust_n);
+    -loss / v.mass_kg
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,5 +530,62 @@ mod tests {
         );
         // And the cylinder is not needlessly large: just inside its axial edge the wake bites.
         assert!(below(DownwashModel::Jet, cyl.h_sens_m - 0.2, 0.0) > 0.9 * tolerance);
+    }
+
+    #[test]
+    fn all_at_once_is_bit_identical_to_one_at_a_time() {
+        use rand::{RngExt, SeedableRng};
+        let v = VehicleCfg::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(32);
+        let mut felt = 0;
+        for round in 0..300 {
+            let n = 1 + round % 40;
+            // Stacked columns, so that many pairs are in each other's wakes; some coincide.
+            let drones: Vec<Rotorcraft> = (0..n)
+                .map(|_| {
+                    let column = f64::from(rng.random_range(0..4u8));
+                    let position = if rng.random::<f64>() < 0.05 {
+                        Vec3::new(column, 0.0, 5.0)
+                    } else {
+                        Vec3::new(
+                            column + rng.random_range(-0.6..0.6),
+                            rng.random_range(-0.6..0.6),
+                            rng.random_range(0.0..10.0),
+                        )
+                    };
+                    let lean = [0.0, 0.2, 0.5][round % 3];
+                    let tilt = Vec3::new(
+                        lean * rng.random_range(-1.0..1.0),
+                        lean * rng.random_range(-1.0..1.0),
+                        1.0,
+                    );
+                    let thrust_n = match rng.random_range(0..10u8) {
+                        0 => 0.0,
+                        _ => rng.random_range(5.0..40.0),
+                    };
+                    Rotorcraft {
+                        position,
+                        thrust_axis: tilt.normalize(),
+                        thrust_n,
+                    }
+                })
+                .collect();
+            for model in [
+                DownwashModel::Jet,
+                DownwashModel::Empirical,
+                DownwashModel::Off,
+            ] {
+                let mut all = Vec::new();
+                downwash_all(model, &drones, &v, &mut all);
+                let one: Vec<u64> = drones
+                    .iter()
+                    .map(|d| downwash_accel(model, d, &drones, &v).to_bits())
+                    .collect();
+                let all: Vec<u64> = all.iter().map(|a| a.to_bits()).collect();
+                assert_eq!(all, one, "round {round}, {model:?}");
+                felt += all.iter().filter(|a| f64::from_bits(**a) != 0.0).count();
+            }
+        }
+        assert!(felt > 1000, "too few drones in a wake to test: {felt}");
     }
 }

@@ -260,10 +260,12 @@ impl Metrics {
         let on_vertices = slots
             .iter()
             .all(|s| (s.position - s.vertex).norm() <= self.capture_tolerance);
-        let surrounded = slots.len() < 4 || {
-            let points: Vec<Vec3> = slots.iter().map(|s| s.position).collect();
-            inside_convex_hull(target, &points)
-        };
+        // The hull only when it can matter: the answer is `on_vertices && surrounded` either way.
+        let surrounded = on_vertices
+            && (slots.len() < 4 || {
+                let points: Vec<Vec3> = slots.iter().map(|s| s.position).collect();
+                inside_convex_hull(target, &points)
+            });
         let mut change = None;
         if on_vertices && surrounded {
             let since = *self.encircled_since.get_or_insert(t);

@@ -22,7 +22,7 @@ use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, UavStatus};
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::{AgentId, seeding};
 
-use crate::downwash::{Rotorcraft, downwash_accel};
+use crate::downwash::{Rotorcraft, downwash_all};
 use crate::metrics::{CollisionKind, Metrics, MetricsSummary};
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
@@ -306,24 +306,19 @@ impl World {
             thrust_n: u.state.thrust_n,
         }));
         let mut downwash = std::mem::take(&mut self.downwash);
-        downwash.clear();
-        downwash.resize(self.uavs.len(), 0.0);
+        // `aero` holds every drone; the model skips the lower drone itself.
+        downwash_all(
+            self.cfg.downwash.model,
+            &aero,
+            &self.cfg.vehicle,
+            &mut downwash,
+        );
         let target_index = self.hunters();
-        for i in 0..self.uavs.len() {
-            // `aero` holds every drone; the model skips the lower drone itself.
-            downwash[i] =
-                downwash_accel(self.cfg.downwash.model, &aero[i], &aero, &self.cfg.vehicle);
+        for (i, &dw) in downwash.iter().enumerate() {
             let u = &mut self.uavs[i];
-            u.downwash_az = downwash[i];
+            u.downwash_az = dw;
             let wind = self.air.now();
-            let report = vehicle::step(
-                &mut u.state,
-                &u.cmd,
-                downwash[i],
-                wind,
-                h,
-                &self.cfg.vehicle,
-            );
+            let report = vehicle::step(&mut u.state, &u.cmd, dw, wind, h, &self.cfg.vehicle);
             if let Some(speed) = report.touchdown_speed
                 && speed > 0.5
                 && u.status != UavStatus::Crashed

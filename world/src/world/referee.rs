@@ -28,9 +28,17 @@ impl World {
     pub(super) fn check_collisions(&mut self, t: f64) {
         let body = self.cfg.vehicle.body_radius_m;
         let m = self.uavs.len();
+        // Beyond this (squared, widened far past rounding) two drones are not touching; with no
+        // contact on record such a pair changes nothing, and skipping it skips its square root.
+        let apart2 = (2.0 * body) * (2.0 * body) * (1.0 + 1e-9) + 1e-12;
         for i in 0..m {
             for j in i + 1..m {
                 let (a, b) = (&self.uavs[i], &self.uavs[j]);
+                if self.contacts.is_empty()
+                    && (a.state.position - b.state.position).norm_squared() > apart2
+                {
+                    continue;
+                }
                 let d = (a.state.position - b.state.position).norm();
                 let touching = d < 2.0 * body
                     && a.status != UavStatus::Crashed

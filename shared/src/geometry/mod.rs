@@ -1,5 +1,8 @@
 //! Small geometric helpers on nalgebra vectors.
 
+mod hull;
+
+pub use hull::{hull_faces, inside_convex_hull};
 pub use nalgebra::Vector3;
 
 pub type Vec3 = Vector3<f64>;
@@ -125,64 +128,9 @@ pub fn attitude_for_accel(
     (roll, pitch, thrust)
 }
 
-/// The faces of the convex hull of `points`: every plane through three of them with all the
-/// others on one side, as (unit outward normal n, offset d) with n·x ≤ d for every point. A face
-/// of more than three points appears more than once. Empty when the points are all coplanar.
-///
-/// Hand-written (no maintained 3D hull crate fits a 20-point check): O(n⁴), fine for the
-/// formation sizes it serves.
-pub fn hull_faces(points: &[Vec3]) -> Vec<(Vec3, f64)> {
-    let n = points.len();
-    let eps = 1e-9;
-    let mut faces = Vec::new();
-    for i in 0..n {
-        for j in i + 1..n {
-            for k in j + 1..n {
-                let normal = (points[j] - points[i]).cross(&(points[k] - points[i]));
-                let len = normal.norm();
-                if len < 1e-9 {
-                    continue;
-                }
-                let normal = normal / len;
-                let side = |q: &Vec3| normal.dot(&(q - points[i]));
-                let pos = points.iter().any(|q| side(q) > eps);
-                let neg = points.iter().any(|q| side(q) < -eps);
-                match (pos, neg) {
-                    (true, false) => faces.push((-normal, -normal.dot(&points[i]))),
-                    (false, true) => faces.push((normal, normal.dot(&points[i]))),
-                    _ => {} // not a supporting plane, or everything on it (coplanar)
-                }
-            }
-        }
-    }
-    faces
-}
-
-/// Is `p` inside the convex hull of `points` (four or more, not all coplanar)?
-pub fn inside_convex_hull(p: &Vec3, points: &[Vec3]) -> bool {
-    if points.len() < 4 {
-        return false;
-    }
-    let faces = hull_faces(points);
-    faces.len() >= 4 && faces.iter().all(|(n, d)| n.dot(p) <= d + 1e-9)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn hull_of_tetrahedron() {
-        let pts = [
-            Vec3::new(1.0, 1.0, 1.0),
-            Vec3::new(1.0, -1.0, -1.0),
-            Vec3::new(-1.0, 1.0, -1.0),
-            Vec3::new(-1.0, -1.0, 1.0),
-        ];
-        assert!(inside_convex_hull(&Vec3::zeros(), &pts));
-        assert!(!inside_convex_hull(&Vec3::new(2.0, 0.0, 0.0), &pts));
-        assert!(!inside_convex_hull(&Vec3::zeros(), &pts[..3]));
-    }
 
     #[test]
     fn attitude_reproduces_the_acceleration() {
