@@ -8,6 +8,7 @@
 
 pub mod pso;
 pub mod pso_star;
+mod scoring;
 mod spline;
 
 use rand_chacha::ChaCha8Rng;
@@ -16,6 +17,9 @@ use swarmhunt_shared::scenario::{PlannerCfg, PlannerKind, Ranking};
 
 pub use pso::{Pso, SteppedPath};
 pub use pso_star::PsoStar;
+#[doc(hidden)]
+pub use scoring::hot;
+pub(crate) use scoring::{Matters, measure, measure_within};
 
 /// An obstacle as sensed, at its true size: the planner inflates it by the `inflate_m` it was
 /// built with (body radius + margin), so callers pass what the world reports.
@@ -255,18 +259,22 @@ impl Inflated {
         segment_segment_dist2(p, q, &self.a, &self.b).sqrt()
     }
 
-    /// Eq 7's term for one segment: max(1 − d/r_k, 0), with a box reject first.
+    /// Does the box `lo..=hi` meet this obstacle's box? `false` means the violation of any
+    /// segment inside it is 0.
     #[inline]
-    fn violation(&self, p: &Vec3, q: &Vec3) -> f64 {
-        let lo = p.inf(q);
-        let hi = p.sup(q);
-        if hi.x < self.lo.x
+    fn box_meets(&self, lo: &Vec3, hi: &Vec3) -> bool {
+        !(hi.x < self.lo.x
             || hi.y < self.lo.y
             || hi.z < self.lo.z
             || lo.x > self.hi.x
             || lo.y > self.hi.y
-            || lo.z > self.hi.z
-        {
+            || lo.z > self.hi.z)
+    }
+
+    /// Eq 7's term for one segment: max(1 − d/r_k, 0), with a box reject first.
+    #[inline]
+    fn violation(&self, p: &Vec3, q: &Vec3) -> f64 {
+        if !self.box_meets(&p.inf(q), &p.sup(q)) {
             return 0.0;
         }
         let d2 = segment_segment_dist2(p, q, &self.a, &self.b);
@@ -283,20 +291,6 @@ impl Inflated {
 pub(crate) fn inflate_into(obstacles: &[PlanObstacle], inflate_m: f64, out: &mut Vec<Inflated>) {
     out.clear();
     out.extend(obstacles.iter().filter_map(|o| Inflated::new(o, inflate_m)));
-}
-
-/// Length (m) of the polyline `points` and Σ_k Σ_l max(1 − d_l/r_k, 0) over its segments; divide
-/// the second by the segment count for eq 7's C_vio.
-pub(crate) fn measure(points: &[Vec3], obs: &[Inflated]) -> (f64, f64) {
-    let mut length = 0.0;
-    let mut violation = 0.0;
-    for w in points.windows(2) {
-        length += (w[1] - w[0]).norm();
-        for o in obs {
-            violation += o.violation(&w[0], &w[1]);
-        }
-    }
-    (length, violation)
 }
 
 /// The point `dist` metres along the polyline; its last point if it is shorter.

@@ -28,9 +28,10 @@ use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::scenario::PlannerCfg;
 
-use super::spline::sample_centripetal;
+use super::spline::Sampler;
 use super::{
-    Base, Plan, PlanRequest, Planner, Score, clamp_box, clampf, measure, point_at_arc_length,
+    Base, Matters, Plan, PlanRequest, Planner, Ranking, Score, clamp_box, clampf, measure,
+    measure_within, point_at_arc_length,
 };
 
 type V2 = Vector2<f64>;
@@ -63,6 +64,10 @@ pub struct PsoStar {
     ctrl: Vec<Vec3>,
     samples: Vec<Vec3>,
     best_samples: Vec<Vec3>,
+    /// The spline's sample table, kept from plan to plan.
+    sampler: Sampler,
+    /// Scratch: the obstacles near the path being scored.
+    near: Vec<usize>,
     /// Per-axis particle speed limit of the last plan (m per iteration).
     pub(crate) speed_limit: f64,
     #[cfg(test)]
@@ -86,6 +91,8 @@ impl PsoStar {
             ctrl: Vec::with_capacity(n + 2),
             samples: Vec::with_capacity(samples),
             best_samples: Vec::with_capacity(samples),
+            sampler: Sampler::default(),
+            near: Vec::new(),
             speed_limit: 0.0,
             #[cfg(test)]
             trace: LimitTrace::default(),
@@ -94,17 +101,27 @@ impl PsoStar {
 
     /// Scores the trajectory through `self.ctrl`, leaving its samples in `self.samples`.
     fn score_ctrl(&mut self, lo: &Vec3, hi: &Vec3) -> Score {
-        sample_centripetal(&self.ctrl, self.base.cfg.segments, &mut self.samples);
+        match self.score_ctrl_within(lo, hi, Matters::Always) {
+            Some(sc) => sc,
+            None => unreachable!("measure_within gives up only against a bound"),
+        }
+    }
+
+    /// [`PsoStar::score_ctrl`], or `None` once the trajectory certainly does not matter; see
+    /// [`measure_within`].
+    fn score_ctrl_within(&mut self, lo: &Vec3, hi: &Vec3, matters: Matters) -> Option<Score> {
+        self.sampler
+            .sample(&self.ctrl, self.base.cfg.segments, &mut self.samples);
         for p in self.samples.iter_mut() {
             *p = clamp_box(p, lo, hi);
         }
-        let (length, sum) = measure(&self.samples, &self.base.obs);
+        let (length, sum) = measure_within(&self.samples, &self.base.obs, &mut self.near, matters)?;
         let violation = sum / self.samples.len().saturating_sub(1).max(1) as f64;
-        Score {
+        Some(Score {
             length,
             violation,
             cost: length + self.base.cfg.beta * violation,
-        }
+        })
     }
 
     /// Scores particle set `i`.
@@ -112,6 +129,42 @@ impl PsoStar {
         let n = self.base.cfg.n_inter;
         self.ctrl[1..=n].copy_from_slice(&self.pos[i * n..(i + 1) * n]);
         self.score_ctrl(lo, hi)
+    }
+
+    /// Scores particle set `i` if its score can matter: `None` when it certainly beats neither
+    /// its pbest nor gbest. Only under `Ranking::FeasibleFirst`, and only when gbest is no
+    /// worse than pbest by the same rule (it never is, by construction; checked all the same):
+    /// - pbest collision-free: only a collision-free path shorter than it can beat it (the cost
+    ///   of a collision-free path is its length, β·0 adding 0);
+    /// - pbest colliding: a collision-free path, or a cheaper one.
+    fn score_set_if_it_matters(
+        &mut self,
+        i: usize,
+        (lo, hi): (&Vec3, &Vec3),
+        gbest: &Score,
+    ) -> Option<Score> {
+        let n = self.base.cfg.n_inter;
+        self.ctrl[1..=n].copy_from_slice(&self.pos[i * n..(i + 1) * n]);
+        let pbest = self.pbest_score[i];
+        let beta = self.base.cfg.beta;
+        let gbest_no_worse = match (gbest.violation == 0.0, pbest.violation == 0.0) {
+            (true, false) => true,
+            (false, true) => false,
+            _ => gbest.cost <= pbest.cost,
+        };
+        let usable = self.base.cfg.ranking == Ranking::FeasibleFirst
+            && pbest.cost.is_finite()
+            && gbest_no_worse;
+        let matters = match (usable, pbest.violation == 0.0) {
+            (false, _) => Matters::Always,
+            (true, true) => Matters::FreeAndShorter(pbest.cost),
+            (true, false) if beta >= 0.0 && beta.is_finite() => Matters::FreeOrCheaper {
+                cost: pbest.cost,
+                beta,
+            },
+            (true, false) => Matters::Always,
+        };
+        self.score_ctrl_within(lo, hi, matters)
     }
 
     fn output(&self, best: Score, tangent_rule: bool, evaluations: u64) -> Plan {
@@ -312,8 +365,10 @@ impl PsoStar {
         for _ in 0..self.base.cfg.iterations {
             for i in 0..self.base.cfg.particles {
                 self.move_set(i, vmax, (lo, hi), rng);
-                let sc = self.score_set(i, lo, hi);
                 search.evaluations += 1;
+                let Some(sc) = self.score_set_if_it_matters(i, (lo, hi), &search.gbest) else {
+                    continue; // beats neither pbest nor gbest: nothing would change
+                };
                 if sc.beats(&self.pbest_score[i], self.base.cfg.ranking) {
                     self.pbest_score[i] = sc;
                     let n = self.base.cfg.n_inter;
@@ -441,6 +496,7 @@ fn point_segment_dist(p: &V2, a: &V2, b: &V2) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::spline::sample_centripetal;
     use super::super::{PlanObstacle, min_clearance};
     use super::*;
     use rand::SeedableRng;
@@ -873,6 +929,57 @@ mod tests {
         assert!(close(&planner.pos, &want.pos));
         assert!(planner.vel.iter().all(|v| *v == Vec3::zeros()));
         assert_eq!(plan.evaluations, 1 + 4);
+    }
+
+    /// The planner's early exits, obstacle culling and sample table change how fast it is, not
+    /// what it finds: at the defaults, on layouts from one cylinder to thirty obstacles, its
+    /// swarm and plan are the replay's, bit for bit.
+    #[test]
+    fn the_planner_is_the_replay_bit_for_bit() {
+        let cfg = PlannerCfg {
+            tangent_rule: false,
+            ..PlannerCfg::default()
+        };
+        let bits = |v: &[Vec3]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|p| p.iter().map(|c| c.to_bits()))
+                .collect()
+        };
+        let mut layouts = vec![vec![cylinder(0.0, 0.0, 0.5)]];
+        let mut rng = ChaCha8Rng::seed_from_u64(32);
+        for count in [3usize, 10, 30] {
+            let mut obs = vec![cylinder(0.1, -0.1, 0.4)]; // always on the line
+            obs.extend((1..count).map(|k| {
+                let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-3.0..3.0));
+                if k % 3 == 0 {
+                    PlanObstacle::Sphere {
+                        center: Vec3::new(x, y, rng.random_range(3.0..7.0)),
+                        radius: 0.25,
+                    }
+                } else {
+                    cylinder(x, y, rng.random_range(0.2..0.6))
+                }
+            }));
+            layouts.push(obs);
+        }
+        let mut planner = PsoStar::new(&cfg, INFLATE, 5.0);
+        for (l, obs) in layouts.iter().enumerate() {
+            let req = request(obs);
+            for seed in 1..=6 {
+                // One planner for every plan, as a hunter keeps it.
+                let plan = planner.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+                let want = replay(&cfg, &req, seed);
+                let what = format!("layout {l}, seed {seed}");
+                assert_eq!(bits(&planner.pos), bits(&want.pos), "{what}: positions");
+                assert_eq!(bits(&planner.vel), bits(&want.vel), "{what}: velocities");
+                assert_eq!(bits(&planner.gbest), bits(&want.gbest), "{what}: gbest");
+                assert_eq!(bits(&plan.path), bits(&want.best_samples), "{what}: path");
+                assert_eq!(plan.cost.to_bits(), want.best.cost.to_bits(), "{what}");
+                assert_eq!(plan.length.to_bits(), want.best.length.to_bits(), "{what}");
+                assert_eq!(plan.violation.to_bits(), want.best.violation.to_bits());
+                assert_eq!(plan.evaluations, (1 + 24 + 24 * 25) as u64, "{what}");
+            }
+        }
     }
 
     #[test]

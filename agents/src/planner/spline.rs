@@ -16,7 +16,8 @@ const MIN_KNOT: f64 = 1e-9;
 /// gets the same share of samples. The first sample is exactly `ctrl[0]`, the last exactly the
 /// last control point. End tangents come from phantom points reflected through the end points.
 ///
-/// Allocates only if `out` has less capacity than `segments + 1`.
+/// Allocates only if `out` has less capacity than `segments + 1`. The reference that [`Sampler`] is
+/// tested against; the planners use the sampler.
 pub(crate) fn sample_centripetal(ctrl: &[Vec3], segments: usize, out: &mut Vec<Vec3>) {
     out.clear();
     let pieces = ctrl.len().saturating_sub(1);
@@ -50,6 +51,79 @@ pub(crate) fn sample_centripetal(ctrl: &[Vec3], segments: usize, out: &mut Vec<V
     }
 }
 
+/// [`sample_centripetal`] for many control polygons of one shape (the same number of control
+/// points and of segments), bit for bit the same samples: where each sample falls and its four
+/// Hermite weights depend only on the shape, so they are worked out once, and each knot
+/// interval once rather than once per piece that uses it. PSO* scores every particle set of
+/// every iteration through it.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Sampler {
+    /// (control points, segments) the table is for.
+    shape: (usize, usize),
+    /// Per sample: its piece and the weights of p1, m1, p2, m2.
+    table: Vec<(usize, [f64; 4])>,
+    /// The control points with the phantom ends, their knot intervals, the pieces' tangents.
+    ext: Vec<Vec3>,
+    knots: Vec<f64>,
+    tangents: Vec<(Vec3, Vec3)>,
+}
+
+impl Sampler {
+    /// The samples of the centripetal spline through `ctrl` into `out` (cleared first).
+    pub(crate) fn sample(&mut self, ctrl: &[Vec3], segments: usize, out: &mut Vec<Vec3>) {
+        let pieces = ctrl.len().saturating_sub(1);
+        if pieces == 0 {
+            out.clear();
+            out.extend(ctrl.first().copied());
+            return;
+        }
+        if self.shape != (ctrl.len(), segments) {
+            self.shape = (ctrl.len(), segments);
+            self.table = weights(pieces, segments);
+        }
+        let ext = &mut self.ext;
+        ext.clear();
+        ext.push(ctrl[0] * 2.0 - ctrl[1]);
+        ext.extend_from_slice(ctrl);
+        ext.push(ctrl[pieces] * 2.0 - ctrl[pieces - 1]);
+        self.knots.clear();
+        self.knots
+            .extend(ext.windows(2).map(|w| knot(&w[0], &w[1])));
+        self.tangents.clear();
+        for i in 0..pieces {
+            let [p0, p1, p2, p3] = [ext[i], ext[i + 1], ext[i + 2], ext[i + 3]];
+            let [d01, d12, d23] = [self.knots[i], self.knots[i + 1], self.knots[i + 2]];
+            self.tangents
+                .push(tangents_from_knots(&p0, &p1, &p2, &p3, d01, d12, d23));
+        }
+        out.clear();
+        out.extend(self.table.iter().map(|&(i, [h00, h10, h01, h11])| {
+            let (m1, m2) = &self.tangents[i];
+            ctrl[i] * h00 + m1 * h10 + ctrl[i + 1] * h01 + m2 * h11
+        }));
+    }
+}
+
+/// Where [`sample_centripetal`]'s samples fall (piece and parameter), as Hermite weights.
+fn weights(pieces: usize, segments: usize) -> Vec<(usize, [f64; 4])> {
+    let segments = segments.max(1);
+    let mut table = Vec::with_capacity(segments + 1);
+    let mut j = 0usize;
+    for i in 0..pieces {
+        let last_piece = i + 1 == pieces;
+        while j <= segments {
+            let u = (j * pieces) as f64 / segments as f64;
+            let local = u - i as f64;
+            if local >= 1.0 && !last_piece {
+                break;
+            }
+            table.push((i, hermite_weights(local.clamp(0.0, 1.0))));
+            j += 1;
+        }
+    }
+    table
+}
+
 /// Centripetal knot interval between two control points: |b − a|^½.
 fn knot(a: &Vec3, b: &Vec3) -> f64 {
     (b - a).norm().sqrt().max(MIN_KNOT)
@@ -58,9 +132,20 @@ fn knot(a: &Vec3, b: &Vec3) -> f64 {
 /// Hermite tangents (scaled to the unit parameter of the piece p1→p2) of the centripetal
 /// Catmull–Rom curve through p0..p3.
 fn tangents(p0: &Vec3, p1: &Vec3, p2: &Vec3, p3: &Vec3) -> (Vec3, Vec3) {
-    let d01 = knot(p0, p1);
-    let d12 = knot(p1, p2);
-    let d23 = knot(p2, p3);
+    let (d01, d12, d23) = (knot(p0, p1), knot(p1, p2), knot(p2, p3));
+    tangents_from_knots(p0, p1, p2, p3, d01, d12, d23)
+}
+
+/// [`tangents`] with the knot intervals given.
+fn tangents_from_knots(
+    p0: &Vec3,
+    p1: &Vec3,
+    p2: &Vec3,
+    p3: &Vec3,
+    d01: f64,
+    d12: f64,
+    d23: f64,
+) -> (Vec3, Vec3) {
     let m1 = ((p1 - p0) / d01 - (p2 - p0) / (d01 + d12) + (p2 - p1) / d12) * d12;
     let m2 = ((p2 - p1) / d12 - (p3 - p1) / (d12 + d23) + (p3 - p2) / d23) * d12;
     (m1, m2)
@@ -68,12 +153,20 @@ fn tangents(p0: &Vec3, p1: &Vec3, p2: &Vec3, p3: &Vec3) -> (Vec3, Vec3) {
 
 /// Cubic Hermite piece from p1 (tangent m1) to p2 (tangent m2) at t ∈ [0, 1].
 fn hermite(p1: &Vec3, m1: &Vec3, p2: &Vec3, m2: &Vec3, t: f64) -> Vec3 {
+    let [h00, h10, h01, h11] = hermite_weights(t);
+    p1 * h00 + m1 * h10 + p2 * h01 + m2 * h11
+}
+
+/// The cubic Hermite basis at t: the weights of p1, m1, p2 and m2.
+fn hermite_weights(t: f64) -> [f64; 4] {
     let t2 = t * t;
     let t3 = t2 * t;
-    p1 * (2.0 * t3 - 3.0 * t2 + 1.0)
-        + m1 * (t3 - 2.0 * t2 + t)
-        + p2 * (-2.0 * t3 + 3.0 * t2)
-        + m2 * (t3 - t2)
+    [
+        2.0 * t3 - 3.0 * t2 + 1.0,
+        t3 - 2.0 * t2 + t,
+        -2.0 * t3 + 3.0 * t2,
+        t3 - t2,
+    ]
 }
 
 #[cfg(test)]
@@ -163,6 +256,25 @@ mod tests {
                     (got - want).norm() < 1e-9,
                     "sample {} of {}: {:?} vs {:?}", j, segments, got, want
                 );
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+        #[test]
+        fn the_sampler_is_bit_identical_to_sampling_afresh(
+            polygons in proptest::collection::vec(proptest::collection::vec(point(), 1..7), 1..5),
+            segments in 0usize..40,
+        ) {
+            // One sampler for every polygon, as PSO* uses it, shapes changing or not.
+            let mut sampler = Sampler::default();
+            let (mut want, mut got) = (Vec::new(), Vec::new());
+            for ctrl in &polygons {
+                sample_centripetal(ctrl, segments, &mut want);
+                sampler.sample(ctrl, segments, &mut got);
+                let bits = |v: &[Vec3]| v.iter().flat_map(|p| p.iter().map(|c| c.to_bits())).collect::<Vec<_>>();
+                proptest::prop_assert_eq!(bits(&got), bits(&want));
             }
         }
     }

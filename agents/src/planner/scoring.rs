@@ -1,0 +1,228 @@
+//! Scoring a path against the inflated obstacles (eq 7's sum and the length), the planners'
+//! innermost loop, and a faster way to the same bits.
+
+use swarmhunt_shared::geometry::Vec3;
+
+use super::Inflated;
+
+/// Length (m) of the polyline `points` and Σ_k Σ_l max(1 − d_l/r_k, 0) over its segments; divide
+/// the second by the segment count for eq 7's C_vio.
+pub(crate) fn measure(points: &[Vec3], obs: &[Inflated]) -> (f64, f64) {
+    let mut length = 0.0;
+    let mut violation = 0.0;
+    for w in points.windows(2) {
+        length += (w[1] - w[0]).norm();
+        for o in obs {
+            violation += o.violation(&w[0], &w[1]);
+        }
+    }
+    (length, violation)
+}
+
+/// When a score cannot matter, for [`measure_within`] to give up early.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Matters {
+    /// Always measure to the end.
+    Always,
+    /// Only a collision-free path shorter than this (m) matters.
+    FreeAndShorter(f64),
+    /// A collision-free path matters, or one whose cost `L + beta·(Σ / segments)` is below
+    /// `cost` (`beta` ≥ 0).
+    FreeOrCheaper { cost: f64, beta: f64 },
+}
+
+/// Segments per stretch whose box picks the obstacles worth testing.
+const STRETCH: usize = 4;
+
+/// [`measure`], bit for bit, only faster: for each stretch of `STRETCH` segments the obstacles
+/// whose box misses the stretch's box are dropped (each of their terms is the +0.0 that leaves
+/// the sum as it is; the others are added in the same order). `near` is scratch space. It gives
+/// up (`None`) as soon as the path certainly does not matter (see [`Matters`]): the length is a
+/// sum of non-negative terms and never falls; the violation sum, once past 1e-6, cannot come
+/// back to 0, as no term is below −1e-15, and cannot fall by more than 1e-15 per term left.
+pub(crate) fn measure_within(
+    points: &[Vec3],
+    obs: &[Inflated],
+    near: &mut Vec<usize>,
+    matters: Matters,
+) -> Option<(f64, f64)> {
+    let mut length = 0.0;
+    for w in points.windows(2) {
+        length += (w[1] - w[0]).norm();
+    }
+    if let Matters::FreeAndShorter(b) = matters
+        && !below(length, b)
+    {
+        return None;
+    }
+    let segments = points.len().saturating_sub(1);
+    let trust_boxes = length.is_finite();
+    let mut violation = 0.0;
+    for c in 0..segments.div_ceil(STRETCH) {
+        // Segments c·STRETCH .. up to (c + 1)·STRETCH: their points.
+        let stretch = &points[c * STRETCH..=((c + 1) * STRETCH).min(segments)];
+        near.clear();
+        if trust_boxes {
+            let (mut lo, mut hi) = (stretch[0], stretch[0]);
+            for p in &stretch[1..] {
+                (lo, hi) = (lo.inf(p), hi.sup(p));
+            }
+            near.extend((0..obs.len()).filter(|&k| obs[k].box_meets(&lo, &hi)));
+        } else {
+            near.extend(0..obs.len()); // non-finite points: no box to trust
+        }
+        for w in stretch.windows(2) {
+            for &k in near.iter() {
+                violation += obs[k].violation(&w[0], &w[1]);
+            }
+        }
+        if violation > 1e-6 && gives_up(matters, length, violation, segments, obs.len(), c) {
+            return None;
+        }
+    }
+    Some((length, violation))
+}
+
+/// `x < limit`, false for NaN: a NaN length or cost never beats anything.
+fn below(x: f64, limit: f64) -> bool {
+    x < limit
+}
+
+/// With the violation sum at `violation` (> 1e-6) after stretch `c`, is the path certainly
+/// not one that matters?
+fn gives_up(
+    matters: Matters,
+    length: f64,
+    violation: f64,
+    segments: usize,
+    obstacles: usize,
+    c: usize,
+) -> bool {
+    match matters {
+        Matters::Always => false,
+        Matters::FreeAndShorter(_) => true,
+        Matters::FreeOrCheaper { cost, beta } => {
+            // The least the sum can end at, then the cost as the planner computes it: each
+            // operation rounds monotonically, so the real cost is no lower.
+            let left = segments.saturating_sub((c + 1) * STRETCH) * obstacles;
+            let least = violation - 1e-15 * left as f64 - 1e-12;
+            let floor = length + beta * (least / segments.max(1) as f64);
+            !below(floor, cost)
+        }
+    }
+}
+
+/// The planners' innermost functions, public only for the criterion benches
+/// (`benches/hot.rs`), each beside the reference it must match. Not an API.
+pub mod hot {
+    use super::super::{PlanObstacle, inflate_into, spline};
+    use super::{Inflated, Matters, Vec3, measure, measure_within};
+
+    /// A path scorer over obstacles inflated by `inflate_m`.
+    #[derive(Debug, Clone)]
+    pub struct Scoring {
+        obs: Vec<Inflated>,
+        near: Vec<usize>,
+    }
+
+    impl Scoring {
+        pub fn new(obstacles: &[PlanObstacle], inflate_m: f64) -> Self {
+            let mut obs = Vec::new();
+            inflate_into(obstacles, inflate_m, &mut obs);
+            Self {
+                obs,
+                near: Vec::new(),
+            }
+        }
+
+        /// Length and violation sum, as the planners compute them.
+        pub fn measure(&mut self, path: &[Vec3]) -> (f64, f64) {
+            measure_within(path, &self.obs, &mut self.near, Matters::Always)
+                .unwrap_or((f64::NAN, f64::NAN))
+        }
+
+        /// The same, by the plain double loop.
+        pub fn measure_reference(&self, path: &[Vec3]) -> (f64, f64) {
+            measure(path, &self.obs)
+        }
+    }
+
+    /// The centripetal spline's samples, as PSO* computes them.
+    #[derive(Debug, Clone, Default)]
+    pub struct Spline(spline::Sampler);
+
+    impl Spline {
+        pub fn sample(&mut self, ctrl: &[Vec3], segments: usize, out: &mut Vec<Vec3>) {
+            self.0.sample(ctrl, segments, out);
+        }
+
+        /// The same, worked out afresh.
+        pub fn sample_reference(ctrl: &[Vec3], segments: usize, out: &mut Vec<Vec3>) {
+            spline::sample_centripetal(ctrl, segments, out);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::super::{PlanObstacle, inflate_into};
+    use super::*;
+
+    fn point(range: f64) -> impl Strategy<Value = Vec3> {
+        (-range..range, -range..range, 0.0..10.0f64).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    fn obstacle() -> impl Strategy<Value = PlanObstacle> {
+        (point(6.0), 0.1..1.5f64, 1.0..10.0f64, any::<bool>()).prop_map(|(c, r, h, sphere)| {
+            if sphere {
+                PlanObstacle::Sphere {
+                    center: c,
+                    radius: r,
+                }
+            } else {
+                PlanObstacle::Cylinder {
+                    center: Vec3::new(c.x, c.y, 0.0),
+                    radius: r,
+                    height: h,
+                }
+            }
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(500))]
+
+        /// Culled, the sums are the plain loop's bit for bit; with a bound, a path it gives up
+        /// on is one the plain loop's figures say does not matter.
+        #[test]
+        fn the_culled_measure_is_the_plain_one(
+            path in prop::collection::vec(point(6.0), 0..30),
+            obstacles in prop::collection::vec(obstacle(), 0..40),
+            bound in 5.0..40.0f64,
+            beta in 0.0..50.0f64,
+        ) {
+            let mut obs = Vec::new();
+            inflate_into(&obstacles, 0.4, &mut obs);
+            let mut near = Vec::new();
+            let (l, v) = measure(&path, &obs);
+            let got = measure_within(&path, &obs, &mut near, Matters::Always);
+            prop_assert_eq!(got.map(|(a, b)| (a.to_bits(), b.to_bits())), Some((l.to_bits(), v.to_bits())));
+            let segments = path.len().saturating_sub(1).max(1) as f64;
+            for matters in [Matters::FreeAndShorter(bound), Matters::FreeOrCheaper { cost: bound, beta }] {
+                match measure_within(&path, &obs, &mut near, matters) {
+                    Some((a, b)) => prop_assert_eq!((a.to_bits(), b.to_bits()), (l.to_bits(), v.to_bits())),
+                    None => {
+                        let free = v / segments == 0.0;
+                        let cost = l + beta * (v / segments);
+                        match matters {
+                            Matters::FreeAndShorter(b) => prop_assert!(!(free && below(l, b))),
+                            _ => prop_assert!(!free && !below(cost, bound)),
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
