@@ -33,6 +33,8 @@ pub(crate) enum Matters {
 
 /// Segments per stretch whose box picks the obstacles worth testing.
 const STRETCH: usize = 4;
+/// Up to this many obstacles every segment is tested against all of them.
+const FEW: usize = 4;
 
 /// [`measure`], bit for bit, only faster: for each stretch of `STRETCH` segments the obstacles
 /// whose box misses the stretch's box are dropped (each of their terms is the +0.0 that leaves
@@ -56,11 +58,14 @@ pub(crate) fn measure_within(
         return None;
     }
     let segments = points.len().saturating_sub(1);
-    let trust_boxes = length.is_finite();
+    // With a few obstacles the boxes cost more than they save (`benches/hot.rs`): one stretch.
+    let few = obs.len() <= FEW;
+    let per = if few { segments.max(1) } else { STRETCH };
+    let trust_boxes = length.is_finite() && !few;
     let mut violation = 0.0;
-    for c in 0..segments.div_ceil(STRETCH) {
-        // Segments c·STRETCH .. up to (c + 1)·STRETCH: their points.
-        let stretch = &points[c * STRETCH..=((c + 1) * STRETCH).min(segments)];
+    for c in 0..segments.div_ceil(per) {
+        // Segments c·per .. up to (c + 1)·per: their points.
+        let stretch = &points[c * per..=((c + 1) * per).min(segments)];
         near.clear();
         if trust_boxes {
             let (mut lo, mut hi) = (stretch[0], stretch[0]);
@@ -69,14 +74,23 @@ pub(crate) fn measure_within(
             }
             near.extend((0..obs.len()).filter(|&k| obs[k].box_meets(&lo, &hi)));
         } else {
-            near.extend(0..obs.len()); // non-finite points: no box to trust
+            near.extend(0..obs.len()); // a few obstacles, or non-finite points: no box to trust
         }
         for w in stretch.windows(2) {
             for &k in near.iter() {
                 violation += obs[k].violation(&w[0], &w[1]);
             }
         }
-        if violation > 1e-6 && gives_up(matters, length, violation, segments, obs.len(), c) {
+        if violation > 1e-6
+            && gives_up(
+                matters,
+                length,
+                violation,
+                segments,
+                obs.len(),
+                (c + 1) * per,
+            )
+        {
             return None;
         }
     }
@@ -88,15 +102,15 @@ fn below(x: f64, limit: f64) -> bool {
     x < limit
 }
 
-/// With the violation sum at `violation` (> 1e-6) after stretch `c`, is the path certainly
-/// not one that matters?
+/// With the violation sum at `violation` (> 1e-6) after the first `done` segments, is the
+/// path certainly not one that matters?
 fn gives_up(
     matters: Matters,
     length: f64,
     violation: f64,
     segments: usize,
     obstacles: usize,
-    c: usize,
+    done: usize,
 ) -> bool {
     match matters {
         Matters::Always => false,
@@ -104,7 +118,7 @@ fn gives_up(
         Matters::FreeOrCheaper { cost, beta } => {
             // The least the sum can end at, then the cost as the planner computes it: each
             // operation rounds monotonically, so the real cost is no lower.
-            let left = segments.saturating_sub((c + 1) * STRETCH) * obstacles;
+            let left = segments.saturating_sub(done) * obstacles;
             let least = violation - 1e-15 * left as f64 - 1e-12;
             let floor = length + beta * (least / segments.max(1) as f64);
             !below(floor, cost)
