@@ -22,7 +22,7 @@ use swarmhunt_shared::seeding;
 use crate::avoidance::{Flocking, Neighbour};
 use crate::control::CascadePi;
 use crate::planner::{self, PlanRequest, Planner};
-use crate::sensing::{AlphaFilter, Estimate, OwnEstimator};
+use crate::sensing::{Estimate, OwnEstimator, TARGET_PROCESS_ACCEL_MPS2, TrackEstimator};
 use crate::timing::StageTimer;
 use keep_clear::segment_clear;
 
@@ -81,7 +81,7 @@ pub struct Hunter {
     pi: CascadePi,
     rng: ChaCha8Rng,
     own: OwnEstimator,
-    target: AlphaFilter,
+    target: TrackEstimator,
     /// Where a holding hunter stays (Algorithm 1), set when the hold begins.
     hold_anchor: Option<Vec3>,
     lookahead_m: f64,
@@ -164,7 +164,7 @@ impl Hunter {
             pi: CascadePi::new(&cfg.control, v).with_speed_cap(cfg.planner.cruise_speed_mps),
             rng: seeding::stream(cfg.seed, seeding::Stream::Hunter(id)),
             own: OwnEstimator::new(cfg),
-            target: AlphaFilter::new(cfg.sensing.filter_gain),
+            target: TrackEstimator::new(&cfg.sensing, TARGET_PROCESS_ACCEL_MPS2),
             hold_anchor: None,
             lookahead_m: planner::lookahead_m(&cfg.planner, v.max_speed_mps),
             body_radius_m: v.body_radius_m,

@@ -156,30 +156,13 @@ impl OwnKalman {
         };
         let accel_now = self.accel(seen, Vec3::new(v[0], v[1], v[2]));
         let a = (last_accel + accel_now) * 0.5;
-        let q = OWN_PROCESS_ACCEL_MPS2 * OWN_PROCESS_ACCEL_MPS2;
+        let noise = MeasurementNoise {
+            position_var: self.position_var,
+            velocity_var: self.velocity_var,
+            process_accel_mps2: OWN_PROCESS_ACCEL_MPS2,
+        };
         for i in 0..3 {
-            // Predict.
-            p[i] += v[i] * dt + 0.5 * a[i] * dt * dt;
-            v[i] += a[i] * dt;
-            let [pp, pv, vv] = cov[i];
-            let (pp, pv, vv) = (
-                pp + 2.0 * dt * pv + dt * dt * vv + q * dt.powi(4) / 4.0,
-                pv + dt * vv + q * dt.powi(3) / 2.0,
-                vv + q * dt * dt,
-            );
-            // Take in the position, then the velocity.
-            let s = pp + self.position_var;
-            let (kp, kv) = (pp / s, pv / s);
-            let y = zp[i] - p[i];
-            p[i] += kp * y;
-            v[i] += kv * y;
-            let (pp, pv, vv) = ((1.0 - kp) * pp, (1.0 - kp) * pv, vv - kv * pv);
-            let s = vv + self.velocity_var;
-            let (kp, kv) = (pv / s, vv / s);
-            let y = zv[i] - v[i];
-            p[i] += kp * y;
-            v[i] += kv * y;
-            cov[i] = [pp - kp * pv, (1.0 - kv) * pv, (1.0 - kv) * vv];
+            noise.step(&mut p[i], &mut v[i], &mut cov[i], a[i], zp[i], zv[i], dt);
         }
         self.state = Some(OwnTrack {
             position: p,
@@ -190,6 +173,124 @@ impl OwnKalman {
         Estimate {
             position: Vec3::new(p[0], p[1], p[2]),
             velocity: Vec3::new(v[0], v[1], v[2]),
+        }
+    }
+}
+
+/// What a Kalman filter on (position, velocity) knows of its measurements and of the motion it
+/// does not model: the own-state filter's and the target tracker's.
+#[derive(Debug, Clone, Copy)]
+struct MeasurementNoise {
+    position_var: f64,
+    velocity_var: f64,
+    /// The white acceleration the filter allows for (m/s², per axis).
+    process_accel_mps2: f64,
+}
+
+impl MeasurementNoise {
+    /// One period on one axis: predict (position `p`, velocity `v` and their covariance
+    /// [pp, pv, vv]) over `dt` with the known acceleration `a`, then take in the measured
+    /// position `zp`, then the measured velocity `zv`.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &self,
+        p: &mut f64,
+        v: &mut f64,
+        cov: &mut [f64; 3],
+        a: f64,
+        zp: f64,
+        zv: f64,
+        dt: f64,
+    ) {
+        let q = self.process_accel_mps2 * self.process_accel_mps2;
+        *p += *v * dt + 0.5 * a * dt * dt;
+        *v += a * dt;
+        let [pp, pv, vv] = *cov;
+        let (pp, pv, vv) = (
+            pp + 2.0 * dt * pv + dt * dt * vv + q * dt.powi(4) / 4.0,
+            pv + dt * vv + q * dt.powi(3) / 2.0,
+            vv + q * dt * dt,
+        );
+        let s = pp + self.position_var;
+        let (kp, kv) = (pp / s, pv / s);
+        let y = zp - *p;
+        *p += kp * y;
+        *v += kv * y;
+        let (pp, pv, vv) = ((1.0 - kp) * pp, (1.0 - kp) * pv, vv - kv * pv);
+        let s = vv + self.velocity_var;
+        let (kp, kv) = (pv / s, vv / s);
+        let y = zv - *v;
+        *p += kp * y;
+        *v += kv * y;
+        *cov = [pp - kp * pv, (1.0 - kv) * pv, (1.0 - kv) * vv];
+    }
+}
+
+/// The acceleration the target tracker allows for (m/s², per axis): an evader turning every
+/// second or two at about a metre per second changes its velocity by about that much a second.
+pub const TARGET_PROCESS_ACCEL_MPS2: f64 = 1.0;
+
+/// The hunter's estimate of the target. With exact sensing the alpha filter, as always; with noisy
+/// sensing (`sensing.noise_m`, `velocity_noise_mps`) a constant-velocity Kalman filter that knows
+/// the noise: the alpha filter's fixed gain either passes most of the noise on to the formation's
+/// goals or, set lower, lags a turning evader (issue 29: `evader-walkers` held-out seeds 94 % with
+/// the alpha filter, 97 % with this one; docs/guide/10-uncertainty.md).
+#[derive(Debug, Clone)]
+pub struct TrackEstimator(Tracking);
+
+#[derive(Debug, Clone)]
+enum Tracking {
+    Alpha(AlphaFilter),
+    Kalman {
+        noise: MeasurementNoise,
+        /// The estimate and, per axis, its covariance [pp, pv, vv].
+        state: Option<(Estimate, [[f64; 3]; 3])>,
+    },
+}
+
+impl TrackEstimator {
+    /// The estimator for `sensing`, allowing for `process_accel_mps2` of unmodelled acceleration.
+    pub fn new(sensing: &swarmhunt_shared::scenario::SensingCfg, process_accel_mps2: f64) -> Self {
+        let (p, v) = (sensing.noise_m, sensing.velocity_noise_mps);
+        TrackEstimator(if p > 0.0 || v > 0.0 {
+            // As for the own state: an exact measurement is taken as one good to a millimetre.
+            let var = |s: f64| (s * s).max(1e-6);
+            Tracking::Kalman {
+                noise: MeasurementNoise {
+                    position_var: var(p),
+                    velocity_var: var(v),
+                    process_accel_mps2,
+                },
+                state: None,
+            }
+        } else {
+            Tracking::Alpha(AlphaFilter::new(sensing.filter_gain))
+        })
+    }
+
+    /// Takes in a measurement made `dt` after the previous one.
+    pub fn update(&mut self, position: Vec3, velocity: Vec3, dt: f64) -> Estimate {
+        match &mut self.0 {
+            Tracking::Alpha(a) => a.update(position, velocity, dt),
+            Tracking::Kalman { noise, state } => {
+                let Some((e, cov)) = state else {
+                    let e = Estimate { position, velocity };
+                    *state = Some((e, [[noise.position_var, 0.0, noise.velocity_var]; 3]));
+                    return e;
+                };
+                for i in 0..3 {
+                    noise.step(
+                        &mut e.position[i],
+                        &mut e.velocity[i],
+                        &mut cov[i],
+                        0.0,
+                        position[i],
+                        velocity[i],
+                        dt,
+                    );
+                }
+                *e
+            }
         }
     }
 }
@@ -294,6 +395,67 @@ fn same_obstacle(a: &Moving, b: &Moving, dt: f64) -> bool {
 mod tests {
     use super::*;
     use swarmhunt_shared::domain::{DroneKind, Track};
+
+    /// Root-mean-square position and velocity errors of `track` against a target that circles at
+    /// 1 m/s with 1 m/s² inward, sensed every 0.1 s with 0.08 m and 0.08 m/s of seeded noise.
+    fn errors_on_a_turning_target(mut track: impl FnMut(Vec3, Vec3) -> Estimate) -> (f64, f64) {
+        use rand_chacha::rand_core::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let mut noise = |std: f64| {
+            let mut g = || swarmhunt_shared::seeding::gaussian(&mut rng);
+            Vec3::new(g(), g(), g()) * std
+        };
+        let (mut p2, mut v2, mut n) = (0.0, 0.0, 0);
+        for k in 0..600 {
+            let a = 0.1 * f64::from(k);
+            let (position, velocity) = (
+                Vec3::new(a.cos(), a.sin(), 5.0),
+                Vec3::new(-a.sin(), a.cos(), 0.0),
+            );
+            let e = track(position + noise(0.08), velocity + noise(0.08));
+            if k >= 50 {
+                p2 += (e.position - position).norm_squared();
+                v2 += (e.velocity - velocity).norm_squared();
+                n += 1;
+            }
+        }
+        ((p2 / f64::from(n)).sqrt(), (v2 / f64::from(n)).sqrt())
+    }
+
+    fn noisy_sensing(noise: f64) -> swarmhunt_shared::scenario::SensingCfg {
+        swarmhunt_shared::scenario::SensingCfg {
+            noise_m: noise,
+            velocity_noise_mps: noise,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_target_tracker_follows_a_turning_target_closer_than_the_alpha_filter() {
+        let sensing = noisy_sensing(0.08);
+        let mut alpha = AlphaFilter::new(sensing.filter_gain);
+        let (alpha_p, alpha_v) = errors_on_a_turning_target(|p, v| alpha.update(p, v, 0.1));
+        let mut kalman = TrackEstimator::new(&sensing, TARGET_PROCESS_ACCEL_MPS2);
+        let (kalman_p, kalman_v) = errors_on_a_turning_target(|p, v| kalman.update(p, v, 0.1));
+        // Half the position error (0.041 m against 0.089 m); the velocity's is no worse (0.105
+        // against 0.106 m/s): the turn leaves it nothing to gain there.
+        assert!(
+            kalman_p < 0.6 * alpha_p && kalman_v <= alpha_v,
+            "Kalman {kalman_p:.3} m, {kalman_v:.3} m/s; alpha {alpha_p:.3} m, {alpha_v:.3} m/s"
+        );
+    }
+
+    #[test]
+    fn with_exact_sensing_the_target_tracker_is_the_alpha_filter() {
+        let sensing = noisy_sensing(0.0);
+        let mut alpha = AlphaFilter::new(sensing.filter_gain);
+        let mut tracker = TrackEstimator::new(&sensing, TARGET_PROCESS_ACCEL_MPS2);
+        for k in 0..20 {
+            let p = Vec3::new(f64::from(k).sin(), 0.3 * f64::from(k), 2.0);
+            let v = Vec3::new(f64::from(k).cos(), 0.3, 0.0);
+            assert_eq!(tracker.update(p, v, 0.1), alpha.update(p, v, 0.1));
+        }
+    }
 
     #[test]
     fn gain_one_passes_through_and_lower_gain_smooths() {
