@@ -261,11 +261,10 @@ impl WorldProcess {
             loop {
                 let applied = self.task.collect_realtime(&mut self.ep)?;
                 record_tick_latency(&mut self.book, &applied, None);
-                let now = Instant::now();
-                if now >= at {
+                if Instant::now() >= at {
                     break;
                 }
-                self.ep.wait_inbox(at - now)?;
+                self.ep.wait_inbox_until(at)?;
             }
             self.task.substep(s);
         }
@@ -300,14 +299,13 @@ impl WorldProcess {
         Ok(())
     }
 
+    /// Sleeps until `at`, on time, taking the inbox's wake-ups meanwhile (what they bring is
+    /// collected after).
     fn sleep_until(&self, at: Instant) -> anyhow::Result<()> {
-        loop {
-            let now = Instant::now();
-            if now >= at {
-                return Ok(());
-            }
-            self.ep.wait_inbox(at - now)?;
+        while Instant::now() < at {
+            self.ep.wait_inbox_until(at)?;
         }
+        Ok(())
     }
 
     /// Tells everyone the run is over and leaves the world's records.

@@ -2,8 +2,9 @@
 //! [`Rx`] reads (everything waiting, the newest, or the newest after a sleep on the wake-up).
 //! The shape of iceoryx2's `event_based_communication` example, one type per direction.
 
+use std::cell::OnceCell;
 use std::rc::Rc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -11,6 +12,9 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use nix::sys::time::TimeSpec;
+use nix::sys::timerfd::{ClockId, Expiration, TimerFd, TimerFlags, TimerSetTimeFlags};
+use std::os::fd::{AsFd, AsRawFd};
 
 use crate::clock::monotonic_ns;
 use crate::messages::{Assignment, Command, Hello, HunterState, Observation, TargetMsg, TickMsg};
@@ -60,17 +64,30 @@ impl Wake {
     }
 }
 
-/// A listener to sleep on.
+/// A listener to sleep on: for a while ([`Waiter::sleep`]) or up to a deadline
+/// ([`Waiter::sleep_until`]).
 #[derive(Debug)]
 pub(crate) struct Waiter {
     pub(super) service: &'static str,
     pub(super) listener: Listener<ipc::Service>,
+    /// What a sleep to a deadline sleeps on beside the listener, made by the first one.
+    pub(super) pacer: OnceCell<Pacer>,
 }
 
 impl Waiter {
+    pub(super) fn new(service: &'static str, listener: Listener<ipc::Service>) -> Self {
+        Self {
+            service,
+            listener,
+            pacer: OnceCell::new(),
+        }
+    }
+
     /// Sleeps until woken or `timeout` passes, draining the wake-ups. A timeout below a few
     /// microseconds does not sleep at all: the socket timeout underneath has microsecond
-    /// resolution and takes zero to mean "wait forever".
+    /// resolution and takes zero to mean "wait forever". The kernel counts that timeout in
+    /// scheduler ticks (4 ms at CONFIG_HZ=250), so a timeout ends up to a tick or two late:
+    /// what has to be on time sleeps with [`Waiter::sleep_until`].
     ///
     /// A signal that interrupts the sleep (SIGSTOP/SIGCONT from a debugger attach, `strace -p`
     /// or a shell's Ctrl-Z, and SIGINT/SIGTERM, which set the stop flag) ends it early like a
@@ -81,12 +98,105 @@ impl Waiter {
         } else {
             self.listener.timed_wait(|_| {}, timeout)
         };
+        self.drained(woken)
+    }
+
+    /// Sleeps until woken or until `deadline`, draining the wake-ups: on a WaitSet that holds
+    /// the listener and a timerfd set to the deadline on CLOCK_MONOTONIC, a high-resolution
+    /// timer that fires within the timer slack (50 µs) of it. A signal ends the sleep early,
+    /// as in [`Waiter::sleep`].
+    pub(crate) fn sleep_until(&self, deadline: Instant) -> Result<()> {
+        let now = Instant::now();
+        let ahead = deadline.saturating_duration_since(now);
+        if ahead < Duration::from_micros(5) {
+            return self.drained(self.listener.try_wait(|_| {}));
+        }
+        let pacer = self.pacer()?;
+        let fail = |e: crate::transport::Cause| TransportError::on(Op::Wait, self.service, e);
+        // The deadline on CLOCK_MONOTONIC, which is also what `Instant` reads on Linux.
+        let at = Duration::from_nanos(monotonic_ns()) + ahead;
+        let expiration = Expiration::OneShot(TimeSpec::from_duration(at));
+        pacer
+            .alarm
+            .timer
+            .set(expiration, TimerSetTimeFlags::TFD_TIMER_ABSTIME)
+            .map_err(|e| fail(e.into()))?;
+        let ws = &pacer.waitset;
+        let woken = {
+            let _inbox = ws
+                .attach_notification(&self.listener)
+                .map_err(|e| fail(e.into()))?;
+            let _alarm = ws
+                .attach_notification(&pacer.alarm)
+                .map_err(|e| fail(e.into()))?;
+            ws.wait_and_process_once(|_| CallbackProgression::Continue)
+        };
+        // Woken, timed out, or a signal: all the same to a caller that looks at its clock.
+        woken.map_err(|e| fail(e.into()))?;
+        self.drained(self.listener.try_wait(|_| {}))
+    }
+
+    fn pacer(&self) -> Result<&Pacer> {
+        if self.pacer.get().is_none() {
+            let p = Pacer::new().map_err(|e| TransportError::on(Op::Open, self.service, e))?;
+            let _ = self.pacer.set(p);
+        }
+        self.pacer.get().ok_or_else(|| {
+            TransportError::on(Op::Open, self.service, "the deadline timer is missing")
+        })
+    }
+
+    fn drained<T>(&self, woken: std::result::Result<T, ListenerWaitError>) -> Result<()> {
         match woken {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
             Err(e) => Err(TransportError::on(Op::Wait, self.service, e)),
         }
     }
 }
+
+/// A WaitSet and a timer to sleep on beside a listener, until a deadline.
+#[derive(Debug)]
+pub(crate) struct Pacer {
+    waitset: WaitSet<ipc::Service>,
+    alarm: Alarm,
+}
+
+impl Pacer {
+    fn new() -> std::result::Result<Self, crate::transport::Cause> {
+        // The process's own signal handling (the stop flag) stays in charge: a signal ends a
+        // sleep early, and the caller looks at the flag.
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()?;
+        let timer = TimerFd::new(
+            ClockId::CLOCK_MONOTONIC,
+            TimerFlags::TFD_NONBLOCK | TimerFlags::TFD_CLOEXEC,
+        )?;
+        let fd = FileDescriptor::non_owning_new(timer.as_fd().as_raw_fd())
+            .ok_or("the timerfd is not a file descriptor")?;
+        Ok(Self {
+            waitset,
+            alarm: Alarm { timer, fd },
+        })
+    }
+}
+
+/// A timerfd, as something a WaitSet can wait on. Setting it again clears a past expiry, so it
+/// is never read.
+#[derive(Debug)]
+struct Alarm {
+    timer: TimerFd,
+    /// The timer's descriptor, borrowed (the `TimerFd` closes it).
+    fd: FileDescriptor,
+}
+
+impl FileDescriptorBased for Alarm {
+    fn file_descriptor(&self) -> &FileDescriptor {
+        &self.fd
+    }
+}
+
+impl SynchronousMultiplexing for Alarm {}
 
 /// The writing half of a topic.
 #[derive(Debug)]

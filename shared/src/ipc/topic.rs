@@ -114,8 +114,6 @@ fn notifier(e: &EventService, name: &str) -> Result<Notifier<ipc::Service>> {
 
 fn listener(e: &EventService, name: &'static str) -> Result<Waiter> {
     let l = e.listener_builder().create();
-    Ok(Waiter {
-        service: name,
-        listener: l.map_err(|e| TransportError::on(Op::Open, name, e))?,
-    })
+    let l = l.map_err(|e| TransportError::on(Op::Open, name, e))?;
+    Ok(Waiter::new(name, l))
 }

@@ -1,7 +1,7 @@
 //! The world's end of a run: it writes the tick, the observations and the target, reads the
 //! commands, the assignment and the hellos, and sleeps on `world/inbox` until an agent wakes it.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 
@@ -68,6 +68,12 @@ impl WorldEndpoint {
     /// Sleeps until an agent wakes the inbox or `timeout` passes; drains the wake-ups.
     pub fn wait_inbox(&self, timeout: Duration) -> transport::Result<()> {
         self.inbox.sleep(timeout)
+    }
+
+    /// Sleeps until an agent wakes the inbox or `deadline` comes, on time (a timer beside the
+    /// inbox, not a timeout); drains the wake-ups. What paces real time.
+    pub fn wait_inbox_until(&self, deadline: Instant) -> transport::Result<()> {
+        self.inbox.sleep_until(deadline)
     }
 
     /// Commands dropped because their id was not their topic's.
