@@ -146,4 +146,33 @@ mod tests {
         drop((first, node));
         run.remove_all().expect("cleanup");
     }
+
+    /// A sleep to a deadline ends at the deadline (not before: the expiry of the sleep before
+    /// does not end the next one), or when an agent wakes the inbox, long before it.
+    #[test]
+    fn a_sleep_until_a_deadline_reaches_it_or_ends_on_a_wake_up() {
+        use std::time::Instant;
+        let run = RunIpc::new(&format!("d{}", std::process::id()).parse().expect("id"), 1);
+        let node = run.node("test").expect("node");
+        let inbox = Services::new(&run, &node).inbox().expect("inbox");
+        let (waiter, notifier) = (
+            inbox.waiter().expect("waiter"),
+            inbox.notifier().expect("n"),
+        );
+        for _ in 0..3 {
+            let deadline = Instant::now() + Duration::from_millis(15);
+            waiter.sleep_until(deadline).expect("sleep");
+            assert!(Instant::now() >= deadline, "woke before its deadline");
+        }
+        let far = Instant::now() + Duration::from_secs(60);
+        notifier.wake(InboxEvent::Command).notify().expect("notify");
+        waiter.sleep_until(far).expect("sleep");
+        assert!(Instant::now() < far, "a wake-up ends the sleep");
+        // The wake-up was drained: the next sleep goes on to its deadline.
+        let deadline = Instant::now() + Duration::from_millis(15);
+        waiter.sleep_until(deadline).expect("sleep");
+        assert!(Instant::now() >= deadline);
+        drop((waiter, notifier, inbox, node));
+        run.remove_all().expect("cleanup");
+    }
 }
