@@ -49,6 +49,7 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     let mut ep = HunterEndpoint::open(&run, args.id).context("opening the hunter's services")?;
     let mut task = HunterTask::new(&cfg, args.id as u32);
     let delay = Duration::from_secs_f64(cfg.hunters[args.id].compute_delay_ms / 1000.0);
+    let input_delay = Duration::from_secs_f64(cfg.hunters[args.id].input_delay_ms / 1000.0);
     // At `info` (RUST_LOG=info): what a host's gathered log of this hunter says it did.
     tracing::info!(
         "hunter-{} joined run {} ({} hunters, {} ticks)",
@@ -59,6 +60,7 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
     );
     let mut computed = 0;
     let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
+        std::thread::sleep(input_delay);
         let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
         if task.on_tick(t, ep, &mut timer)?.is_some() {
             computed += 1;

@@ -59,6 +59,9 @@ pub fn run_inproc(
             let delay = std::time::Duration::from_secs_f64(
                 cfg.hunters[h.id() as usize].compute_delay_ms / 1000.0,
             );
+            std::thread::sleep(std::time::Duration::from_secs_f64(
+                cfg.hunters[h.id() as usize].input_delay_ms / 1000.0,
+            ));
             let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
             h.on_tick(&tick, &mut bus.hunter(h.id() as usize), &mut timer)?;
         }

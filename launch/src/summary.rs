@@ -229,7 +229,7 @@ impl Summary {
 }
 
 /// Hops in the order of a tick, for the table.
-const HOP_ORDER: [&str; 14] = [
+const HOP_ORDER: [&str; 15] = [
     hop::BRIDGE_DELIVERY,
     hop::TICK_DELIVERY,
     hop::OBS_DELIVERY,
@@ -241,6 +241,7 @@ const HOP_ORDER: [&str; 14] = [
     hop::COMMAND_DELIVERY,
     hop::COORDINATOR_COMPUTE,
     hop::ASSIGNMENT_DELIVERY,
+    hop::ASSIGNMENT_AGE,
     hop::TICK_ROUND_TRIP,
     hop::TICK_OVERHEAD,
     hop::TICK_JITTER,

@@ -123,7 +123,12 @@ pub mod hop {
     pub const HUNTER_COMPUTE: &str = "hunter_compute";
     pub const COMMAND_DELIVERY: &str = "command_delivery";
     pub const COORDINATOR_COMPUTE: &str = "coordinator_compute";
+    /// The coordinator sends → the world, woken by it, has it. One send reaches every reader
+    /// at once; the hunters are not woken by it (see [`ASSIGNMENT_AGE`]).
     pub const ASSIGNMENT_DELIVERY: &str = "assignment_delivery";
+    /// The coordinator sent the orders a hunter flies at tick k → the hunter reads them for k:
+    /// their age at use, about a period in real time (orders of k−1 fly at k).
+    pub const ASSIGNMENT_AGE: &str = "assignment_age";
     pub const TICK_ROUND_TRIP: &str = "tick_round_trip";
     /// The round trip minus the slowest hunter's compute: what the transport and the
     /// scheduling cost per tick.

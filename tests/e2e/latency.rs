@@ -9,6 +9,10 @@ use serde_json::Value;
 use crate::support::{RunGuard, TempDir, run_swarmhunt};
 
 fn fly(scenario: &str, transport: &str, dir: &Path) -> Value {
+    fly_in(scenario, transport, "lockstep", dir)
+}
+
+fn fly_in(scenario: &str, transport: &str, mode: &str, dir: &Path) -> Value {
     let _guard = RunGuard::new(dir);
     let out = run_swarmhunt(
         &[
@@ -16,6 +20,8 @@ fn fly(scenario: &str, transport: &str, dir: &Path) -> Value {
             scenario,
             "--transport",
             transport,
+            "--mode",
+            mode,
             "-q",
             "--out",
             dir.to_str().expect("utf-8"),
@@ -86,9 +92,16 @@ fn latency_json_has_every_hop_and_agent_with_matching_counts() {
                 assign["per_agent"]["world"]["count"], ticks,
                 "the world gets one assignment per tick"
             );
+            assert_eq!(
+                assign["per_agent"].as_object().map(|a| a.len()),
+                Some(1),
+                "only the world is woken by an assignment: {assign}"
+            );
+            // The hunters tell the age of the orders they fly: from the second tick on.
+            let age = hop(&l, "assignment_age");
             for h in HUNTERS {
-                let n = assign["per_agent"][h]["count"].as_u64().expect("count");
-                assert!(n > 0 && n <= ticks, "{h} took in {n} assignments");
+                let n = age["per_agent"][h]["count"].as_u64().expect("count");
+                assert!(n > 0 && n < ticks, "{h} flew orders on {n} ticks");
             }
         }
         for name in per_hunter {
@@ -111,6 +124,7 @@ fn latency_json_has_every_hop_and_agent_with_matching_counts() {
                 "obs_delivery",
                 "command_delivery",
                 "assignment_delivery",
+                "assignment_age",
             ] {
                 let max = hop(&l, name)["aggregate"]["max"].as_f64().expect("max");
                 assert!(max < 1_000_000.0, "{name}: max {max} µs");
@@ -160,4 +174,65 @@ fn a_slow_hunter_shows_up_in_its_compute_and_the_round_trip() {
         (15.0..35.0).contains(&extra),
         "round trip grew by {extra:.1} ms, expected about 20"
     );
+}
+
+/// Each `*_delivery` is measured where the message reaches its reader — on the wake-up it
+/// brings, or the one it comes with — not where the reader gets round to it: hunter-2, made to
+/// wait 50 ms after each tick wakes it before it reads its inputs, moves none of them by
+/// anything like 50 ms, in lockstep or in real time. What it reads is older: its
+/// `assignment_age` grows by at least the wait.
+#[test]
+fn a_hunter_that_reads_its_inputs_late_moves_no_delivery_figure() {
+    let tmp = TempDir::new("late");
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("launch/scenarios/fig21.toml"),
+    )
+    .expect("fig21");
+    let short = base.replace("duration_s = 40.0", "duration_s = 6.0");
+    let late = short.replacen(
+        "start = [-4.0, 4.0, 3.0]",
+        "start = [-4.0, 4.0, 3.0]\ninput_delay_ms = 50.0",
+        1,
+    );
+    assert_ne!(late, short);
+    let (on_time_file, late_file) = (tmp.join("on-time.toml"), tmp.join("late.toml"));
+    std::fs::write(&on_time_file, &short).expect("write");
+    std::fs::write(&late_file, &late).expect("write");
+    let ms = |l: &Value, h: &str, agent: &str, q: &str| {
+        l["hops"][h]["per_agent"][agent][q]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{h} {agent} {q}: {}", l["hops"][h]))
+            / 1000.0
+    };
+    for mode in ["lockstep", "realtime"] {
+        let file = |f: &Path| f.to_str().expect("utf-8").to_string();
+        let on_time = fly_in(&file(&on_time_file), "ipc", mode, &tmp.join(mode));
+        let late = fly_in(
+            &file(&late_file),
+            "ipc",
+            mode,
+            &tmp.join(&format!("{mode}-late")),
+        );
+        let hops = late["hops"].as_object().expect("hops");
+        let deliveries: Vec<&String> = hops.keys().filter(|h| h.ends_with("_delivery")).collect();
+        assert_eq!(deliveries.len(), 4, "{mode}: {deliveries:?}");
+        for name in deliveries {
+            let agents = hops[name]["per_agent"].as_object().expect("per_agent");
+            for agent in agents.keys() {
+                for q in ["p50", "p90"] {
+                    let moved = ms(&late, name, agent, q) - ms(&on_time, name, agent, q);
+                    assert!(
+                        moved < 25.0,
+                        "{mode}: {name} of {agent} ({q}) moved by {moved:.1} ms"
+                    );
+                }
+            }
+        }
+        let aged = ms(&late, "assignment_age", "hunter-2", "p50")
+            - ms(&on_time, "assignment_age", "hunter-2", "p50");
+        assert!(
+            aged >= 40.0,
+            "{mode}: hunter-2's orders are only {aged:.1} ms older when it reads 50 ms late"
+        );
+    }
 }

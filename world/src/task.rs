@@ -345,8 +345,9 @@ impl WorldTask {
     }
 }
 
-/// Records what one tick's messages say about latency: per hunter the deliveries it saw and its
-/// stage times, the command's own delivery, and the coordinator's compute and delivery.
+/// Records what one tick's messages say about latency: per hunter the deliveries it saw, the age
+/// of the orders it flew and its stage times, the command's own delivery, and the coordinator's
+/// compute and delivery.
 pub fn record_tick_latency(
     book: &mut swarmhunt_shared::latency::LatencyBook,
     commands: &[Command],
@@ -363,7 +364,7 @@ pub fn record_tick_latency(
         for (h, ns) in [
             (hop::TICK_DELIVERY, c.tick_delivery_ns),
             (hop::OBS_DELIVERY, c.obs_delivery_ns),
-            (hop::ASSIGNMENT_DELIVERY, c.assign_delivery_ns),
+            (hop::ASSIGNMENT_AGE, c.assign_delivery_ns),
         ] {
             if ns > 0 {
                 book.record(h, &name, ns);

@@ -1,8 +1,10 @@
 //! Hunter i's end of a run: it sleeps on the tick, reads its observation, its neighbours'
 //! states and the assignment, and writes its state and its command (which wakes the world).
 //!
-//! The command carries the one-way latencies of the tick, observation and assignment this
-//! hunter saw (the world records them).
+//! The command carries what this hunter saw of its inputs (the world records it): the one-way
+//! latencies of the tick and the observation, taken when the tick woke it (the world publishes
+//! the observation before the tick, so both are there on that wake-up, however long the hunter
+//! then waits before it reads them), and the age of the assignment it flies when it reads it.
 
 use std::time::Duration;
 
@@ -29,11 +31,17 @@ pub struct HunterEndpoint {
     hello: Tx<Hello>,
     /// States whose id did not match their topic (dropped).
     rejected: u64,
-    /// One-way latencies of the newest tick, observation and assignment (ns), reported in the
-    /// next command.
+    /// One-way latencies of the newest tick and observation (ns), reported in the next command.
     tick_delivery_ns: u64,
     obs_delivery_ns: u64,
-    assign_delivery_ns: u64,
+    /// The age of the orders the hunter flies, when it read them (ns), for the next command.
+    assign_age_ns: u64,
+    /// The newest tick that woke the hunter: the one it computes.
+    tick_now: u64,
+    /// Its observation, taken in on the wake-up of the tick, until the hunter reads it.
+    obs_held: Option<Observation>,
+    /// The newest assignments taken in, oldest first: (tick, send time).
+    assignments_seen: Vec<(u64, u64)>,
     _node: Node<ipc::Service>,
 }
 
@@ -72,7 +80,10 @@ impl HunterEndpoint {
             rejected: 0,
             tick_delivery_ns: 0,
             obs_delivery_ns: 0,
-            assign_delivery_ns: 0,
+            assign_age_ns: 0,
+            tick_now: 0,
+            obs_held: None,
+            assignments_seen: Vec::new(),
             _node: node,
         })
     }
@@ -81,7 +92,20 @@ impl HunterEndpoint {
     pub fn rejected(&self) -> u64 {
         self.rejected
     }
+
+    /// Takes in the newest observation waiting, if any, and when it was delivered: now.
+    fn take_observation(&mut self) -> transport::Result<()> {
+        if let Some(o) = self.obs.newest()? {
+            self.obs_delivery_ns = one_way(o.t_send_ns);
+            self.obs_held = Some(o);
+        }
+        Ok(())
+    }
 }
+
+/// How many assignments a hunter remembers the send times of: the orders it flies are of the
+/// tick before the one it computes, or older.
+const ASSIGNMENTS_SEEN: usize = 4;
 
 /// `now − sent` on the shared clock, 0 when the stamp is missing or implausible.
 fn one_way(sent_ns: u64) -> u64 {
@@ -98,6 +122,9 @@ impl TickSource for HunterEndpoint {
         let t = self.tick.wait(timeout)?;
         if let Some(t) = &t {
             self.tick_delivery_ns = one_way(t.t_send_ns);
+            self.tick_now = t.tick;
+            // Delivered on this wake-up too (published before the tick).
+            self.take_observation()?;
         }
         Ok(t)
     }
@@ -109,11 +136,9 @@ impl TickSource for HunterEndpoint {
 
 impl HunterPort for HunterEndpoint {
     fn receive_observation(&mut self) -> transport::Result<Option<Observation>> {
-        let obs = self.obs.newest()?;
-        if let Some(o) = &obs {
-            self.obs_delivery_ns = one_way(o.t_send_ns);
-        }
-        Ok(obs)
+        // Anything newer than what the tick's wake-up took in (none, as a rule).
+        self.take_observation()?;
+        Ok(self.obs_held.take())
     }
     fn receive_states(&mut self, out: &mut Vec<HunterState>) -> transport::Result<()> {
         for (j, s) in &self.states_in {
@@ -124,9 +149,20 @@ impl HunterPort for HunterEndpoint {
     fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> transport::Result<()> {
         let before = out.len();
         self.assign.drain(out)?;
-        if let Some(a) = out[before..].iter().max_by_key(|a| a.tick) {
-            self.assign_delivery_ns = one_way(a.t_send_ns);
+        for a in &out[before..] {
+            if self.assignments_seen.len() == ASSIGNMENTS_SEEN {
+                self.assignments_seen.remove(0);
+            }
+            self.assignments_seen.push((a.tick, a.t_send_ns));
         }
+        // The orders flown at tick k are the newest of a tick before k: how old they are now.
+        // Not a delivery: the hunter sleeps on the tick, not on the assignment, which waits in
+        // its queue until the next tick (the world, woken by it, measures its delivery).
+        let flown = self.assignments_seen.iter().rev();
+        let flown = flown
+            .filter(|(tick, _)| *tick < self.tick_now)
+            .max_by_key(|(t, _)| *t);
+        self.assign_age_ns = flown.map_or(0, |(_, sent)| one_way(*sent));
         Ok(())
     }
     fn publish_state(&mut self, m: &HunterState) -> transport::Result<()> {
@@ -137,7 +173,7 @@ impl HunterPort for HunterEndpoint {
             pid: std::process::id(),
             tick_delivery_ns: self.tick_delivery_ns,
             obs_delivery_ns: self.obs_delivery_ns,
-            assign_delivery_ns: std::mem::take(&mut self.assign_delivery_ns),
+            assign_delivery_ns: std::mem::take(&mut self.assign_age_ns),
             ..*m
         })
     }

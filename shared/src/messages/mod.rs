@@ -275,8 +275,10 @@ pub struct Command {
     pub thrust_n: f64,
     /// Compute time of each stage (ns), measured by the hunter's adapter.
     pub stage_ns: [u64; 4],
-    /// One-way latencies the hunter saw for this tick (ns, 0 = none): the tick itself, its
-    /// observation, and the newest assignment it took in. Stamped by its transport.
+    /// What the hunter saw of its inputs for this tick (ns, 0 = none), stamped by its
+    /// transport: the one-way latencies of the tick itself and of its observation (on the
+    /// tick's wake-up), and — despite the field's name, kept for the wire — the age of the
+    /// assignment it flies when it read it (`assignment_age`, not a delivery).
     pub tick_delivery_ns: u64,
     pub obs_delivery_ns: u64,
     pub assign_delivery_ns: u64,

@@ -148,6 +148,11 @@ pub struct HunterSpec {
     /// wall time in its planning stage each tick (ms). It changes no result, only timing.
     #[serde(default, skip_serializing_if = "defaults::is_zero")]
     pub compute_delay_ms: f64,
+    /// For tests and demos of the latency figures: woken by a tick, the hunter's process waits
+    /// this long before it reads its inputs (ms). It moves the age of what it reads, not their
+    /// delivery; it changes no result, only timing.
+    #[serde(default, skip_serializing_if = "defaults::is_zero")]
+    pub input_delay_ms: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -9,7 +9,7 @@ use crate::scenario::{
 use super::{Check, Checked};
 
 impl Check<'_> {
-    /// How many hunters, and their `compute_delay_ms`.
+    /// How many hunters, and their `compute_delay_ms` and `input_delay_ms`.
     pub(super) fn hunters(&self, s: &Scenario) -> Checked {
         if s.hunters.is_empty() {
             return self.fail("hunters", "at least one hunter is needed");
@@ -21,11 +21,13 @@ impl Check<'_> {
             );
         }
         for (i, h) in s.hunters.iter().enumerate() {
-            if !(0.0..=10_000.0).contains(&h.compute_delay_ms) {
-                return self.fail(
-                    format!("hunters[{i}].compute_delay_ms"),
-                    "must be within 0..10000 ms",
-                );
+            for (key, ms) in [
+                ("compute_delay_ms", h.compute_delay_ms),
+                ("input_delay_ms", h.input_delay_ms),
+            ] {
+                if !(0.0..=10_000.0).contains(&ms) {
+                    return self.fail(format!("hunters[{i}].{key}"), "must be within 0..10000 ms");
+                }
             }
         }
         Ok(())
