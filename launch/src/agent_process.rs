@@ -44,6 +44,8 @@ pub(crate) struct Spawner<'a> {
     pub scenario: Vec<u8>,
     /// The world's lockstep deadline (ms).
     pub deadline_ms: u64,
+    /// The agents' low-latency wait (µs of spin before a sleep; 0: off).
+    pub spin_us: u64,
     /// The run's clock: every agent gets its origin, so event wall times count from it.
     pub clock: RunClock,
     /// Also keep each agent's output in `<dir>/<agent>.log` (a host does: its files go back to
@@ -91,6 +93,8 @@ impl Spawner<'_> {
                 c
             }
         };
+        // Set whatever the launcher's own environment says: the run's options decide.
+        cmd.env(swarmhunt_shared::ipc::SPIN_ENV, self.spin_us.to_string());
         cmd.arg("--run-id")
             .arg(self.run_id.as_str())
             .arg("--run-dir")

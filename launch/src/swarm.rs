@@ -41,6 +41,9 @@ pub struct SwarmOptions {
     pub placement: crate::hosts::Placement,
     /// The Zenoh settings the links to the hosts start from (`--zenoh-config`).
     pub zenoh: crate::hosts::ZenohBase,
+    /// The low-latency wait of the agents started here: how long (µs) a wait spins on its
+    /// topics before it sleeps on their wake-up; 0, the default, sleeps at once.
+    pub spin_us: u64,
 }
 
 impl Default for SwarmOptions {
@@ -51,6 +54,7 @@ impl Default for SwarmOptions {
             hosts: Vec::new(),
             placement: crate::hosts::Placement::default(),
             zenoh: crate::hosts::ZenohBase::default(),
+            spin_us: 0,
         }
     }
 }

@@ -106,6 +106,7 @@ const CASES: &[Case] = &[
     case("physics_dt_absurdly_small", Top("physics_dt_s = 1e-12"), "physics_dt_s", "million"),
     case("too_many_control_periods", Replace("duration_s = 60.0", "duration_s = 1e9"), "duration_s", "10 million"),
     case("gate_range_not_above_radius", Append("[formation]\nradius_m = 3.0\ngate_range_m = 2.0"), "formation.gate_range_m", "exceed"),
+    case("negative_input_delay", Replace("start = [6.0, 6.0, 5.0]", "start = [6.0, 6.0, 5.0]\ninput_delay_ms = -1.0"), "hunters[0].input_delay_ms", "within 0..10000 ms"),
     case("zero_particles", Append("[planner]\nparticles = 0"), "planner.particles", "at least 1"),
     // Valid but absurd: refused rather than run (nearly) forever (`scenario::MAX_*`).
     case("duration_over_a_day", Replace("duration_s = 60.0", "duration_s = 100000.0"), "duration_s", "at most 86400 s"),

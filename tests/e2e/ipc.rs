@@ -75,6 +75,25 @@ fn ipc_lockstep_is_byte_identical_to_inproc() {
     }
 }
 
+/// The low-latency wait changes when a process looks at its topics, never what it computes:
+/// with every wait spinning 50 µs before it sleeps, scenario2 flies byte-identical to in
+/// process, and leaves nothing behind.
+#[test]
+fn the_low_latency_wait_flies_byte_identical_to_inproc() {
+    let tmp = TempDir::new("spin");
+    let spun = fly("scenario2", "ipc", &tmp.join("spin"), &["--spin-us", "50"]);
+    fly("scenario2", "inproc", &tmp.join("inproc"), &[]);
+    assert_eq!(spun["captured"], true);
+    assert_eq!(spun["rejected_messages"], 0);
+    for file in ["trajectory.csv", "obstacles.csv", "vertices.csv"] {
+        assert!(
+            same_file(&tmp.join("spin").join(file), &tmp.join("inproc").join(file)),
+            "{file}: the spinning swarm and in process differ"
+        );
+    }
+    assert_nothing_left(&tmp.join("spin"));
+}
+
 #[test]
 fn every_agent_is_its_own_process() {
     let tmp = TempDir::new("pids");

@@ -95,6 +95,11 @@ pub struct IpcArgs {
     /// Exchanges per wire and size (after a warm-up of 500).
     #[arg(long, default_value_t = 10_000)]
     pub samples: usize,
+    /// The swarm is flown twice: sleeping on events, then with the low-latency wait that spins
+    /// this long (µs) before it sleeps (`swarmhunt run --spin-us`).
+    #[arg(long, value_name = "US", default_value_t = 50,
+          value_parser = clap::value_parser!(u64).range(1..=swarmhunt_shared::ipc::MAX_SPIN_US))]
+    pub spin_us: u64,
     #[arg(long)]
     pub json: bool,
     #[arg(long)]
@@ -186,14 +191,38 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
     let out = a.out.unwrap_or_else(|| default_run_dir("bench-ipc"));
     let mut cfg = swarmhunt_shared::scenario::load("scenario2")?;
     cfg.duration_s = 30.0;
-    let run = crate::swarm::run_ipc(
-        &cfg,
-        &out.join("scenario2"),
-        &crate::swarm::SwarmOptions::default(),
-        &mut |_, _| {},
-    )?;
+    let fly = |dir: &str, spin_us: u64| {
+        let opts = crate::swarm::SwarmOptions {
+            spin_us,
+            ..crate::swarm::SwarmOptions::default()
+        };
+        let t0 = std::time::Instant::now();
+        let cpu0 = children_cpu_s();
+        let run = crate::swarm::run_ipc(&cfg, &out.join(dir), &opts, &mut |_, _| {});
+        run.map(|r| (r, t0.elapsed().as_secs_f64(), children_cpu_s() - cpu0))
+    };
+    let (run, event_wall_s, event_cpu_s) = fly("scenario2", 0)?;
+    let (spun, spun_wall_s, spun_cpu_s) = fly("scenario2-spin", a.spin_us)?;
     let p50 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p50);
     let p99 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p99);
+    let spun_p = |name: &str| {
+        spun.summary
+            .hop(name)
+            .map_or((f64::NAN, f64::NAN), |h| (h.p50, h.p99))
+    };
+    let (spin_rtt_p50, spin_rtt_p99) = spun_p(hop::TICK_ROUND_TRIP);
+    let same = std::fs::read(out.join("scenario2/trajectory.csv")).ok()
+        == std::fs::read(out.join("scenario2-spin/trajectory.csv")).ok();
+    let low_latency = serde_json::json!({
+        "spin_us": a.spin_us,
+        "tick_round_trip_p50_us": spin_rtt_p50,
+        "tick_round_trip_p99_us": spin_rtt_p99,
+        "tick_overhead_p50_us": spun_p(hop::TICK_OVERHEAD).0,
+        "round_trip_p50_over_event": spin_rtt_p50 / p50(hop::TICK_ROUND_TRIP),
+        "cpu_s": spun_cpu_s, "wall_s": spun_wall_s,
+        "event_cpu_s": event_cpu_s, "event_wall_s": event_wall_s,
+        "trajectory_identical": same,
+    });
     let event_rtt = rows
         .iter()
         .find(|r| r.wire == crate::bench_ipc::Wire::Event)
@@ -207,6 +236,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
         "tick_overhead_p99_us": p99(hop::TICK_OVERHEAD),
         "event_round_trip_p50_us": event_rtt,
         "overhead_over_event_round_trip": overhead / event_rtt,
+        "low_latency_wait": low_latency,
     });
     if a.json {
         let doc = serde_json::json!({ "bench": "ipc", "raw": rows, "swarm": swarm, "out": out });
@@ -220,8 +250,30 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
             overhead / event_rtt,
             event_rtt
         );
+        say!(
+            "low-latency wait (spin {} µs, then sleep): tick round trip p50 {:.1} µs, p99 {:.1} µs ({:.2} × sleeping on events); the agents' CPU {:.2} s in {:.2} s against {:.2} s in {:.2} s; trajectory {}",
+            a.spin_us,
+            spin_rtt_p50,
+            spin_rtt_p99,
+            spin_rtt_p50 / p50(hop::TICK_ROUND_TRIP),
+            spun_cpu_s,
+            spun_wall_s,
+            event_cpu_s,
+            event_wall_s,
+            if same { "identical" } else { "DIFFERENT" }
+        );
     }
     Ok(())
+}
+
+/// CPU time (user + system, s) of this process's children that have ended and been waited for:
+/// the agents of the runs so far.
+fn children_cpu_s() -> f64 {
+    use nix::sys::resource::{UsageWho, getrusage};
+    getrusage(UsageWho::RUSAGE_CHILDREN).map_or(f64::NAN, |u| {
+        let s = |t: nix::sys::time::TimeVal| t.tv_sec() as f64 + t.tv_usec() as f64 * 1e-6;
+        s(u.user_time()) + s(u.system_time())
+    })
 }
 
 fn faults(a: FaultsArgs) -> Result<(), CliError> {

@@ -86,6 +86,14 @@ pub struct RunArgs {
     #[arg(long, default_value_t = swarm::DEFAULT_DEADLINE_MS,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub deadline_ms: u64,
+    /// The low-latency wait: every agent's wait spins this long (µs) on its topics before it
+    /// sleeps on their wake-up. A spin is bounded and comes only before a sleep, so an idle
+    /// swarm does not burn cores; on a machine with fewer cores than agents it may cost more
+    /// than it saves (`swarmhunt bench ipc` measures both). Default: the environment's
+    /// SWARMHUNT_SPIN_US, else 0 (off).
+    #[arg(long, value_name = "US",
+          value_parser = clap::value_parser!(u64).range(0..=swarmhunt_shared::ipc::MAX_SPIN_US))]
+    pub spin_us: Option<u64>,
     /// Other machines running `swarmhunt host`: NAME=tcp/ADDR:PORT (or quic/ADDR:PORT, with
     /// --zenoh-config), comma-separated. The world and the coordinator stay here unless placed;
     /// hunters are spread evenly unless `--place` names one.
@@ -255,8 +263,17 @@ fn swarm_options(args: &RunArgs, cfg: &Scenario) -> Result<swarm::SwarmOptions, 
     let placement =
         crate::hosts::place(cfg.hunters.len(), &hosts, &args.places).map_err(CliError::BadInput)?;
     crate::hosts::check_placement(&placement, &hosts).map_err(CliError::BadInput)?;
+    let spin_us = match args.spin_us {
+        Some(us) => us,
+        None => {
+            let env = std::env::var(swarmhunt_shared::ipc::SPIN_ENV).ok();
+            let spin = swarmhunt_shared::ipc::parse_spin(env.as_deref());
+            spin.map_err(CliError::BadInput)?.as_micros() as u64
+        }
+    };
     Ok(swarm::SwarmOptions {
         deadline_ms: args.deadline_ms,
+        spin_us,
         respawn_after_s: args.respawn_after,
         hosts,
         placement,

@@ -126,6 +126,7 @@ impl<'a> Supervisor<'a> {
                 run_dir: dir,
                 scenario,
                 deadline_ms: opts.deadline_ms,
+                spin_us: opts.spin_us,
                 clock,
                 log_dir: None,
                 foreign,

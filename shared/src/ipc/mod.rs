@@ -33,6 +33,7 @@ pub use contract::{Contract, ServiceDoc};
 pub use coordinator::CoordinatorEndpoint;
 pub use hunter::HunterEndpoint;
 pub use monitor::TickMonitor;
+pub use port::{MAX_SPIN_US, SPIN_ENV, parse_spin};
 pub use probe::Probe;
 pub use relay::{Channel, Relay, RelayError, sent_ns, wire_fingerprint};
 pub use run::{NodeStates, RunIpc, RunLock, claim_runtime_dir, remove_stale_runs, runtime_dir};
@@ -174,5 +175,27 @@ mod tests {
         assert!(Instant::now() >= deadline);
         drop((waiter, notifier, inbox, node));
         run.remove_all().expect("cleanup");
+    }
+
+    #[test]
+    fn the_low_latency_wait_is_off_unless_asked_for_and_bounded() {
+        use super::port::{parse_spin, spin_for};
+        assert_eq!(parse_spin(None), Ok(Duration::ZERO));
+        assert_eq!(parse_spin(Some(" ")), Ok(Duration::ZERO));
+        assert_eq!(parse_spin(Some("20")), Ok(Duration::from_micros(20)));
+        assert_eq!(parse_spin(Some("1000")), Ok(Duration::from_millis(1)));
+        for bad in ["1001", "-3", "2.5", "fast"] {
+            let e = parse_spin(Some(bad)).expect_err(bad);
+            assert!(e.starts_with("SWARMHUNT_SPIN_US="), "{e}");
+        }
+        // Off: not even one look.
+        assert!(!spin_for(Duration::ZERO, || panic!("looked")));
+        let mut looks = 0;
+        assert!(spin_for(Duration::from_secs(60), || {
+            looks += 1;
+            looks == 3
+        }));
+        // Nothing comes: it gives up, and sleeping is the caller's business.
+        assert!(!spin_for(Duration::from_micros(50), || false));
     }
 }

@@ -4,6 +4,7 @@
 
 use std::cell::OnceCell;
 use std::rc::Rc;
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -46,6 +47,54 @@ macro_rules! stamped {
 stamped!(TickMsg, Observation, TargetMsg, HunterState);
 stamped!(Command, Assignment);
 impl Payload for Hello {}
+
+/// The environment variable that turns the low-latency wait on: how long (µs) a wait looks at
+/// its topics, spinning, before it sleeps on their wake-up. Unset or 0: off (the default), every
+/// wait sleeps at once. The launcher sets it for the agents it starts (`swarmhunt run
+/// --spin-us`).
+pub const SPIN_ENV: &str = "SWARMHUNT_SPIN_US";
+
+/// The longest spin `SPIN_ENV` may ask for (µs): a spin is a few round trips, not a poll loop.
+pub const MAX_SPIN_US: u64 = 1000;
+
+/// Reads a spin (µs) as `SPIN_ENV` has it: unset or empty is 0 (off).
+pub fn parse_spin(value: Option<&str>) -> std::result::Result<Duration, String> {
+    let Some(v) = value.map(str::trim).filter(|v| !v.is_empty()) else {
+        return Ok(Duration::ZERO);
+    };
+    match v.parse::<u64>() {
+        Ok(us) if us <= MAX_SPIN_US => Ok(Duration::from_micros(us)),
+        _ => Err(format!(
+            "{SPIN_ENV}={v}: a whole number of microseconds, 0 to {MAX_SPIN_US}"
+        )),
+    }
+}
+
+/// This process's spin before a sleep on a wake-up, from `SPIN_ENV` (0 when it does not read;
+/// the launcher checks the value before it starts anyone).
+pub(crate) fn spin() -> Duration {
+    static SPIN: OnceLock<Duration> = OnceLock::new();
+    *SPIN.get_or_init(|| parse_spin(std::env::var(SPIN_ENV).ok().as_deref()).unwrap_or_default())
+}
+
+/// Spins up to `budget`, while the caller's work is not there (`ready`); whether it came. A
+/// spin is bounded and only ever comes before a sleep, so an idle swarm still sleeps: each wait
+/// costs at most `budget` of CPU.
+pub(crate) fn spin_for(budget: Duration, mut ready: impl FnMut() -> bool) -> bool {
+    if budget.is_zero() {
+        return false;
+    }
+    let end = Instant::now() + budget;
+    loop {
+        if ready() {
+            return true;
+        }
+        if Instant::now() >= end {
+            return false;
+        }
+        std::hint::spin_loop();
+    }
+}
 
 /// A wake-up: a notifier on an event service and the event id it sends.
 #[derive(Debug)]
@@ -133,6 +182,11 @@ impl Waiter {
         };
         // Woken, timed out, or a signal: all the same to a caller that looks at its clock.
         woken.map_err(|e| fail(e.into()))?;
+        self.drained(self.listener.try_wait(|_| {}))
+    }
+
+    /// Drains the wake-ups that have come, without sleeping.
+    pub(crate) fn drain(&self) -> Result<()> {
         self.drained(self.listener.try_wait(|_| {}))
     }
 
@@ -284,14 +338,25 @@ impl<T: Payload> Rx<T> {
         Ok(last)
     }
 
+    /// Are samples waiting? (A failure to look counts as yes: the receive that follows says.)
+    pub(crate) fn has_samples(&self) -> bool {
+        self.subscriber.has_samples().unwrap_or(true)
+    }
+
     /// The newest sample waiting, or — after sleeping on the topic's wake-up up to `timeout`
-    /// — the newest that has come since.
+    /// — the newest that has come since. With the low-latency wait on ([`SPIN_ENV`]) it
+    /// looks at the topic for that long before it sleeps.
     pub(crate) fn wait(&self, timeout: Duration) -> Result<Option<T>> {
         if let Some(m) = self.newest()? {
             return Ok(Some(m));
         }
         if let Some(w) = &self.waiter {
-            w.sleep(timeout)?;
+            if spin_for(spin().min(timeout), || self.has_samples()) {
+                // Its wake-up, if it has come already; one that comes later is a spare wake-up.
+                w.drain()?;
+            } else {
+                w.sleep(timeout)?;
+            }
         }
         self.newest()
     }

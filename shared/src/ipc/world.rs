@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 
 use super::RunIpc;
-use super::port::{Rx, Tx, Waiter};
+use super::port::{Rx, Tx, Waiter, spin, spin_for};
 use super::services::Services;
 use crate::clock::monotonic_ns;
 use crate::messages::{Assignment, Command, Hello, Observation, TargetMsg, TickMsg};
@@ -65,9 +65,20 @@ impl WorldEndpoint {
         self.hello.drain(out)
     }
 
-    /// Sleeps until an agent wakes the inbox or `timeout` passes; drains the wake-ups.
+    /// Sleeps until an agent wakes the inbox or `timeout` passes; drains the wake-ups. With the
+    /// low-latency wait on, it first looks at the topics behind the inbox for a while.
     pub fn wait_inbox(&self, timeout: Duration) -> transport::Result<()> {
+        if spin_for(spin().min(timeout), || self.anything_in()) {
+            return self.inbox.drain();
+        }
         self.inbox.sleep(timeout)
+    }
+
+    /// Has a command, an assignment or a hello come?
+    fn anything_in(&self) -> bool {
+        self.cmds.iter().any(Rx::has_samples)
+            || self.assign.has_samples()
+            || self.hello.has_samples()
     }
 
     /// Sleeps until an agent wakes the inbox or `deadline` comes, on time (a timer beside the

@@ -187,6 +187,7 @@ impl Hosted {
             run_dir: dir,
             scenario: self.scenario.clone(),
             deadline_ms: self.start.deadline_ms,
+            spin_us: 0,
             clock: RunClock::from_origin(origin.max(0) as u64),
             log_dir: Some(logs),
             foreign: self.foreign(origin.max(0) as u64),
