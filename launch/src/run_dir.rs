@@ -58,7 +58,7 @@ pub fn default_run_dir(name: &str) -> PathBuf {
 
 /// `name` as one safe path component: letters, digits, `-`, `_` and `.` kept, anything else
 /// (a slash, `..`, a space) turned into `_`, no leading dot.
-fn folder_name(name: &str) -> String {
+pub(crate) fn folder_name(name: &str) -> String {
     let safe: String = name
         .chars()
         .map(|c| {

@@ -236,3 +236,53 @@ fn a_hunter_that_reads_its_inputs_late_moves_no_delivery_figure() {
         );
     }
 }
+
+/// `bench realtime --json`: a row per scenario with its tick jitter, one per tick, and the load
+/// average around the run; bad input is one line and exit 2.
+#[test]
+fn bench_realtime_reports_the_jitter_of_each_scenario() {
+    let tmp = TempDir::new("bench-rt");
+    let out = tmp.join("bench");
+    let _guard = RunGuard::new(&out.join("0-scenario1"));
+    let run = run_swarmhunt(
+        &[
+            "bench",
+            "realtime",
+            "--scenarios",
+            "scenario1",
+            "--duration",
+            "2",
+            "--json",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let doc: Value = serde_json::from_slice(&run.stdout).expect("one JSON document");
+    assert_eq!(doc["bench"], "realtime");
+    let rows = doc["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 1);
+    let row = &rows[0];
+    assert_eq!(row["scenario"], "scenario1");
+    let jitter = &row["tick_jitter_us"];
+    assert_eq!(jitter["count"], 20, "one per tick: {jitter}");
+    for k in ["p50", "p90", "p99", "max"] {
+        let v = jitter[k].as_f64().unwrap_or(f64::NAN);
+        assert!(v.is_finite() && v >= 0.0, "{k}: {jitter}");
+    }
+    for k in ["load_before", "load_after"] {
+        assert_eq!(row[k].as_array().map(Vec::len), Some(3), "{k}: {row}");
+    }
+    let bad = run_swarmhunt(
+        &["bench", "realtime", "--duration", "0"],
+        Duration::from_secs(30),
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+}

@@ -40,6 +40,14 @@ Examples:
   # kills that are never restarted, as one JSON document
   swarmhunt bench faults --respawn-after 0 --json";
 
+/// What `swarmhunt bench realtime --help` ends with.
+const REALTIME_EXAMPLES: &str = "\
+Examples:
+  # team-8 and team-20 in real time, 30 s each: how late their ticks start
+  swarmhunt bench realtime
+  # one scenario for 10 s, as one JSON document
+  swarmhunt bench realtime --scenarios team-8 --duration 10 --json";
+
 /// What `swarmhunt bench scale --help` ends with.
 const SCALE_EXAMPLES: &str = "\
 Examples:
@@ -67,6 +75,26 @@ pub enum BenchKind {
     /// The paper's Table 1 and Fig. 9: PSO* (one optimisation per path) against the standard
     /// PSO stepped to the goal, with a sweep of the step.
     Pso(PsoArgs),
+    /// Real time on this machine: each scenario flown by the multi-process swarm in real time,
+    /// one after the other, and how late its ticks started (tick_jitter), with the load average.
+    Realtime(RealtimeArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = REALTIME_EXAMPLES)]
+pub struct RealtimeArgs {
+    /// The scenarios (built-in names or files), flown one after the other.
+    #[arg(long, value_delimiter = ',', default_values_t = ["team-8".to_string(), "team-20".to_string()])]
+    pub scenarios: Vec<String>,
+    /// How long each flies (s, simulated and so wall time).
+    #[arg(long, default_value_t = 30.0)]
+    pub duration: f64,
+    /// Print one JSON document instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Where the runs go (default: runs/bench-realtime-<UTC time>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -153,7 +181,94 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
         BenchKind::Faults(a) => faults(a),
         BenchKind::Ipc(a) => ipc(a),
         BenchKind::Pso(a) => pso(a),
+        BenchKind::Realtime(a) => realtime(a),
     }
+}
+
+fn realtime(a: RealtimeArgs) -> Result<(), CliError> {
+    if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 3600.0) {
+        return Err(CliError::BadInput(format!(
+            "--duration: seconds, more than 0 and at most 3600, got {}",
+            a.duration
+        )));
+    }
+    let mut scenarios = Vec::new();
+    for name in &a.scenarios {
+        let mut cfg = swarmhunt_shared::scenario::load(name)?;
+        cfg.mode = swarmhunt_shared::scenario::Mode::Realtime;
+        cfg.duration_s = a.duration;
+        scenarios.push(cfg);
+    }
+    let out = a.out.unwrap_or_else(|| default_run_dir("bench-realtime"));
+    let mut rows = Vec::new();
+    for (i, cfg) in scenarios.iter().enumerate() {
+        let dir = out.join(format!("{i}-{}", crate::run_dir::folder_name(&cfg.name)));
+        let load_before = load_average();
+        let opts = crate::swarm::SwarmOptions::default();
+        crate::swarm::run_ipc(cfg, &dir, &opts, &mut |_, _| {})?;
+        let load_after = load_average();
+        let latency = std::fs::read_to_string(dir.join("latency.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .unwrap_or_default();
+        let jitter = latency["hops"][hop::TICK_JITTER]["aggregate"].clone();
+        rows.push(serde_json::json!({
+            "scenario": cfg.name, "hunters": cfg.hunters.len(), "duration_s": cfg.duration_s,
+            "control_dt_s": cfg.control_dt_s, "tick_jitter_us": jitter,
+            "load_before": load_before, "load_after": load_after,
+        }));
+    }
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    if a.json {
+        let doc = serde_json::json!({
+            "bench": "realtime", "cores": cores, "rows": rows, "out": out,
+        });
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else {
+        say!("real time on {cores} cores: tick_jitter (a tick's start, actual minus scheduled)");
+        say!(
+            "scenario      hunters   period    p50 ms    p90 ms    p99 ms    max ms   ticks   load average before → after"
+        );
+        for r in &rows {
+            let j = &r["tick_jitter_us"];
+            let ms = |k: &str| j[k].as_f64().map_or(f64::NAN, |us| us / 1000.0);
+            let load = |k: &str| {
+                r[k].as_array().map_or(String::from("?"), |l| {
+                    l.iter()
+                        .map(|v| format!("{:.2}", v.as_f64().unwrap_or(f64::NAN)))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+            };
+            say!(
+                "{:<12} {:>8} {:>6.0} ms {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7}   {} → {}",
+                r["scenario"].as_str().unwrap_or("?"),
+                r["hunters"],
+                r["control_dt_s"].as_f64().unwrap_or(f64::NAN) * 1000.0,
+                ms("p50"),
+                ms("p90"),
+                ms("p99"),
+                ms("max"),
+                j["count"],
+                load("load_before"),
+                load("load_after")
+            );
+        }
+        say!("runs in {}", out.display());
+    }
+    Ok(())
+}
+
+/// The machine's load average over 1, 5 and 15 minutes (empty where /proc/loadavg is not).
+fn load_average() -> Vec<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|t| {
+            t.split_whitespace()
+                .take(3)
+                .filter_map(|v| v.parse().ok())
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 fn pso(a: PsoArgs) -> Result<(), CliError> {
