@@ -227,7 +227,7 @@ fn realtime(a: RealtimeArgs) -> Result<(), CliError> {
     } else {
         say!("real time on {cores} cores: tick_jitter (a tick's start, actual minus scheduled)");
         say!(
-            "scenario      hunters   period    p50 ms    p90 ms    p99 ms    max ms   ticks   load average before → after"
+            "scenario      hunters    period    p50 ms    p90 ms    p99 ms    max ms   ticks   load average before → after"
         );
         for r in &rows {
             let j = &r["tick_jitter_us"];
@@ -243,13 +243,13 @@ fn realtime(a: RealtimeArgs) -> Result<(), CliError> {
             say!(
                 "{:<12} {:>8} {:>6.0} ms {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7}   {} → {}",
                 r["scenario"].as_str().unwrap_or("?"),
-                r["hunters"],
+                r["hunters"].as_u64().unwrap_or(0),
                 r["control_dt_s"].as_f64().unwrap_or(f64::NAN) * 1000.0,
                 ms("p50"),
                 ms("p90"),
                 ms("p99"),
                 ms("max"),
-                j["count"],
+                j["count"].as_u64().unwrap_or(0),
                 load("load_before"),
                 load("load_after")
             );
