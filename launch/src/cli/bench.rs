@@ -40,6 +40,14 @@ Examples:
   # kills that are never restarted, as one JSON document
   swarmhunt bench faults --respawn-after 0 --json";
 
+/// What `swarmhunt bench realtime --help` ends with.
+const REALTIME_EXAMPLES: &str = "\
+Examples:
+  # team-8 and team-20 in real time, 30 s each: how late their ticks start
+  swarmhunt bench realtime
+  # one scenario for 10 s, as one JSON document
+  swarmhunt bench realtime --scenarios team-8 --duration 10 --json";
+
 /// What `swarmhunt bench scale --help` ends with.
 const SCALE_EXAMPLES: &str = "\
 Examples:
@@ -67,6 +75,26 @@ pub enum BenchKind {
     /// The paper's Table 1 and Fig. 9: PSO* (one optimisation per path) against the standard
     /// PSO stepped to the goal, with a sweep of the step.
     Pso(PsoArgs),
+    /// Real time on this machine: each scenario flown by the multi-process swarm in real time,
+    /// one after the other, and how late its ticks started (tick_jitter), with the load average.
+    Realtime(RealtimeArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = REALTIME_EXAMPLES)]
+pub struct RealtimeArgs {
+    /// The scenarios (built-in names or files), flown one after the other.
+    #[arg(long, value_delimiter = ',', default_values_t = ["team-8".to_string(), "team-20".to_string()])]
+    pub scenarios: Vec<String>,
+    /// How long each flies (s, simulated and so wall time).
+    #[arg(long, default_value_t = 30.0)]
+    pub duration: f64,
+    /// Print one JSON document instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Where the runs go (default: runs/bench-realtime-<UTC time>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -95,6 +123,11 @@ pub struct IpcArgs {
     /// Exchanges per wire and size (after a warm-up of 500).
     #[arg(long, default_value_t = 10_000)]
     pub samples: usize,
+    /// The swarm is flown twice: sleeping on events, then with the low-latency wait that spins
+    /// this long (µs) before it sleeps (`swarmhunt run --spin-us`).
+    #[arg(long, value_name = "US", default_value_t = 50,
+          value_parser = clap::value_parser!(u64).range(1..=swarmhunt_shared::ipc::MAX_SPIN_US))]
+    pub spin_us: u64,
     #[arg(long)]
     pub json: bool,
     #[arg(long)]
@@ -148,7 +181,94 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
         BenchKind::Faults(a) => faults(a),
         BenchKind::Ipc(a) => ipc(a),
         BenchKind::Pso(a) => pso(a),
+        BenchKind::Realtime(a) => realtime(a),
     }
+}
+
+fn realtime(a: RealtimeArgs) -> Result<(), CliError> {
+    if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 3600.0) {
+        return Err(CliError::BadInput(format!(
+            "--duration: seconds, more than 0 and at most 3600, got {}",
+            a.duration
+        )));
+    }
+    let mut scenarios = Vec::new();
+    for name in &a.scenarios {
+        let mut cfg = swarmhunt_shared::scenario::load(name)?;
+        cfg.mode = swarmhunt_shared::scenario::Mode::Realtime;
+        cfg.duration_s = a.duration;
+        scenarios.push(cfg);
+    }
+    let out = a.out.unwrap_or_else(|| default_run_dir("bench-realtime"));
+    let mut rows = Vec::new();
+    for (i, cfg) in scenarios.iter().enumerate() {
+        let dir = out.join(format!("{i}-{}", crate::run_dir::folder_name(&cfg.name)));
+        let load_before = load_average();
+        let opts = crate::swarm::SwarmOptions::default();
+        crate::swarm::run_ipc(cfg, &dir, &opts, &mut |_, _| {})?;
+        let load_after = load_average();
+        let latency = std::fs::read_to_string(dir.join("latency.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .unwrap_or_default();
+        let jitter = latency["hops"][hop::TICK_JITTER]["aggregate"].clone();
+        rows.push(serde_json::json!({
+            "scenario": cfg.name, "hunters": cfg.hunters.len(), "duration_s": cfg.duration_s,
+            "control_dt_s": cfg.control_dt_s, "tick_jitter_us": jitter,
+            "load_before": load_before, "load_after": load_after,
+        }));
+    }
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    if a.json {
+        let doc = serde_json::json!({
+            "bench": "realtime", "cores": cores, "rows": rows, "out": out,
+        });
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else {
+        say!("real time on {cores} cores: tick_jitter (a tick's start, actual minus scheduled)");
+        say!(
+            "scenario      hunters    period    p50 ms    p90 ms    p99 ms    max ms   ticks   load average before → after"
+        );
+        for r in &rows {
+            let j = &r["tick_jitter_us"];
+            let ms = |k: &str| j[k].as_f64().map_or(f64::NAN, |us| us / 1000.0);
+            let load = |k: &str| {
+                r[k].as_array().map_or(String::from("?"), |l| {
+                    l.iter()
+                        .map(|v| format!("{:.2}", v.as_f64().unwrap_or(f64::NAN)))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+            };
+            say!(
+                "{:<12} {:>8} {:>6.0} ms {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7}   {} → {}",
+                r["scenario"].as_str().unwrap_or("?"),
+                r["hunters"].as_u64().unwrap_or(0),
+                r["control_dt_s"].as_f64().unwrap_or(f64::NAN) * 1000.0,
+                ms("p50"),
+                ms("p90"),
+                ms("p99"),
+                ms("max"),
+                j["count"].as_u64().unwrap_or(0),
+                load("load_before"),
+                load("load_after")
+            );
+        }
+        say!("runs in {}", out.display());
+    }
+    Ok(())
+}
+
+/// The machine's load average over 1, 5 and 15 minutes (empty where /proc/loadavg is not).
+fn load_average() -> Vec<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|t| {
+            t.split_whitespace()
+                .take(3)
+                .filter_map(|v| v.parse().ok())
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 fn pso(a: PsoArgs) -> Result<(), CliError> {
@@ -186,14 +306,38 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
     let out = a.out.unwrap_or_else(|| default_run_dir("bench-ipc"));
     let mut cfg = swarmhunt_shared::scenario::load("scenario2")?;
     cfg.duration_s = 30.0;
-    let run = crate::swarm::run_ipc(
-        &cfg,
-        &out.join("scenario2"),
-        &crate::swarm::SwarmOptions::default(),
-        &mut |_, _| {},
-    )?;
+    let fly = |dir: &str, spin_us: u64| {
+        let opts = crate::swarm::SwarmOptions {
+            spin_us,
+            ..crate::swarm::SwarmOptions::default()
+        };
+        let t0 = std::time::Instant::now();
+        let cpu0 = children_cpu_s();
+        let run = crate::swarm::run_ipc(&cfg, &out.join(dir), &opts, &mut |_, _| {});
+        run.map(|r| (r, t0.elapsed().as_secs_f64(), children_cpu_s() - cpu0))
+    };
+    let (run, event_wall_s, event_cpu_s) = fly("scenario2", 0)?;
+    let (spun, spun_wall_s, spun_cpu_s) = fly("scenario2-spin", a.spin_us)?;
     let p50 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p50);
     let p99 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p99);
+    let spun_p = |name: &str| {
+        spun.summary
+            .hop(name)
+            .map_or((f64::NAN, f64::NAN), |h| (h.p50, h.p99))
+    };
+    let (spin_rtt_p50, spin_rtt_p99) = spun_p(hop::TICK_ROUND_TRIP);
+    let same = std::fs::read(out.join("scenario2/trajectory.csv")).ok()
+        == std::fs::read(out.join("scenario2-spin/trajectory.csv")).ok();
+    let low_latency = serde_json::json!({
+        "spin_us": a.spin_us,
+        "tick_round_trip_p50_us": spin_rtt_p50,
+        "tick_round_trip_p99_us": spin_rtt_p99,
+        "tick_overhead_p50_us": spun_p(hop::TICK_OVERHEAD).0,
+        "round_trip_p50_over_event": spin_rtt_p50 / p50(hop::TICK_ROUND_TRIP),
+        "cpu_s": spun_cpu_s, "wall_s": spun_wall_s,
+        "event_cpu_s": event_cpu_s, "event_wall_s": event_wall_s,
+        "trajectory_identical": same,
+    });
     let event_rtt = rows
         .iter()
         .find(|r| r.wire == crate::bench_ipc::Wire::Event)
@@ -207,6 +351,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
         "tick_overhead_p99_us": p99(hop::TICK_OVERHEAD),
         "event_round_trip_p50_us": event_rtt,
         "overhead_over_event_round_trip": overhead / event_rtt,
+        "low_latency_wait": low_latency,
     });
     if a.json {
         let doc = serde_json::json!({ "bench": "ipc", "raw": rows, "swarm": swarm, "out": out });
@@ -220,8 +365,30 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
             overhead / event_rtt,
             event_rtt
         );
+        say!(
+            "low-latency wait (spin {} µs, then sleep): tick round trip p50 {:.1} µs, p99 {:.1} µs ({:.2} × sleeping on events); the agents' CPU {:.2} s in {:.2} s against {:.2} s in {:.2} s; trajectory {}",
+            a.spin_us,
+            spin_rtt_p50,
+            spin_rtt_p99,
+            spin_rtt_p50 / p50(hop::TICK_ROUND_TRIP),
+            spun_cpu_s,
+            spun_wall_s,
+            event_cpu_s,
+            event_wall_s,
+            if same { "identical" } else { "DIFFERENT" }
+        );
     }
     Ok(())
+}
+
+/// CPU time (user + system, s) of this process's children that have ended and been waited for:
+/// the agents of the runs so far.
+fn children_cpu_s() -> f64 {
+    use nix::sys::resource::{UsageWho, getrusage};
+    getrusage(UsageWho::RUSAGE_CHILDREN).map_or(f64::NAN, |u| {
+        let s = |t: nix::sys::time::TimeVal| t.tv_sec() as f64 + t.tv_usec() as f64 * 1e-6;
+        s(u.user_time()) + s(u.system_time())
+    })
 }
 
 fn faults(a: FaultsArgs) -> Result<(), CliError> {
