@@ -3,7 +3,7 @@
 //! (planned or not, a restart loop, an agent that ended before the world's last tick), and the
 //! respawns that are due.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use swarmhunt_shared::AgentId;
 use swarmhunt_shared::runfolder::RunEvent;
@@ -22,6 +22,23 @@ pub(super) struct Respawn {
     /// Of the fault plan (the world waits for it), not of a death the launcher saw.
     pub(super) planned: bool,
 }
+
+/// An agent's clean exit, noticed before the world's stopping tick was seen.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct CleanExit {
+    pid: u32,
+    /// The newest tick seen, and its simulated time, when it was noticed.
+    tick: u64,
+    sim_t: f64,
+    noticed: Instant,
+}
+
+/// How long a clean exit waits for the stopping tick to be seen (wall time).
+const STOP_NEWS_WAIT: Duration = Duration::from_secs(2);
+
+/// How far behind the stopping tick a clean exit may be noticed and still be the run's ending:
+/// news of a remote exit outruns the bridged tick by a tick or two.
+const STOP_NEWS_TICKS: u64 = 10;
 
 /// Whether the deaths of a pass caught an agent in a restart loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -98,9 +115,39 @@ impl Supervisor<'_> {
             if r.handled {
                 continue;
             }
+            let pid = r.pid();
+            let planned = self.killed_by_plan.contains(&pid);
+            if status.success() && !planned {
+                // An agent ends well on the world's stopping tick, and news of its exit can
+                // outrun that tick: over a host's bridge the exit is reported before the
+                // bridged tick arrives. Judged once the tick is in or the wait is over.
+                let first = match self.clean_exits.iter().find(|e| e.pid == pid) {
+                    Some(e) => *e,
+                    None => {
+                        let e = CleanExit {
+                            pid,
+                            tick: self.tick,
+                            sim_t: self.sim_t,
+                            noticed: Instant::now(),
+                        };
+                        self.clean_exits.push(e);
+                        e
+                    }
+                };
+                if !self.stopping && first.noticed.elapsed() < STOP_NEWS_WAIT {
+                    continue;
+                }
+                if self.stopping {
+                    r.handled = true;
+                    if first.tick + STOP_NEWS_TICKS < self.tick && self.failure.is_none() {
+                        self.failure = Some(left_early(r.agent, first.sim_t));
+                    }
+                    continue;
+                }
+            }
             r.handled = true;
             if !self.stopping {
-                exits.push((r.agent, r.pid(), status, r.started.elapsed()));
+                exits.push((r.agent, pid, status, r.started.elapsed()));
             }
         }
         for (agent, pid, status, lived) in exits {
