@@ -28,6 +28,9 @@ pub struct CascadePi {
     max_accel: f64,
     accel_limit: AccelLimit,
     catch_up_mps: f64,
+    /// The acceleration (m/s², gravity not included) of the last setpoint: what a learned
+    /// policy imitating this controller would have to output (`swarmhunt.env`'s action).
+    last_accel: Vec3,
 }
 
 impl CascadePi {
@@ -44,6 +47,7 @@ impl CascadePi {
             max_accel: v.max_accel_mps2,
             accel_limit: c.accel_limit,
             catch_up_mps: f64::INFINITY,
+            last_accel: Vec3::zeros(),
         }
     }
 
@@ -56,6 +60,11 @@ impl CascadePi {
 
     pub fn reset(&mut self) {
         self.integral = Vec3::zeros();
+    }
+
+    /// The acceleration the last setpoint was made from (`attitude_for_accel` of it, yaw 0).
+    pub fn last_accel(&self) -> Vec3 {
+        self.last_accel
     }
 
     /// The setpoint that drives `position`/`velocity` to `reference` (moving at `reference_velocity`),
@@ -131,6 +140,7 @@ impl CascadePi {
                 tracking.zip_map(&room, |t, r| t.max(-r).min(r)) + avoid
             }
         };
+        self.last_accel = accel;
         let (roll, pitch, thrust_n) =
             attitude_for_accel(accel, 0.0, self.mass_kg, self.max_tilt, self.max_thrust_n);
         AttitudeCmd {

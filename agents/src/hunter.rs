@@ -36,6 +36,9 @@ const DODGE_SPEED_MPS: f64 = 2.5;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Decision {
     pub attitude: AttitudeCmd,
+    /// The acceleration (m/s², world frame, gravity not included) `attitude` was made from
+    /// (`attitude_for_accel`, yaw 0): the built-in hunter's action in `swarmhunt.env`.
+    pub accel: Vec3,
     /// Its own filtered state: what it tells the others.
     pub own: Track,
     pub next_waypoint: Vec3,
@@ -205,6 +208,7 @@ impl Hunter {
 
         Decision {
             attitude: sp,
+            accel: self.pi.last_accel(),
             own: Track {
                 position: sensed.me.position,
                 velocity: sensed.me.velocity,

@@ -79,6 +79,8 @@ pub struct Lost {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Published {
     pub command: Command,
+    /// The acceleration the command was made from (see [`Decision::accel`]).
+    pub accel: Vec3,
     pub state: HunterState,
     /// Whether it holds (gate) or tracks its vertex.
     pub holding: bool,
@@ -262,6 +264,7 @@ impl HunterTask {
         };
         Published {
             command,
+            accel: decision.accel,
             state,
             holding: decision.holding,
             tangent_rule: decision.tangent_rule,

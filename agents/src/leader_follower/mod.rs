@@ -130,6 +130,7 @@ impl LeaderFollower {
                 yaw: 0.0,
                 thrust_n,
             },
+            accel,
             own: Track {
                 position: me.position,
                 velocity: me.velocity,

@@ -1,0 +1,276 @@
+//! `swarmhunt._native`: the in-process engine as a Python class, for `swarmhunt.env`. Arrays
+//! cross as little-endian bytes (numpy reads them with `frombuffer`, no copy per element), and
+//! every bad argument is a `ValueError` naming it: nothing here panics on input.
+
+mod engine;
+mod observe;
+mod reward;
+
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use swarmhunt_shared::GRAVITY;
+use swarmhunt_shared::Scenario;
+use swarmhunt_shared::geometry::Vec3;
+use swarmhunt_shared::scenario::{self, Override};
+
+use engine::{Engine, EngineError};
+use observe::Layout;
+use reward::{Referee, Weights};
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+impl From<EngineError> for PyErr {
+    fn from(e: EngineError) -> Self {
+        match e {
+            EngineError::Scenario(_) | EngineError::Actions(_) => value_error(e),
+            EngineError::Over(_) | EngineError::Transport(_) => {
+                PyRuntimeError::new_err(e.to_string())
+            }
+        }
+    }
+}
+
+/// One episode at a time of one scenario (a built-in name, a file, a family with
+/// `[randomise]`), each hunter flown by an acceleration or by its built-in hunter.
+#[pyclass(module = "swarmhunt._native", unsendable)]
+struct Env {
+    source: String,
+    set: Vec<Override>,
+    /// The seed of the episode in progress.
+    seed: Option<u64>,
+    layout: Layout,
+    referee: Referee,
+    record: bool,
+    engine: Engine,
+}
+
+fn load(source: &str, seed: Option<u64>, set: &[Override]) -> Result<Scenario, EngineError> {
+    let cfg = scenario::load_set(source, seed, None, set)?;
+    if let Some(agent) = cfg.agents.keys().next() {
+        return Err(EngineError::Actions(format!(
+            "agents.{agent}: the scenario names a program of its own for this hunter; the \
+             environment flies the built-in hunters and the policy (drop [agents])"
+        )));
+    }
+    Ok(cfg)
+}
+
+#[pymethods]
+impl Env {
+    #[new]
+    #[pyo3(signature = (scenario, seed=None, set=Vec::new(), neighbours=4, obstacles=4, weights=Vec::new(), stop_at_capture=true, record=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        scenario: &str,
+        seed: Option<u64>,
+        set: Vec<String>,
+        neighbours: usize,
+        obstacles: usize,
+        weights: Vec<(String, f64)>,
+        stop_at_capture: bool,
+        record: bool,
+    ) -> PyResult<Self> {
+        let set = set
+            .iter()
+            .map(|s| Override::parse(s))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(value_error)?;
+        let weights = Weights::from_pairs(&weights).map_err(value_error)?;
+        let cfg = load(scenario, seed, &set)?;
+        let seed = Some(cfg.seed);
+        let engine = Engine::new(cfg, record)?;
+        let referee = Referee::new(weights, stop_at_capture);
+        Ok(Self {
+            source: scenario.to_string(),
+            set,
+            seed,
+            layout: Layout {
+                neighbours,
+                obstacles,
+            },
+            referee,
+            record,
+            engine,
+        })
+    }
+
+    /// Starts an episode: with `seed`, or else the last episode's seed + 1 (a family draws
+    /// anew, and a run of resets is still reproducible).
+    #[pyo3(signature = (seed=None))]
+    fn reset(&mut self, seed: Option<u64>) -> PyResult<()> {
+        let seed = seed.or_else(|| self.seed.map(|s| s.wrapping_add(1) & (i64::MAX as u64)));
+        let cfg = load(&self.source, seed, &self.set)?;
+        self.seed = Some(cfg.seed);
+        self.engine = Engine::new(cfg, self.record)?;
+        self.referee = Referee::new(self.referee.weights(), self.referee.stops());
+        Ok(())
+    }
+
+    #[getter]
+    fn seed(&self) -> Option<u64> {
+        self.seed
+    }
+
+    #[getter]
+    fn hunters(&self) -> usize {
+        self.engine.hunters()
+    }
+
+    #[getter]
+    fn tick(&self) -> u64 {
+        self.engine.tick()
+    }
+
+    #[getter]
+    fn ticks(&self) -> u64 {
+        self.engine.ticks()
+    }
+
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.engine.scenario().control_dt_s
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.engine.scenario().name.clone()
+    }
+
+    /// The bound of each action component (m/s²): the vehicle's `max_accel_mps2`.
+    #[getter]
+    fn accel_limit(&self) -> f64 {
+        self.engine.limits().max_accel_mps2
+    }
+
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.layout.len()
+    }
+
+    fn obs_names(&self) -> Vec<String> {
+        self.layout.names()
+    }
+
+    #[getter]
+    fn over(&self) -> bool {
+        self.engine.over()
+    }
+
+    #[getter]
+    fn captured(&self) -> bool {
+        self.engine.world().captured()
+    }
+
+    /// Every hunter's observation of the tick in progress: hunters × obs_dim float32.
+    fn observations<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let weight = self.engine.scenario().vehicle.mass_kg * GRAVITY;
+        let n = self.engine.hunters();
+        let mut out = Vec::with_capacity(n * self.layout.len());
+        for i in 0..n {
+            let seen = self.engine.views().get(i).and_then(|v| v.seen.as_ref());
+            self.layout
+                .write(i, seen, self.engine.orders(), weight, &mut out);
+        }
+        let bytes: Vec<u8> = out.iter().flat_map(|x| x.to_le_bytes()).collect();
+        PyBytes::new(py, &bytes)
+    }
+
+    /// The built-in hunters' actions of the tick in progress: hunters × 3 float64 (m/s²), NaN
+    /// for a hunter that computed none (no observation: it crashed).
+    fn expert_actions<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let n = self.engine.hunters();
+        let bytes: Vec<u8> = (0..n)
+            .flat_map(|i| {
+                let a = self
+                    .engine
+                    .expert_accel(i)
+                    .unwrap_or(Vec3::repeat(f64::NAN));
+                [a.x, a.y, a.z]
+            })
+            .flat_map(f64::to_le_bytes)
+            .collect();
+        PyBytes::new(py, &bytes)
+    }
+
+    /// Closes the tick: `actions` is hunters × 3 float64 (m/s², bytes), `expert[i]` flies
+    /// hunter i's built-in hunter instead (its own command, to the bit). Returns the rewards,
+    /// who is terminated, and whether the episode was truncated (its duration is up).
+    fn step(&mut self, actions: &[u8], expert: Vec<bool>) -> PyResult<(Vec<f64>, Vec<bool>, bool)> {
+        let n = self.engine.hunters();
+        if actions.len() != n * 24 {
+            return Err(value_error(format!(
+                "actions: {} bytes, want {} (hunters × 3 float64)",
+                actions.len(),
+                n * 24
+            )));
+        }
+        if expert.len() != n {
+            return Err(value_error(format!(
+                "expert: {} flags, want {} (one per hunter)",
+                expert.len(),
+                n
+            )));
+        }
+        let f = |j: usize| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&actions[8 * j..8 * j + 8]);
+            f64::from_le_bytes(b)
+        };
+        let accel: Vec<Option<Vec3>> = (0..n)
+            .map(|i| (!expert[i]).then(|| Vec3::new(f(3 * i), f(3 * i + 1), f(3 * i + 2))))
+            .collect();
+        let before = self.referee.before(&self.engine);
+        self.engine.step(&accel)?;
+        let (rewards, terminated) = self.referee.after(&self.engine, &before);
+        Ok((rewards, terminated, self.engine.over()))
+    }
+
+    /// Hunter i's drone: "alive", "failsafe", "landed" or "crashed".
+    fn status(&self, i: usize) -> PyResult<&'static str> {
+        if i >= self.engine.hunters() {
+            return Err(value_error(format!(
+                "hunter-{i}: the team has {} hunters",
+                self.engine.hunters()
+            )));
+        }
+        Ok(self.engine.status(i).as_str())
+    }
+
+    /// Whether hunter i's built-in hunter holds this tick (Algorithm 1's gate).
+    fn expert_holding(&self, i: usize) -> bool {
+        self.engine.expert_holding(i)
+    }
+
+    /// The run's metrics so far, as summary.json's `metrics` (JSON text).
+    fn metrics_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.engine.world().metrics())
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// trajectory.csv of the episode so far, byte for byte as `swarmhunt run` writes it
+    /// (with `record=True`; `None` otherwise).
+    fn trajectory_csv(&self) -> Option<String> {
+        self.engine.trajectory_csv().map(str::to_string)
+    }
+
+    /// The episode's scenario, every key resolved (`scenario.toml` of a run folder).
+    fn scenario_toml(&self) -> String {
+        self.engine.scenario().to_toml()
+    }
+}
+
+/// The names of the built-in scenarios.
+#[pyfunction]
+fn builtin_scenarios() -> Vec<&'static str> {
+    scenario::BUILTIN.iter().map(|(n, _)| *n).collect()
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Env>()?;
+    m.add_function(wrap_pyfunction!(builtin_scenarios, m)?)?;
+    Ok(())
+}
