@@ -1,0 +1,305 @@
+"""swarmhunt.env against PettingZoo's and Gymnasium's own checks, the CLI's in-process run, a
+second process, and bad arguments. Run by tests/e2e/learn_env.rs (which builds the extension
+with maturin and passes the swarmhunt binary as SWARMHUNT_BIN); by hand:
+
+    maturin develop -m agents/python/native/Cargo.toml && pytest agents/python/tests
+"""
+
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+from swarmhunt.env import EXPERT, parallel_env, single_agent_env
+
+#: scenario2, a clutter family (walking cylinders, `[randomise]`) and a 20-hunter team.
+SCENARIOS = ["scenario2", "clutter-move05", "team-20"]
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_pettingzoo_parallel_api(scenario):
+    parallel_api_test(parallel_env(scenario, seed=11), num_cycles=1000)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_pettingzoo_seed(scenario):
+    parallel_seed_test(lambda: parallel_env(scenario, seed=11))
+
+
+def test_a_family_draws_per_seed_and_repeats_a_seed():
+    env = parallel_env("clutter-move05")
+    first = env.reset(seed=5)[0]["hunter-0"]
+    other = env.reset(seed=6)[0]["hunter-0"]
+    again = env.reset(seed=5)[0]["hunter-0"]
+    assert first.tobytes() == again.tobytes()
+    assert first.tobytes() != other.tobytes(), "the jittered starts did not change with the seed"
+
+
+def test_gymnasium_single_agent_wrapper_passes_check_env():
+    env = single_agent_env("scenario2", hunter=1, seed=4)
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=4)
+    assert env.observation_space.contains(obs)
+
+
+def test_the_spaces_are_documented_sizes():
+    env = parallel_env("scenario2", neighbours=3, obstacles=2)
+    names = env.obs_names
+    assert env.observation_space("hunter-0").shape == (len(names),)
+    assert len(names) == 10 + 8 + 7 + 3 * 8 + 2 * 10
+    assert names[:3] == ["own.x", "own.y", "own.z"] and names[-1] == "obstacle[1].radius"
+    box = env.action_space("hunter-0")
+    assert box.shape == (3,) and box.dtype == np.float64
+    assert np.all(box.high == env.core.accel_limit) and np.all(box.low == -env.core.accel_limit)
+
+
+def fly_expert(scenario, seed):
+    env = parallel_env(scenario, seed=seed, stop_at_capture=False, record=True)
+    env.reset(seed=seed)
+    steps = 0
+    while env.agents:
+        _, _, _, _, infos = env.step(env.expert_actions())
+        steps += 1
+    return env, steps, infos
+
+
+@pytest.mark.parametrize("scenario,seed", [("scenario2", 3), ("clutter-move05", 8)])
+def test_the_expert_flies_the_cli_inproc_run_to_the_bit(scenario, seed):
+    binary = os.environ.get("SWARMHUNT_BIN")
+    if not binary:
+        pytest.skip("SWARMHUNT_BIN (the swarmhunt binary) not given")
+    env, steps, infos = fly_expert(scenario, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "run")
+        cmd = [binary, "run", scenario, "--transport", "inproc", "--seed", str(seed)]
+        cmd += ["--out", out, "-q", "--no-report"]
+        subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+        with open(os.path.join(out, "trajectory.csv"), encoding="utf-8") as f:
+            cli = f.read()
+    mine = env.trajectory_csv()
+    assert steps == env.core.ticks
+    first_difference = next(
+        (i for i, (a, b) in enumerate(zip(mine.splitlines(), cli.splitlines())) if a != b), None
+    )
+    assert first_difference is None, (
+        f"row {first_difference}: env {mine.splitlines()[first_difference]!r} "
+        f"cli {cli.splitlines()[first_difference]!r}"
+    )
+    assert mine == cli
+    assert infos["hunter-0"]["metrics"]["sim_time_s"] > 0
+
+
+def test_the_expert_sentinel_flies_the_same_commands_as_the_expert_actions():
+    a, _, _ = fly_expert("scenario2", 3)
+    env = parallel_env("scenario2", seed=3, stop_at_capture=False, record=True)
+    env.reset(seed=3)
+    while env.agents:
+        env.step({agent: EXPERT for agent in env.agents})
+    assert env.trajectory_csv() == a.trajectory_csv()
+
+
+DIGEST = r"""
+import hashlib, sys
+import numpy as np
+from swarmhunt.env import parallel_env
+scenario, seed, steps = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+env = parallel_env(scenario, seed=seed)
+obs, _ = env.reset(seed=seed)
+rng = np.random.default_rng(seed)
+h = hashlib.sha256()
+for _ in range(steps):
+    for a in sorted(obs):
+        h.update(a.encode()); h.update(obs[a].tobytes())
+    if not env.agents:
+        break
+    actions = {a: rng.uniform(-2.0, 2.0, size=3) + np.array([0.0, 0.0, 0.5]) for a in env.agents}
+    obs, rewards, _, _, _ = env.step(actions)
+    for a in sorted(rewards):
+        h.update(np.float64(rewards[a]).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_same_seed_same_actions_same_observations_across_two_processes():
+    run = lambda: subprocess.run(  # noqa: E731
+        [sys.executable, "-c", DIGEST, "clutter-move05", "21", "300"],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    ).stdout.strip()
+    first, second = run(), run()
+    assert len(first) == 64
+    assert first == second
+    other = subprocess.run(
+        [sys.executable, "-c", DIGEST, "clutter-move05", "22", "300"],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    ).stdout.strip()
+    assert other != first
+
+
+def test_learned_actions_change_the_flight():
+    env = parallel_env("scenario2", seed=2)
+    obs, _ = env.reset(seed=2)
+    up = {a: np.array([0.0, 0.0, 3.0]) for a in env.agents}
+    for _ in range(10):
+        obs, _, _, _, _ = env.step(up)
+    names = env.obs_names
+    z, vz = names.index("own.z"), names.index("own.vz")
+    assert all(obs[a][vz] > 0.5 and obs[a][z] > 0.2 for a in obs), obs["hunter-0"][:6]
+
+
+def test_rewards_follow_the_weights():
+    base = parallel_env("scenario2", seed=2, reward={"progress": 0.0, "downwash": 0.0, "time": -1.0})
+    base.reset(seed=2)
+    _, r, _, _, _ = base.step(base.expert_actions())
+    assert all(v == -1.0 for v in r.values()), r
+    shaped = parallel_env("scenario2", seed=2, reward={"time": 0.0, "downwash": 0.0})
+    shaped.reset(seed=2)
+    total = {a: 0.0 for a in shaped.agents}
+    for _ in range(100):
+        _, r, _, _, _ = shaped.step(shaped.expert_actions())
+        for a in r:
+            total[a] += r[a]
+    # The built-in hunters close in on their vertices: progress is positive.
+    assert all(v > 0.0 for v in total.values()), total
+
+
+def test_a_crash_terminates_its_hunter_only():
+    weights = {"crash": -5.0, "time": 0.0, "progress": 0.0, "downwash": 0.0}
+    env = parallel_env("scenario2", seed=2, reward=weights)
+    obs, _ = env.reset(seed=2)
+    names = env.obs_names
+    o = names.index("obstacle[0].mask")
+    crashed = None
+    for _ in range(200):
+        actions = env.expert_actions()
+        mine = obs["hunter-0"]
+        # Into the nearest obstacle it senses (against its surface's normal), else towards them.
+        if mine[o] > 0:
+            actions["hunter-0"] = -5.0 * mine[o + 2 : o + 5].astype(np.float64)
+        else:
+            actions["hunter-0"] = np.array([-3.0, -3.0, 1.0])
+        obs, r, terms, _, infos = env.step(actions)
+        if terms.get("hunter-0"):
+            crashed = (r["hunter-0"], infos["hunter-0"]["status"])
+            break
+    assert crashed is not None, "hunter-0 never crashed"
+    assert crashed[1] == "crashed" and crashed[0] <= -5.0, crashed
+    assert "hunter-0" not in env.agents and "hunter-1" in env.agents
+    assert "hunter-0" not in env.step(env.expert_actions())[0]
+
+
+def test_capture_terminates_everyone():
+    env = parallel_env("scenario2", seed=3)
+    env.reset(seed=3)
+    while env.agents:
+        _, r, terms, truncs, infos = env.step(env.expert_actions())
+    assert all(terms.values()) and not any(truncs.values())
+    assert infos["hunter-0"]["metrics"]["captured"]
+    assert env.core.tick < env.core.ticks
+
+
+@pytest.mark.parametrize(
+    "make,match",
+    [
+        (lambda: parallel_env("no-such-scenario"), "no such file and not a built-in scenario"),
+        (lambda: parallel_env("scenario2", set=["vehicle.no_such_key=1"]), "no_such_key"),
+        (lambda: parallel_env("scenario2", set=["oops"]), "oops"),
+        (lambda: parallel_env("scenario2", reward={"speed": 1.0}), "unknown weight"),
+        (lambda: parallel_env("scenario2", reward={"time": float("nan")}), "not finite"),
+        (lambda: parallel_env("scenario2", seed=-1), "seed"),
+        (lambda: parallel_env("scenario2", neighbours=-1), "neighbours"),
+        (lambda: single_agent_env("scenario2", hunter=9), "4 hunters"),
+    ],
+)
+def test_bad_arguments_raise_a_value_error_naming_them(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+@pytest.mark.parametrize(
+    "action,match",
+    [
+        (np.zeros(2), r"shape \(2,\)"),
+        (np.zeros((3, 1)), r"shape \(3, 1\)"),
+        (np.array([0.0, np.nan, 0.0]), "not finite"),
+        (np.array([np.inf, 0.0, 0.0]), "not finite"),
+        ("fast", "not an array"),
+    ],
+)
+def test_bad_actions_raise_a_value_error_naming_the_agent(action, match):
+    env = parallel_env("scenario2", seed=1)
+    env.reset(seed=1)
+    actions = env.expert_actions()
+    actions["hunter-2"] = action
+    with pytest.raises(ValueError, match=match) as e:
+        env.step(actions)
+    assert "hunter-2" in str(e.value)
+    # Nothing was applied: the env still steps.
+    env.step(env.expert_actions())
+
+
+def test_missing_and_unknown_agents_are_named():
+    env = parallel_env("scenario2", seed=1)
+    env.reset(seed=1)
+    actions = env.expert_actions()
+    del actions["hunter-3"]
+    with pytest.raises(ValueError, match="no action for hunter-3"):
+        env.step(actions)
+    actions = env.expert_actions()
+    actions["hunter-7"] = np.zeros(3)
+    with pytest.raises(ValueError, match="unknown agent 'hunter-7'"):
+        env.step(actions)
+
+
+def test_the_native_engine_checks_its_own_arguments():
+    core = parallel_env("scenario2", seed=1).core
+    with pytest.raises(ValueError, match="bytes"):
+        core.step(b"\0" * 7, [False] * 4)
+    with pytest.raises(ValueError, match="flags"):
+        core.step(np.zeros(12).tobytes(), [False] * 3)
+    with pytest.raises(ValueError, match="not finite"):
+        core.step(np.full(12, np.nan).tobytes(), [False] * 4)
+    with pytest.raises(ValueError, match="hunter-9"):
+        core.status(9)
+
+
+def test_stepping_past_the_end_is_an_error():
+    env = parallel_env("fig21", seed=1, stop_at_capture=False)
+    env.reset(seed=1)
+    while env.agents:
+        env.step({a: EXPERT for a in env.agents})
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step({})
+    with pytest.raises(RuntimeError, match="reset"):
+        env.core.step(np.zeros(12).tobytes(), [True] * 4)
+
+
+def test_without_the_compiled_part_the_import_says_how_to_get_it():
+    code = "import sys; sys.modules['swarmhunt._native'] = None; import swarmhunt.env"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0
+    assert "pip install ./agents/python/native" in out.stderr, out.stderr
+    # The agent door needs nothing compiled.
+    code = "import sys; sys.modules['swarmhunt._native'] = None; import swarmhunt; print(swarmhunt.Hunter)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+
+
+def test_digest_is_stable_within_a_process():
+    # The same as the two processes, here: a sanity check that the script flies something.
+    env = parallel_env("scenario2", seed=1)
+    obs, _ = env.reset(seed=1)
+    h = hashlib.sha256(obs["hunter-0"].tobytes()).hexdigest()
+    obs, _ = env.reset(seed=1)
+    assert hashlib.sha256(obs["hunter-0"].tobytes()).hexdigest() == h
