@@ -12,6 +12,7 @@ mod hosts;
 mod hunt;
 mod ipc;
 mod latency;
+mod learn_env;
 mod needs;
 mod profile;
 mod python_agents;

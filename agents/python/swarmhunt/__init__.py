@@ -5,9 +5,9 @@ returning an :class:`Attitude`; the base class does the protocol (join, hello, t
 holding and stopping, states and commands with their latency stamps, the vehicle's limits).
 Start it with ``swarmhunt run --agent hunter-1="python3 my_hunter.py"``.
 
-The package's layout leaves room for a compiled part: a ``swarmhunt._native`` extension module
-(maturin's mixed Rust/Python layout, this folder's pyproject.toml with a Cargo.toml beside it)
-would sit beside these modules; nothing here imports it yet.
+The second door, ``swarmhunt.env`` (a PettingZoo environment over the in-process engine), needs
+the compiled part ``swarmhunt._native`` (``pip install ./agents/python/native``); nothing here
+imports it, so the agent door works without a compiler.
 """
 
 from .control import attitude_for_accel

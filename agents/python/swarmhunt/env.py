@@ -16,8 +16,6 @@ module then says how to get the rest.
 
 import json
 
-import numpy as np
-
 try:
     from . import _native
 except ImportError as e:  # the pure-Python install
@@ -29,6 +27,7 @@ except ImportError as e:  # the pure-Python install
     ) from e
 
 import gymnasium
+import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
