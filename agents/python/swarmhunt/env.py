@@ -65,6 +65,7 @@ class SwarmHuntEnv(ParallelEnv):
         reward=None,
         stop_at_capture=True,
         record=False,
+        python_agents=(),
     ):
         weights = dict(reward or {})
         unknown = sorted(k for k in weights if k not in REWARD_WEIGHTS)
@@ -77,6 +78,11 @@ class SwarmHuntEnv(ParallelEnv):
             raise ValueError(f"seed: {seed!r}, want an int from 0 to 2^63 - 1")
         if isinstance(set, str):
             set = [set]
+        door = []
+        for a in [python_agents] if isinstance(python_agents, str) else python_agents:
+            if not (isinstance(a, str) and a.startswith("hunter-") and a[7:].isdigit()):
+                raise ValueError(f"python_agents: {a!r}, want hunter-<i>")
+            door.append(int(a[7:]))
         self._core = _native.Env(
             str(scenario),
             seed=None if seed is None else int(seed),
@@ -86,6 +92,7 @@ class SwarmHuntEnv(ParallelEnv):
             weights=[(k, float(v)) for k, v in weights.items()],
             stop_at_capture=bool(stop_at_capture),
             record=bool(record),
+            python_agents=door,
         )
         self.render_mode = None
         self._spaces()
@@ -132,16 +139,11 @@ class SwarmHuntEnv(ParallelEnv):
         if self._core.hunters != len(self.possible_agents):
             self._spaces()
         self.agents = list(self.possible_agents)
-        return self._observations(), {a: self._info(a) for a in self.agents}
+        return self._observations_of(self.agents), self._infos_of(self.agents)
 
-    def _observations(self):
-        core = self._core
-        o = np.frombuffer(core.observations(), dtype=np.float32).reshape(core.hunters, core.obs_dim)
-        return {a: o[self._index[a]].copy() for a in self.agents}
-
-    def _info(self, agent):
-        i = self._index[agent]
-        return {"tick": self._core.tick, "status": self._core.status(i)}
+    def _infos_of(self, agents):
+        tick, status = self._core.tick, self._core.statuses()
+        return {a: {"tick": tick, "status": status[self._index[a]]} for a in agents}
 
     def expert_actions(self):
         """The built-in hunters' actions of this step (the paper's method: PSO*, flocking, the
@@ -173,17 +175,18 @@ class SwarmHuntEnv(ParallelEnv):
                 raise ValueError(f"actions[{agent!r}]: not an array of 3 numbers ({e})") from None
             if a.shape != (3,):
                 raise ValueError(f"actions[{agent!r}]: shape {a.shape}, want (3,) (an acceleration, m/s²)")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"actions[{agent!r}]: not finite: {a.tolist()}")
             accel[i] = a
             expert[i] = False
+        if not np.isfinite(accel).all():
+            i = int(np.flatnonzero(~np.isfinite(accel).all(axis=1))[0])
+            raise ValueError(f"actions[{self.possible_agents[i]!r}]: not finite: {accel[i].tolist()}")
         stepped = list(self.agents)
         rewards, terminated, truncated = core.step(accel.tobytes(), expert)
         obs = self._observations_of(stepped)
         rew = {a: rewards[self._index[a]] for a in stepped}
         terms = {a: bool(terminated[self._index[a]]) for a in stepped}
         truncs = {a: bool(truncated) and not terms[a] for a in stepped}
-        infos = {a: self._info(a) for a in stepped}
+        infos = self._infos_of(stepped)
         self.agents = [a for a in stepped if not (terms[a] or truncs[a])]
         if not self.agents:
             metrics = json.loads(core.metrics_json())
@@ -193,8 +196,10 @@ class SwarmHuntEnv(ParallelEnv):
 
     def _observations_of(self, agents):
         core = self._core
-        o = np.frombuffer(core.observations(), dtype=np.float32).reshape(core.hunters, core.obs_dim)
-        return {a: o[self._index[a]].copy() for a in agents}
+        # One writable copy per step; each agent's observation is a row of it.
+        o = np.frombuffer(bytearray(core.observations()), dtype=np.float32)
+        o = o.reshape(core.hunters, core.obs_dim)
+        return {a: o[self._index[a]] for a in agents}
 
     def metrics(self):
         """The run's metrics so far, as summary.json's ``metrics``."""
@@ -222,6 +227,10 @@ def parallel_env(scenario="scenario2", seed=None, **kwargs):
     - ``reward``: weights laid over :data:`REWARD_WEIGHTS`.
     - ``stop_at_capture``: terminate every agent on capture (else fly to the duration).
     - ``record``: keep trajectory.csv rows (``env.trajectory_csv()``).
+    - ``python_agents``: hunters that tell their neighbours what a ``swarmhunt.Hunter`` process
+      tells (its sensed position and velocity) instead of the built-in hunter's estimate and
+      plan, and whose commands are cut as that base class cuts them: fly a policy here so, and
+      as ``--agent`` with :class:`swarmhunt.policy.PolicyHunter`, and the two trajectories agree.
     """
     return SwarmHuntEnv(scenario, seed=seed, **kwargs)
 

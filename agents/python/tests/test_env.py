@@ -147,6 +147,55 @@ def test_same_seed_same_actions_same_observations_across_two_processes():
     assert other != first
 
 
+def vertex_seeker(env):
+    """A hand-made LinearPolicy: towards the assigned vertex, damped, climbing a little."""
+    from swarmhunt.policy import LinearPolicy
+
+    names = env.obs_names
+    W = np.zeros((3, len(names)))
+    for j, axis in enumerate("xyz"):
+        W[j, names.index(f"vertex.d{axis}")] = 0.8
+        W[j, names.index(f"own.v{axis}")] = -1.6
+    return LinearPolicy(W, [0.0, 0.0, 0.3], env.core.accel_limit)
+
+
+def test_a_policy_flies_the_same_in_the_env_and_as_a_hunter_process_of_a_swarm():
+    binary = os.environ.get("SWARMHUNT_BIN")
+    if not binary:
+        pytest.skip("SWARMHUNT_BIN (the swarmhunt binary) not given")
+    seed = 4
+    env = parallel_env("scenario2", seed=seed, stop_at_capture=False, record=True, python_agents=["hunter-1"])
+    policy = vertex_seeker(env)
+    obs, _ = env.reset(seed=seed)
+    while env.agents:
+        actions = {a: EXPERT for a in env.agents}
+        if "hunter-1" in env.agents:
+            actions["hunter-1"] = policy(obs["hunter-1"])
+        obs, _, _, _, _ = env.step(actions)
+    mine = env.trajectory_csv()
+    with tempfile.TemporaryDirectory() as tmp:
+        weights = os.path.join(tmp, "policy.npz")
+        policy.save(weights)
+        out = os.path.join(tmp, "run")
+        agent = f"hunter-1={sys.executable} -m swarmhunt.policy {weights}"
+        cmd = [binary, "run", "scenario2", "--seed", str(seed), "--agent", agent]
+        cmd += ["--out", out, "-q", "--no-report"]
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        assert run.returncode == 0, run.stderr[-3000:]
+        with open(os.path.join(out, "trajectory.csv"), encoding="utf-8") as f:
+            swarm = f.read()
+    rows = lambda text, who: [r for r in text.splitlines() if f",{who}," in r]  # noqa: E731
+    assert len(rows(mine, "hunter-1")) == env.core.ticks + 1
+    first = next(
+        (i for i, (a, b) in enumerate(zip(rows(mine, "hunter-1"), rows(swarm, "hunter-1"))) if a != b), None
+    )
+    assert first is None, f"tick {first}: env {rows(mine, 'hunter-1')[first]!r} swarm {rows(swarm, 'hunter-1')[first]!r}"
+    assert mine == swarm
+    # The policy did fly it, and not as the built-in hunter does.
+    expert, _, _ = fly_expert("scenario2", seed)
+    assert rows(expert.trajectory_csv(), "hunter-1") != rows(mine, "hunter-1")
+
+
 def test_learned_actions_change_the_flight():
     env = parallel_env("scenario2", seed=2)
     obs, _ = env.reset(seed=2)

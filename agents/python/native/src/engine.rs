@@ -39,6 +39,25 @@ struct Tap<'a, P: HunterPort> {
     port: P,
     observation: &'a mut Option<Observation>,
     command: &'a mut Option<Command>,
+    /// For a hunter flown as a Python process would fly it: the epoch of the orders it flies
+    /// by. Its state then says what `swarmhunt.Hunter` says (see [`door_state`]).
+    door: Option<u64>,
+}
+
+/// What the Python base class `swarmhunt.Hunter` publishes of itself (hunter.py, `_publish`):
+/// its sensed position and velocity, its position as its waypoint, no target estimate; the
+/// built-in hunter's tick and heartbeat (one a tick, as the base class counts).
+pub fn door_state(state: &HunterState, seen: &Observation, epoch: u64) -> HunterState {
+    HunterState {
+        epoch: (epoch & 0xFFFF_FFFF) as u32,
+        position: seen.position,
+        velocity: seen.velocity,
+        next_waypoint: seen.position,
+        estimate_valid: 0,
+        estimate_position: [0.0; 3],
+        estimate_velocity: [0.0; 3],
+        ..*state
+    }
 }
 
 impl<P: HunterPort> HunterPort for Tap<'_, P> {
@@ -54,7 +73,10 @@ impl<P: HunterPort> HunterPort for Tap<'_, P> {
         self.port.receive_assignments(out)
     }
     fn publish_state(&mut self, m: &HunterState) -> transport::Result<()> {
-        self.port.publish_state(m)
+        match (self.door, self.observation.as_ref()) {
+            (Some(epoch), Some(seen)) => self.port.publish_state(&door_state(m, seen, epoch)),
+            _ => self.port.publish_state(m),
+        }
     }
     fn publish_command(&mut self, m: &Command) -> transport::Result<()> {
         *self.command = Some(*m);
@@ -72,7 +94,7 @@ pub struct Limits {
 }
 
 impl Limits {
-    fn of(cfg: &Scenario) -> Self {
+    pub fn of(cfg: &Scenario) -> Self {
         let v = &cfg.vehicle;
         // As `CascadePi::new` computes them, so an expert action gives its command to the bit.
         Self {
@@ -93,6 +115,19 @@ impl Limits {
             pitch,
             yaw: 0.0,
             thrust_n,
+        }
+    }
+
+    /// [`Limits::command`] cut to the limits as `swarmhunt.Hunter` cuts every command it sends
+    /// (hunter.py, `_limited`): a rounding past the tilt limit is cut there too.
+    pub fn door_command(&self, a: Vec3) -> AttitudeCmd {
+        let c = self.command(a);
+        let tilt = self.max_tilt_rad;
+        AttitudeCmd {
+            roll: c.roll.max(-tilt).min(tilt),
+            pitch: c.pitch.max(-tilt).min(tilt),
+            yaw: c.yaw,
+            thrust_n: c.thrust_n.max(0.0).min(self.max_thrust_n),
         }
     }
 }
@@ -122,13 +157,21 @@ pub struct Engine {
     orders: Option<Orders>,
     /// trajectory.csv as `swarmhunt run` would write it, when recording.
     trajectory: Option<String>,
+    /// The hunters flown as a Python process flies them: state and command as the base class
+    /// `swarmhunt.Hunter` makes them.
+    door: Vec<bool>,
     open: bool,
 }
 
 impl Engine {
     /// A new episode of `cfg` (already loaded with its seed), its tick 0 opened.
-    pub fn new(cfg: Scenario, record: bool) -> Result<Self, EngineError> {
+    pub fn new(cfg: Scenario, record: bool, door: &[usize]) -> Result<Self, EngineError> {
         let n = cfg.hunters.len();
+        if let Some(i) = door.iter().find(|&&i| i >= n) {
+            return Err(EngineError::Actions(format!(
+                "python_agents: hunter-{i}, the team has {n} hunters"
+            )));
+        }
         let mut engine = Self {
             limits: Limits::of(&cfg),
             bus: InProcBus::new(n),
@@ -141,6 +184,7 @@ impl Engine {
             orders: None,
             trajectory: record.then(|| format!("{}\n", runfolder::TRAJECTORY_HEADER)),
             open: false,
+            door: (0..n).map(|i| door.contains(&i)).collect(),
             cfg,
         };
         engine.open_tick()?;
@@ -215,6 +259,7 @@ impl Engine {
                 port: self.bus.hunter(i),
                 observation: &mut observation,
                 command: &mut command,
+                door: self.door[i].then(|| self.orders.as_ref().map_or(0, |o| o.epoch)),
             };
             let expert = h.on_tick(&self.tick, &mut tap, &mut NoTimer)?;
             self.views.push(View {
@@ -256,6 +301,7 @@ impl Engine {
         let k = self.tick.tick;
         for (i, a) in accel.iter().enumerate() {
             let cmd = match a {
+                Some(a) if self.door[i] => Some(self.limits.door_command(*a).to_wire(i as u32, k)),
                 Some(a) => Some(self.limits.command(*a).to_wire(i as u32, k)),
                 None => self.views[i].expert_command,
             };

@@ -44,6 +44,8 @@ struct Env {
     layout: Layout,
     referee: Referee,
     record: bool,
+    /// The hunters flown as a Python process flies them (`python_agents`).
+    door: Vec<usize>,
     engine: Engine,
 }
 
@@ -61,7 +63,7 @@ fn load(source: &str, seed: Option<u64>, set: &[Override]) -> Result<Scenario, E
 #[pymethods]
 impl Env {
     #[new]
-    #[pyo3(signature = (scenario, seed=None, set=Vec::new(), neighbours=4, obstacles=4, weights=Vec::new(), stop_at_capture=true, record=false))]
+    #[pyo3(signature = (scenario, seed=None, set=Vec::new(), neighbours=4, obstacles=4, weights=Vec::new(), stop_at_capture=true, record=false, python_agents=Vec::new()))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         scenario: &str,
@@ -72,6 +74,7 @@ impl Env {
         weights: Vec<(String, f64)>,
         stop_at_capture: bool,
         record: bool,
+        python_agents: Vec<usize>,
     ) -> PyResult<Self> {
         let set = set
             .iter()
@@ -81,7 +84,7 @@ impl Env {
         let weights = Weights::from_pairs(&weights).map_err(value_error)?;
         let cfg = load(scenario, seed, &set)?;
         let seed = Some(cfg.seed);
-        let engine = Engine::new(cfg, record)?;
+        let engine = Engine::new(cfg, record, &python_agents)?;
         let referee = Referee::new(weights, stop_at_capture);
         Ok(Self {
             source: scenario.to_string(),
@@ -93,6 +96,7 @@ impl Env {
             },
             referee,
             record,
+            door: python_agents,
             engine,
         })
     }
@@ -104,7 +108,7 @@ impl Env {
         let seed = seed.or_else(|| self.seed.map(|s| s.wrapping_add(1) & (i64::MAX as u64)));
         let cfg = load(&self.source, seed, &self.set)?;
         self.seed = Some(cfg.seed);
-        self.engine = Engine::new(cfg, self.record)?;
+        self.engine = Engine::new(cfg, self.record, &self.door)?;
         self.referee = Referee::new(self.referee.weights(), self.referee.stops());
         Ok(())
     }
@@ -239,6 +243,13 @@ impl Env {
         Ok(self.engine.status(i).as_str())
     }
 
+    /// Every hunter's [`Env::status`], in id order.
+    fn statuses(&self) -> Vec<&'static str> {
+        (0..self.engine.hunters())
+            .map(|i| self.engine.status(i).as_str())
+            .collect()
+    }
+
     /// Whether hunter i's built-in hunter holds this tick (Algorithm 1's gate).
     fn expert_holding(&self, i: usize) -> bool {
         self.engine.expert_holding(i)
@@ -262,6 +273,87 @@ impl Env {
     }
 }
 
+/// A Python hunter process's observation vector, exactly as the env makes it: from the raw
+/// bytes of its `Observation` message and of the assignment it flies by (`None` before the
+/// first), in a team of `hunters`, hunter `me`. What `swarmhunt.policy.PolicyHunter` feeds its
+/// policy, so a policy flies the same in a swarm as in the env.
+#[pyfunction]
+#[pyo3(name = "observe", signature = (me, hunters, observation, assignment, neighbours=4, obstacles=4, weight_n=1.0))]
+#[allow(clippy::too_many_arguments)]
+fn observe_messages<'py>(
+    py: Python<'py>,
+    me: u32,
+    hunters: u32,
+    observation: &[u8],
+    assignment: Option<&[u8]>,
+    neighbours: usize,
+    obstacles: usize,
+    weight_n: f64,
+) -> PyResult<Bound<'py, PyBytes>> {
+    use swarmhunt_shared::messages::{Assignment, Observation, Window};
+    use zerocopy::FromBytes;
+    let o = Observation::read_from_bytes(observation).map_err(|_| {
+        value_error(format!(
+            "observation: {} bytes, an Observation has {}",
+            observation.len(),
+            std::mem::size_of::<Observation>()
+        ))
+    })?;
+    let seen = o
+        .parse(&Window::exact(hunters, o.tick), me)
+        .map_err(|e| value_error(format!("observation: rejected: {e:?}")))?;
+    let orders = match assignment {
+        Some(b) => Assignment::read_from_bytes(b)
+            .map_err(|_| {
+                value_error(format!(
+                    "assignment: {} bytes, an Assignment has {}",
+                    b.len(),
+                    std::mem::size_of::<Assignment>()
+                ))
+            })?
+            .orders(),
+        None => None,
+    };
+    let layout = Layout {
+        neighbours,
+        obstacles,
+    };
+    let mut out = Vec::with_capacity(layout.len());
+    layout.write(
+        me as usize,
+        Some(&seen),
+        orders.as_ref(),
+        weight_n,
+        &mut out,
+    );
+    let bytes: Vec<u8> = out.iter().flat_map(|x| x.to_le_bytes()).collect();
+    Ok(PyBytes::new(py, &bytes))
+}
+
+/// The attitude command (roll, pitch, yaw, thrust_n) the env flies for acceleration `accel`
+/// (m/s²) with the vehicle's mass (kg), tilt limit (degrees) and thrust ratio, cut to the limits
+/// as the Python base class cuts it: the env's `python_agents` command, to the bit.
+#[pyfunction]
+fn command(
+    accel: (f64, f64, f64),
+    mass_kg: f64,
+    max_tilt_deg: f64,
+    max_thrust_ratio: f64,
+) -> PyResult<(f64, f64, f64, f64)> {
+    let a = Vec3::new(accel.0, accel.1, accel.2);
+    if !a.iter().all(|x| x.is_finite()) {
+        return Err(value_error(format!("accel: not finite: {accel:?}")));
+    }
+    let limits = engine::Limits {
+        mass_kg,
+        max_tilt_rad: max_tilt_deg.to_radians(),
+        max_thrust_n: max_thrust_ratio * mass_kg * GRAVITY,
+        max_accel_mps2: f64::INFINITY,
+    };
+    let c = limits.door_command(a);
+    Ok((c.roll, c.pitch, c.yaw, c.thrust_n))
+}
+
 /// The names of the built-in scenarios.
 #[pyfunction]
 fn builtin_scenarios() -> Vec<&'static str> {
@@ -272,5 +364,7 @@ fn builtin_scenarios() -> Vec<&'static str> {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_function(wrap_pyfunction!(builtin_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(observe_messages, m)?)?;
+    m.add_function(wrap_pyfunction!(command, m)?)?;
     Ok(())
 }
