@@ -59,7 +59,10 @@ fn run(cmd: &mut Command, what: &str, deadline: Instant) -> Result<String, Strin
         }
         std::thread::sleep(Duration::from_millis(100));
     };
-    let (out, err) = (out.join().unwrap_or_default(), err.join().unwrap_or_default());
+    let (out, err) = (
+        out.join().unwrap_or_default(),
+        err.join().unwrap_or_default(),
+    );
     if status.success() {
         Ok(out)
     } else {
@@ -82,7 +85,13 @@ fn venv_with_the_extension(deadline: Instant) -> Result<PathBuf, String> {
     }
     run(
         Command::new(&py)
-            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
             .args(PACKAGES),
         "pip install the environment's stack",
         deadline,
