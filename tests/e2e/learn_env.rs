@@ -1,6 +1,6 @@
 //! The learn-to-hunt environment (`swarmhunt.env`, docs/guide/12-learning-to-hunt.md): the
-//! compiled part built by maturin from PyPI into a venv of its own, the package installed from
-//! the wheel, and its pytest suite (agents/python/tests) run against this build's `swarmhunt`
+//! compiled part built by maturin from PyPI into a venv of its own, the package's Python sources
+//! and the wheel of the compiled part installed, and its pytest suite (agents/python/tests) run against this build's `swarmhunt`
 //! binary; a failing suite fails the test with pytest's report.
 
 use std::path::{Path, PathBuf};
@@ -112,6 +112,23 @@ fn venv_with_the_extension(deadline: Instant) -> Result<PathBuf, String> {
             .arg(&py)
             .env("CARGO_TARGET_DIR", tmp.join("learn-native-target")),
         "maturin build agents/python/native",
+        deadline,
+    )?;
+    // The Python sources (the pure-Python distribution), then the compiled module into them.
+    let package = repo().join("agents/python");
+    run(
+        Command::new(&py)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "--no-deps",
+                "--force-reinstall",
+            ])
+            .arg(&package),
+        "pip install agents/python",
         deadline,
     )?;
     let wheel = std::fs::read_dir(&wheels)

@@ -5,7 +5,7 @@ expert's action plus noise, so episodes last as a trained policy's would) and wi
 hunters' own (``EXPERT``); and several
 environments stepped in turn from one process. Build the extension in release first:
 
-    maturin develop --release -m agents/python/native/Cargo.toml
+    pip install ./agents/python ./agents/python/native      # a release build
     taskset -c 0 python agents/python/examples/bench_env.py
 
 Every step computes every built-in hunter (PSO*, flocking, the cascade PI): their decisions are

@@ -6,7 +6,8 @@ holding and stopping, states and commands with their latency stamps, the vehicle
 Start it with ``swarmhunt run --agent hunter-1="python3 my_hunter.py"``.
 
 The second door, ``swarmhunt.env`` (a PettingZoo environment over the in-process engine), needs
-the compiled part ``swarmhunt._native`` (``pip install ./agents/python/native``); nothing here
+the compiled part ``swarmhunt._native`` (a second distribution, ``swarmhunt-native``:
+``pip install ./agents/python ./agents/python/native``); nothing here
 imports it, so the agent door works without a compiler.
 """
 

@@ -9,9 +9,9 @@
 
 The spaces, the reward and a training recipe: docs/guide/12-learning-to-hunt.md.
 
-Needs the compiled part ``swarmhunt._native`` (``pip install ./agents/python/native``); the
-pure-Python install (``pip install ./agents/python``) has the agent door only, and importing this
-module then says how to get the rest.
+Needs the compiled part ``swarmhunt._native`` (``pip install ./agents/python
+./agents/python/native``); the pure-Python install (``pip install ./agents/python``) has the agent
+door only, and importing this module then says how to get the rest.
 """
 
 import json
@@ -21,9 +21,9 @@ try:
 except ImportError as e:  # the pure-Python install
     raise ImportError(
         "swarmhunt.env needs the compiled engine swarmhunt._native, which the pure-Python install "
-        "(pip install ./agents/python) leaves out: install the package with it, "
-        "`pip install ./agents/python/native` (needs Rust and maturin), "
-        f"or build it in place with `maturin develop -m agents/python/native/Cargo.toml` ({e})"
+        "(pip install ./agents/python) leaves out: install it beside the package, "
+        "`pip install ./agents/python ./agents/python/native` (needs Rust; maturin comes from PyPI) "
+        f"({e})"
     ) from e
 
 import gymnasium

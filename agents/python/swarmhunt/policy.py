@@ -20,7 +20,7 @@ try:
 except ImportError as e:  # the pure-Python install
     raise ImportError(
         "swarmhunt.policy needs the compiled part swarmhunt._native: "
-        f"`pip install ./agents/python/native` (needs Rust and maturin) ({e})"
+        f"`pip install ./agents/python ./agents/python/native` (needs Rust) ({e})"
     ) from e
 
 from .hunter import Attitude, Hunter

@@ -2,7 +2,7 @@
 second process, and bad arguments. Run by tests/e2e/learn_env.rs (which builds the extension
 with maturin and passes the swarmhunt binary as SWARMHUNT_BIN); by hand:
 
-    maturin develop -m agents/python/native/Cargo.toml && pytest agents/python/tests
+    pip install ./agents/python ./agents/python/native && pytest agents/python/tests
 """
 
 import hashlib
@@ -338,7 +338,7 @@ def test_without_the_compiled_part_the_import_says_how_to_get_it():
     code = "import sys; sys.modules['swarmhunt._native'] = None; import swarmhunt.env"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode != 0
-    assert "pip install ./agents/python/native" in out.stderr, out.stderr
+    assert "pip install ./agents/python ./agents/python/native" in out.stderr, out.stderr
     # The agent door needs nothing compiled.
     code = "import sys; sys.modules['swarmhunt._native'] = None; import swarmhunt; print(swarmhunt.Hunter)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
