@@ -153,6 +153,9 @@ class SwarmHuntEnv(ParallelEnv):
         return {a: e[self._index[a]].copy() for a in self.agents}
 
     def step(self, actions):
+        """One control period: ``actions[agent]`` for every live agent, an acceleration (3
+        numbers, m/s²) or :data:`EXPERT`; actions of agents already done are ignored. A bad action
+        raises a ``ValueError`` naming its agent, and nothing is stepped."""
         core = self._core
         if not self.agents:
             raise RuntimeError("step() after the episode ended: call reset()")
