@@ -179,6 +179,8 @@ fn the_learn_to_hunt_environment_passes_its_pytest_suite() {
         deadline,
     )
     .unwrap_or_else(|e| panic!("{e}"));
+    // pytest's last line ("37 passed, 3 warnings in 9.1s"), for the test log.
+    println!("pytest: {}", report.lines().last().unwrap_or_default());
     assert!(report.contains("passed"), "{report}");
     assert!(!report.contains("skipped"), "a test was skipped:\n{report}");
 }

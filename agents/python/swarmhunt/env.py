@@ -131,8 +131,8 @@ class SwarmHuntEnv(ParallelEnv):
     # -- the episode ---------------------------------------------------------------------------
 
     def reset(self, seed=None, options=None):
-        """A new episode: scenario seed ``seed`` (a family draws per seed), or else the last
-        episode's seed + 1."""
+        """A new episode: scenario seed ``seed`` (a family draws per seed), or else the
+        constructor's seed the first time and the last episode's seed + 1 after that."""
         if seed is not None and (not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63):
             raise ValueError(f"seed: {seed!r}, want an int from 0 to 2^63 - 1")
         self._core.reset(None if seed is None else int(seed))

@@ -41,6 +41,19 @@ def test_a_family_draws_per_seed_and_repeats_a_seed():
     assert first.tobytes() != other.tobytes(), "the jittered starts did not change with the seed"
 
 
+def test_reset_without_a_seed_flies_the_constructors_first_then_the_next():
+    env = parallel_env("clutter-move05", seed=30)
+    env.reset()
+    assert env.core.seed == 30
+    env.reset()
+    assert env.core.seed == 31
+    env.reset(seed=5)
+    env.reset()
+    assert env.core.seed == 6
+    first = parallel_env("clutter-move05", seed=30).reset()[0]["hunter-0"]
+    assert first.tobytes() == parallel_env("clutter-move05").reset(seed=30)[0]["hunter-0"].tobytes()
+
+
 def test_gymnasium_single_agent_wrapper_passes_check_env():
     env = single_agent_env("scenario2", hunter=1, seed=4)
     check_env(env, skip_render_check=True)

@@ -41,6 +41,8 @@ struct Env {
     set: Vec<Override>,
     /// The seed of the episode in progress.
     seed: Option<u64>,
+    /// No reset yet: the first `reset()` without a seed flies the constructor's.
+    first: bool,
     layout: Layout,
     referee: Referee,
     record: bool,
@@ -90,6 +92,7 @@ impl Env {
             source: scenario.to_string(),
             set,
             seed,
+            first: true,
             layout: Layout {
                 neighbours,
                 obstacles,
@@ -101,11 +104,20 @@ impl Env {
         })
     }
 
-    /// Starts an episode: with `seed`, or else the last episode's seed + 1 (a family draws
-    /// anew, and a run of resets is still reproducible).
+    /// Starts an episode: with `seed`, or else the constructor's seed the first time and the
+    /// last episode's seed + 1 after that (a family draws anew, and a run of resets is still
+    /// reproducible).
     #[pyo3(signature = (seed=None))]
     fn reset(&mut self, seed: Option<u64>) -> PyResult<()> {
-        let seed = seed.or_else(|| self.seed.map(|s| s.wrapping_add(1) & (i64::MAX as u64)));
+        let next = |s: u64| {
+            if self.first {
+                s
+            } else {
+                s.wrapping_add(1) & (i64::MAX as u64)
+            }
+        };
+        let seed = seed.or_else(|| self.seed.map(next));
+        self.first = false;
         let cfg = load(&self.source, seed, &self.set)?;
         self.seed = Some(cfg.seed);
         self.engine = Engine::new(cfg, self.record, &self.door)?;
