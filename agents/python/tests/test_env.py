@@ -161,23 +161,20 @@ def test_same_seed_same_actions_same_observations_across_two_processes():
 
 
 def vertex_seeker(env):
-    """A hand-made LinearPolicy: towards the assigned vertex, damped, climbing a little."""
+    """A hand-made LinearPolicy: towards the assigned vertex, damped."""
     from swarmhunt.policy import LinearPolicy
 
     names = env.obs_names
     W = np.zeros((3, len(names)))
     for j, axis in enumerate("xyz"):
-        W[j, names.index(f"vertex.d{axis}")] = 0.8
-        W[j, names.index(f"own.v{axis}")] = -1.6
-    return LinearPolicy(W, [0.0, 0.0, 0.3], env.core.accel_limit)
+        W[j, names.index(f"vertex.d{axis}")] = 1.5
+        W[j, names.index(f"own.v{axis}")] = -2.0
+    return LinearPolicy(W, [0.0, 0.0, 0.0], env.core.accel_limit)
 
 
-def test_a_policy_flies_the_same_in_the_env_and_as_a_hunter_process_of_a_swarm():
-    binary = os.environ.get("SWARMHUNT_BIN")
-    if not binary:
-        pytest.skip("SWARMHUNT_BIN (the swarmhunt binary) not given")
-    seed = 4
-    env = parallel_env("scenario2", seed=seed, stop_at_capture=False, record=True, python_agents=["hunter-1"])
+def fly_policy(scenario, seed, python_agents):
+    """hunter-1 flown by :func:`vertex_seeker`, the others by their built-in hunters."""
+    env = parallel_env(scenario, seed=seed, stop_at_capture=False, record=True, python_agents=python_agents)
     policy = vertex_seeker(env)
     obs, _ = env.reset(seed=seed)
     while env.agents:
@@ -185,13 +182,24 @@ def test_a_policy_flies_the_same_in_the_env_and_as_a_hunter_process_of_a_swarm()
         if "hunter-1" in env.agents:
             actions["hunter-1"] = policy(obs["hunter-1"])
         obs, _, _, _, _ = env.step(actions)
+    return env, policy
+
+
+def test_a_policy_flies_the_same_in_the_env_and_as_a_hunter_process_of_a_swarm():
+    binary = os.environ.get("SWARMHUNT_BIN")
+    if not binary:
+        pytest.skip("SWARMHUNT_BIN (the swarmhunt binary) not given")
+    # Noisy sensing: a Python process tells its neighbours its sensed state, a built-in hunter
+    # its filtered one, and here the neighbours notice.
+    scenario, seed = "noisy-clutter", 5
+    env, policy = fly_policy(scenario, seed, ["hunter-1"])
     mine = env.trajectory_csv()
     with tempfile.TemporaryDirectory() as tmp:
         weights = os.path.join(tmp, "policy.npz")
         policy.save(weights)
         out = os.path.join(tmp, "run")
         agent = f"hunter-1={sys.executable} -m swarmhunt.policy {weights}"
-        cmd = [binary, "run", "scenario2", "--seed", str(seed), "--agent", agent]
+        cmd = [binary, "run", scenario, "--seed", str(seed), "--agent", agent]
         cmd += ["--out", out, "-q", "--no-report"]
         run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
         assert run.returncode == 0, run.stderr[-3000:]
@@ -205,8 +213,12 @@ def test_a_policy_flies_the_same_in_the_env_and_as_a_hunter_process_of_a_swarm()
     assert first is None, f"tick {first}: env {rows(mine, 'hunter-1')[first]!r} swarm {rows(swarm, 'hunter-1')[first]!r}"
     assert mine == swarm
     # The policy did fly it, and not as the built-in hunter does.
-    expert, _, _ = fly_expert("scenario2", seed)
+    expert, _, _ = fly_expert(scenario, seed)
     assert rows(expert.trajectory_csv(), "hunter-1") != rows(mine, "hunter-1")
+    # Without python_agents the env's hunter-1 tells the built-in hunter's state, and the
+    # swarm's run is not the env's.
+    other, _ = fly_policy(scenario, seed, [])
+    assert other.trajectory_csv() != swarm
 
 
 def test_learned_actions_change_the_flight():
