@@ -117,17 +117,7 @@ fn venv_with_the_extension(deadline: Instant) -> Result<PathBuf, String> {
     // The Python sources (the pure-Python distribution), then the compiled module into them.
     let package = repo().join("agents/python");
     run(
-        Command::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-                "--no-deps",
-                "--force-reinstall",
-            ])
-            .arg(&package),
+        pip_reinstall(&py).arg(&package),
         "pip install agents/python",
         deadline,
     )?;
@@ -138,17 +128,7 @@ fn venv_with_the_extension(deadline: Instant) -> Result<PathBuf, String> {
         .find(|p| p.extension().is_some_and(|x| x == "whl"))
         .ok_or("maturin build left no wheel")?;
     run(
-        Command::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-                "--no-deps",
-                "--force-reinstall",
-            ])
-            .arg(&wheel),
+        pip_reinstall(&py).arg(&wheel),
         "pip install the wheel",
         deadline,
     )?;
@@ -183,4 +163,20 @@ fn the_learn_to_hunt_environment_passes_its_pytest_suite() {
     println!("pytest: {}", report.lines().last().unwrap_or_default());
     assert!(report.contains("passed"), "{report}");
     assert!(!report.contains("skipped"), "a test was skipped:\n{report}");
+}
+
+/// `pip install` into the venv of `py`, over whatever an earlier run installed, without touching
+/// the dependencies the venv already has.
+fn pip_reinstall(py: &Path) -> Command {
+    let mut pip = Command::new(py);
+    pip.args([
+        "-m",
+        "pip",
+        "install",
+        "--quiet",
+        "--disable-pip-version-check",
+        "--no-deps",
+        "--force-reinstall",
+    ]);
+    pip
 }
