@@ -50,6 +50,29 @@ def _agent(i):
     return f"hunter-{i}"
 
 
+def _fault(f):
+    """One fault of ``faults=``: ``"AGENT@SECONDS"`` (as ``--kill``) or a ``[[faults]]`` table
+    as a dict (``agent``, ``at_s``, optional ``respawn_after_s``), as (agent, at_s, respawn)."""
+    if isinstance(f, str):
+        agent, at_sign, at = f.partition("@")
+        try:
+            if not at_sign:
+                raise ValueError
+            return (agent, float(at), None)
+        except ValueError:
+            raise ValueError(f"faults: {f!r}, want AGENT@SECONDS (hunter-1@5) or a dict") from None
+    if isinstance(f, dict):
+        unknown = sorted(set(f) - {"agent", "at_s", "respawn_after_s"})
+        if unknown or "agent" not in f or "at_s" not in f:
+            raise ValueError(f"faults: {f!r}, want keys agent, at_s and optionally respawn_after_s")
+        try:
+            r = f.get("respawn_after_s")
+            return (str(f["agent"]), float(f["at_s"]), None if r is None else float(r))
+        except (TypeError, ValueError):
+            raise ValueError(f"faults: {f!r}: at_s and respawn_after_s are seconds") from None
+    raise ValueError(f"faults: {f!r}, want AGENT@SECONDS (hunter-1@5) or a dict")
+
+
 class SwarmHuntEnv(ParallelEnv):
     """One scenario's episodes. Agents ``hunter-0`` … ``hunter-{n-1}``; see :func:`parallel_env`."""
 
@@ -66,6 +89,8 @@ class SwarmHuntEnv(ParallelEnv):
         stop_at_capture=True,
         record=False,
         python_agents=(),
+        faults=(),
+        respawn_after_s=None,
     ):
         weights = dict(reward or {})
         unknown = sorted(k for k in weights if k not in REWARD_WEIGHTS)
@@ -83,6 +108,12 @@ class SwarmHuntEnv(ParallelEnv):
             if not (isinstance(a, str) and a.startswith("hunter-") and a[7:].isdigit()):
                 raise ValueError(f"python_agents: {a!r}, want hunter-<i>")
             door.append(int(a[7:]))
+        planned = [_fault(f) for f in ([faults] if isinstance(faults, (str, dict)) else faults)]
+        if respawn_after_s is not None:
+            try:
+                respawn_after_s = float(respawn_after_s)
+            except (TypeError, ValueError):
+                raise ValueError(f"respawn_after_s: {respawn_after_s!r}, want seconds") from None
         self._core = _native.Env(
             str(scenario),
             seed=None if seed is None else int(seed),
@@ -93,10 +124,13 @@ class SwarmHuntEnv(ParallelEnv):
             stop_at_capture=bool(stop_at_capture),
             record=bool(record),
             python_agents=door,
+            faults=planned,
+            respawn_after_s=respawn_after_s,
         )
         self.render_mode = None
         self._spaces()
         self.agents = []
+        self._killed = []
 
     def _spaces(self):
         core = self._core
@@ -139,11 +173,14 @@ class SwarmHuntEnv(ParallelEnv):
         if self._core.hunters != len(self.possible_agents):
             self._spaces()
         self.agents = list(self.possible_agents)
+        self._killed = []
         return self._observations_of(self.agents), self._infos_of(self.agents)
 
     def _infos_of(self, agents):
-        tick, status = self._core.tick, self._core.statuses()
-        return {a: {"tick": tick, "status": status[self._index[a]]} for a in agents}
+        tick, status, gone = self._core.tick, self._core.statuses(), self._core.gone()
+        return {
+            a: {"tick": tick, "status": status[self._index[a]], "killed": gone[self._index[a]]} for a in agents
+        }
 
     def expert_actions(self):
         """The built-in hunters' actions of this step (the paper's method: PSO*, flocking, the
@@ -185,15 +222,27 @@ class SwarmHuntEnv(ParallelEnv):
             raise ValueError(f"actions[{self.possible_agents[i]!r}]: not finite: {accel[i].tolist()}")
         stepped = list(self.agents)
         rewards, terminated, truncated = core.step(accel.tobytes(), expert)
-        obs = self._observations_of(stepped)
-        rew = {a: rewards[self._index[a]] for a in stepped}
-        terms = {a: bool(terminated[self._index[a]]) for a in stepped}
-        truncs = {a: bool(truncated) and not terms[a] for a in stepped}
-        infos = self._infos_of(stepped)
-        self.agents = [a for a in stepped if not (terms[a] or truncs[a])]
+        gone = core.gone()
+        # A hunter killed by a fault ([[faults]] or kill()) and respawned at this step's new tick
+        # is back: an agent again, in every dict of this step (reward 0, not done).
+        back = [a for a in self._killed if not gone[self._index[a]]] if not truncated else []
+        for a in back:
+            self._killed.remove(a)
+        for a in stepped:
+            if gone[self._index[a]]:
+                self._killed.append(a)
+        live = stepped + back
+        obs = self._observations_of(live)
+        rew = {a: rewards[self._index[a]] if a in stepped else 0.0 for a in live}
+        terms = {a: bool(terminated[self._index[a]]) and a not in back for a in live}
+        truncs = {a: bool(truncated) and not terms[a] for a in live}
+        infos = self._infos_of(live)
+        self.agents = sorted(
+            (a for a in live if not (terms[a] or truncs[a])), key=self._index.__getitem__
+        )
         if not self.agents:
             metrics = json.loads(core.metrics_json())
-            for a in stepped:
+            for a in live:
                 infos[a]["metrics"] = metrics
         return obs, rew, terms, truncs, infos
 
@@ -203,6 +252,20 @@ class SwarmHuntEnv(ParallelEnv):
         o = np.frombuffer(bytearray(core.observations()), dtype=np.float32)
         o = o.reshape(core.hunters, core.obs_dim)
         return {a: o[self._index[a]] for a in agents}
+
+    def kill(self, agent, respawn_after_s=None):
+        """Kills ``agent``'s hunter process mid-episode, as a ``[[faults]]`` kill at the next
+        tick: the next step is its last (it comes back terminated) and the world flies its
+        drone as it flies a lost hunter's (the failsafe: hover, descend, land); the coordinator
+        re-forms the others. With ``respawn_after_s`` it comes back that much later (whole
+        control periods), a new hunter process taking over its drone."""
+        if agent not in self._index:
+            raise ValueError(f"kill: unknown agent {agent!r} (agents: {self.possible_agents[0]} …)")
+        if agent not in self.agents:
+            raise ValueError(f"kill: {agent} is not in the episode (env.agents)")
+        if respawn_after_s is not None:
+            respawn_after_s = float(respawn_after_s)
+        self._core.kill(self._index[agent], respawn_after_s)
 
     def metrics(self):
         """The run's metrics so far, as summary.json's ``metrics``."""
@@ -234,6 +297,10 @@ def parallel_env(scenario="scenario2", seed=None, **kwargs):
       tells (its sensed position and velocity) instead of the built-in hunter's estimate and
       plan, and whose commands are cut as that base class cuts them: fly a policy here so, and
       as ``--agent`` with :class:`swarmhunt.policy.PolicyHunter`, and the two trajectories agree.
+    - ``faults``: kills added to the scenario's ``[[faults]]``, each ``"hunter-1@5"`` (as
+      ``--kill``) or a dict ``{"agent": "hunter-1", "at_s": 5, "respawn_after_s": 3}``; a
+      killed hunter's agent leaves (terminated), and comes back at its respawn.
+    - ``respawn_after_s``: the respawn delay of hunters' faults without one (``--respawn-after``).
     """
     return SwarmHuntEnv(scenario, seed=seed, **kwargs)
 

@@ -377,3 +377,156 @@ def test_digest_is_stable_within_a_process():
     h = hashlib.sha256(obs["hunter-0"].tobytes()).hexdigest()
     obs, _ = env.reset(seed=1)
     assert hashlib.sha256(obs["hunter-0"].tobytes()).hexdigest() == h
+
+
+# -- faults: a hunter's process killed mid-episode ([[faults]], --kill, env.kill) --------------
+
+#: hunter-1 killed at 5 s (tick 50 of scenario2).
+KILL = ["hunter-1@5"]
+
+
+def fly_faults(seed=3, actions=None, **kwargs):
+    """One episode of scenario2 to its duration, recording; returns the env and, per step, the
+    agents after it and the dicts it returned."""
+    env = parallel_env("scenario2", seed=seed, stop_at_capture=False, record=True, **kwargs)
+    env.reset(seed=seed)
+    steps = []
+    while env.agents:
+        a = env.expert_actions() if actions is None else actions(env)
+        out = env.step(a)
+        steps.append((list(env.agents), out))
+    return env, steps
+
+
+def test_a_killed_hunter_leaves_at_its_tick_and_the_failsafe_flies_its_drone():
+    env, steps = fly_faults(faults=KILL)
+    # The step that closes tick 49 opens tick 50, where the kill is: that step is its last.
+    for n, (agents, (obs, _, terms, _, infos)) in enumerate(steps[:60], start=1):
+        if n < 50:
+            assert "hunter-1" in agents and not terms["hunter-1"], n
+        elif n == 50:
+            assert terms["hunter-1"] and infos["hunter-1"]["status"] == "failsafe"
+            assert infos["hunter-1"]["killed"] and "hunter-1" not in agents
+            assert agents == ["hunter-0", "hunter-2", "hunter-3"]
+        else:
+            assert "hunter-1" not in obs and "hunter-1" not in terms, n
+    assert len(steps) == env.core.ticks
+    # The world's failsafe flew it (hover, then descend and land), as it flies a lost hunter's.
+    statuses = [r.rsplit(",", 1)[1] for r in env.trajectory_csv().splitlines() if ",hunter-1," in r]
+    seen = [s for i, s in enumerate(statuses) if i == 0 or s != statuses[i - 1]]
+    # Here it crashes on its way down (so does the swarm's run of this fault, see
+    # test_faults_fly_as_in_a_multi_process_swarm); tick 50's row is written before the kill.
+    assert seen == ["alive", "failsafe", "crashed"], seen
+    assert statuses.index("failsafe") == 51
+    assert env.core.gone() == [False, True, False, False]
+    # The coordinator re-formed the three others: before the kill the flight is the faultless
+    # run's, row for row; after it the others fly elsewhere.
+    clean, _ = fly_faults()
+    rows = lambda e: e.trajectory_csv().splitlines()  # noqa: E731
+    first = next(i for i, (a, b) in enumerate(zip(rows(env), rows(clean))) if a != b)
+    assert int(rows(env)[first].split(",")[1]) == 51, rows(env)[first]
+    late = lambda e, who: [r for r in rows(e) if f",{who}," in r][100]  # noqa: E731
+    assert late(env, "hunter-0") != late(clean, "hunter-0")
+    assert env.metrics()["captured"]
+
+
+def test_pettingzoo_parallel_api_with_a_kill():
+    parallel_api_test(parallel_env("scenario2", seed=11, faults=["hunter-1@3"]), num_cycles=1000)
+    parallel_seed_test(lambda: parallel_env("scenario2", seed=11, faults=["hunter-1@3"]))
+
+
+def test_an_episode_with_a_kill_repeats_for_its_seed():
+    def noisy(env):
+        rng = np.random.default_rng(env.core.tick)
+        return {a: e + rng.normal(0, 0.5, 3) for a, e in env.expert_actions().items()}
+
+    a, steps_a = fly_faults(seed=4, actions=noisy, faults=KILL)
+    b, steps_b = fly_faults(seed=4, actions=noisy, faults=KILL)
+    assert a.trajectory_csv() == b.trajectory_csv()
+    assert [s[0] for s in steps_a] == [s[0] for s in steps_b]
+    c, _ = fly_faults(seed=5, actions=noisy, faults=KILL)
+    assert c.trajectory_csv() != a.trajectory_csv()
+
+
+def test_a_respawned_hunter_comes_back_at_its_tick():
+    env, steps = fly_faults(faults=[{"agent": "hunter-1", "at_s": 5.0, "respawn_after_s": 3.0}])
+    gone = [n for n, (agents, _) in enumerate(steps[:-1], start=1) if "hunter-1" not in agents]
+    # Out after the step that opened tick 50, back after the one that opened tick 80.
+    assert gone == list(range(50, 80)), (gone[0], gone[-1])
+    agents, (obs, rew, terms, truncs, infos) = steps[79]
+    assert "hunter-1" in agents and "hunter-1" in obs
+    assert rew["hunter-1"] == 0.0 and not terms["hunter-1"] and not truncs["hunter-1"]
+    assert not infos["hunter-1"]["killed"]
+    # A new hunter process took over its drone: the failsafe's until its first command is in.
+    assert infos["hunter-1"]["status"] == "failsafe"
+    assert steps[80][1][4]["hunter-1"]["status"] == "alive"
+    assert len(steps) == env.core.ticks and set(steps[-1][1][3]) == set(env.possible_agents)
+    # The run's default respawn (--respawn-after) gives the same.
+    same, _ = fly_faults(faults=KILL, respawn_after_s=3.0)
+    assert same.trajectory_csv() == env.trajectory_csv()
+
+
+def test_kill_mid_episode_is_a_kill_at_the_next_tick():
+    env = parallel_env("scenario2", seed=3, stop_at_capture=False, record=True)
+    env.reset(seed=3)
+    for _ in range(49):
+        env.step(env.expert_actions())
+    env.kill("hunter-1", respawn_after_s=3.0)
+    _, _, terms, _, _ = env.step(env.expert_actions())
+    assert terms["hunter-1"] and "hunter-1" not in env.agents
+    with pytest.raises(ValueError, match="not in the episode"):
+        env.kill("hunter-1")
+    while env.agents:
+        env.step(env.expert_actions())
+    planned, _ = fly_faults(faults=[{"agent": "hunter-1", "at_s": 5.0, "respawn_after_s": 3.0}])
+    assert env.trajectory_csv() == planned.trajectory_csv()
+    env.reset(seed=3)
+    with pytest.raises(ValueError, match="unknown agent"):
+        env.kill("hunter-9")
+    with pytest.raises(ValueError, match="respawn_after_s"):
+        env.kill("hunter-0", respawn_after_s=-1)
+
+
+@pytest.mark.parametrize(
+    "faults,match",
+    [
+        (["world@5"], "world"),
+        (["hunter-7@5"], "faults"),
+        (["hunter-1@99"], "at_s"),
+        (["hunter-1"], "AGENT@SECONDS"),
+        ([{"agent": "hunter-1"}], "at_s"),
+    ],
+)
+def test_bad_faults_raise_a_value_error_naming_them(faults, match):
+    with pytest.raises(ValueError, match=match):
+        parallel_env("scenario2", faults=faults)
+
+
+@pytest.mark.parametrize(
+    "faults",
+    [
+        ["hunter-1@5"],
+        [{"agent": "hunter-2", "at_s": 3.0, "respawn_after_s": 1.0}, "coordinator@7", "hunter-0@12"],
+    ],
+)
+def test_faults_fly_as_in_a_multi_process_swarm(faults, tmp_path):
+    """The env's kills and respawns are the lockstep swarm's, where the launcher SIGKILLs the
+    hunter's process and restarts it: the same trajectory, to the bit."""
+    binary = os.environ.get("SWARMHUNT_BIN")
+    if not binary:
+        pytest.skip("SWARMHUNT_BIN (the swarmhunt binary) not given")
+    env, _ = fly_faults(faults=faults)
+    # The env's resolved scenario holds the faults: the swarm reads the same plan.
+    scenario = tmp_path / "faults.toml"
+    scenario.write_text(env.core.scenario_toml(), encoding="utf-8")
+    out = tmp_path / "run"
+    cmd = [binary, "run", str(scenario), "--seed", "3", "--out", str(out), "-q", "--no-report"]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    swarm = (out / "trajectory.csv").read_text(encoding="utf-8")
+    events = (out / "events.jsonl").read_text(encoding="utf-8")
+    assert '"event":"kill"' in events
+    mine = env.trajectory_csv()
+    first = next((i for i, (a, b) in enumerate(zip(mine.splitlines(), swarm.splitlines())) if a != b), None)
+    assert first is None, f"row {first}: env {mine.splitlines()[first]!r} swarm {swarm.splitlines()[first]!r}"
+    assert mine == swarm

@@ -7,6 +7,7 @@
 use swarmhunt_agents::coordinator::CoordinatorTask;
 use swarmhunt_agents::hunter::{HunterTask, Published};
 use swarmhunt_agents::timing::NoTimer;
+use swarmhunt_shared::AgentId;
 use swarmhunt_shared::GRAVITY;
 use swarmhunt_shared::Scenario;
 use swarmhunt_shared::domain::{AttitudeCmd, Orders, Perception};
@@ -15,7 +16,8 @@ use swarmhunt_shared::messages::{
     Assignment, Command, HunterState, Observation, RUN_RUNNING, TickMsg, Window,
 };
 use swarmhunt_shared::runfolder::{self, UavStatus};
-use swarmhunt_shared::transport::{self, HunterPort, InProcBus};
+use swarmhunt_shared::scenario::FaultPlan;
+use swarmhunt_shared::transport::{self, CoordinatorPort, HunterPort, InProcBus};
 use swarmhunt_world::task::WorldTask;
 
 /// What can go wrong driving the engine: each names what is wrong, for a Python `ValueError`.
@@ -160,13 +162,65 @@ pub struct Engine {
     /// The hunters flown as a Python process flies them: state and command as the base class
     /// `swarmhunt.Hunter` makes them.
     door: Vec<bool>,
+    /// The hunters whose process is gone (killed, not respawned yet): no built-in hunter is
+    /// computed for them and no command sent, so the world flies their drone as it flies a
+    /// lost hunter's (its failsafe).
+    gone: Vec<bool>,
+    /// The faults still to come, in tick order: `(tick, agent, respawn)`, a respawn being the
+    /// hunter coming back (as a lockstep world holds the tick for the new process).
+    faults: Vec<Fault>,
+    /// The tick each hunter was last respawned at.
+    respawned: Vec<Option<u64>>,
     open: bool,
+}
+
+/// One kill or respawn of the fault plan, at the start of tick `tick`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Fault {
+    tick: u64,
+    agent: AgentId,
+    respawn: bool,
+}
+
+/// The scenario's `[[faults]]` as the lockstep world reads them ([`FaultPlan`]): at a tick,
+/// first its kills, then its respawns.
+fn plan(cfg: &Scenario) -> Vec<Fault> {
+    let mut p = FaultPlan::new(cfg);
+    let mut out = Vec::new();
+    for k in p.due(u64::MAX) {
+        out.push(Fault {
+            tick: k.at_tick,
+            agent: k.agent,
+            respawn: false,
+        });
+        if let Some(r) = k.respawn_tick {
+            out.push(Fault {
+                tick: r,
+                agent: k.agent,
+                respawn: true,
+            });
+        }
+    }
+    // Stable: kills before respawns at one tick, each in plan order.
+    out.sort_by_key(|f| (f.tick, f.respawn));
+    out
 }
 
 impl Engine {
     /// A new episode of `cfg` (already loaded with its seed), its tick 0 opened.
     pub fn new(cfg: Scenario, record: bool, door: &[usize]) -> Result<Self, EngineError> {
         let n = cfg.hunters.len();
+        if let Some(f) = cfg
+            .faults
+            .iter()
+            .find(|f| AgentId::in_swarm(&f.agent, n) == Some(AgentId::World))
+        {
+            return Err(EngineError::Actions(format!(
+                "faults: a kill of {} at {} s ends a run (the world exits 1); the environment \
+                 emulates kills of hunters and of the coordinator",
+                f.agent, f.at_s
+            )));
+        }
         if let Some(i) = door.iter().find(|&&i| i >= n) {
             return Err(EngineError::Actions(format!(
                 "python_agents: hunter-{i}, the team has {n} hunters"
@@ -185,6 +239,9 @@ impl Engine {
             trajectory: record.then(|| format!("{}\n", runfolder::TRAJECTORY_HEADER)),
             open: false,
             door: (0..n).map(|i| door.contains(&i)).collect(),
+            gone: vec![false; n],
+            faults: plan(&cfg),
+            respawned: vec![None; n],
             cfg,
         };
         engine.open_tick()?;
@@ -249,11 +306,26 @@ impl Engine {
     /// id order, the coordinator.
     fn open_tick(&mut self) -> Result<(), EngineError> {
         self.record_rows();
+        self.apply_faults()?;
         self.tick = self.world.begin_tick(&mut self.bus.world(), RUN_RUNNING)?;
         let window = Window::exact(self.hunters.len() as u32, self.tick.tick);
         self.views.clear();
         for h in &mut self.hunters {
             let i = h.id() as usize;
+            if self.gone[i] {
+                // No process reads its inbox: what was sent to it is not there for its
+                // successor (a respawned process starts with nothing queued).
+                let (mut states, mut assignments) = (Vec::new(), Vec::new());
+                let mut port = self.bus.hunter(i);
+                port.receive_states(&mut states)?;
+                port.receive_assignments(&mut assignments)?;
+                self.views.push(View {
+                    seen: None,
+                    expert: None,
+                    expert_command: None,
+                });
+                continue;
+            }
             let (mut observation, mut command) = (None, None);
             let mut tap = Tap {
                 port: self.bus.hunter(i),
@@ -268,12 +340,116 @@ impl Engine {
                 expert_command: command,
             });
         }
+        // The coordinator process looks at the node state of a hunter whose state of the last
+        // tick is missing: a killed hunter's node is gone (a respawned one's is up again, but
+        // it stays known dead until its first state comes in). Only with a hunter killed, so
+        // a run without faults is `run_inproc`'s call for call.
+        if self.gone.iter().any(|g| *g) {
+            let stale = self
+                .coordinator
+                .stale_hunters(self.tick.tick, &mut self.bus.coordinator())?;
+            for i in stale {
+                if self.gone[i] {
+                    self.coordinator.set_node_dead(i);
+                }
+            }
+        }
         // Its events (epochs) are the run folder's, which the env does not write.
         let _ = self
             .coordinator
             .on_tick(&self.tick, &mut self.bus.coordinator())?;
         self.open = true;
         Ok(())
+    }
+
+    /// The kills and respawns due before the tick about to be published, as the lockstep world
+    /// does them (`hold_for_planned_faults`): a killed hunter is lost to the world (its drone to
+    /// the failsafe, the tick's `lost` tells the coordinator) and computes nothing; a respawned
+    /// one is a new process (a fresh built-in hunter) the world expects commands from again,
+    /// unless its drone crashed meanwhile; a killed coordinator is restarted at once.
+    fn apply_faults(&mut self) -> Result<(), EngineError> {
+        let k = self.world.world().tick();
+        let due = self.faults.iter().take_while(|f| f.tick <= k).count();
+        for f in self.faults.drain(..due).collect::<Vec<_>>() {
+            match (f.agent, f.respawn) {
+                (AgentId::Hunter(i), false) if i < self.gone.len() => {
+                    if !self.world.is_lost(i) {
+                        self.world.mark_lost(i);
+                    }
+                    self.gone[i] = true;
+                }
+                (AgentId::Hunter(i), true) if i < self.gone.len() => {
+                    let crashed = self.status(i) == UavStatus::Crashed;
+                    if self.gone[i] && !crashed {
+                        // The new process subscribes during the hold: what was sent before
+                        // it (the last tick's states and assignment) never reaches it.
+                        let (mut states, mut assignments) = (Vec::new(), Vec::new());
+                        let mut port = self.bus.hunter(i);
+                        port.receive_states(&mut states)?;
+                        port.receive_assignments(&mut assignments)?;
+                        self.world.mark_found(i);
+                        self.hunters[i] = HunterTask::new(&self.cfg, i as u32);
+                        self.gone[i] = false;
+                        self.respawned[i] = Some(k);
+                    }
+                }
+                (AgentId::Coordinator, false) => {
+                    // Likewise for a restarted coordinator.
+                    let mut states = Vec::new();
+                    self.bus.coordinator().receive_states(&mut states)?;
+                    self.world.mark_coordinator_lost();
+                    // The launcher restarts it at once, resuming (`--resume`).
+                    self.coordinator = CoordinatorTask::resuming(&self.cfg);
+                    self.world.mark_coordinator_found();
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Kills hunter i's process at the next tick (the step about to be taken is its last), with
+    /// a respawn `respawn_ticks` later if given: a `[[faults]]` kill added mid-episode.
+    pub fn kill(&mut self, i: usize, respawn_ticks: Option<u64>) -> Result<(), EngineError> {
+        let n = self.hunters.len();
+        if i >= n {
+            return Err(EngineError::Actions(format!(
+                "kill: hunter-{i}, the team has {n} hunters"
+            )));
+        }
+        if !self.open {
+            return Err(EngineError::Over(self.tick()));
+        }
+        let at = self.tick() + 1;
+        let agent = AgentId::Hunter(i);
+        let mut add = vec![Fault {
+            tick: at,
+            agent,
+            respawn: false,
+        }];
+        if let Some(r) = respawn_ticks {
+            add.push(Fault {
+                tick: at + r.max(1),
+                agent,
+                respawn: true,
+            });
+        }
+        self.faults.extend(add);
+        self.faults.sort_by_key(|f| (f.tick, f.respawn));
+        Ok(())
+    }
+
+    /// Is hunter i's process gone (killed, not back yet)?
+    pub fn gone(&self, i: usize) -> bool {
+        self.gone.get(i).copied().unwrap_or(false)
+    }
+
+    /// Is hunter i flown by its hunter again since this tick, its drone still the failsafe's
+    /// until the tick's command is taken in?
+    pub fn rejoining(&self, i: usize) -> bool {
+        !self.gone(i)
+            && self.respawned.get(i) == Some(&Some(self.tick()))
+            && self.status(i) == UavStatus::Failsafe
     }
 
     /// Closes the tick in progress with hunter i's acceleration `accel[i]` (m/s²), or its
@@ -301,6 +477,8 @@ impl Engine {
         let k = self.tick.tick;
         for (i, a) in accel.iter().enumerate() {
             let cmd = match a {
+                // Its process is gone: nothing is sent, whatever the action.
+                _ if self.gone[i] => None,
                 Some(a) if self.door[i] => Some(self.limits.door_command(*a).to_wire(i as u32, k)),
                 Some(a) => Some(self.limits.command(*a).to_wire(i as u32, k)),
                 None => self.views[i].expert_command,

@@ -48,11 +48,42 @@ struct Env {
     record: bool,
     /// The hunters flown as a Python process flies them (`python_agents`).
     door: Vec<usize>,
+    faults: Faults,
     engine: Engine,
 }
 
-fn load(source: &str, seed: Option<u64>, set: &[Override]) -> Result<Scenario, EngineError> {
-    let cfg = scenario::load_set(source, seed, None, set)?;
+/// Faults added to the scenario's own, as `--kill AGENT@S` adds them, and the run's default
+/// respawn delay (`--respawn-after S`) for hunters' faults without one of their own.
+#[derive(Debug, Clone, Default)]
+struct Faults {
+    added: Vec<scenario::FaultSpec>,
+    respawn_after_s: Option<f64>,
+}
+
+fn load(
+    source: &str,
+    seed: Option<u64>,
+    set: &[Override],
+    faults: &Faults,
+) -> Result<Scenario, EngineError> {
+    let mut cfg = scenario::load_set(source, seed, None, set)?;
+    if !faults.added.is_empty() || faults.respawn_after_s.is_some() {
+        for f in &faults.added {
+            let mut f = f.clone();
+            scenario::round_fault(&mut f, cfg.control_dt_s);
+            cfg.faults.push(f);
+        }
+        if let Some(r) = faults.respawn_after_s {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(EngineError::Actions(format!(
+                    "respawn_after_s: {r}, want a positive number of seconds"
+                )));
+            }
+            scenario::default_respawns(&mut cfg, r);
+        }
+        // Judged as a file's [[faults]] are: a known agent, a time within the run.
+        scenario::validate(&cfg, source)?;
+    }
     if let Some(agent) = cfg.agents.keys().next() {
         return Err(EngineError::Actions(format!(
             "agents.{agent}: the scenario names a program of its own for this hunter; the \
@@ -65,7 +96,7 @@ fn load(source: &str, seed: Option<u64>, set: &[Override]) -> Result<Scenario, E
 #[pymethods]
 impl Env {
     #[new]
-    #[pyo3(signature = (scenario, seed=None, set=Vec::new(), neighbours=4, obstacles=4, weights=Vec::new(), stop_at_capture=true, record=false, python_agents=Vec::new()))]
+    #[pyo3(signature = (scenario, seed=None, set=Vec::new(), neighbours=4, obstacles=4, weights=Vec::new(), stop_at_capture=true, record=false, python_agents=Vec::new(), faults=Vec::new(), respawn_after_s=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         scenario: &str,
@@ -77,14 +108,27 @@ impl Env {
         stop_at_capture: bool,
         record: bool,
         python_agents: Vec<usize>,
+        faults: Vec<(String, f64, Option<f64>)>,
+        respawn_after_s: Option<f64>,
     ) -> PyResult<Self> {
+        let faults = Faults {
+            added: faults
+                .into_iter()
+                .map(|(agent, at_s, respawn_after_s)| scenario::FaultSpec {
+                    agent,
+                    at_s,
+                    respawn_after_s,
+                })
+                .collect(),
+            respawn_after_s,
+        };
         let set = set
             .iter()
             .map(|s| Override::parse(s))
             .collect::<Result<Vec<_>, _>>()
             .map_err(value_error)?;
         let weights = Weights::from_pairs(&weights).map_err(value_error)?;
-        let cfg = load(scenario, seed, &set)?;
+        let cfg = load(scenario, seed, &set, &faults)?;
         let seed = Some(cfg.seed);
         let engine = Engine::new(cfg, record, &python_agents)?;
         let referee = Referee::new(weights, stop_at_capture);
@@ -100,6 +144,7 @@ impl Env {
             referee,
             record,
             door: python_agents,
+            faults,
             engine,
         })
     }
@@ -118,7 +163,7 @@ impl Env {
         };
         let seed = seed.or_else(|| self.seed.map(next));
         self.first = false;
-        let cfg = load(&self.source, seed, &self.set)?;
+        let cfg = load(&self.source, seed, &self.set, &self.faults)?;
         self.seed = Some(cfg.seed);
         self.engine = Engine::new(cfg, self.record, &self.door)?;
         self.referee = Referee::new(self.referee.weights(), self.referee.stops());
@@ -242,6 +287,31 @@ impl Env {
         self.engine.step(&accel)?;
         let (rewards, terminated) = self.referee.after(&self.engine, &before);
         Ok((rewards, terminated, self.engine.over()))
+    }
+
+    /// Kills hunter i's process at the next tick (the step about to be taken is its last), back
+    /// `respawn_after_s` later (whole control periods, at least one) if given: a `[[faults]]`
+    /// kill added mid-episode.
+    #[pyo3(signature = (i, respawn_after_s=None))]
+    fn kill(&mut self, i: usize, respawn_after_s: Option<f64>) -> PyResult<()> {
+        let dt = self.engine.scenario().control_dt_s;
+        let ticks = match respawn_after_s {
+            Some(r) if !(r.is_finite() && r > 0.0) => {
+                return Err(value_error(format!(
+                    "respawn_after_s: {r}, want a positive number of seconds"
+                )));
+            }
+            Some(r) => Some(swarmhunt_shared::scenario::to_ticks(r, dt).max(1)),
+            None => None,
+        };
+        Ok(self.engine.kill(i, ticks)?)
+    }
+
+    /// Which hunters' processes are gone (killed, not respawned yet), in id order.
+    fn gone(&self) -> Vec<bool> {
+        (0..self.engine.hunters())
+            .map(|i| self.engine.gone(i))
+            .collect()
     }
 
     /// Hunter i's drone: "alive", "failsafe", "landed" or "crashed".

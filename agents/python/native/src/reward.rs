@@ -147,7 +147,10 @@ impl Referee {
             }
             r += w.downwash * engine.world().uavs()[i].downwash_az.abs() * dt;
             rewards[i] = r;
-            terminated[i] = status != UavStatus::Alive || (captured && self.stop_at_capture);
+            // A killed hunter's agent is out (its drone is the failsafe's); a respawned one is
+            // back in while the world hands its drone back to it.
+            let out = engine.gone(i) || (status != UavStatus::Alive && !engine.rejoining(i));
+            terminated[i] = out || (captured && self.stop_at_capture);
         }
         (rewards, terminated)
     }
