@@ -251,7 +251,6 @@ class Hunter:
             if not ok:
                 self.stats.assignments += 1
                 continue
-            self._assign_delivery_ns = _one_way(a.t_send_ns)
             # A restarted coordinator still gathering states: keep flying the last orders.
             if a.valid == 1:
                 self._orders.append(a)
@@ -272,13 +271,15 @@ class Hunter:
 
     def _on_tick(self, t):
         k = t.tick
+        # The tick and the observation (published just before it) are delivered on this
+        # wake-up: stamped now, not when the hunter gets round to them.
         tick_delivery = _one_way(t.t_send_ns)
         t0 = monotonic_ns()
-        self._absorb(k)
         o = self._observation(k)
+        obs_delivery = _one_way(o.t_send_ns) if o is not None else 0
+        self._absorb(k)
         if o is None:
             return
-        obs_delivery = _one_way(o.t_send_ns)
         seen = Seen.of(o)
         neighbours = []
         for j, kept in sorted(self._states.items()):
@@ -286,6 +287,9 @@ class Hunter:
             if before:
                 neighbours.append(Peer.of(kept[max(before)]))
         orders = next((a for a in reversed(self._orders) if a.tick < k), None)
+        # Not a delivery: the orders wait in their queue until a tick wakes the hunter (the
+        # world, which they wake, measures their delivery). How old the orders flown are.
+        self._assign_delivery_ns = _one_way(orders.t_send_ns) if orders is not None else 0
         orders = Orders.of(orders, self.id) if orders is not None else None
         t1 = monotonic_ns()
         decision = self.step(seen, neighbours, orders)
