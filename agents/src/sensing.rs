@@ -90,8 +90,7 @@ const OWN_PROCESS_ACCEL_MPS2: f64 = 4.0;
 /// its known noise.
 #[derive(Debug, Clone)]
 pub struct OwnKalman {
-    position_var: f64,
-    velocity_var: f64,
+    noise: MeasurementNoise,
     mass_kg: f64,
     drag_coeff: f64,
     state: Option<OwnTrack>,
@@ -114,12 +113,12 @@ impl OwnKalman {
         velocity_noise_mps: f64,
         v: &swarmhunt_shared::scenario::VehicleCfg,
     ) -> Self {
-        // An exact measurement is taken as one good to a millimetre: a vanishing variance
-        // would make the filter's arithmetic ill-conditioned.
-        let var = |s: f64| (s * s).max(1e-6);
         Self {
-            position_var: var(position_noise_m),
-            velocity_var: var(velocity_noise_mps),
+            noise: MeasurementNoise::new(
+                position_noise_m,
+                velocity_noise_mps,
+                OWN_PROCESS_ACCEL_MPS2,
+            ),
             mass_kg: v.mass_kg,
             drag_coeff: v.drag_coeff,
             state: None,
@@ -146,7 +145,7 @@ impl OwnKalman {
             self.state = Some(OwnTrack {
                 position: [zp.x, zp.y, zp.z],
                 velocity: [zv.x, zv.y, zv.z],
-                covariance: [[self.position_var, 0.0, self.velocity_var]; 3],
+                covariance: [self.noise.first_covariance(); 3],
                 accel: self.accel(seen, zv),
             });
             return Estimate {
@@ -156,13 +155,9 @@ impl OwnKalman {
         };
         let accel_now = self.accel(seen, Vec3::new(v[0], v[1], v[2]));
         let a = (last_accel + accel_now) * 0.5;
-        let noise = MeasurementNoise {
-            position_var: self.position_var,
-            velocity_var: self.velocity_var,
-            process_accel_mps2: OWN_PROCESS_ACCEL_MPS2,
-        };
         for i in 0..3 {
-            noise.step(&mut p[i], &mut v[i], &mut cov[i], a[i], zp[i], zv[i], dt);
+            self.noise
+                .step(&mut p[i], &mut v[i], &mut cov[i], a[i], zp[i], zv[i], dt);
         }
         self.state = Some(OwnTrack {
             position: p,
@@ -188,6 +183,23 @@ struct MeasurementNoise {
 }
 
 impl MeasurementNoise {
+    /// Noise of these standard deviations (m, m/s), `process_accel_mps2` unmodelled.
+    fn new(position_noise_m: f64, velocity_noise_mps: f64, process_accel_mps2: f64) -> Self {
+        // An exact measurement is taken as one good to a millimetre: a vanishing variance
+        // would make the filter's arithmetic ill-conditioned.
+        let var = |s: f64| (s * s).max(1e-6);
+        Self {
+            position_var: var(position_noise_m),
+            velocity_var: var(velocity_noise_mps),
+            process_accel_mps2,
+        }
+    }
+
+    /// The covariance [pp, pv, vv] of an axis after its first measurement: that measurement's.
+    fn first_covariance(&self) -> [f64; 3] {
+        [self.position_var, 0.0, self.velocity_var]
+    }
+
     /// One period on one axis: predict (position `p`, velocity `v` and their covariance
     /// [pp, pv, vv]) over `dt` with the known acceleration `a`, then take in the measured
     /// position `zp`, then the measured velocity `zv`.
@@ -253,14 +265,8 @@ impl TrackEstimator {
     pub fn new(sensing: &swarmhunt_shared::scenario::SensingCfg, process_accel_mps2: f64) -> Self {
         let (p, v) = (sensing.noise_m, sensing.velocity_noise_mps);
         TrackEstimator(if p > 0.0 || v > 0.0 {
-            // As for the own state: an exact measurement is taken as one good to a millimetre.
-            let var = |s: f64| (s * s).max(1e-6);
             Tracking::Kalman {
-                noise: MeasurementNoise {
-                    position_var: var(p),
-                    velocity_var: var(v),
-                    process_accel_mps2,
-                },
+                noise: MeasurementNoise::new(p, v, process_accel_mps2),
                 state: None,
             }
         } else {
@@ -275,7 +281,7 @@ impl TrackEstimator {
             Tracking::Kalman { noise, state } => {
                 let Some((e, cov)) = state else {
                     let e = Estimate { position, velocity };
-                    *state = Some((e, [[noise.position_var, 0.0, noise.velocity_var]; 3]));
+                    *state = Some((e, [noise.first_covariance(); 3]));
                     return e;
                 };
                 for i in 0..3 {
