@@ -71,7 +71,7 @@ pub(super) struct Supervisor<'a> {
     /// Deaths the launcher caused, so they are not also reported as unexpected.
     killed_by_plan: Vec<u32>,
     /// Clean exits noticed before the world's stopping tick was.
-    clean_exits: Vec<deaths::CleanExit>,
+    clean_exits: deaths::CleanExits,
     /// Hunters whose drone crashed while they were dead: never restarted.
     grounded: Vec<AgentId>,
     /// The newest tick seen, and its simulated time.
@@ -141,7 +141,7 @@ impl<'a> Supervisor<'a> {
             respawns: Vec::new(),
             crash_loops: CrashLoops::default(),
             killed_by_plan: Vec::new(),
-            clean_exits: Vec::new(),
+            clean_exits: deaths::CleanExits::default(),
             grounded: Vec::new(),
             tick: 0,
             sim_t: 0.0,

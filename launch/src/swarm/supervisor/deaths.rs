@@ -23,14 +23,33 @@ pub(super) struct Respawn {
     pub(super) planned: bool,
 }
 
-/// An agent's clean exit, noticed before the world's stopping tick was seen.
+/// Clean exits of agents, noticed before the world's stopping tick was seen. An agent ends well
+/// on that tick, and news of its exit can outrun it: over a host's bridge the exit is reported
+/// before the bridged tick arrives. So a clean exit is judged once the tick is in, or once the
+/// wait for it is over.
+#[derive(Debug, Default)]
+pub(super) struct CleanExits(Vec<CleanExit>);
+
 #[derive(Debug, Clone, Copy)]
-pub(super) struct CleanExit {
+struct CleanExit {
     pid: u32,
     /// The newest tick seen, and its simulated time, when it was noticed.
     tick: u64,
     sim_t: f64,
     noticed: Instant,
+}
+
+/// What a clean exit is, so far.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum CleanExitVerdict {
+    /// Not yet known: the stopping tick may still come.
+    Wait,
+    /// The run's ending.
+    Ending,
+    /// Left early, and the run is stopping now: it fails, at the exit's time.
+    EarlyAtStop { sim_t: f64 },
+    /// Left early while the run goes on: an unplanned death.
+    Early,
 }
 
 /// How long a clean exit waits for the stopping tick to be seen (wall time).
@@ -39,6 +58,44 @@ const STOP_NEWS_WAIT: Duration = Duration::from_secs(2);
 /// How far behind the stopping tick a clean exit may be noticed and still be the run's ending:
 /// news of a remote exit outruns the bridged tick by a tick or two.
 const STOP_NEWS_TICKS: u64 = 10;
+
+impl CleanExits {
+    /// The clean exit of `pid`, seen at `now` with `tick` (at `sim_t`) the newest tick and
+    /// `stopping` whether the world has said the run is over.
+    pub(super) fn verdict(
+        &mut self,
+        pid: u32,
+        tick: u64,
+        sim_t: f64,
+        stopping: bool,
+        now: Instant,
+    ) -> CleanExitVerdict {
+        let first = match self.0.iter().find(|e| e.pid == pid) {
+            Some(e) => *e,
+            None => {
+                let e = CleanExit {
+                    pid,
+                    tick,
+                    sim_t,
+                    noticed: now,
+                };
+                self.0.push(e);
+                e
+            }
+        };
+        if stopping {
+            if first.tick + STOP_NEWS_TICKS < tick {
+                CleanExitVerdict::EarlyAtStop { sim_t: first.sim_t }
+            } else {
+                CleanExitVerdict::Ending
+            }
+        } else if now.duration_since(first.noticed) < STOP_NEWS_WAIT {
+            CleanExitVerdict::Wait
+        } else {
+            CleanExitVerdict::Early
+        }
+    }
+}
 
 /// Whether the deaths of a pass caught an agent in a restart loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -116,33 +173,25 @@ impl Supervisor<'_> {
                 continue;
             }
             let pid = r.pid();
-            let planned = self.killed_by_plan.contains(&pid);
-            if status.success() && !planned {
-                // An agent ends well on the world's stopping tick, and news of its exit can
-                // outrun that tick: over a host's bridge the exit is reported before the
-                // bridged tick arrives. Judged once the tick is in or the wait is over.
-                let first = match self.clean_exits.iter().find(|e| e.pid == pid) {
-                    Some(e) => *e,
-                    None => {
-                        let e = CleanExit {
-                            pid,
-                            tick: self.tick,
-                            sim_t: self.sim_t,
-                            noticed: Instant::now(),
-                        };
-                        self.clean_exits.push(e);
-                        e
+            if status.success() && !self.killed_by_plan.contains(&pid) {
+                let (tick, sim_t, stopping) = (self.tick, self.sim_t, self.stopping);
+                match self
+                    .clean_exits
+                    .verdict(pid, tick, sim_t, stopping, Instant::now())
+                {
+                    CleanExitVerdict::Wait => continue,
+                    CleanExitVerdict::Ending => {
+                        r.handled = true;
+                        continue;
                     }
-                };
-                if !self.stopping && first.noticed.elapsed() < STOP_NEWS_WAIT {
-                    continue;
-                }
-                if self.stopping {
-                    r.handled = true;
-                    if first.tick + STOP_NEWS_TICKS < self.tick && self.failure.is_none() {
-                        self.failure = Some(left_early(r.agent, first.sim_t));
+                    CleanExitVerdict::EarlyAtStop { sim_t } => {
+                        r.handled = true;
+                        self.failure
+                            .get_or_insert_with(|| left_early(r.agent, sim_t));
+                        continue;
                     }
-                    continue;
+                    // An unplanned death, as any other.
+                    CleanExitVerdict::Early => {}
                 }
             }
             r.handled = true;
@@ -263,4 +312,41 @@ fn drone_crashed(dir: &std::path::Path, agent: AgentId) -> bool {
     swarmhunt_shared::runfolder::read_events(dir)
         .iter()
         .any(|e| e.event.crashes(&name))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The race of a remote agent's exit and the bridged stopping tick: news of the exit one tick
+    /// before the stopping tick is the run's ending; an exit long before it (a forged stopping
+    /// tick) left early; one with no stopping tick in sight left early once the wait is over.
+    #[test]
+    fn a_clean_exit_is_judged_by_the_stopping_tick_it_comes_with() {
+        let t0 = Instant::now();
+        let mut exits = CleanExits::default();
+        // Noticed at tick 599 of 600, before the stopping tick is seen: wait; then the tick.
+        assert_eq!(
+            exits.verdict(7, 599, 59.9, false, t0),
+            CleanExitVerdict::Wait
+        );
+        let later = t0 + Duration::from_millis(30);
+        assert_eq!(
+            exits.verdict(7, 600, 60.0, true, later),
+            CleanExitVerdict::Ending
+        );
+        // Noticed at tick 50 of a 3000-tick run, the run stopping later: left early, at 5 s.
+        assert_eq!(exits.verdict(8, 50, 5.0, false, t0), CleanExitVerdict::Wait);
+        assert_eq!(
+            exits.verdict(8, 3000, 300.0, true, later),
+            CleanExitVerdict::EarlyAtStop { sim_t: 5.0 }
+        );
+        // No stopping tick within the wait: an unplanned death.
+        assert_eq!(exits.verdict(9, 50, 5.0, false, t0), CleanExitVerdict::Wait);
+        let waited = t0 + STOP_NEWS_WAIT;
+        assert_eq!(
+            exits.verdict(9, 70, 7.0, false, waited),
+            CleanExitVerdict::Early
+        );
+    }
 }
