@@ -140,24 +140,17 @@ print(h.hexdigest())
 
 
 def test_same_seed_same_actions_same_observations_across_two_processes():
-    run = lambda: subprocess.run(  # noqa: E731
-        [sys.executable, "-c", DIGEST, "clutter-move05", "21", "300"],
+    run = lambda seed: subprocess.run(  # noqa: E731
+        [sys.executable, "-c", DIGEST, "clutter-move05", str(seed), "300"],
         check=True,
         capture_output=True,
         text=True,
         timeout=300,
     ).stdout.strip()
-    first, second = run(), run()
+    first, second = run(21), run(21)
     assert len(first) == 64
     assert first == second
-    other = subprocess.run(
-        [sys.executable, "-c", DIGEST, "clutter-move05", "22", "300"],
-        check=True,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    ).stdout.strip()
-    assert other != first
+    assert run(22) != first
 
 
 def vertex_seeker(env):
