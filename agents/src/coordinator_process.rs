@@ -8,7 +8,7 @@ use anyhow::Context;
 use clap::Parser;
 use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::RunClock;
-use swarmhunt_shared::ipc::{CoordinatorEndpoint, RunIpc};
+use swarmhunt_shared::ipc::{CoordinatorEndpoint, RunIpc, TickSource, Way};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
 use swarmhunt_shared::runfolder::write_stats;
 use swarmhunt_shared::runfolder::{CoordinatorStats, EventWriter};
@@ -30,6 +30,10 @@ pub struct CoordinatorArgs {
     /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
     #[arg(long)]
     pub origin_ns: Option<u64>,
+    /// Over Zenoh: the run's router (`tcp/127.0.0.1:PORT`, chosen by the launcher); without
+    /// it, iceoryx2.
+    #[arg(long, value_name = "LOCATOR")]
+    pub zenoh: Option<String>,
 }
 
 pub fn coordinator_main(args: CoordinatorArgs) -> i32 {
@@ -40,7 +44,9 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     let stop = StopFlag::install();
     let cfg = scenario_from_stdin()?;
     let run = RunIpc::new(&args.run_id, cfg.hunters.len());
-    let mut ep = CoordinatorEndpoint::open(&run).context("opening the coordinator's services")?;
+    let way = Way::from_arg(args.zenoh.as_deref());
+    let mut ep =
+        CoordinatorEndpoint::open(&run, &way).context("opening the coordinator's services")?;
     let mut task = if args.resume {
         CoordinatorTask::resuming(&cfg)
     } else {
@@ -49,11 +55,11 @@ fn run_coordinator(args: &CoordinatorArgs) -> anyhow::Result<()> {
     let mut events = EventWriter::open(&args.run_dir).context("opening events.jsonl")?;
     let clock = RunClock::from_arg(args.origin_ns);
     let mut computed = 0;
-    let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
+    let rejected_ticks = drive(&mut ep, &stop, cfg.ticks(), |ep, t| {
         // Someone's state of the last tick is missing: is its process still there?
         let stale = task.stale_hunters(t.tick, ep)?;
         if !stale.is_empty()
-            && let Ok(nodes) = run.nodes()
+            && let Ok(nodes) = ep.nodes()
         {
             for i in stale {
                 if !nodes.is_alive(&AgentId::Hunter(i).to_string()) {

@@ -8,7 +8,7 @@ use anyhow::Context;
 use clap::Parser;
 use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::monotonic_ns;
-use swarmhunt_shared::ipc::{HunterEndpoint, RunIpc};
+use swarmhunt_shared::ipc::{HunterEndpoint, RunIpc, Way};
 use swarmhunt_shared::messages::STAGE_PLANNING;
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
 use swarmhunt_shared::runfolder::write_stats;
@@ -29,6 +29,10 @@ pub struct HunterArgs {
     /// Which hunter (0-based).
     #[arg(long)]
     pub id: usize,
+    /// Over Zenoh: the run's router (`tcp/127.0.0.1:PORT`, chosen by the launcher); without
+    /// it, iceoryx2.
+    #[arg(long, value_name = "LOCATOR")]
+    pub zenoh: Option<String>,
 }
 
 pub fn hunter_main(args: HunterArgs) -> i32 {
@@ -46,7 +50,9 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
         );
     }
     let run = RunIpc::new(&args.run_id, cfg.hunters.len());
-    let mut ep = HunterEndpoint::open(&run, args.id).context("opening the hunter's services")?;
+    let way = Way::from_arg(args.zenoh.as_deref());
+    let mut ep =
+        HunterEndpoint::open(&run, &way, args.id).context("opening the hunter's services")?;
     let mut task = HunterTask::new(&cfg, args.id as u32);
     let delay = Duration::from_secs_f64(cfg.hunters[args.id].compute_delay_ms / 1000.0);
     let input_delay = Duration::from_secs_f64(cfg.hunters[args.id].input_delay_ms / 1000.0);
@@ -59,7 +65,7 @@ fn run_hunter(args: &HunterArgs) -> anyhow::Result<()> {
         cfg.ticks()
     );
     let mut computed = 0;
-    let rejected_ticks = drive(&mut ep, &run, &stop, cfg.ticks(), |ep, t| {
+    let rejected_ticks = drive(&mut ep, &stop, cfg.ticks(), |ep, t| {
         std::thread::sleep(input_delay);
         let mut timer = ClockTimer::start(monotonic_ns).with_delay(STAGE_PLANNING, delay);
         if task.on_tick(t, ep, &mut timer)?.is_some() {

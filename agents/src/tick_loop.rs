@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use swarmhunt_shared::ipc::{RunIpc, TickSource};
+use swarmhunt_shared::ipc::TickSource;
 use swarmhunt_shared::messages::{RUN_HOLDING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::StopFlag;
 
@@ -12,8 +12,8 @@ use swarmhunt_shared::process::StopFlag;
 const WORLD_CHECK_AFTER: Duration = Duration::from_millis(200);
 
 /// Is the world's node still alive? (Absent counts as gone once the run has started.)
-fn world_alive(run: &RunIpc) -> bool {
-    run.nodes()
+fn world_alive(ep: &impl TickSource) -> bool {
+    ep.nodes()
         .map(|nodes| nodes.is_alive("world"))
         .unwrap_or(true)
 }
@@ -47,7 +47,6 @@ impl TickGate {
 /// many ticks were rejected (stale or malformed).
 pub(crate) fn drive<E: TickSource>(
     ep: &mut E,
-    run: &RunIpc,
     stop: &StopFlag,
     ticks: u64,
     mut on_tick: impl FnMut(&mut E, &TickMsg) -> anyhow::Result<()>,
@@ -78,7 +77,7 @@ pub(crate) fn drive<E: TickSource>(
             None if !started => ep.say_hello()?,
             None => {
                 if quiet_since.elapsed() >= WORLD_CHECK_AFTER {
-                    if !world_alive(run) {
+                    if !world_alive(ep) {
                         anyhow::bail!("the world is gone; stopping");
                     }
                     quiet_since = Instant::now();

@@ -46,6 +46,9 @@ pub(crate) struct Spawner<'a> {
     pub deadline_ms: u64,
     /// The agents' low-latency wait (µs of spin before a sleep; 0: off).
     pub spin_us: u64,
+    /// `--transport zenoh`: the run's Zenoh router, which every agent connects to; else
+    /// iceoryx2.
+    pub router: Option<String>,
     /// The run's clock: every agent gets its origin, so event wall times count from it.
     pub clock: RunClock,
     /// Also keep each agent's output in `<dir>/<agent>.log` (a host does: its files go back to
@@ -99,6 +102,9 @@ impl Spawner<'_> {
             .arg(self.run_id.as_str())
             .arg("--run-dir")
             .arg(self.run_dir);
+        if let Some(locator) = &self.router {
+            cmd.arg("--zenoh").arg(locator);
+        }
         let origin = self.clock.origin_ns().to_string();
         match agent {
             AgentId::World => {

@@ -286,3 +286,229 @@ pub fn faults(
         collisions,
     })
 }
+
+/// A transport `bench transports` flies the scenario over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wire {
+    Inproc,
+    /// iceoryx2, every wait asleep on its event.
+    Ipc,
+    /// iceoryx2 with the low-latency wait: a spin of this many µs before each sleep.
+    IpcSpin(u64),
+    Zenoh,
+}
+
+impl Wire {
+    pub fn name(self) -> &'static str {
+        match self {
+            Wire::Inproc => "inproc",
+            Wire::Ipc => "ipc",
+            Wire::IpcSpin(_) => "ipc-spin",
+            Wire::Zenoh => "zenoh",
+        }
+    }
+}
+
+/// One row of `bench transports`: the medians of its runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct TransportRow {
+    pub transport: &'static str,
+    /// The low-latency wait's spin (µs; 0: off).
+    pub spin_us: u64,
+    pub runs: usize,
+    /// The whole run, start-up and shut-down included (s).
+    pub wall_s: f64,
+    /// The world's tick loop alone (s; none in process).
+    pub tick_loop_s: Option<f64>,
+    pub real_time_factor: f64,
+    pub tick_round_trip_p50_us: Option<f64>,
+    pub tick_round_trip_p99_us: Option<f64>,
+    /// Every hop of the median run (µs): count, p50, p99, max.
+    pub hops_us: BTreeMap<String, LatencyFigure>,
+    /// Every run's trajectory.csv is the in-process one, byte for byte.
+    pub identical_to_inproc: bool,
+    pub captured: bool,
+    /// This row's figure over iceoryx2's (event): how much more (or less) it costs.
+    pub wall_over_ipc: f64,
+    pub tick_loop_over_ipc: Option<f64>,
+    pub round_trip_p50_over_ipc: Option<f64>,
+    pub round_trip_p99_over_ipc: Option<f64>,
+}
+
+/// What one run of one transport measured.
+#[derive(Debug, Clone)]
+struct TransportRun {
+    wall_s: f64,
+    tick_loop_s: Option<f64>,
+    rtf: f64,
+    rtt: Option<(f64, f64)>,
+    hops: BTreeMap<String, LatencyFigure>,
+    identical: bool,
+    captured: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    v.get(v.len().saturating_sub(1) / 2)
+        .copied()
+        .unwrap_or(f64::NAN)
+}
+
+fn fly_over(cfg: &Scenario, wire: Wire, dir: &Path) -> anyhow::Result<crate::run_dir::RunOutcome> {
+    let opts = |spin_us, over_zenoh| SwarmOptions {
+        spin_us,
+        over_zenoh,
+        ..SwarmOptions::default()
+    };
+    match wire {
+        Wire::Inproc => engine::run_inproc(cfg, dir, &mut |_, _| {}),
+        Wire::Ipc => swarm::run_ipc(cfg, dir, &opts(0, false), &mut |_, _| {}),
+        Wire::IpcSpin(us) => swarm::run_ipc(cfg, dir, &opts(us, false), &mut |_, _| {}),
+        Wire::Zenoh => swarm::run_ipc(cfg, dir, &opts(0, true), &mut |_, _| {}),
+    }
+}
+
+/// Flies `cfg` over every wire of `wires`, `runs` rounds of one run each, one after the
+/// other (a round has every wire, so a machine that slows down slows all of them); the
+/// first wire must be in process, the reference the others' trajectories are held to.
+pub fn transports(
+    cfg: &Scenario,
+    wires: &[Wire],
+    runs: usize,
+    out: &Path,
+) -> anyhow::Result<Vec<TransportRow>> {
+    anyhow::ensure!(
+        wires.first() == Some(&Wire::Inproc),
+        "the in-process run comes first: it is the reference"
+    );
+    let mut done: Vec<Vec<TransportRun>> = vec![Vec::new(); wires.len()];
+    for round in 0..runs.max(1) {
+        let mut reference = None;
+        for (w, &wire) in wires.iter().enumerate() {
+            let dir = out.join(format!("{}-{}-{round}", cfg.name, wire.name()));
+            let t = Instant::now();
+            let outcome = fly_over(cfg, wire, &dir)?;
+            let wall_s = t.elapsed().as_secs_f64();
+            let trajectory = std::fs::read(dir.join(TRAJECTORY_FILE))
+                .with_context(|| format!("{} trajectory", wire.name()))?;
+            let identical = match &reference {
+                None => {
+                    reference = Some(trajectory);
+                    true
+                }
+                Some(r) => *r == trajectory,
+            };
+            let s = &outcome.summary;
+            let tick_loop_s = (wire != Wire::Inproc)
+                .then(|| {
+                    runfolder::read_stats::<runfolder::WorldStats<MetricsSummary>>(&dir, "world")
+                        .map(|w| w.wall_time_s)
+                })
+                .flatten();
+            done[w].push(TransportRun {
+                wall_s,
+                tick_loop_s,
+                rtf: s.real_time_factor,
+                rtt: s.hop(hop::TICK_ROUND_TRIP).map(|h| (h.p50, h.p99)),
+                hops: s.latency_us.clone(),
+                identical,
+                captured: s.metrics.captured,
+            });
+        }
+    }
+    let mut rows: Vec<TransportRow> = wires
+        .iter()
+        .zip(&done)
+        .map(|(&wire, runs)| transport_row(wire, runs))
+        .collect();
+    let ipc = rows.iter().find(|r| r.transport == "ipc").cloned();
+    if let Some(ipc) = ipc {
+        let over = |a: Option<f64>, b: Option<f64>| a.zip(b).map(|(a, b)| a / b.max(1e-12));
+        for r in &mut rows {
+            r.wall_over_ipc = r.wall_s / ipc.wall_s.max(1e-12);
+            r.tick_loop_over_ipc = over(r.tick_loop_s, ipc.tick_loop_s);
+            r.round_trip_p50_over_ipc = over(r.tick_round_trip_p50_us, ipc.tick_round_trip_p50_us);
+            r.round_trip_p99_over_ipc = over(r.tick_round_trip_p99_us, ipc.tick_round_trip_p99_us);
+        }
+    }
+    Ok(rows)
+}
+
+/// The medians of one wire's runs; the hops of the run whose wall time is the median.
+fn transport_row(wire: Wire, runs: &[TransportRun]) -> TransportRow {
+    let wall_s = median(runs.iter().map(|r| r.wall_s).collect());
+    let some = |v: Vec<f64>| Some(median(v)).filter(|m| m.is_finite());
+    let middle = runs.iter().min_by(|a, b| {
+        (a.wall_s - wall_s)
+            .abs()
+            .total_cmp(&(b.wall_s - wall_s).abs())
+    });
+    TransportRow {
+        transport: wire.name(),
+        spin_us: match wire {
+            Wire::IpcSpin(us) => us,
+            _ => 0,
+        },
+        runs: runs.len(),
+        wall_s,
+        tick_loop_s: some(runs.iter().filter_map(|r| r.tick_loop_s).collect()),
+        real_time_factor: median(runs.iter().map(|r| r.rtf).collect()),
+        tick_round_trip_p50_us: some(runs.iter().filter_map(|r| r.rtt.map(|x| x.0)).collect()),
+        tick_round_trip_p99_us: some(runs.iter().filter_map(|r| r.rtt.map(|x| x.1)).collect()),
+        hops_us: middle.map(|r| r.hops.clone()).unwrap_or_default(),
+        identical_to_inproc: runs.iter().all(|r| r.identical),
+        captured: runs.iter().all(|r| r.captured),
+        wall_over_ipc: f64::NAN,
+        tick_loop_over_ipc: None,
+        round_trip_p50_over_ipc: None,
+        round_trip_p99_over_ipc: None,
+    }
+}
+
+/// The table of `bench transports`: one row per transport, the ratios to iceoryx2 beside.
+pub fn transports_table(rows: &[TransportRow]) -> String {
+    let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$}"));
+    let mut s = String::from(
+        "transport  wall s  loop s  RTF    RTT p50 µs  RTT p99 µs  wall ×ipc  loop ×ipc  p50 ×ipc  p99 ×ipc  identical\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "{:<9} {:>7.3} {:>7} {:>5.0} {:>11} {:>11} {:>10.2} {:>10} {:>9} {:>9}  {}\n",
+            r.transport,
+            r.wall_s,
+            opt(r.tick_loop_s, 3),
+            r.real_time_factor,
+            opt(r.tick_round_trip_p50_us, 0),
+            opt(r.tick_round_trip_p99_us, 0),
+            r.wall_over_ipc,
+            opt(r.tick_loop_over_ipc, 2),
+            opt(r.round_trip_p50_over_ipc, 2),
+            opt(r.round_trip_p99_over_ipc, 2),
+            r.identical_to_inproc
+        ));
+    }
+    s
+}
+
+/// Per-hop p50/p99 (µs) of each transport's median run.
+pub fn transports_hops_table(rows: &[TransportRow]) -> String {
+    let mut hops: Vec<&String> = rows.iter().flat_map(|r| r.hops_us.keys()).collect();
+    hops.sort();
+    hops.dedup();
+    let mut s = format!("{:<26}", "hop p50/p99 µs");
+    for r in rows {
+        s.push_str(&format!(" {:>14}", r.transport));
+    }
+    s.push('\n');
+    for h in hops {
+        s.push_str(&format!("{h:<26}"));
+        for r in rows {
+            let v = r.hops_us.get(h).and_then(LatencyFigure::hop);
+            let cell = v.map_or("-".to_string(), |v| format!("{:.0}/{:.0}", v.p50, v.p99));
+            s.push_str(&format!(" {cell:>14}"));
+        }
+        s.push('\n');
+    }
+    s
+}

@@ -44,6 +44,9 @@ pub struct SwarmOptions {
     /// The low-latency wait of the agents started here: how long (µs) a wait spins on its
     /// topics before it sleeps on their wake-up; 0, the default, sleeps at once.
     pub spin_us: u64,
+    /// `--transport zenoh`: every agent a Zenoh peer of a router in the launcher, on the
+    /// loopback, instead of iceoryx2.
+    pub over_zenoh: bool,
 }
 
 impl Default for SwarmOptions {
@@ -55,6 +58,7 @@ impl Default for SwarmOptions {
             placement: crate::hosts::Placement::default(),
             zenoh: crate::hosts::ZenohBase::default(),
             spin_us: 0,
+            over_zenoh: false,
         }
     }
 }
@@ -90,7 +94,10 @@ pub fn run_ipc(
     sup.finish_remote();
     let removed = sup.remove_shared_memory();
     let wall = sup.wall_s();
-    let summary = compose_summary(cfg, &dir, wall, ending.interrupted, ending.last_sim_s);
+    let mut summary = compose_summary(cfg, &dir, wall, ending.interrupted, ending.last_sim_s);
+    if opts.over_zenoh {
+        summary.transport = "zenoh".into();
+    }
     let end = RunEvent::End {
         interrupted: Some(ending.interrupted),
         captured: None,

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::bail;
 use swarmhunt_shared::AgentId;
-use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
+use swarmhunt_shared::ipc::WorldEndpoint;
 use swarmhunt_shared::messages::{Hello, Role};
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Recorder, RunEvent};
@@ -149,7 +149,6 @@ pub(crate) fn await_hello(
 
 /// Waits until `agent`'s node is no longer alive (at most `limit`, or until the run is stopped).
 pub(crate) fn await_death(
-    run: &RunIpc,
     agent: AgentId,
     ep: &WorldEndpoint,
     (limit, stop): (Duration, &StopFlag),
@@ -157,7 +156,7 @@ pub(crate) fn await_death(
     let name = agent.to_string();
     let start = Instant::now();
     while start.elapsed() < limit && !stop.stopped() {
-        if !run.nodes()?.is_alive(&name) {
+        if !ep.nodes()?.is_alive(&name) {
             return Ok(());
         }
         ep.wait_inbox(Duration::from_millis(2))?;
@@ -196,13 +195,13 @@ pub(crate) fn lose(
 /// Looks at the node states of `hunters` (and the coordinator's if `coordinator`); the dead
 /// are marked lost.
 pub(crate) fn sweep(
-    run: &RunIpc,
+    ep: &WorldEndpoint,
     task: &mut WorldTask,
     rec: &mut Recorder,
     hunters: Vec<usize>,
     coordinator: bool,
 ) -> anyhow::Result<()> {
-    let nodes = run.nodes()?;
+    let nodes = ep.nodes()?;
     for i in hunters {
         if !nodes.is_alive(&AgentId::Hunter(i).to_string()) {
             lose(task, AgentId::Hunter(i), "node state", rec)?;

@@ -15,7 +15,7 @@ use anyhow::Context;
 use clap::Parser;
 use swarmhunt_shared::AgentId;
 use swarmhunt_shared::clock::{RunClock, monotonic_ns};
-use swarmhunt_shared::ipc::{RunIpc, WorldEndpoint};
+use swarmhunt_shared::ipc::{RunIpc, Way, WorldEndpoint};
 use swarmhunt_shared::latency::{LatencyBook, LatencyHist, hop};
 use swarmhunt_shared::messages::{RUN_RUNNING, RUN_STOPPING, TickMsg};
 use swarmhunt_shared::process::{StopFlag, run_process, scenario_from_stdin};
@@ -47,6 +47,10 @@ pub struct WorldArgs {
     /// The run's start on CLOCK_MONOTONIC (ns): event wall times count from it.
     #[arg(long)]
     pub origin_ns: Option<u64>,
+    /// Over Zenoh: the run's router (`tcp/127.0.0.1:PORT`, chosen by the launcher); without
+    /// it, iceoryx2.
+    #[arg(long, value_name = "LOCATOR")]
+    pub zenoh: Option<String>,
 }
 
 /// Runs the world with parsed arguments; returns the exit code.
@@ -99,7 +103,8 @@ impl Pace {
 #[derive(Debug)]
 struct WorldProcess {
     stop: StopFlag,
-    run: RunIpc,
+    /// How the run's processes talk (`ipc`, `zenoh`): the latency report says it.
+    transport: &'static str,
     ep: WorldEndpoint,
     task: WorldTask,
     rec: Recorder,
@@ -148,13 +153,14 @@ const SNAPSHOT_EVERY: Duration = Duration::from_millis(500);
 impl WorldProcess {
     fn open(args: &WorldArgs, cfg: &Scenario, stop: StopFlag) -> anyhow::Result<Self> {
         let run = RunIpc::new(&args.run_id, cfg.hunters.len());
-        let ep = WorldEndpoint::open(&run).context("opening the world's services")?;
+        let way = Way::from_arg(args.zenoh.as_deref());
+        let ep = WorldEndpoint::open(&run, &way).context("opening the world's services")?;
         // Event wall times count from the launcher's start, as in every process of the run.
         let clock = RunClock::from_arg(args.origin_ns);
         let rec = Recorder::create(&args.run_dir, clock).context("creating the run's CSV files")?;
         Ok(Self {
             stop,
-            run,
+            transport: way.name(),
             ep,
             task: WorldTask::new(cfg),
             rec,
@@ -244,13 +250,7 @@ impl WorldProcess {
         let silent = self.task.silent_hunters();
         let coordinator = !self.assignment_heard && !self.task.coordinator_lost();
         if k > 0 && (!silent.is_empty() || coordinator) {
-            sweep(
-                &self.run,
-                &mut self.task,
-                &mut self.rec,
-                silent,
-                coordinator,
-            )?;
+            sweep(&self.ep, &mut self.task, &mut self.rec, silent, coordinator)?;
         }
         self.note_a_silent_coordinator(k, pace.dt)?;
         self.task.begin_tick(&mut self.ep, RUN_RUNNING)?;
@@ -331,7 +331,8 @@ impl WorldProcess {
         self.rec.finish()?;
         write_stats(&args.run_dir, "world", &stats)?;
         let mode = format!("{:?}", cfg.mode).to_lowercase();
-        LatencyReport::new(&self.book, "ipc", &mode, world.tick())?.write(&args.run_dir)?;
+        LatencyReport::new(&self.book, self.transport, &mode, world.tick())?
+            .write(&args.run_dir)?;
         Ok(())
     }
 }

@@ -56,6 +56,14 @@ Examples:
   # the default sizes, as one JSON document
   swarmhunt bench scale --json";
 
+/// What `swarmhunt bench transports --help` ends with.
+const TRANSPORTS_EXAMPLES: &str = "\
+Examples:
+  # scenario2 over every transport, three rounds, the medians
+  swarmhunt bench transports
+  # a ring of 12 hunters for 10 simulated seconds, one round, as one JSON document
+  swarmhunt bench transports --hunters 12 --duration 10 --runs 1 --json";
+
 #[derive(Debug, Args)]
 #[command(after_help = EXAMPLES)]
 pub struct BenchArgs {
@@ -75,6 +83,10 @@ pub enum BenchKind {
     /// The paper's Table 1 and Fig. 9: PSO* (one optimisation per path) against the standard
     /// PSO stepped to the goal, with a sweep of the step.
     Pso(PsoArgs),
+    /// One scenario over every transport, one after the other: in process, iceoryx2 (event),
+    /// iceoryx2 (low-latency wait), Zenoh; wall time, round trips, every hop, real-time
+    /// factor, identical trajectories, and each beside iceoryx2.
+    Transports(TransportsArgs),
     /// Real time on this machine: each scenario flown by the multi-process swarm in real time,
     /// one after the other, and how late its ticks started (tick_jitter), with the load average.
     Realtime(RealtimeArgs),
@@ -175,8 +187,92 @@ pub struct ScaleArgs {
     pub out: Option<PathBuf>,
 }
 
+#[derive(Debug, Args)]
+#[command(after_help = TRANSPORTS_EXAMPLES)]
+pub struct TransportsArgs {
+    /// A built-in scenario name or a TOML file (lockstep).
+    #[arg(default_value = "scenario2", conflicts_with = "hunters")]
+    pub scenario: String,
+    /// Fly the ring scenario of this many hunters instead (as `bench scale` does).
+    #[arg(long)]
+    pub hunters: Option<usize>,
+    /// Simulated seconds of the ring scenario, or of the scenario if given.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Rounds over every transport: each figure is the median of its rounds.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=50))]
+    pub runs: u64,
+    /// The low-latency wait of the iceoryx2 (low-latency) row: µs of spin before each sleep.
+    #[arg(long, value_name = "US", default_value_t = 50,
+          value_parser = clap::value_parser!(u64).range(1..=swarmhunt_shared::ipc::MAX_SPIN_US))]
+    pub spin_us: u64,
+    /// Print one JSON document instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Where the runs go (default: runs/bench-transports-<UTC time>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn transports(a: TransportsArgs) -> Result<(), CliError> {
+    if let Some(d) = a.duration
+        && !(d.is_finite() && d > 0.0 && d <= 3600.0)
+    {
+        return Err(CliError::BadInput(format!(
+            "--duration: seconds, more than 0 and at most 3600, got {d}"
+        )));
+    }
+    let mut cfg = match a.hunters {
+        Some(n) if n == 0 || n > swarmhunt_shared::MAX_HUNTERS => {
+            return Err(CliError::BadInput(format!(
+                "--hunters: {n} is not within 1..={}",
+                swarmhunt_shared::MAX_HUNTERS
+            )));
+        }
+        Some(n) => bench::ring_scenario(n, a.duration.unwrap_or(30.0))?,
+        None => swarmhunt_shared::scenario::load(&a.scenario)?,
+    };
+    if let Some(d) = a.duration {
+        cfg.duration_s = d;
+    }
+    if cfg.mode != swarmhunt_shared::scenario::Mode::Lockstep {
+        return Err(CliError::BadInput(format!(
+            "{}: bench transports flies lockstep, the mode whose trajectories can be compared",
+            a.scenario
+        )));
+    }
+    let wires = [
+        bench::Wire::Inproc,
+        bench::Wire::Ipc,
+        bench::Wire::IpcSpin(a.spin_us),
+        bench::Wire::Zenoh,
+    ];
+    let out = a.out.unwrap_or_else(|| default_run_dir("bench-transports"));
+    let rows = bench::transports(&cfg, &wires, a.runs as usize, &out)?;
+    if a.json {
+        let doc = serde_json::json!({
+            "bench": "transports", "scenario": cfg.name, "hunters": cfg.hunters.len(),
+            "ticks": cfg.ticks(), "mode": "lockstep", "runs": a.runs, "rows": rows, "out": out,
+        });
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else {
+        say!(
+            "{} ({} hunters, {} ticks), lockstep, medians of {} rounds",
+            cfg.name,
+            cfg.hunters.len(),
+            cfg.ticks(),
+            a.runs
+        );
+        say!("{}", bench::transports_table(&rows));
+        say!("{}", bench::transports_hops_table(&rows));
+        say!("runs in {}", out.display());
+    }
+    Ok(())
+}
+
 pub fn bench(args: BenchArgs) -> Result<(), CliError> {
     match args.which {
+        BenchKind::Transports(a) => transports(a),
         BenchKind::Scale(a) => scale(a),
         BenchKind::Faults(a) => faults(a),
         BenchKind::Ipc(a) => ipc(a),

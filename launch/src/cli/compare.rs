@@ -170,6 +170,7 @@ impl CompareArgs {
         match self.transport {
             Transport::Ipc => "ipc",
             Transport::Inproc => "inproc",
+            Transport::Zenoh => "zenoh",
         }
     }
 }

@@ -15,6 +15,9 @@ pub enum Transport {
     Ipc,
     /// Everything in this process, in a fixed order: the reference for determinism.
     Inproc,
+    /// Every agent its own process, a Zenoh client of a router in the launcher on the loopback
+    /// (the same topics and trajectory as ipc; what a middleware costs beside shared memory).
+    Zenoh,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -255,6 +258,13 @@ fn swarm_options(args: &RunArgs, cfg: &Scenario) -> Result<swarm::SwarmOptions, 
         crate::hosts::check_certificates(&h.endpoint, &zenoh, "--hosts")
             .map_err(CliError::BadInput)?;
     }
+    if !hosts.is_empty() && args.transport == Transport::Zenoh {
+        return Err(CliError::BadInput(
+            "--hosts: a run across hosts goes over iceoryx2 and the hosts' bridge \
+             (--transport ipc); --transport zenoh is one host"
+                .into(),
+        ));
+    }
     if !hosts.is_empty() && args.transport == Transport::Inproc {
         return Err(CliError::BadInput(
             "--hosts: a run across hosts needs the multi-process swarm (--transport ipc)".into(),
@@ -274,6 +284,7 @@ fn swarm_options(args: &RunArgs, cfg: &Scenario) -> Result<swarm::SwarmOptions, 
     Ok(swarm::SwarmOptions {
         deadline_ms: args.deadline_ms,
         spin_us,
+        over_zenoh: args.transport == Transport::Zenoh,
         respawn_after_s: args.respawn_after,
         hosts,
         placement,
@@ -327,6 +338,13 @@ pub(super) fn fly(
     let outcome = match transport {
         Transport::Inproc => engine::run_inproc(cfg, dir, &mut progress)?,
         Transport::Ipc => swarm::run_ipc(cfg, dir, opts, &mut progress)?,
+        Transport::Zenoh => {
+            let opts = swarm::SwarmOptions {
+                over_zenoh: true,
+                ..opts.clone()
+            };
+            swarm::run_ipc(cfg, dir, &opts, &mut progress)?
+        }
     };
     bar.finish_and_clear();
     Ok(outcome)
@@ -378,6 +396,11 @@ fn check_agents(args: &RunArgs, cfg: &Scenario) -> Result<(), CliError> {
         if args.transport == Transport::Inproc {
             return Err(CliError::BadInput(format!(
                 "{what}: a program of your own needs the multi-process swarm (--transport ipc)"
+            )));
+        }
+        if args.transport == Transport::Zenoh {
+            return Err(CliError::BadInput(format!(
+                "{what}: a program of your own joins the run over iceoryx2 (--transport ipc)"
             )));
         }
         if !args.hosts.is_empty() {

@@ -14,7 +14,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use swarmhunt_shared::clock::RunClock;
-use swarmhunt_shared::ipc::{RunIpc, RunLock, TickMonitor};
+use swarmhunt_shared::ipc::{LocalRouter, RunIpc, RunLock, TickMonitor, Way};
 use swarmhunt_shared::messages::RUN_STOPPING;
 use swarmhunt_shared::process::StopFlag;
 use swarmhunt_shared::runfolder::{Event, EventWriter, RunEvent};
@@ -60,6 +60,11 @@ pub(super) struct Supervisor<'a> {
     events: EventWriter,
     children: Vec<Running>,
     monitor: Option<TickMonitor>,
+    /// `--transport zenoh`: the run's router, which every agent connects to (dropped after
+    /// the children are stopped).
+    router: Option<LocalRouter>,
+    /// How the launcher's monitor joins the run.
+    way: Way,
     /// The other machines of a run across hosts (dropped before the shared memory goes).
     remote: Option<RemoteHosts>,
     /// Planned kills still to do.
@@ -118,6 +123,12 @@ impl<'a> Supervisor<'a> {
                 (opts.deadline_ms, clock.origin_ns()),
             )?)
         };
+        let router = if opts.over_zenoh {
+            Some(LocalRouter::start(&run).context("cannot start the run's Zenoh router")?)
+        } else {
+            None
+        };
+        let way = router.as_ref().map_or(Way::Ipc, LocalRouter::way);
         let events = EventWriter::open(dir).context("cannot create events.jsonl")?;
         let foreign = foreign_agents(cfg, dir, &run, (clock.origin_ns(), opts.deadline_ms))?;
         let mut sup = Self {
@@ -129,6 +140,10 @@ impl<'a> Supervisor<'a> {
                 scenario,
                 deadline_ms: opts.deadline_ms,
                 spin_us: opts.spin_us,
+                router: match &way {
+                    Way::Zenoh(locator) => Some(locator.clone()),
+                    Way::Ipc => None,
+                },
                 clock,
                 log_dir: None,
                 foreign,
@@ -136,6 +151,8 @@ impl<'a> Supervisor<'a> {
             events,
             children: Vec::with_capacity(cfg.hunters.len() + 2),
             monitor: None,
+            router,
+            way,
             remote,
             faults: FaultPlan::new(cfg),
             respawns: Vec::new(),
@@ -152,7 +169,7 @@ impl<'a> Supervisor<'a> {
             _lock: lock,
         };
         let start = RunEvent::Start {
-            transport: "ipc".into(),
+            transport: sup_transport(opts).into(),
             hunters: cfg.hunters.len(),
             run_id: Some(run_id.to_string()),
         };
@@ -182,7 +199,7 @@ impl<'a> Supervisor<'a> {
             self.children.push(r);
         }
         write_pids(self.spawner.run_dir, &self.children)?;
-        self.monitor = Some(TickMonitor::open(&self.run)?);
+        self.monitor = Some(TickMonitor::open(&self.run, &self.way)?);
         Ok(())
     }
 
@@ -366,12 +383,18 @@ fn foreign_agents(
     })
 }
 
+/// The transport's name in events.jsonl.
+fn sup_transport(opts: &SwarmOptions) -> &'static str {
+    if opts.over_zenoh { "zenoh" } else { "ipc" }
+}
+
 impl Drop for Supervisor<'_> {
     /// No process and no shared-memory file of the run is left, whatever happened.
     fn drop(&mut self) {
         self.monitor = None;
         stop_all(&mut self.children);
         self.remote = None;
+        self.router = None;
         if !self.shm_removed {
             let _ = self.run.remove_all();
         }

@@ -3,11 +3,8 @@
 
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-
 use super::port::{Rx, Tx};
-use super::services::Services;
-use super::{RunIpc, TickSource};
+use super::{Member, NodeStates, RunIpc, TickSource, Way};
 use crate::clock::monotonic_ns;
 use crate::messages::{Assignment, Hello, HunterState, InboxEvent, Role, TargetMsg, TickMsg};
 use crate::transport::{self, CoordinatorPort, TransportError};
@@ -24,35 +21,35 @@ pub struct CoordinatorEndpoint {
     rejected: u64,
     /// When the tick in progress arrived (CLOCK_MONOTONIC ns).
     tick_recv_ns: u64,
-    _node: Node<ipc::Service>,
+    run: RunIpc,
+    member: Member,
 }
 
 impl CoordinatorEndpoint {
-    pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
-        let node = run.node("coordinator")?;
-        let open = Services::new(run, &node);
+    pub fn open(run: &RunIpc, way: &Way) -> Result<Self, TransportError> {
+        let member = Member::join(run, way, "coordinator")?;
+        let open = member.services(run);
         let inbox = open.inbox()?.notifier()?;
         Ok(Self {
             tick: open.tick()?.rx()?,
             target: open.target()?.rx()?,
             assign: open
                 .assign()?
-                .tx_waking(Some(inbox.wake(InboxEvent::Assignment)))?,
-            hello: open
-                .hello()?
-                .tx_waking(Some(inbox.wake(InboxEvent::Hello)))?,
+                .tx_waking(inbox.wake(InboxEvent::Assignment))?,
+            hello: open.hello()?.tx_waking(inbox.wake(InboxEvent::Hello))?,
             states: (0..run.hunters)
                 .map(|j| open.state(j)?.rx())
                 .collect::<Result<_, _>>()?,
             rejected: 0,
             tick_recv_ns: 0,
-            _node: node,
+            run: run.clone(),
+            member,
         })
     }
 
-    /// Hunter states dropped because their id was not their topic's.
+    /// Hunter states dropped because their id was not their topic's, and frames refused.
     pub fn rejected(&self) -> u64 {
-        self.rejected
+        self.rejected + self.member.rejected_frames()
     }
 }
 
@@ -67,6 +64,10 @@ impl TickSource for CoordinatorEndpoint {
 
     fn say_hello(&self) -> transport::Result<()> {
         self.hello.send(Hello::new(Role::Coordinator, 0))
+    }
+
+    fn nodes(&self) -> transport::Result<NodeStates> {
+        self.member.nodes(&self.run)
     }
 }
 

@@ -8,11 +8,8 @@
 
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-
 use super::port::{Rx, Tx};
-use super::services::Services;
-use super::{RunIpc, TickSource};
+use super::{Member, NodeStates, RunIpc, TickSource, Way};
 use crate::clock::monotonic_ns;
 use crate::messages::{Assignment, Command, Hello, HunterState, InboxEvent, Observation};
 use crate::messages::{Role, TickMsg};
@@ -42,13 +39,14 @@ pub struct HunterEndpoint {
     obs_held: Option<Observation>,
     /// The newest assignments taken in, oldest first: (tick, send time).
     assignments_seen: Vec<(u64, u64)>,
-    _node: Node<ipc::Service>,
+    run: RunIpc,
+    member: Member,
 }
 
 impl HunterEndpoint {
-    pub fn open(run: &RunIpc, id: usize) -> Result<Self, TransportError> {
-        let node = run.node(&crate::AgentId::Hunter(id).to_string())?;
-        let open = Services::new(run, &node);
+    pub fn open(run: &RunIpc, way: &Way, id: usize) -> Result<Self, TransportError> {
+        let member = Member::join(run, way, &crate::AgentId::Hunter(id).to_string())?;
+        let open = member.services(run);
         let inbox = open.inbox()?.notifier()?;
         let mut states_in = Vec::with_capacity(run.hunters);
         let mut state_out = None;
@@ -70,13 +68,9 @@ impl HunterEndpoint {
             obs: open.obs(id)?.rx()?,
             states_in,
             state_out,
-            cmd: open
-                .cmd(id)?
-                .tx_waking(Some(inbox.wake(InboxEvent::Command)))?,
+            cmd: open.cmd(id)?.tx_waking(inbox.wake(InboxEvent::Command))?,
             assign: open.assign()?.rx()?,
-            hello: open
-                .hello()?
-                .tx_waking(Some(inbox.wake(InboxEvent::Hello)))?,
+            hello: open.hello()?.tx_waking(inbox.wake(InboxEvent::Hello))?,
             rejected: 0,
             tick_delivery_ns: 0,
             obs_delivery_ns: 0,
@@ -84,13 +78,14 @@ impl HunterEndpoint {
             tick_now: 0,
             obs_held: None,
             assignments_seen: Vec::new(),
-            _node: node,
+            run: run.clone(),
+            member,
         })
     }
 
-    /// Neighbour states dropped because their id was not their topic's.
+    /// Neighbour states dropped because their id was not their topic's, and frames refused.
     pub fn rejected(&self) -> u64 {
-        self.rejected
+        self.rejected + self.member.rejected_frames()
     }
 
     /// Takes in the newest observation waiting, if any, and when it was delivered: now.
@@ -131,6 +126,10 @@ impl TickSource for HunterEndpoint {
 
     fn say_hello(&self) -> transport::Result<()> {
         self.hello.send(Hello::new(Role::Hunter, self.id as u32))
+    }
+
+    fn nodes(&self) -> transport::Result<NodeStates> {
+        self.member.nodes(&self.run)
     }
 }
 

@@ -8,6 +8,9 @@
 //! - one endpoint per role, each implementing its port trait of [`crate::transport`]:
 //!   [`WorldEndpoint`], [`HunterEndpoint`], [`CoordinatorEndpoint`], and the launcher's
 //!   [`TickMonitor`];
+//! - `zlink`: the same topics over Zenoh on one host (`--transport zenoh`), chosen by [`Way`]
+//!   when a process joins its run;
+//! - `frames`: the frames messages travel in off shared memory, and their checks;
 //! - `relay`: the bridge's end, for a transport between hosts: [`Relay`];
 //! - `probe`: a test tool, [`Probe`], that writes on a live run's topics;
 //! - `contract`: the services, numbers and message layouts as data, for agents in other
@@ -17,6 +20,7 @@
 
 mod contract;
 mod coordinator;
+mod frames;
 mod hunter;
 mod monitor;
 mod port;
@@ -26,11 +30,13 @@ mod run;
 mod services;
 mod topic;
 mod world;
+mod zlink;
 
 use std::time::Duration;
 
 pub use contract::{Contract, ServiceDoc};
 pub use coordinator::CoordinatorEndpoint;
+pub use frames::{FrameError, push_frame, read_frames, split_batch};
 pub use hunter::HunterEndpoint;
 pub use monitor::TickMonitor;
 pub use port::{MAX_SPIN_US, SPIN_ENV, parse_spin};
@@ -40,8 +46,101 @@ pub use run::{NodeStates, RunIpc, RunLock, claim_runtime_dir, remove_stale_runs,
 pub use services::names;
 pub use world::WorldEndpoint;
 
+use iceoryx2::prelude::{Node, ipc};
+
 use crate::messages::TickMsg;
 use crate::transport;
+use services::Services;
+use zlink::ZLink;
+
+/// How a process reaches its run: iceoryx2 shared memory, or Zenoh through the run's router at
+/// a loopback locator (`tcp/127.0.0.1:<port>`, which the launcher chose).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Way {
+    Ipc,
+    Zenoh(String),
+}
+
+impl Way {
+    /// The way an agent's `--zenoh LOCATOR` says: over Zenoh with one, else iceoryx2.
+    pub fn from_arg(zenoh: Option<&str>) -> Self {
+        zenoh.map_or(Way::Ipc, |l| Way::Zenoh(l.to_string()))
+    }
+
+    /// The transport's name in the run's records (`ipc`, `zenoh`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Way::Ipc => "ipc",
+            Way::Zenoh(_) => "zenoh",
+        }
+    }
+}
+
+/// What a process holds of its run while its ports are open: its iceoryx2 node, or its Zenoh
+/// session (with its liveliness token). Either tells who else is alive.
+#[derive(Debug)]
+pub(crate) enum Member {
+    Ipc(Node<ipc::Service>),
+    Zenoh(ZLink),
+}
+
+impl Member {
+    /// Joins `run` as `name`, the way `way` says.
+    pub(crate) fn join(run: &RunIpc, way: &Way, name: &str) -> transport::Result<Self> {
+        Ok(match way {
+            Way::Ipc => Member::Ipc(run.node(name)?),
+            Way::Zenoh(locator) => Member::Zenoh(ZLink::peer(run, name, locator)?),
+        })
+    }
+
+    /// The openers of the run's services, through this membership.
+    pub(crate) fn services<'a>(&'a self, run: &'a RunIpc) -> Services<'a> {
+        match self {
+            Member::Ipc(node) => Services::new(run, node),
+            Member::Zenoh(link) => Services::zenoh(run, link),
+        }
+    }
+
+    /// Who is alive in the run: iceoryx2's node states, or the Zenoh tokens there.
+    pub(crate) fn nodes(&self, run: &RunIpc) -> transport::Result<NodeStates> {
+        match self {
+            Member::Ipc(_) => run.nodes(),
+            Member::Zenoh(link) => Ok(link.nodes()),
+        }
+    }
+
+    /// Frames refused on arrival (malformed, or on the wrong key); none over shared memory.
+    pub(crate) fn rejected_frames(&self) -> u64 {
+        match self {
+            Member::Ipc(_) => 0,
+            Member::Zenoh(link) => link.rejected(),
+        }
+    }
+}
+
+/// The run's Zenoh router, in the launcher, for `--transport zenoh`: every agent connects to
+/// it, on the loopback, and to nothing else. Dropped, the run's sessions lose their link.
+#[derive(Debug)]
+pub struct LocalRouter {
+    _link: ZLink,
+    locator: String,
+}
+
+impl LocalRouter {
+    /// A router for `run` on a free loopback port.
+    pub fn start(run: &RunIpc) -> transport::Result<Self> {
+        let (link, locator) = ZLink::router(run)?;
+        Ok(Self {
+            _link: link,
+            locator,
+        })
+    }
+
+    /// The way the run's processes join it.
+    pub fn way(&self) -> Way {
+        Way::Zenoh(self.locator.clone())
+    }
+}
 
 /// What an agent's run loop needs of its endpoint: the ticks, and a hello for the world's start
 /// barrier.
@@ -50,6 +149,8 @@ pub trait TickSource {
     fn wait_tick(&mut self, timeout: Duration) -> transport::Result<Option<TickMsg>>;
     /// Tells the world this agent's ports are open.
     fn say_hello(&self) -> transport::Result<()>;
+    /// Who is alive in the run (is the world still there?).
+    fn nodes(&self) -> transport::Result<NodeStates>;
 }
 
 #[cfg(test)]
@@ -166,7 +267,11 @@ mod tests {
             assert!(Instant::now() >= deadline, "woke before its deadline");
         }
         let far = Instant::now() + Duration::from_secs(60);
-        notifier.wake(InboxEvent::Command).notify().expect("notify");
+        notifier
+            .wake(InboxEvent::Command)
+            .expect("a notifier over iceoryx2")
+            .notify()
+            .expect("notify");
         waiter.sleep_until(far).expect("sleep");
         assert!(Instant::now() < far, "a wake-up ends the sleep");
         // The wake-up was drained: the next sleep goes on to its deadline.

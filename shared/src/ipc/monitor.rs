@@ -2,11 +2,8 @@
 
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-
-use super::RunIpc;
 use super::port::Rx;
-use super::services::Services;
+use super::{Member, RunIpc, Way};
 use crate::messages::TickMsg;
 use crate::transport::{self, TransportError};
 
@@ -14,15 +11,15 @@ use crate::transport::{self, TransportError};
 #[derive(Debug)]
 pub struct TickMonitor {
     tick: Rx<TickMsg>,
-    _node: Node<ipc::Service>,
+    _member: Member,
 }
 
 impl TickMonitor {
-    pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
-        let node = run.node("launcher")?;
+    pub fn open(run: &RunIpc, way: &Way) -> Result<Self, TransportError> {
+        let member = Member::join(run, way, "launcher")?;
         Ok(Self {
-            tick: Services::new(run, &node).tick()?.rx()?,
-            _node: node,
+            tick: member.services(run).tick()?.rx()?,
+            _member: member,
         })
     }
 

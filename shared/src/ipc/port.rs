@@ -17,6 +17,7 @@ use nix::sys::time::TimeSpec;
 use nix::sys::timerfd::{ClockId, Expiration, TimerFd, TimerFlags, TimerSetTimeFlags};
 use std::os::fd::{AsFd, AsRawFd};
 
+use super::zlink::{ZRx, ZTx, ZWaiter};
 use crate::clock::monotonic_ns;
 use crate::messages::{Assignment, Command, Hello, HunterState, Observation, TargetMsg, TickMsg};
 use crate::transport::{Op, Result, TransportError};
@@ -30,6 +31,7 @@ pub(crate) trait Payload:
     + zerocopy::Immutable
     + std::fmt::Debug
     + Copy
+    + Send
     + 'static
 {
     fn stamp_send(&mut self, _now_ns: u64) {}
@@ -113,17 +115,62 @@ impl Wake {
     }
 }
 
-/// A listener to sleep on: for a while ([`Waiter::sleep`]) or up to a deadline
-/// ([`Waiter::sleep_until`]).
+/// What a process sleeps on until a writer wakes it: an iceoryx2 listener, or the wake-up of a
+/// Zenoh session's readers.
+// A few per process, made once: boxing the usual iceoryx2 case would only add a hop.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
-pub(crate) struct Waiter {
+pub(crate) enum Waiter {
+    Ipc(IpcWaiter),
+    Zenoh(ZWaiter),
+}
+
+impl Waiter {
+    /// Sleeps until woken or `timeout` passes, draining the wake-ups.
+    pub(crate) fn sleep(&self, timeout: Duration) -> Result<()> {
+        match self {
+            Waiter::Ipc(w) => w.sleep(timeout),
+            Waiter::Zenoh(w) => {
+                w.sleep_until(Instant::now() + timeout);
+                Ok(())
+            }
+        }
+    }
+
+    /// Sleeps until woken or until `deadline`, on time, draining the wake-ups.
+    pub(crate) fn sleep_until(&self, deadline: Instant) -> Result<()> {
+        match self {
+            Waiter::Ipc(w) => w.sleep_until(deadline),
+            Waiter::Zenoh(w) => {
+                w.sleep_until(deadline);
+                Ok(())
+            }
+        }
+    }
+
+    /// Drains the wake-ups that have come, without sleeping.
+    pub(crate) fn drain(&self) -> Result<()> {
+        match self {
+            Waiter::Ipc(w) => w.drain(),
+            Waiter::Zenoh(w) => {
+                w.sleep_until(Instant::now());
+                Ok(())
+            }
+        }
+    }
+}
+
+/// A listener to sleep on: for a while ([`IpcWaiter::sleep`]) or up to a deadline
+/// ([`IpcWaiter::sleep_until`]).
+#[derive(Debug)]
+pub(crate) struct IpcWaiter {
     pub(super) service: &'static str,
     pub(super) listener: Listener<ipc::Service>,
     /// What a sleep to a deadline sleeps on beside the listener, made by the first one.
     pub(super) pacer: OnceCell<Pacer>,
 }
 
-impl Waiter {
+impl IpcWaiter {
     pub(super) fn new(service: &'static str, listener: Listener<ipc::Service>) -> Self {
         Self {
             service,
@@ -256,8 +303,18 @@ impl SynchronousMultiplexing for Alarm {}
 #[derive(Debug)]
 pub(crate) struct Tx<T: Payload> {
     pub(super) service: String,
-    pub(super) publisher: Publisher<ipc::Service, T, ()>,
-    pub(super) wake: Option<Wake>,
+    pub(super) way: TxWay<T>,
+}
+
+/// A writer over iceoryx2 (with the wake-up it sends) or over Zenoh (whose readers wake on
+/// arrival).
+#[derive(Debug)]
+pub(crate) enum TxWay<T: Payload> {
+    Ipc {
+        publisher: Publisher<ipc::Service, T, ()>,
+        wake: Option<Wake>,
+    },
+    Zenoh(ZTx<T>),
 }
 
 impl<T: Payload> Tx<T> {
@@ -268,23 +325,34 @@ impl<T: Payload> Tx<T> {
         self.wake()
     }
 
-    /// Sends `m` exactly as it is, without a wake-up; returns how many readers it reached.
+    /// Sends `m` exactly as it is, without a wake-up; returns how many readers it reached
+    /// (over Zenoh: 1, the router).
     pub(crate) fn send_as_is(&self, m: T) -> Result<usize> {
-        self.publisher
-            .send_copy(m)
-            .map_err(|e| TransportError::on(Op::Send, &self.service, e))
+        match &self.way {
+            TxWay::Ipc { publisher, .. } => publisher
+                .send_copy(m)
+                .map_err(|e| TransportError::on(Op::Send, &self.service, e)),
+            TxWay::Zenoh(z) => z.send(&m),
+        }
     }
 
     /// Wakes the readers (if the topic has a wake-up).
     pub(crate) fn wake(&self) -> Result<()> {
-        self.wake.as_ref().map_or(Ok(()), Wake::notify)
+        match &self.way {
+            TxWay::Ipc { wake, .. } => wake.as_ref().map_or(Ok(()), Wake::notify),
+            TxWay::Zenoh(_) => Ok(()),
+        }
     }
 
-    /// Connects readers that came after the last send, delivering them the history.
-    pub(crate) fn update_connections(&self) -> Result<()> {
-        self.publisher
-            .update_connections()
-            .map_err(|e| TransportError::on(Op::Connect, &self.service, e))
+    /// Connects readers that came after the last send, delivering them the history; over
+    /// Zenoh, hands `reader` (a restarted agent) the newest message again.
+    pub(crate) fn update_connections(&self, reader: &str) -> Result<()> {
+        match &self.way {
+            TxWay::Ipc { publisher, .. } => publisher
+                .update_connections()
+                .map_err(|e| TransportError::on(Op::Connect, &self.service, e)),
+            TxWay::Zenoh(z) => z.again_to(reader),
+        }
     }
 }
 
@@ -292,15 +360,33 @@ impl<T: Payload> Tx<T> {
 #[derive(Debug)]
 pub(crate) struct Rx<T: Payload> {
     pub(super) service: String,
-    pub(super) subscriber: Subscriber<ipc::Service, T, ()>,
-    pub(super) waiter: Option<Waiter>,
+    pub(super) way: RxWay<T>,
+}
+
+/// A reader over iceoryx2 (with the listener it sleeps on, if the topic has a wake-up) or over
+/// Zenoh.
+// One per reader, made once: boxing the usual iceoryx2 case would only add a hop.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+pub(crate) enum RxWay<T: Payload> {
+    Ipc {
+        subscriber: Subscriber<ipc::Service, T, ()>,
+        waiter: Option<IpcWaiter>,
+    },
+    Zenoh(ZRx<T>),
 }
 
 impl<T: Payload> Rx<T> {
     fn receive(&self) -> Result<Option<T>> {
-        let sample = self.subscriber.receive();
-        let sample = sample.map_err(|e| TransportError::on(Op::Receive, &self.service, e))?;
-        Ok(sample.map(|s| *s.payload()))
+        match &self.way {
+            RxWay::Ipc { subscriber, .. } => {
+                let sample = subscriber.receive();
+                let sample =
+                    sample.map_err(|e| TransportError::on(Op::Receive, &self.service, e))?;
+                Ok(sample.map(|s| *s.payload()))
+            }
+            RxWay::Zenoh(z) => Ok(z.receive()),
+        }
     }
 
     /// Appends every waiting sample.
@@ -340,7 +426,10 @@ impl<T: Payload> Rx<T> {
 
     /// Are samples waiting? (A failure to look counts as yes: the receive that follows says.)
     pub(crate) fn has_samples(&self) -> bool {
-        self.subscriber.has_samples().unwrap_or(true)
+        match &self.way {
+            RxWay::Ipc { subscriber, .. } => subscriber.has_samples().unwrap_or(true),
+            RxWay::Zenoh(z) => z.has_samples(),
+        }
     }
 
     /// The newest sample waiting, or — after sleeping on the topic's wake-up up to `timeout`
@@ -350,12 +439,23 @@ impl<T: Payload> Rx<T> {
         if let Some(m) = self.newest()? {
             return Ok(Some(m));
         }
-        if let Some(w) = &self.waiter {
-            if spin_for(spin().min(timeout), || self.has_samples()) {
-                // Its wake-up, if it has come already; one that comes later is a spare wake-up.
-                w.drain()?;
-            } else {
-                w.sleep(timeout)?;
+        match &self.way {
+            RxWay::Ipc {
+                waiter: Some(w), ..
+            } => {
+                if spin_for(spin().min(timeout), || self.has_samples()) {
+                    // Its wake-up, if it has come already; one that comes later is a spare
+                    // wake-up.
+                    w.drain()?;
+                } else {
+                    w.sleep(timeout)?;
+                }
+            }
+            RxWay::Ipc { waiter: None, .. } => {}
+            RxWay::Zenoh(z) => {
+                if !spin_for(spin().min(timeout), || self.has_samples()) {
+                    z.sleep(timeout);
+                }
             }
         }
         self.newest()

@@ -21,7 +21,7 @@ pub struct Probe {
     cmds: Vec<Tx<Command>>,
     states: Vec<Tx<HunterState>>,
     assign: Tx<Assignment>,
-    inbox: Wake,
+    inbox: Option<Wake>,
     _node: Node<ipc::Service>,
 }
 
@@ -55,7 +55,9 @@ impl Probe {
     /// returns the readers reached.
     pub fn command(&self, topic: usize, m: Command) -> transport::Result<usize> {
         let reached = topic_of(&self.cmds, "hunter/cmd", topic)?.send_as_is(m)?;
-        let _ = self.inbox.notify();
+        if let Some(w) = &self.inbox {
+            let _ = w.notify();
+        }
         Ok(reached)
     }
 

@@ -191,16 +191,13 @@ impl Relay {
                 Channel::State(i) => Box::new(open.state(i.into())?.tx()?),
                 Channel::Cmd(i) => Box::new(
                     open.cmd(i.into())?
-                        .tx_waking(Some(inbox.wake(InboxEvent::Command)))?,
+                        .tx_waking(inbox.wake(InboxEvent::Command))?,
                 ),
                 Channel::Assign => Box::new(
                     open.assign()?
-                        .tx_waking(Some(inbox.wake(InboxEvent::Assignment)))?,
+                        .tx_waking(inbox.wake(InboxEvent::Assignment))?,
                 ),
-                Channel::Hello => Box::new(
-                    open.hello()?
-                        .tx_waking(Some(inbox.wake(InboxEvent::Hello)))?,
-                ),
+                Channel::Hello => Box::new(open.hello()?.tx_waking(inbox.wake(InboxEvent::Hello))?),
             };
             w.insert(ch, tx);
         }

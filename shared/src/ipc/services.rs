@@ -12,9 +12,10 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 
-use super::RunIpc;
 use super::port::Payload;
 use super::topic::{EventService, Inbox, Topic};
+use super::zlink::ZLink;
+use super::{Channel, RunIpc};
 use crate::messages::{Assignment, Command, Hello, HunterState, InboxEvent, Observation};
 use crate::messages::{TargetMsg, TickMsg};
 use crate::transport::{Op, Result, TransportError};
@@ -122,48 +123,87 @@ where
 )]
 struct HalfMade(String);
 
-/// One opener per service of the run, for the process whose node is `node`.
+/// One opener per service of the run, for the process whose node is `node` (or whose Zenoh
+/// session is `link`).
 pub(crate) struct Services<'a> {
     run: &'a RunIpc,
-    node: &'a Node<ipc::Service>,
+    on: On<'a>,
+}
+
+/// What a process opens its services through.
+#[derive(Clone, Copy)]
+enum On<'a> {
+    Ipc(&'a Node<ipc::Service>),
+    Zenoh(&'a ZLink),
 }
 
 impl<'a> Services<'a> {
     pub(crate) fn new(run: &'a RunIpc, node: &'a Node<ipc::Service>) -> Self {
-        Self { run, node }
+        Self {
+            run,
+            on: On::Ipc(node),
+        }
+    }
+
+    /// The same services over Zenoh, through `link`.
+    pub(crate) fn zenoh(run: &'a RunIpc, link: &'a ZLink) -> Self {
+        Self {
+            run,
+            on: On::Zenoh(link),
+        }
     }
 
     /// `world/tick` (+ its event): the world writes; hunters, coordinator and monitor read;
     /// the newest tick is kept for a restarted agent.
     pub(crate) fn tick(&self) -> Result<Topic<TickMsg>> {
         let n = self.run.hunters;
-        let topic = self.pubsub(names::TICK, Limits::one_writer_with_history(n + 1))?;
-        Ok(topic.woken_by(names::TICK, self.event(names::TICK, 2, n + 3)?))
+        let l = Limits::one_writer_with_history(n + 1);
+        let topic = self.pubsub(names::TICK, Channel::Tick, l)?;
+        match self.on {
+            On::Ipc(_) => Ok(topic.woken_by(names::TICK, self.event(names::TICK, 2, n + 3)?)),
+            On::Zenoh(_) => Ok(topic),
+        }
     }
 
     /// `world/target`: the world writes, the coordinator reads.
     pub(crate) fn target(&self) -> Result<Topic<TargetMsg>> {
-        self.pubsub(names::TARGET, Limits::one_writer(1))
+        self.pubsub(names::TARGET, Channel::Target, Limits::one_writer(1))
     }
 
     /// `world/obs/<i>`: the world writes, hunter i reads (a restarted one gets the newest).
     pub(crate) fn obs(&self, i: usize) -> Result<Topic<Observation>> {
-        self.pubsub(&names::obs(i), Limits::one_writer_with_history(1))
+        self.pubsub(
+            &names::obs(i),
+            Channel::Obs(i as u16),
+            Limits::one_writer_with_history(1),
+        )
     }
 
     /// `hunter/<i>/cmd`: hunter i writes, the world reads.
     pub(crate) fn cmd(&self, i: usize) -> Result<Topic<Command>> {
-        self.pubsub(&names::cmd(i), Limits::one_writer(1))
+        self.pubsub(
+            &names::cmd(i),
+            Channel::Cmd(i as u16),
+            Limits::one_writer(1),
+        )
     }
 
     /// `hunter/<i>/state`: hunter i writes; the other hunters and the coordinator read.
     pub(crate) fn state(&self, i: usize) -> Result<Topic<HunterState>> {
-        self.pubsub(&names::state(i), Limits::one_writer(self.run.hunters))
+        self.pubsub(
+            &names::state(i),
+            Channel::State(i as u16),
+            Limits::one_writer(self.run.hunters),
+        )
     }
 
     /// `coord/assign`: the coordinator writes; hunters and the world read.
     pub(crate) fn assign(&self) -> Result<Topic<Assignment>> {
-        self.pubsub(names::ASSIGN, Limits::one_writer(self.run.hunters + 1))
+        self.pubsub(
+            names::ASSIGN,
+            Channel::Assign,
+            Limits::one_writer(self.run.hunters + 1),
+        )
     }
 
     /// `run/hello`: every agent writes, the world reads.
@@ -175,16 +215,23 @@ impl<'a> Services<'a> {
             buffer: 2 * n + 8,
             history: 0,
         };
-        self.pubsub(names::HELLO, l)
+        self.pubsub(names::HELLO, Channel::Hello, l)
     }
 
     /// `world/inbox` (event only): every agent wakes the world.
     pub(crate) fn inbox(&self) -> Result<Inbox> {
         let n = self.run.hunters;
-        Ok(Inbox(self.event(names::INBOX, n + 3, 2)?))
+        match self.on {
+            On::Ipc(_) => Ok(Inbox::Ipc(self.event(names::INBOX, n + 3, 2)?)),
+            On::Zenoh(link) => Ok(Inbox::Zenoh(link.clone())),
+        }
     }
 
-    fn pubsub<T: Payload>(&self, name: &str, l: Limits) -> Result<Topic<T>> {
+    fn pubsub<T: Payload>(&self, name: &str, ch: Channel, l: Limits) -> Result<Topic<T>> {
+        let node = match self.on {
+            On::Ipc(node) => node,
+            On::Zenoh(link) => return Ok(Topic::zenoh(name, link, ch, l.history > 0)),
+        };
         let service = service_name(name)?;
         let half_made = |e: &PublishSubscribeOpenOrCreateError| {
             matches!(
@@ -195,8 +242,7 @@ impl<'a> Services<'a> {
             )
         };
         let pubsub = retry_open(name, half_made, || {
-            self.node
-                .service_builder(&service)
+            node.service_builder(&service)
                 .publish_subscribe::<T>()
                 .max_publishers(l.publishers)
                 .max_subscribers(l.subscribers)
@@ -212,6 +258,13 @@ impl<'a> Services<'a> {
     /// Every event service of a run sends [`InboxEvent::NotifierDead`] when a dead notifier
     /// is cleaned up.
     fn event(&self, name: &str, notifiers: usize, listeners: usize) -> Result<EventService> {
+        let On::Ipc(node) = self.on else {
+            return Err(TransportError::on(
+                Op::Open,
+                name,
+                "no event service over Zenoh",
+            ));
+        };
         let service = service_name(name)?;
         let half_made = |e: &EventOpenOrCreateError| {
             matches!(
@@ -220,8 +273,7 @@ impl<'a> Services<'a> {
             )
         };
         retry_open(name, half_made, || {
-            self.node
-                .service_builder(&service)
+            node.service_builder(&service)
                 .event()
                 .max_notifiers(notifiers)
                 .max_listeners(listeners)

@@ -3,11 +3,8 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
-
-use super::RunIpc;
 use super::port::{Rx, Tx, Waiter, spin, spin_for};
-use super::services::Services;
+use super::{Member, NodeStates, RunIpc, Way};
 use crate::clock::monotonic_ns;
 use crate::messages::{Assignment, Command, Hello, Observation, TargetMsg, TickMsg};
 use crate::transport::{self, TransportError, WorldPort};
@@ -24,13 +21,14 @@ pub struct WorldEndpoint {
     inbox: Waiter,
     /// Commands whose id did not match their topic (dropped).
     rejected: u64,
-    _node: Node<ipc::Service>,
+    run: RunIpc,
+    member: Member,
 }
 
 impl WorldEndpoint {
-    pub fn open(run: &RunIpc) -> Result<Self, TransportError> {
-        let node = run.node("world")?;
-        let open = Services::new(run, &node);
+    pub fn open(run: &RunIpc, way: &Way) -> Result<Self, TransportError> {
+        let member = Member::join(run, way, "world")?;
+        let open = member.services(run);
         let hunters = 0..run.hunters;
         Ok(Self {
             tick: open.tick()?.tx()?,
@@ -46,18 +44,27 @@ impl WorldEndpoint {
                 .map(|i| open.cmd(i)?.rx())
                 .collect::<Result<_, _>>()?,
             rejected: 0,
-            _node: node,
+            run: run.clone(),
+            member,
         })
     }
 
     /// Delivers the tick in progress (and hunter `hunter`'s observation) to agents that
     /// subscribed after it was published — a restarted agent — and wakes them.
     pub fn reconnect(&self, hunter: Option<usize>) -> transport::Result<()> {
-        self.tick.update_connections()?;
+        let reader = hunter.map_or(crate::AgentId::Coordinator, crate::AgentId::Hunter);
+        let reader = reader.to_string();
+        // The observation first: a hunter takes it in on the wake-up of the tick.
         if let Some(p) = hunter.and_then(|i| self.obs.get(i)) {
-            p.update_connections()?;
+            p.update_connections(&reader)?;
         }
+        self.tick.update_connections(&reader)?;
         self.tick.wake()
+    }
+
+    /// Who is alive in the run.
+    pub fn nodes(&self) -> transport::Result<NodeStates> {
+        self.member.nodes(&self.run)
     }
 
     /// Hellos received since the last call.
@@ -87,9 +94,9 @@ impl WorldEndpoint {
         self.inbox.sleep_until(deadline)
     }
 
-    /// Commands dropped because their id was not their topic's.
+    /// Commands dropped because their id was not their topic's, and frames refused.
     pub fn rejected(&self) -> u64 {
-        self.rejected
+        self.rejected + self.member.rejected_frames()
     }
 }
 

@@ -89,12 +89,7 @@ impl WorldProcess {
             // The plan is the one truth, whatever either side saw before: the launcher kills
             // the victim if its process runs (alive, if given up as silent) and brings it back
             // at the respawn's tick in any case. A victim dead already is dead at once here.
-            await_death(
-                &self.run,
-                victim,
-                &self.ep,
-                (PLANNED_FAULT_WAIT, &self.stop),
-            )?;
+            await_death(victim, &self.ep, (PLANNED_FAULT_WAIT, &self.stop))?;
             lose(&mut self.task, victim, "planned kill", &mut self.rec)?;
             if victim == AgentId::Coordinator {
                 // The launcher restarts it at once: hold until it is up, and wait for it.
@@ -164,13 +159,7 @@ impl WorldProcess {
             // Something is late: is its process still there?
             if waited >= SWEEP_AFTER && last_sweep.elapsed() >= SWEEP_AFTER {
                 let (hunters, assignment) = self.task.missing();
-                sweep(
-                    &self.run,
-                    &mut self.task,
-                    &mut self.rec,
-                    hunters,
-                    assignment,
-                )?;
+                sweep(&self.ep, &mut self.task, &mut self.rec, hunters, assignment)?;
                 last_sweep = Instant::now();
                 continue;
             }

@@ -188,6 +188,7 @@ impl Hosted {
             scenario: self.scenario.clone(),
             deadline_ms: self.start.deadline_ms,
             spin_us: 0,
+            router: None,
             clock: RunClock::from_origin(origin.max(0) as u64),
             log_dir: Some(logs),
             foreign: self.foreign(origin.max(0) as u64),
