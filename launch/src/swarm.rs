@@ -44,7 +44,7 @@ pub struct SwarmOptions {
     /// The low-latency wait of the agents started here: how long (µs) a wait spins on its
     /// topics before it sleeps on their wake-up; 0, the default, sleeps at once.
     pub spin_us: u64,
-    /// `--transport zenoh`: every agent a Zenoh peer of a router in the launcher, on the
+    /// `--transport zenoh`: every agent a Zenoh client of a router in the launcher, on the
     /// loopback, instead of iceoryx2.
     pub over_zenoh: bool,
 }

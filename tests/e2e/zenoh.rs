@@ -1,4 +1,4 @@
-//! `--transport zenoh`: the same swarm, every agent a Zenoh peer of the launcher's router on
+//! `--transport zenoh`: the same swarm, every agent a Zenoh client of the launcher's router on
 //! the loopback. Lockstep flies the same bytes as in process and as iceoryx2, and a killed
 //! agent is found dead through its liveliness token and brought back as over iceoryx2.
 
