@@ -51,14 +51,9 @@ fn zenoh_lockstep_is_byte_identical_to_inproc() {
 #[test]
 fn a_killed_zenoh_hunter_is_detected_and_respawned_like_an_iceoryx2_one() {
     let tmp = TempDir::new("zenoh-respawn");
-    let args = [
-        "run",
-        "scenario2",
-        "--kill",
-        "hunter-1@5",
-        "--respawn-after",
-        "5",
-    ];
+    let args: Vec<&str> = "run scenario2 --kill hunter-1@5 --respawn-after 5"
+        .split(' ')
+        .collect();
     let (_, s) = fly(&args, "zenoh", &tmp.join("zenoh"));
     let ev = events(&tmp.join("zenoh"));
     let lost = ev

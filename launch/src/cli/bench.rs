@@ -135,11 +135,9 @@ pub struct IpcArgs {
     /// Exchanges per wire and size (after a warm-up of 500).
     #[arg(long, default_value_t = 10_000)]
     pub samples: usize,
-    /// The swarm is flown twice: sleeping on events, then with the low-latency wait that spins
-    /// this long (µs) before it sleeps (`swarmhunt run --spin-us`).
-    #[arg(long, value_name = "US", default_value_t = 50,
-          value_parser = clap::value_parser!(u64).range(1..=swarmhunt_shared::ipc::MAX_SPIN_US))]
-    pub spin_us: u64,
+    /// The swarm is flown twice: sleeping on events, then with the low-latency wait.
+    #[command(flatten)]
+    pub spin: SpinArg,
     #[arg(long)]
     pub json: bool,
     #[arg(long)]
@@ -187,6 +185,16 @@ pub struct ScaleArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The low-latency wait a bench flies its spinning run with.
+#[derive(Debug, Args)]
+pub struct SpinArg {
+    /// The spinning run's low-latency wait: µs of spin before each sleep (`swarmhunt run
+    /// --spin-us`).
+    #[arg(long, value_name = "US", default_value_t = 50,
+          value_parser = clap::value_parser!(u64).range(1..=swarmhunt_shared::ipc::MAX_SPIN_US))]
+    pub spin_us: u64,
+}
+
 #[derive(Debug, Args)]
 #[command(after_help = TRANSPORTS_EXAMPLES)]
 pub struct TransportsArgs {
@@ -202,10 +210,9 @@ pub struct TransportsArgs {
     /// Rounds over every transport: each figure is the median of its rounds.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=50))]
     pub runs: u64,
-    /// The low-latency wait of the iceoryx2 (low-latency) row: µs of spin before each sleep.
-    #[arg(long, value_name = "US", default_value_t = 50,
-          value_parser = clap::value_parser!(u64).range(1..=swarmhunt_shared::ipc::MAX_SPIN_US))]
-    pub spin_us: u64,
+    /// The iceoryx2 (low-latency) row's wait.
+    #[command(flatten)]
+    pub spin: SpinArg,
     /// Print one JSON document instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -244,7 +251,7 @@ fn transports(a: TransportsArgs) -> Result<(), CliError> {
     let wires = [
         bench::Wire::Inproc,
         bench::Wire::Ipc,
-        bench::Wire::IpcSpin(a.spin_us),
+        bench::Wire::IpcSpin(a.spin.spin_us),
         bench::Wire::Zenoh,
     ];
     let out = a.out.unwrap_or_else(|| default_run_dir("bench-transports"));
@@ -413,7 +420,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
         run.map(|r| (r, t0.elapsed().as_secs_f64(), children_cpu_s() - cpu0))
     };
     let (run, event_wall_s, event_cpu_s) = fly("scenario2", 0)?;
-    let (spun, spun_wall_s, spun_cpu_s) = fly("scenario2-spin", a.spin_us)?;
+    let (spun, spun_wall_s, spun_cpu_s) = fly("scenario2-spin", a.spin.spin_us)?;
     let p50 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p50);
     let p99 = |name: &str| run.summary.hop(name).map_or(f64::NAN, |h| h.p99);
     let spun_p = |name: &str| {
@@ -425,7 +432,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
     let same = std::fs::read(out.join("scenario2/trajectory.csv")).ok()
         == std::fs::read(out.join("scenario2-spin/trajectory.csv")).ok();
     let low_latency = serde_json::json!({
-        "spin_us": a.spin_us,
+        "spin_us": a.spin.spin_us,
         "tick_round_trip_p50_us": spin_rtt_p50,
         "tick_round_trip_p99_us": spin_rtt_p99,
         "tick_overhead_p50_us": spun_p(hop::TICK_OVERHEAD).0,
@@ -463,7 +470,7 @@ fn ipc(a: IpcArgs) -> Result<(), CliError> {
         );
         say!(
             "low-latency wait (spin {} µs, then sleep): tick round trip p50 {:.1} µs, p99 {:.1} µs ({:.2} × sleeping on events); the agents' CPU {:.2} s in {:.2} s against {:.2} s in {:.2} s; trajectory {}",
-            a.spin_us,
+            a.spin.spin_us,
             spin_rtt_p50,
             spin_rtt_p99,
             spin_rtt_p50 / p50(hop::TICK_ROUND_TRIP),
