@@ -16,12 +16,12 @@ use swarmhunt_shared::dodge::Dodge;
 use swarmhunt_shared::domain::{AttitudeCmd, DroneKind, Orders, PeerState, Perception, Track};
 use swarmhunt_shared::geometry::{Vec3, v3};
 use swarmhunt_shared::messages::{STAGE_AVOIDANCE, STAGE_CONTROL, STAGE_PLANNING, STAGE_SENSING};
-use swarmhunt_shared::scenario::{FormationCfg, Scenario};
+use swarmhunt_shared::scenario::{FormationCfg, Replan, Scenario};
 use swarmhunt_shared::seeding;
 
 use crate::avoidance::{Flocking, Neighbour};
 use crate::control::CascadePi;
-use crate::planner::{self, PlanRequest, Planner};
+use crate::planner::{self, KeptPlan, PlanRequest, Planner};
 use crate::sensing::{Estimate, OwnEstimator, TARGET_PROCESS_ACCEL_MPS2, TrackEstimator};
 use crate::timing::StageTimer;
 use keep_clear::segment_clear;
@@ -31,6 +31,10 @@ const STAGING_FRACTION: f64 = 0.9;
 
 /// The fastest a dodge flies (m/s): beyond cruise speed, a walking cylinder must be outrun.
 const DODGE_SPEED_MPS: f64 = 2.5;
+
+/// With `planner.replan = "when_needed"`, a collision-free kept path may come this share of
+/// `planner.margin_m` closer to an obstacle than a new plan would, before it is made again.
+const REPLAN_SLACK: f64 = 0.5;
 
 /// What a hunter decides in one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,6 +115,9 @@ pub struct Hunter {
     /// waypoint, the motion a dodge is judged against.
     kpx: Vec3,
     cruise_speed_mps: f64,
+    /// The plan flown on while it holds, with `planner.replan = "when_needed"`; `None` with
+    /// `every_tick`.
+    kept: Option<KeptPlan>,
 }
 
 impl std::fmt::Debug for Hunter {
@@ -162,6 +169,14 @@ impl Hunter {
             dodging: None,
             kpx: v3(cfg.control.kpx),
             cruise_speed_mps: cfg.planner.cruise_speed_mps,
+            kept: (cfg.planner.replan == Replan::WhenNeeded).then(|| {
+                KeptPlan::new(
+                    v.body_radius_m + cfg.planner.margin_m,
+                    REPLAN_SLACK * cfg.planner.margin_m,
+                    cfg.planner.replan_shift_m,
+                    planner::lookahead_m(&cfg.planner, v.max_speed_mps),
+                )
+            }),
             wake,
             planning_clearance_m: v.body_radius_m + cfg.planner.margin_m,
             pi: CascadePi::new(&cfg.control, v).with_speed_cap(cfg.planner.cruise_speed_mps),
@@ -362,9 +377,25 @@ impl Hunter {
                 self.horizon_s,
             )
         {
+            if let Some(kept) = &mut self.kept {
+                kept.forget();
+            }
             return (goal, false);
         }
         let obstacles = self.plan_obstacles(s);
+        let flown_on = self.kept.as_mut().and_then(|k| {
+            let collides = k.collides();
+            k.waypoint(me, goal, &obstacles).map(|w| (w, collides))
+        });
+        if let Some(((waypoint, tangent_rule), collides)) = flown_on {
+            // A colliding path is flown on only while its first leg is open (see below).
+            if !collides || !self.first_leg_blocked(s, &waypoint) {
+                return (waypoint, tangent_rule);
+            }
+            if let Some(kept) = &mut self.kept {
+                kept.forget();
+            }
+        }
         let plan = self.planner.plan(
             &PlanRequest {
                 start: me,
@@ -375,21 +406,32 @@ impl Hunter {
             },
             &mut self.rng,
         );
-        let first_leg_blocked = !segment_clear(
-            &me,
-            &plan.waypoint,
+        if plan.violation > 0.0 && self.first_leg_blocked(s, &plan.waypoint) {
+            // No way found, and the first leg runs into something: wait here for a plan (the
+            // next tick draws new particles, and moving obstacles move) rather than fly at a
+            // wall and be thrown back by the repulsion. Not kept: waiting on it would wait
+            // forever.
+            if let Some(kept) = &mut self.kept {
+                kept.forget();
+            }
+            (me, plan.tangent_rule)
+        } else {
+            if let Some(kept) = &mut self.kept {
+                kept.keep(&plan, goal, &obstacles);
+            }
+            (plan.waypoint, plan.tangent_rule)
+        }
+    }
+
+    /// Does the straight leg from the hunter to `waypoint` come within 0.1 m of an obstacle?
+    fn first_leg_blocked(&self, s: &Sensed, waypoint: &Vec3) -> bool {
+        !segment_clear(
+            &s.me.position,
+            waypoint,
             &s.obstacles,
             self.body_radius_m + 0.1,
             0.0,
-        );
-        if plan.violation > 0.0 && first_leg_blocked {
-            // No way found, and the first leg runs into something: wait here for a plan (the
-            // next tick draws new particles, and moving obstacles move) rather than fly at a
-            // wall and be thrown back by the repulsion.
-            (me, plan.tangent_rule)
-        } else {
-            (plan.waypoint, plan.tangent_rule)
-        }
+        )
     }
 
     /// Stage 4, flocking avoidance inside the downwash cylinder. The floor repels too: a hunter
@@ -555,5 +597,74 @@ mod tests {
             gap > 0.0,
             "waypoint {w:?} inside the obstacle (gap {gap:.2})"
         );
+    }
+
+    /// `planner.replan = "when_needed"`: the second tick flies on the first tick's plan (no
+    /// random draw, so no swarm run), and a post put across that plan makes a new one.
+    #[test]
+    fn when_needed_a_hunter_flies_on_its_plan_until_it_is_blocked() {
+        let mut cfg = four_hunters();
+        cfg.planner.replan = Replan::WhenNeeded;
+        // The tangent rule would answer the post below without a random draw.
+        cfg.planner.tangent_rule = false;
+        let mut hunter = Hunter::new(&cfg, 0);
+        // The target stands between the hunter and its vertex: the straight line is blocked.
+        let target = still(Vec3::new(0.0, 0.0, 3.0));
+        let at = Vec3::new(6.0, 0.0, 3.0);
+        let orders = go_orders(0, Vec3::new(-3.0, 0.0, 0.0));
+        let fresh = hunter.rng.clone();
+        let first = hunter.step(
+            &seen(1, at, target, Vec::new()),
+            &[],
+            Some(&orders),
+            &mut NoTimer,
+        );
+        assert_ne!(hunter.rng, fresh, "the first tick runs the swarm");
+        assert!(hunter.kept.as_ref().is_some_and(KeptPlan::is_kept));
+        let drawn = hunter.rng.clone();
+        let second = hunter.step(
+            &seen(2, at, target, Vec::new()),
+            &[],
+            Some(&orders),
+            &mut NoTimer,
+        );
+        assert_eq!(hunter.rng, drawn, "the second tick flies on");
+        assert!((second.next_waypoint - first.next_waypoint).norm() < 0.05);
+        // A post on the path ahead: planned anew.
+        let w = first.next_waypoint;
+        let post = Moving::new(
+            Solid::Cylinder {
+                center: Vec3::new(w.x, w.y, 0.0),
+                radius_m: 0.3,
+                height_m: 10.0,
+            },
+            Vec3::zeros(),
+        );
+        hunter.step(
+            &seen(3, at, target, vec![post]),
+            &[],
+            Some(&orders),
+            &mut NoTimer,
+        );
+        assert_ne!(hunter.rng, drawn, "blocked: a new plan");
+
+        // Every tick, as the paper: the second tick plans again.
+        cfg.planner.replan = Replan::EveryTick;
+        let mut paper = Hunter::new(&cfg, 0);
+        paper.step(
+            &seen(1, at, target, Vec::new()),
+            &[],
+            Some(&orders),
+            &mut NoTimer,
+        );
+        let drawn = paper.rng.clone();
+        paper.step(
+            &seen(2, at, target, Vec::new()),
+            &[],
+            Some(&orders),
+            &mut NoTimer,
+        );
+        assert_ne!(paper.rng, drawn);
+        assert!(paper.kept.is_none());
     }
 }

@@ -45,7 +45,8 @@ struct ScenarioEnvelope {
 /// 3: `planner.ranking`, `planner.shortcut`, `control.accel_limit` and the top-level `profile`.
 /// 4: `planner.kind = "leader_follower"` and the `[leader_follower]` section.
 /// 5: the uncertainty keys: `sensing.dropout`, `delay_s`, `own_*`, `[links]`, `[wind]`.
-const SCENARIO_WIRE_VERSION: u32 = 5;
+/// 6: `planner.replan` and `planner.replan_shift_m`.
+const SCENARIO_WIRE_VERSION: u32 = 6;
 
 pub fn encode_scenario(s: &crate::Scenario) -> Result<Vec<u8>, CodecError> {
     encode(&ScenarioEnvelope {

@@ -123,10 +123,10 @@ const SMALL_SCENARIO: &str = "name = \"pin\"\nseed = 3\nduration_s = 1.0\n\
     [[hunters]]\nstart = [1.0, 0.0, 2.0]\n[[hunters]]\nstart = [-1.0, 0.0, 2.0]\n\
     [target]\nstart = [0.0, 0.0, 2.0]\n";
 
-/// The envelope's frame, as bincode 2 `standard()` writes it: the wire version (varint 5, since
-/// the uncertainty keys), then the length of the resolved TOML (varint 0xfb: a u16 follows,
-/// little-endian: 1567).
-const GOLDEN_FRAME_HEX: &str = "05fb1f06";
+/// The envelope's frame, as bincode 2 `standard()` writes it: the wire version (varint 6, since
+/// `planner.replan`), then the length of the resolved TOML (varint 0xfb: a u16 follows,
+/// little-endian: 1611).
+const GOLDEN_FRAME_HEX: &str = "06fb4b06";
 
 /// The resolved TOML the envelope carries, byte for byte (also the run folder's scenario.toml).
 const GOLDEN_RESOLVED_TOML: &str = include_str!("golden/small_scenario.resolved.toml");

@@ -6,6 +6,7 @@
 //! RNG state give the same plan bit for bit. Scratch buffers live in the planner and are reused,
 //! so after the first call a plan allocates only the path it returns.
 
+mod kept;
 pub mod pso;
 pub mod pso_star;
 mod scoring;
@@ -15,6 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::{Solid, Vec3};
 use swarmhunt_shared::scenario::{PlannerCfg, PlannerKind, Ranking};
 
+pub use kept::KeptPlan;
 pub use pso::{Pso, SteppedPath};
 pub use pso_star::PsoStar;
 #[doc(hidden)]

@@ -15,7 +15,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use super::{AccelLimit, Ranking, Scenario};
+use super::{AccelLimit, Ranking, Replan, Scenario};
 
 /// A named set of settings; `default` changes nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -64,6 +64,11 @@ const PAPER: &[Setting] = &[
         key: "planner.shortcut",
         source: "§2.1: PSO* always optimises (no straight-line shortcut)",
         set: |s| s.planner.shortcut = false,
+    },
+    Setting {
+        key: "planner.replan",
+        source: "§2.1, Fig. 13: a new plan every control period",
+        set: |s| s.planner.replan = Replan::EveryTick,
     },
     Setting {
         key: "planner.obstacle_horizon_s",
@@ -235,6 +240,7 @@ mod tests {
         assert_eq!(s.control.accel_limit, AccelLimit::PerAxis);
         assert_eq!(s.planner.ranking, Ranking::Cost);
         assert!(!s.planner.shortcut);
+        assert_eq!(s.planner.replan, Replan::EveryTick);
         assert_eq!(s.planner.obstacle_horizon_s, 0.0);
         assert_eq!(s.planner.cruise_speed_mps, s.vehicle.max_speed_mps);
         assert!(!s.formation.staging);

@@ -162,6 +162,28 @@ pub struct PlannerCfg {
     /// C_vio = 0), so the plan is the same either way; off, the swarm runs anyway and spends its
     /// time and its random draws (later plans then differ).
     pub shortcut: bool,
+    /// When a hunter plans anew (beyond the paper, which plans every control period; see
+    /// docs/deviations.md). `every_tick`: every period; `when_needed`: a collision-free plan is
+    /// flown on until the goal moves `replan_shift_m` from where it ends, the hunter strays
+    /// `replan_shift_m` off it, or what is left of it is no longer clear of the obstacles as
+    /// sensed (`agents/src/planner/kept.rs`). `when_needed` makes about half the plans, and
+    /// 100 seeds each of `clutter-move08`, `team-12`, `team-20` and `evader-walkers` (and
+    /// held-out seeds 1001–1100 of the last) succeed as often as with `every_tick` (the issue-32
+    /// note in docs has the table).
+    pub replan: Replan,
+    /// See `replan` (m).
+    pub replan_shift_m: f64,
+}
+
+/// When a hunter plans anew (`planner.replan`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Replan {
+    /// Every control period, as the paper.
+    EveryTick,
+    /// When the goal has moved, the hunter strayed, or the path is no longer clear.
+    #[default]
+    WhenNeeded,
 }
 
 /// How a planner compares two candidate paths (`planner.ranking`).
@@ -196,6 +218,8 @@ impl Default for PlannerCfg {
             obstacle_horizon_s: 2.0,
             ranking: Ranking::FeasibleFirst,
             shortcut: true,
+            replan: Replan::WhenNeeded,
+            replan_shift_m: 0.5,
         }
     }
 }

@@ -65,6 +65,7 @@ impl Check<'_> {
             MAX_HORIZON_S,
             " s",
         )?;
+        self.positive("planner.replan_shift_m", p.replan_shift_m)?;
         self.positive("planner.cruise_speed_mps", p.cruise_speed_mps)?;
         self.positive("planner.lookahead_s", p.lookahead_s)
     }
