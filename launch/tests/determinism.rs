@@ -232,7 +232,9 @@ fn clutter_move05_seed_7_twice_is_bit_identical() {
 /// The comparison can fail: one hunter's planner stream moved to another seed is seen.
 #[test]
 fn one_perturbed_hunter_stream_is_detected() {
-    let cfg = short("clutter-move05", Some(7), 30);
+    let mut cfg = short("clutter-move05", Some(7), 30);
+    // Every tick: a hunter that flies on its plan may draw nothing in 30 ticks.
+    cfg.planner.replan = scenario::Replan::EveryTick;
     let (a, _) = fly(&cfg, |_| cfg.seed);
     let (b, _) = fly(&cfg, |i| if i == 2 { cfg.seed + 1 } else { cfg.seed });
     assert_ne!(a, b, "a perturbed hunter stream went unnoticed");

@@ -114,14 +114,13 @@ impl KeptPlan {
     /// Leaves in `rest` the path from the point nearest `me` on, if the plan holds.
     fn holds(&mut self, me: Vec3, goal: Vec3, obstacles: &[PlanObstacle]) -> bool {
         let shift_m = self.shift_m;
-        // Written so that NaN (a goal or a position gone bad) replans.
-        if self.path.len() < 2 || !((goal - self.goal).norm() <= shift_m) {
+        if self.path.len() < 2 || !within((goal - self.goal).norm(), shift_m) {
             return false;
         }
         let Some((seg, near, gap)) = nearest(&self.path[self.from..], &me) else {
             return false;
         };
-        if !(gap <= shift_m) {
+        if !within(gap, shift_m) {
             return false;
         }
         self.from += seg;
@@ -138,6 +137,11 @@ impl KeptPlan {
         let (_, sum) = measure(&self.rest, &self.obs);
         sum <= self.planned_sum
     }
+}
+
+/// `x <= limit`, false for NaN: a goal or a position gone bad replans.
+fn within(x: f64, limit: f64) -> bool {
+    x <= limit
 }
 
 /// The segment of the polyline `path` (≥ 2 points) nearest to `p`: its index, the nearest point
