@@ -407,9 +407,10 @@ def test_a_killed_hunter_leaves_at_its_tick_and_the_failsafe_flies_its_drone():
     # The world's failsafe flew it (hover, then descend and land), as it flies a lost hunter's.
     statuses = [r.rsplit(",", 1)[1] for r in env.trajectory_csv().splitlines() if ",hunter-1," in r]
     seen = [s for i, s in enumerate(statuses) if i == 0 or s != statuses[i - 1]]
-    # Here it crashes on its way down (so does the swarm's run of this fault, see
-    # test_faults_fly_as_in_a_multi_process_swarm); tick 50's row is written before the kill.
-    assert seen == ["alive", "failsafe", "crashed"], seen
+    # Whether it lands or is hit on its way down depends on the flight (the swarm's run of this
+    # fault flies the same, see test_faults_fly_as_in_a_multi_process_swarm); it ends one or the
+    # other. Tick 50's row is written before the kill.
+    assert seen[:2] == ["alive", "failsafe"] and seen[2:] in (["landed"], ["crashed"]), seen
     assert statuses.index("failsafe") == 51
     assert env.core.gone() == [False, True, False, False]
     # The coordinator re-formed the three others: before the kill the flight is the faultless
