@@ -21,8 +21,8 @@ const PACKAGES: &[&str] = &[
 ];
 
 /// The build and the suite together, on a loaded 2-core machine: a cold build of the extension
-/// is most of it.
-const LIMIT: Duration = Duration::from_secs(1500);
+/// is most of it, and it compiles zenoh too since `shared` depends on it.
+const LIMIT: Duration = Duration::from_secs(2100);
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
