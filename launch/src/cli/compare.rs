@@ -197,6 +197,7 @@ fn run_method(
 ) -> Result<MethodRun, CliError> {
     let opts = swarm::SwarmOptions {
         deadline_ms: swarm::DEFAULT_DEADLINE_MS,
+        over_zenoh: transport == Transport::Zenoh,
         ..swarm::SwarmOptions::default()
     };
     let outcome = fly(cfg, &dir, transport, &opts, quiet)?;

@@ -337,14 +337,8 @@ pub(super) fn fly(
     };
     let outcome = match transport {
         Transport::Inproc => engine::run_inproc(cfg, dir, &mut progress)?,
-        Transport::Ipc => swarm::run_ipc(cfg, dir, opts, &mut progress)?,
-        Transport::Zenoh => {
-            let opts = swarm::SwarmOptions {
-                over_zenoh: true,
-                ..opts.clone()
-            };
-            swarm::run_ipc(cfg, dir, &opts, &mut progress)?
-        }
+        // `opts.over_zenoh` says which of the two the swarm flies over.
+        Transport::Ipc | Transport::Zenoh => swarm::run_ipc(cfg, dir, opts, &mut progress)?,
     };
     bar.finish_and_clear();
     Ok(outcome)
