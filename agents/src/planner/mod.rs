@@ -309,9 +309,16 @@ pub(crate) fn point_at_arc_length(path: &[Vec3], dist: f64) -> Vec3 {
 }
 
 /// `x` limited to `lo..=hi` without `f64::clamp`'s panic on an inverted range (gives `hi` then).
+/// Strictly inside, `max`/`min` give `x` back unchanged, so two plain comparisons settle the
+/// common case; `max`/`min` and their NaN rules run only at or beyond the limits (the planners
+/// clamp every sample of every path they score).
 #[inline]
 pub(crate) fn clampf(x: f64, lo: f64, hi: f64) -> f64 {
-    x.max(lo).min(hi)
+    if x > lo && x < hi {
+        x
+    } else {
+        x.max(lo).min(hi)
+    }
 }
 
 /// `p` limited to the box `lo..=hi` per axis.
