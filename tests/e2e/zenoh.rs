@@ -1,13 +1,19 @@
 //! `--transport zenoh`: the same swarm, every agent a Zenoh client of the launcher's router on
-//! the loopback. Lockstep flies the same bytes as in process and as iceoryx2, and a killed
-//! agent is found dead through its liveliness token and brought back as over iceoryx2.
+//! the loopback. Lockstep flies the same bytes as in process and as iceoryx2, a killed agent is
+//! found dead through its liveliness token and brought back as over iceoryx2, real time keeps
+//! time, and what a stranger on the router sends is refused and counted.
 
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+use swarmhunt_shared::ipc::{Channel, names, push_frame};
+use swarmhunt_shared::messages::{Command as Cmd, HunterState};
+use zenoh::Wait;
+use zerocopy::IntoBytes;
 
 use crate::support::{
-    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, ok,
-    run_with_summary,
+    RunGuard, TempDir, assert_nothing_left, events, first_event, last_assignment, ok, pids, run_id,
+    run_with_summary, start,
 };
 
 const LIMIT: Duration = Duration::from_secs(180);
@@ -147,4 +153,153 @@ fn bench_transports_has_a_row_per_transport_with_its_figures() {
     assert_eq!(bad.status.code(), Some(2));
     let err = String::from_utf8_lossy(&bad.stderr);
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+}
+
+/// Real time over Zenoh keeps time as over iceoryx2: scenario1 for 20 s captures, with a tick
+/// jitter for every tick and the run taking about as long as it simulates.
+#[test]
+fn zenoh_realtime_captures_and_reports_jitter() {
+    let tmp = TempDir::new("zenoh-realtime");
+    let dir = tmp.join("run");
+    let args = ["run", "scenario1", "--mode", "realtime", "--duration", "20"];
+    let (_, s) = fly(&args, "zenoh", &dir);
+    assert_eq!(s["transport"], "zenoh");
+    assert_eq!(s["mode"], "realtime");
+    assert_eq!(s["captured"], true, "{s:#}");
+    assert_eq!(s["collisions"], 0);
+    assert_eq!(s["rejected_messages"], 0);
+    let jitter = &s["latency_us"]["tick_jitter"];
+    assert_eq!(jitter["count"], 200, "{s:#}");
+    for k in ["p50", "p99", "max"] {
+        let v = jitter[k].as_f64().expect("number");
+        assert!(v.is_finite() && v >= 0.0, "{k} = {v}");
+    }
+    for hop in ["tick_delivery", "command_delivery", "assignment_delivery"] {
+        assert!(
+            s["latency_us"][hop]["count"]
+                .as_u64()
+                .is_some_and(|n| n > 0),
+            "no {hop} over zenoh: {s:#}"
+        );
+    }
+    let rtf = s["real_time_factor"].as_f64().expect("rtf");
+    assert!((0.5..1.2).contains(&rtf), "real-time factor {rtf}");
+    assert_nothing_left(&dir);
+}
+
+/// The `--zenoh LOCATOR` a run's hunter was started with: the run's router.
+fn router_of(dir: &Path, start_at: Instant) -> String {
+    loop {
+        assert!(
+            start_at.elapsed() < Duration::from_secs(20),
+            "watchdog: no hunter with a locator"
+        );
+        if dir.join("pids.json").exists()
+            && let Some((_, pid)) = pids(dir).into_iter().find(|(n, _)| n == "hunter-0")
+            && let Ok(cmdline) = std::fs::read(format!("/proc/{pid}/cmdline"))
+        {
+            let args: Vec<String> = cmdline
+                .split(|b| *b == 0)
+                .map(|a| String::from_utf8_lossy(a).into_owned())
+                .collect();
+            if let Some(at) = args.iter().position(|a| a == "--zenoh") {
+                return args[at + 1].clone();
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A rogue Zenoh client of the run's router, on the world's command key of hunter 0, once a
+/// millisecond: bytes that are no frame, a frame of another channel (a hunter state), and a
+/// well-formed command frame holding NaN. The run flies the same bytes as in process and counts
+/// what it refused.
+#[test]
+fn a_rogue_zenoh_client_changes_nothing() {
+    let tmp = TempDir::new("zenoh-rogue");
+    let dir = tmp.join("run");
+    let twin = tmp.join("twin");
+    let args = ["run", "scenario2", "--duration", "120"];
+    fly(&args, "inproc", &twin);
+    let _guard = RunGuard::new(&dir);
+    let mut all = args.to_vec();
+    all.extend([
+        "--transport",
+        "zenoh",
+        "-q",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    let mut child = start(&all);
+    let start_at = Instant::now();
+    let locator = router_of(&dir, start_at);
+    let id = run_id(&dir).expect("the run id is in the first event");
+    let mut c = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", "\"client\"".to_string()),
+        ("scouting/multicast/enabled", "false".into()),
+        ("connect/endpoints", format!("[\"{locator}\"]")),
+    ] {
+        c.insert_json5(key, &value).expect("rogue config");
+    }
+    let session = zenoh::open(c).wait().expect("the rogue connects");
+    let key = format!("swarmhunt/local/{id}/{}", names::cmd(0));
+    let publisher = session
+        .declare_publisher(key)
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .wait()
+        .expect("the rogue's publisher");
+    let frame = |ch: Channel, bytes: &[u8]| {
+        let mut f = Vec::new();
+        push_frame(&mut f, ch, bytes);
+        f
+    };
+    let nan = Cmd {
+        id: 0,
+        roll: f64::NAN,
+        thrust_n: 14.7,
+        ..Cmd::default()
+    };
+    let rogue = [
+        vec![0xde, 0xad, 0xbe, 0xef],
+        frame(Channel::State(0), HunterState::default().as_bytes()),
+        frame(Channel::Cmd(0), nan.as_bytes()),
+    ];
+    let mut sent = 0u64;
+    loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            assert!(status.success(), "{status:?}");
+            break;
+        }
+        assert!(start_at.elapsed() < LIMIT, "watchdog: run never ended");
+        // Only what the world's subscriber was there to take counts as sent.
+        if publisher
+            .matching_status()
+            .wait()
+            .is_ok_and(|m| m.matching())
+        {
+            for body in &rogue {
+                publisher.put(body.clone()).wait().expect("the rogue puts");
+                sent += 1;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    drop(publisher);
+    drop(session);
+    assert!(
+        same_file(&dir.join("trajectory.csv"), &twin.join("trajectory.csv")),
+        "the rogue changed the trajectory"
+    );
+    let s = crate::support::summary(&dir);
+    let rejected = s["rejected_messages"].as_u64().expect("rejected");
+    assert!(sent >= 30, "the rogue reached nobody: {sent} sent");
+    // What reached the world before it stopped was dropped and counted; what was on its way
+    // when it stopped, or went out before its subscriber was known everywhere, was not.
+    assert!(
+        rejected <= sent && 2 * rejected >= sent,
+        "sent {sent}, rejected {rejected}"
+    );
+    assert_eq!(s["captured"], true);
+    assert_nothing_left(&dir);
 }
