@@ -117,17 +117,30 @@ impl Dodge {
         if self.judge(position, velocity, meant, &threat).clearance >= needed {
             return None;
         }
-        let cost = |w: Vec3| {
-            let j = self.judge(position, velocity, w, around);
-            CLEARANCE_WEIGHT * (self.margin_m - j.clearance).max(0.0)
-                + WAKE_WEIGHT * j.wake_s
-                + (w - meant).norm()
-                + previous.map_or(0.0, |p| CONTINUITY_WEIGHT * (w - p).norm())
+        // The cost of `w`, or `None` once it is certain not to be below `best`: its last two
+        // terms are known before the path is judged, and the judged ones only grow along it
+        // (the clearance only falls, the wake time only adds up), so any partial sum, rounded
+        // as the whole is, is no more than the whole. What is left out could never be chosen.
+        let cost = |w: Vec3, best: f64| {
+            let away = (w - meant).norm();
+            let turn = previous.map_or(0.0, |p| CONTINUITY_WEIGHT * (w - p).norm());
+            let total = |j: &Judged| {
+                CLEARANCE_WEIGHT * (self.margin_m - j.clearance).max(0.0)
+                    + WAKE_WEIGHT * j.wake_s
+                    + away
+                    + turn
+            };
+            if away + turn >= best {
+                return None;
+            }
+            let j = self.judge_within(position, velocity, w, around, |j| total(j) >= best)?;
+            Some(total(&j))
         };
-        let mut best = (cost(meant), meant);
-        for w in previous.into_iter().chain(self.fan()) {
-            let c = cost(w);
-            if c < best.0 {
+        let mut best = (f64::INFINITY, meant);
+        for w in std::iter::once(meant).chain(previous).chain(self.fan()) {
+            if let Some(c) = cost(w, best.0)
+                && (c < best.0 || best.0 == f64::INFINITY && w == meant)
+            {
                 best = (c, w);
             }
         }
@@ -182,11 +195,11 @@ impl Dodge {
         let speeds = [0.3, 0.6, 1.0].map(|f| f * self.max_speed_mps);
         let climbs = [0.0, 0.3, -0.3].map(|f| f * self.max_speed_mps);
         let level = (0..HEADINGS).flat_map(move |h| {
-            let a = std::f64::consts::TAU * h as f64 / HEADINGS as f64;
+            let (sin, cos) = (std::f64::consts::TAU * h as f64 / HEADINGS as f64).sin_cos();
             speeds.into_iter().flat_map(move |s| {
                 climbs
                     .into_iter()
-                    .map(move |c| Vec3::new(s * a.cos(), s * a.sin(), c))
+                    .map(move |c| Vec3::new(s * cos, s * sin, c))
             })
         });
         let vertical = [0.3, 0.6, -0.3, -0.6].map(|f| Vec3::new(0.0, 0.0, f * self.max_speed_mps));
@@ -206,6 +219,22 @@ impl Dodge {
     /// The least clearance over the horizon of the path that flies `w`, and the time it spends
     /// in other drones' wakes.
     fn judge(&self, position: Vec3, velocity: Vec3, w: Vec3, around: &Surroundings) -> Judged {
+        match self.judge_within(position, velocity, w, around, |_| false) {
+            Some(j) => j,
+            None => unreachable!("a judge that never gives up"),
+        }
+    }
+
+    /// [`Dodge::judge`], given up (`None`) as soon as `give_up` says so of what is judged so
+    /// far: the least clearance of the samples up to now, their wake time.
+    fn judge_within(
+        &self,
+        position: Vec3,
+        velocity: Vec3,
+        w: Vec3,
+        around: &Surroundings,
+        give_up: impl Fn(&Judged) -> bool,
+    ) -> Option<Judged> {
         let samples = (self.horizon_s / SAMPLE_S).ceil().max(1.0) as usize;
         // A drone that is already near a wall (or still on the ground) is not blamed for it:
         // the walls are moved out so that where it is now keeps the margin, and only coming
@@ -238,8 +267,11 @@ impl Dodge {
                 }
             }
             judged.clearance = judged.clearance.min(c);
+            if give_up(&judged) {
+                return None;
+            }
         }
-        judged
+        Some(judged)
     }
 
     fn wall_clearance(&self, x: Vec3) -> f64 {
@@ -454,5 +486,92 @@ mod tests {
         assert!((a.norm() - d.max_accel_mps2).abs() < 1e-9);
         let a = d.accel(Vec3::zeros(), Vec3::new(0.3, 0.0, 0.0));
         assert!((a.x - 1.0).abs() < 1e-9);
+    }
+
+    /// `choose` as it was before candidates could be given up on: every candidate judged to
+    /// the end, the cheapest kept (the first of equals).
+    fn choose_exhaustively(
+        d: &Dodge,
+        position: Vec3,
+        velocity: Vec3,
+        meant: Vec3,
+        previous: Option<Vec3>,
+        around: &Surroundings,
+    ) -> Option<Vec3> {
+        let fastest = [velocity, meant, previous.unwrap_or_default()]
+            .iter()
+            .map(|v| v.norm())
+            .fold(FAN_SPEED_BOUND * d.max_speed_mps, f64::max);
+        let (obstacles, drones) = d.within_reach(position, fastest, around);
+        let around = &Surroundings {
+            obstacles: &obstacles,
+            drones: &drones,
+            walls: around.walls,
+        };
+        let walking: Vec<Moving> = obstacles
+            .iter()
+            .filter(|o| o.is_moving())
+            .copied()
+            .collect();
+        if walking.is_empty() {
+            return None;
+        }
+        let threat = Surroundings {
+            obstacles: &walking,
+            drones: &[],
+            walls: false,
+        };
+        let needed = if previous.is_some() { d.margin_m } else { 0.0 };
+        if d.judge(position, velocity, meant, &threat).clearance >= needed {
+            return None;
+        }
+        let cost = |w: Vec3| {
+            let j = d.judge(position, velocity, w, around);
+            CLEARANCE_WEIGHT * (d.margin_m - j.clearance).max(0.0)
+                + WAKE_WEIGHT * j.wake_s
+                + (w - meant).norm()
+                + previous.map_or(0.0, |p| CONTINUITY_WEIGHT * (w - p).norm())
+        };
+        let mut best = (cost(meant), meant);
+        for w in previous.into_iter().chain(d.fan()) {
+            let c = cost(w);
+            if c < best.0 {
+                best = (c, w);
+            }
+        }
+        Some(best.1)
+    }
+
+    fn vec3(range: f64) -> impl proptest::strategy::Strategy<Value = Vec3> {
+        use proptest::prelude::*;
+        (-range..range, -range..range, -range..range).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
+        /// Giving candidates up once they cannot win picks what judging all of them picks.
+        #[test]
+        fn the_pruned_search_picks_what_the_full_one_picks(
+            walkers in proptest::collection::vec((vec3(3.0), vec3(1.0)), 1..5),
+            drones in proptest::collection::vec((vec3(3.0), vec3(1.0)), 0..4),
+            velocity in vec3(2.0),
+            meant in vec3(2.0),
+            previous in proptest::option::of(vec3(2.0)),
+        ) {
+            let d = dodge();
+            let position = Vec3::new(0.0, 0.0, 5.0);
+            let obstacles: Vec<Moving> = walkers
+                .iter()
+                .map(|(p, v)| cylinder(p.x, p.y, v.x, v.y))
+                .collect();
+            let drones: Vec<Drone> = drones
+                .iter()
+                .map(|(p, v)| Drone { position: position + p, velocity: *v })
+                .collect();
+            let around = Surroundings { obstacles: &obstacles, drones: &drones, walls: true };
+            let want = choose_exhaustively(&d, position, velocity, meant, previous, &around);
+            let got = d.choose(position, velocity, meant, previous, &around);
+            proptest::prop_assert_eq!(got.map(|v| v.map(f64::to_bits)), want.map(|v| v.map(f64::to_bits)));
+        }
     }
 }

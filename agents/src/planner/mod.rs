@@ -273,10 +273,41 @@ impl Inflated {
             || lo.z > self.hi.z)
     }
 
-    /// Eq 7's term for one segment: max(1 − d/r_k, 0), with a box reject first.
+    /// Eq 7's term for one segment: max(1 − d/r_k, 0), with a box reject first and, for a
+    /// cylinder, a second one on the ground plane: the segment's distance to the axis is at
+    /// least its shadow's distance to the axis's foot, so a shadow clear of the radius by a
+    /// margin far above any rounding means the term is the 0 the full distance would give.
     #[inline]
     fn violation(&self, p: &Vec3, q: &Vec3) -> f64 {
         if !self.box_meets(&p.inf(q), &p.sup(q)) {
+            return 0.0;
+        }
+        self.violation_in_box(p, q)
+    }
+
+    /// [`Inflated::violation`] of a segment with finite ends: there its box misses this box
+    /// exactly when both ends lie beyond the same face, which plain comparisons tell without
+    /// `inf`/`sup` and their NaN rules.
+    #[inline]
+    fn violation_finite(&self, p: &Vec3, q: &Vec3) -> f64 {
+        let (lo, hi) = (&self.lo, &self.hi);
+        let beyond = (p.x < lo.x && q.x < lo.x)
+            || (p.y < lo.y && q.y < lo.y)
+            || (p.z < lo.z && q.z < lo.z)
+            || (p.x > hi.x && q.x > hi.x)
+            || (p.y > hi.y && q.y > hi.y)
+            || (p.z > hi.z && q.z > hi.z);
+        if beyond {
+            return 0.0;
+        }
+        self.violation_in_box(p, q)
+    }
+
+    /// Eq 7's term of a segment whose box meets this one's.
+    #[inline]
+    fn violation_in_box(&self, p: &Vec3, q: &Vec3) -> f64 {
+        let r2 = self.radius * self.radius;
+        if !self.sphere && shadow_dist2(p, q, &self.a) > r2 * (1.0 + 1e-9) + 1e-9 {
             return 0.0;
         }
         let d2 = segment_segment_dist2(p, q, &self.a, &self.b);
@@ -342,6 +373,22 @@ pub(crate) fn hold_plan(at: Vec3) -> Plan {
         tangent_rule: false,
         evaluations: 0,
     }
+}
+
+/// Squared distance on the ground plane from the segment p–q's shadow to the point `c`'s.
+/// NaN (never above a bound) when an end is not finite.
+#[inline]
+fn shadow_dist2(p: &Vec3, q: &Vec3, c: &Vec3) -> f64 {
+    let (dx, dy) = (q.x - p.x, q.y - p.y);
+    let (cx, cy) = (c.x - p.x, c.y - p.y);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        clampf((cx * dx + cy * dy) / len2, 0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (ex, ey) = (dx * t - cx, dy * t - cy);
+    ex * ex + ey * ey
 }
 
 /// Squared distance between segments p1–q1 and p2–q2 (closest points by clamped parameters; the
@@ -440,6 +487,72 @@ mod tests {
             center: Vec3::new(x, y, 0.0),
             radius: r,
             height: h,
+        }
+    }
+
+    /// Eq 7's term as it was first written: the box reject, then the full distance.
+    fn plain_violation(o: &Inflated, p: &Vec3, q: &Vec3) -> f64 {
+        if !o.box_meets(&p.inf(q), &p.sup(q)) {
+            return 0.0;
+        }
+        let d2 = segment_segment_dist2(p, q, &o.a, &o.b);
+        if d2 >= o.radius * o.radius {
+            0.0
+        } else {
+            1.0 - d2.sqrt() * o.inv_radius
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(3000))]
+        /// The ground-plane reject and the comparison box test change no term by a bit, for
+        /// segments long and very short, grazing a cylinder or a sphere or passing it.
+        #[test]
+        fn the_quick_rejects_change_no_term(
+            (cx, cy, r, h, sphere) in (-3.0..3.0f64, -3.0..3.0f64, 0.05..1.5f64, 0.5..6.0f64, proptest::bool::ANY),
+            (px, py, pz) in (-5.0..5.0f64, -5.0..5.0f64, -1.0..8.0f64),
+            (dx, dy, dz) in (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64),
+            scale in proptest::sample::select(vec![1.0, 1e-3, 1e-7, 1e-12, 0.0]),
+            inflate in 0.0..0.6f64,
+        ) {
+            let o = if sphere {
+                PlanObstacle::Sphere { center: Vec3::new(cx, cy, 3.0), radius: r }
+            } else {
+                cyl(cx, cy, r, h)
+            };
+            let mut obs = Vec::new();
+            inflate_into(&[o], inflate, &mut obs);
+            let o = obs[0];
+            let p = Vec3::new(px, py, pz);
+            let q = p + Vec3::new(dx, dy, dz) * scale;
+            let want = plain_violation(&o, &p, &q).to_bits();
+            proptest::prop_assert_eq!(o.violation(&p, &q).to_bits(), want);
+            proptest::prop_assert_eq!(o.violation_finite(&p, &q).to_bits(), want);
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(3000))]
+        /// The same at the edge: a segment setting out from just inside, on or just outside
+        /// the inflated radius, along the tangent or a little across it, beside the cylinder.
+        #[test]
+        fn the_quick_rejects_change_no_term_at_the_edge(
+            (cx, cy, r, inflate) in (-3.0..3.0f64, -3.0..3.0f64, 0.05..1.5f64, 0.0..0.6f64),
+            theta in 0.0..std::f64::consts::TAU,
+            off in proptest::sample::select(vec![-1e-3, -1e-6, -1e-9, -1e-12, 0.0, 1e-12, 1e-9, 1e-6, 1e-3]),
+            (turn, len, z) in (-0.2..0.2f64, 0.0..2.0f64, 0.2..3.8f64),
+        ) {
+            let mut obs = Vec::new();
+            inflate_into(&[cyl(cx, cy, r, 4.0)], inflate, &mut obs);
+            let o = obs[0];
+            let rho = o.radius * (1.0 + off);
+            let (s, c) = theta.sin_cos();
+            let p = Vec3::new(cx + rho * c, cy + rho * s, z);
+            let (s2, c2) = (theta + std::f64::consts::FRAC_PI_2 + turn).sin_cos();
+            let q = p + Vec3::new(c2, s2, 0.0) * len;
+            let want = plain_violation(&o, &p, &q).to_bits();
+            proptest::prop_assert_eq!(o.violation(&p, &q).to_bits(), want);
+            proptest::prop_assert_eq!(o.violation_finite(&p, &q).to_bits(), want);
         }
     }
 

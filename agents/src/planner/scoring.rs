@@ -61,24 +61,43 @@ pub(crate) fn measure_within(
     // With a few obstacles the boxes cost more than they save (`benches/hot.rs`): one stretch.
     let few = obs.len() <= FEW;
     let per = if few { segments.max(1) } else { STRETCH };
-    let trust_boxes = length.is_finite() && !few;
+    // A finite length means every point is finite: then plain comparisons decide the boxes.
+    let finite = length.is_finite();
+    let trust_boxes = finite && !few;
     let mut violation = 0.0;
+    // `near` holds first the obstacles whose box meets the whole path's (in order), then, after
+    // them, those of the stretch at hand: an obstacle off the path is tested once, not once a
+    // stretch.
+    near.clear();
+    if trust_boxes && !points.is_empty() {
+        let (lo, hi) = box_of(points);
+        near.extend((0..obs.len()).filter(|&k| obs[k].box_meets(&lo, &hi)));
+    } else {
+        near.extend(0..obs.len()); // a few obstacles, or non-finite points: no box to trust
+    }
+    let on_path = near.len();
     for c in 0..segments.div_ceil(per) {
         // Segments c·per .. up to (c + 1)·per: their points.
         let stretch = &points[c * per..=((c + 1) * per).min(segments)];
-        near.clear();
+        near.truncate(on_path);
         if trust_boxes {
-            let (mut lo, mut hi) = (stretch[0], stretch[0]);
-            for p in &stretch[1..] {
-                (lo, hi) = (lo.inf(p), hi.sup(p));
+            let (lo, hi) = box_of(stretch);
+            for i in 0..on_path {
+                let k = near[i];
+                if obs[k].box_meets(&lo, &hi) {
+                    near.push(k);
+                }
             }
-            near.extend((0..obs.len()).filter(|&k| obs[k].box_meets(&lo, &hi)));
         } else {
-            near.extend(0..obs.len()); // a few obstacles, or non-finite points: no box to trust
+            near.extend_from_within(..on_path);
         }
         for w in stretch.windows(2) {
-            for &k in near.iter() {
-                violation += obs[k].violation(&w[0], &w[1]);
+            for &k in &near[on_path..] {
+                violation += if finite {
+                    obs[k].violation_finite(&w[0], &w[1])
+                } else {
+                    obs[k].violation(&w[0], &w[1])
+                };
             }
         }
         if violation > 1e-6
@@ -95,6 +114,23 @@ pub(crate) fn measure_within(
         }
     }
     Some((length, violation))
+}
+
+/// The box of finite `points` (at least one), by plain comparisons: where `inf`/`sup` would
+/// pick between +0 and −0 this may pick the other, which no comparison tells apart.
+fn box_of(points: &[Vec3]) -> (Vec3, Vec3) {
+    let (mut lo, mut hi) = (points[0], points[0]);
+    for p in &points[1..] {
+        for a in 0..3 {
+            if p[a] < lo[a] {
+                lo[a] = p[a];
+            }
+            if p[a] > hi[a] {
+                hi[a] = p[a];
+            }
+        }
+    }
+    (lo, hi)
 }
 
 /// `x < limit`, false for NaN: a NaN length or cost never beats anything.
