@@ -4,6 +4,8 @@
 //! makes a node's inputs independent of message timing (SPEC §3). One hunter's states arrive in
 //! tick order (one publisher, one queue), so anything not newer is rejected.
 
+use std::collections::VecDeque;
+
 use swarmhunt_shared::domain::PeerState;
 use swarmhunt_shared::messages::{HunterState, Window};
 
@@ -21,8 +23,9 @@ pub enum Offer {
 
 #[derive(Debug, Clone)]
 pub struct StateInbox {
-    /// Per hunter: (state, first tick it may be used), oldest first.
-    slots: Vec<Vec<(PeerState, u64)>>,
+    /// Per hunter: (state, first tick it may be used), oldest first. A ring: every hunter's
+    /// state each tick drops the oldest, which a `Vec` would pay for with a move of the rest.
+    slots: Vec<VecDeque<(PeerState, u64)>>,
     /// States kept per hunter: enough that the newest usable one is among them whatever the
     /// delays were (two without any).
     keep: usize,
@@ -36,9 +39,10 @@ impl StateInbox {
 
     /// An inbox for states delayed by up to `max_delay_ticks`.
     pub fn with_delays_up_to(hunters: usize, max_delay_ticks: u64) -> Self {
+        let keep = 2 + max_delay_ticks as usize;
         Self {
-            slots: vec![Vec::new(); hunters],
-            keep: 2 + max_delay_ticks as usize,
+            slots: vec![VecDeque::with_capacity(keep + 1); hunters],
+            keep,
         }
     }
 
@@ -64,9 +68,9 @@ impl StateInbox {
         let Some(usable_from) = link.usable_from(s.id, s.tick) else {
             return Offer::Lost;
         };
-        slot.push((s, usable_from));
+        slot.push_back((s, usable_from));
         if slot.len() > self.keep {
-            slot.remove(0);
+            slot.pop_front();
         }
         Offer::Kept
     }
@@ -75,13 +79,24 @@ impl StateInbox {
     pub fn newest_before(&self, k: u64) -> Vec<Option<PeerState>> {
         self.slots
             .iter()
-            .map(|kept| {
-                kept.iter()
-                    .filter(|(s, usable_from)| s.tick < k && *usable_from <= k)
-                    .map(|(s, _)| *s)
-                    .max_by_key(|s| s.tick)
-            })
+            .map(|kept| Self::newest_of(kept, k))
             .collect()
+    }
+
+    /// [`Self::newest_before`] without the hunters that have none, in hunter order, into `out`
+    /// (cleared first): a hunter asks for it every tick, and a kept buffer saves two vectors.
+    pub fn newest_before_into(&self, k: u64, out: &mut Vec<PeerState>) {
+        out.clear();
+        out.extend(self.slots.iter().filter_map(|kept| Self::newest_of(kept, k)));
+    }
+
+    /// The kept ticks rise from front to back (an older one is rejected), so the newest usable
+    /// state is the last usable one: found from the back, and copied once.
+    fn newest_of(kept: &VecDeque<(PeerState, u64)>, k: u64) -> Option<PeerState> {
+        kept.iter()
+            .rev()
+            .find(|(s, usable_from)| s.tick < k && *usable_from <= k)
+            .map(|(s, _)| *s)
     }
 }
 

@@ -110,6 +110,7 @@ pub struct HunterTask {
     pub lost: Lost,
     scratch_states: Vec<HunterState>,
     scratch_assign: Vec<Assignment>,
+    scratch_neighbours: Vec<PeerState>,
 }
 
 impl HunterTask {
@@ -134,6 +135,7 @@ impl HunterTask {
             lost: Lost::default(),
             scratch_states: Vec::new(),
             scratch_assign: Vec::new(),
+            scratch_neighbours: Vec::new(),
         }
     }
 
@@ -215,8 +217,8 @@ impl HunterTask {
             seen = recall.fill_in(seen);
         }
         // Neighbour states strictly before k; the newest of them.
-        let neighbours: Vec<PeerState> =
-            self.states.newest_before(k).into_iter().flatten().collect();
+        let mut neighbours = std::mem::take(&mut self.scratch_neighbours);
+        self.states.newest_before_into(k, &mut neighbours);
         let orders = self
             .orders
             .iter()
@@ -225,6 +227,7 @@ impl HunterTask {
             .map(|(o, _)| o);
         let decision = self.hunter.step(&seen, &neighbours, orders, timer);
         let epoch = orders.map_or(0, |o| o.epoch);
+        self.scratch_neighbours = neighbours;
         let published = self.publish(k, &decision, epoch, timer);
         port.publish_state(&published.state)?;
         port.publish_command(&published.command)?;
