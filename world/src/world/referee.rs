@@ -28,17 +28,22 @@ impl World {
     pub(super) fn check_collisions(&mut self, t: f64) {
         let body = self.cfg.vehicle.body_radius_m;
         let m = self.uavs.len();
-        // Beyond this (squared, widened far past rounding) two drones are not touching; with no
-        // contact on record such a pair changes nothing, and skipping it skips its square root.
+        // Beyond this (squared, widened far past rounding) two drones are not touching; such a
+        // pair not on record as a contact changes nothing, and skipping it skips its square root.
+        // A crash moves no drone, so the pairs are screened on the positions laid side by side.
         let apart2 = (2.0 * body) * (2.0 * body) * (1.0 + 1e-9) + 1e-12;
+        let mut positions = std::mem::take(&mut self.positions);
+        positions.clear();
+        positions.extend(self.uavs.iter().map(|u| u.state.position));
         for i in 0..m {
+            let p = positions[i];
             for j in i + 1..m {
-                let (a, b) = (&self.uavs[i], &self.uavs[j]);
-                if self.contacts.is_empty()
-                    && (a.state.position - b.state.position).norm_squared() > apart2
+                if (p - positions[j]).norm_squared() > apart2
+                    && (self.contacts.is_empty() || !self.contacts.contains(&(i, j)))
                 {
                     continue;
                 }
+                let (a, b) = (&self.uavs[i], &self.uavs[j]);
                 let d = (a.state.position - b.state.position).norm();
                 let touching = d < 2.0 * body
                     && a.status != UavStatus::Crashed
@@ -66,6 +71,7 @@ impl World {
                 }
             }
         }
+        self.positions = positions;
         for i in 0..m {
             let u = &self.uavs[i];
             if u.status == UavStatus::Crashed {
