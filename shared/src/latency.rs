@@ -147,13 +147,13 @@ pub struct LatencyBook {
 }
 
 impl LatencyBook {
+    /// The agent's name is copied only the first time: a run records a few per hunter a tick.
     pub fn record(&mut self, hop: &'static str, agent: &str, ns: u64) {
-        self.hops
-            .entry(hop)
-            .or_default()
-            .entry(agent.to_string())
-            .or_default()
-            .record_ns(ns);
+        let agents = self.hops.entry(hop).or_default();
+        match agents.get_mut(agent) {
+            Some(h) => h.record_ns(ns),
+            None => agents.entry(agent.to_string()).or_default().record_ns(ns),
+        }
     }
 
     /// Records a one-way latency `recv − sent`, if both stamps are there and plausible.
