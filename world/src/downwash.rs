@@ -120,16 +120,125 @@ pub fn downwash_all(
     v: &VehicleCfg,
     out: &mut Vec<f64>,
 ) {
+    downwash_all_with(model, drones, v, out, &mut DownwashScratch::default());
+}
+
+/// What [`downwash_all_with`] keeps from one call to the next: the drones' order by height,
+/// which a physics step later they are nearly in still.
+#[derive(Debug, Clone, Default)]
+pub struct DownwashScratch {
+    /// Drone indices, lowest first.
+    order: Vec<u32>,
+    /// The drones in that order, each with the reach of its own wake.
+    by_height: Vec<Upper>,
+    /// Induced velocity of each drone.
+    u_h: Vec<f64>,
+    /// Bit j: drone j's wake may reach the drone at hand.
+    near: Vec<u64>,
+}
+
+/// A drone as a maker of wake: where it is, and [`JetReach`]'s bounds for its own tilt alone
+/// (σ = |a_xy|, γ = a_z of its axis), tightened by h ≤ s·σ + r (the horizontal offset from
+/// its axis point plus the distance to the axis): h < (σ + k)s + kc, and
+/// s·(1 − σ(σ + k)) < σkc + dz·a_z. With σ ≤ σ_max ≤ 1 this spare is at least [`JetReach`]'s.
+#[derive(Debug, Clone, Copy)]
+struct Upper {
+    position: Vec3,
+    index: u32,
+    /// A drone at least this far below it (dz = its z − the other's, m) feels nothing.
+    dz_floor: f64,
+    /// S = (`s_offset` + max(dz, 0))·`s_scale`; h < `spread`·S + kc.
+    s_offset: f64,
+    s_scale: f64,
+    spread: f64,
+}
+
+impl Upper {
+    fn new(d: &Rotorcraft, index: u32, kc: f64) -> Self {
+        let k = 3.0 * JET_SPREAD_TAN;
+        let sigma = d.thrust_axis.xy().norm();
+        let spare = 1.0 - sigma * (sigma + k);
+        let dz_min = (JET_MIN_S * spare - sigma * kc) / d.thrust_axis.z;
+        Upper {
+            position: d.position,
+            index,
+            dz_floor: dz_min.min(0.0) - 2e-6,
+            s_offset: sigma * kc,
+            s_scale: 1.0 / spare,
+            spread: sigma + k,
+        }
+    }
+
+    /// The squared horizontal distance from it at and beyond which a drone `dz` below it feels
+    /// nothing (widened by far more than rounding, as [`JetReach`]'s).
+    #[inline]
+    fn horizontal_reach2(&self, dz: f64, kc: f64) -> f64 {
+        let s = (self.s_offset + dz.max(0.0)) * self.s_scale;
+        let h = (self.spread * s + kc) * (1.0 + 1e-9) + 1e-6;
+        h * h
+    }
+}
+
+impl DownwashScratch {
+    /// Sorts the drones by height (insertion sort from the last order: they move little).
+    fn sort(&mut self, drones: &[Rotorcraft], kc: f64) {
+        let n = drones.len();
+        if self.order.len() != n {
+            self.order = (0..n as u32).collect();
+        }
+        let z = |k: u32| drones[k as usize].position.z;
+        for k in 1..n {
+            let mut m = k;
+            while m > 0 && z(self.order[m - 1]).total_cmp(&z(self.order[m])).is_gt() {
+                self.order.swap(m - 1, m);
+                m -= 1;
+            }
+        }
+        self.by_height.clear();
+        let placed = self
+            .order
+            .iter()
+            .map(|&k| Upper::new(&drones[k as usize], k, kc));
+        self.by_height.extend(placed);
+    }
+}
+
+/// [`downwash_all`] with its working memory kept in `scratch`. Where [`JetReach`] bounds the
+/// jet, each drone looks only at the drones higher than the lowest [`Upper`] floor (a range of
+/// the drones sorted by height) and sums the wakes of those within their own reach in index
+/// order, as the reference does: the terms it leaves out are all +0.0, and adding +0.0 changes
+/// a sum of terms ≥ +0 only if it is the first term, which is added when the reference has one.
+pub fn downwash_all_with(
+    model: DownwashModel,
+    drones: &[Rotorcraft],
+    v: &VehicleCfg,
+    out: &mut Vec<f64>,
+    scratch: &mut DownwashScratch,
+) {
     out.clear();
     match model {
         DownwashModel::Off => out.resize(drones.len(), 0.0),
         DownwashModel::Jet => {
-            let u_h: Vec<f64> = drones
-                .iter()
-                .map(|d| induced_velocity(d.thrust_n, v))
-                .collect();
+            scratch.u_h.clear();
+            let u_h = drones.iter().map(|d| induced_velocity(d.thrust_n, v));
+            scratch.u_h.extend(u_h);
             let reach = JetReach::new(drones, v);
-            out.extend((0..drones.len()).map(|i| jet_on(i, drones, &u_h, &reach, v)));
+            if reach.culls() {
+                scratch.sort(drones, reach.kc);
+                let floor = scratch
+                    .by_height
+                    .iter()
+                    .map(|u| u.dz_floor)
+                    .fold(0.0, f64::min);
+                let (u_h, by_height, near) = (&scratch.u_h, &scratch.by_height, &mut scratch.near);
+                out.extend(
+                    (0..drones.len())
+                        .map(|i| jet_near(i, drones, u_h, by_height, floor, near, reach.kc, v)),
+                );
+            } else {
+                let u_h = &scratch.u_h;
+                out.extend((0..drones.len()).map(|i| jet_on(i, drones, u_h, &reach, v)));
+            }
         }
         DownwashModel::Empirical => {
             out.extend(drones.iter().map(|d| downwash_accel(model, d, drones, v)));
@@ -171,6 +280,11 @@ impl JetReach {
         s_scale: 1.0,
         kc: f64::INFINITY,
     };
+
+    /// Does it bound anything (not [`Self::NONE`])? Then every position and axis is finite.
+    fn culls(&self) -> bool {
+        self.dz_floor.is_finite()
+    }
 
     fn new(drones: &[Rotorcraft], v: &VehicleCfg) -> Self {
         let (mut sigma, mut gamma) = (0.0f64, 1.0f64);
@@ -221,7 +335,6 @@ fn jet_on(i: usize, drones: &[Rotorcraft], u_h: &[f64], reach: &JetReach, v: &Ve
     if u_h_lower <= 0.0 {
         return 0.0;
     }
-    let l = v.motor_distance_m;
     // The reference's empty sum, whatever the sign of zero the standard library starts from.
     let mut w2: f64 = std::iter::empty::<f64>().sum();
     for (j, upper) in drones.iter().enumerate() {
@@ -242,22 +355,89 @@ fn jet_on(i: usize, drones: &[Rotorcraft], u_h: &[f64], reach: &JetReach, v: &Ve
             w2 += 0.0;
             continue;
         }
-        // `jet_wake_speed`, step by step, leaving as it does where the wake is exactly 0.
-        let rel = lower.position - upper.position;
-        let s = -rel.dot(&upper.thrust_axis);
-        if s <= JET_MIN_S {
-            w2 += 0.0;
+        w2 += jet_term(lower, upper, u_h[j], v.motor_distance_m);
+    }
+    let loss = (JET_K_T * lower.thrust_n * w2 / u_h_lower.powi(2)).min(lower.thrust_n);
+    -loss / v.mass_kg
+}
+
+/// `jet_wake_speed(upper, lower)²` step by step, with `u_h_upper` the upper drone's induced
+/// velocity and `l` the motor distance: 0.0 where it leaves with 0.
+#[inline]
+fn jet_term(lower: &Rotorcraft, upper: &Rotorcraft, u_h_upper: f64, l: f64) -> f64 {
+    let rel = lower.position - upper.position;
+    let s = -rel.dot(&upper.thrust_axis);
+    if s <= JET_MIN_S {
+        return 0.0;
+    }
+    let r = (rel + upper.thrust_axis * s).norm();
+    let r_half = JET_SPREAD_TAN * (s + JET_S0 * l);
+    if r >= 3.0 * r_half {
+        return 0.0;
+    }
+    let u_c = (2.0 * u_h_upper).min(u_h_upper * JET_B / (s / l + JET_S0));
+    let xi2 = (r / r_half).powi(2);
+    (u_c / (1.0 + JET_PROFILE * xi2).powi(2)).powi(2)
+}
+
+/// [`jet_on`] for a [`JetReach`] that [culls](JetReach::culls), looking only at the drones
+/// above `floor` (the lowest [`Upper::dz_floor`]) in `by_height` (the drones sorted by height),
+/// each within its own reach, and summing in index order.
+#[allow(clippy::too_many_arguments)]
+fn jet_near(
+    i: usize,
+    drones: &[Rotorcraft],
+    u_h: &[f64],
+    by_height: &[Upper],
+    floor: f64,
+    near: &mut Vec<u64>,
+    kc: f64,
+    v: &VehicleCfg,
+) -> f64 {
+    let lower = &drones[i];
+    let u_h_lower = u_h[i];
+    if u_h_lower <= 0.0 {
+        return 0.0;
+    }
+    let p = lower.position;
+    // Below this no drone passes the exact test `dz > dz_floor` (widened far past rounding).
+    let lowest = p.z + floor - (1e-6 + 1e-9 * p.z.abs());
+    let from = by_height.partition_point(|u| u.position.z < lowest);
+    near.clear();
+    near.resize(drones.len().div_ceil(64), 0);
+    // Drones other than `lower` within 1e-6 m of it: not in the reference's sum.
+    let mut close = 0usize;
+    for u in &by_height[from..] {
+        let j = u.index as usize;
+        if j == i {
             continue;
         }
-        let r = (rel + upper.thrust_axis * s).norm();
-        let r_half = JET_SPREAD_TAN * (s + JET_S0 * l);
-        if r >= 3.0 * r_half {
-            w2 += 0.0;
+        let q = u.position;
+        let dz = q.z - p.z;
+        if dz <= u.dz_floor {
             continue;
         }
-        let u_c = (2.0 * u_h[j]).min(u_h[j] * JET_B / (s / l + JET_S0));
-        let xi2 = (r / r_half).powi(2);
-        w2 += (u_c / (1.0 + JET_PROFILE * xi2).powi(2)).powi(2);
+        if !apart((q - p).norm_squared()) {
+            close += 1;
+            continue;
+        }
+        let h2 = (q.xy() - p.xy()).norm_squared();
+        if h2 < u.horizontal_reach2(dz, kc) {
+            near[j / 64] |= 1 << (j % 64);
+        }
+    }
+    // The reference's empty sum, then its first +0.0 if it has any term at all.
+    let mut w2: f64 = std::iter::empty::<f64>().sum();
+    if drones.len() - 1 > close {
+        w2 += 0.0;
+    }
+    for (w, &bits) in near.iter().enumerate() {
+        let mut bits = bits;
+        while bits != 0 {
+            let j = w * 64 + bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            w2 += jet_term(lower, &drones[j], u_h[j], v.motor_distance_m);
+        }
     }
     let loss = (JET_K_T * lower.thrust_n * w2 / u_h_lower.powi(2)).min(lower.thrust_n);
     -loss / v.mass_kg
@@ -538,6 +718,8 @@ mod tests {
         let v = VehicleCfg::default();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(32);
         let mut felt = 0;
+        // Kept across rounds, as the world keeps it: last round's order, of other drones.
+        let mut kept = DownwashScratch::default();
         for round in 0..300 {
             let n = 1 + round % 40;
             // Stacked columns, so that many pairs are in each other's wakes; some coincide.
@@ -583,6 +765,10 @@ mod tests {
                     .collect();
                 let all: Vec<u64> = all.iter().map(|a| a.to_bits()).collect();
                 assert_eq!(all, one, "round {round}, {model:?}");
+                let mut again = Vec::new();
+                downwash_all_with(model, &drones, &v, &mut again, &mut kept);
+                let again: Vec<u64> = again.iter().map(|a| a.to_bits()).collect();
+                assert_eq!(again, one, "round {round}, {model:?}, kept scratch");
                 felt += all.iter().filter(|a| f64::from_bits(**a) != 0.0).count();
             }
         }
