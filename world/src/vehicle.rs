@@ -47,6 +47,9 @@ impl VehicleState {
 pub struct StepReport {
     /// Vertical speed (m/s, positive) when the drone touched the ground this step, if it did.
     pub touchdown_speed: Option<f64>,
+    /// The thrust axis of the attitude the step ended at: the next step's downwash needs it
+    /// again, and its sines and cosines are most of a step's cost.
+    pub thrust_axis: Vec3,
 }
 
 /// Max thrust (N) of the vehicle.
@@ -83,7 +86,10 @@ pub fn step(
     s.velocity += accel * dt;
     s.position += s.velocity * dt;
 
-    let mut report = StepReport::default();
+    let mut report = StepReport {
+        thrust_axis: axis,
+        ..StepReport::default()
+    };
     if s.position.z < 0.0 {
         let was_airborne = s.position.z - s.velocity.z * dt > 1e-9;
         if was_airborne {

@@ -22,7 +22,7 @@ use swarmhunt_shared::runfolder::{Collision, Event, RunEvent, UavStatus};
 use swarmhunt_shared::scenario::Scenario;
 use swarmhunt_shared::{AgentId, seeding};
 
-use crate::downwash::{Rotorcraft, downwash_all};
+use crate::downwash::{DownwashScratch, Rotorcraft, downwash_all_with};
 use crate::metrics::{CollisionKind, Metrics, MetricsSummary};
 use crate::obstacles::Obstacle;
 use crate::target::TargetBrain;
@@ -88,6 +88,12 @@ pub struct World {
     /// downwash model sees it, and the downwash each feels (m/s²).
     aero: Vec<Rotorcraft>,
     downwash: Vec<f64>,
+    downwash_scratch: DownwashScratch,
+    /// Per drone, the attitude its last physics step ended at and that attitude's thrust axis:
+    /// the next step reuses the axis while the attitude is the same, bit for bit.
+    axes: Vec<Option<(Vec3, Vec3)>>,
+    /// Every drone's position after the last physics step, side by side for the contact check.
+    positions: Vec<Vec3>,
     /// The wind, drawn once per control period.
     air: Air,
     /// Each hunter's sensor: what it misses, how late it is, how its own estimate wanders.
@@ -142,6 +148,9 @@ impl World {
             judged: Vec::new(),
             aero: Vec::with_capacity(n + 1),
             downwash: Vec::with_capacity(n + 1),
+            downwash_scratch: DownwashScratch::default(),
+            axes: vec![None; n + 1],
+            positions: Vec::with_capacity(n + 1),
             air: Air::new(cfg),
             sensors: (0..n).map(|i| Sensor::new(cfg, i)).collect(),
             uavs,
@@ -300,18 +309,28 @@ impl World {
         let ts = self.time_s() + f64::from(s) * h;
         let mut aero = std::mem::take(&mut self.aero);
         aero.clear();
-        aero.extend(self.uavs.iter().map(|u| Rotorcraft {
-            position: u.state.position,
-            thrust_axis: u.state.thrust_axis(),
-            thrust_n: u.state.thrust_n,
-        }));
+        self.axes.resize(self.uavs.len(), None);
+        aero.extend(
+            self.uavs
+                .iter()
+                .zip(&self.axes)
+                .map(|(u, kept)| Rotorcraft {
+                    position: u.state.position,
+                    thrust_axis: match kept {
+                        Some((attitude, axis)) if same_bits(attitude, &u.state.attitude) => *axis,
+                        _ => u.state.thrust_axis(),
+                    },
+                    thrust_n: u.state.thrust_n,
+                }),
+        );
         let mut downwash = std::mem::take(&mut self.downwash);
         // `aero` holds every drone; the model skips the lower drone itself.
-        downwash_all(
+        downwash_all_with(
             self.cfg.downwash.model,
             &aero,
             &self.cfg.vehicle,
             &mut downwash,
+            &mut self.downwash_scratch,
         );
         let target_index = self.hunters();
         for (i, &dw) in downwash.iter().enumerate() {
@@ -319,6 +338,7 @@ impl World {
             u.downwash_az = dw;
             let wind = self.air.now();
             let report = vehicle::step(&mut u.state, &u.cmd, dw, wind, h, &self.cfg.vehicle);
+            self.axes[i] = Some((u.state.attitude, report.thrust_axis));
             if let Some(speed) = report.touchdown_speed
                 && speed > 0.5
                 && u.status != UavStatus::Crashed
@@ -368,6 +388,13 @@ impl World {
             }
         }
     }
+}
+
+/// Are `a` and `b` the same numbers, sign of zero included (`==` takes −0 for +0)?
+fn same_bits(a: &Vec3, b: &Vec3) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 #[cfg(test)]

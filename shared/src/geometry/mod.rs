@@ -41,7 +41,12 @@ pub fn closest_on_segment(p: &Vec3, a: &Vec3, b: &Vec3) -> Vec3 {
 pub fn thrust_axis(roll: f64, pitch: f64, yaw: f64) -> Vec3 {
     let (sr, cr) = roll.sin_cos();
     let (sp, cp) = pitch.sin_cos();
-    let (sy, cy) = yaw.sin_cos();
+    // Drones fly at zero yaw as a rule, and sin ±0 = ±0, cos ±0 = 1 exactly: spare the call.
+    let (sy, cy) = if yaw == 0.0 {
+        (yaw, 1.0)
+    } else {
+        yaw.sin_cos()
+    };
     Vec3::new(cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr)
 }
 
