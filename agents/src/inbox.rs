@@ -4,9 +4,8 @@
 //! makes a node's inputs independent of message timing (SPEC §3). One hunter's states arrive in
 //! tick order (one publisher, one queue), so anything not newer is rejected.
 
-use std::collections::VecDeque;
-
-use swarmhunt_shared::domain::PeerState;
+use swarmhunt_shared::domain::{PeerState, Track};
+use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::messages::{HunterState, Window};
 
 use crate::links::Link;
@@ -23,9 +22,13 @@ pub enum Offer {
 
 #[derive(Debug, Clone)]
 pub struct StateInbox {
-    /// Per hunter: (state, first tick it may be used), oldest first. A ring: every hunter's
-    /// state each tick drops the oldest, which a `Vec` would pay for with a move of the rest.
-    slots: Vec<VecDeque<(PeerState, u64)>>,
+    /// `keep` places per hunter, side by side: hunter h's are `kept[h * keep..][..keep]`, a ring
+    /// of (state, first tick it may be used) whose oldest is at `oldest[h]`. One block for all:
+    /// states arrive in hunter order and are read in it, so it is walked front to back.
+    kept: Vec<(PeerState, u64)>,
+    /// Per hunter: the place of its oldest state, and how many it has.
+    oldest: Vec<usize>,
+    count: Vec<usize>,
     /// States kept per hunter: enough that the newest usable one is among them whatever the
     /// delays were (two without any).
     keep: usize,
@@ -40,8 +43,22 @@ impl StateInbox {
     /// An inbox for states delayed by up to `max_delay_ticks`.
     pub fn with_delays_up_to(hunters: usize, max_delay_ticks: u64) -> Self {
         let keep = 2 + max_delay_ticks as usize;
+        // Never read: a place holds a state only once its hunter's count covers it.
+        let empty = PeerState {
+            id: 0,
+            tick: 0,
+            epoch: 0,
+            track: Track {
+                position: Vec3::zeros(),
+                velocity: Vec3::zeros(),
+            },
+            next_waypoint: Vec3::zeros(),
+            target_estimate: None,
+        };
         Self {
-            slots: vec![VecDeque::with_capacity(keep + 1); hunters],
+            kept: vec![(empty, 0); hunters * keep],
+            oldest: vec![0; hunters],
+            count: vec![0; hunters],
             keep,
         }
     }
@@ -58,28 +75,46 @@ impl StateInbox {
         let Ok(s) = s.parse(window) else {
             return Offer::Rejected;
         };
-        let Some(slot) = self.slots.get_mut(s.id as usize) else {
+        let h = s.id as usize;
+        if h >= self.count.len() {
             return Offer::Rejected;
-        };
+        }
         // Each hunter's ticks only move forward: a repeated or older one is stale (or forged).
-        if slot.iter().any(|(x, _)| x.tick >= s.tick) {
+        // The kept ticks rise from oldest to newest, so the newest is the one to beat.
+        if self.newest(h).is_some_and(|(x, _)| x.tick >= s.tick) {
             return Offer::Rejected;
         }
         let Some(usable_from) = link.usable_from(s.id, s.tick) else {
             return Offer::Lost;
         };
-        slot.push_back((s, usable_from));
-        if slot.len() > self.keep {
-            slot.pop_front();
+        let (keep, oldest, count) = (self.keep, self.oldest[h], self.count[h]);
+        if count < keep {
+            self.kept[h * keep + (oldest + count) % keep] = (s, usable_from);
+            self.count[h] += 1;
+        } else {
+            // Full: the newest takes the oldest's place.
+            self.kept[h * keep + oldest] = (s, usable_from);
+            self.oldest[h] = (oldest + 1) % keep;
         }
         Offer::Kept
     }
 
+    /// Hunter `h`'s kept states, newest first.
+    fn newest_first(&self, h: usize) -> impl Iterator<Item = &(PeerState, u64)> {
+        let (keep, oldest) = (self.keep, self.oldest[h]);
+        (0..self.count[h])
+            .rev()
+            .map(move |i| &self.kept[h * keep + (oldest + i) % keep])
+    }
+
+    fn newest(&self, h: usize) -> Option<&(PeerState, u64)> {
+        self.newest_first(h).next()
+    }
+
     /// Per hunter, its newest state from before tick `k` that may be used at `k`.
     pub fn newest_before(&self, k: u64) -> Vec<Option<PeerState>> {
-        self.slots
-            .iter()
-            .map(|kept| Self::newest_of(kept, k))
+        (0..self.count.len())
+            .map(|h| self.newest_usable(h, k))
             .collect()
     }
 
@@ -87,14 +122,13 @@ impl StateInbox {
     /// (cleared first): a hunter asks for it every tick, and a kept buffer saves two vectors.
     pub fn newest_before_into(&self, k: u64, out: &mut Vec<PeerState>) {
         out.clear();
-        out.extend(self.slots.iter().filter_map(|kept| Self::newest_of(kept, k)));
+        out.extend((0..self.count.len()).filter_map(|h| self.newest_usable(h, k)));
     }
 
-    /// The kept ticks rise from front to back (an older one is rejected), so the newest usable
-    /// state is the last usable one: found from the back, and copied once.
-    fn newest_of(kept: &VecDeque<(PeerState, u64)>, k: u64) -> Option<PeerState> {
-        kept.iter()
-            .rev()
+    /// The newest usable state is the newest of those usable (the ticks rise): found from the
+    /// newest end, and copied once.
+    fn newest_usable(&self, h: usize, k: u64) -> Option<PeerState> {
+        self.newest_first(h)
             .find(|(s, usable_from)| s.tick < k && *usable_from <= k)
             .map(|(s, _)| *s)
     }
