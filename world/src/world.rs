@@ -92,8 +92,11 @@ pub struct World {
     /// Per drone, the attitude its last physics step ended at and that attitude's thrust axis:
     /// the next step reuses the axis while the attitude is the same, bit for bit.
     axes: Vec<Option<(Vec3, Vec3)>>,
-    /// Every drone's position after the last physics step, side by side for the contact check.
+    /// Every drone's position after the last physics step, side by side for the contact check;
+    /// the drones by height (last step's order); the pairs the check judges.
     positions: Vec<Vec3>,
+    by_z: Vec<usize>,
+    pairs: Vec<(usize, usize)>,
     /// The wind, drawn once per control period.
     air: Air,
     /// Each hunter's sensor: what it misses, how late it is, how its own estimate wanders.
@@ -151,6 +154,8 @@ impl World {
             downwash_scratch: DownwashScratch::default(),
             axes: vec![None; n + 1],
             positions: Vec::with_capacity(n + 1),
+            by_z: Vec::new(),
+            pairs: Vec::new(),
             air: Air::new(cfg),
             sensors: (0..n).map(|i| Sensor::new(cfg, i)).collect(),
             uavs,

@@ -30,48 +30,81 @@ impl World {
         let m = self.uavs.len();
         // Beyond this (squared, widened far past rounding) two drones are not touching; such a
         // pair not on record as a contact changes nothing, and skipping it skips its square root.
-        // A crash moves no drone, so the pairs are screened on the positions laid side by side.
+        // A crash moves no drone, so the pairs are screened on the positions laid side by side,
+        // swept in height order: a pair farther apart in height than √apart2 is apart. The
+        // pairs left, and those on record, are then judged in the order of the full double loop.
         let apart2 = (2.0 * body) * (2.0 * body) * (1.0 + 1e-9) + 1e-12;
         let mut positions = std::mem::take(&mut self.positions);
         positions.clear();
         positions.extend(self.uavs.iter().map(|u| u.state.position));
-        for i in 0..m {
-            let p = positions[i];
-            for j in i + 1..m {
-                if (p - positions[j]).norm_squared() > apart2
-                    && (self.contacts.is_empty() || !self.contacts.contains(&(i, j)))
-                {
-                    continue;
+        let mut pairs = std::mem::take(&mut self.pairs);
+        pairs.clear();
+        if positions.iter().flatten().all(|c| c.is_finite()) {
+            let tall = apart2.sqrt() * (1.0 + 1e-9) + 1e-12;
+            let by_z = &mut self.by_z;
+            if by_z.len() != m {
+                *by_z = (0..m).collect();
+            }
+            // Insertion sort from the last step's order: the drones have barely moved.
+            for k in 1..m {
+                let mut n = k;
+                while n > 0 && positions[by_z[n - 1]].z > positions[by_z[n]].z {
+                    by_z.swap(n - 1, n);
+                    n -= 1;
                 }
-                let (a, b) = (&self.uavs[i], &self.uavs[j]);
-                let d = (a.state.position - b.state.position).norm();
-                let touching = d < 2.0 * body
-                    && a.status != UavStatus::Crashed
-                    && b.status != UavStatus::Crashed;
-                // Two drones idle on the ground next to each other are not a collision.
-                let parked = a.state.on_ground() && b.state.on_ground();
-                let known = self.contacts.iter().position(|c| *c == (i, j));
-                match (touching && !parked, known) {
-                    (true, None) => {
-                        let event = RunEvent::Collision(Collision::Uav {
-                            agents: vec![a.name.clone(), b.name.clone()],
-                            distance_m: d,
-                        })
-                        .at(t);
-                        self.contacts.push((i, j));
-                        let kind = CollisionKind::Uav {
-                            with_target: j == m - 1,
-                        };
-                        self.crash(&[i, j], kind, event);
+            }
+            for (a, &i) in by_z.iter().enumerate() {
+                let p = positions[i];
+                for &j in &by_z[a + 1..] {
+                    if positions[j].z - p.z > tall {
+                        break;
                     }
-                    (false, Some(idx)) => {
-                        self.contacts.swap_remove(idx);
+                    if (p - positions[j]).norm_squared() <= apart2 {
+                        pairs.push((i.min(j), i.max(j)));
                     }
-                    _ => {}
+                }
+            }
+        } else {
+            for i in 0..m {
+                for j in i + 1..m {
+                    if (positions[i] - positions[j]).norm_squared() > apart2 {
+                        continue;
+                    }
+                    pairs.push((i, j));
                 }
             }
         }
-        self.positions = positions;
+        pairs.extend(self.contacts.iter().copied());
+        pairs.sort_unstable();
+        pairs.dedup();
+        for &(i, j) in &pairs {
+            let (a, b) = (&self.uavs[i], &self.uavs[j]);
+            let d = (a.state.position - b.state.position).norm();
+            let touching =
+                d < 2.0 * body && a.status != UavStatus::Crashed && b.status != UavStatus::Crashed;
+            // Two drones idle on the ground next to each other are not a collision.
+            let parked = a.state.on_ground() && b.state.on_ground();
+            let known = self.contacts.iter().position(|c| *c == (i, j));
+            match (touching && !parked, known) {
+                (true, None) => {
+                    let event = RunEvent::Collision(Collision::Uav {
+                        agents: vec![a.name.clone(), b.name.clone()],
+                        distance_m: d,
+                    })
+                    .at(t);
+                    self.contacts.push((i, j));
+                    let kind = CollisionKind::Uav {
+                        with_target: j == m - 1,
+                    };
+                    self.crash(&[i, j], kind, event);
+                }
+                (false, Some(idx)) => {
+                    self.contacts.swap_remove(idx);
+                }
+                _ => {}
+            }
+        }
+        (self.positions, self.pairs) = (positions, pairs);
         for i in 0..m {
             let u = &self.uavs[i];
             if u.status == UavStatus::Crashed {
