@@ -355,29 +355,63 @@ impl Repulsion {
 
     pub fn accel(&self, position: Vec3, velocity: Vec3, obstacles: &[Moving]) -> Vec3 {
         let mut total = Vec3::zeros();
-        let range = self.range_m.max(1e-6);
         for o in obstacles {
-            let relative = velocity - o.velocity;
-            // Braking is planned at half the avoidance budget: the attitude lag eats into the
-            // rest, and the repulsion ramps up over the range rather than jumping to its cap.
-            let decel = 0.5 * self.max_accel_mps2.max(1e-6);
-            // Look ahead as long as it takes to stop relative to the obstacle.
-            let horizon = self.reaction_s + relative.norm() / decel;
-            let (centre_gap, normal) = o.swept_clearance(&position, horizon);
-            let closing = (-relative.dot(&normal)).max(0.0);
-            let braking = closing * self.reaction_s + closing * closing / (2.0 * decel);
-            let gap = (centre_gap - self.body_radius_m - braking).max(0.0);
-            let range = reach(range, o, closing);
-            let rho = bump(gap / range, self.bump_start);
-            if rho > 0.0 {
-                let closeness = (range / gap.max(0.1 * range)).min(4.0);
-                // Damped along the normal, both ways: without it a drone in a narrow gap is
-                // thrown from one wall to the other and gains speed each time.
-                let along = relative.dot(&normal);
-                total += normal * (self.gain_mps2 * rho * closeness - DAMPING_PER_S * rho * along);
+            if self.out_of_reach(&position, &velocity, o) {
+                continue;
+            }
+            if let Some(push) = self.push_from(position, velocity, o) {
+                total += push;
             }
         }
         total
+    }
+
+    /// What `o` adds to [`Self::accel`], if anything.
+    fn push_from(&self, position: Vec3, velocity: Vec3, o: &Moving) -> Option<Vec3> {
+        let range = self.range_m.max(1e-6);
+        let relative = velocity - o.velocity;
+        // Braking is planned at half the avoidance budget: the attitude lag eats into the
+        // rest, and the repulsion ramps up over the range rather than jumping to its cap.
+        let decel = 0.5 * self.max_accel_mps2.max(1e-6);
+        // Look ahead as long as it takes to stop relative to the obstacle.
+        let horizon = self.reaction_s + relative.norm() / decel;
+        let (centre_gap, normal) = o.swept_clearance(&position, horizon);
+        let closing = (-relative.dot(&normal)).max(0.0);
+        let braking = closing * self.reaction_s + closing * closing / (2.0 * decel);
+        let gap = (centre_gap - self.body_radius_m - braking).max(0.0);
+        let range = reach(range, o, closing);
+        let rho = bump(gap / range, self.bump_start);
+        (rho > 0.0).then(|| {
+            let closeness = (range / gap.max(0.1 * range)).min(4.0);
+            // Damped along the normal, both ways: without it a drone in a narrow gap is
+            // thrown from one wall to the other and gains speed each time.
+            let along = relative.dot(&normal);
+            normal * (self.gain_mps2 * rho * closeness - DAMPING_PER_S * rho * along)
+        })
+    }
+}
+
+impl Repulsion {
+    /// Is `o` a sphere so far from `position` that [`Self::accel`] adds nothing for it, whatever
+    /// the sweep's nearest copy and the closing speed: its centre less the whole sweep, the
+    /// radii and the most braking the relative speed allows leave at least the full range, and
+    /// the bump is 0 from there on. A drone's neighbours are spheres, most of them far off;
+    /// this spares each its sweep. Widened by far more than rounding; false on NaN.
+    fn out_of_reach(&self, position: &Vec3, velocity: &Vec3, o: &Moving) -> bool {
+        let Solid::Sphere { center, radius_m } = o.solid else {
+            return false;
+        };
+        let relative = (velocity - o.velocity).norm();
+        let decel = 0.5 * self.max_accel_mps2.max(1e-6);
+        let horizon = (self.reaction_s + relative / decel).max(0.0);
+        // Braking is convex in the closing speed (0 to `relative`): its most is at an end.
+        let braking = (relative * self.reaction_s + relative * relative / (2.0 * decel)).max(0.0);
+        let least_gap = (position - center).norm()
+            - o.velocity.norm() * horizon
+            - radius_m
+            - self.body_radius_m
+            - braking;
+        least_gap > self.range_m.max(1e-6) * (1.0 + 1e-9) + 1e-6
     }
 }
 
@@ -421,6 +455,43 @@ pub fn slide_along(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A sphere [`Repulsion::out_of_reach`] leaves out would have pushed with nothing.
+    #[test]
+    fn what_is_out_of_reach_pushes_with_nothing() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let cfg = AvoidanceCfg::default();
+        let (mut left_out, mut near) = (0, 0);
+        for k in 0..20_000 {
+            let r = Repulsion::new(&cfg, 0.15, [0.0, 0.15, 0.4][k % 3]);
+            let mut v = || {
+                Vec3::new(
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                )
+            };
+            let (position, velocity, center, drift) = (v() * 2.0, v(), v() * 2.0, v() * 0.5);
+            let o = Moving::new(
+                Solid::Sphere {
+                    center,
+                    radius_m: 0.15,
+                },
+                drift,
+            );
+            if r.out_of_reach(&position, &velocity, &o) {
+                left_out += 1;
+                assert_eq!(r.push_from(position, velocity, &o), None, "case {k}");
+            } else if r.push_from(position, velocity, &o).is_some() {
+                near += 1;
+            }
+        }
+        assert!(
+            left_out > 1000 && near > 200,
+            "{left_out} left out, {near} pushing"
+        );
+    }
 
     /// A neighbour within the cylinder's half-height of the goal casts a column from the
     /// ground to `half_height` above it; one farther above or below casts none.
