@@ -80,43 +80,12 @@ impl Dodge {
         previous: Option<Vec3>,
         around: &Surroundings,
     ) -> Option<Vec3> {
-        let fastest = [velocity, meant, previous.unwrap_or_default()]
-            .iter()
-            .map(|v| v.norm())
-            .fold(FAN_SPEED_BOUND * self.max_speed_mps, f64::max);
-        let (obstacles, drones) = self.within_reach(position, fastest, around);
+        let (obstacles, drones) = self.threatened(position, velocity, meant, previous, around)?;
         let around = &Surroundings {
             obstacles: &obstacles,
             drones: &drones,
             walls: around.walls,
         };
-        let walking: Vec<Moving> = obstacles
-            .iter()
-            .filter(|o| o.is_moving())
-            .copied()
-            .collect();
-        if walking.is_empty() {
-            return None;
-        }
-        // Only walking obstacles start a dodge: the walls, the standing obstacles and the
-        // other drones are the planner's and the repulsion's (and a meant motion run on for the
-        // whole horizon would cross a wall it is only approaching).
-        let threat = Surroundings {
-            obstacles: &walking,
-            drones: &[],
-            walls: false,
-        };
-        // Start at a predicted contact, stop once the margin is back: a dodge is for what the
-        // repulsion cannot handle, and a drone that dodged every near pass would never hold
-        // its vertex (goals keep only `planner.margin_m` from a walking obstacle's sweep).
-        let needed = if previous.is_some() {
-            self.margin_m
-        } else {
-            0.0
-        };
-        if self.judge(position, velocity, meant, &threat).clearance >= needed {
-            return None;
-        }
         // The cost of `w`, or `None` once it is certain not to be below `best`: its last two
         // terms are known before the path is judged, and the judged ones only grow along it
         // (the clearance only falls, the wake time only adds up), so any partial sum, rounded
@@ -145,6 +114,51 @@ impl Dodge {
             }
         }
         Some(best.1)
+    }
+
+    /// Whether `meant` needs a dodge: `None` if not, else what is within reach of any candidate
+    /// (the obstacles, the drones) for the search.
+    fn threatened(
+        &self,
+        position: Vec3,
+        velocity: Vec3,
+        meant: Vec3,
+        previous: Option<Vec3>,
+        around: &Surroundings,
+    ) -> Option<(Vec<Moving>, Vec<Drone>)> {
+        let fastest = [velocity, meant, previous.unwrap_or_default()]
+            .iter()
+            .map(|v| v.norm())
+            .fold(FAN_SPEED_BOUND * self.max_speed_mps, f64::max);
+        let (obstacles, drones) = self.within_reach(position, fastest, around);
+        let walking: Vec<Moving> = obstacles
+            .iter()
+            .filter(|o| o.is_moving())
+            .copied()
+            .collect();
+        if walking.is_empty() {
+            return None;
+        }
+        // Only walking obstacles start a dodge: the walls, the standing obstacles and the
+        // other drones are the planner's and the repulsion's (and a meant motion run on for the
+        // whole horizon would cross a wall it is only approaching).
+        let threat = Surroundings {
+            obstacles: &walking,
+            drones: &[],
+            walls: false,
+        };
+        // Start at a predicted contact, stop once the margin is back: a dodge is for what the
+        // repulsion cannot handle, and a drone that dodged every near pass would never hold
+        // its vertex (goals keep only `planner.margin_m` from a walking obstacle's sweep).
+        let needed = if previous.is_some() {
+            self.margin_m
+        } else {
+            0.0
+        };
+        if self.judge(position, velocity, meant, &threat).clearance >= needed {
+            return None;
+        }
+        Some((obstacles, drones))
     }
 
     /// What can come within the margin (or, for drones, put the drone in a wake) in the horizon,
@@ -498,33 +512,12 @@ mod tests {
         previous: Option<Vec3>,
         around: &Surroundings,
     ) -> Option<Vec3> {
-        let fastest = [velocity, meant, previous.unwrap_or_default()]
-            .iter()
-            .map(|v| v.norm())
-            .fold(FAN_SPEED_BOUND * d.max_speed_mps, f64::max);
-        let (obstacles, drones) = d.within_reach(position, fastest, around);
+        let (obstacles, drones) = d.threatened(position, velocity, meant, previous, around)?;
         let around = &Surroundings {
             obstacles: &obstacles,
             drones: &drones,
             walls: around.walls,
         };
-        let walking: Vec<Moving> = obstacles
-            .iter()
-            .filter(|o| o.is_moving())
-            .copied()
-            .collect();
-        if walking.is_empty() {
-            return None;
-        }
-        let threat = Surroundings {
-            obstacles: &walking,
-            drones: &[],
-            walls: false,
-        };
-        let needed = if previous.is_some() { d.margin_m } else { 0.0 };
-        if d.judge(position, velocity, meant, &threat).clearance >= needed {
-            return None;
-        }
         let cost = |w: Vec3| {
             let j = d.judge(position, velocity, w, around);
             CLEARANCE_WEIGHT * (d.margin_m - j.clearance).max(0.0)
