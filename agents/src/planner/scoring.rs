@@ -79,8 +79,8 @@ pub(crate) fn measure_within(
     for c in 0..segments.div_ceil(per) {
         // Segments c·per .. up to (c + 1)·per: their points.
         let stretch = &points[c * per..=((c + 1) * per).min(segments)];
-        near.truncate(on_path);
-        if trust_boxes {
+        let tested = if trust_boxes {
+            near.truncate(on_path);
             let (lo, hi) = box_of(stretch);
             for i in 0..on_path {
                 let k = near[i];
@@ -88,11 +88,12 @@ pub(crate) fn measure_within(
                     near.push(k);
                 }
             }
+            &near[on_path..]
         } else {
-            near.extend_from_within(..on_path);
-        }
+            &near[..on_path]
+        };
         for w in stretch.windows(2) {
-            for &k in &near[on_path..] {
+            for &k in tested {
                 violation += if finite {
                     obs[k].violation_finite(&w[0], &w[1])
                 } else {
