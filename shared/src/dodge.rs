@@ -86,11 +86,12 @@ impl Dodge {
             drones: &drones,
             walls: around.walls,
         };
-        // The cost of `w`, or `None` once it is certain not to be below `best`: its last two
-        // terms are known before the path is judged, and the judged ones only grow along it
-        // (the clearance only falls, the wake time only adds up), so any partial sum, rounded
-        // as the whole is, is no more than the whole. What is left out could never be chosen.
-        let cost = |w: Vec3, best: f64| {
+        // The cost of `w`, or `None` once it is certain not to be below `best` (with one): its
+        // last two terms are known before the path is judged, and the judged ones only grow
+        // along it (the clearance only falls, the wake time only adds up), so any partial sum,
+        // rounded as the whole is, is no more than the whole. What is left out could never be
+        // chosen.
+        let cost = |w: Vec3, best: Option<f64>| {
             let away = (w - meant).norm();
             let turn = previous.map_or(0.0, |p| CONTINUITY_WEIGHT * (w - p).norm());
             let total = |j: &Judged| {
@@ -99,16 +100,18 @@ impl Dodge {
                     + away
                     + turn
             };
-            if away + turn >= best {
+            let beaten = |c: f64| best.is_some_and(|b| c >= b);
+            if beaten(away + turn) {
                 return None;
             }
-            let j = self.judge_within(position, velocity, w, around, |j| total(j) >= best)?;
+            let j = self.judge_within(position, velocity, w, around, |j| beaten(total(j)))?;
             Some(total(&j))
         };
-        let mut best = (f64::INFINITY, meant);
-        for w in std::iter::once(meant).chain(previous).chain(self.fan()) {
-            if let Some(c) = cost(w, best.0)
-                && (c < best.0 || best.0 == f64::INFINITY && w == meant)
+        // `meant` is judged to the end (it never gives up without a bound): the first best.
+        let mut best = (cost(meant, None).unwrap_or(f64::INFINITY), meant);
+        for w in previous.into_iter().chain(self.fan()) {
+            if let Some(c) = cost(w, Some(best.0))
+                && c < best.0
             {
                 best = (c, w);
             }
