@@ -111,7 +111,7 @@ impl World {
                 continue;
             }
             let p = u.state.position;
-            if let Some(k) = self.obstacles.iter().position(|o| o.clearance(&p).0 < body) {
+            if let Some(k) = self.obstacles.iter().position(|o| o.touches(&p, body)) {
                 // Down already: it did not fly into anything, something walked into it.
                 let downed = i < m - 1
                     && (u.status == UavStatus::Landed
