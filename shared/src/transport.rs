@@ -85,6 +85,18 @@ pub trait WorldPort {
 pub trait HunterPort {
     /// The observation published for this hunter, if one is waiting.
     fn receive_observation(&mut self) -> Result<Option<Observation>>;
+    /// [`HunterPort::receive_observation`] into `out` (left as it was when none is waiting),
+    /// for a caller that keeps one buffer: an observation is kilobytes, and a port that holds
+    /// it can copy it once instead of passing it up through return values.
+    fn receive_observation_into(&mut self, out: &mut Observation) -> Result<bool> {
+        match self.receive_observation()? {
+            Some(o) => {
+                *out = o;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
     /// Appends every neighbour state received since the last call (own ones excluded).
     fn receive_states(&mut self, out: &mut Vec<HunterState>) -> Result<()>;
     fn receive_assignments(&mut self, out: &mut Vec<Assignment>) -> Result<()>;
@@ -195,6 +207,19 @@ impl HunterPort for InProcHunter<'_> {
             .get_mut(self.id)
             .and_then(Option::take))
     }
+    fn receive_observation_into(&mut self, out: &mut Observation) -> Result<bool> {
+        let Some(slot) = self.bus.observations.get_mut(self.id) else {
+            return Ok(false);
+        };
+        match slot.as_ref() {
+            Some(o) => {
+                *out = *o;
+                *slot = None;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
     fn receive_states(&mut self, out: &mut Vec<HunterState>) -> Result<()> {
         out.append(&mut self.bus.states_for[self.id]);
         Ok(())
@@ -234,5 +259,58 @@ impl CoordinatorPort for InProcCoordinator<'_> {
             queue.push(*m);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn observation(hunter: u32, tick: u64) -> Observation {
+        Observation {
+            hunter_id: hunter,
+            tick,
+            ..Observation::default()
+        }
+    }
+
+    /// A port that only has `receive_observation`: the trait's own `receive_observation_into`.
+    struct Plain(Option<Observation>);
+
+    impl HunterPort for Plain {
+        fn receive_observation(&mut self) -> Result<Option<Observation>> {
+            Ok(self.0.take())
+        }
+        fn receive_states(&mut self, _: &mut Vec<HunterState>) -> Result<()> {
+            Ok(())
+        }
+        fn receive_assignments(&mut self, _: &mut Vec<Assignment>) -> Result<()> {
+            Ok(())
+        }
+        fn publish_state(&mut self, _: &HunterState) -> Result<()> {
+            Ok(())
+        }
+        fn publish_command(&mut self, _: &Command) -> Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn an_observation_is_received_into_the_buffer_once_and_only_by_its_hunter() {
+        let mut bus = InProcBus::new(3);
+        bus.world().publish_observation(&observation(1, 7)).unwrap();
+        let mut out = observation(9, 1);
+        assert!(!bus.hunter(0).receive_observation_into(&mut out).unwrap());
+        assert_eq!((out.hunter_id, out.tick), (9, 1), "left as it was");
+        assert!(bus.hunter(1).receive_observation_into(&mut out).unwrap());
+        assert_eq!((out.hunter_id, out.tick), (1, 7));
+        assert!(!bus.hunter(1).receive_observation_into(&mut out).unwrap());
+        assert_eq!(bus.hunter(1).receive_observation().unwrap(), None);
+        // The trait's own version, for ports that do not keep the message, agrees.
+        let mut plain = Plain(Some(observation(2, 3)));
+        assert!(plain.receive_observation_into(&mut out).unwrap());
+        assert_eq!((out.hunter_id, out.tick), (2, 3));
+        assert!(!plain.receive_observation_into(&mut out).unwrap());
+        assert_eq!((out.hunter_id, out.tick), (2, 3));
     }
 }

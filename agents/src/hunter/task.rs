@@ -3,7 +3,7 @@
 
 use swarmhunt_shared::domain::{Orders, Parsed, PeerState, Perception, Track};
 use swarmhunt_shared::geometry::{Vec3, arr};
-use swarmhunt_shared::messages::{Assignment, Command, HunterState, TickMsg, Window};
+use swarmhunt_shared::messages::{Assignment, Command, HunterState, Observation, TickMsg, Window};
 use swarmhunt_shared::scenario::{PlannerKind, Scenario};
 use swarmhunt_shared::transport::{self, HunterPort};
 
@@ -111,6 +111,8 @@ pub struct HunterTask {
     scratch_states: Vec<HunterState>,
     scratch_assign: Vec<Assignment>,
     scratch_neighbours: Vec<PeerState>,
+    /// The last observation received, kept in one place: it is kilobytes.
+    observation: Box<Observation>,
 }
 
 impl HunterTask {
@@ -136,6 +138,7 @@ impl HunterTask {
             scratch_states: Vec::new(),
             scratch_assign: Vec::new(),
             scratch_neighbours: Vec::new(),
+            observation: Box::default(),
         }
     }
 
@@ -203,11 +206,11 @@ impl HunterTask {
     ) -> transport::Result<Option<Published>> {
         let k = tick.tick;
         self.absorb(port, k)?;
-        let Some(obs) = port.receive_observation()? else {
+        if !port.receive_observation_into(&mut self.observation)? {
             return Ok(None);
-        };
+        }
         let window = Window::exact(self.hunters, k);
-        let Ok(seen) = obs.parse(&window, self.hunter.id()) else {
+        let Ok(seen) = self.observation.parse(&window, self.hunter.id()) else {
             self.rejected.observations += 1;
             return Ok(None);
         };
