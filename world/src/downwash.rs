@@ -417,12 +417,17 @@ fn jet_near(
         if dz <= u.dz_floor {
             continue;
         }
-        if !apart((q - p).norm_squared()) {
-            close += 1;
+        // Out of reach sideways first, the common case. Such a drone more than 1e-6 m away
+        // horizontally is more than that in full too (the full squared distance rounds to no
+        // less than the horizontal one), so the reference neither sums it nor counts it close.
+        let h2 = (q.xy() - p.xy()).norm_squared();
+        let reach2 = u.horizontal_reach2(dz, kc);
+        if h2 >= reach2 && apart(h2) {
             continue;
         }
-        let h2 = (q.xy() - p.xy()).norm_squared();
-        if h2 < u.horizontal_reach2(dz, kc) {
+        if !apart((q - p).norm_squared()) {
+            close += 1;
+        } else if h2 < reach2 {
             near[j / 64] |= 1 << (j % 64);
         }
     }
