@@ -7,6 +7,7 @@
 //! so after the first call a plan allocates only the path it returns.
 
 mod kept;
+mod lanes;
 pub mod pso;
 pub mod pso_star;
 mod scoring;
@@ -21,7 +22,7 @@ pub use pso::{Pso, SteppedPath};
 pub use pso_star::PsoStar;
 #[doc(hidden)]
 pub use scoring::hot;
-pub(crate) use scoring::{Matters, measure, measure_within};
+pub(crate) use scoring::{Matters, Scratch, measure, measure_points};
 
 /// An obstacle as sensed, at its true size: the planner inflates it by the `inflate_m` it was
 /// built with (body radius + margin), so callers pass what the world reports.

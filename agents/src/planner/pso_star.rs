@@ -28,10 +28,11 @@ use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::scenario::PlannerCfg;
 
+use super::lanes::Points;
 use super::spline::Sampler;
 use super::{
-    Base, Matters, Plan, PlanRequest, Planner, Ranking, Score, clamp_box, clampf, measure,
-    measure_within, point_at_arc_length,
+    Base, Matters, Plan, PlanRequest, Planner, Ranking, Score, Scratch, clamp_box, clampf, measure,
+    measure_points, point_at_arc_length,
 };
 
 type V2 = Vector2<f64>;
@@ -62,16 +63,22 @@ pub struct PsoStar {
     pbest_score: Vec<Score>,
     gbest: Vec<Vec3>,
     ctrl: Vec<Vec3>,
+    /// The straight line's samples (the samples of a path being scored are in `points`).
     samples: Vec<Vec3>,
     best_samples: Vec<Vec3>,
     /// The spline's sample table, kept from plan to plan.
     sampler: Sampler,
-    /// Scratch: the obstacles near the path being scored.
-    near: Vec<usize>,
+    /// The samples of the path last scored, one array per axis.
+    points: Points,
+    /// Scratch space of the scoring.
+    scratch: Scratch,
     /// Per-axis particle speed limit of the last plan (m per iteration).
     pub(crate) speed_limit: f64,
     #[cfg(test)]
     pub(crate) trace: LimitTrace,
+    /// Run the swarm as compiled for the build's CPU even where AVX2 would be taken.
+    #[cfg(test)]
+    pub(crate) portable_only: bool,
 }
 
 impl PsoStar {
@@ -92,14 +99,18 @@ impl PsoStar {
             samples: Vec::with_capacity(samples),
             best_samples: Vec::with_capacity(samples),
             sampler: Sampler::default(),
-            near: Vec::new(),
+            points: Points::default(),
+            scratch: Scratch::default(),
             speed_limit: 0.0,
             #[cfg(test)]
             trace: LimitTrace::default(),
+            #[cfg(test)]
+            portable_only: false,
         }
     }
 
-    /// Scores the trajectory through `self.ctrl`, leaving its samples in `self.samples`.
+    /// Scores the trajectory through `self.ctrl`, leaving its samples in `self.points`.
+    #[inline(always)]
     fn score_ctrl(&mut self, lo: &Vec3, hi: &Vec3) -> Score {
         match self.score_ctrl_within(lo, hi, Matters::Always) {
             Some(sc) => sc,
@@ -109,14 +120,14 @@ impl PsoStar {
 
     /// [`PsoStar::score_ctrl`], or `None` once the trajectory certainly does not matter; see
     /// [`measure_within`].
+    #[inline(always)]
     fn score_ctrl_within(&mut self, lo: &Vec3, hi: &Vec3, matters: Matters) -> Option<Score> {
+        let segments = self.base.cfg.segments;
         self.sampler
-            .sample(&self.ctrl, self.base.cfg.segments, &mut self.samples);
-        for p in self.samples.iter_mut() {
-            *p = clamp_box(p, lo, hi);
-        }
-        let (length, sum) = measure_within(&self.samples, &self.base.obs, &mut self.near, matters)?;
-        let violation = sum / self.samples.len().saturating_sub(1).max(1) as f64;
+            .sample_clamped(&self.ctrl, segments, (lo, hi), &mut self.points);
+        let (length, sum) =
+            measure_points(&self.points, &self.base.obs, &mut self.scratch, matters)?;
+        let violation = sum / self.points.len.saturating_sub(1).max(1) as f64;
         Some(Score {
             length,
             violation,
@@ -125,6 +136,7 @@ impl PsoStar {
     }
 
     /// Scores particle set `i`.
+    #[inline(always)]
     fn score_set(&mut self, i: usize, lo: &Vec3, hi: &Vec3) -> Score {
         let n = self.base.cfg.n_inter;
         self.ctrl[1..=n].copy_from_slice(&self.pos[i * n..(i + 1) * n]);
@@ -137,6 +149,7 @@ impl PsoStar {
     /// - pbest collision-free: only a collision-free path shorter than it can beat it (the cost
     ///   of a collision-free path is its length, β·0 adding 0);
     /// - pbest colliding: a collision-free path, or a cheaper one.
+    #[inline(always)]
     fn score_set_if_it_matters(
         &mut self,
         i: usize,
@@ -307,12 +320,14 @@ impl PsoStar {
             .extend((1..=n).map(|k| s + (g - s) * (k as f64 / (n + 1) as f64)));
         self.ctrl.push(*g);
         let best = self.score_ctrl(lo, hi);
+        self.points.to_vec3s(&mut self.samples);
         self.best_samples.clone_from(&self.samples);
         best
     }
 
     /// Eq 3: each set's particles in balls of radius `r` around the waypoints, at rest; each
     /// set scored, the first pbest.
+    #[inline(always)]
     fn seed_swarm(
         &mut self,
         r: f64,
@@ -354,6 +369,7 @@ impl PsoStar {
 
     /// Eqs 4–5 with the speed limit `vmax` and the position limits, for the configured number
     /// of iterations.
+    #[inline(always)]
     fn iterate(
         &mut self,
         vmax: f64,
@@ -381,6 +397,7 @@ impl PsoStar {
     }
 
     /// Eqs 4–5 for the particles of set `i`.
+    #[inline(always)]
     fn move_set(&mut self, i: usize, vmax: f64, (lo, hi): (&Vec3, &Vec3), rng: &mut ChaCha8Rng) {
         let (w, c1, c2) = (self.base.cfg.inertia, self.base.cfg.c1, self.base.cfg.c2);
         let n = self.base.cfg.n_inter;
@@ -413,8 +430,9 @@ impl PsoStar {
         }
     }
 
-    /// Set `i`, just scored `sc` (its samples in `samples`), becomes gbest if it beats it, and
+    /// Set `i`, just scored `sc` (its samples in `points`), becomes gbest if it beats it, and
     /// then the best trajectory too if it beats that.
+    #[inline(always)]
     fn offer(&mut self, i: usize, sc: Score, search: &mut Search) {
         let ranking = self.base.cfg.ranking;
         if sc.beats(&search.gbest, ranking) {
@@ -423,9 +441,69 @@ impl PsoStar {
             self.gbest.copy_from_slice(&self.pos[i * n..(i + 1) * n]);
             if sc.beats(&search.best, ranking) {
                 search.best = sc;
-                self.best_samples.clone_from(&self.samples);
+                self.points.to_vec3s(&mut self.best_samples);
             }
         }
+    }
+}
+
+impl PsoStar {
+    /// Eqs 3–5: the swarm seeded in balls of radius `r`, then run with `r` as its speed limit.
+    /// Compiled twice: for the CPU the build targets, and for AVX2, taken where the CPU has it
+    /// (the four lanes of `lanes.rs` are then one instruction each, not two). The same
+    /// operations either way (AVX2 adds no fused multiply-add, and Rust would not contract
+    /// one), so the same plans bit for bit; `the_avx2_build_plans_the_portable_bits` checks it.
+    ///
+    /// Dispatched by hand, not with the `multiversion` crate: its macro hides the versions, and
+    /// the test needs to run both.
+    fn swarm(&mut self, r: f64, bounds: (&Vec3, &Vec3), rng: &mut ChaCha8Rng, search: &mut Search) {
+        #[cfg(target_arch = "x86_64")]
+        if !self.portable_only() && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: `swarm_avx2` needs AVX2, and the CPU has it (detected just above).
+            #[allow(unsafe_code)]
+            unsafe {
+                self.swarm_avx2(r, bounds, rng, search);
+            }
+            return;
+        }
+        self.swarm_portable(r, bounds, rng, search);
+    }
+
+    /// [`PsoStar::swarm_portable`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn swarm_avx2(
+        &mut self,
+        r: f64,
+        bounds: (&Vec3, &Vec3),
+        rng: &mut ChaCha8Rng,
+        search: &mut Search,
+    ) {
+        self.swarm_portable(r, bounds, rng, search);
+    }
+
+    /// Inlined whole into each caller, so that each compiles all of it for its CPU.
+    #[inline(always)]
+    fn swarm_portable(
+        &mut self,
+        r: f64,
+        bounds: (&Vec3, &Vec3),
+        rng: &mut ChaCha8Rng,
+        search: &mut Search,
+    ) {
+        self.seed_swarm(r, bounds, rng, search);
+        // The speed limit is the search radius.
+        self.iterate(r, bounds, rng, search);
+    }
+
+    #[cfg(not(test))]
+    fn portable_only(&self) -> bool {
+        false
+    }
+
+    #[cfg(test)]
+    fn portable_only(&self) -> bool {
+        self.portable_only
     }
 }
 
@@ -458,9 +536,7 @@ impl Planner for PsoStar {
             gbest: Score::WORST,
             evaluations: 1,
         };
-        self.seed_swarm(r, (&lo, &hi), rng, &mut search);
-        // The speed limit is the search radius.
-        self.iterate(r, (&lo, &hi), rng, &mut search);
+        self.swarm(r, (&lo, &hi), rng, &mut search);
         self.output(search.best, false, search.evaluations)
     }
 }
@@ -978,6 +1054,63 @@ mod tests {
                 assert_eq!(plan.length.to_bits(), want.best.length.to_bits(), "{what}");
                 assert_eq!(plan.violation.to_bits(), want.best.violation.to_bits());
                 assert_eq!(plan.evaluations, (1 + 24 + 24 * 25) as u64, "{what}");
+            }
+        }
+    }
+
+    /// The swarm as compiled for AVX2 (taken where this CPU has it) plans the bits of the swarm
+    /// as compiled for the build's CPU: one cylinder to thirty obstacles, in a roomy box and in
+    /// one tight enough that the limits bind. (Without AVX2 both run the same code.)
+    #[test]
+    fn the_avx2_build_plans_the_portable_bits() {
+        let cfg = PlannerCfg {
+            tangent_rule: false,
+            ..PlannerCfg::default()
+        };
+        let bits = |v: &[Vec3]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|p| p.iter().map(|c| c.to_bits()))
+                .collect()
+        };
+        let mut layouts = vec![vec![cylinder(0.0, 0.0, 0.5)]];
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        for count in [5usize, 30] {
+            let mut obs = vec![cylinder(0.1, -0.1, 0.4)];
+            obs.extend((1..count).map(|k| {
+                let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-3.0..3.0));
+                if k % 3 == 0 {
+                    PlanObstacle::Sphere {
+                        center: Vec3::new(x, y, rng.random_range(3.0..7.0)),
+                        radius: 0.25,
+                    }
+                } else {
+                    cylinder(x, y, rng.random_range(0.2..0.6))
+                }
+            }));
+            layouts.push(obs);
+        }
+        let mut fast = PsoStar::new(&cfg, INFLATE, 5.0);
+        let mut portable = PsoStar::new(&cfg, INFLATE, 5.0);
+        portable.portable_only = true;
+        for (l, obs) in layouts.iter().enumerate() {
+            for tight in [false, true] {
+                let mut req = request(obs);
+                if tight {
+                    req.bounds_min = Vec3::new(-6.0, -1.5, 4.8);
+                    req.bounds_max = Vec3::new(6.0, 1.5, 5.2);
+                }
+                for seed in 1..=4 {
+                    let a = fast.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+                    let b = portable.plan(&req, &mut ChaCha8Rng::seed_from_u64(seed));
+                    let what = format!("layout {l}, tight {tight}, seed {seed}");
+                    assert_eq!(bits(&fast.pos), bits(&portable.pos), "{what}");
+                    assert_eq!(bits(&fast.vel), bits(&portable.vel), "{what}");
+                    assert_eq!(bits(&fast.gbest), bits(&portable.gbest), "{what}");
+                    assert_eq!(bits(&a.path), bits(&b.path), "{what}");
+                    let sc = |p: &Plan| [p.length, p.violation, p.cost].map(f64::to_bits);
+                    assert_eq!(sc(&a), sc(&b), "{what}");
+                    assert_eq!(a.evaluations, b.evaluations, "{what}");
+                }
             }
         }
     }

@@ -4,6 +4,7 @@
 use swarmhunt_shared::geometry::Vec3;
 
 use super::Inflated;
+use super::lanes::{F4, LANES, Points};
 
 /// Length (m) of the polyline `points` and Σ_k Σ_l max(1 − d_l/r_k, 0) over its segments; divide
 /// the second by the segment count for eq 7's C_vio.
@@ -115,6 +116,120 @@ pub(crate) fn measure_within(
         }
     }
     Some((length, violation))
+}
+
+/// Scratch space of [`measure_points`], kept from call to call.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch {
+    /// The obstacles near the path, then those near the stretch at hand (see `measure_within`).
+    near: Vec<usize>,
+    /// Each segment's length, padded.
+    seg: Vec<f64>,
+    /// The points as a list, for paths with non-finite points.
+    list: Vec<Vec3>,
+}
+
+/// [`measure_within`] of `points`, bit for bit, the segment lengths four at a time (each as
+/// `Vec3::norm` works it out, then added up one by one in order, as `measure_within` does).
+#[inline(always)]
+pub(crate) fn measure_points(
+    points: &Points,
+    obs: &[Inflated],
+    scratch: &mut Scratch,
+    matters: Matters,
+) -> Option<(f64, f64)> {
+    let segments = points.len.saturating_sub(1);
+    let seg = &mut scratch.seg;
+    seg.resize(segments + LANES, 0.0);
+    let (x, y, z) = (&points.x, &points.y, &points.z);
+    for j in (0..segments).step_by(LANES) {
+        let dx = F4::load(x, j + 1) - F4::load(x, j);
+        let dy = F4::load(y, j + 1) - F4::load(y, j);
+        let dz = F4::load(z, j + 1) - F4::load(z, j);
+        (F4::splat(0.0) + ((dx * dx + dy * dy) + dz * dz))
+            .sqrt()
+            .store(seg, j);
+    }
+    let mut length = 0.0;
+    for &l in &seg[..segments] {
+        length += l;
+    }
+    if let Matters::FreeAndShorter(b) = matters
+        && !below(length, b)
+    {
+        return None;
+    }
+    if !length.is_finite() {
+        // Non-finite points: the boxes cannot be trusted; the general loop copes.
+        points.to_vec3s(&mut scratch.list);
+        return measure_within(&scratch.list, obs, &mut scratch.near, matters);
+    }
+    // As `measure_within` with finite points.
+    let few = obs.len() <= FEW;
+    let per = if few { segments.max(1) } else { STRETCH };
+    let near = &mut scratch.near;
+    near.clear();
+    if !few && points.len > 0 {
+        let (lo, hi) = box_of_points(points, 0, points.len);
+        near.extend((0..obs.len()).filter(|&k| obs[k].box_meets(&lo, &hi)));
+    } else {
+        near.extend(0..obs.len());
+    }
+    let on_path = near.len();
+    let mut violation = 0.0;
+    for c in 0..segments.div_ceil(per) {
+        let (first, last) = (c * per, ((c + 1) * per).min(segments));
+        let tested = if !few {
+            near.truncate(on_path);
+            let (lo, hi) = box_of_points(points, first, last + 1);
+            for i in 0..on_path {
+                let k = near[i];
+                if obs[k].box_meets(&lo, &hi) {
+                    near.push(k);
+                }
+            }
+            &near[on_path..]
+        } else {
+            &near[..on_path]
+        };
+        for j in first..last {
+            let (p, q) = (points.at(j), points.at(j + 1));
+            for &k in tested {
+                violation += obs[k].violation_finite(&p, &q);
+            }
+        }
+        if violation > 1e-6
+            && gives_up(
+                matters,
+                length,
+                violation,
+                segments,
+                obs.len(),
+                (c + 1) * per,
+            )
+        {
+            return None;
+        }
+    }
+    Some((length, violation))
+}
+
+/// [`box_of`] of the finite points `from..to` (at least one).
+#[inline(always)]
+fn box_of_points(points: &Points, from: usize, to: usize) -> (Vec3, Vec3) {
+    let (mut lo, mut hi) = (points.at(from), points.at(from));
+    for j in from + 1..to {
+        let p = points.at(j);
+        for a in 0..3 {
+            if p[a] < lo[a] {
+                lo[a] = p[a];
+            }
+            if p[a] > hi[a] {
+                hi[a] = p[a];
+            }
+        }
+    }
+    (lo, hi)
 }
 
 /// The box of finite `points` (at least one), by plain comparisons: where `inf`/`sup` would
@@ -260,6 +375,19 @@ mod tests {
             let (l, v) = measure(&path, &obs);
             let got = measure_within(&path, &obs, &mut near, Matters::Always);
             prop_assert_eq!(got.map(|(a, b)| (a.to_bits(), b.to_bits())), Some((l.to_bits(), v.to_bits())));
+            let mut points = Points::default();
+            points.set_len(path.len());
+            for (j, p) in path.iter().enumerate() {
+                (points.x[j], points.y[j], points.z[j]) = (p.x, p.y, p.z);
+            }
+            let mut scratch = Scratch::default();
+            for matters in [Matters::Always, Matters::FreeAndShorter(bound), Matters::FreeOrCheaper { cost: bound, beta }] {
+                let bits = |r: Option<(f64, f64)>| r.map(|(a, b)| (a.to_bits(), b.to_bits()));
+                prop_assert_eq!(
+                    bits(measure_points(&points, &obs, &mut scratch, matters)),
+                    bits(measure_within(&path, &obs, &mut near, matters))
+                );
+            }
             let segments = path.len().saturating_sub(1).max(1) as f64;
             for matters in [Matters::FreeAndShorter(bound), Matters::FreeOrCheaper { cost: bound, beta }] {
                 match measure_within(&path, &obs, &mut near, matters) {

@@ -8,6 +8,9 @@
 
 use swarmhunt_shared::geometry::Vec3;
 
+use super::clamp_box;
+use super::lanes::{F4, LANES, Points};
+
 /// Smallest knot interval: keeps coincident control points from dividing by zero.
 const MIN_KNOT: f64 = 1e-9;
 
@@ -66,6 +69,16 @@ pub(crate) struct Sampler {
     ext: Vec<Vec3>,
     knots: Vec<f64>,
     tangents: Vec<(Vec3, Vec3)>,
+    /// For [`Sampler::sample_clamped`]: per vector of samples, its piece and first sample,
+    /// and the Hermite weights of its four lanes (those past the last sample are 0).
+    chunks: Vec<(usize, usize)>,
+    chunk_weights: Vec<[F4; 4]>,
+    /// The control points with the phantom ends as lanes (x, y, z, 0).
+    ext4: Vec<F4>,
+    /// Their knot intervals.
+    kn: Vec<f64>,
+    /// Per piece, as lanes (x, y, z, 0): its start p1, tangent m1, end p2, tangent m2.
+    coef: Vec<[F4; 4]>,
 }
 
 impl Sampler {
@@ -77,10 +90,7 @@ impl Sampler {
             out.extend(ctrl.first().copied());
             return;
         }
-        if self.shape != (ctrl.len(), segments) {
-            self.shape = (ctrl.len(), segments);
-            self.table = weights(pieces, segments);
-        }
+        self.reshape(ctrl.len(), segments);
         let ext = &mut self.ext;
         ext.clear();
         ext.push(ctrl[0] * 2.0 - ctrl[1]);
@@ -101,6 +111,109 @@ impl Sampler {
             let (m1, m2) = &self.tangents[i];
             ctrl[i] * h00 + m1 * h10 + ctrl[i + 1] * h01 + m2 * h11
         }));
+    }
+
+    /// The tables for `len` control points and `segments` segments, if they are for another
+    /// shape.
+    fn reshape(&mut self, len: usize, segments: usize) {
+        if self.shape == (len, segments) {
+            return;
+        }
+        let pieces = len.saturating_sub(1);
+        self.shape = (len, segments);
+        self.table = weights(pieces, segments);
+        // Each piece's samples are a run of the table: a vector at its first sample, then
+        // every LANES samples while the run lasts. A vector's lanes past the run are worked
+        // out with this piece's points and overwritten by the next piece's vectors.
+        let m = self.table.len();
+        self.chunks.clear();
+        let mut j = 0;
+        while j < m {
+            let i = self.table[j].0;
+            let end = j + self.table[j..].iter().take_while(|e| e.0 == i).count();
+            self.chunks.extend((j..end).step_by(LANES).map(|c| (i, c)));
+            j = end;
+        }
+        let weight = |j: usize, c: usize| self.table.get(j).map_or(0.0, |e| e.1[c]);
+        self.chunk_weights.clear();
+        self.chunk_weights.extend(
+            self.chunks
+                .iter()
+                .map(|&(_, j)| [0, 1, 2, 3].map(|c| F4([0, 1, 2, 3].map(|l| weight(j + l, c))))),
+        );
+        self.ext4.clear();
+        self.ext4.resize(pieces + 3, F4::splat(0.0));
+        self.kn.clear();
+        self.kn.resize(pieces + 2, 0.0);
+        self.coef.clear();
+        self.coef.resize(pieces, [F4::splat(0.0); 4]);
+    }
+
+    /// [`Sampler::sample`], each sample then limited to the box `lo..=hi` by
+    /// [`super::clamp_box`], into `out`: bit for bit the same points. The knots and tangents
+    /// are worked out on lanes (x, y, z, 0), the samples per axis four at a time; every lane
+    /// does the scalar code's operations in its order (lanes for padding compute on zeros and
+    /// are never read).
+    #[inline(always)]
+    pub(crate) fn sample_clamped(
+        &mut self,
+        ctrl: &[Vec3],
+        segments: usize,
+        (lo, hi): (&Vec3, &Vec3),
+        out: &mut Points,
+    ) {
+        let pieces = ctrl.len().saturating_sub(1);
+        if pieces == 0 {
+            out.set_len(ctrl.len());
+            if let Some(p) = ctrl.first() {
+                let q = clamp_box(p, lo, hi);
+                (out.x[0], out.y[0], out.z[0]) = (q.x, q.y, q.z);
+            }
+            return;
+        }
+        self.reshape(ctrl.len(), segments);
+        // The control points with the phantom ends, as `sample` builds them.
+        let lanes = |p: &Vec3| F4([p.x, p.y, p.z, 0.0]);
+        let two = F4::splat(2.0);
+        let ext = &mut self.ext4[..pieces + 3];
+        ext[0] = lanes(&ctrl[0]) * two - lanes(&ctrl[1]);
+        for (e, p) in ext[1..=pieces + 1].iter_mut().zip(ctrl) {
+            *e = lanes(p);
+        }
+        ext[pieces + 2] = lanes(&ctrl[pieces]) * two - lanes(&ctrl[pieces - 1]);
+        // Knot intervals (`knot`): |b − a|^½, the norm as nalgebra sums it, 0 + ((x² + y²) + z²).
+        for (k, w) in self.kn.iter_mut().zip(ext.windows(2)) {
+            let d = w[1] - w[0];
+            let [x, y, z, _] = (d * d).0;
+            *k = (0.0 + ((x + y) + z)).sqrt().sqrt().max(MIN_KNOT);
+        }
+        // Tangents (`tangents_from_knots`), each piece's x, y and z at once.
+        for ((c, p), d) in self
+            .coef
+            .iter_mut()
+            .zip(ext.windows(4))
+            .zip(self.kn.windows(3))
+        {
+            let [p0, p1, p2, p3] = [p[0], p[1], p[2], p[3]];
+            let (d01, d12, d23) = (F4::splat(d[0]), F4::splat(d[1]), F4::splat(d[2]));
+            let (s012, s123) = (F4::splat(d[0] + d[1]), F4::splat(d[1] + d[2]));
+            let m1 = ((p1 - p0) / d01 - (p2 - p0) / s012 + (p2 - p1) / d12) * d12;
+            let m2 = ((p2 - p1) / d12 - (p3 - p1) / s123 + (p3 - p2) / d23) * d12;
+            *c = [p1, m1, p2, m2];
+        }
+        // The samples, each piece's run four at a time, clamped as they are stored.
+        out.set_len(self.table.len());
+        let (ox, oy, oz) = (&mut out.x[..], &mut out.y[..], &mut out.z[..]);
+        for (&(i, j), w) in self.chunks.iter().zip(&self.chunk_weights) {
+            let [p1, m1, p2, m2] = self.coef[i];
+            for (a, o) in [(0, &mut *ox), (1, &mut *oy), (2, &mut *oz)] {
+                let s = F4::splat(p1.0[a]) * w[0]
+                    + F4::splat(m1.0[a]) * w[1]
+                    + F4::splat(p2.0[a]) * w[2]
+                    + F4::splat(m2.0[a]) * w[3];
+                s.clamp(lo[a], hi[a]).store(o, j);
+            }
+        }
     }
 }
 
@@ -275,6 +388,79 @@ mod tests {
                 sampler.sample(ctrl, segments, &mut got);
                 let bits = |v: &[Vec3]| v.iter().flat_map(|p| p.iter().map(|c| c.to_bits())).collect::<Vec<_>>();
                 proptest::prop_assert_eq!(bits(&got), bits(&want));
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+        /// Four lanes at a time, then clamped: the scalar sampler's points clamped one by one,
+        /// bit for bit, shapes changing or not, boxes cutting the curve or not (zero-width,
+        /// inverted).
+        #[test]
+        fn the_lanes_are_the_scalar_sampler_clamped(
+            polygons in proptest::collection::vec(proptest::collection::vec(point(), 0..9), 1..5),
+            segments in 0usize..40,
+            corners in (point(), point()),
+            flat in proptest::prelude::any::<bool>(),
+        ) {
+            let (lo, mut hi) = corners;
+            if flat {
+                hi.x = lo.x;
+            }
+            let mut sampler = Sampler::default();
+            let mut lanes = Sampler::default();
+            let (mut want, mut got, mut points) = (Vec::new(), Vec::new(), Points::default());
+            for ctrl in &polygons {
+                sampler.sample(ctrl, segments, &mut want);
+                for p in want.iter_mut() {
+                    *p = clamp_box(p, &lo, &hi);
+                }
+                lanes.sample_clamped(ctrl, segments, (&lo, &hi), &mut points);
+                points.to_vec3s(&mut got);
+                let bits = |v: &[Vec3]| v.iter().flat_map(|p| p.iter().map(|c| c.to_bits())).collect::<Vec<_>>();
+                proptest::prop_assert_eq!(bits(&got), bits(&want));
+            }
+        }
+    }
+
+    /// Coincident and far-out control points, infinities and NaN: every lane's clamp gives the
+    /// scalar clamp's bits. (Not with a limit at ±0 met by a NaN or a zero of the other sign:
+    /// there `f64::max`/`min` may return either zero, in the scalar code as much as in lanes.)
+    #[test]
+    fn the_lanes_clamp_special_values_as_clamp_box_does() {
+        let (lo, hi) = (Vec3::new(-2.0, 0.5, -1.0), Vec3::new(-2.0, 3.0, 1.0));
+        let big = Vec3::new(1e300, -1e300, 0.5);
+        let polygons = [
+            vec![
+                Vec3::zeros(),
+                Vec3::zeros(),
+                Vec3::new(-0.0, 0.0, -0.0),
+                big,
+            ],
+            vec![
+                Vec3::new(f64::NAN, 1.0, 0.0),
+                big,
+                Vec3::new(f64::INFINITY, 0.0, 2.0),
+            ],
+            vec![Vec3::new(0.0, -0.0, 0.0), Vec3::new(-0.0, 0.0, 0.0)],
+        ];
+        let (mut sampler, mut lanes) = (Sampler::default(), Sampler::default());
+        let (mut want, mut got, mut points) = (Vec::new(), Vec::new(), Points::default());
+        for ctrl in &polygons {
+            for segments in [1, 5, 24] {
+                sampler.sample(ctrl, segments, &mut want);
+                for p in want.iter_mut() {
+                    *p = clamp_box(p, &lo, &hi);
+                }
+                lanes.sample_clamped(ctrl, segments, (&lo, &hi), &mut points);
+                points.to_vec3s(&mut got);
+                let bits = |v: &[Vec3]| {
+                    v.iter()
+                        .flat_map(|p| p.iter().map(|c| c.to_bits()))
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&got), bits(&want), "{ctrl:?}, {segments}");
             }
         }
     }
