@@ -50,6 +50,33 @@ impl F4 {
         Self([a[0].max(o), a[1].max(o), a[2].max(o), a[3].max(o)])
     }
 
+    /// The larger of each pair of lanes, by a plain comparison: for lanes that are not NaN, a
+    /// value that compares as `f64::max`'s (whichever zero it picks).
+    #[inline(always)]
+    pub(crate) fn max_lanes(self, o: Self) -> Self {
+        let (a, b) = (self.0, o.0);
+        let pick = |x: f64, y: f64| if x > y { x } else { y };
+        Self([
+            pick(a[0], b[0]),
+            pick(a[1], b[1]),
+            pick(a[2], b[2]),
+            pick(a[3], b[3]),
+        ])
+    }
+
+    /// The smaller of each pair of lanes, as [`F4::max_lanes`].
+    #[inline(always)]
+    pub(crate) fn min_lanes(self, o: Self) -> Self {
+        let (a, b) = (self.0, o.0);
+        let pick = |x: f64, y: f64| if x < y { x } else { y };
+        Self([
+            pick(a[0], b[0]),
+            pick(a[1], b[1]),
+            pick(a[2], b[2]),
+            pick(a[3], b[3]),
+        ])
+    }
+
     /// `f64::min` lane by lane.
     #[inline(always)]
     pub(crate) fn min(self, o: f64) -> Self {

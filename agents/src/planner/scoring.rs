@@ -127,6 +127,9 @@ pub(crate) struct Scratch {
     seg: Vec<f64>,
     /// The points as a list, for paths with non-finite points.
     list: Vec<Vec3>,
+    /// Per obstacle in `near` and segment, how far the segment's box lies beyond the
+    /// obstacle's (> 0: they miss), padded.
+    gaps: Vec<f64>,
 }
 
 /// [`measure_within`] of `points`, bit for bit, the segment lengths four at a time (each as
@@ -164,10 +167,15 @@ pub(crate) fn measure_points(
         points.to_vec3s(&mut scratch.list);
         return measure_within(&scratch.list, obs, &mut scratch.near, matters);
     }
-    // As `measure_within` with finite points.
+    // As `measure_within` with finite points: the obstacles whose box meets the path's (all of
+    // them when there are a few), then per segment those whose box meets the segment's, in
+    // order. Whether they meet is worked out first, four segments at a time: a segment's box
+    // misses an obstacle's exactly when both ends lie beyond one face, that is when one of
+    // the six gaps (bound − larger end, smaller end − bound) is above 0 (exact: for finite
+    // numbers `a − b > 0` ⇔ `a > b`). Then its term is the +0.0 `violation_finite` would add.
     let few = obs.len() <= FEW;
     let per = if few { segments.max(1) } else { STRETCH };
-    let near = &mut scratch.near;
+    let Scratch { near, gaps, .. } = scratch;
     near.clear();
     if !few && points.len > 0 {
         let (lo, hi) = box_of_points(points, 0, points.len);
@@ -175,27 +183,36 @@ pub(crate) fn measure_points(
     } else {
         near.extend(0..obs.len());
     }
-    let on_path = near.len();
+    let stride = segments + LANES;
+    gaps.resize(near.len() * stride, 0.0);
+    for j in (0..segments).step_by(LANES) {
+        let (px, qx) = (F4::load(x, j), F4::load(x, j + 1));
+        let (py, qy) = (F4::load(y, j), F4::load(y, j + 1));
+        let (pz, qz) = (F4::load(z, j), F4::load(z, j + 1));
+        let (hx, hy, hz) = (px.max_lanes(qx), py.max_lanes(qy), pz.max_lanes(qz));
+        let (lx, ly, lz) = (px.min_lanes(qx), py.min_lanes(qy), pz.min_lanes(qz));
+        for (slot, &k) in near.iter().enumerate() {
+            let (lo, hi) = (&obs[k].lo, &obs[k].hi);
+            let below = (F4::splat(lo.x) - hx)
+                .max_lanes(F4::splat(lo.y) - hy)
+                .max_lanes(F4::splat(lo.z) - hz);
+            let above = (lx - F4::splat(hi.x))
+                .max_lanes(ly - F4::splat(hi.y))
+                .max_lanes(lz - F4::splat(hi.z));
+            below.max_lanes(above).store(gaps, slot * stride + j);
+        }
+    }
     let mut violation = 0.0;
     for c in 0..segments.div_ceil(per) {
         let (first, last) = (c * per, ((c + 1) * per).min(segments));
-        let tested = if !few {
-            near.truncate(on_path);
-            let (lo, hi) = box_of_points(points, first, last + 1);
-            for i in 0..on_path {
-                let k = near[i];
-                if obs[k].box_meets(&lo, &hi) {
-                    near.push(k);
-                }
-            }
-            &near[on_path..]
-        } else {
-            &near[..on_path]
-        };
         for j in first..last {
-            let (p, q) = (points.at(j), points.at(j + 1));
-            for &k in tested {
-                violation += obs[k].violation_finite(&p, &q);
+            let mut pq = None;
+            for (slot, &k) in near.iter().enumerate() {
+                if gaps[slot * stride + j] > 0.0 {
+                    continue; // beyond a face: the term is +0.0
+                }
+                let (p, q) = *pq.get_or_insert_with(|| (points.at(j), points.at(j + 1)));
+                violation += obs[k].violation_in_box(&p, &q);
             }
         }
         if violation > 1e-6
