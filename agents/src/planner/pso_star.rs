@@ -23,7 +23,7 @@
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::Vector2;
-use rand::RngExt;
+use rand::{Rng, RngExt};
 use rand_chacha::ChaCha8Rng;
 use swarmhunt_shared::geometry::Vec3;
 use swarmhunt_shared::scenario::PlannerCfg;
@@ -72,6 +72,9 @@ pub struct PsoStar {
     points: Points,
     /// Scratch space of the scoring.
     scratch: Scratch,
+    /// Scratch: a set's random numbers for eqs 4–5, and their bytes.
+    draws: Vec<f64>,
+    draw_bytes: Vec<u8>,
     /// Per-axis particle speed limit of the last plan (m per iteration).
     pub(crate) speed_limit: f64,
     #[cfg(test)]
@@ -101,6 +104,8 @@ impl PsoStar {
             sampler: Sampler::default(),
             points: Points::default(),
             scratch: Scratch::default(),
+            draws: Vec::new(),
+            draw_bytes: Vec::new(),
             speed_limit: 0.0,
             #[cfg(test)]
             trace: LimitTrace::default(),
@@ -401,31 +406,34 @@ impl PsoStar {
     fn move_set(&mut self, i: usize, vmax: f64, (lo, hi): (&Vec3, &Vec3), rng: &mut ChaCha8Rng) {
         let (w, c1, c2) = (self.base.cfg.inertia, self.base.cfg.c1, self.base.cfg.c2);
         let n = self.base.cfg.n_inter;
-        for k in 0..n {
-            let idx = i * n + k;
-            let r1 = Vec3::new(
-                rng.random::<f64>(),
-                rng.random::<f64>(),
-                rng.random::<f64>(),
-            );
-            let r2 = Vec3::new(
-                rng.random::<f64>(),
-                rng.random::<f64>(),
-                rng.random::<f64>(),
-            );
-            let p = self.pos[idx];
-            let v = self.vel[idx] * w
-                + (self.pbest[idx] - p).component_mul(&r1) * c1
-                + (self.gbest[k] - p).component_mul(&r2) * c2;
+        // Per particle its r1 then its r2, x, y, z: the order they were drawn one by one.
+        self.draws.resize(6 * n, 0.0);
+        fill_unit(rng, &mut self.draw_bytes, &mut self.draws);
+        let set = i * n..(i + 1) * n;
+        let particles = self.pos[set.clone()]
+            .iter_mut()
+            .zip(&mut self.vel[set.clone()])
+            .zip(&self.pbest[set.clone()])
+            .zip(&self.gbest)
+            .zip(self.draws.chunks_exact(6));
+        for ((((pos, vel), pbest), gbest), r) in particles {
+            let r1 = Vec3::new(r[0], r[1], r[2]);
+            let r2 = Vec3::new(r[3], r[4], r[5]);
+            let p = *pos;
+            let v = *vel * w
+                + (pbest - p).component_mul(&r1) * c1
+                + (gbest - p).component_mul(&r2) * c2;
             let v = Vec3::new(
                 clampf(v.x, -vmax, vmax),
                 clampf(v.y, -vmax, vmax),
                 clampf(v.z, -vmax, vmax),
             );
-            let p = clamp_box(&(p + v), lo, hi);
-            self.vel[idx] = v;
-            self.pos[idx] = p;
-            #[cfg(test)]
+            *vel = v;
+            *pos = clamp_box(&(p + v), lo, hi);
+        }
+        #[cfg(test)]
+        for k in set {
+            let (v, p) = (self.vel[k], self.pos[k]);
             self.trace_update(&v, &p, vmax, lo, hi);
         }
     }
@@ -549,6 +557,24 @@ impl PsoStar {
         t.max_speed_excess = t.max_speed_excess.max(v.amax() - vmax);
         let out = (lo - p).sup(&(p - hi)).max();
         t.max_bounds_excess = t.max_bounds_excess.max(out);
+    }
+}
+
+/// `out.len()` draws of `rng.random::<f64>()`, bit for bit, and the RNG left as those draws
+/// leave it, at a fraction of the cost: the words come in one `fill_bytes` (the same 32-bit
+/// words in the same order: `next_u64` takes two words low one first, as `fill_bytes` lays
+/// them out, and neither skips a word at a refill), and each 64 bits become a number in [0, 1)
+/// as `rand`'s `StandardUniform` makes an `f64`: the top 53 bits times 2⁻⁵³.
+/// `fill_unit_is_random_f64` checks both.
+#[inline(always)]
+fn fill_unit(rng: &mut ChaCha8Rng, bytes: &mut Vec<u8>, out: &mut [f64]) {
+    const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
+    bytes.resize(8 * out.len(), 0);
+    rng.fill_bytes(bytes);
+    for (o, b) in out.iter_mut().zip(bytes.chunks_exact(8)) {
+        let mut word = [0u8; 8];
+        word.copy_from_slice(b);
+        *o = SCALE * (u64::from_le_bytes(word) >> 11) as f64;
     }
 }
 
@@ -1111,6 +1137,30 @@ mod tests {
                     assert_eq!(sc(&a), sc(&b), "{what}");
                     assert_eq!(a.evaluations, b.evaluations, "{what}");
                 }
+            }
+        }
+    }
+
+    /// The bulk draws are `random::<f64>()` one by one, and leave the RNG where those leave
+    /// it: every count up to three refills, from every word offset (odd ones too).
+    #[test]
+    fn fill_unit_is_random_f64() {
+        let mut bytes = Vec::new();
+        for skip in 0..5u32 {
+            for count in 0..200 {
+                let mut one = ChaCha8Rng::seed_from_u64(u64::from(skip) * 1000 + count as u64);
+                for _ in 0..skip * 13 {
+                    one.next_u32();
+                }
+                let mut bulk = one.clone();
+                let want: Vec<u64> = (0..count).map(|_| one.random::<f64>().to_bits()).collect();
+                let mut got = vec![0.0; count];
+                fill_unit(&mut bulk, &mut bytes, &mut got);
+                let got: Vec<u64> = got.iter().map(|x| x.to_bits()).collect();
+                assert_eq!(got, want, "skip {skip}, count {count}");
+                assert_eq!(bulk.get_word_pos(), one.get_word_pos());
+                assert_eq!(bulk.next_u64(), one.next_u64());
+                assert_eq!(bulk.next_u32(), one.next_u32());
             }
         }
     }
