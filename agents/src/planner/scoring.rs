@@ -130,6 +130,8 @@ pub(crate) struct Scratch {
     /// Per obstacle in `near` and segment, how far the segment's box lies beyond the
     /// obstacle's (> 0: they miss), padded.
     gaps: Vec<f64>,
+    /// Per segment the least of its gaps (> 0: it misses every obstacle's box), padded.
+    least: Vec<f64>,
 }
 
 /// [`measure_within`] of `points`, bit for bit, the segment lengths four at a time (each as
@@ -175,7 +177,9 @@ pub(crate) fn measure_points(
     // numbers `a − b > 0` ⇔ `a > b`). Then its term is the +0.0 `violation_finite` would add.
     let few = obs.len() <= FEW;
     let per = if few { segments.max(1) } else { STRETCH };
-    let Scratch { near, gaps, .. } = scratch;
+    let Scratch {
+        near, gaps, least, ..
+    } = scratch;
     near.clear();
     if !few && points.len > 0 {
         let (lo, hi) = box_of_points(points, 0, points.len);
@@ -185,12 +189,14 @@ pub(crate) fn measure_points(
     }
     let stride = segments + LANES;
     gaps.resize(near.len() * stride, 0.0);
+    least.resize(stride, 0.0);
     for j in (0..segments).step_by(LANES) {
         let (px, qx) = (F4::load(x, j), F4::load(x, j + 1));
         let (py, qy) = (F4::load(y, j), F4::load(y, j + 1));
         let (pz, qz) = (F4::load(z, j), F4::load(z, j + 1));
         let (hx, hy, hz) = (px.max_lanes(qx), py.max_lanes(qy), pz.max_lanes(qz));
         let (lx, ly, lz) = (px.min_lanes(qx), py.min_lanes(qy), pz.min_lanes(qz));
+        let mut nearest = F4::splat(f64::INFINITY);
         for (slot, &k) in near.iter().enumerate() {
             let (lo, hi) = (&obs[k].lo, &obs[k].hi);
             let below = (F4::splat(lo.x) - hx)
@@ -199,20 +205,24 @@ pub(crate) fn measure_points(
             let above = (lx - F4::splat(hi.x))
                 .max_lanes(ly - F4::splat(hi.y))
                 .max_lanes(lz - F4::splat(hi.z));
-            below.max_lanes(above).store(gaps, slot * stride + j);
+            let gap = below.max_lanes(above);
+            gap.store(gaps, slot * stride + j);
+            nearest = nearest.min_lanes(gap);
         }
+        nearest.store(least, j);
     }
     let mut violation = 0.0;
     for c in 0..segments.div_ceil(per) {
         let (first, last) = (c * per, ((c + 1) * per).min(segments));
         for j in first..last {
-            let mut pq = None;
+            if least[j] > 0.0 {
+                continue; // beyond a face of every obstacle's box: every term is +0.0
+            }
+            let (p, q) = (points.at(j), points.at(j + 1));
             for (slot, &k) in near.iter().enumerate() {
-                if gaps[slot * stride + j] > 0.0 {
-                    continue; // beyond a face: the term is +0.0
+                if gaps[slot * stride + j] <= 0.0 {
+                    violation += obs[k].violation_in_box(&p, &q);
                 }
-                let (p, q) = *pq.get_or_insert_with(|| (points.at(j), points.at(j + 1)));
-                violation += obs[k].violation_in_box(&p, &q);
             }
         }
         if violation > 1e-6
