@@ -115,10 +115,16 @@ impl Sampler {
 
     /// The tables for `len` control points and `segments` segments, if they are for another
     /// shape.
+    #[inline]
     fn reshape(&mut self, len: usize, segments: usize) {
-        if self.shape == (len, segments) {
-            return;
+        if self.shape != (len, segments) {
+            self.rebuild(len, segments);
         }
+    }
+
+    /// [`Sampler::reshape`]'s work, out of line: once per shape.
+    #[inline(never)]
+    fn rebuild(&mut self, len: usize, segments: usize) {
         let pieces = len.saturating_sub(1);
         self.shape = (len, segments);
         self.table = weights(pieces, segments);
