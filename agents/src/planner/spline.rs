@@ -75,10 +75,6 @@ pub(crate) struct Sampler {
     chunk_weights: Vec<[F4; 4]>,
     /// The control points with the phantom ends as lanes (x, y, z, 0).
     ext4: Vec<F4>,
-    /// Their knot intervals.
-    kn: Vec<f64>,
-    /// Per piece, as lanes (x, y, z, 0): its start p1, tangent m1, end p2, tangent m2.
-    coef: Vec<[F4; 4]>,
 }
 
 impl Sampler {
@@ -149,10 +145,6 @@ impl Sampler {
         );
         self.ext4.clear();
         self.ext4.resize(pieces + 3, F4::splat(0.0));
-        self.kn.clear();
-        self.kn.resize(pieces + 2, 0.0);
-        self.coef.clear();
-        self.coef.resize(pieces, [F4::splat(0.0); 4]);
     }
 
     /// [`Sampler::sample`], each sample then limited to the box `lo..=hi` by
@@ -188,36 +180,36 @@ impl Sampler {
         }
         ext[pieces + 2] = lanes(&ctrl[pieces]) * two - lanes(&ctrl[pieces - 1]);
         // Knot intervals (`knot`): |b − a|^½, the norm as nalgebra sums it, 0 + ((x² + y²) + z²).
-        for (k, w) in self.kn.iter_mut().zip(ext.windows(2)) {
-            let d = w[1] - w[0];
+        let knot4 = |a: F4, b: F4| {
+            let d = b - a;
             let [x, y, z, _] = (d * d).0;
-            *k = (0.0 + ((x + y) + z)).sqrt().sqrt().max(MIN_KNOT);
-        }
-        // Tangents (`tangents_from_knots`), each piece's x, y and z at once.
-        for ((c, p), d) in self
-            .coef
-            .iter_mut()
-            .zip(ext.windows(4))
-            .zip(self.kn.windows(3))
-        {
-            let [p0, p1, p2, p3] = [p[0], p[1], p[2], p[3]];
-            let (d01, d12, d23) = (F4::splat(d[0]), F4::splat(d[1]), F4::splat(d[2]));
-            let (s012, s123) = (F4::splat(d[0] + d[1]), F4::splat(d[1] + d[2]));
-            let m1 = ((p1 - p0) / d01 - (p2 - p0) / s012 + (p2 - p1) / d12) * d12;
-            let m2 = ((p2 - p1) / d12 - (p3 - p1) / s123 + (p3 - p2) / d23) * d12;
-            *c = [p1, m1, p2, m2];
-        }
-        // The samples, each piece's run four at a time, clamped as they are stored.
+            (0.0 + ((x + y) + z)).sqrt().sqrt().max(MIN_KNOT)
+        };
+        // Piece by piece: its tangents (`tangents_from_knots`), x, y and z at once, then its
+        // samples four at a time, clamped as they are stored.
         out.set_len(self.table.len());
         let (ox, oy, oz) = (&mut out.x[..], &mut out.y[..], &mut out.z[..]);
-        for (&(i, j), w) in self.chunks.iter().zip(&self.chunk_weights) {
-            let [p1, m1, p2, m2] = self.coef[i];
-            for (a, o) in [(0, &mut *ox), (1, &mut *oy), (2, &mut *oz)] {
-                let s = F4::splat(p1.0[a]) * w[0]
-                    + F4::splat(m1.0[a]) * w[1]
-                    + F4::splat(p2.0[a]) * w[2]
-                    + F4::splat(m2.0[a]) * w[3];
-                s.clamp(lo[a], hi[a]).store(o, j);
+        let (mut d01, mut d12) = (knot4(ext[0], ext[1]), knot4(ext[1], ext[2]));
+        let mut chunks = self.chunks.iter().zip(&self.chunk_weights).peekable();
+        for (i, p) in ext.windows(4).enumerate() {
+            let [p0, p1, p2, p3] = [p[0], p[1], p[2], p[3]];
+            let d23 = knot4(p2, p3);
+            let (s012, s123) = (F4::splat(d01 + d12), F4::splat(d12 + d23));
+            let (v01, v12, v23) = (F4::splat(d01), F4::splat(d12), F4::splat(d23));
+            let m1 = ((p1 - p0) / v01 - (p2 - p0) / s012 + (p2 - p1) / v12) * v12;
+            let m2 = ((p2 - p1) / v12 - (p3 - p1) / s123 + (p3 - p2) / v23) * v12;
+            (d01, d12) = (d12, d23);
+            // Through memory: else the compiler works each lane out on its own, in scalars,
+            // where the samples below take it from.
+            let [p1, m1, p2, m2] = std::hint::black_box([p1, m1, p2, m2]);
+            while let Some((&(_, j), w)) = chunks.next_if(|c| c.0.0 == i) {
+                for (a, o) in [(0, &mut *ox), (1, &mut *oy), (2, &mut *oz)] {
+                    let s = F4::splat(p1.0[a]) * w[0]
+                        + F4::splat(m1.0[a]) * w[1]
+                        + F4::splat(p2.0[a]) * w[2]
+                        + F4::splat(m2.0[a]) * w[3];
+                    s.clamp(lo[a], hi[a]).store(o, j);
+                }
             }
         }
     }
