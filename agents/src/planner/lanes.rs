@@ -4,9 +4,11 @@
 //! Plain arrays rather than `std::arch` or a SIMD crate: every operation is written lane by
 //! lane, so the compiler's vectoriser turns it into one SSE2 (two halves) or AVX2 instruction,
 //! and nothing can round differently from the scalar expression it replaces (Rust never fuses
-//! a multiply and an add; `sqrt`, `/` and the comparisons are exact IEEE, lane by lane). The
-//! crates that wrap the intrinsics (`wide`, `pulp`) pick `max`/`min` instructions whose NaN and
-//! signed-zero rules are not `f64::max`'s, which the box clamp relies on.
+//! a multiply and an add; `sqrt`, `/` and the comparisons are exact IEEE, lane by lane). A crate
+//! such as `wide` picks its instructions when the crate is compiled (SSE2 only in a default
+//! build, whatever the CPU), and its `max`/`min` are the raw instructions, whose NaN rules are
+//! not `f64::max`'s that the box clamp relies on; written as plain arrays, the lanes compile
+//! for whatever the function around them is compiled for (AVX2 in `PsoStar::swarm_avx2`).
 
 use std::ops::{Add, Div, Mul, Sub};
 

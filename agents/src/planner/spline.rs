@@ -148,10 +148,11 @@ impl Sampler {
     }
 
     /// [`Sampler::sample`], each sample then limited to the box `lo..=hi` by
-    /// [`super::clamp_box`], into `out`: bit for bit the same points. The knots and tangents
-    /// are worked out on lanes (x, y, z, 0), the samples per axis four at a time; every lane
-    /// does the scalar code's operations in its order (lanes for padding compute on zeros and
-    /// are never read).
+    /// [`super::clamp_box`], into `out`: bit for bit the same points. Each piece's knots and
+    /// tangents are worked out on lanes (x, y, z, 0), then its samples per axis four at a time;
+    /// every lane does the scalar code's operations in their order (the fourth of (x, y, z, 0)
+    /// and the lanes past a piece's run compute on padding and are never read, or are
+    /// overwritten).
     #[inline(always)]
     pub(crate) fn sample_clamped(
         &mut self,
