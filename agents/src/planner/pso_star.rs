@@ -1036,20 +1036,19 @@ mod tests {
     /// The planner's early exits, obstacle culling and sample table change how fast it is, not
     /// what it finds: at the defaults, on layouts from one cylinder to thirty obstacles, its
     /// swarm and plan are the replay's, bit for bit.
-    #[test]
-    fn the_planner_is_the_replay_bit_for_bit() {
-        let cfg = PlannerCfg {
-            tangent_rule: false,
-            ..PlannerCfg::default()
-        };
-        let bits = |v: &[Vec3]| -> Vec<u64> {
-            v.iter()
-                .flat_map(|p| p.iter().map(|c| c.to_bits()))
-                .collect()
-        };
+    /// Every coordinate's bits.
+    fn bits(v: &[Vec3]) -> Vec<u64> {
+        v.iter()
+            .flat_map(|p| p.iter().map(|c| c.to_bits()))
+            .collect()
+    }
+
+    /// One cylinder on the line, then for each of `counts` that many obstacles: one on the
+    /// line, the rest cylinders and (every third) spheres strewn around it.
+    fn layouts(seed: u64, counts: &[usize]) -> Vec<Vec<PlanObstacle>> {
         let mut layouts = vec![vec![cylinder(0.0, 0.0, 0.5)]];
-        let mut rng = ChaCha8Rng::seed_from_u64(32);
-        for count in [3usize, 10, 30] {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for &count in counts {
             let mut obs = vec![cylinder(0.1, -0.1, 0.4)]; // always on the line
             obs.extend((1..count).map(|k| {
                 let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-3.0..3.0));
@@ -1064,6 +1063,16 @@ mod tests {
             }));
             layouts.push(obs);
         }
+        layouts
+    }
+
+    #[test]
+    fn the_planner_is_the_replay_bit_for_bit() {
+        let cfg = PlannerCfg {
+            tangent_rule: false,
+            ..PlannerCfg::default()
+        };
+        let layouts = layouts(32, &[3, 10, 30]);
         let mut planner = PsoStar::new(&cfg, INFLATE, 5.0);
         for (l, obs) in layouts.iter().enumerate() {
             let req = request(obs);
@@ -1093,28 +1102,7 @@ mod tests {
             tangent_rule: false,
             ..PlannerCfg::default()
         };
-        let bits = |v: &[Vec3]| -> Vec<u64> {
-            v.iter()
-                .flat_map(|p| p.iter().map(|c| c.to_bits()))
-                .collect()
-        };
-        let mut layouts = vec![vec![cylinder(0.0, 0.0, 0.5)]];
-        let mut rng = ChaCha8Rng::seed_from_u64(33);
-        for count in [5usize, 30] {
-            let mut obs = vec![cylinder(0.1, -0.1, 0.4)];
-            obs.extend((1..count).map(|k| {
-                let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-3.0..3.0));
-                if k % 3 == 0 {
-                    PlanObstacle::Sphere {
-                        center: Vec3::new(x, y, rng.random_range(3.0..7.0)),
-                        radius: 0.25,
-                    }
-                } else {
-                    cylinder(x, y, rng.random_range(0.2..0.6))
-                }
-            }));
-            layouts.push(obs);
-        }
+        let layouts = layouts(33, &[5, 30]);
         let mut fast = PsoStar::new(&cfg, INFLATE, 5.0);
         let mut portable = PsoStar::new(&cfg, INFLATE, 5.0);
         portable.portable_only = true;
