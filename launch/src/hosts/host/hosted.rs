@@ -385,9 +385,12 @@ impl Agents<'_> {
             Ok(other) => self.odd_orders.warn(|| {
                 format!("ignored {other:?} on `{control_key}`: not an agent of this host")
             }),
-            Err(e) => self
-                .odd_orders
-                .warn(|| format!("ignored an order on `{control_key}` that does not parse: {e}")),
+            Err(e) => self.odd_orders.warn(|| {
+                format!(
+                    "ignored an order on `{control_key}` that does not parse: {}",
+                    crate::hosts::printable(&e.to_string(), 200)
+                )
+            }),
         }
         false
     }

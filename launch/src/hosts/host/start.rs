@@ -17,7 +17,14 @@ pub(super) fn parse_start(body: Option<&[u8]>) -> Result<(Start, Scenario), Stri
         return Err(format!("a start request of {} bytes", body.len()));
     }
     let start: Start = serde_json::from_slice(body)
-        .map_err(|e| format!("a start request that does not parse: {e}"))?;
+        // serde names an unknown key as it decoded it, escapes and all: a `\n` in a key would
+        // otherwise end the refusal's line.
+        .map_err(|e| {
+            format!(
+                "a start request that does not parse: {}",
+                printable(&e.to_string(), 300)
+            )
+        })?;
     if let Some(reason) = refusal(&start) {
         return Err(reason);
     }
@@ -215,6 +222,7 @@ mod tests {
             b"[1,2]",
             b"{\"protocol\":3}",
             b"\xff\xfe",
+            br#"{"protocol":3,"finger\nprint":""}"#,
         ] {
             let e = parse_start(Some(body)).expect_err("refused");
             assert!(e.contains("does not parse") && !e.contains('\n'), "{e}");

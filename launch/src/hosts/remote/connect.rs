@@ -179,8 +179,12 @@ pub(super) fn ask_to_start(session: &zenoh::Session, start: &Start) -> anyhow::R
         let why = String::from_utf8_lossy(&e.payload().to_bytes()).into_owned();
         anyhow!("the start request failed: {}", printable(&why, 200))
     })?;
-    let answer: StartReply = serde_json::from_slice(&sample.payload().to_bytes())
-        .context("its answer does not parse")?;
+    let answer: StartReply = serde_json::from_slice(&sample.payload().to_bytes()).map_err(|e| {
+        anyhow!(
+            "its answer does not parse: {}",
+            printable(&e.to_string(), 200)
+        )
+    })?;
     match answer {
         StartReply::Ready => Ok(()),
         StartReply::Refused { reason } => bail!("refused the run: {}", printable(&reason, 300)),
