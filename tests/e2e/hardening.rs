@@ -243,12 +243,13 @@ fn no_file_of_a_run_is_open_to_others() {
     std::thread::sleep(Duration::from_millis(1500));
     let id = crate::support::run_id(&dir).expect("run id");
     let run = swarmhunt_shared::ipc::RunIpc::new(&id, 4);
-    let mut paths: Vec<std::path::PathBuf> = run
+    let shared_memory: Vec<std::path::PathBuf> = run
         .leftovers()
         .0
         .iter()
         .map(|n| Path::new("/dev/shm").join(n))
         .collect();
+    let mut paths = shared_memory.clone();
     let mut stack = vec![swarmhunt_shared::ipc::runtime_dir()];
     while let Some(p) = stack.pop() {
         if p.is_dir() && (p == swarmhunt_shared::ipc::runtime_dir() || p.starts_with(run.root())) {
@@ -267,7 +268,10 @@ fn no_file_of_a_run_is_open_to_others() {
         .iter()
         .filter_map(|p| {
             let mode = std::fs::symlink_metadata(p).ok()?.permissions().mode();
-            (mode & 0o077 != 0 && p.starts_with("/dev/shm") || mode & 0o022 != 0)
+            // Shared memory is the run's own: not even readable by others. The runtime
+            // folder (which may be in /dev/shm too) is closed (0700), so what is inside may
+            // keep iceoryx2's group-readable modes but nothing writable by others.
+            (mode & 0o077 != 0 && shared_memory.contains(p) || mode & 0o022 != 0)
                 .then(|| format!("{} {:o}", p.display(), mode & 0o7777))
         })
         .collect();

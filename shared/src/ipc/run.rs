@@ -64,6 +64,20 @@ impl RunIpc {
         cfg.global.set_root_path(
             &Path::new(root.as_bytes()).map_err(|e| TransportError::setup("root path", e))?,
         );
+        // iceoryx2 looks for dead nodes (reading every node's details) each time a service is
+        // opened and each time a node goes: at 20 hunters that is ~6,000 node reads and half the
+        // CPU of a swarm's start. A run's root is its own, the launcher frees a dead agent's
+        // resources before its successor starts (`clean_dead_nodes`), and the successor's own
+        // node still looks once as it is made; the run's files go with the run.
+        cfg.global.service.cleanup_dead_nodes_on_open = false;
+        cfg.global.node.cleanup_dead_nodes_on_destruction = false;
+        // Each subscriber keeps room for the connections of writers gone with samples still
+        // unread: iceoryx2 makes room for 128, allocated and cleared as every subscriber is
+        // made (a fifth of a start's CPU at 20 hunters). No service of a run has more writers
+        // than the run has nodes, so that many are room enough.
+        cfg.defaults
+            .publish_subscribe
+            .subscriber_expired_connection_buffer = self.max_nodes();
         Ok(cfg)
     }
 
@@ -213,11 +227,16 @@ impl NodeStates {
 }
 
 /// The folder that holds every run's root: `$XDG_RUNTIME_DIR/swarmhunt` when the session has one
-/// (per user, mode 0700, emptied at logout), else `/tmp/swarmhunt-<uid>`. Per user so that no one
-/// else can create it first and move a run's files away.
+/// (per user, mode 0700, emptied at logout), else `/dev/shm/swarmhunt-<uid>`, else
+/// `/tmp/swarmhunt-<uid>`. Per user so that no one else can create it first and move a run's
+/// files away. In memory where it can be: iceoryx2 makes and syncs a file for every port of every
+/// node, and on a disk (`/tmp` on ext4) those syncs alone tripled a 20-hunter swarm's start.
 pub fn runtime_dir() -> PathBuf {
     match std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from) {
         Some(dir) if dir.is_absolute() && dir.is_dir() => dir.join("swarmhunt"),
+        _ if std::path::Path::new("/dev/shm").is_dir() => {
+            PathBuf::from(format!("/dev/shm/swarmhunt-{}", my_uid()))
+        }
         _ => PathBuf::from(format!("/tmp/swarmhunt-{}", my_uid())),
     }
 }
