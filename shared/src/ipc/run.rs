@@ -73,8 +73,9 @@ impl RunIpc {
         cfg.global.node.cleanup_dead_nodes_on_destruction = false;
         // Each subscriber keeps room for the connections of writers gone with samples still
         // unread: iceoryx2 makes room for 128, allocated and cleared as every subscriber is
-        // made (a fifth of a start's CPU at 20 hunters). No service of a run has more writers
-        // than the run has nodes, so that many are room enough.
+        // made and scanned on every receive (a third of what the two lines above leave of a
+        // 20-hunter start's CPU). No service of a run has more writers than the run has nodes,
+        // so that many are room enough.
         cfg.defaults
             .publish_subscribe
             .subscriber_expired_connection_buffer = self.max_nodes();
@@ -230,7 +231,7 @@ impl NodeStates {
 /// (per user, mode 0700, emptied at logout), else `/dev/shm/swarmhunt-<uid>`, else
 /// `/tmp/swarmhunt-<uid>`. Per user so that no one else can create it first and move a run's
 /// files away. In memory where it can be: iceoryx2 makes and syncs a file for every port of every
-/// node, and on a disk (`/tmp` on ext4) those syncs alone tripled a 20-hunter swarm's start.
+/// node, and on a disk (`/tmp` on ext4) those syncs made a 20-hunter swarm's start 2-6× slower.
 pub fn runtime_dir() -> PathBuf {
     match std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from) {
         Some(dir) if dir.is_absolute() && dir.is_dir() => dir.join("swarmhunt"),
