@@ -18,7 +18,7 @@ use crate::tick_loop::drive;
 
 /// The coordinator process of a swarmhunt run.
 #[derive(Debug, Clone, Parser)]
-#[command(name = "swarmhunt-coordinator", version)]
+#[command(name = "swarmhunt-coordinator", version = crate::VERSION)]
 pub struct CoordinatorArgs {
     #[arg(long)]
     pub run_id: swarmhunt_shared::RunId,

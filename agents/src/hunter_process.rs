@@ -20,7 +20,7 @@ use crate::timing::ClockTimer;
 
 /// A hunter process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
 #[derive(Debug, Clone, Parser)]
-#[command(name = "swarmhunt-hunter", version)]
+#[command(name = "swarmhunt-hunter", version = crate::VERSION)]
 pub struct HunterArgs {
     #[arg(long)]
     pub run_id: swarmhunt_shared::RunId,

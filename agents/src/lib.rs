@@ -15,6 +15,16 @@
 //! ([`timing`]). [`hunter_process`] and [`coordinator_process`] are the `swarmhunt-hunter` and
 //! `swarmhunt-coordinator` processes around them, both driven by one tick loop (`tick_loop.rs`).
 
+/// This build's version as its agent binaries' `--version` says it (`swarmhunt-… 0.1.0 (build
+/// <id>)`): the launcher starts a binary beside it only when the binary says this, its own
+/// (`build.rs`).
+pub const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (build ",
+    env!("SWARMHUNT_BUILD_ID"),
+    ")"
+);
+
 pub mod assignment;
 pub mod avoidance;
 pub mod control;

@@ -35,6 +35,69 @@ fn subcommand(agent: AgentId) -> &'static str {
     }
 }
 
+/// The version an agent's binary of this very build says (`--version`).
+fn version(agent: AgentId) -> &'static str {
+    match agent {
+        AgentId::World => swarmhunt_world::VERSION,
+        AgentId::Coordinator | AgentId::Hunter(_) => swarmhunt_agents::VERSION,
+    }
+}
+
+/// Whether the agent binary `bin` beside the launcher is of the launcher's own build: it says
+/// the version the launcher was compiled with. `cargo run --release` relinks only `swarmhunt`,
+/// so the binaries an earlier `cargo build --workspace` left beside it can be older than the
+/// code the launcher would run. Asked once per launcher process (a run's respawns and a
+/// batch's runs ask no more), every kind's binary in `bin`'s folder at once (each answer is an
+/// exec of a large binary, 2–3 ms); a binary of another build is said once, on stderr.
+fn of_this_build(bin: &Path) -> bool {
+    static ASKED: std::sync::Mutex<std::collections::BTreeMap<PathBuf, bool>> =
+        std::sync::Mutex::new(std::collections::BTreeMap::new());
+    let mut asked = ASKED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(&same) = asked.get(bin) {
+        return same;
+    }
+    let folder = bin.parent().unwrap_or(Path::new("."));
+    let kinds = [AgentId::World, AgentId::Coordinator, AgentId::Hunter(0)];
+    let asking: Vec<(AgentId, PathBuf, Option<Child>)> = kinds
+        .into_iter()
+        .map(|kind| (folder.join(binary(kind)), kind))
+        .filter(|(path, _)| path.exists() && !asked.contains_key(path))
+        .map(|(path, kind)| {
+            let child = Command::new(&path)
+                .arg("--version")
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .ok();
+            (kind, path, child)
+        })
+        .collect();
+    for (kind, path, child) in asking {
+        let expected = format!("{} {}", binary(kind), version(kind));
+        let said = child
+            .and_then(|c| c.wait_with_output().ok())
+            .filter(|out| out.status.success())
+            .map(|out| String::from_utf8_lossy(&out.stdout).trim().to_string());
+        let same = said.as_deref() == Some(expected.as_str());
+        if !same {
+            tracing::warn!(
+                "{} is not of this build (it says {:?}, this launcher's is {:?}): its agents \
+                 run as `swarmhunt agent {}` instead; `cargo build --release --workspace` \
+                 rebuilds it",
+                path.display(),
+                said.unwrap_or_else(|| "nothing".into()),
+                expected,
+                subcommand(kind),
+            );
+        }
+        asked.insert(path, same);
+    }
+    asked.get(bin).copied().unwrap_or(false)
+}
+
 /// What every agent of one run is started with.
 #[derive(Debug)]
 pub(crate) struct Spawner<'a> {
@@ -89,7 +152,7 @@ impl Spawner<'_> {
         let me = std::env::current_exe().context("cannot find the launcher's own executable")?;
         let beside = me.parent().map(|d| d.join(binary(agent)));
         let mut cmd = match beside {
-            Some(bin) if bin.exists() => Command::new(bin),
+            Some(bin) if bin.exists() && of_this_build(&bin) => Command::new(bin),
             _ => {
                 let mut c = Command::new(&me);
                 c.args(["agent", subcommand(agent)]);

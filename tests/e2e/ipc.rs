@@ -331,3 +331,60 @@ fn a_rogue_publisher_changes_nothing() {
     let (files, _) = run.leftovers();
     assert!(files.is_empty(), "{files:?}");
 }
+
+/// An agent binary beside the launcher that is not of its build (as `cargo run --release` leaves
+/// the ones an earlier `cargo build --workspace` made: it relinks only `swarmhunt`) is not
+/// started: the launcher says so and runs its own agent code, and the hunt flies as in process.
+#[test]
+fn an_agent_binary_of_another_build_is_not_flown() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = TempDir::new("stale-agent");
+    let built = crate::support::swarmhunt();
+    let built = built.parent().expect("target folder");
+    for bin in ["swarmhunt", "swarmhunt-world", "swarmhunt-coordinator"] {
+        std::fs::copy(built.join(bin), tmp.join(bin)).expect("copy a binary");
+    }
+    // Says another build's version; were it started to hunt, it would leave a mark.
+    let stale = tmp.join("swarmhunt-hunter");
+    std::fs::write(
+        &stale,
+        "#!/bin/sh\nif [ \"$1\" = --version ]; then echo 'swarmhunt-hunter 0.0.1 (build 0123456789abcdef)'; \
+         exit 0; fi\ntouch \"$(dirname \"$0\")/stale-hunter-ran\"\nexit 1\n",
+    )
+    .expect("write the stale hunter");
+    std::fs::set_permissions(&stale, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+    let (dir, inproc) = (tmp.join("run"), tmp.join("inproc"));
+    let _guard = RunGuard::new(&dir);
+    let stderr = std::fs::File::create(tmp.join("stderr")).expect("stderr file");
+    let mut child = std::process::Command::new(tmp.join("swarmhunt"))
+        .args(["run", "scenario2", "--duration", "20", "--quiet", "--out"])
+        .arg(&dir)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .expect("start the staged launcher");
+    let status = finish(&mut child, LIMIT);
+    let said = std::fs::read_to_string(tmp.join("stderr")).expect("stderr");
+    assert!(status.success(), "{status:?}:\n{said}");
+    assert!(
+        !tmp.join("stale-hunter-ran").exists(),
+        "the stale hunter was started"
+    );
+    let warnings: Vec<&str> = said
+        .lines()
+        .filter(|l| l.contains("is not of this build"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "said once, for the hunter only:\n{said}");
+    assert!(
+        warnings[0].contains("swarmhunt-hunter") && warnings[0].contains("swarmhunt agent hunter"),
+        "{}",
+        warnings[0]
+    );
+    fly("scenario2", "inproc", &inproc, &["--duration", "20"]);
+    assert!(
+        same_file(&dir.join("trajectory.csv"), &inproc.join("trajectory.csv")),
+        "the launcher's own hunters flew otherwise than in process"
+    );
+    assert_nothing_left(&dir);
+}

@@ -6,6 +6,16 @@
 //! [`task::WorldTask`] adapts it to a transport; [`world_process`] is the `swarmhunt-world`
 //! process around it (its liveness rules in `liveness.rs`).
 
+/// This build's version as its agent binaries' `--version` says it (`swarmhunt-… 0.1.0 (build
+/// <id>)`): the launcher starts a binary beside it only when the binary says this, its own
+/// (`build.rs`).
+pub const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (build ",
+    env!("SWARMHUNT_BUILD_ID"),
+    ")"
+);
+
 pub mod autopilot;
 pub mod downwash;
 pub mod metrics;

@@ -30,7 +30,7 @@ use crate::task::{WorldTask, record_tick_latency};
 
 /// The world process of a swarmhunt run (started by `swarmhunt run`; the scenario comes on stdin).
 #[derive(Debug, Clone, Parser)]
-#[command(name = "swarmhunt-world", version)]
+#[command(name = "swarmhunt-world", version = crate::VERSION)]
 pub struct WorldArgs {
     /// The run's id: names its iceoryx2 prefix and root.
     #[arg(long)]

@@ -58,11 +58,23 @@ Examples:
   # after a launcher was killed with SIGKILL
   swarmhunt clean";
 
+/// `swarmhunt --version`: the agents' and the world's builds too, the ones an agent binary beside
+/// the launcher must say to be started (`agent_process.rs`).
+static VERSION: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+    let build = |v: &str| v.split_once(' ').map_or(v, |(_, b)| b).to_string();
+    format!(
+        "{} (agents {}, world {})",
+        env!("CARGO_PKG_VERSION"),
+        build(swarmhunt_agents::VERSION).trim_matches(|c| c == '(' || c == ')'),
+        build(swarmhunt_world::VERSION).trim_matches(|c| c == '(' || c == ')'),
+    )
+});
+
 /// Multi-UAV cooperative hunting with downwash-aware formations.
 ///
 /// With no command, runs the built-in `scenario2` and writes a run folder.
 #[derive(Debug, Parser)]
-#[command(name = "swarmhunt", version, about, long_about = None, after_help = EXAMPLES)]
+#[command(name = "swarmhunt", version = VERSION.as_str(), about, long_about = None, after_help = EXAMPLES)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,

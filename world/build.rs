@@ -1,0 +1,12 @@
+//! Sets `SWARMHUNT_BUILD_ID` (see `shared/build/build_id.rs`).
+
+include!("../shared/build/build_id.rs");
+
+fn main() {
+    emit_build_id(&[
+        "world/src",
+        "world/Cargo.toml",
+        "shared/src",
+        "shared/Cargo.toml",
+    ]);
+}
