@@ -130,6 +130,34 @@ impl PsoStar {
         let segments = self.base.cfg.segments;
         self.sampler
             .sample_clamped(&self.ctrl, segments, (lo, hi), &mut self.points);
+        self.measured(matters)
+    }
+
+    /// The trajectory of particle set `i` scored as [`PsoStar::score_ctrl_within`] scores the
+    /// control points: start, the set's particles, goal (read where they are).
+    #[inline(always)]
+    fn score_set_within(
+        &mut self,
+        i: usize,
+        (lo, hi): (&Vec3, &Vec3),
+        matters: Matters,
+    ) -> Option<Score> {
+        let (segments, n) = (self.base.cfg.segments, self.base.cfg.n_inter);
+        let (start, goal) = (self.ctrl[0], self.ctrl[n + 1]);
+        self.sampler.sample_clamped_through(
+            &start,
+            &self.pos[i * n..(i + 1) * n],
+            &goal,
+            segments,
+            (lo, hi),
+            &mut self.points,
+        );
+        self.measured(matters)
+    }
+
+    /// The score of the samples in `points`, or `None` once they certainly do not matter.
+    #[inline(always)]
+    fn measured(&mut self, matters: Matters) -> Option<Score> {
         let (length, sum) =
             measure_points(&self.points, &self.base.obs, &mut self.scratch, matters)?;
         let violation = sum / self.points.len.saturating_sub(1).max(1) as f64;
@@ -143,9 +171,10 @@ impl PsoStar {
     /// Scores particle set `i`.
     #[inline(always)]
     fn score_set(&mut self, i: usize, lo: &Vec3, hi: &Vec3) -> Score {
-        let n = self.base.cfg.n_inter;
-        self.ctrl[1..=n].copy_from_slice(&self.pos[i * n..(i + 1) * n]);
-        self.score_ctrl(lo, hi)
+        match self.score_set_within(i, (lo, hi), Matters::Always) {
+            Some(sc) => sc,
+            None => unreachable!("measure_within gives up only against a bound"),
+        }
     }
 
     /// Scores particle set `i` if its score can matter: `None` when it certainly beats neither
@@ -161,8 +190,6 @@ impl PsoStar {
         (lo, hi): (&Vec3, &Vec3),
         gbest: &Score,
     ) -> Option<Score> {
-        let n = self.base.cfg.n_inter;
-        self.ctrl[1..=n].copy_from_slice(&self.pos[i * n..(i + 1) * n]);
         let pbest = self.pbest_score[i];
         let beta = self.base.cfg.beta;
         let gbest_no_worse = match (gbest.violation == 0.0, pbest.violation == 0.0) {
@@ -182,7 +209,7 @@ impl PsoStar {
             },
             (true, false) => Matters::Always,
         };
-        self.score_ctrl_within(lo, hi, matters)
+        self.score_set_within(i, (lo, hi), matters)
     }
 
     fn output(&self, best: Score, tangent_rule: bool, evaluations: u64) -> Plan {

@@ -73,8 +73,11 @@ pub(crate) struct Sampler {
     /// and the Hermite weights of its four lanes (those past the last sample are 0).
     chunks: Vec<(usize, usize)>,
     chunk_weights: Vec<[F4; 4]>,
-    /// The control points with the phantom ends as lanes (x, y, z, 0).
+    /// The control points with the phantom ends as lanes (x, y, z, 0), and their slopes and
+    /// chords (see `sample_clamped`).
     ext4: Vec<F4>,
+    slopes: Vec<F4>,
+    chords: Vec<F4>,
 }
 
 impl Sampler {
@@ -145,6 +148,11 @@ impl Sampler {
         );
         self.ext4.clear();
         self.ext4.resize(pieces + 3, F4::splat(0.0));
+        self.knots.resize(pieces + 2, 0.0);
+        self.slopes.clear();
+        self.slopes.resize(pieces + 2, F4::splat(0.0));
+        self.chords.clear();
+        self.chords.resize(pieces + 1, F4::splat(0.0));
     }
 
     /// [`Sampler::sample`], each sample then limited to the box `lo..=hi` by
@@ -158,48 +166,85 @@ impl Sampler {
         &mut self,
         ctrl: &[Vec3],
         segments: usize,
+        bounds: (&Vec3, &Vec3),
+        out: &mut Points,
+    ) {
+        match ctrl {
+            [] => out.set_len(0),
+            [only] => {
+                out.set_len(1);
+                let q = clamp_box(only, bounds.0, bounds.1);
+                (out.x[0], out.y[0], out.z[0]) = (q.x, q.y, q.z);
+            }
+            [first, middle @ .., last] => {
+                self.sample_clamped_through(first, middle, last, segments, bounds, out);
+            }
+        }
+    }
+
+    /// [`Sampler::sample_clamped`] of the control points `first`, `middle`, `last`, read where
+    /// they are: PSO* scores a particle set's particles between start and goal without copying
+    /// them into one polygon first.
+    #[inline(always)]
+    pub(crate) fn sample_clamped_through(
+        &mut self,
+        first: &Vec3,
+        middle: &[Vec3],
+        last: &Vec3,
+        segments: usize,
         (lo, hi): (&Vec3, &Vec3),
         out: &mut Points,
     ) {
-        let pieces = ctrl.len().saturating_sub(1);
-        if pieces == 0 {
-            out.set_len(ctrl.len());
-            if let Some(p) = ctrl.first() {
-                let q = clamp_box(p, lo, hi);
-                (out.x[0], out.y[0], out.z[0]) = (q.x, q.y, q.z);
-            }
-            return;
-        }
-        self.reshape(ctrl.len(), segments);
+        let pieces = middle.len() + 1;
+        self.reshape(pieces + 1, segments);
         // The control points with the phantom ends, as `sample` builds them.
         let lanes = |p: &Vec3| F4([p.x, p.y, p.z, 0.0]);
         let two = F4::splat(2.0);
         let ext = &mut self.ext4[..pieces + 3];
-        ext[0] = lanes(&ctrl[0]) * two - lanes(&ctrl[1]);
-        for (e, p) in ext[1..=pieces + 1].iter_mut().zip(ctrl) {
+        let (second, second_last) = (
+            middle.first().unwrap_or(last),
+            middle.last().unwrap_or(first),
+        );
+        ext[0] = lanes(first) * two - lanes(second);
+        ext[1] = lanes(first);
+        for (e, p) in ext[2..=pieces].iter_mut().zip(middle) {
             *e = lanes(p);
         }
-        ext[pieces + 2] = lanes(&ctrl[pieces]) * two - lanes(&ctrl[pieces - 1]);
+        ext[pieces + 1] = lanes(last);
+        ext[pieces + 2] = lanes(last) * two - lanes(second_last);
         // Knot intervals (`knot`): |b − a|^½, the norm as nalgebra sums it, 0 + ((x² + y²) + z²).
         let knot4 = |a: F4, b: F4| {
             let d = b - a;
             let [x, y, z, _] = (d * d).0;
             (0.0 + ((x + y) + z)).sqrt().sqrt().max(MIN_KNOT)
         };
-        // Piece by piece: its tangents (`tangents_from_knots`), x, y and z at once, then its
-        // samples four at a time, clamped as they are stored.
+        // `tangents_from_knots` of piece i is made of the slopes (P[k+1] − P[k]) / d[k] of
+        // k = i, i + 1, i + 2 and the chords (P[k+2] − P[k]) / (d[k] + d[k+1]) of k = i, i + 1:
+        // each worked out once here, though two or three pieces use it, by the same operations
+        // on the same operands, so the same bits, with 13 divisions in place of 30 for five
+        // pieces and none waiting on the piece before.
+        let knots = &mut self.knots[..pieces + 2];
+        for (d, w) in knots.iter_mut().zip(ext.windows(2)) {
+            *d = knot4(w[0], w[1]);
+        }
+        let slopes = &mut self.slopes[..pieces + 2];
+        for ((q, w), &d) in slopes.iter_mut().zip(ext.windows(2)).zip(knots.iter()) {
+            *q = (w[1] - w[0]) / F4::splat(d);
+        }
+        let chords = &mut self.chords[..pieces + 1];
+        for (k, c) in chords.iter_mut().enumerate() {
+            *c = (ext[k + 2] - ext[k]) / F4::splat(knots[k] + knots[k + 1]);
+        }
+        // Piece by piece: its tangents, then its samples four at a time, clamped as they are
+        // stored.
         out.set_len(self.table.len());
         let (ox, oy, oz) = (&mut out.x[..], &mut out.y[..], &mut out.z[..]);
-        let (mut d01, mut d12) = (knot4(ext[0], ext[1]), knot4(ext[1], ext[2]));
         let mut chunks = self.chunks.iter().zip(&self.chunk_weights).peekable();
-        for (i, p) in ext.windows(4).enumerate() {
-            let [p0, p1, p2, p3] = [p[0], p[1], p[2], p[3]];
-            let d23 = knot4(p2, p3);
-            let (s012, s123) = (F4::splat(d01 + d12), F4::splat(d12 + d23));
-            let (v01, v12, v23) = (F4::splat(d01), F4::splat(d12), F4::splat(d23));
-            let m1 = ((p1 - p0) / v01 - (p2 - p0) / s012 + (p2 - p1) / v12) * v12;
-            let m2 = ((p2 - p1) / v12 - (p3 - p1) / s123 + (p3 - p2) / v23) * v12;
-            (d01, d12) = (d12, d23);
+        for i in 0..pieces {
+            let v12 = F4::splat(knots[i + 1]);
+            let m1 = (slopes[i] - chords[i] + slopes[i + 1]) * v12;
+            let m2 = (slopes[i + 1] - chords[i + 1] + slopes[i + 2]) * v12;
+            let (p1, p2) = (ext[i + 1], ext[i + 2]);
             // Through memory: else the compiler works each lane out on its own, in scalars,
             // where the samples below take it from.
             let [p1, m1, p2, m2] = std::hint::black_box([p1, m1, p2, m2]);
