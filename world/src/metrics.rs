@@ -142,8 +142,11 @@ pub struct Metrics {
     path: Vec<f64>,
     last_position: Vec<Option<Vec3>>,
     max_downwash: Vec<f64>,
-    exposure: Vec<f64>,
-    exposure_any: f64,
+    /// Exposure in whole nanoseconds of physics steps, turned into seconds once, at the end: a
+    /// sum of 250 steps of 0.002 s in `f64` is 0.5000000000000003 s, which the batch's "at most
+    /// 0.5 s" would fail.
+    exposure_ns: Vec<u64>,
+    exposure_any_ns: u64,
     /// Start of the current unbroken encirclement, if any.
     encircled_since: Option<f64>,
     /// The encirclement has held for `hold_s` and not broken since.
@@ -176,6 +179,20 @@ pub struct Slot {
     pub vertex: Vec3,
 }
 
+/// A physics step's length in whole nanoseconds (within half a nanosecond of it).
+fn seconds_to_ns(dt: f64) -> u64 {
+    if dt.is_finite() && dt > 0.0 {
+        (dt * 1e9).round() as u64
+    } else {
+        0
+    }
+}
+
+/// Whole nanoseconds in seconds, correctly rounded: 500,000,000 ns are 0.5 s exactly.
+fn ns_to_seconds(ns: u64) -> f64 {
+    ns as f64 / 1e9
+}
+
 impl Metrics {
     pub fn new(
         names: Vec<String>,
@@ -197,8 +214,8 @@ impl Metrics {
             path: vec![0.0; hunters],
             last_position: vec![None; hunters],
             max_downwash: vec![0.0; n],
-            exposure: vec![0.0; n],
-            exposure_any: 0.0,
+            exposure_ns: vec![0; n],
+            exposure_any_ns: 0,
             encircled_since: None,
             encircled: false,
             capture_time: None,
@@ -212,16 +229,17 @@ impl Metrics {
     /// One physics step of downwash: `downwash[i]` is UAV i's acceleration (m/s², ≤ 0).
     pub fn record_downwash(&mut self, downwash: &[f64], dt: f64) {
         let mut any = false;
+        let step_ns = seconds_to_ns(dt);
         for (i, a) in downwash.iter().enumerate() {
             let a = a.abs();
             self.max_downwash[i] = self.max_downwash[i].max(a);
             if a > self.tolerance {
-                self.exposure[i] += dt;
+                self.exposure_ns[i] = self.exposure_ns[i].saturating_add(step_ns);
                 any |= i < self.hunters;
             }
         }
         if any {
-            self.exposure_any += dt;
+            self.exposure_any_ns = self.exposure_any_ns.saturating_add(step_ns);
         }
     }
 
@@ -321,7 +339,7 @@ impl Metrics {
             collisions: self.collisions.total(),
             collisions_by_kind: self.collisions,
             downwash: DownwashSummary {
-                exposure_s: self.exposure_any,
+                exposure_s: ns_to_seconds(self.exposure_any_ns),
                 tolerance_mps2: self.tolerance,
                 max_mps2: self.max_downwash.iter().copied().fold(0.0, f64::max),
                 per_uav: self
@@ -331,7 +349,7 @@ impl Metrics {
                     .map(|(i, n)| UavDownwash {
                         agent: n.clone(),
                         max_mps2: self.max_downwash[i],
-                        exposure_s: self.exposure[i],
+                        exposure_s: ns_to_seconds(self.exposure_ns[i]),
                     })
                     .collect(),
             },
@@ -357,5 +375,22 @@ mod tests {
         assert!(!m.captured());
         m.record_encirclement(1.0, &Vec3::zeros(), &slot);
         assert_eq!(m.summary().capture_time_s, Some(0.0));
+    }
+
+    /// 250 physics steps of 2 ms in a wake are 0.5 s of exposure, not the 0.5000000000000003 s
+    /// that adding up 0.002 gives (and that failed the batch's "at most 0.5 s"); a step below
+    /// the tolerance, or felt only by the target, adds nothing to the hunters' figure.
+    #[test]
+    fn exposure_is_whole_steps_of_time() {
+        let mut m = Metrics::new(vec!["hunter-0".into(), "target".into()], 1, 1.0, 0.5, 1.0);
+        for _ in 0..250 {
+            m.record_downwash(&[-1.5, 0.0], 0.002);
+        }
+        m.record_downwash(&[-0.5, -3.0], 0.002);
+        let d = m.summary().downwash;
+        assert_eq!(d.exposure_s, 0.5);
+        assert_eq!(d.per_uav[0].exposure_s, 0.5);
+        assert_eq!(d.per_uav[1].exposure_s, 0.002);
+        assert_eq!(d.max_mps2, 3.0);
     }
 }
