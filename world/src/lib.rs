@@ -16,6 +16,9 @@ pub const VERSION: &str = concat!(
     ")"
 );
 
+/// The build id inside [`VERSION`]: a hash of the sources this crate's binaries are built from.
+pub const BUILD_ID: &str = env!("SWARMHUNT_BUILD_ID");
+
 pub mod autopilot;
 pub mod downwash;
 pub mod metrics;

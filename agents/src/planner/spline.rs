@@ -74,7 +74,7 @@ pub(crate) struct Sampler {
     chunks: Vec<(usize, usize)>,
     chunk_weights: Vec<[F4; 4]>,
     /// The control points with the phantom ends as lanes (x, y, z, 0), and their slopes and
-    /// chords (see `sample_clamped`).
+    /// chords (see `sample_clamped_through`).
     ext4: Vec<F4>,
     slopes: Vec<F4>,
     chords: Vec<F4>,

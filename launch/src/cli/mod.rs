@@ -61,12 +61,11 @@ Examples:
 /// `swarmhunt --version`: the agents' and the world's builds too, the ones an agent binary beside
 /// the launcher must say to be started (`agent_process.rs`).
 static VERSION: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
-    let build = |v: &str| v.split_once(' ').map_or(v, |(_, b)| b).to_string();
     format!(
-        "{} (agents {}, world {})",
+        "{} (agents build {}, world build {})",
         env!("CARGO_PKG_VERSION"),
-        build(swarmhunt_agents::VERSION).trim_matches(|c| c == '(' || c == ')'),
-        build(swarmhunt_world::VERSION).trim_matches(|c| c == '(' || c == ')'),
+        swarmhunt_agents::BUILD_ID,
+        swarmhunt_world::BUILD_ID,
     )
 });
 
