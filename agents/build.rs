@@ -1,4 +1,4 @@
-//! Sets `SWARMHUNT_BUILD_ID` (see `shared/build/build_id.rs`).
+//! Sets `SWARMHUNT_BUILD_ID` and `SWARMHUNT_VERSION` (see `shared/build/build_id.rs`).
 
 include!("../shared/build/build_id.rs");
 

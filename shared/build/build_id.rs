@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 
 /// Hashes `dirs` (relative to the workspace root, the folder above this crate's manifest) and
 /// the root's `Cargo.lock`, tells cargo to run again when any of them changes, and sets
-/// `SWARMHUNT_BUILD_ID` (16 hex digits) for the crate's code.
+/// `SWARMHUNT_BUILD_ID` (16 hex digits) and `SWARMHUNT_VERSION` (`0.1.0 (build <id>)`, what the
+/// crate's binaries say in `--version`) for the crate's code.
 fn emit_build_id(dirs: &[&str]) {
     let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets it"));
     let root = manifest.parent().expect("a crate inside the workspace").to_path_buf();
@@ -37,7 +38,10 @@ fn emit_build_id(dirs: &[&str]) {
         hash.write(&(bytes.len() as u64).to_le_bytes());
         hash.write(&bytes);
     }
-    println!("cargo:rustc-env=SWARMHUNT_BUILD_ID={:016x}", hash.0);
+    let id = format!("{:016x}", hash.0);
+    let version = std::env::var("CARGO_PKG_VERSION").expect("cargo sets it");
+    println!("cargo:rustc-env=SWARMHUNT_BUILD_ID={id}");
+    println!("cargo:rustc-env=SWARMHUNT_VERSION={version} (build {id})");
 }
 
 /// Every file under `dir`, in any order (the caller sorts); build output folders left out.

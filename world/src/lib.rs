@@ -6,17 +6,9 @@
 //! [`task::WorldTask`] adapts it to a transport; [`world_process`] is the `swarmhunt-world`
 //! process around it (its liveness rules in `liveness.rs`).
 
-/// This build's version as its agent binaries' `--version` says it (`swarmhunt-… 0.1.0 (build
-/// <id>)`): the launcher starts a binary beside it only when the binary says this, its own
-/// (`build.rs`).
-pub const VERSION: &str = concat!(
-    env!("CARGO_PKG_VERSION"),
-    " (build ",
-    env!("SWARMHUNT_BUILD_ID"),
-    ")"
-);
-
-/// The build id inside [`VERSION`]: a hash of the sources this crate's binaries are built from.
+/// What this crate's binaries say in `--version`, and the source hash in it (`build.rs`): the
+/// launcher starts a binary beside it only when the binary says its own.
+pub const VERSION: &str = env!("SWARMHUNT_VERSION");
 pub const BUILD_ID: &str = env!("SWARMHUNT_BUILD_ID");
 
 pub mod autopilot;
